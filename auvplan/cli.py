@@ -1,0 +1,176 @@
+"""The ``auvplan`` command line: thin typer commands over :mod:`auvplan.steps`.
+
+Each command parses its options, calls one plain function and prints a rich summary. Known
+errors (:class:`~auvplan.errors.AuvplanError`) become a one-line message and exit code 2;
+``AUVPLAN_DEBUG=1`` shows the traceback instead.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from rich.console import Console
+from rich.logging import RichHandler
+from rich.table import Table
+
+from auvplan import __version__
+from auvplan.errors import AuvplanError
+
+app = typer.Typer(
+    name="auvplan",
+    help="Adaptive observation planning for AUV fleets: synth → prep → train → plan → assimilate.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+console = Console()
+err_console = Console(stderr=True)
+
+
+def _debug() -> bool:
+    return os.environ.get("AUVPLAN_DEBUG", "") not in ("", "0")
+
+
+def handle_errors(command: Callable) -> Callable:
+    """Turn library errors into one line on stderr and exit code 2 (traceback with AUVPLAN_DEBUG=1)."""
+
+    @functools.wraps(command)
+    def wrapper(*args, **kwargs):
+        try:
+            return command(*args, **kwargs)
+        except AuvplanError as err:
+            if _debug():
+                raise
+            err_console.print(f"[bold red]error:[/] {err}", highlight=False, soft_wrap=True)
+            raise typer.Exit(2) from None
+        except KeyboardInterrupt:
+            err_console.print("[bold red]interrupted[/]")
+            raise typer.Exit(130) from None
+        except Exception as err:  # a bug, not a user error: still one line unless debugging
+            if _debug():
+                raise
+            err_console.print(
+                f"[bold red]internal error:[/] {type(err).__name__}: {err} (set AUVPLAN_DEBUG=1 for the traceback)",
+                highlight=False, soft_wrap=True,
+            )
+            raise typer.Exit(1) from None
+
+    return wrapper
+
+
+def _version(value: bool) -> None:
+    if value:
+        console.print(f"auvplan {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def main_callback(
+    version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version and exit.")] = False,
+    verbose: Annotated[bool, typer.Option("--verbose", "-v", help="Also print informational messages.")] = False,
+) -> None:
+    """auvplan: decide where a fleet of AUVs should sample so that a forecast improves most."""
+    logging.basicConfig(
+        level=logging.INFO if verbose else logging.WARNING,
+        format="%(message)s",
+        handlers=[RichHandler(console=err_console, show_time=False, show_path=False, markup=False)],
+        force=True,
+    )
+
+
+@app.command()
+@handle_errors
+def synth(
+    out_dir: Annotated[Path, typer.Argument(help="Folder for forecast.nc, currents.nc, truth.nc, ensemble.nc.")],
+    seed: Annotated[int, typer.Option(help="Seed of every random draw; same seed, same files.")] = 0,
+    resolution: Annotated[float, typer.Option(help="Grid spacing of forecast and truth, degrees.")] = 1 / 6,
+    layers: Annotated[int, typer.Option(help="Number of depth layers.")] = 32,
+    members: Annotated[int, typer.Option(help="Ensemble members in ensemble.nc.")] = 32,
+    overwrite: Annotated[bool, typer.Option(help="Replace existing files in OUT_DIR.")] = False,
+) -> None:
+    """Write a realistic synthetic South China Sea ocean (truth, forecast, ensemble, currents)."""
+    from auvplan.ocean.synth import SynthConfig
+    from auvplan.steps import synth as step
+
+    config = SynthConfig(seed=seed, resolution=resolution, layers=layers, members=members)
+    with console.status("building the synthetic ocean…"):
+        written = step.run(out_dir, config, overwrite=overwrite)
+    table = Table(title=f"synthetic ocean in {out_dir}", title_justify="left")
+    for column in ("file", "variables", "shape", "size"):
+        table.add_column(column)
+    for path, (variables, shape) in written.items():
+        table.add_row(path.name, ", ".join(variables), shape, f"{path.stat().st_size / 2**20:.1f} MiB")
+    console.print(table)
+
+
+@app.command()
+@handle_errors
+def prep(
+    forecast: Annotated[Path, typer.Argument(help="3-D temperature forecast (NetCDF, CF or POM/CMEMS/HYCOM names).")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="field.nc to write.")],
+    currents: Annotated[Optional[Path], typer.Option(help="Currents file (any regular grid); default: velocities in FORECAST if any.")] = None,
+    frames: Annotated[int, typer.Option(help="Number of output frames.")] = 21,
+    interval: Annotated[str, typer.Option(help="Time between output frames (e.g. 6h, 90min).")] = "6h",
+    time_method: Annotated[str, typer.Option(help="Time interpolation: linear or cubic.")] = "linear",
+    land_value: Annotated[str, typer.Option(help="Land/seabed sentinel in the temperature, or 'none'.")] = "-10",
+    overwrite: Annotated[bool, typer.Option(help="Replace OUTPUT if it exists.")] = False,
+) -> None:
+    """Turn a forecast into the planning field: frames, RankGauss, gradients, regridded currents."""
+    from auvplan.steps import prep as step
+
+    options = step.PrepOptions(frames=frames, interval=interval, time_method=time_method, land_value=_land_value(land_value))
+    with console.status(f"preparing {forecast.name}…"):
+        field = step.run(forecast, output, currents, options, overwrite=overwrite)
+    console.print(field_table(field, output))
+
+
+def _land_value(text: str) -> float | None:
+    from auvplan.errors import ConfigError
+
+    if text.lower() == "none":
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        raise ConfigError(f"--land-value must be a number or 'none', got '{text}'") from None
+
+
+@app.command()
+@handle_errors
+def info(path: Annotated[Path, typer.Argument(help="A NetCDF file written by auvplan (or any NetCDF).")]) -> None:
+    """Summarise a NetCDF file: dimensions and the range of every variable."""
+    from auvplan.ocean.ingest import open_dataset
+
+    console.print(field_table(open_dataset(path), path))
+
+
+def field_table(ds, path: Path) -> Table:
+    """A rich table of a dataset's variables with dims, range and mean over finite values."""
+    import numpy as np
+
+    title = f"{path}  ·  " + "  ".join(f"{d}={n}" for d, n in ds.sizes.items())
+    table = Table(title=title, title_justify="left")
+    for column, justify in (("variable", "left"), ("dims", "left"), ("units", "left"), ("min", "right"), ("mean", "right"), ("max", "right"), ("finite", "right")):
+        table.add_column(column, justify=justify)
+    for name, var in ds.data_vars.items():
+        values = np.asarray(var.values, dtype=float) if var.dtype.kind in "fiu" else None
+        if values is None or not np.isfinite(values).any():
+            table.add_row(str(name), " ".join(map(str, var.dims)), str(var.attrs.get("units", "")), "", "", "", "0%")
+            continue
+        finite = values[np.isfinite(values)]
+        table.add_row(
+            str(name), " ".join(map(str, var.dims)), str(var.attrs.get("units", "")),
+            f"{finite.min():.4g}", f"{finite.mean():.4g}", f"{finite.max():.4g}", f"{100 * finite.size / values.size:.0f}%",
+        )
+    return table
+
+
+def main() -> None:
+    """Console-script entry point."""
+    app()

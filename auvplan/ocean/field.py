@@ -1,0 +1,113 @@
+"""Build the planning field (field.nc) from a decoded forecast and optional currents.
+
+See ``docs/formats.md`` for the contract; the steps are those of the paper's Section 2.2:
+interpolate the forecast frames in time, RankGauss the temperature, take the time gradient
+and RankGauss its magnitude, and regrid the currents onto the same grid and frames.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from auvplan.contracts import FIELD_FORMAT
+from auvplan.errors import InputError
+from auvplan.ocean.frames import interpolate_time, time_gradient
+from auvplan.ocean.rankgauss import RankGauss
+from auvplan.ocean.regrid import regrid_currents
+
+
+def water_mask(temp: xr.DataArray) -> np.ndarray:
+    """``(depth, lat, lon)`` bool: water where the temperature is finite at every frame."""
+    return np.isfinite(temp.values).all(axis=0)
+
+
+def _rankgauss_variables(name: str, values: xr.DataArray, mask: np.ndarray, n_quantiles: int, what: str) -> dict:
+    """``name_rg`` scores plus the tables that invert them, fitted on water cells only."""
+    water = np.broadcast_to(mask, values.shape)
+    transform = RankGauss(n_quantiles).fit(values.values[water])
+    scores = np.where(water, transform.transform(values.values), np.nan)
+    return {
+        f"{name}_rg": (values.dims, scores, {"units": "1", "long_name": f"RankGauss score of {what}"}),
+        f"{name}_rg_quantiles": ("quantile", transform.quantiles_, {"long_name": f"quantiles of {what}"}),
+        f"{name}_rg_references": ("quantile", transform.references_, {"long_name": "cumulative probability"}),
+    }
+
+
+def rankgauss_from_field(field: xr.Dataset, name: str) -> RankGauss:
+    """The fitted transform of ``name`` (``"temp"`` or ``"dtemp"``) stored in a field.nc."""
+    return RankGauss.from_tables(field[f"{name}_rg_quantiles"].values, field[f"{name}_rg_references"].values)
+
+
+def invert_rankgauss(field: xr.Dataset, name: str, scores: np.ndarray) -> np.ndarray:
+    """Map RankGauss scores of ``name`` back to physical units (°C; for dtemp, |°C per step|)."""
+    return rankgauss_from_field(field, name).inverse_transform(scores)
+
+
+def build_field(
+    temp: xr.DataArray,
+    times: np.ndarray,
+    currents: tuple[xr.DataArray, xr.DataArray] | None = None,
+    time_method: str = "linear",
+    n_quantiles: int = 1000,
+    paths: tuple[str, str] = ("forecast", "currents"),
+) -> xr.Dataset:
+    """The field.nc dataset.
+
+    Parameters
+    ----------
+    temp
+        Canonical forecast temperature ``(time, depth, lat, lon)``, °C, land NaN.
+    times
+        Output frame times (datetime64), within the forecast's span.
+    currents
+        Canonical ``(u, v)`` in m s-1 on any regular grid covering the domain, or None.
+    paths
+        File names used in error messages (forecast, currents).
+    """
+    mask = water_mask(temp)
+    if not mask.any():
+        raise InputError(f"{paths[0]}: no cell is water at every frame")
+    frames = interpolate_time(temp, times, time_method, paths[0])
+    frames = frames.where(xr.DataArray(mask, dims=frames.dims[1:]))
+    dtemp = time_gradient(frames)
+    data = {
+        "temp": (frames.dims, frames.values, {"units": "degC", "long_name": "sea water temperature"}),
+        "dtemp": (dtemp.dims, dtemp.values, dtemp.attrs),
+        "mask": (frames.dims[1:], mask.astype(np.int8), {"long_name": "water mask", "flag_values": "0 1", "flag_meanings": "land_or_seabed water"}),
+    }
+    data.update(_rankgauss_variables("temp", frames, mask, n_quantiles, "temperature"))
+    data.update(_rankgauss_variables("dtemp", abs(dtemp), mask, n_quantiles, "|dtemp|"))
+    if currents is not None:
+        data.update(_current_variables(currents, temp, mask, times, time_method, paths[1]))
+    grid = {"depth": temp.depth.values, "lat": temp.lat.values, "lon": temp.lon.values}
+    ds = xr.Dataset(data, coords={"time": times, "gtime": times[1:], **grid})
+    ds.attrs["auvplan_format"] = FIELD_FORMAT
+    return _annotate_coords(ds)
+
+
+def _current_variables(currents, temp, mask, times, time_method, path) -> dict:
+    """u, v regridded to the field grid and interpolated to its frames."""
+    u, v = currents
+    t0, t1 = u.time.values[[0, -1]]
+    if t1 < times[0] or t0 > times[-1]:
+        raise InputError(f"{path}: currents ({t0} … {t1}) do not overlap the temperature frames ({times[0]} … {times[-1]}) in time")
+    if t0 > times[0] or t1 < times[-1]:
+        raise InputError(f"{path}: currents ({t0} … {t1}) cover only part of the frames ({times[0]} … {times[-1]})")
+    out = {}
+    for name, component, long_name in (("u", u, "eastward sea water velocity"), ("v", v, "northward sea water velocity")):
+        on_grid = regrid_currents(component, temp, mask, path)
+        regridded = xr.DataArray(on_grid, dims=component.dims, coords={"time": component.time.values})
+        framed = interpolate_time(regridded, times, time_method, path).values
+        attrs = {"units": "m s-1", "long_name": long_name, "standard_name": f"{long_name.split()[0]}_sea_water_velocity"}
+        out[name] = (("time", "depth", "lat", "lon"), np.where(mask, framed, np.nan), attrs)
+    return out
+
+
+def _annotate_coords(ds: xr.Dataset) -> xr.Dataset:
+    ds["lon"].attrs = {"units": "degrees_east", "standard_name": "longitude", "axis": "X"}
+    ds["lat"].attrs = {"units": "degrees_north", "standard_name": "latitude", "axis": "Y"}
+    ds["depth"].attrs = {"units": "m", "standard_name": "depth", "positive": "down", "axis": "Z"}
+    ds["time"].attrs = {"standard_name": "time", "axis": "T"}
+    ds["gtime"].attrs = {"long_name": "end of the step each gradient frame spans"}
+    return ds

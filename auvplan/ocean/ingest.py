@@ -1,0 +1,252 @@
+"""Read CF-style ocean files and normalise them to canonical ``(time, depth, lat, lon)`` arrays.
+
+Variables are found by CF ``standard_name`` first, then by the common names of POM, CMEMS and
+HYCOM output. Packed integers and ``_FillValue`` are decoded by xarray; on top of that this
+module decodes the land sentinel (the paper's −10), descending latitude, 0–360 longitude,
+depth given positive up, and temperature in kelvin. Every failure is an :class:`InputError`
+naming the file and the variable.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from auvplan.errors import InputError
+
+log = logging.getLogger(__name__)
+
+CANONICAL_DIMS = ("time", "depth", "lat", "lon")
+
+STANDARD_NAMES = {
+    "temp": (
+        "sea_water_temperature",
+        "sea_water_potential_temperature",
+        "sea_water_conservative_temperature",
+    ),
+    "u": ("eastward_sea_water_velocity", "sea_water_x_velocity"),
+    "v": ("northward_sea_water_velocity", "sea_water_y_velocity"),
+}
+COMMON_NAMES = {
+    "temp": ("t", "temp", "temperature", "thetao", "water_temp", "votemper", "pottmp", "theta"),
+    "u": ("u", "uo", "water_u", "uvel", "vozocrtx"),
+    "v": ("v", "vo", "water_v", "vvel", "vomecrty"),
+}
+_AXIS_NAMES = {
+    "lon": ("lon", "longitude", "nav_lon", "x_lon"),
+    "lat": ("lat", "latitude", "nav_lat", "y_lat"),
+    "depth": ("depth", "z", "lev", "level", "deptht", "depthu", "depthv", "zlev", "sigma"),
+    "time": ("time", "t", "time_counter", "ocean_time", "mt"),
+}
+_AXIS_STANDARD_NAMES = {
+    "lon": ("longitude", "grid_longitude"),
+    "lat": ("latitude", "grid_latitude"),
+    "depth": ("depth", "ocean_sigma_coordinate", "height"),
+    "time": ("time",),
+}
+_AXIS_LETTERS = {"lon": "X", "lat": "Y", "depth": "Z", "time": "T"}
+_KELVIN_UNITS = ("k", "kelvin", "degk", "deg_k")
+
+
+def open_dataset(path: str | Path) -> xr.Dataset:
+    """Open a NetCDF file with CF decoding, times decoded separately (see :func:`decode_time`).
+
+    Raises
+    ------
+    InputError
+        If the file is missing or is not a NetCDF file xarray can read.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f"{path}: no such file")
+    if path.is_dir():
+        raise InputError(f"{path}: is a folder, expected a NetCDF file")
+    try:
+        ds = xr.open_dataset(path, decode_times=False)
+    except Exception as err:  # xarray raises ValueError/OSError/KeyError depending on backend
+        raise InputError(f"{path}: not a readable NetCDF file ({type(err).__name__})") from err
+    return decode_time(ds, path)
+
+
+def decode_time(ds: xr.Dataset, path: Path) -> xr.Dataset:
+    """Decode CF times, warning about (and keeping) stamps outside the declared valid range.
+
+    A time stamp beyond its own ``valid_max`` is a known quirk of CMEMS subsets: the attribute
+    is copied from the single-record source file and does not describe the subset. A coordinate
+    cannot be "missing", so the stamps are used as stored and the user is told.
+    """
+    for name, var in ds.variables.items():
+        if not _is_time_variable(name, var):
+            continue
+        lo, hi = var.attrs.get("valid_min"), var.attrs.get("valid_max")
+        values = np.asarray(var.values, dtype=float)
+        outside = np.zeros(values.shape, bool)
+        if lo is not None:
+            outside |= values < float(lo)
+        if hi is not None:
+            outside |= values > float(hi)
+        if outside.any():
+            log.warning(
+                "%s: %d of %d '%s' stamps lie outside the variable's valid_min/valid_max "
+                "(%s..%s); used as stored (such ranges are often copied from a source file)",
+                path, int(outside.sum()), values.size, name, lo, hi,
+            )
+        for key in ("valid_min", "valid_max", "valid_range"):
+            var.attrs.pop(key, None)
+    try:
+        return xr.decode_cf(ds, decode_times=True, mask_and_scale=False)
+    except Exception as err:
+        raise InputError(f"{path}: time cannot be decoded ({err})") from err
+
+
+def _is_time_variable(name: str, var: xr.Variable) -> bool:
+    units = str(var.attrs.get("units", ""))
+    return " since " in units and (
+        var.attrs.get("standard_name") == "time" or var.attrs.get("axis") == "T" or name in _AXIS_NAMES["time"]
+    )
+
+
+def find_variable(ds: xr.Dataset, kind: str, path: Path, required: bool = True) -> str | None:
+    """Name of the data variable holding ``kind`` (``"temp"``, ``"u"`` or ``"v"``).
+
+    Looks for a CF ``standard_name`` first, then a common model name (case-insensitive).
+    """
+    data_vars = [name for name in ds.data_vars if ds[name].ndim >= 2]
+    for name in data_vars:
+        if ds[name].attrs.get("standard_name") in STANDARD_NAMES[kind]:
+            return str(name)
+    lowered = {str(name).lower(): str(name) for name in data_vars}
+    for common in COMMON_NAMES[kind]:
+        if common in lowered:
+            return lowered[common]
+    if required:
+        wanted = ", ".join(STANDARD_NAMES[kind] + COMMON_NAMES[kind])
+        raise InputError(f"{path}: no {_KIND_WORDS[kind]} variable (looked for {wanted})")
+    return None
+
+
+_KIND_WORDS = {"temp": "temperature", "u": "eastward velocity", "v": "northward velocity"}
+
+
+def _axis_role(ds: xr.Dataset, dim: str) -> str | None:
+    """Which of lon/lat/depth/time a dimension is, from its coordinate's metadata or name."""
+    coord = ds[dim] if dim in ds.variables else None
+    attrs = coord.attrs if coord is not None else {}
+    for role in CANONICAL_DIMS:
+        if attrs.get("standard_name") in _AXIS_STANDARD_NAMES[role]:
+            return role
+    units = str(attrs.get("units", "")).lower()
+    if units in ("degrees_east", "degree_east", "degrees_e"):
+        return "lon"
+    if units in ("degrees_north", "degree_north", "degrees_n"):
+        return "lat"
+    if coord is not None and np.issubdtype(coord.dtype, np.datetime64):
+        return "time"
+    for role in CANONICAL_DIMS:
+        if attrs.get("axis") == _AXIS_LETTERS[role] and role != "lon" and role != "lat":
+            return role
+    for role in CANONICAL_DIMS:
+        if dim.lower() in _AXIS_NAMES[role]:
+            return role
+    return None
+
+
+def canonical(ds: xr.Dataset, name: str, path: Path) -> xr.DataArray:
+    """Return variable ``name`` as float64 ``(time, depth, lat, lon)`` on ascending coordinates.
+
+    Raises
+    ------
+    InputError
+        Curvilinear grid, missing or single time frame, missing depth, unexpected dimensions,
+        non-monotonic or duplicate coordinates, undecodable time.
+    """
+    da = ds[name]
+    roles = {dim: _axis_role(ds, str(dim)) for dim in da.dims}
+    _check_rectilinear(ds, da, roles, name, path)
+    if "time" not in roles.values():
+        if any(_axis_role(ds, str(c)) == "time" and ds[c].ndim == 0 for c in ds.coords) or "time" in ds.variables:
+            raise InputError(f"{path}: '{name}' has a single time frame; at least 2 frames are needed")
+        raise InputError(f"{path}: '{name}' has no time dimension")
+    if "depth" not in roles.values():
+        raise InputError(f"{path}: '{name}' has no depth dimension (a 3-D field is needed)")
+    extra = [d for d, r in roles.items() if r is None or list(roles.values()).count(r) > 1]
+    for dim in extra:
+        if da.sizes[dim] != 1:
+            raise InputError(f"{path}: '{name}' has an unexpected dimension '{dim}' of size {da.sizes[dim]}")
+        da = da.isel({dim: 0}, drop=True)
+        roles.pop(dim)
+    da = da.rename({dim: role for dim, role in roles.items()}).transpose(*CANONICAL_DIMS)
+    da = da.reset_coords(drop=True)
+    coords = {role: _coordinate(ds, dim, role, name, path) for dim, role in roles.items()}
+    da = xr.DataArray(np.asarray(da.values, dtype=np.float64), dims=CANONICAL_DIMS, coords=coords, attrs=da.attrs)
+    return da.sortby(["lat", "lon", "depth", "time"])
+
+
+def _check_rectilinear(ds: xr.Dataset, da: xr.DataArray, roles: dict, name: str, path: Path) -> None:
+    if "lon" in roles.values() and "lat" in roles.values():
+        return
+    two_d = [c for c in ds.variables if ds[c].ndim == 2 and _axis_role(ds, str(c)) in ("lon", "lat")]
+    if two_d:
+        raise InputError(
+            f"{path}: '{name}' is on a curvilinear grid (2-D {', '.join(map(str, two_d))}); regrid it to a "
+            "regular lon/lat grid first, e.g. `cdo remapbil,r360x180 in.nc out.nc` or xESMF"
+        )
+    raise InputError(f"{path}: '{name}' has no longitude/latitude dimensions (dims {tuple(da.dims)})")
+
+
+def _coordinate(ds: xr.Dataset, dim: str, role: str, name: str, path: Path) -> np.ndarray:
+    """Validated, normalised coordinate values for one axis (unsorted; caller sorts)."""
+    if dim not in ds.variables:
+        raise InputError(f"{path}: '{name}' dimension '{dim}' has no coordinate values")
+    values = ds[dim].values
+    if role == "time":
+        if not np.issubdtype(values.dtype, np.datetime64):
+            raise InputError(f"{path}: time coordinate '{dim}' has no CF units ('... since ...')")
+    elif not np.all(np.isfinite(values)):
+        raise InputError(f"{path}: coordinate '{dim}' has missing values")
+    steps = np.diff(values.astype("datetime64[ns]").astype(np.int64) if role == "time" else values)
+    if steps.size and not (np.all(steps > 0) or np.all(steps < 0)):
+        raise InputError(f"{path}: coordinate '{dim}' is not strictly monotonic")
+    if role == "lon":
+        values = np.where(values > 180.0, values - 360.0, values)
+        if np.unique(values).size != values.size:
+            raise InputError(f"{path}: longitude '{dim}' repeats after wrapping 0..360 to -180..180")
+    if role == "depth" and (ds[dim].attrs.get("positive") == "up" or np.all(values <= 0) and np.any(values < 0)):
+        values = -values
+    return values
+
+
+def decode_temperature(temp: xr.DataArray, land_value: float | None, path: Path) -> xr.DataArray:
+    """Land sentinel → NaN and kelvin → °C; check that some water is left."""
+    values = temp.values
+    if land_value is not None:
+        values = np.where(np.isclose(values, land_value, rtol=0, atol=1e-4), np.nan, values)
+    units = str(temp.attrs.get("units", "")).lower()
+    if units in _KELVIN_UNITS:
+        values = values - 273.15
+    if not np.isfinite(values).any():
+        raise InputError(f"{path}: temperature is missing everywhere (all NaN, fill or land value)")
+    out = temp.copy(data=values)
+    out.attrs = {"units": "degC", "long_name": "sea water temperature"}
+    return out
+
+
+def load_temperature(path: str | Path, land_value: float | None = -10.0) -> xr.DataArray:
+    """Temperature from ``path`` as canonical ``(time, depth, lat, lon)`` in °C, land NaN."""
+    path = Path(path)
+    ds = open_dataset(path)
+    name = find_variable(ds, "temp", path)
+    return decode_temperature(canonical(ds, name, path), land_value, path)
+
+
+def load_currents(path: str | Path, required: bool = True) -> tuple[xr.DataArray, xr.DataArray] | None:
+    """Eastward and northward velocity (m s-1) from ``path``, canonical; None if absent and optional."""
+    path = Path(path)
+    ds = open_dataset(path)
+    names = [find_variable(ds, kind, path, required) for kind in ("u", "v")]
+    if None in names:
+        return None
+    return tuple(canonical(ds, name, path) for name in names)  # type: ignore[return-value]

@@ -1,0 +1,200 @@
+"""The tracer advection–diffusion core: temperature carried by the currents, layer by layer.
+
+One step of length ``dt`` does, for every layer of every member at once:
+
+1. **advection**, semi-Lagrangian: each water cell looks back along the current,
+   ``x_d = x - u·dt``, and takes the field's value there by Catmull-Rom cubic interpolation
+   clipped to the four surrounding values (quasi-monotone, after Bermejo & Staniforth 1992).
+   The scheme is unconditionally stable, so a 3-hourly step is fine for 1 m s-1 on an 18 km
+   grid; bilinear look-back would smear a 100 km eddy by tens of km over 5 days, since its
+   numerical diffusion grows with the distance travelled;
+2. **diffusion**, explicit 5-point Laplacian with horizontal diffusivity ``kappa_h``
+   (m² s-1) and no flux through land;
+3. **sources**, ``T += q·dt`` with ``q`` in °C s-1 (e.g. the diurnal surface heating).
+
+Land and seabed cells are NaN; before the look-back they are filled with the nearest water
+value of their layer so the coast neither leaks nor cools the water. The synthetic ocean
+(:mod:`auvplan.ocean.synth`) makes its nature run, forecast and ensemble with this core, and
+the assimilation step advances its members with it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+EARTH_RADIUS_M = 6_371_000.0
+
+Velocity = Callable[[float], tuple[np.ndarray, np.ndarray]]
+Source = Callable[[float], np.ndarray]
+
+
+@dataclass(frozen=True)
+class OceanGrid:
+    """A regular lon/lat/depth grid with its water mask.
+
+    Attributes
+    ----------
+    lon, lat
+        Ascending cell centres, degrees (``nx``, ``ny``).
+    depth
+        Layer depths, m, positive down (``nz``).
+    mask
+        ``(nz, ny, nx)`` bool, True for water.
+    """
+
+    lon: np.ndarray
+    lat: np.ndarray
+    depth: np.ndarray
+    mask: np.ndarray
+
+    @property
+    def dx_m(self) -> np.ndarray:
+        """East–west cell size at each latitude, m, ``(ny,)``."""
+        return np.deg2rad(np.diff(self.lon).mean()) * EARTH_RADIUS_M * np.cos(np.deg2rad(self.lat))
+
+    @property
+    def dy_m(self) -> float:
+        """North–south cell size, m."""
+        return float(np.deg2rad(np.diff(self.lat).mean()) * EARTH_RADIUS_M)
+
+
+class TracerModel:
+    """Advect and diffuse a tracer ``(..., nz, ny, nx)`` on an :class:`OceanGrid`.
+
+    Parameters
+    ----------
+    grid
+        The grid and water mask.
+    kappa_h
+        Horizontal diffusivity, m² s-1.
+    max_dt
+        Longest internal step, s.
+    """
+
+    def __init__(self, grid: OceanGrid, kappa_h: float = 50.0, max_dt: float = 10800.0):
+        self.grid, self.kappa_h, self.max_dt = grid, kappa_h, max_dt
+        self._fill = self._nearest_water_index(grid.mask)
+        wet = grid.mask
+        self._east = wet & np.roll(wet, -1, axis=2)
+        self._east[..., -1] = False
+        self._north = wet & np.roll(wet, -1, axis=1)
+        self._north[:, -1, :] = False
+        _, ny, nx = wet.shape
+        self._j, self._i = np.meshgrid(np.arange(ny), np.arange(nx), indexing="ij")
+
+    @staticmethod
+    def _nearest_water_index(mask: np.ndarray) -> np.ndarray:
+        """Flat index, per cell, of the nearest water cell of the same layer (itself if water)."""
+        nz, ny, nx = mask.shape
+        index = np.arange(mask.size).reshape(mask.shape)
+        for k in range(nz):  # one distance transform per layer
+            if mask[k].any() and not mask[k].all():
+                _, (jj, ii) = ndimage.distance_transform_edt(~mask[k], return_indices=True)
+                index[k] = k * ny * nx + jj * nx + ii
+        return index
+
+    def _filled(self, temp: np.ndarray) -> np.ndarray:
+        lead = temp.shape[:-3]
+        flat = temp.reshape(lead + (-1,))
+        return np.take(flat, self._fill.ravel(), axis=-1).reshape(temp.shape)
+
+    def advect(self, temp: np.ndarray, u: np.ndarray, v: np.ndarray, dt: float) -> np.ndarray:
+        """Semi-Lagrangian advection by ``(u, v)`` (m s-1, same shape as ``temp``)."""
+        filled = np.nan_to_num(self._filled(temp))
+        di = np.nan_to_num(u) * dt / self.grid.dx_m[:, None]
+        dj = np.nan_to_num(v) * dt / self.grid.dy_m
+        return monotone_cubic(filled, self._j - dj, self._i - di)
+
+    def diffuse(self, temp: np.ndarray, dt: float) -> np.ndarray:
+        """One explicit diffusion step with no flux through land."""
+        filled = np.nan_to_num(temp)
+        flux_e = np.where(self._east, np.diff(filled, axis=-1, append=filled[..., -1:]), 0.0) / self.grid.dx_m[:, None] ** 2
+        flux_n = np.where(self._north, np.diff(filled, axis=-2, append=filled[..., -1:, :]), 0.0) / self.grid.dy_m**2
+        divergence = flux_e - np.roll(flux_e, 1, axis=-1) + flux_n - np.roll(flux_n, 1, axis=-2)
+        return temp + self.kappa_h * dt * divergence
+
+    def step(self, temp: np.ndarray, u: np.ndarray, v: np.ndarray, dt: float, source: np.ndarray | None = None) -> np.ndarray:
+        """Advance ``temp`` by ``dt`` seconds; land stays NaN."""
+        out = self.diffuse(self.advect(temp, u, v, dt), dt)
+        if source is not None:
+            out = out + source * dt
+        return np.where(self.grid.mask, out, np.nan)
+
+    def run(self, temp0: np.ndarray, times: np.ndarray, velocity: Velocity, source: Source | None = None) -> np.ndarray:
+        """Integrate from ``times[0]`` and return the state at every time.
+
+        Parameters
+        ----------
+        temp0
+            Initial state ``(..., nz, ny, nx)``, °C.
+        times
+            Output times, s, ascending; ``times[0]`` is the time of ``temp0``.
+        velocity
+            ``velocity(t) -> (u, v)``, m s-1, broadcastable to ``temp0``; evaluated at mid-step.
+        source
+            ``source(t) -> q``, °C s-1, broadcastable to ``temp0``; or None.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(len(times), ..., nz, ny, nx)``.
+        """
+        state = np.where(self.grid.mask, temp0, np.nan)
+        frames = [state]
+        for start, end in zip(times[:-1], times[1:]):
+            n_sub = max(1, int(np.ceil((end - start) / self.max_dt - 1e-9)))
+            dt = (end - start) / n_sub
+            for sub in range(n_sub):
+                mid = start + (sub + 0.5) * dt
+                u, v = velocity(mid)
+                q = source(mid) if source is not None else None
+                state = self.step(state, np.broadcast_to(u, state.shape), np.broadcast_to(v, state.shape), dt, q)
+            frames.append(state)
+        return np.stack(frames)
+
+
+def _catmull_rom(t: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Weights of the nodes at offsets −1, 0, 1, 2 for a fraction ``t`` in [0, 1]."""
+    t2, t3 = t * t, t * t * t
+    return (0.5 * (-t3 + 2 * t2 - t), 0.5 * (3 * t3 - 5 * t2 + 2), 0.5 * (-3 * t3 + 4 * t2 + t), 0.5 * (t3 - t2))
+
+
+def monotone_cubic(field: np.ndarray, y: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Interpolate each 2-D slice of ``field`` at fractional indices, without new extrema.
+
+    Parameters
+    ----------
+    field
+        ``(..., ny, nx)`` finite values.
+    y, x
+        Row and column positions (index units), broadcastable to ``field``; clamped to the grid.
+
+    Returns
+    -------
+    numpy.ndarray
+        Catmull-Rom cubic values clipped to the range of the four nearest nodes.
+    """
+    ny, nx = field.shape[-2:]
+    y = np.clip(np.broadcast_to(y, field.shape), 0, ny - 1)
+    x = np.clip(np.broadcast_to(x, field.shape), 0, nx - 1)
+    j0 = np.minimum(np.floor(y).astype(np.intp), ny - 2)
+    i0 = np.minimum(np.floor(x).astype(np.intp), nx - 2)
+    wy, wx = _catmull_rom(y - j0), _catmull_rom(x - i0)
+    n_slices = int(np.prod(field.shape[:-2], dtype=int))
+    base = (np.arange(n_slices) * (ny * nx)).reshape(field.shape[:-2] + (1, 1))
+    flat = np.ascontiguousarray(field).reshape(-1)
+    out = np.zeros(field.shape)
+    low, high = np.full(field.shape, np.inf), np.full(field.shape, -np.inf)
+    for a in range(4):
+        rows = base + np.clip(j0 + a - 1, 0, ny - 1) * nx
+        for b in range(4):
+            node = flat[rows + np.clip(i0 + b - 1, 0, nx - 1)]
+            out += wy[a] * wx[b] * node
+            if a in (1, 2) and b in (1, 2):
+                np.minimum(low, node, out=low)
+                np.maximum(high, node, out=high)
+    return np.clip(out, low, high)

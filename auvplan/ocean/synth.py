@@ -1,0 +1,404 @@
+"""A synthetic South China Sea for July: nature run, forecast, ensemble and currents.
+
+The ingredients, each a small function with its parameters in :class:`SynthConfig`:
+
+* **bathymetry** – the real 1/12° relief shipped in ``ocean/data`` (shelf, slope, deep basin,
+  the Paracel island cell), averaged onto the grid; a layer is water where its depth lies
+  above the seabed;
+* **stratification** – a representative summer profile: ~29 °C mixed layer, thermocline
+  50–150 m, ~4.5 °C at 1000 m, ~2.4 °C below 2500 m;
+* **mesoscale eddies** – Gaussian sea-surface-height anomalies of 50–150 km radius and
+  0.1–0.3 m amplitude in deep water, drifting westward a few km/day; each displaces the
+  isotherms by ``ssh·g/g'`` (tens of metres), warm (anticyclonic) or cold (cyclonic);
+* **currents** – geostrophic from the SSH, ``u = −(g/f) ∂η/∂y``, ``v = (g/f) ∂η/∂x``,
+  decaying with depth as ``exp(−z/D)``, plus the barotropic westward drift that carries the
+  eddies: so currents and temperature belong together;
+* **time evolution** – :class:`~auvplan.ocean.model.TracerModel` advects the initial state
+  with these currents; a diurnal heating source warms the top metres by day;
+* **forecast error** – the forecast's eddies are the truth's with positions off by tens of
+  km, amplitudes, radii and drift off by tens of per cent, and a thermocline bias; the
+  ensemble members perturb the forecast's eddies with the same error distribution, so the
+  truth is statistically one more member.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib.resources import files
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+from scipy.interpolate import PchipInterpolator
+
+from auvplan.errors import ConfigError
+from auvplan.ocean.model import EARTH_RADIUS_M, OceanGrid, TracerModel
+
+GRAVITY = 9.81  # m s-2
+OMEGA = 7.2921e-5  # s-1
+KM_PER_DEG = np.deg2rad(1.0) * EARTH_RADIUS_M / 1000.0
+
+# Representative South China Sea summer profile (depth m, °C), smooth and monotone.
+PROFILE_DEPTH = np.array([0, 20, 35, 50, 75, 100, 150, 200, 300, 500, 800, 1000, 1500, 2000, 2500, 3000, 5000.0])
+PROFILE_TEMP = np.array([29.3, 29.1, 28.6, 27.4, 24.6, 21.6, 17.2, 14.6, 11.2, 8.1, 5.6, 4.6, 3.2, 2.6, 2.4, 2.35, 2.3])
+
+
+@dataclass(frozen=True)
+class SynthConfig:
+    """Every parameter of the synthetic ocean (units in the names or docs).
+
+    Attributes
+    ----------
+    seed : int
+        Seed of the one ``numpy.random.Generator`` behind every draw.
+    resolution : float
+        Grid spacing of forecast, truth and ensemble, degrees (1/6 as POM in the paper).
+    layers, members : int
+        Depth layers; ensemble members.
+    lon_range, lat_range : tuple of float
+        The region, degrees (the paper: 112–117° E, 15–20° N).
+    start : str
+        First frame (ISO time).
+    hours : float
+        Length of the window, h (the paper: 120 h = 21 frames of 6 h).
+    forecast_step_h, truth_step_h, currents_step_h : float
+        Frame spacing of forecast.nc (12 h, 11 frames), truth.nc and ensemble.nc (6 h),
+        currents.nc (24 h).
+    currents_resolution : float
+        Grid spacing of currents.nc, degrees (1/10° like CORAv2), on a region 0.5° wider.
+    n_eddies : int
+        Mesoscale eddies in and around the region.
+    eddy_radius_km, eddy_ssh_m, drift_kmday : tuple of float
+        Ranges of the eddy e-folding radius, |SSH amplitude| and westward drift speed.
+    reduced_gravity : float
+        g' (m s-2) converting SSH into thermocline displacement ``ssh·g/g'``.
+    velocity_decay_m : float
+        e-folding depth of the geostrophic currents.
+    sst_per_ssh : float
+        Surface temperature anomaly per metre of SSH, °C m-1.
+    diurnal_amplitude : float
+        Half the diurnal range at the surface, °C; decays over ``diurnal_depth_m``.
+    position_error_km, amplitude_error, radius_error, drift_error, thermocline_bias_m : float
+        Forecast error model: std of eddy position (km, per axis), relative amplitude,
+        relative radius, relative drift, and the thermocline depth bias (m).
+    kappa_h : float
+        Horizontal diffusivity of the tracer model, m² s-1.
+    """
+
+    seed: int = 0
+    resolution: float = 1 / 6
+    layers: int = 32
+    members: int = 32
+    lon_range: tuple[float, float] = (112.0, 117.0)
+    lat_range: tuple[float, float] = (15.0, 20.0)
+    start: str = "2021-07-01T00:00"
+    hours: float = 120.0
+    forecast_step_h: float = 12.0
+    truth_step_h: float = 6.0
+    currents_step_h: float = 24.0
+    currents_resolution: float = 0.1
+    n_eddies: int = 6
+    eddy_radius_km: tuple[float, float] = (50.0, 150.0)
+    eddy_ssh_m: tuple[float, float] = (0.10, 0.30)
+    drift_kmday: tuple[float, float] = (2.0, 6.0)
+    reduced_gravity: float = 0.03
+    velocity_decay_m: float = 500.0
+    sst_per_ssh: float = 2.0
+    diurnal_amplitude: float = 0.3
+    diurnal_depth_m: float = 8.0
+    position_error_km: float = 25.0
+    amplitude_error: float = 0.25
+    radius_error: float = 0.15
+    drift_error: float = 0.3
+    thermocline_bias_m: float = 5.0
+    kappa_h: float = 50.0
+
+    def __post_init__(self):
+        if not 0.01 <= self.resolution <= 1.0:
+            raise ConfigError(f"--resolution must be between 0.01 and 1 degree, got {self.resolution}")
+        if not 2 <= self.layers <= 200:
+            raise ConfigError(f"--layers must be between 2 and 200, got {self.layers}")
+        if not 1 <= self.members <= 1000:
+            raise ConfigError(f"--members must be between 1 and 1000, got {self.members}")
+
+
+@dataclass
+class Eddies:
+    """Eddy parameters, vectorised over a leading set dimension ``S`` (truth, forecast, members).
+
+    Attributes
+    ----------
+    lon, lat : (S, E) centre at the first frame, degrees
+    radius_km : (S, E) e-folding radius
+    ssh_m : (S, E) signed SSH amplitude (+ anticyclonic, warm)
+    drift_ms : (S, 2) eastward and northward drift of the whole eddy field, m s-1
+    bias_m : (S,) thermocline depth bias (positive deeper)
+    """
+
+    lon: np.ndarray
+    lat: np.ndarray
+    radius_km: np.ndarray
+    ssh_m: np.ndarray
+    drift_ms: np.ndarray
+    bias_m: np.ndarray
+
+    def centres(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Eddy centres (lon, lat), degrees, after ``t_s`` seconds of drift."""
+        dy_deg = self.drift_ms[:, 1:2] * t_s / 1000.0 / KM_PER_DEG
+        dx_deg = self.drift_ms[:, 0:1] * t_s / 1000.0 / (KM_PER_DEG * np.cos(np.deg2rad(self.lat)))
+        return self.lon + dx_deg, self.lat + dy_deg
+
+
+def layer_depths(layers: int) -> np.ndarray:
+    """POM-like layer depths, m: 25/32 of the layers evenly over 0–120 m, the rest geometric to 4000 m.
+
+    The surface-heavy spacing mirrors POM's sigma layers, which crowd towards the surface, and
+    keeps the paper's start layers (up to layer 25 on the 140 m shelf edge) in the water.
+    """
+    n_upper = min(layers, max(2, round(layers * 25 / 32)))
+    upper = np.linspace(0.0, 120.0, n_upper)
+    return np.concatenate([upper, np.geomspace(160.0, 4000.0, layers - n_upper)])
+
+
+def stratification(depth: np.ndarray) -> np.ndarray:
+    """Undisturbed temperature at ``depth`` (m), °C."""
+    return PchipInterpolator(PROFILE_DEPTH, PROFILE_TEMP, extrapolate=True)(np.clip(depth, 0.0, PROFILE_DEPTH[-1]))
+
+
+def seabed_depth(lon: np.ndarray, lat: np.ndarray) -> np.ndarray:
+    """Seabed depth (m, 0 on land) on a lon/lat grid: mean over the 1/12° cells in each grid cell.
+
+    A grid cell is land if any 1/12° cell inside it is land, so the single Paracel island
+    cell survives coarsening (navigation errs on the safe side).
+    """
+    path = files("auvplan.ocean") / "data" / "scs_bathymetry.nc"
+    with xr.open_dataset(str(path)) as src:
+        elevation = src.elevation.values.astype(float)
+        src_lon, src_lat = src.lon.values, src.lat.values
+    depth = np.clip(-elevation, 0.0, None)
+    land = (elevation >= 0).astype(float)
+    a_lat, a_lon = _footprints(src_lat, lat), _footprints(src_lon, lon)
+    count = a_lat @ np.ones_like(depth) @ a_lon.T
+    mean_depth = (a_lat @ depth @ a_lon.T) / count
+    any_land = (a_lat @ land @ a_lon.T) > 0
+    return np.where(any_land, 0.0, mean_depth)
+
+
+def _footprints(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+    """(n_dst, n_src) 0/1 matrix: the source points within half a target cell (nearest if none)."""
+    half = 0.5 * (np.diff(dst).mean() if dst.size > 1 else 1.0)
+    inside = (np.abs(src[None, :] - dst[:, None]) <= half + 1e-9).astype(float)
+    nearest = np.abs(src[None, :] - dst[:, None]).argmin(axis=1)
+    empty = inside.sum(axis=1) == 0
+    inside[np.flatnonzero(empty), nearest[empty]] = 1.0
+    return inside
+
+
+def grid_axes(lon_range, lat_range, resolution: float) -> tuple[np.ndarray, np.ndarray]:
+    """Ascending lon and lat cell centres spanning the ranges, ends included."""
+    n_lon = int(round((lon_range[1] - lon_range[0]) / resolution)) + 1
+    n_lat = int(round((lat_range[1] - lat_range[0]) / resolution)) + 1
+    return np.linspace(*lon_range, n_lon), np.linspace(*lat_range, n_lat)
+
+
+def make_grid(lon: np.ndarray, lat: np.ndarray, depth: np.ndarray) -> OceanGrid:
+    """:class:`OceanGrid` whose water is every layer above the seabed."""
+    seabed = seabed_depth(lon, lat)
+    mask = depth[:, None, None] < seabed[None]
+    return OceanGrid(lon=lon, lat=lat, depth=depth, mask=mask)
+
+
+def draw_truth_eddies(config: SynthConfig, rng: np.random.Generator) -> Eddies:
+    """Eddies of the nature run: deep-water centres, non-overlapping, random sign."""
+    lon_lo, lon_hi = config.lon_range[0] - 0.5, config.lon_range[1] + 0.5
+    lat_lo, lat_hi = config.lat_range[0] - 0.5, config.lat_range[1] + 0.5
+    coarse_lon, coarse_lat = np.linspace(lon_lo, lon_hi, 25), np.linspace(lat_lo, lat_hi, 25)
+    seabed = seabed_depth(coarse_lon, coarse_lat)
+    centres, radii = [], []
+    for _ in range(200 * config.n_eddies):
+        if len(centres) == config.n_eddies:
+            break
+        lon, lat = rng.uniform(lon_lo, lon_hi), rng.uniform(lat_lo, lat_hi)
+        radius = rng.uniform(*config.eddy_radius_km)
+        deep = seabed[np.abs(coarse_lat - lat).argmin(), np.abs(coarse_lon - lon).argmin()] > 1000.0
+        apart = all(_distance_km(lon, lat, *c) > 1.5 * (radius + r) for c, r in zip(centres, radii))
+        if deep and apart:
+            centres.append((lon, lat))
+            radii.append(radius)
+    n = len(centres)
+    sign = np.where(rng.random(n) < 0.5, -1.0, 1.0)
+    drift_east = -rng.uniform(*config.drift_kmday) / 86.4
+    drift_north = rng.uniform(-1.5, 1.5) / 86.4
+    return Eddies(
+        lon=np.array([[c[0] for c in centres]]),
+        lat=np.array([[c[1] for c in centres]]),
+        radius_km=np.array([radii]),
+        ssh_m=(sign * rng.uniform(*config.eddy_ssh_m, n))[None],
+        drift_ms=np.array([[drift_east, drift_north]]),
+        bias_m=np.zeros(1),
+    )
+
+
+def _distance_km(lon1, lat1, lon2, lat2) -> float:
+    dx = (lon1 - lon2) * KM_PER_DEG * np.cos(np.deg2rad(0.5 * (lat1 + lat2)))
+    return float(np.hypot(dx, (lat1 - lat2) * KM_PER_DEG))
+
+
+def perturb(eddies: Eddies, n: int, config: SynthConfig, rng: np.random.Generator) -> Eddies:
+    """``n`` perturbed copies of the single eddy set ``eddies``, with the forecast error model."""
+    shape = (n, eddies.lon.shape[1])
+    dlat = rng.normal(0.0, config.position_error_km, shape) / KM_PER_DEG
+    dlon = rng.normal(0.0, config.position_error_km, shape) / (KM_PER_DEG * np.cos(np.deg2rad(eddies.lat)))
+    return Eddies(
+        lon=eddies.lon + dlon,
+        lat=eddies.lat + dlat,
+        radius_km=eddies.radius_km * np.clip(1 + rng.normal(0.0, config.radius_error, shape), 0.5, 1.5),
+        ssh_m=eddies.ssh_m * np.clip(1 + rng.normal(0.0, config.amplitude_error, shape), 0.2, 1.8),
+        drift_ms=eddies.drift_ms * np.clip(1 + rng.normal(0.0, config.drift_error, (n, 2)), 0.0, 2.0),
+        bias_m=eddies.bias_m + rng.normal(0.0, config.thermocline_bias_m, n),
+    )
+
+
+def _gaussians(eddies: Eddies, lon: np.ndarray, lat: np.ndarray, t_s: float):
+    """Per-eddy Gaussian shape and its east/north distances: each ``(S, E, ny, nx)`` (km for distances)."""
+    clon, clat = eddies.centres(t_s)
+    x_km = (lon[None, None, None, :] - clon[..., None, None]) * KM_PER_DEG * np.cos(np.deg2rad(lat))[None, None, :, None]
+    y_km = (lat[None, None, :, None] - clat[..., None, None]) * KM_PER_DEG
+    radius = eddies.radius_km[..., None, None]
+    shape = np.exp(-(x_km**2 + y_km**2) / (2 * radius**2))
+    return shape, x_km, y_km, radius
+
+
+def sea_surface_height(eddies: Eddies, lon: np.ndarray, lat: np.ndarray, t_s: float) -> np.ndarray:
+    """SSH anomaly, m, ``(S, ny, nx)``."""
+    shape, *_ = _gaussians(eddies, lon, lat, t_s)
+    return np.einsum("se,seyx->syx", eddies.ssh_m, shape)
+
+
+def currents(eddies: Eddies, lon, lat, depth, t_s: float, config: SynthConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Geostrophic eddy currents plus the drift, m s-1, each ``(S, nz, ny, nx)``.
+
+    ``u = −(g/f) ∂η/∂y``, ``v = (g/f) ∂η/∂x`` from the analytic derivatives of the Gaussians,
+    times ``exp(−z/D)``; the drift is depth-independent.
+    """
+    shape, x_km, y_km, radius = _gaussians(eddies, lon, lat, t_s)
+    amp = eddies.ssh_m[..., None, None] * shape / (radius**2 * 1000.0)  # m per m of distance per km
+    deta_dx = np.einsum("seyx->syx", -amp * x_km)
+    deta_dy = np.einsum("seyx->syx", -amp * y_km)
+    f = 2 * OMEGA * np.sin(np.deg2rad(lat))[None, :, None]
+    decay = np.exp(-np.asarray(depth) / config.velocity_decay_m)[None, :, None, None]
+    u = (-GRAVITY / f * deta_dy)[:, None] * decay + eddies.drift_ms[:, 0, None, None, None]
+    v = (GRAVITY / f * deta_dx)[:, None] * decay + eddies.drift_ms[:, 1, None, None, None]
+    return u, v
+
+
+def initial_temperature(eddies: Eddies, grid: OceanGrid, config: SynthConfig) -> np.ndarray:
+    """Temperature at the first frame, °C, ``(S, nz, ny, nx)``, land NaN.
+
+    ``T = T0(z − η·s(z)) + sst·G(z) + meridional gradient``: isotherms displaced by
+    ``η = ssh·g/g' + bias`` with a vertical structure ``s(z)`` that vanishes at the surface
+    and peaks in the thermocline.
+    """
+    ssh = sea_surface_height(eddies, grid.lon, grid.lat, 0.0)  # (S, ny, nx)
+    z = grid.depth[None, :, None, None]
+    eta = (ssh * GRAVITY / config.reduced_gravity)[:, None] + eddies.bias_m[:, None, None, None]
+    structure = (1 - np.exp(-z / 40.0)) * np.exp(-z / 1500.0)
+    temp = stratification(z - eta * structure)
+    temp = temp + config.sst_per_ssh * ssh[:, None] * np.exp(-z / 40.0)
+    temp = temp - 0.25 * (grid.lat[None, None, :, None] - np.mean(config.lat_range)) * np.exp(-z / 60.0)
+    return np.where(grid.mask, temp, np.nan)
+
+
+def diurnal_source(grid: OceanGrid, start: pd.Timestamp, config: SynthConfig):
+    """``q(t)``, °C s-1, ``(nz, 1, 1)``: diurnal heating peaking at 14:00 local solar time."""
+    omega = 2 * np.pi / 86400.0
+    local_offset_s = np.mean(config.lon_range) / 15.0 * 3600.0
+    start_s = (start - start.normalize()).total_seconds() + local_offset_s
+    shape = np.exp(-grid.depth / config.diurnal_depth_m)[:, None, None]
+
+    def source(t_s: float) -> np.ndarray:
+        phase = omega * (start_s + t_s - 14 * 3600.0)
+        return -config.diurnal_amplitude * omega * np.sin(phase) * shape
+
+    return source
+
+
+def _hours(config: SynthConfig, step_h: float) -> np.ndarray:
+    """Frame offsets, s, from 0 to ``config.hours`` every ``step_h`` hours."""
+    return np.arange(0.0, config.hours + 1e-9, step_h) * 3600.0
+
+
+def run_model(eddies: Eddies, grid: OceanGrid, config: SynthConfig, times_s: np.ndarray, start: pd.Timestamp):
+    """Integrate each eddy set's temperature with its own currents; ``(T, S, nz, ny, nx)`` °C."""
+    model = TracerModel(grid, kappa_h=config.kappa_h)
+
+    def velocity(t_s: float):
+        return currents(eddies, grid.lon, grid.lat, grid.depth, t_s, config)
+
+    return model.run(initial_temperature(eddies, grid, config), times_s, velocity, diurnal_source(grid, start, config))
+
+
+def _velocity_frames(eddies: Eddies, lon, lat, depth, times_s, config, mask):
+    """``(T, S, nz, ny, nx)`` u and v at the frame times, land NaN."""
+    frames = [currents(eddies, lon, lat, depth, t, config) for t in times_s]
+    u = np.stack([f[0] for f in frames])
+    v = np.stack([f[1] for f in frames])
+    return np.where(mask, u, np.nan), np.where(mask, v, np.nan)
+
+
+@dataclass
+class SyntheticOcean:
+    """The four synthetic datasets (canonical names; the synth step gives them file layouts)."""
+
+    forecast: xr.Dataset
+    currents: xr.Dataset
+    truth: xr.Dataset
+    ensemble: xr.Dataset
+
+
+def simulate(config: SynthConfig) -> SyntheticOcean:
+    """Draw the eddies, run truth, forecast and ensemble through the tracer model."""
+    rng = np.random.default_rng(config.seed)
+    start = pd.Timestamp(config.start)
+    lon, lat = grid_axes(config.lon_range, config.lat_range, config.resolution)
+    grid = make_grid(lon, lat, layer_depths(config.layers))
+    truth_eddies = draw_truth_eddies(config, rng)
+    forecast_eddies = perturb(truth_eddies, 1, config, rng)
+    member_eddies = perturb(forecast_eddies, config.members, config, rng)
+
+    six_hourly = _hours(config, config.truth_step_h)
+    stamps = lambda seconds: (start + pd.to_timedelta(seconds, unit="s")).to_numpy()  # noqa: E731
+    cube = ("time", "depth", "lat", "lon")
+    coords = {"depth": grid.depth, "lat": lat, "lon": lon}
+
+    truth_temp = run_model(truth_eddies, grid, config, six_hourly, start)[:, 0]
+    truth_u, truth_v = _velocity_frames(truth_eddies, lon, lat, grid.depth, six_hourly, config, grid.mask)
+    truth = xr.Dataset(
+        {"temp": (cube, truth_temp), "u": (cube, truth_u[:, 0]), "v": (cube, truth_v[:, 0])},
+        coords={"time": stamps(six_hourly), **coords},
+    )
+
+    forecast_times = _hours(config, config.forecast_step_h)
+    forecast_temp = run_model(forecast_eddies, grid, config, forecast_times, start)[:, 0]
+    forecast = xr.Dataset({"temp": (cube, forecast_temp)}, coords={"time": stamps(forecast_times), **coords})
+
+    member_temp = run_model(member_eddies, grid, config, six_hourly, start)
+    member_u, member_v = _velocity_frames(member_eddies, lon, lat, grid.depth, six_hourly, config, grid.mask)
+    dims = ("member",) + cube
+    ensemble = xr.Dataset(
+        {name: (dims, np.moveaxis(values, 1, 0)) for name, values in (("temp", member_temp), ("u", member_u), ("v", member_v))},
+        coords={"member": np.arange(config.members), "time": stamps(six_hourly), **coords},
+    )
+
+    daily = _hours(config, config.currents_step_h)
+    fine_lon, fine_lat = grid_axes(
+        (config.lon_range[0] - 0.5, config.lon_range[1] + 0.5), (config.lat_range[0] - 0.5, config.lat_range[1] + 0.5),
+        config.currents_resolution,
+    )
+    fine_mask = make_grid(fine_lon, fine_lat, grid.depth).mask
+    fine_u, fine_v = _velocity_frames(forecast_eddies, fine_lon, fine_lat, grid.depth, daily, config, fine_mask)
+    flow = xr.Dataset(
+        {"u": (cube, fine_u[:, 0]), "v": (cube, fine_v[:, 0])},
+        coords={"time": stamps(daily), "depth": grid.depth, "lat": fine_lat, "lon": fine_lon},
+    )
+    return SyntheticOcean(forecast=forecast, currents=flow, truth=truth, ensemble=ensemble)

@@ -1,0 +1,82 @@
+"""``auvplan prep``: forecast (+ currents) → field.nc."""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from auvplan import io
+from auvplan.ocean import ingest
+from auvplan.ocean.field import build_field
+from auvplan.ocean.frames import frame_times, parse_interval
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class PrepOptions:
+    """Options of ``auvplan prep``.
+
+    Attributes
+    ----------
+    frames
+        Number of output frames (the paper: 21).
+    interval
+        Time between output frames, a pandas duration string (the paper: ``"6h"``).
+    time_method
+        ``"linear"`` or ``"cubic"`` interpolation between forecast frames.
+    land_value
+        Sentinel marking land and seabed in the temperature (the paper: −10); None for none.
+    n_quantiles
+        Size of the RankGauss quantile tables.
+    """
+
+    frames: int = 21
+    interval: str = "6h"
+    time_method: str = "linear"
+    land_value: float | None = -10.0
+    n_quantiles: int = 1000
+
+
+ENCODING = {"zlib": True, "complevel": 1, "dtype": "float32"}
+
+
+def run(forecast: Path, output: Path, currents: Path | None = None, options: PrepOptions | None = None, overwrite: bool = False) -> xr.Dataset:
+    """Read the forecast (and currents), build the field, write ``output`` atomically; return it.
+
+    When ``currents`` is None but the forecast file itself holds velocities, those are used.
+    """
+    options = options or PrepOptions()
+    forecast, output = Path(forecast), Path(output)
+    io.check_writable(output, overwrite)
+    interval = parse_interval(options.interval)
+    temp = ingest.load_temperature(forecast, options.land_value)
+    _warn_coarse_frames(temp, interval, forecast)
+    flow = ingest.load_currents(currents if currents is not None else forecast, required=currents is not None)
+    if currents is None and flow is not None:
+        log.info("%s: using the velocities found in the forecast file", forecast)
+    times = frame_times(temp.time.values[0], options.frames, interval)
+    field = build_field(temp, times, flow, options.time_method, options.n_quantiles, (str(forecast), str(currents or forecast)))
+    inputs = {"forecast": forecast} | ({"currents": Path(currents)} if currents is not None else {})
+    field.attrs.update(io.provenance("prep", asdict(options), inputs))
+    field.attrs["frame_interval"] = str(interval)
+    encoding = {name: ENCODING for name, var in field.data_vars.items() if var.dtype.kind == "f"}
+    encoding["mask"] = {"zlib": True, "complevel": 1}
+    io.write_netcdf(field, output, encoding)
+    return field
+
+
+def _warn_coarse_frames(temp: xr.DataArray, interval: pd.Timedelta, path: Path) -> None:
+    """Tell the user when the forecast frames are far coarser than the output frames."""
+    spacing = pd.Timedelta(np.max(np.diff(temp.time.values)))
+    if spacing > 8 * interval:
+        log.warning(
+            "%s: forecast frames are up to %s apart, %.0f× the %s output interval; the frames in between "
+            "are blends of two distant states",
+            path, spacing, spacing / interval, interval,
+        )

@@ -1,0 +1,89 @@
+"""``auvplan synth``: write the synthetic ocean as the files a user would bring.
+
+* ``forecast.nc`` — POM-like: variable ``t`` (no standard_name), 12-hourly, land and seabed
+  stored as the −10 sentinel, no ``_FillValue``;
+* ``currents.nc`` — CORAv2-like: 1/10°, daily, ``u``/``v`` with CF standard names on
+  ``latitude``/``longitude``, land as ``_FillValue``;
+* ``truth.nc`` and ``ensemble.nc`` — auvplan's own layouts (docs/formats.md), land NaN.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from auvplan import io
+from auvplan.contracts import SYNTH_FILES
+from auvplan.errors import OutputError
+from auvplan.ocean.synth import SynthConfig, SyntheticOcean, simulate
+
+LAND_SENTINEL = -10.0
+_PACKED = {"zlib": True, "complevel": 1, "dtype": "float32", "least_significant_digit": 3}
+_ATTRS = {
+    "temp": {"units": "degC", "long_name": "sea water potential temperature", "standard_name": "sea_water_potential_temperature"},
+    "u": {"units": "m s-1", "long_name": "eastward sea water velocity", "standard_name": "eastward_sea_water_velocity"},
+    "v": {"units": "m s-1", "long_name": "northward sea water velocity", "standard_name": "northward_sea_water_velocity"},
+}
+
+
+def _coords_cf(ds: xr.Dataset) -> xr.Dataset:
+    for name, attrs in (
+        ("lon", {"units": "degrees_east", "standard_name": "longitude", "axis": "X"}),
+        ("lat", {"units": "degrees_north", "standard_name": "latitude", "axis": "Y"}),
+        ("latitude", {"units": "degrees_north", "standard_name": "latitude", "axis": "Y"}),
+        ("longitude", {"units": "degrees_east", "standard_name": "longitude", "axis": "X"}),
+        ("depth", {"units": "m", "standard_name": "depth", "positive": "down", "axis": "Z"}),
+        ("time", {"standard_name": "time", "axis": "T"}),
+    ):
+        if name in ds.coords:
+            ds[name].attrs = attrs
+    return ds
+
+
+def layouts(ocean: SyntheticOcean) -> dict[str, tuple[xr.Dataset, dict]]:
+    """File name → (dataset in its file layout, encoding)."""
+    forecast = ocean.forecast.rename({"temp": "t"})
+    forecast["t"] = forecast.t.fillna(LAND_SENTINEL).astype(np.float32)
+    forecast["t"].attrs = {"units": "degC", "long_name": "potential temperature (POM-like; land and seabed = -10)"}
+    flow = ocean.currents.rename({"lat": "latitude", "lon": "longitude"})
+    out = {
+        "forecast.nc": (forecast, {"t": {"zlib": True, "complevel": 1, "_FillValue": None}}),
+        "currents.nc": (flow, {name: _PACKED | {"_FillValue": np.float32(-999.0)} for name in ("u", "v")}),
+        "truth.nc": (ocean.truth, {name: _PACKED for name in ocean.truth.data_vars}),
+        "ensemble.nc": (ocean.ensemble, {name: _PACKED for name in ocean.ensemble.data_vars}),
+    }
+    for name, (ds, _) in out.items():
+        for var in ds.data_vars:
+            if var in _ATTRS:
+                ds[var].attrs = _ATTRS[var]
+        _coords_cf(ds)
+        ds.attrs["title"] = f"auvplan synthetic South China Sea: {name.removesuffix('.nc')}"
+    return out
+
+
+def run(out_dir: Path, config: SynthConfig, overwrite: bool = False) -> dict[Path, tuple[list[str], str]]:
+    """Simulate and write the four files into ``out_dir``; return path → (variables, shape)."""
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise OutputError(f"{out_dir}: exists and is not a folder")
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise OutputError(f"{out_dir}: cannot create the folder ({err.strerror})") from err
+    targets = [out_dir / name for name in SYNTH_FILES]
+    for target in targets:
+        io.check_writable(target, overwrite)
+    ocean = simulate(config)
+    attrs = io.provenance("synth", asdict(config), {})
+    files = layouts(ocean)
+    written = {}
+    for target in targets:
+        ds, encoding = files[target.name]
+        ds.attrs.update(attrs)
+        io.write_netcdf(ds, target, encoding)
+        variables = [str(v) for v in ds.data_vars]
+        written[target] = (variables, " × ".join(f"{d} {n}" for d, n in ds[variables[0]].sizes.items()))
+    return written
