@@ -24,7 +24,7 @@ from auvplan.errors import AuvplanError
 
 app = typer.Typer(
     name="auvplan",
-    help="Adaptive observation planning for AUV fleets: synth → prep → train → plan → assimilate.",
+    help="Adaptive observation planning for AUV fleets in the ocean observe–assimilate cycle.",
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,

@@ -76,6 +76,7 @@ def build_field(
         "dtemp": (dtemp.dims, dtemp.values, dtemp.attrs),
         "mask": (frames.dims[1:], mask.astype(np.int8), {"long_name": "water mask", "flag_values": "0 1", "flag_meanings": "land_or_seabed water"}),
     }
+    n_quantiles = min(n_quantiles, int(mask.sum()) * dtemp.sizes["gtime"])  # one `quantile` dim for both tables
     data.update(_rankgauss_variables("temp", frames, mask, n_quantiles, "temperature"))
     data.update(_rankgauss_variables("dtemp", abs(dtemp), mask, n_quantiles, "|dtemp|"))
     if currents is not None:

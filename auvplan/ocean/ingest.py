@@ -170,6 +170,9 @@ def canonical(ds: xr.Dataset, name: str, path: Path) -> xr.DataArray:
         if any(_axis_role(ds, str(c)) == "time" and ds[c].ndim == 0 for c in ds.coords) or "time" in ds.variables:
             raise InputError(f"{path}: '{name}' has a single time frame; at least 2 frames are needed")
         raise InputError(f"{path}: '{name}' has no time dimension")
+    time_dim = next(dim for dim, role in roles.items() if role == "time")
+    if da.sizes[time_dim] < 2:
+        raise InputError(f"{path}: '{name}' has a single time frame; at least 2 frames are needed")
     if "depth" not in roles.values():
         raise InputError(f"{path}: '{name}' has no depth dimension (a 3-D field is needed)")
     extra = [d for d, r in roles.items() if r is None or list(roles.values()).count(r) > 1]
@@ -234,18 +237,16 @@ def decode_temperature(temp: xr.DataArray, land_value: float | None, path: Path)
     return out
 
 
-def load_temperature(path: str | Path, land_value: float | None = -10.0) -> xr.DataArray:
-    """Temperature from ``path`` as canonical ``(time, depth, lat, lon)`` in °C, land NaN."""
+def load_temperature(ds: xr.Dataset, path: str | Path, land_value: float | None = -10.0) -> xr.DataArray:
+    """Temperature of an opened file as canonical ``(time, depth, lat, lon)`` in °C, land NaN."""
     path = Path(path)
-    ds = open_dataset(path)
     name = find_variable(ds, "temp", path)
     return decode_temperature(canonical(ds, name, path), land_value, path)
 
 
-def load_currents(path: str | Path, required: bool = True) -> tuple[xr.DataArray, xr.DataArray] | None:
-    """Eastward and northward velocity (m s-1) from ``path``, canonical; None if absent and optional."""
+def load_currents(ds: xr.Dataset, path: str | Path, required: bool = True) -> tuple[xr.DataArray, xr.DataArray] | None:
+    """Eastward and northward velocity (m s-1) of an opened file, canonical; None if absent and optional."""
     path = Path(path)
-    ds = open_dataset(path)
     names = [find_variable(ds, kind, path, required) for kind in ("u", "v")]
     if None in names:
         return None

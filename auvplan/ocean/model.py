@@ -110,12 +110,17 @@ class TracerModel:
         return monotone_cubic(filled, self._j - dj, self._i - di)
 
     def diffuse(self, temp: np.ndarray, dt: float) -> np.ndarray:
-        """One explicit diffusion step with no flux through land."""
-        filled = np.nan_to_num(temp)
-        flux_e = np.where(self._east, np.diff(filled, axis=-1, append=filled[..., -1:]), 0.0) / self.grid.dx_m[:, None] ** 2
-        flux_n = np.where(self._north, np.diff(filled, axis=-2, append=filled[..., -1:, :]), 0.0) / self.grid.dy_m**2
-        divergence = flux_e - np.roll(flux_e, 1, axis=-1) + flux_n - np.roll(flux_n, 1, axis=-2)
-        return temp + self.kappa_h * dt * divergence
+        """Explicit diffusion over ``dt`` with no flux through land, sub-stepped to stay stable."""
+        courant = self.kappa_h * dt * (1 / self.grid.dx_m.min() ** 2 + 1 / self.grid.dy_m**2)
+        n_sub = max(1, int(np.ceil(courant / 0.4)))
+        out = temp
+        for _ in range(n_sub):
+            filled = np.nan_to_num(out)
+            flux_e = np.where(self._east, np.diff(filled, axis=-1, append=filled[..., -1:]), 0.0) / self.grid.dx_m[:, None] ** 2
+            flux_n = np.where(self._north, np.diff(filled, axis=-2, append=filled[..., -1:, :]), 0.0) / self.grid.dy_m**2
+            divergence = flux_e - np.roll(flux_e, 1, axis=-1) + flux_n - np.roll(flux_n, 1, axis=-2)
+            out = out + self.kappa_h * dt / n_sub * divergence
+        return out
 
     def step(self, temp: np.ndarray, u: np.ndarray, v: np.ndarray, dt: float, source: np.ndarray | None = None) -> np.ndarray:
         """Advance ``temp`` by ``dt`` seconds; land stays NaN."""

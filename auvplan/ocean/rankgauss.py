@@ -60,9 +60,10 @@ class RankGauss:
         """Map values to N(0, 1) scores; same shape, NaN kept."""
         quantiles, references = self._tables()
         x = np.asarray(values, dtype=np.float64)
-        forward = np.interp(x, quantiles, references)
-        backward = -np.interp(-x, -quantiles[::-1], -references[::-1])
-        ranks = np.clip(0.5 * (forward + backward), CLIP, 1.0 - CLIP)
+        ranks = np.interp(x, quantiles, references)
+        if np.any(np.diff(quantiles) == 0):  # tied quantiles: average with the reversed interpolation
+            ranks = 0.5 * (ranks - np.interp(-x, -quantiles[::-1], -references[::-1]))
+        ranks = np.clip(ranks, CLIP, 1.0 - CLIP)
         return np.where(np.isnan(x), np.nan, ndtri(ranks))
 
     def inverse_transform(self, scores: np.ndarray) -> np.ndarray:

@@ -11,6 +11,7 @@ import pandas as pd
 import xarray as xr
 
 from auvplan import io
+from auvplan.errors import OutputError
 from auvplan.ocean import ingest
 from auvplan.ocean.field import build_field
 from auvplan.ocean.frames import frame_times, parse_interval
@@ -43,7 +44,9 @@ class PrepOptions:
     n_quantiles: int = 1000
 
 
-ENCODING = {"zlib": True, "complevel": 1, "dtype": "float32"}
+# Uncompressed: field.nc is an intermediate read whole by every later step, and zlib would
+# triple the write time of a paper-size field for a file of tens of MB.
+ENCODING = {"dtype": "float32"}
 
 
 def run(forecast: Path, output: Path, currents: Path | None = None, options: PrepOptions | None = None, overwrite: bool = False) -> xr.Dataset:
@@ -54,10 +57,17 @@ def run(forecast: Path, output: Path, currents: Path | None = None, options: Pre
     options = options or PrepOptions()
     forecast, output = Path(forecast), Path(output)
     io.check_writable(output, overwrite)
+    for source in (forecast, currents):
+        if source is not None and output.resolve() == Path(source).resolve():
+            raise OutputError(f"{output}: is also an input; write the field to another file")
     interval = parse_interval(options.interval)
-    temp = ingest.load_temperature(forecast, options.land_value)
+    forecast_ds = ingest.open_dataset(forecast)
+    temp = ingest.load_temperature(forecast_ds, forecast, options.land_value)
     _warn_coarse_frames(temp, interval, forecast)
-    flow = ingest.load_currents(currents if currents is not None else forecast, required=currents is not None)
+    if currents is None:
+        flow = ingest.load_currents(forecast_ds, forecast, required=False)
+    else:
+        flow = ingest.load_currents(ingest.open_dataset(currents), currents)
     if currents is None and flow is not None:
         log.info("%s: using the velocities found in the forecast file", forecast)
     times = frame_times(temp.time.values[0], options.frames, interval)
@@ -66,7 +76,6 @@ def run(forecast: Path, output: Path, currents: Path | None = None, options: Pre
     field.attrs.update(io.provenance("prep", asdict(options), inputs))
     field.attrs["frame_interval"] = str(interval)
     encoding = {name: ENCODING for name, var in field.data_vars.items() if var.dtype.kind == "f"}
-    encoding["mask"] = {"zlib": True, "complevel": 1}
     io.write_netcdf(field, output, encoding)
     return field
 

@@ -1,0 +1,72 @@
+"""Shared fixtures: hand-made CF files and small synthetic oceans, built in code."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import xarray as xr
+
+from auvplan.ocean.synth import SynthConfig, simulate
+from auvplan.steps import synth as synth_step
+
+DATA = Path(__file__).parent / "data"
+TINY = SynthConfig(seed=3, resolution=0.5, layers=8, members=3)
+
+
+def analytic_temperature(t_hours, depth, lat, lon):
+    """A smooth field with distinct dependence on every axis: 20 + 0.1·lon − 0.2·lat − 0.01·z + 0.05·t."""
+    return 20.0 + 0.1 * lon - 0.2 * lat - 0.01 * depth + 0.05 * t_hours
+
+
+def cmems_like(path: Path, n_time: int = 3, step_h: float = 12.0) -> Path:
+    """A CMEMS-style file: descending latitude, 0–360 longitude, packed int16 with _FillValue, non-square grid."""
+    lon = np.array([245.0, 245.5, 246.0, 246.5, 247.0, 247.5, 248.0])  # 0..360 (= −115 … −112)
+    lat = np.array([32.0, 31.5, 31.0, 30.5, 30.0])  # descending
+    depth = np.array([0.5, 10.0, 50.0, 100.0])
+    hours = np.arange(n_time) * step_h
+    t, z, y, x = np.meshgrid(hours, depth, lat, np.where(lon > 180, lon - 360, lon), indexing="ij")
+    temp = analytic_temperature(t, z, y, x)
+    temp[:, -1, 0, 0] = np.nan  # a seabed cell
+    temp[:, :, -1, -1] = np.nan  # a land column
+    u = np.full(temp.shape, 0.2)
+    u[np.isnan(temp)] = np.nan
+    ds = xr.Dataset(
+        {
+            "thetao": (("time", "depth", "latitude", "longitude"), temp, {"standard_name": "sea_water_potential_temperature", "units": "degrees_C"}),
+            "uo": (("time", "depth", "latitude", "longitude"), u, {"standard_name": "eastward_sea_water_velocity", "units": "m s-1"}),
+            "vo": (("time", "depth", "latitude", "longitude"), -u, {"standard_name": "northward_sea_water_velocity", "units": "m s-1"}),
+        },
+        coords={
+            "time": pd.Timestamp("2020-07-01") + pd.to_timedelta(hours, unit="h"),
+            "depth": ("depth", depth, {"units": "m", "positive": "down", "standard_name": "depth"}),
+            "latitude": ("latitude", lat, {"units": "degrees_north", "standard_name": "latitude"}),
+            "longitude": ("longitude", lon, {"units": "degrees_east", "standard_name": "longitude"}),
+        },
+    )
+    packed = {"dtype": "int16", "scale_factor": 0.001, "add_offset": 20.0, "_FillValue": np.int16(-32767)}
+    encoding = {"thetao": packed, "uo": packed | {"add_offset": 0.0}, "vo": packed | {"add_offset": 0.0}}
+    ds.to_netcdf(path, encoding=encoding)
+    return path
+
+
+@pytest.fixture
+def cmems_file(tmp_path) -> Path:
+    return cmems_like(tmp_path / "cmems.nc")
+
+
+@pytest.fixture(scope="session")
+def tiny_ocean_dir(tmp_path_factory) -> Path:
+    """synth output of a tiny configuration (0.5°, 8 layers, 3 members), written once per session."""
+    out = tmp_path_factory.mktemp("tiny_ocean")
+    synth_step.run(out, TINY)
+    return out
+
+
+@pytest.fixture(scope="session")
+def scs_ocean():
+    """The default synthetic ocean at full resolution with a small ensemble, in memory."""
+    config = SynthConfig(seed=0, members=8)
+    return config, simulate(config)

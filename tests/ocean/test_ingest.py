@@ -1,0 +1,117 @@
+import numpy as np
+import pandas as pd
+import pytest
+import xarray as xr
+
+from auvplan.errors import InputError
+from auvplan.ocean import ingest
+from tests.conftest import DATA, analytic_temperature
+
+
+def load(path, land_value=-10.0):
+    return ingest.load_temperature(ingest.open_dataset(path), path, land_value)
+
+
+def test_cmems_layout_is_decoded_to_canonical_axes(cmems_file):
+    temp = load(cmems_file)
+    assert temp.dims == ("time", "depth", "lat", "lon")
+    assert temp.shape == (3, 4, 5, 7)  # non-square, lat and lon not swapped
+    assert np.all(np.diff(temp.lat) > 0) and np.all(np.diff(temp.lon) > 0)
+    np.testing.assert_allclose(temp.lon.values[[0, -1]], [-115.0, -112.0])
+    np.testing.assert_allclose(temp.lat.values[[0, -1]], [30.0, 32.0])
+    point = temp.sel(lat=31.5, lon=-114.5).isel(time=2, depth=1)
+    assert float(point) == pytest.approx(analytic_temperature(24.0, 10.0, 31.5, -114.5), abs=1e-3)  # int16 packing
+    assert np.isnan(temp.sel(lat=30.0, lon=-112.0)).all()  # the land column (last row/col before flipping)
+    assert np.isnan(temp.sel(lat=32.0, lon=-115.0).isel(depth=-1)).all()  # the seabed cell
+
+
+def test_currents_by_standard_name(cmems_file):
+    u, v = ingest.load_currents(ingest.open_dataset(cmems_file), cmems_file)
+    assert u.dims == ("time", "depth", "lat", "lon")
+    assert float(u.isel(time=0, depth=0, lat=0, lon=0)) == pytest.approx(0.2, abs=1e-3)
+    assert float(v.isel(time=0, depth=0, lat=0, lon=0)) == pytest.approx(-0.2, abs=1e-3)
+
+
+def pom_like(path, values, **attrs):
+    ds = xr.Dataset(
+        {"t": (("time", "depth", "lat", "lon"), values, attrs)},
+        coords={
+            "time": pd.date_range("2021-07-01", periods=values.shape[0], freq="12h"),
+            "depth": np.arange(values.shape[1]) * 10.0,
+            "lat": np.linspace(15, 16, values.shape[2]),
+            "lon": np.linspace(112, 113, values.shape[3]),
+        },
+    )
+    ds.to_netcdf(path, encoding={"t": {"_FillValue": None}})
+    return path
+
+
+def test_pom_sentinel_and_common_name(tmp_path):
+    values = np.full((2, 3, 4, 5), 25.0)
+    values[:, :, 0, 0] = -10.0
+    temp = load(pom_like(tmp_path / "pom.nc", values))
+    assert np.isnan(temp.values[:, :, 0, 0]).all() and np.isfinite(temp.values[:, :, 1:, :]).all()
+    kept = load(tmp_path / "pom.nc", land_value=None)
+    assert (kept.values[:, :, 0, 0] == -10.0).all()
+
+
+def test_kelvin_becomes_celsius(tmp_path):
+    temp = load(pom_like(tmp_path / "k.nc", np.full((2, 2, 2, 2), 300.0), units="K"))
+    np.testing.assert_allclose(temp.values, 26.85)
+
+
+def test_depth_positive_up_is_flipped(tmp_path):
+    path = pom_like(tmp_path / "up.nc", np.arange(2 * 3 * 2 * 2, dtype=float).reshape(2, 3, 2, 2))
+    ds = xr.open_dataset(path).load()
+    ds = ds.assign_coords(depth=("depth", -ds.depth.values, {"positive": "up"}))
+    ds.to_netcdf(tmp_path / "up2.nc")
+    temp = load(tmp_path / "up2.nc")
+    np.testing.assert_allclose(temp.depth.values, [0.0, 10.0, 20.0])
+
+
+def test_non_monotonic_coordinate_is_refused(tmp_path):
+    path = pom_like(tmp_path / "bad.nc", np.ones((2, 2, 3, 2)))
+    ds = xr.open_dataset(path).load()
+    ds.assign_coords(lat=[15.0, 15.5, 15.2]).to_netcdf(tmp_path / "bad2.nc")
+    with pytest.raises(InputError, match="'lat' is not strictly monotonic"):
+        load(tmp_path / "bad2.nc")
+
+
+def test_real_glorys_file_with_time_beyond_valid_max(caplog):
+    path = DATA / "glorys_na_2012.nc"
+    temp = load(path)
+    assert temp.sizes["time"] == 2 and temp.sizes["lat"] == 12 and temp.sizes["lon"] == 18
+    assert str(temp.time.values[1])[:10] == "2012-12-31"
+    assert "outside the variable's valid_min/valid_max" in caplog.text
+    assert 0.0 < float(temp.max()) < 15.0  # int16-packed North Atlantic temperatures, decoded
+
+
+def test_real_glorys_single_frame_is_refused():
+    with pytest.raises(InputError, match="single time frame"):
+        load(DATA / "glorys_coarse_one_frame.nc")
+
+
+def test_real_curvilinear_grid_is_refused_with_advice():
+    with pytest.raises(InputError, match="curvilinear grid.*regrid it to a regular lon/lat grid"):
+        load(DATA / "arctic20_subset.nc")
+
+
+@pytest.mark.parametrize(
+    "make, message",
+    [
+        (lambda p: p.write_text("not a netcdf file"), "not a readable NetCDF file"),
+        (lambda p: xr.Dataset({"salt": (("time", "lat", "lon"), np.ones((2, 2, 2)))}).to_netcdf(p), "no temperature variable"),
+        (lambda p: xr.Dataset({"temp": (("depth", "lat", "lon"), np.ones((2, 2, 2)))}, coords={"lat": [1.0, 2.0], "lon": [1.0, 2.0], "depth": [0.0, 5.0]}).to_netcdf(p), "no time dimension"),
+        (lambda p: pom_like(p, np.full((2, 2, 2, 2), np.nan)), "missing everywhere"),
+    ],
+)
+def test_bad_files(tmp_path, make, message):
+    path = tmp_path / "bad.nc"
+    make(path)
+    with pytest.raises(InputError, match=message):
+        load(path)
+
+
+def test_missing_file():
+    with pytest.raises(InputError, match="no such file"):
+        ingest.open_dataset("/nonexistent/forecast.nc")

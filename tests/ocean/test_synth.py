@@ -1,0 +1,128 @@
+"""Realism of the synthetic ocean: the ranges an oceanographer would check."""
+
+import numpy as np
+import pytest
+
+from auvplan.errors import ConfigError
+from auvplan.ocean import synth
+from auvplan.ocean.synth import SynthConfig, simulate
+from tests.conftest import TINY
+
+
+def layer_rmse(a, b):
+    """Layer-mean RMSE over time: RMSE per (time, layer) over the water, averaged over layers."""
+    err = np.sqrt(((a - b) ** 2).mean(("lat", "lon"), skipna=True))
+    return err.mean("depth")
+
+
+def test_same_seed_same_ocean_other_seed_other_ocean():
+    first, again = simulate(TINY), simulate(TINY)
+    for name in ("forecast", "truth", "ensemble", "currents"):
+        assert getattr(first, name).identical(getattr(again, name))
+        np.testing.assert_array_equal(getattr(first, name).to_array().values, getattr(again, name).to_array().values)
+    other = simulate(SynthConfig(**{**TINY.__dict__, "seed": TINY.seed + 1}))
+    assert not np.allclose(other.truth.temp.values, first.truth.temp.values, equal_nan=True)
+
+
+def test_summer_stratification(scs_ocean):
+    _, ocean = scs_ocean
+    profile = ocean.truth.temp.mean(("time", "lat", "lon"))
+    assert 28.0 < float(profile.isel(depth=0)) < 30.5
+    gradient = -profile.differentiate("depth")
+    thermocline = float(gradient.idxmax("depth"))
+    assert 50.0 <= thermocline <= 150.0
+    deep = profile.sel(depth=slice(2000, 3500))
+    assert deep.size and float(deep.min()) > 2.0 and float(deep.max()) < 3.0
+
+
+def test_eddies_displace_the_thermocline_by_tens_of_metres(scs_ocean):
+    _, ocean = scs_ocean
+    temp = ocean.truth.temp.isel(time=0)
+    columns = temp.values.reshape(temp.sizes["depth"], -1)
+    deep_water = np.isfinite(columns[:26]).all(axis=0)  # columns deeper than 160 m
+    # depth of the 22 °C isotherm in each column (temperature falls with depth)
+    depth_22 = np.array([np.interp(-22.0, -col[:26], temp.depth.values[:26]) for col in columns[:, deep_water].T])
+    assert 60.0 < np.median(depth_22) < 140.0
+    assert 20.0 < np.percentile(depth_22, 95) - np.percentile(depth_22, 5) < 150.0
+
+
+def test_eddy_sizes_and_drift():
+    config = SynthConfig()
+    eddies = synth.draw_truth_eddies(config, np.random.default_rng(0))
+    assert eddies.lon.shape[1] == config.n_eddies
+    assert np.all((eddies.radius_km >= 50) & (eddies.radius_km <= 150))
+    lon0, _ = eddies.centres(0.0)
+    lon1, _ = eddies.centres(86400.0)
+    km_per_day = (lon0 - lon1) * synth.KM_PER_DEG * np.cos(np.deg2rad(eddies.lat))
+    assert np.all((km_per_day > 1.5) & (km_per_day < 6.5))  # westward, a few km/day
+
+
+def test_currents_are_geostrophic_with_the_eddies(scs_ocean):
+    _, ocean = scs_ocean
+    surface = ocean.truth.isel(time=0, depth=0)
+    speed = np.hypot(surface.u, surface.v)
+    assert 0.1 < float(speed.max()) < 1.2
+    deep = np.hypot(ocean.truth.u, ocean.truth.v).isel(time=0).sel(depth=1000, method="nearest")
+    assert float(deep.max()) < 0.5 * float(speed.max())
+    # anticyclones (negative relative vorticity in the north) hold warm, deepened thermoclines
+    vorticity = surface.v.differentiate("lon") - surface.u.differentiate("lat")
+    anomaly = ocean.truth.temp.isel(time=0).sel(depth=100.0)
+    anomaly = anomaly - anomaly.mean()
+    valid = np.isfinite(vorticity.values) & np.isfinite(anomaly.values)
+    correlation = np.corrcoef(vorticity.values[valid], anomaly.values[valid])[0, 1]
+    assert correlation < -0.5
+
+
+def test_diurnal_signal_peaks_in_the_afternoon(scs_ocean):
+    _, ocean = scs_ocean
+    surface = ocean.truth.temp.isel(depth=0).mean(("lat", "lon"))
+    deeper = ocean.truth.temp.sel(depth=60.0).mean(("lat", "lon"))
+    signal = (surface - deeper).values
+    signal = signal - signal.mean()
+    assert 0.1 < np.ptp(signal) < 1.5
+    local_hour = (surface.time.dt.hour.values + 114.5 / 15.0) % 24
+    warmest = local_hour[np.argsort(signal)[-4:]]
+    assert np.all((warmest >= 11) & (warmest <= 19))
+
+
+def test_real_bathymetry_shelf_slope_basin_island():
+    config = SynthConfig()
+    lon, lat = synth.grid_axes(config.lon_range, config.lat_range, config.resolution)
+    seabed = synth.seabed_depth(lon, lat)
+    assert lon.size == 31 and lat.size == 31
+    assert float(np.median(seabed[lat > 19.6][:, lon < 113.0])) < 200.0  # the northern shelf
+    assert float(seabed.max()) > 4000.0  # the deep basin
+    assert (seabed == 0).sum() >= 1  # the island cell
+    assert seabed[np.abs(lat - 16.5).argmin(), np.abs(lon - 114.5).argmin()] == 0.0
+
+
+def test_forecast_errs_like_a_real_forecast(scs_ocean):
+    _, ocean = scs_ocean
+    forecast = ocean.forecast.temp.interp(time=ocean.truth.time)
+    rmse = layer_rmse(forecast, ocean.truth.temp)
+    assert 0.4 < float(rmse.mean()) < 1.2
+
+
+def test_truth_is_statistically_one_more_member(scs_ocean):
+    config, ocean = scs_ocean
+    mean = ocean.ensemble.temp.mean("member")
+    skill = float(layer_rmse(mean, ocean.truth.temp).mean())
+    spread = float(np.sqrt((ocean.ensemble.temp.var("member", ddof=1)).mean(("lat", "lon"))).mean())
+    # for a reliable ensemble, RMSE of the mean ≈ spread·sqrt(1 + 1/N)
+    ratio = skill / (spread * np.sqrt(1 + 1 / config.members))
+    assert 0.6 < ratio < 1.6
+
+
+def test_layers_keep_the_paper_start_points_in_water():
+    config = SynthConfig()
+    lon, lat = synth.grid_axes(config.lon_range, config.lat_range, config.resolution)
+    grid = synth.make_grid(lon, lat, synth.layer_depths(32))
+    for lon0, lat0, layer in [(112.4, 19.5, 25), (112.4, 15.9, 5), (117.0, 16.0, 28), (117.0, 19.5, 30)]:
+        assert grid.mask[layer - 1, np.abs(lat - lat0).argmin(), np.abs(lon - lon0).argmin()]
+
+
+def test_invalid_configuration():
+    with pytest.raises(ConfigError, match="--layers"):
+        SynthConfig(layers=1)
+    with pytest.raises(ConfigError, match="--resolution"):
+        SynthConfig(resolution=0.0)

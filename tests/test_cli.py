@@ -1,0 +1,186 @@
+"""The command line as users meet it: help, version, and every bad input → one line, exit 2."""
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import xarray as xr
+from typer.testing import CliRunner
+
+from auvplan import __version__
+from auvplan.cli import app
+from tests.conftest import DATA, cmems_like
+
+runner = CliRunner()
+
+
+def invoke(*args, env=None):
+    return runner.invoke(app, [str(a) for a in args], env=env)
+
+
+def test_help_lists_the_commands_that_exist():
+    result = invoke("--help")
+    assert result.exit_code == 0
+    for command in ("synth", "prep", "info"):
+        assert command in result.output
+    assert "train" not in result.output
+
+
+def test_version():
+    result = invoke("--version")
+    assert result.exit_code == 0 and __version__ in result.output
+
+
+def test_synth_then_prep_then_info(tmp_path):
+    ocean = tmp_path / "ocean"
+    result = invoke("synth", ocean, "--resolution", "0.5", "--layers", "6", "--members", "2", "--seed", "1")
+    assert result.exit_code == 0, result.output
+    assert "ensemble.nc" in result.output
+    field = tmp_path / "field.nc"
+    result = invoke("prep", ocean / "forecast.nc", "--currents", ocean / "currents.nc", "-o", field)
+    assert result.exit_code == 0, result.output
+    assert "temp_rg" in result.output and field.exists()
+    result = invoke("info", field)
+    assert result.exit_code == 0 and "dtemp_rg" in result.output
+
+
+def write_ok(path):
+    return cmems_like(path)
+
+
+def one_frame(path):
+    return cmems_like(path, n_time=1)
+
+
+def all_nan(path):
+    cmems_like(path)
+    ds = xr.open_dataset(path).load()
+    ds["thetao"][:] = np.nan
+    ds.to_netcdf(path.with_suffix(".nan.nc"))
+    return path.with_suffix(".nan.nc")
+
+
+def no_time(path):
+    xr.Dataset(
+        {"thetao": (("depth", "lat", "lon"), np.ones((2, 3, 4)))},
+        coords={"depth": [0.0, 10.0], "lat": [1.0, 2.0, 3.0], "lon": [1.0, 2.0, 3.0, 4.0]},
+    ).to_netcdf(path)
+    return path
+
+
+def no_temperature(path):
+    xr.Dataset({"so": (("time", "lat", "lon"), np.ones((2, 2, 2)))}).to_netcdf(path)
+    return path
+
+
+def not_monotonic(path):
+    cmems_like(path)
+    ds = xr.open_dataset(path).load()
+    ds.assign_coords(longitude=ds.longitude.values[[0, 2, 1, 3, 4, 5, 6]]).to_netcdf(path.with_suffix(".nm.nc"))
+    return path.with_suffix(".nm.nc")
+
+
+def text_file(path):
+    path.write_text("temperature: 29 degrees\n")
+    return path
+
+
+BAD_FORECASTS = [
+    (lambda p: p / "missing.nc", "no such file"),
+    (lambda p: text_file(p / "forecast.txt"), "not a readable NetCDF file"),
+    (lambda p: no_temperature(p / "f.nc"), "no temperature variable"),
+    (lambda p: no_time(p / "f.nc"), "no time dimension"),
+    (lambda p: one_frame(p / "f.nc"), "single time frame"),
+    (lambda p: all_nan(p / "f.nc"), "missing everywhere"),
+    (lambda p: not_monotonic(p / "f.nc"), "not strictly monotonic"),
+    (lambda p: DATA / "glorys_coarse_one_frame.nc", "single time frame"),
+    (lambda p: DATA / "arctic20_subset.nc", "curvilinear grid"),
+]
+
+
+def assert_clean_failure(result, message, folder: Path, before: set):
+    assert result.exit_code == 2, result.output
+    lines = [line for line in result.output.strip().splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error:"), result.output
+    assert message in result.output
+    assert "Traceback" not in result.output
+    assert set(folder.iterdir()) == before  # no output, no temporary file left behind
+
+
+@pytest.mark.parametrize("make, message", BAD_FORECASTS)
+def test_bad_forecast(tmp_path, make, message):
+    forecast = make(tmp_path)
+    out_dir = tmp_path / "out"
+    out_dir.mkdir()
+    result = invoke("prep", forecast, "-o", out_dir / "field.nc", "--frames", "3", "--interval", "12h")
+    assert_clean_failure(result, message, out_dir, set())
+    assert str(forecast.name) in result.output
+
+
+def shifted_currents(path, shift_lon=0.0, shift_days=0):
+    cmems_like(path)
+    ds = xr.open_dataset(path).load()
+    ds = ds.assign_coords(longitude=ds.longitude + shift_lon, time=ds.time + pd.Timedelta(days=shift_days))
+    out = path.with_suffix(".shifted.nc")
+    ds.to_netcdf(out)
+    return out
+
+
+@pytest.mark.parametrize(
+    "shift, message",
+    [({"shift_lon": 30.0}, "do not overlap the temperature longitude"), ({"shift_days": 30}, "do not overlap the temperature frames")],
+)
+def test_currents_that_do_not_overlap(tmp_path, shift, message):
+    forecast = cmems_like(tmp_path / "forecast.nc")
+    currents = shifted_currents(tmp_path / "currents.nc", **shift)
+    out_dir = tmp_path / "out"
+    out_dir.mkdir()
+    result = invoke("prep", forecast, "--currents", currents, "-o", out_dir / "field.nc", "--frames", "3", "--interval", "12h")
+    assert_clean_failure(result, message, out_dir, set())
+
+
+def test_unwritable_output_path(tmp_path):
+    forecast = cmems_like(tmp_path / "forecast.nc")
+    before = set(tmp_path.iterdir())
+    result = invoke("prep", forecast, "-o", tmp_path / "no" / "such" / "field.nc", "--frames", "3", "--interval", "12h")
+    assert_clean_failure(result, "does not exist", tmp_path, before)
+    result = invoke("prep", forecast, "-o", forecast / "field.nc", "--frames", "3", "--interval", "12h")
+    assert_clean_failure(result, "does not exist", tmp_path, before)
+
+
+def test_existing_output_is_never_overwritten_silently(tmp_path):
+    forecast = cmems_like(tmp_path / "forecast.nc")
+    out = tmp_path / "field.nc"
+    out.write_text("my earlier field")
+    before = set(tmp_path.iterdir())
+    result = invoke("prep", forecast, "-o", out, "--frames", "3", "--interval", "12h")
+    assert_clean_failure(result, "already exists; pass --overwrite", tmp_path, before)
+    assert out.read_text() == "my earlier field"
+    result = invoke("prep", forecast, "-o", out, "--frames", "3", "--interval", "12h", "--overwrite")
+    assert result.exit_code == 0, result.output
+    assert xr.open_dataset(out).sizes["time"] == 3
+
+
+@pytest.mark.parametrize(
+    "option, message",
+    [(("--interval", "soon"), "--interval"), (("--time-method", "spline"), "--time-method"), (("--land-value", "land"), "--land-value")],
+)
+def test_bad_options(tmp_path, option, message):
+    forecast = cmems_like(tmp_path / "forecast.nc")
+    before = set(tmp_path.iterdir())
+    result = invoke("prep", forecast, "-o", tmp_path / "field.nc", *option)
+    assert_clean_failure(result, message, tmp_path, before)
+
+
+def test_debug_variable_shows_the_traceback(tmp_path):
+    result = runner.invoke(app, ["prep", str(tmp_path / "missing.nc"), "-o", str(tmp_path / "f.nc")], env={"AUVPLAN_DEBUG": "1"})
+    assert result.exit_code != 0 and result.exception is not None and "no such file" in str(result.exception)
+
+
+def test_synth_refuses_to_overwrite(tmp_path):
+    (tmp_path / "forecast.nc").write_text("keep me")
+    result = invoke("synth", tmp_path, "--resolution", "0.5", "--layers", "4", "--members", "1")
+    assert_clean_failure(result, "already exists", tmp_path, {tmp_path / "forecast.nc"})
+    result = invoke("synth", tmp_path, "--layers", "1")
+    assert_clean_failure(result, "--layers", tmp_path, {tmp_path / "forecast.nc"})
