@@ -7,6 +7,7 @@ errors (:class:`~auvplan.errors.AuvplanError`) become a one-line message and exi
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import logging
 import os
@@ -17,6 +18,7 @@ from typing import Annotated, Optional
 import typer
 from rich.console import Console
 from rich.logging import RichHandler
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from auvplan import __version__
@@ -64,6 +66,15 @@ def handle_errors(command: Callable) -> Callable:
     return wrapper
 
 
+@contextlib.contextmanager
+def stage_progress(total: int, what: str):
+    """A rich progress bar over ``total`` named stages; yields the callback that advances it."""
+    columns = (SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    with Progress(*columns, console=err_console, transient=True) as progress:
+        task = progress.add_task(what, total=total)
+        yield lambda stage: progress.update(task, advance=1, description=f"{what}: {stage}")
+
+
 def _version(value: bool) -> None:
     if value:
         console.print(f"auvplan {__version__}")
@@ -95,13 +106,14 @@ def synth(
     overwrite: Annotated[bool, typer.Option(help="Replace existing files in OUT_DIR.")] = False,
 ) -> None:
     """Write a realistic synthetic South China Sea ocean (truth, forecast, ensemble, currents)."""
-    from auvplan.ocean.synth import SynthConfig
+    from auvplan.contracts import SYNTH_FILES
+    from auvplan.ocean.synth import STAGES, SynthConfig
     from auvplan.steps import synth as step
 
     config = SynthConfig(seed=seed, resolution=resolution, layers=layers, members=members)
-    with console.status("building the synthetic ocean…"):
-        written = step.run(out_dir, config, overwrite=overwrite)
-    table = Table(title=f"synthetic ocean in {out_dir}", title_justify="left")
+    with stage_progress(len(STAGES) + len(SYNTH_FILES), "synthetic ocean") as on_stage:
+        written, rmse = step.run(out_dir, config, overwrite=overwrite, on_stage=on_stage)
+    table = Table(title=f"synthetic ocean in {out_dir}", title_justify="left", caption=f"forecast RMSE against the truth (layer mean): {rmse:.3f} °C", caption_justify="left")
     for column in ("file", "variables", "shape", "size"):
         table.add_column(column)
     for path, (variables, shape) in written.items():

@@ -23,6 +23,7 @@ The ingredients, each a small function with its parameters in :class:`SynthConfi
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from importlib.resources import files
 
@@ -356,8 +357,15 @@ class SyntheticOcean:
     ensemble: xr.Dataset
 
 
-def simulate(config: SynthConfig) -> SyntheticOcean:
-    """Draw the eddies, run truth, forecast and ensemble through the tracer model."""
+STAGES = ("truth", "forecast", "ensemble", "currents")
+CUBE = ("time", "depth", "lat", "lon")
+
+
+def simulate(config: SynthConfig, on_stage: Callable[[str], None] | None = None) -> SyntheticOcean:
+    """Draw the eddies and run truth, forecast and ensemble through the tracer model.
+
+    ``on_stage(name)`` is called as each of :data:`STAGES` is finished (for progress bars).
+    """
     rng = np.random.default_rng(config.seed)
     start = pd.Timestamp(config.start)
     lon, lat = grid_axes(config.lon_range, config.lat_range, config.resolution)
@@ -365,40 +373,54 @@ def simulate(config: SynthConfig) -> SyntheticOcean:
     truth_eddies = draw_truth_eddies(config, rng)
     forecast_eddies = perturb(truth_eddies, 1, config, rng)
     member_eddies = perturb(forecast_eddies, config.members, config, rng)
-
+    notify = on_stage or (lambda stage: None)
     six_hourly = _hours(config, config.truth_step_h)
-    stamps = lambda seconds: (start + pd.to_timedelta(seconds, unit="s")).to_numpy()  # noqa: E731
-    cube = ("time", "depth", "lat", "lon")
-    coords = {"depth": grid.depth, "lat": lat, "lon": lon}
-
-    truth_temp = run_model(truth_eddies, grid, config, six_hourly, start)[:, 0]
-    truth_u, truth_v = _velocity_frames(truth_eddies, lon, lat, grid.depth, six_hourly, config, grid.mask)
-    truth = xr.Dataset(
-        {"temp": (cube, truth_temp), "u": (cube, truth_u[:, 0]), "v": (cube, truth_v[:, 0])},
-        coords={"time": stamps(six_hourly), **coords},
-    )
-
-    forecast_times = _hours(config, config.forecast_step_h)
-    forecast_temp = run_model(forecast_eddies, grid, config, forecast_times, start)[:, 0]
-    forecast = xr.Dataset({"temp": (cube, forecast_temp)}, coords={"time": stamps(forecast_times), **coords})
-
-    member_temp = run_model(member_eddies, grid, config, six_hourly, start)
-    member_u, member_v = _velocity_frames(member_eddies, lon, lat, grid.depth, six_hourly, config, grid.mask)
-    dims = ("member",) + cube
-    ensemble = xr.Dataset(
-        {name: (dims, np.moveaxis(values, 1, 0)) for name, values in (("temp", member_temp), ("u", member_u), ("v", member_v))},
-        coords={"member": np.arange(config.members), "time": stamps(six_hourly), **coords},
-    )
-
-    daily = _hours(config, config.currents_step_h)
-    fine_lon, fine_lat = grid_axes(
-        (config.lon_range[0] - 0.5, config.lon_range[1] + 0.5), (config.lat_range[0] - 0.5, config.lat_range[1] + 0.5),
-        config.currents_resolution,
-    )
-    fine_mask = make_grid(fine_lon, fine_lat, grid.depth).mask
-    fine_u, fine_v = _velocity_frames(forecast_eddies, fine_lon, fine_lat, grid.depth, daily, config, fine_mask)
-    flow = xr.Dataset(
-        {"u": (cube, fine_u[:, 0]), "v": (cube, fine_v[:, 0])},
-        coords={"time": stamps(daily), "depth": grid.depth, "lat": fine_lat, "lon": fine_lon},
-    )
+    truth = _gridded(truth_eddies, grid, config, six_hourly, start).isel(set=0, drop=True)
+    notify("truth")
+    twelve_hourly = _hours(config, config.forecast_step_h)
+    forecast = _gridded(forecast_eddies, grid, config, twelve_hourly, start, with_currents=False).isel(set=0, drop=True)
+    notify("forecast")
+    ensemble = _gridded(member_eddies, grid, config, six_hourly, start).rename(set="member")
+    notify("ensemble")
+    flow = _currents_product(forecast_eddies, grid.depth, config, start)
+    notify("currents")
     return SyntheticOcean(forecast=forecast, currents=flow, truth=truth, ensemble=ensemble)
+
+
+def _stamps(start: pd.Timestamp, seconds: np.ndarray) -> np.ndarray:
+    return (start + pd.to_timedelta(seconds, unit="s")).to_numpy()
+
+
+def _gridded(eddies: Eddies, grid: OceanGrid, config: SynthConfig, times_s, start, with_currents: bool = True) -> xr.Dataset:
+    """Temperature (and currents) of every eddy set at ``times_s``: ``(set, time, depth, lat, lon)``."""
+    dims = ("set",) + CUBE
+    data = {"temp": (dims, np.moveaxis(run_model(eddies, grid, config, times_s, start), 1, 0))}
+    if with_currents:
+        u, v = _velocity_frames(eddies, grid.lon, grid.lat, grid.depth, times_s, config, grid.mask)
+        data.update(u=(dims, np.moveaxis(u, 1, 0)), v=(dims, np.moveaxis(v, 1, 0)))
+    coords = {"set": np.arange(eddies.lon.shape[0]), "time": _stamps(start, times_s), "depth": grid.depth, "lat": grid.lat, "lon": grid.lon}
+    return xr.Dataset(data, coords=coords)
+
+
+def _currents_product(eddies: Eddies, depth: np.ndarray, config: SynthConfig, start: pd.Timestamp) -> xr.Dataset:
+    """The forecast system's currents as a separate product: 1/10°, daily, on a 0.5° wider region."""
+    daily = _hours(config, config.currents_step_h)
+    widen = lambda bounds: (bounds[0] - 0.5, bounds[1] + 0.5)  # noqa: E731
+    lon, lat = grid_axes(widen(config.lon_range), widen(config.lat_range), config.currents_resolution)
+    mask = make_grid(lon, lat, depth).mask
+    u, v = _velocity_frames(eddies, lon, lat, depth, daily, config, mask)
+    return xr.Dataset(
+        {"u": (CUBE, u[:, 0]), "v": (CUBE, v[:, 0])},
+        coords={"time": _stamps(start, daily), "depth": depth, "lat": lat, "lon": lon},
+    )
+
+
+def forecast_rmse(ocean: SyntheticOcean) -> float:
+    """Layer-mean RMSE of the forecast against the truth, °C, averaged over the truth's frames.
+
+    The forecast is interpolated linearly in time to the 6-hourly truth frames; the RMSE over the
+    water of each layer and frame is averaged over layers, then over frames (the paper's score).
+    """
+    forecast = ocean.forecast.temp.interp(time=ocean.truth.time)
+    squared = (forecast - ocean.truth.temp) ** 2
+    return float(np.sqrt(squared.mean(("lat", "lon"), skipna=True)).mean(("depth", "time")))

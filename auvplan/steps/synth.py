@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 
@@ -18,7 +19,7 @@ import xarray as xr
 from auvplan import io
 from auvplan.contracts import SYNTH_FILES
 from auvplan.errors import OutputError
-from auvplan.ocean.synth import SynthConfig, SyntheticOcean, simulate
+from auvplan.ocean.synth import SynthConfig, SyntheticOcean, forecast_rmse, simulate
 
 LAND_SENTINEL = -10.0
 _PACKED = {"zlib": True, "complevel": 1, "dtype": "float32", "least_significant_digit": 3}
@@ -64,8 +65,20 @@ def layouts(ocean: SyntheticOcean) -> dict[str, tuple[xr.Dataset, dict]]:
     return out
 
 
-def run(out_dir: Path, config: SynthConfig, overwrite: bool = False) -> dict[Path, tuple[list[str], str]]:
-    """Simulate and write the four files into ``out_dir``; return path → (variables, shape)."""
+def run(
+    out_dir: Path, config: SynthConfig, overwrite: bool = False, on_stage: Callable[[str], None] | None = None
+) -> tuple[dict[Path, tuple[list[str], str]], float]:
+    """Simulate and write the four files into ``out_dir``.
+
+    ``on_stage(name)`` is called after each simulation stage and each file written.
+
+    Returns
+    -------
+    written
+        Path → (variables, shape description) of each file.
+    rmse
+        The forecast's layer-mean RMSE against the truth, °C (also in the files' attributes).
+    """
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise OutputError(f"{out_dir}: exists and is not a folder")
@@ -76,14 +89,17 @@ def run(out_dir: Path, config: SynthConfig, overwrite: bool = False) -> dict[Pat
     targets = [out_dir / name for name in SYNTH_FILES]
     for target in targets:
         io.check_writable(target, overwrite)
-    ocean = simulate(config)
-    attrs = io.provenance("synth", asdict(config), {})
+    ocean = simulate(config, on_stage)
+    rmse = forecast_rmse(ocean)
+    attrs = io.provenance("synth", asdict(config), {}) | {"forecast_rmse_degC": rmse}
     files = layouts(ocean)
     written = {}
     for target in targets:
         ds, encoding = files[target.name]
         ds.attrs.update(attrs)
         io.write_netcdf(ds, target, encoding)
+        if on_stage is not None:
+            on_stage(f"wrote {target.name}")
         variables = [str(v) for v in ds.data_vars]
         written[target] = (variables, " × ".join(f"{d} {n}" for d, n in ds[variables[0]].sizes.items()))
-    return written
+    return written, rmse

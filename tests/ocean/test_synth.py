@@ -101,6 +101,7 @@ def test_forecast_errs_like_a_real_forecast(scs_ocean):
     forecast = ocean.forecast.temp.interp(time=ocean.truth.time)
     rmse = layer_rmse(forecast, ocean.truth.temp)
     assert 0.4 < float(rmse.mean()) < 1.2
+    assert synth.forecast_rmse(ocean) == pytest.approx(float(rmse.mean()))
 
 
 def test_truth_is_statistically_one_more_member(scs_ocean):
