@@ -139,7 +139,7 @@ def prep(
     options = step.PrepOptions(frames=frames, interval=interval, time_method=time_method, land_value=_land_value(land_value))
     with console.status(f"preparing {forecast.name}…"):
         field = step.run(forecast, output, currents, options, overwrite=overwrite)
-    console.print(field_table(field, output))
+    console.print(field_summary(field, output), highlight=False, soft_wrap=True)
 
 
 def _land_value(text: str) -> float | None:
@@ -163,24 +163,38 @@ def info(path: Annotated[Path, typer.Argument(help="A NetCDF file written by auv
 
 
 def field_table(ds, path: Path) -> Table:
-    """A rich table of a dataset's variables with dims, range and mean over finite values."""
+    """A rich table of a dataset's gridded variables: dims, units, min, mean, max over finite values."""
     import numpy as np
 
     title = f"{path}  ·  " + "  ".join(f"{d}={n}" for d, n in ds.sizes.items())
-    table = Table(title=title, title_justify="left")
-    for column, justify in (("variable", "left"), ("dims", "left"), ("units", "left"), ("min", "right"), ("mean", "right"), ("max", "right"), ("finite", "right")):
-        table.add_column(column, justify=justify)
+    tables = [str(name) for name, var in ds.data_vars.items() if var.dims == ("quantile",)]
+    caption = f"plus {len(tables)} RankGauss tables of {ds.sizes['quantile']} quantiles" if tables else None
+    table = Table(title=title, title_justify="left", caption=caption, caption_justify="left")
+    table.add_column("variable", no_wrap=True)
+    table.add_column("dims", no_wrap=True)
+    table.add_column("units")
+    for column in ("min", "mean", "max", "finite"):
+        table.add_column(column, justify="right")
     for name, var in ds.data_vars.items():
-        values = np.asarray(var.values, dtype=float) if var.dtype.kind in "fiu" else None
-        if values is None or not np.isfinite(values).any():
-            table.add_row(str(name), " ".join(map(str, var.dims)), str(var.attrs.get("units", "")), "", "", "", "0%")
+        if name in tables:
             continue
+        values = np.asarray(var.values, dtype=float) if var.dtype.kind in "fiu" else np.array([np.nan])
         finite = values[np.isfinite(values)]
-        table.add_row(
-            str(name), " ".join(map(str, var.dims)), str(var.attrs.get("units", "")),
-            f"{finite.min():.4g}", f"{finite.mean():.4g}", f"{finite.max():.4g}", f"{100 * finite.size / values.size:.0f}%",
-        )
+        stats = [f"{f(finite):.3g}" for f in (np.min, np.mean, np.max)] if finite.size else ["", "", ""]
+        share = f"{100 * finite.size / values.size:.0f}%"
+        table.add_row(str(name), ",".join(map(str, var.dims)), str(var.attrs.get("units", "")), *stats, share)
     return table
+
+
+def field_summary(field, path: Path) -> str:
+    """One line on a freshly written field.nc."""
+    sizes = field.sizes
+    water = float(field["mask"].mean()) * 100
+    flow = "with currents" if "u" in field else "no currents"
+    return (
+        f"wrote {path}: {sizes['time']} frames × {sizes['depth']} layers × {sizes['lat']} lat × {sizes['lon']} lon, "
+        f"{water:.0f}% water, {flow}  (details: auvplan info {path})"
+    )
 
 
 def main() -> None:

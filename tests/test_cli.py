@@ -40,9 +40,9 @@ def test_synth_then_prep_then_info(tmp_path):
     field = tmp_path / "field.nc"
     result = invoke("prep", ocean / "forecast.nc", "--currents", ocean / "currents.nc", "-o", field)
     assert result.exit_code == 0, result.output
-    assert "temp_rg" in result.output and field.exists()
+    assert "21 frames × 6 layers" in result.output and "with currents" in result.output and field.exists()
     result = invoke("info", field)
-    assert result.exit_code == 0 and "dtemp_rg" in result.output
+    assert result.exit_code == 0 and "dtemp_rg" in result.output and "RankGauss tables" in result.output
 
 
 def write_ok(path):
