@@ -118,6 +118,13 @@ def test_bad_forecast(tmp_path, make, message):
     assert str(forecast.name) in result.output
 
 
+def test_frames_beyond_the_forecast_window(tmp_path):
+    forecast = cmems_like(tmp_path / "forecast.nc")  # 3 frames, 24 h
+    before = set(tmp_path.iterdir())
+    result = invoke("prep", forecast, "-o", tmp_path / "field.nc")  # 21 × 6 h = 120 h
+    assert_clean_failure(result, "reach beyond the file's time span", tmp_path, before)
+
+
 def shifted_currents(path, shift_lon=0.0, shift_days=0):
     cmems_like(path)
     ds = xr.open_dataset(path).load()

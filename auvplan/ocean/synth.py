@@ -26,6 +26,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from importlib.resources import files
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -166,14 +167,18 @@ def stratification(depth: np.ndarray) -> np.ndarray:
     return PchipInterpolator(PROFILE_DEPTH, PROFILE_TEMP, extrapolate=True)(np.clip(depth, 0.0, PROFILE_DEPTH[-1]))
 
 
+def bathymetry_path() -> Path:
+    """The 1/12° South China Sea bathymetry shipped with the package (CC0)."""
+    return Path(str(files("auvplan.ocean") / "data" / "scs_bathymetry.nc"))
+
+
 def seabed_depth(lon: np.ndarray, lat: np.ndarray) -> np.ndarray:
     """Seabed depth (m, 0 on land) on a lon/lat grid: mean over the 1/12° cells in each grid cell.
 
     A grid cell is land if any 1/12° cell inside it is land, so the single Paracel island
     cell survives coarsening (navigation errs on the safe side).
     """
-    path = files("auvplan.ocean") / "data" / "scs_bathymetry.nc"
-    with xr.open_dataset(str(path)) as src:
+    with xr.open_dataset(bathymetry_path()) as src:
         elevation = src.elevation.values.astype(float)
         src_lon, src_lat = src.lon.values, src.lat.values
     depth = np.clip(-elevation, 0.0, None)

@@ -19,7 +19,7 @@ import xarray as xr
 from auvplan import io
 from auvplan.contracts import SYNTH_FILES
 from auvplan.errors import OutputError
-from auvplan.ocean.synth import SynthConfig, SyntheticOcean, forecast_rmse, simulate
+from auvplan.ocean.synth import SynthConfig, SyntheticOcean, bathymetry_path, forecast_rmse, simulate
 
 LAND_SENTINEL = -10.0
 _PACKED = {"zlib": True, "complevel": 1, "dtype": "float32", "least_significant_digit": 3}
@@ -91,7 +91,7 @@ def run(
         io.check_writable(target, overwrite)
     ocean = simulate(config, on_stage)
     rmse = forecast_rmse(ocean)
-    attrs = io.provenance("synth", asdict(config), {}) | {"forecast_rmse_degC": rmse}
+    attrs = io.provenance("synth", asdict(config), {"bathymetry": bathymetry_path()}) | {"forecast_rmse_degC": rmse}
     files = layouts(ocean)
     written = {}
     for target in targets:

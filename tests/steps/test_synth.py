@@ -34,6 +34,7 @@ def test_provenance_records_the_configuration(tiny_ocean_dir):
     assert options["seed"] == TINY.seed and options["layers"] == TINY.layers
     assert "numpy" in json.loads(attrs["auvplan_versions"])
     assert 0.0 < attrs["forecast_rmse_degC"] < 5.0
+    assert attrs["input_bathymetry"] == "scs_bathymetry.nc" and len(attrs["input_bathymetry_sha256"]) == 64
 
 
 def test_same_seed_same_files(tmp_path, tiny_ocean_dir):
