@@ -1,0 +1,99 @@
+"""Dataclass configurations loaded from YAML with strict checking.
+
+:func:`from_dict` builds a (nested) dataclass from plain data and rejects, with one message
+naming the file and the dotted key, any unknown key, missing required key or value of the
+wrong type. Supported field types: ``bool``, ``int``, ``float``, ``str``, ``X | None``,
+``tuple[...]``/``list[X]`` and nested dataclasses (also in lists). Fields whose metadata
+marks them ``internal`` are set by code, never read from a file.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+
+from auvplan.errors import ConfigError
+
+T = TypeVar("T")
+
+
+def load_yaml(path: str | Path) -> dict:
+    """The mapping at the top of a YAML file, or a :class:`ConfigError` naming the file."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: no such file")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as err:
+        raise ConfigError(f"{path}: not valid YAML ({str(err).splitlines()[0]})") from err
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping of keys at the top level")
+    return data
+
+
+def from_dict(cls: type[T], data: Any, source: str, key: str = "") -> T:
+    """Build dataclass ``cls`` from ``data``; errors name ``source`` and the dotted ``key``."""
+    where = f"{source}: {key}" if key else source
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where}: expected a mapping, got {type(data).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(cls) if not f.metadata.get("internal")}
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        dotted = f"{key}.{unknown[0]}" if key else unknown[0]
+        raise ConfigError(f"{source}: {dotted}: unknown key (known: {', '.join(fields)})")
+    hints = typing.get_type_hints(cls)
+    values = {}
+    for name, field in fields.items():
+        dotted = f"{key}.{name}" if key else name
+        if name in data:
+            values[name] = _convert(hints[name], data[name], source, dotted)
+        elif field.default is dataclasses.MISSING and field.default_factory is dataclasses.MISSING:
+            raise ConfigError(f"{source}: {dotted}: required key is missing")
+    return cls(**values)
+
+
+def _convert(hint: Any, value: Any, source: str, key: str) -> Any:
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        (inner,) = [a for a in args if a is not type(None)]
+        return _convert(inner, value, source, key)
+    if dataclasses.is_dataclass(hint):
+        return from_dict(hint, value, source, key)
+    if origin in (list, tuple):
+        if not isinstance(value, list | tuple):
+            raise ConfigError(f"{source}: {key}: expected a list, got {value!r}")
+        if origin is tuple and args and args[-1] is not Ellipsis:
+            if len(value) != len(args):
+                raise ConfigError(f"{source}: {key}: expected {len(args)} values, got {len(value)}")
+            return tuple(_convert(a, v, source, f"{key}[{i}]") for i, (a, v) in enumerate(zip(args, value)))
+        item = args[0] if args else Any
+        converted = [_convert(item, v, source, f"{key}[{i}]") for i, v in enumerate(value)]
+        return tuple(converted) if origin is tuple else converted
+    return _scalar(hint, value, source, key)
+
+
+def _scalar(hint: Any, value: Any, source: str, key: str) -> Any:
+    if hint is Any:
+        return value
+    if hint is bool:
+        if isinstance(value, bool):
+            return value
+    elif hint is float:
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            return float(value)
+    elif hint is int:
+        if isinstance(value, int) and not isinstance(value, bool):
+            return value
+    elif hint is str:
+        if isinstance(value, str):
+            return value
+    else:
+        raise TypeError(f"unsupported config type {hint!r}")
+    raise ConfigError(f"{source}: {key}: expected {hint.__name__}, got {value!r}")

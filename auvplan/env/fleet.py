@@ -1,0 +1,255 @@
+"""The multi-AUV observation POMDP, vectorised over environments and AUVs.
+
+One episode over the default 21 frames (Δt = 6 h)::
+
+    frame     0      1      2     ...     20
+              │ move │ move │           │
+              sample sample sample ... sample     21 samples, 20 moves, done after the 20th
+    reward           r_1    r_2   ...    r_20      r_grad from dtemp_rg[k-1], the change over
+                                                   the step that ends at frame k
+
+All environments run in lock-step (same frame). The global field is held once, in
+``global_frames`` ``(T, C_g, L, H, W)`` with channels RankGauss temperature, RankGauss
+gradient of the coming step (zero at the last frame) and the water mask; an observation only
+carries the frame index into it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from auvplan.contracts import validate_field
+from auvplan.env import kinematics, rewards
+from auvplan.env.grid import FieldGrid, trilinear
+from auvplan.env.obstacles import ObstacleField
+from auvplan.env.scenario import Scenario
+from auvplan.errors import ConfigError
+
+PATCH = 5
+PAD = PATCH // 2
+GLOBAL_CHANNELS = ("temp_rg", "dtemp_rg_next", "mask")
+SELF_FEATURES = ("x", "y", "z", "cos_heading", "sin_heading", "pitch", "time")
+KMH_PER_MS = 3.6
+
+
+class FleetEnv:
+    """``n_envs`` copies of one scenario's fleet on one field.
+
+    Parameters
+    ----------
+    field
+        A field.nc dataset (see docs/formats.md).
+    scenario
+        The mission; its starts are checked against the field here.
+    n_envs
+        Number of environments stepped together.
+    seed
+        Seed of the environment's own ``numpy.random.Generator`` (start jitter).
+    """
+
+    def __init__(self, field: xr.Dataset, scenario: Scenario, n_envs: int = 1, seed: int | None = None):
+        validate_field(field, field.encoding.get("source", "field"))
+        if scenario.currents and "u" not in field:
+            raise ConfigError(f"{scenario.source}: currents: the scenario needs currents but the field has no u, v")
+        self.scenario, self.n_envs, self.n_auv = scenario, int(n_envs), scenario.n_auv
+        self.grid = FieldGrid.from_field(field, scenario.vertical_cell_km)
+        water = field["mask"].values.astype(bool)
+        self.obstacles = ObstacleField.from_scenario(scenario, self.grid, water)
+        self.n_frames = field.sizes["time"]
+        self.steps = scenario.steps or self.n_frames - 1
+        if self.steps > self.n_frames - 1:
+            raise ConfigError(f"{scenario.source}: steps: {self.steps} moves need {self.steps + 1} frames, the field has {self.n_frames}")
+        self._padded = _padded_frames(field, PAD)
+        self.global_frames = self._padded[:, :, PAD:-PAD, PAD:-PAD, PAD:-PAD]  # a view: the field is held once
+        self._occupancy = np.pad(self.obstacles.static_occupancy, PAD, constant_values=True).ravel()
+        self._patch_offsets = _patch_offsets(self._padded.shape[2:])
+        self._grad_score = np.nan_to_num(field["dtemp_rg"].values.astype(np.float64), nan=0.0)
+        self._currents = _currents_kmh(field) if scenario.currents else None
+        self.starts = self._checked_starts()
+        self.rng = np.random.default_rng(seed)
+        self.t = 0
+        self.pos = np.zeros((self.n_envs, self.n_auv, 3))
+        self.heading = np.zeros((self.n_envs, self.n_auv))
+        self.pitch = np.zeros((self.n_envs, self.n_auv))
+
+    def _checked_starts(self) -> np.ndarray:
+        """``(n_auv, 3)`` index starts; each must be in the region, in water and clear of obstacles."""
+        starts = np.array([self.grid.to_index(*s) for s in self.scenario.fleet.starts])
+        where = f"{self.scenario.source}: fleet.starts"
+        for i, (point, given) in enumerate(zip(starts, self.scenario.fleet.starts)):
+            label = f"{where}[{i}] {list(given)}"
+            if not self.obstacles.inside_region(point):
+                raise ConfigError(f"{label}: outside the region or the field")
+            z, y, x = self.grid.nearest_cell(point)
+            if not self.obstacles.water[z, y, x]:
+                depth_m = self.grid.depth[z]
+                raise ConfigError(f"{label}: on land or below the seabed (layer {z + 1} at {depth_m:.0f} m is not water there)")
+            if self.obstacles.occupied(point, 0.0) or self.obstacles.in_static(point):
+                raise ConfigError(f"{label}: inside an obstacle")
+        return starts
+
+    # -- episode ---------------------------------------------------------------------------
+    def reset(self, seed: int | None = None) -> dict[str, np.ndarray]:
+        """Put every AUV at its start (with jitter if configured) at frame 0; return the observation.
+
+        A ``seed`` re-seeds the environment's generator first.
+        """
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+        self.t = 0
+        self.pos = np.broadcast_to(self.starts, (self.n_envs, self.n_auv, 3)).copy()
+        jitter = self.scenario.start_jitter_km
+        if jitter > 0:
+            offset_km = self.rng.normal(0.0, jitter, (self.n_envs, self.n_auv, 2))
+            moved = self.pos.copy()
+            moved[..., 0] += offset_km[..., 0] / self.grid.dx_km(self.pos[..., 1])
+            moved[..., 1] += offset_km[..., 1] / self.grid.dy_km
+            clear = self.obstacles.inside_region(moved) & ~self.obstacles.occupied(moved, 0.0)
+            self.pos = np.where(clear[..., None], moved, self.pos)
+        self.heading = np.full((self.n_envs, self.n_auv), np.deg2rad(self.scenario.fleet.heading_deg))
+        self.pitch = np.full((self.n_envs, self.n_auv), np.deg2rad(self.scenario.fleet.pitch_deg))
+        return self.observe()
+
+    @property
+    def dt_h(self) -> float:
+        return self.scenario.step_hours
+
+    def step(self, actions: np.ndarray):
+        """Apply one action per AUV; return ``(obs, reward, done, info)``.
+
+        ``actions`` is ``(n_envs, n_auv)`` ints in 0..80. ``reward`` is ``(n_envs, n_auv)``;
+        ``done`` a bool, True after the last move; ``info`` per-AUV arrays plus ``fleet_reward``.
+        """
+        if self.t >= self.steps:
+            raise RuntimeError("episode is over: call reset()")
+        actions = np.asarray(actions)
+        if actions.shape != (self.n_envs, self.n_auv):
+            raise ValueError(f"actions must have shape {(self.n_envs, self.n_auv)}, got {actions.shape}")
+        pitch, turn = kinematics.decode(actions)
+        self.pitch, self.heading = pitch, kinematics.wrap_angle(self.heading + turn)
+        current = self._current_at(self.pos, self.t)
+        move_km = kinematics.displacement_km(self.scenario.fleet.speed_kmh, pitch, self.heading, current, self.dt_h)
+        target = self.pos + self._km_to_index(move_km, self.pos)
+        out_of_range = ~self.obstacles.inside_region(target)
+        collided = self.obstacles.segment_blocked(self.pos, target, self.t * self.dt_h, self.dt_h)
+        moved = ~(out_of_range | collided)
+        self.pos = np.where(moved[..., None], target, self.pos)
+        self.t += 1
+        parts = self.reward_parts(self.pos, self.heading, self.t, current, collided, out_of_range)
+        reward = rewards.total(parts["r_grad"], parts["r_collab"], parts["r_cur"], parts["r_obst"], parts["r_range"])
+        distance = np.where(moved, np.linalg.norm(move_km, axis=-1), 0.0)
+        info = self._info(parts, collided, out_of_range, distance, reward)
+        return self.observe(), reward, self.t >= self.steps, info
+
+    def _km_to_index(self, move_km: np.ndarray, pos: np.ndarray) -> np.ndarray:
+        scale = np.stack([self.grid.dx_km(pos[..., 1]), np.full(pos.shape[:-1], self.grid.dy_km), np.full(pos.shape[:-1], self.grid.layer_km)], axis=-1)
+        return move_km / scale
+
+    def _current_at(self, pos: np.ndarray, frame: int) -> tuple[np.ndarray, np.ndarray]:
+        """Current (east, north) in km/h at index positions and a frame; zeros with currents off."""
+        if self._currents is None:
+            zero = np.zeros(pos.shape[:-1])
+            return zero, zero
+        u, v = self._currents
+        return trilinear(u, frame, pos), trilinear(v, frame, pos)
+
+    def reward_parts(self, pos, heading, frame, current, collided, out_of_range) -> dict[str, np.ndarray]:
+        """Eq. 10–14 for AUVs at ``pos`` ``(..., n, 3)`` having arrived at ``frame``."""
+        cfg = self.scenario.rewards
+        score = trilinear(self._grad_score, frame - 1, pos)
+        pairwise = self.grid.km_between(pos[..., :, None, :], pos[..., None, :, :])
+        return {
+            "r_grad": rewards.r_grad(score),
+            "r_collab": rewards.r_collab(pairwise, cfg.d_min_km, cfg.k_collab, cfg.penalty),
+            "r_cur": rewards.r_cur(heading, *current) if self._currents is not None else np.zeros_like(score),
+            "r_obst": np.where(collided, cfg.penalty, 0.0),
+            "r_range": np.where(out_of_range, cfg.penalty, 0.0),
+        }
+
+    def _info(self, parts, collided, out_of_range, distance, reward) -> dict[str, np.ndarray]:
+        geo = self.grid.to_geo(self.pos)
+        return {
+            **geo,
+            "heading": np.rad2deg(self.heading),
+            "frame": np.full((self.n_envs, self.n_auv), self.t),
+            **parts,
+            "collided": collided,
+            "out_of_range": out_of_range,
+            "distance_km": distance,
+            "ground_speed_kmh": distance / self.dt_h,
+            "fleet_reward": reward.sum(axis=-1),
+        }
+
+    # -- observation ----------------------------------------------------------------------
+    def observe(self) -> dict[str, np.ndarray]:
+        """``frame`` (n_envs,), ``local`` (n_envs, n_auv, 3, 5, 5, 5), ``self`` (n_envs, n_auv, 7)."""
+        return {
+            "frame": np.full(self.n_envs, self.t, dtype=np.int64),
+            "local": self.local_patches(self.pos, self.t),
+            "self": self._self_state(),
+        }
+
+    def local_patches(self, pos: np.ndarray, frame: int) -> np.ndarray:
+        """Field, gradient and obstacle occupancy in the 5 × 5 × 5 cells (layer, lat, lon) around
+        each position ``(..., 3)`` at ``frame``: ``(..., 3, 5, 5, 5)`` float32."""
+        _, _, Hp, Wp = self._padded.shape[1:]
+        iz, iy, ix = self.grid.nearest_cell(pos)
+        index = (((iz + PAD) * Hp + iy + PAD) * Wp + ix + PAD)[..., None] + self._patch_offsets  # (..., 125)
+        planes = self._padded[frame].reshape(self._padded.shape[1], -1)
+        patches = np.empty(pos.shape[:-1] + (3, PATCH**3), np.float32)
+        patches[..., 0, :] = planes[0].take(index)
+        patches[..., 1, :] = planes[1].take(index)
+        occupied = self._occupancy.take(index)
+        if len(self.obstacles.dynamic_lo):
+            offsets = np.arange(PATCH) - PAD
+            occupied |= self.obstacles.in_dynamic_cells(
+                (iz[..., None] + offsets)[..., :, None, None],
+                (iy[..., None] + offsets)[..., None, :, None],
+                (ix[..., None] + offsets)[..., None, None, :],
+                frame * self.dt_h,
+            ).reshape(index.shape)
+        patches[..., 2, :] = occupied
+        patches = patches.reshape(pos.shape[:-1] + (3, PATCH, PATCH, PATCH))
+        return patches
+
+    def _self_state(self) -> np.ndarray:
+        L, H, W = self.grid.shape
+        size = np.array([max(W - 1, 1), max(H - 1, 1), max(L - 1, 1)], float)
+        state = np.concatenate(
+            [
+                self.pos / size,
+                np.cos(self.heading)[..., None],
+                np.sin(self.heading)[..., None],
+                (self.pitch / np.deg2rad(30.0))[..., None],
+                np.full(self.heading.shape + (1,), self.t / self.steps),
+            ],
+            axis=-1,
+        )
+        return state.astype(np.float32)
+
+
+def _padded_frames(field: xr.Dataset, pad: int) -> np.ndarray:
+    """``(T, 3, L+2p, H+2p, W+2p)`` float32: RankGauss temperature, the coming step's RankGauss
+    gradient (zero at the last frame) and the water mask, with a border of ``pad`` zero cells."""
+    temp = np.nan_to_num(field["temp_rg"].values, nan=0.0)
+    grad = np.nan_to_num(field["dtemp_rg"].values, nan=0.0)
+    T, L, H, W = temp.shape
+    frames = np.zeros((T, len(GLOBAL_CHANNELS), L + 2 * pad, H + 2 * pad, W + 2 * pad), np.float32)
+    inner = (slice(pad, pad + L), slice(pad, pad + H), slice(pad, pad + W))
+    frames[(slice(None), 0) + inner] = temp
+    frames[(slice(0, T - 1), 1) + inner] = grad
+    frames[(slice(None), 2) + inner] = field["mask"].values
+    return frames
+
+
+def _patch_offsets(padded_shape: tuple[int, int, int]) -> np.ndarray:
+    """Flat-index offsets of the 5 × 5 × 5 cells around a cell of a padded ``(L, H, W)`` volume, (z, y, x) order."""
+    _, Hp, Wp = padded_shape
+    d = np.arange(PATCH) - PAD
+    return ((d[:, None, None] * Hp + d[None, :, None]) * Wp + d[None, None, :]).ravel()
+
+
+def _currents_kmh(field: xr.Dataset) -> tuple[np.ndarray, np.ndarray]:
+    """u, v of the field in km/h with land as 0, ``(T, L, H, W)`` each."""
+    return tuple(np.nan_to_num(field[name].values.astype(np.float64), nan=0.0) * KMH_PER_MS for name in ("u", "v"))

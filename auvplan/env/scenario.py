@@ -1,0 +1,191 @@
+"""Scenarios: the fleet, its start points, obstacles, rewards and region, from YAML.
+
+Positions are ``[lon, lat, layer]`` with the paper's 1-based layers; headings are degrees
+counter-clockwise from east (0 = east, 90 = north); pitch is degrees, positive = diving
+(towards deeper layers). See ``examples/scenarios/`` for the paper's Tables 2, 4 and 6.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from auvplan.config import from_dict, load_yaml
+from auvplan.errors import ConfigError
+
+Point = tuple[float, float, float]
+Bounds = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Fleet:
+    """The homogeneous AUV fleet.
+
+    Attributes
+    ----------
+    starts
+        ``[lon, lat, layer]`` of each AUV (degrees, degrees, 1-based layer).
+    heading_deg
+        Initial heading of every AUV, degrees counter-clockwise from east.
+    pitch_deg
+        Initial pitch, degrees, positive diving.
+    speed_kmh
+        Speed through the water, km/h (the paper: 7).
+    """
+
+    starts: tuple[Point, ...]
+    heading_deg: float = 0.0
+    pitch_deg: float = 0.0
+    speed_kmh: float = 7.0
+
+
+@dataclass(frozen=True)
+class Rewards:
+    """Parameters of Eq. 11 and of the penalties of Eq. 13–14.
+
+    Attributes
+    ----------
+    d_min_km
+        Closer than this to another AUV gives ``r_collab = penalty`` (Eq. 11).
+    k_collab
+        ``r_collab = (k / n) · Σ_j d_ij`` with distances in km otherwise.
+    penalty
+        Value of ``r_collab`` below d_min, ``r_obst`` on collision, ``r_range`` out of range.
+    """
+
+    d_min_km: float = 10.0
+    k_collab: float = 0.01
+    penalty: float = -10.0
+
+
+@dataclass(frozen=True)
+class Region:
+    """Where the AUVs may go; each bound defaults to the field's extent. ``layers`` are 1-based."""
+
+    lon: Bounds | None = None
+    lat: Bounds | None = None
+    layers: Bounds | None = None
+
+
+@dataclass(frozen=True)
+class Sphere:
+    """A static sphere: centre ``[lon, lat, layer]`` and radius in km (layers count as the vertical cell size)."""
+
+    centre: Point
+    radius_km: float
+
+
+@dataclass(frozen=True)
+class Cuboid:
+    """A static axis-aligned box: lon and lat bounds (degrees) and 1-based layer bounds (whole layers, inclusive)."""
+
+    lon: Bounds
+    lat: Bounds
+    layers: Bounds
+
+
+@dataclass(frozen=True)
+class DynamicCuboid:
+    """A box in uniform linear motion: its bounds at the first frame and its velocity (east, north) in km/h."""
+
+    lon: Bounds
+    lat: Bounds
+    layers: Bounds
+    velocity_kmh: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Obstacles:
+    """Static spheres and cuboids, and dynamic cuboids (islands and seabed come from the field's mask)."""
+
+    spheres: tuple[Sphere, ...] = ()
+    cuboids: tuple[Cuboid, ...] = ()
+    dynamic: tuple[DynamicCuboid, ...] = ()
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One observation mission.
+
+    Attributes
+    ----------
+    fleet
+        The AUVs and their starts.
+    name, description
+        For reports.
+    currents
+        Whether currents move the AUVs and enter the reward (needs ``u``, ``v`` in field.nc).
+    step_hours
+        Δt between samples, h (the paper: 6).
+    steps
+        Moves per episode; default: one per frame after the first (20 for 21 frames).
+    vertical_cell_km
+        Size of one layer in the kinematics, km; default: the grid's north–south cell size,
+        which is what positions given in layers imply (see docs/interpretations.md).
+    start_jitter_km
+        Standard deviation of a random horizontal offset of each start at reset (0 = none).
+    region, rewards, obstacles
+        See their classes.
+    """
+
+    fleet: Fleet
+    name: str = "scenario"
+    description: str = ""
+    currents: bool = False
+    step_hours: float = 6.0
+    steps: int | None = None
+    vertical_cell_km: float | None = None
+    start_jitter_km: float = 0.0
+    region: Region = Region()
+    rewards: Rewards = Rewards()
+    obstacles: Obstacles = Obstacles()
+    source: str = field(default="<scenario>", compare=False, metadata={"internal": True})
+
+    @property
+    def n_auv(self) -> int:
+        return len(self.fleet.starts)
+
+    @classmethod
+    def from_yaml(cls, path: str | Path) -> Scenario:
+        """Load and check a scenario file; every problem names the file and the key."""
+        scenario = from_dict(cls, load_yaml(path), str(path))
+        return replace(scenario, source=str(path)).checked()
+
+    @classmethod
+    def from_mapping(cls, data: dict, source: str = "<scenario>") -> Scenario:
+        """Build and check a scenario from plain data (as read from YAML)."""
+        return replace(from_dict(cls, data, source), source=source).checked()
+
+    def checked(self) -> Scenario:
+        """Return self, or raise a :class:`ConfigError` for the first value out of its range."""
+        problems = list(self._problems())
+        if problems:
+            raise ConfigError(f"{self.source}: {problems[0]}")
+        return self
+
+    def _problems(self):
+        if not self.fleet.starts:
+            yield "fleet.starts: at least one AUV is needed"
+        for i, (lon, lat, layer) in enumerate(self.fleet.starts):
+            if not (-180 <= lon <= 360 and -90 <= lat <= 90 and layer >= 1):
+                yield f"fleet.starts[{i}]: {[lon, lat, layer]} is not [lon, lat, 1-based layer]"
+        for key, value in (("fleet.speed_kmh", self.fleet.speed_kmh), ("step_hours", self.step_hours)):
+            if value <= 0:
+                yield f"{key}: must be positive, got {value}"
+        if self.steps is not None and self.steps < 1:
+            yield f"steps: must be at least 1, got {self.steps}"
+        if self.vertical_cell_km is not None and self.vertical_cell_km <= 0:
+            yield f"vertical_cell_km: must be positive, got {self.vertical_cell_km}"
+        if self.start_jitter_km < 0 or self.rewards.d_min_km < 0:
+            yield "start_jitter_km and rewards.d_min_km must not be negative"
+        for i, sphere in enumerate(self.obstacles.spheres):
+            if sphere.radius_km <= 0:
+                yield f"obstacles.spheres[{i}].radius_km: must be positive, got {sphere.radius_km}"
+        boxes = [("region", self.region)] + [(f"obstacles.cuboids[{i}]", c) for i, c in enumerate(self.obstacles.cuboids)]
+        boxes += [(f"obstacles.dynamic[{i}]", c) for i, c in enumerate(self.obstacles.dynamic)]
+        for key, box in boxes:
+            for axis in ("lon", "lat", "layers"):
+                bounds = getattr(box, axis)
+                if bounds is not None and bounds[0] > bounds[1]:
+                    yield f"{key}.{axis}: lower bound {bounds[0]} is above upper bound {bounds[1]}"
+

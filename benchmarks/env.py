@@ -1,0 +1,109 @@
+"""Benchmark of issue #3: environment agent-steps per second, vectorised against a per-agent loop.
+
+A paper-size field (32 layers × 51 × 51 at 0.1°, 21 frames, currents) from the synthetic
+ocean, the scenario-3 obstacles with five AUVs, random actions. The vectorised run steps 256
+environments at once; the reference steps one environment with a Python loop over the AUVs,
+calling the same library functions on one AUV at a time. Both are checked to give the same
+rewards before timing.
+
+    .venv/bin/python benchmarks/env.py
+
+Targets: ≥ 200,000 agent-steps/s and ≥ 20× the reference.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from auvplan.env import FleetEnv, Scenario
+from auvplan.env import kinematics
+from auvplan.ocean.field import build_field
+from auvplan.ocean.frames import frame_times
+from auvplan.ocean.synth import SynthConfig, simulate
+
+SCENARIO = Path(__file__).parents[1] / "examples" / "scenarios" / "scenario3.yaml"
+N_ENVS = 256
+
+
+def paper_field():
+    ocean = simulate(SynthConfig(resolution=0.1, members=1))
+    temp = ocean.forecast.temp
+    return build_field(temp, frame_times(temp.time.values[0], 21, pd.Timedelta("6h")), (ocean.currents.u, ocean.currents.v))
+
+
+def reference_step(env: FleetEnv, actions: np.ndarray) -> np.ndarray:
+    """One step of a single environment, one AUV at a time; returns the rewards ``(n_auv,)``."""
+    t, new_pos, headings, currents, flags = env.t, [], [], [], []
+    for i in range(env.n_auv):
+        pos = env.pos[0, i]
+        pitch, turn = kinematics.decode(actions[i : i + 1])
+        heading = kinematics.wrap_angle(env.heading[0, i : i + 1] + turn)
+        current = env._current_at(pos[None], t)
+        move = kinematics.displacement_km(env.scenario.fleet.speed_kmh, pitch, heading, current, env.dt_h)
+        target = pos[None] + env._km_to_index(move, pos[None])
+        out = ~env.obstacles.inside_region(target)
+        hit = env.obstacles.segment_blocked(pos[None], target, t * env.dt_h, env.dt_h)
+        new_pos.append(np.where((out | hit)[:, None], pos[None], target)[0])
+        headings.append(heading[0])
+        currents.append(current)
+        flags.append((hit[0], out[0]))
+        env.pitch[0, i] = pitch[0]
+    env.pos[0] = np.array(new_pos)
+    env.heading[0] = np.array(headings)
+    env.t = t + 1
+    rewards = np.empty(env.n_auv)
+    for i in range(env.n_auv):
+        hit, out = flags[i]
+        parts = env.reward_parts(env.pos[0], env.heading[0], env.t, tuple(np.full(env.n_auv, c[0]) for c in currents[i]), hit, out)
+        rewards[i] = (1 + parts["r_cur"][i]) * parts["r_grad"][i] + parts["r_collab"][i] + parts["r_obst"] + parts["r_range"]
+        env.local_patches(env.pos[0, i], env.t)
+    return rewards
+
+
+def run_vectorised(env: FleetEnv, actions: np.ndarray) -> tuple[float, np.ndarray]:
+    env.reset()
+    start = time.perf_counter()
+    rewards = [env.step(a)[1] for a in actions]
+    return time.perf_counter() - start, np.array(rewards)
+
+
+def run_reference(env: FleetEnv, actions: np.ndarray) -> tuple[float, np.ndarray]:
+    env.reset()
+    start = time.perf_counter()
+    rewards = [reference_step(env, a[0]) for a in actions]
+    return time.perf_counter() - start, np.array(rewards)
+
+
+def main() -> None:
+    field = paper_field()
+    scenario = Scenario.from_yaml(SCENARIO)
+    rng = np.random.default_rng(0)
+    steps = 20
+    actions = rng.integers(0, kinematics.N_ACTIONS, (steps, N_ENVS, scenario.n_auv))
+
+    single = FleetEnv(field, scenario, n_envs=1)
+    _, check_vec = run_vectorised(single, actions[:, :1])
+    _, check_ref = run_reference(single, actions[:, :1])
+    np.testing.assert_allclose(check_ref, check_vec[:, 0], err_msg="reference and vectorised env disagree")
+
+    env = FleetEnv(field, scenario, n_envs=N_ENVS)
+    print(f"field {field.temp_rg.shape[1:]} (layers, lat, lon), {field.sizes['time']} frames; "
+          f"field held once for all envs: {env._padded.nbytes / 2**20:.1f} MiB (global_frames is a view of it, "
+          f"shares memory: {np.shares_memory(env.global_frames, env._padded)}); per-env state: "
+          f"{(env.pos.nbytes + env.heading.nbytes + env.pitch.nbytes) // N_ENVS} B")
+    run_vectorised(env, actions[:2])  # warm-up
+    seconds, _ = min((run_vectorised(env, actions) for _ in range(3)), key=lambda r: r[0])
+    vectorised = steps * N_ENVS * scenario.n_auv / seconds
+    ref_seconds, _ = min((run_reference(single, actions[:, :1]) for _ in range(3)), key=lambda r: r[0])
+    reference = steps * scenario.n_auv / ref_seconds
+    print(f"vectorised: {N_ENVS} envs × {scenario.n_auv} AUVs: {vectorised:,.0f} agent-steps/s  (target ≥ 200,000)")
+    print(f"reference : 1 env, per-AUV Python loop: {reference:,.0f} agent-steps/s")
+    print(f"speed-up  : {vectorised / reference:.1f}×  (target ≥ 20×)")
+
+
+if __name__ == "__main__":
+    main()
