@@ -18,7 +18,7 @@ from typing import Annotated, Optional
 import typer
 from rich.console import Console
 from rich.logging import RichHandler
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
 from auvplan import __version__
@@ -151,6 +151,46 @@ def _land_value(text: str) -> float | None:
         return float(text)
     except ValueError:
         raise ConfigError(f"--land-value must be a number or 'none', got '{text}'") from None
+
+
+@app.command()
+@handle_errors
+def train(
+    field: Annotated[Path, typer.Option(help="field.nc from auvplan prep.")],
+    scenario: Annotated[Path, typer.Option(help="Scenario YAML.")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="Run folder: checkpoint.pt, train_log.csv, config.yaml.")],
+    config: Annotated[Optional[Path], typer.Option(help="Training YAML (examples/train/); default: the paper's Table 1.")] = None,
+    agent: Annotated[Optional[str], typer.Option(help="Core: gru (GE-D3QN), lstm (LE-D3QN), rnn (RE-D3QN) or none (D3QN).")] = None,
+    episodes: Annotated[Optional[int], typer.Option(help="Total episodes of the run (also when resuming).")] = None,
+    seed: Annotated[int, typer.Option(help="Seed of every generator of the run.")] = 0,
+    device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
+    resume: Annotated[bool, typer.Option(help="Continue the run in OUTPUT from its last checkpoint.")] = False,
+) -> None:
+    """Train GE-D3QN or a baseline on a field and scenario; Ctrl-C saves a checkpoint."""
+    import math
+
+    from auvplan.steps import train as step
+
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn())
+    with Progress(*columns, console=err_console) as progress:
+        task = progress.add_task("training", total=None)
+
+        def on_round(trainer, rows):
+            loss = rows[-1].loss
+            rate = trainer.env_steps / max(trainer.wall_time, 1e-9)
+            progress.update(
+                task, completed=trainer.episodes, total=trainer.config.episodes,
+                description=(
+                    f"episode {trainer.episodes} · fleet reward {rows[-1].fleet_reward:7.1f} · ε {rows[-1].epsilon:.3f} · "
+                    f"loss {'—' if math.isnan(loss) else f'{loss:.3f}'} · {rate:,.0f} env-steps/s"
+                ),
+            )
+
+        result = step.run(field, scenario, output, config, agent, episodes, seed, device, resume, on_round)
+    console.print(f"{result.episodes} episodes; checkpoint {result.checkpoint}, log {result.run_dir / step.LOG}", highlight=False, soft_wrap=True)
+    if result.stopped_by is not None:
+        err_console.print(f"stopped by signal {result.stopped_by}: checkpoint saved; continue with --resume", highlight=False)
+        raise typer.Exit(128 + result.stopped_by)
 
 
 @app.command()

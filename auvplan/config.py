@@ -97,3 +97,12 @@ def _scalar(hint: Any, value: Any, source: str, key: str) -> Any:
     else:
         raise TypeError(f"unsupported config type {hint!r}")
     raise ConfigError(f"{source}: {key}: expected {hint.__name__}, got {value!r}")
+
+
+def plain(value: Any) -> Any:
+    """Tuples → lists, recursively: the plain types written to YAML and checkpoints."""
+    if isinstance(value, dict):
+        return {k: plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [plain(v) for v in value]
+    return value

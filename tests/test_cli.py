@@ -22,9 +22,9 @@ def invoke(*args, env=None):
 def test_help_lists_the_commands_that_exist():
     result = invoke("--help")
     assert result.exit_code == 0
-    for command in ("synth", "prep", "info"):
+    for command in ("synth", "prep", "train", "scenario", "info"):
         assert command in result.output
-    assert "train" not in result.output
+    assert "assimilate" not in result.output
 
 
 def test_version():

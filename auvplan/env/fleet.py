@@ -16,6 +16,8 @@ carries the frame index into it.
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import xarray as xr
 
@@ -88,6 +90,17 @@ class FleetEnv:
             if self.obstacles.occupied(point, 0.0) or self.obstacles.in_static(point):
                 raise ConfigError(f"{label}: inside an obstacle")
         return starts
+
+    def resized(self, n_envs: int) -> FleetEnv:
+        """The same fleet and field with another number of environments (static data shared, not copied)."""
+        other = copy.copy(self)
+        other.n_envs = int(n_envs)
+        other.pos = np.zeros((other.n_envs, self.n_auv, 3))
+        other.heading = np.zeros((other.n_envs, self.n_auv))
+        other.pitch = np.zeros((other.n_envs, self.n_auv))
+        other.rng = np.random.default_rng(self.rng.integers(2**63))
+        other.t = 0
+        return other
 
     # -- episode ---------------------------------------------------------------------------
     def reset(self, seed: int | None = None) -> dict[str, np.ndarray]:
@@ -187,7 +200,7 @@ class FleetEnv:
         return {
             "frame": np.full(self.n_envs, self.t, dtype=np.int64),
             "local": self.local_patches(self.pos, self.t),
-            "self": self._self_state(),
+            "self": self.self_state(self.pos, self.heading, self.pitch, self.t),
         }
 
     def local_patches(self, pos: np.ndarray, frame: int) -> np.ndarray:
@@ -213,20 +226,13 @@ class FleetEnv:
         patches = patches.reshape(pos.shape[:-1] + (3, PATCH, PATCH, PATCH))
         return patches
 
-    def _self_state(self) -> np.ndarray:
+    def self_state(self, pos: np.ndarray, heading: np.ndarray, pitch: np.ndarray, frame) -> np.ndarray:
+        """``(..., 7)`` float32: position normalised over the grid, cos/sin heading, pitch / 30°, progress."""
         L, H, W = self.grid.shape
         size = np.array([max(W - 1, 1), max(H - 1, 1), max(L - 1, 1)], float)
-        state = np.concatenate(
-            [
-                self.pos / size,
-                np.cos(self.heading)[..., None],
-                np.sin(self.heading)[..., None],
-                (self.pitch / np.deg2rad(30.0))[..., None],
-                np.full(self.heading.shape + (1,), self.t / self.steps),
-            ],
-            axis=-1,
-        )
-        return state.astype(np.float32)
+        progress = np.broadcast_to(np.asarray(frame, float) / self.steps, heading.shape)
+        features = (np.cos(heading), np.sin(heading), pitch / np.deg2rad(30.0), progress)
+        return np.concatenate([pos / size] + [f[..., None] for f in features], axis=-1).astype(np.float32)
 
 
 def _padded_frames(field: xr.Dataset, pad: int) -> np.ndarray:

@@ -1,0 +1,145 @@
+"""Training and network configuration (Table 1 of the paper, plus what it leaves open)."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+from auvplan.config import from_dict, load_yaml
+from auvplan.errors import ConfigError
+
+CORES = ("gru", "lstm", "rnn", "none")
+AGENT_NAMES = {"gru": "GE-D3QN", "lstm": "LE-D3QN", "rnn": "RE-D3QN", "none": "D3QN"}
+
+
+@dataclass(frozen=True)
+class NetworkConfig:
+    """Widths of the Figure-6 network (the paper gives only the kernels, pooling and GRU size).
+
+    Attributes
+    ----------
+    core
+        ``gru`` (GE-D3QN), ``lstm`` (LE-D3QN), ``rnn`` (RE-D3QN) or ``none`` (D3QN).
+    global_channels, global_pool
+        Output channels of each 3×3×3 convolution over the global input and the max-pooling
+        window after it (``[1, 2, 2]`` or ``[2, 2, 2]``).
+    global_features
+        Width of the fully connected layer after the global convolutions.
+    local_channels, local_features
+        The same for the local 3 × 5 × 5 × 5 input (2×2×2 kernels, no pooling).
+    hidden
+        Width of the recurrent core (the paper: 256 GRU units); for ``none``, of a dense layer.
+    fc
+        Width of the fully connected layer before the dueling heads.
+    """
+
+    core: str = "gru"
+    global_channels: tuple[int, ...] = (8, 16, 32)
+    global_pool: tuple[tuple[int, int, int], ...] = ((1, 2, 2), (2, 2, 2), (2, 2, 2))
+    global_features: int = 256
+    local_channels: tuple[int, ...] = (16, 32)
+    local_features: int = 64
+    hidden: int = 256
+    fc: int = 128
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything ``auvplan train`` needs besides the field and the scenario.
+
+    Attributes
+    ----------
+    network
+        See :class:`NetworkConfig`.
+    episodes
+        Total episodes of the run (``--episodes`` overrides; the paper: 5000).
+    n_envs
+        Episodes played in parallel per round (one vectorised environment).
+    learning_rate, gamma
+        Adam's step size and the discount (Table 1: 1e-4, 0.9).
+    epsilon_initial, epsilon_final, epsilon_decay
+        Eq. 23: ``ε = ε_f + (ε_i − ε_f) · ε_decay ** c`` (Table 1: 1, 1e-4, 0.995).
+    epsilon_per
+        What the counter ``c`` counts: ``episode`` (default) or ``step``.
+    batch_size, batch_reuse
+        Sequences (one AUV's whole episode each) per minibatch and gradient steps per
+        minibatch (Table 1: 64, 4).
+    minibatches_per_round
+        Minibatches drawn after each round of ``n_envs`` episodes.
+    replay_capacity
+        Transitions the replay holds (Table 1: 1e6).
+    learning_starts
+        Sequences in the replay before learning begins.
+    target_update_every, polyak_tau
+        Hard target copy every this many gradient steps, or Polyak averaging with ``tau``.
+    loss
+        ``huber`` or ``mse``.
+    grad_clip
+        Gradient-norm clip, or None.
+    checkpoint_every
+        Episodes between checkpoints (one is also written at the end).
+    """
+
+    network: NetworkConfig = field(default_factory=NetworkConfig)
+    episodes: int = 5000
+    n_envs: int = 8
+    learning_rate: float = 1e-4
+    gamma: float = 0.9
+    epsilon_initial: float = 1.0
+    epsilon_final: float = 1e-4
+    epsilon_decay: float = 0.995
+    epsilon_per: str = "episode"
+    batch_size: int = 64
+    batch_reuse: int = 4
+    minibatches_per_round: int = 1
+    replay_capacity: int = 1_000_000
+    learning_starts: int = 64
+    target_update_every: int = 100
+    polyak_tau: float | None = None
+    loss: str = "huber"
+    grad_clip: float | None = 10.0
+    checkpoint_every: int = 50
+
+    def checked(self, source: str = "<config>") -> TrainConfig:
+        """Self, or a :class:`ConfigError` naming the first bad key."""
+        checks = [
+            ("network.core", self.network.core in CORES, f"must be one of {', '.join(CORES)}"),
+            ("epsilon_per", self.epsilon_per in ("episode", "step"), "must be episode or step"),
+            ("loss", self.loss in ("huber", "mse"), "must be huber or mse"),
+            ("network.global_pool", len(self.network.global_pool) == len(self.network.global_channels), "needs one window per channel entry"),
+            ("episodes", self.episodes >= 1, "must be at least 1"),
+            ("n_envs", self.n_envs >= 1, "must be at least 1"),
+            ("batch_size", self.batch_size >= 1, "must be at least 1"),
+            ("gamma", 0.0 <= self.gamma <= 1.0, "must be in [0, 1]"),
+            ("epsilon_decay", 0.0 < self.epsilon_decay <= 1.0, "must be in (0, 1]"),
+            ("polyak_tau", self.polyak_tau is None or 0.0 < self.polyak_tau <= 1.0, "must be in (0, 1]"),
+            ("checkpoint_every", self.checkpoint_every >= 1, "must be at least 1"),
+        ]
+        for key, ok, message in checks:
+            if not ok:
+                raise ConfigError(f"{source}: {key}: {message}")
+        return self
+
+    def with_overrides(self, agent: str | None = None, episodes: int | None = None) -> TrainConfig:
+        """The config with the command line's ``--agent`` and ``--episodes`` applied."""
+        out = self
+        if agent is not None:
+            out = replace(out, network=replace(out.network, core=agent))
+        if episodes is not None:
+            out = replace(out, episodes=episodes)
+        return out.checked("command line")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def load_train_config(path: str | Path | None) -> TrainConfig:
+    """Read a training YAML (every key optional); the defaults without a path."""
+    if path is None:
+        return TrainConfig()
+    return from_dict(TrainConfig, load_yaml(path), str(path)).checked(str(path))
+
+
+def train_config_from_dict(data: dict, source: str = "checkpoint") -> TrainConfig:
+    """Rebuild a config stored as plain data (e.g. in a checkpoint)."""
+    return from_dict(TrainConfig, data, source).checked(source)

@@ -1,0 +1,67 @@
+"""Double-DQN learning on whole sequences: the ε schedule, targets, the loss, target updates.
+
+For every agent the minibatch is ``B`` whole AUV episodes (o_0 … o_T, T moves). Recurrent
+cores unroll online and target networks over them from a zero state; the D3QN core sees the
+same sequences step by step. So one update of every agent has the same ``B · T`` TD terms
+(64 × 20 = 1280 at Table-1 settings) on the same data, and only the core differs.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+import torch.nn.functional as F
+
+from auvplan.agents.networks import QNetwork
+
+
+def epsilon(counter: int, initial: float, final: float, decay: float) -> float:
+    """Eq. 23 with the decay read as a per-count factor: ``final + (initial − final) · decay ** counter``.
+
+    (Read literally, ``exp(−c / 0.995)`` would reach the floor after one count.)
+    """
+    return final + (initial - final) * math.exp(counter * math.log(decay))
+
+
+def double_dqn_targets(next_q_online, next_q_target, rewards, dones, gamma: float) -> torch.Tensor:
+    """``r + γ (1 − done) Q_target(s', argmax_a Q_online(s', a))``, elementwise over ``[..., A]`` inputs."""
+    best = next_q_online.argmax(dim=-1, keepdim=True)  # [B, T, 1]
+    return rewards + gamma * (1.0 - dones.float()) * next_q_target.gather(-1, best).squeeze(-1)
+
+
+def sequence_q(net: QNetwork, global_frames: torch.Tensor, frames, local, self_state, dedup: bool = True) -> torch.Tensor:
+    """Q-values ``(B, T+1, A)`` of whole sequences unrolled from a zero state.
+
+    With ``dedup``, each distinct frame is encoded once and the features gathered (at most 21
+    encodings per batch); without it, the global encoder runs on every step of every sequence
+    (the straightforward way, kept for benchmarks).
+    """
+    B, T1 = frames.shape
+    if dedup:
+        unique, inverse = torch.unique(frames, return_inverse=True)
+        features = net.encode_global(global_frames[unique])[inverse]  # [B, T+1, G]
+    else:
+        features = net.encode_global(global_frames[frames.reshape(-1)]).reshape(B, T1, -1)
+    q, _ = net(features, local, self_state)
+    return q
+
+
+def td_loss(online: QNetwork, target: QNetwork, batch: dict, global_frames: torch.Tensor, gamma: float, kind: str = "huber", dedup: bool = True) -> torch.Tensor:
+    """Mean TD loss of a tensor batch (``frames``, ``local``, ``self``, ``actions``, ``rewards``, ``dones``)."""
+    q = sequence_q(online, global_frames, batch["frames"], batch["local"], batch["self"], dedup)  # [B, T+1, A]
+    with torch.no_grad():
+        q_target = sequence_q(target, global_frames, batch["frames"], batch["local"], batch["self"], dedup)
+        y = double_dqn_targets(q[:, 1:].detach(), q_target[:, 1:], batch["rewards"], batch["dones"], gamma)  # [B, T]
+    taken = q[:, :-1].gather(-1, batch["actions"].unsqueeze(-1)).squeeze(-1)  # [B, T]
+    return F.smooth_l1_loss(taken, y) if kind == "huber" else F.mse_loss(taken, y)
+
+
+@torch.no_grad()
+def update_target(target: QNetwork, online: QNetwork, tau: float | None) -> None:
+    """Hard copy (``tau`` None) or Polyak averaging ``θ' ← τ θ + (1 − τ) θ'``."""
+    if tau is None:
+        target.load_state_dict(online.state_dict())
+        return
+    for t, o in zip(target.parameters(), online.parameters()):
+        t.lerp_(o, tau)

@@ -1,0 +1,143 @@
+"""The Figure-6 Q-network: global and local 3-D CNNs, a recurrent core, dueling heads.
+
+::
+
+    global (C_g, L, H, W) ─ [conv3d 3³ · ReLU · maxpool]×n ─ flatten ─ fc ─┐
+    local  (3, 5, 5, 5)   ─ [conv3d 2³ · ReLU]×m ─ flatten ─ fc ───────────┼─ concat ─ core ─ fc ─┬─ V (1)
+    self   (k,) ──────────────────────────────────────────────────────────┘  (gru/lstm/rnn/none) └─ A (81)
+                                                                              Q = V + A − mean_a A
+
+The global encoder runs on frames, not on AUV-steps: a batch encodes each distinct frame once
+and gathers the features (:meth:`QNetwork.encode_global`), since every AUV of every episode
+sees the same 21 frames.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+
+import torch
+from torch import nn
+
+from auvplan.agents.config import NetworkConfig
+from auvplan.config import from_dict, plain
+
+Hidden = torch.Tensor | tuple[torch.Tensor, torch.Tensor] | None
+
+
+class GlobalEncoder(nn.Module):
+    """3-D CNN over ``(F, C_g, L, H, W)`` frames → ``(F, features)``."""
+
+    def __init__(self, in_shape: tuple[int, int, int, int], channels, pools, features: int):
+        super().__init__()
+        layers, width = [], in_shape[0]
+        for out, pool in zip(channels, pools):
+            layers += [nn.Conv3d(width, out, 3, padding=1), nn.ReLU(), nn.MaxPool3d(tuple(pool), ceil_mode=True)]
+            width = out
+        self.conv = nn.Sequential(*layers)
+        with torch.no_grad():
+            flat = self.conv(torch.zeros((1,) + tuple(in_shape))).numel()
+        self.fc = nn.Sequential(nn.Flatten(), nn.Linear(flat, features), nn.ReLU())
+
+    def forward(self, frames: torch.Tensor) -> torch.Tensor:
+        return self.fc(self.conv(frames))
+
+
+class LocalEncoder(nn.Module):
+    """3-D CNN over ``(N, 3, 5, 5, 5)`` patches (2×2×2 kernels, no pooling) → ``(N, features)``."""
+
+    def __init__(self, channels, features: int, patch: int = 5):
+        super().__init__()
+        layers, width, size = [], 3, patch
+        for out in channels:
+            layers += [nn.Conv3d(width, out, 2), nn.ReLU()]
+            width, size = out, size - 1
+        self.conv = nn.Sequential(*layers, nn.Flatten())
+        self.fc = nn.Sequential(nn.Linear(width * size**3, features), nn.ReLU())
+
+    def forward(self, patches: torch.Tensor) -> torch.Tensor:
+        return self.fc(self.conv(patches))
+
+
+class QNetwork(nn.Module):
+    """Dueling Q-network with a ``gru``, ``lstm``, ``rnn`` or no (``none``) recurrent core.
+
+    Parameters
+    ----------
+    global_shape
+        ``(C_g, L, H, W)`` of one global frame.
+    self_dim
+        Length of the self state.
+    n_actions
+        Size of the action set (81).
+    network
+        Widths and core, as a dict of :class:`NetworkConfig` fields (kept in checkpoints).
+    """
+
+    def __init__(self, global_shape, self_dim: int, n_actions: int, network: dict):
+        super().__init__()
+        cfg = from_dict(NetworkConfig, network, "network")
+        self.kwargs = {"global_shape": list(global_shape), "self_dim": self_dim, "n_actions": n_actions, "network": plain(asdict(cfg))}
+        self.core_kind = cfg.core
+        self.global_encoder = GlobalEncoder(tuple(global_shape), cfg.global_channels, cfg.global_pool, cfg.global_features)
+        self.local_encoder = LocalEncoder(cfg.local_channels, cfg.local_features)
+        width = cfg.global_features + cfg.local_features + self_dim
+        if cfg.core == "none":
+            self.core = nn.Sequential(nn.Linear(width, cfg.hidden), nn.ReLU())
+        else:
+            recurrent = {"gru": nn.GRU, "lstm": nn.LSTM, "rnn": nn.RNN}[cfg.core]
+            self.core = recurrent(width, cfg.hidden, batch_first=True)
+        self.fc = nn.Sequential(nn.Linear(cfg.hidden, cfg.fc), nn.ReLU())
+        self.value = nn.Linear(cfg.fc, 1)
+        self.advantage = nn.Linear(cfg.fc, n_actions)
+        self.hidden_size = cfg.hidden
+
+    def encode_global(self, frames: torch.Tensor) -> torch.Tensor:
+        """``(F, C_g, L, H, W)`` → ``(F, global_features)``."""
+        return self.global_encoder(frames)
+
+    def initial_hidden(self, batch: int, device=None) -> Hidden:
+        """Zero recurrent state for ``batch`` sequences (None for ``none``)."""
+        if self.core_kind == "none":
+            return None
+        zeros = torch.zeros(1, batch, self.hidden_size, device=device)
+        return (zeros, zeros.clone()) if self.core_kind == "lstm" else zeros
+
+    def forward(self, global_features: torch.Tensor, local: torch.Tensor, self_state: torch.Tensor, hidden: Hidden = None):
+        """Q-values of sequences.
+
+        Parameters
+        ----------
+        global_features
+            ``(B, T, G)`` encoded global frames, one per step.
+        local
+            ``(B, T, 3, 5, 5, 5)``.
+        self_state
+            ``(B, T, k)``.
+        hidden
+            Recurrent state carried in (zero if None).
+
+        Returns
+        -------
+        q : ``(B, T, n_actions)``
+        hidden : the state after the last step (None for ``none``)
+        """
+        B, T = local.shape[:2]
+        local_features = self.local_encoder(local.reshape((B * T,) + local.shape[2:])).reshape(B, T, -1)
+        x = torch.cat([global_features, local_features, self_state], dim=-1)  # [B, T, width]
+        if self.core_kind == "none":
+            h, hidden = self.core(x), None
+        else:
+            h, hidden = self.core(x, hidden if hidden is not None else self.initial_hidden(B, x.device))
+        z = self.fc(h)
+        return dueling(self.value(z), self.advantage(z)), hidden  # [B, T, A]
+
+
+def dueling(value: torch.Tensor, advantage: torch.Tensor) -> torch.Tensor:
+    """Eq. 16: ``Q = V + A − mean_a A`` (``value`` ``[..., 1]``, ``advantage`` ``[..., A]``)."""
+    return value + advantage - advantage.mean(dim=-1, keepdim=True)
+
+
+def build_network(kwargs: dict) -> QNetwork:
+    """Rebuild a network from the ``kwargs`` stored in a checkpoint."""
+    return QNetwork(kwargs["global_shape"], kwargs["self_dim"], kwargs["n_actions"], kwargs["network"])

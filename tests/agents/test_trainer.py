@@ -1,0 +1,82 @@
+import numpy as np
+import pytest
+import torch
+
+from auvplan.agents.trainer import Trainer
+from auvplan.env.kinematics import N_ACTIONS
+from tests.agents.conftest import tiny_config, tiny_env
+
+
+def test_same_seed_same_training():
+    runs = []
+    for _ in range(2):
+        trainer = Trainer(tiny_env(), tiny_config(), seed=5)
+        rows = [row for _ in range(4) for row in trainer.train_round()]
+        runs.append((rows, trainer.online.state_dict()))
+    assert [(r.fleet_reward, r.loss) for r in runs[0][0]] == [(r.fleet_reward, r.loss) for r in runs[1][0]]
+    for name, tensor in runs[0][1].items():
+        assert torch.equal(tensor, runs[1][1][name]), name
+    other = Trainer(tiny_env(), tiny_config(), seed=6)
+    assert [r.fleet_reward for r in other.train_round()] != [r.fleet_reward for r in runs[0][0][:4]]
+
+
+def test_replay_holds_positions_not_fields():
+    trainer = Trainer(tiny_env(), tiny_config(), seed=0)
+    trainer.train_round()
+    assert len(trainer.replay) == 4 * 2  # one sequence per env and AUV
+    assert set(trainer.replay.data) == {"frames", "pos", "heading", "pitch", "actions", "rewards", "dones"}
+    batch = trainer.batch_tensors(trainer.replay.sample(3))
+    assert batch["local"].shape == (3, 21, 3, 5, 5, 5) and batch["self"].shape == (3, 21, 7)
+    assert batch["frames"].tolist()[0] == list(range(21))
+    # the rebuilt first observation equals what the environment showed
+    env = tiny_env(1)
+    obs = env.reset()
+    torch.testing.assert_close(batch["local"][0, 0], torch.as_tensor(obs["local"][0, 0]))
+
+
+def test_recurrent_state_is_carried_while_acting():
+    trainer = Trainer(tiny_env(1), tiny_config(epsilon_initial=0.0, epsilon_final=0.0), seed=0)
+    _, _, sequences = trainer.play_round()
+    # replaying the stored episode through the network from a zero state gives the same greedy actions
+    batch = trainer.batch_tensors(_as_batch(sequences))
+    with torch.no_grad():
+        features = trainer.online.encode_global(trainer.global_frames)[batch["frames"]]
+        q, _ = trainer.online(features, batch["local"], batch["self"])
+    np.testing.assert_array_equal(q[:, :-1].argmax(-1).numpy(), sequences["actions"])
+
+
+def _as_batch(sequences):
+    from auvplan.agents.replay import SequenceBatch
+
+    return SequenceBatch(**{k: np.array(v) for k, v in sequences.items()})
+
+
+@pytest.mark.slow
+def test_greedy_policy_beats_random_after_short_training():
+    trainer = Trainer(tiny_env(8), tiny_config(episodes=240, n_envs=8, batch_size=32, learning_starts=32, epsilon_decay=0.98), seed=0)
+    while trainer.episodes < 240:
+        trainer.train_round()
+    env = tiny_env(16)
+    greedy = evaluate(trainer, env, greedy=True)
+    random = evaluate(trainer, env, greedy=False)
+    assert greedy > random + 50.0, (greedy, random)
+
+
+def evaluate(trainer, env, greedy: bool) -> float:
+    """Mean fleet reward over 16 episodes, acting greedily with the trained network or at random."""
+    rng = np.random.default_rng(123)
+    obs, total, done = env.reset(seed=0), np.zeros(env.n_envs), False
+    n = env.n_envs * env.n_auv
+    features = trainer.online.encode_global(trainer.global_frames).detach()
+    hidden = trainer.online.initial_hidden(n)
+    while not done:
+        with torch.no_grad():
+            q, hidden = trainer.online(
+                features[obs["frame"]].repeat_interleave(env.n_auv, 0)[:, None],
+                torch.as_tensor(obs["local"].reshape((n, 1) + obs["local"].shape[2:])),
+                torch.as_tensor(obs["self"].reshape(n, 1, -1)), hidden,
+            )
+        actions = q[:, 0].argmax(-1).numpy() if greedy else rng.integers(0, N_ACTIONS, n)
+        obs, reward, done, _ = env.step(actions.reshape(env.n_envs, env.n_auv))
+        total += reward.sum(axis=1)
+    return float(total.mean())

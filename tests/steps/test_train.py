@@ -1,0 +1,145 @@
+"""auvplan train end to end: files, exact resume, signals, checkpoints and their errors."""
+
+import csv
+import os
+import signal
+
+import numpy as np
+import pytest
+import torch
+import yaml
+from typer.testing import CliRunner
+
+from auvplan.agents import checkpoint
+from auvplan.cli import app
+from auvplan.config import plain
+from auvplan.errors import ConfigError, InputError, OutputError
+from auvplan.steps import train
+from tests.agents.conftest import TINY_SCENARIO, east_is_better_field, tiny_config
+from dataclasses import asdict
+
+
+@pytest.fixture
+def inputs(tmp_path):
+    field = tmp_path / "field.nc"
+    east_is_better_field().to_netcdf(field)
+    scenario = tmp_path / "scenario.yaml"
+    scenario.write_text(yaml.safe_dump({"fleet": {"starts": TINY_SCENARIO["starts"], **TINY_SCENARIO["fleet"]}}))
+    config = tmp_path / "train.yaml"
+    config.write_text(yaml.safe_dump(plain(asdict(tiny_config(episodes=12, checkpoint_every=4)))))
+    return field, scenario, config
+
+
+def read_log(run_dir):
+    with open(run_dir / train.LOG) as handle:
+        return [{k: v for k, v in row.items() if k != "wall_time"} for row in csv.DictReader(handle)]
+
+
+def test_run_writes_checkpoint_log_and_config(tmp_path, inputs):
+    field, scenario, config = inputs
+    result = train.run(field, scenario, tmp_path / "run", config, agent="lstm", episodes=6, seed=1, device="cpu")
+    assert result.episodes == 6 and result.stopped_by is None
+    rows = read_log(tmp_path / "run")
+    assert [int(r["episode"]) for r in rows] == [1, 2, 3, 4, 5, 6]  # 6 is not a multiple of n_envs=4: the last round plays 2
+    payload = torch.load(result.checkpoint, weights_only=True)  # plain types and state_dicts only
+    assert payload["format"] == checkpoint.FORMAT and payload["agent"] == "LE-D3QN"
+    assert payload["model_kwargs"]["network"]["core"] == "lstm" and payload["n_auv"] == 2
+    assert payload["trainer"]["counters"]["episodes"] == 6
+    assert yaml.safe_load((tmp_path / "run" / train.CONFIG).read_text())["network"]["core"] == "lstm"
+    net = checkpoint.network_from(payload)
+    assert sum(p.numel() for p in net.parameters()) > 0
+
+
+def test_interrupted_and_resumed_run_equals_an_uninterrupted_one(tmp_path, inputs):
+    field, scenario, config = inputs
+    straight = train.run(field, scenario, tmp_path / "straight", config, seed=3, device="cpu")
+    train.run(field, scenario, tmp_path / "split", config, episodes=4, seed=3, device="cpu")
+    with pytest.raises(OutputError, match="--resume"):
+        train.run(field, scenario, tmp_path / "split", config, seed=3, device="cpu")
+    resumed = train.run(field, scenario, tmp_path / "split", episodes=12, resume=True, device="cpu")  # the total
+    assert straight.episodes == resumed.episodes == 12
+    assert read_log(tmp_path / "straight") == read_log(tmp_path / "split")
+    a, b = (torch.load(r.checkpoint, weights_only=True)["trainer"] for r in (straight, resumed))
+    for which in ("online", "target"):
+        for name in a[which]:
+            assert torch.equal(a[which][name], b[which][name]), name
+    assert a["counters"]["updates"] == b["counters"]["updates"] > 0
+
+
+def test_sigint_saves_a_checkpoint_and_resume_finishes_the_same(tmp_path, inputs):
+    field, scenario, config = inputs
+
+    def interrupt_after_first_round(trainer, rows):
+        if trainer.episodes == 4:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    stopped = train.run(field, scenario, tmp_path / "run", config, seed=3, device="cpu", on_round=interrupt_after_first_round)
+    assert stopped.stopped_by == signal.SIGINT and stopped.episodes == 4
+    assert torch.load(stopped.checkpoint, weights_only=True)["trainer"]["counters"]["episodes"] == 4
+    train.run(field, scenario, tmp_path / "run", resume=True, device="cpu")
+    straight = train.run(field, scenario, tmp_path / "straight", config, seed=3, device="cpu")
+    assert read_log(tmp_path / "run") == read_log(straight.run_dir)
+
+
+def test_resume_checks_the_inputs(tmp_path, inputs):
+    field, scenario, config = inputs
+    train.run(field, scenario, tmp_path / "run", config, episodes=4, device="cpu")
+    with pytest.raises(ConfigError, match="trains 'gru'"):
+        train.run(field, scenario, tmp_path / "run", agent="rnn", resume=True)
+    other = tmp_path / "other.yaml"
+    other.write_text(yaml.safe_dump({"fleet": {"starts": [[113.0, 18.0, 5], [113.5, 18.0, 5]]}}))
+    with pytest.raises(InputError, match="another scenario"):
+        train.run(field, other, tmp_path / "run", resume=True)
+    with pytest.raises(InputError, match="no such checkpoint"):
+        train.run(field, scenario, tmp_path / "nothing", resume=True)
+
+
+def test_checkpoint_of_another_grid_or_fleet_is_refused(tmp_path, inputs):
+    field, scenario, config = inputs
+    result = train.run(field, scenario, tmp_path / "run", config, episodes=4, device="cpu")
+    payload = checkpoint.load(result.checkpoint)
+    with pytest.raises(InputError, match="trained on a field of shape"):
+        checkpoint.check_compatible(payload, result.checkpoint, (3, 10, 20, 31), 2)
+    with pytest.raises(InputError, match="trained for 2 AUVs"):
+        checkpoint.check_compatible(payload, result.checkpoint, tuple(payload["model_kwargs"]["global_shape"]), 5)
+
+
+@pytest.mark.parametrize("damage", ["truncate", "garbage", "foreign"])
+def test_corrupt_checkpoint_is_a_clear_error(tmp_path, inputs, damage):
+    field, scenario, config = inputs
+    result = train.run(field, scenario, tmp_path / "run", config, episodes=4, device="cpu")
+    data = result.checkpoint.read_bytes()
+    if damage == "truncate":
+        result.checkpoint.write_bytes(data[: len(data) // 2])
+    elif damage == "garbage":
+        result.checkpoint.write_bytes(b"not a checkpoint at all")
+    else:
+        torch.save({"weights": torch.zeros(2)}, result.checkpoint)
+    runner = CliRunner()
+    args = ["train", "--field", str(field), "--scenario", str(scenario), "-o", str(tmp_path / "run"), "--resume"]
+    outcome = runner.invoke(app, args)
+    assert outcome.exit_code == 2, outcome.output
+    assert "checkpoint" in outcome.output and "Traceback" not in outcome.output
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [("batch_sise: 32\n", "batch_sise: unknown key"), ("gamma: high\n", "gamma: expected float"),
+     ("network: {core: transformer}\n", "network.core: must be one of"), ("network: {hidden: 1.5}\n", "network.hidden: expected int")],
+)
+def test_bad_training_config(tmp_path, inputs, text, message):
+    field, scenario, _ = inputs
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text)
+    outcome = CliRunner().invoke(app, ["train", "--field", str(field), "--scenario", str(scenario), "--config", str(bad), "-o", str(tmp_path / "r")])
+    assert outcome.exit_code == 2 and message in outcome.output and "bad.yaml" in outcome.output
+    assert not (tmp_path / "r" / train.CHECKPOINT).exists()
+
+
+def test_cli_trains_each_agent(tmp_path, inputs):
+    field, scenario, config = inputs
+    for agent in ("gru", "lstm", "rnn", "none"):
+        outcome = CliRunner().invoke(app, ["train", "--field", str(field), "--scenario", str(scenario), "--config", str(config),
+                                           "--agent", agent, "--episodes", "4", "-o", str(tmp_path / agent), "--device", "cpu"])
+        assert outcome.exit_code == 0, outcome.output
+        assert checkpoint.load(tmp_path / agent / train.CHECKPOINT)["model_kwargs"]["network"]["core"] == agent
