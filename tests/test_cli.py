@@ -24,7 +24,7 @@ def test_help_lists_the_commands_that_exist():
     assert result.exit_code == 0
     for command in ("synth", "prep", "train", "scenario", "info"):
         assert command in result.output
-    assert "assimilate" not in result.output
+    assert "│ assimilate" not in result.output  # not a command yet
 
 
 def test_version():
