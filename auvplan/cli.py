@@ -195,6 +195,45 @@ def train(
 
 @app.command()
 @handle_errors
+def plan(
+    field: Annotated[Path, typer.Option(help="field.nc from auvplan prep.")],
+    scenario: Annotated[Path, typer.Option(help="Scenario YAML.")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="paths.nc to write (plus PATHS.metrics.json).")],
+    checkpoint: Annotated[Optional[Path], typer.Option(help="checkpoint.pt from auvplan train (the learned planner).")] = None,
+    planner: Annotated[Optional[str], typer.Option(help="A baseline instead: random, lawnmower or greedy.")] = None,
+    truth: Annotated[Optional[Path], typer.Option(help="Nature run to sample temp_obs from; default: the forecast field.")] = None,
+    obs_error: Annotated[float, typer.Option(help="Standard deviation of the observation noise, °C.")] = 0.1,
+    seed: Annotated[int, typer.Option(help="Seed of the planner and the observation noise.")] = 0,
+    format: Annotated[str, typer.Option("--format", help="Also write waypoints: csv or geojson (nc is always written).")] = "nc",
+    device: Annotated[str, typer.Option(help="Device of a learned planner: cpu or cuda.")] = "cpu",
+    overwrite: Annotated[bool, typer.Option(help="Replace existing outputs.")] = False,
+) -> None:
+    """Roll a learned policy or a baseline planner out into AUV paths with the paper's path metrics."""
+    from auvplan.steps import plan as step
+
+    formats = ("nc",) if format == "nc" else ("nc", format)
+    result = step.run(field, scenario, output, checkpoint, planner, truth, obs_error, seed, formats, overwrite, device)
+    console.print(metrics_table(result.metrics, f"{result.paths.attrs['planner']} on {result.paths.attrs['scenario']}"))
+    console.print("wrote " + ", ".join(str(p) for p in result.written), highlight=False, soft_wrap=True)
+
+
+def metrics_table(metrics: dict[str, dict[str, float]], title: str) -> Table:
+    """The paper's Table 5 layout for one planner: a row per AUV and one for the fleet."""
+    from auvplan.planners.metrics import METRICS
+
+    headers = ("reward", "length (km)", "speed (km/h)", "time (h)", "reward / h", "compute (s)")
+    table = Table(title=title, title_justify="left")
+    table.add_column("")
+    for header in headers:
+        table.add_column(header, justify="right")
+    for name, row in metrics.items():
+        style = "bold" if name == "fleet" else None
+        table.add_row(name, *(f"{row[key]:.2f}" if key != "computation_time_s" else f"{row[key]:.3f}" for key in METRICS), style=style)
+    return table
+
+
+@app.command()
+@handle_errors
 def scenario(
     path: Annotated[Path, typer.Argument(help="Scenario YAML (see examples/scenarios/).")],
     field: Annotated[Optional[Path], typer.Option(help="field.nc to check the starts against (land, seabed, region, obstacles).")] = None,

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import xarray as xr
 
 from auvplan.errors import InputError
@@ -27,6 +28,9 @@ FIELD_VARIABLES = {
 FIELD_CURRENTS = {"u": ("time", "depth", "lat", "lon"), "v": ("time", "depth", "lat", "lon")}
 
 SYNTH_FILES = ("forecast.nc", "currents.nc", "truth.nc", "ensemble.nc")
+
+PATHS_FORMAT = "paths/1"
+PATHS_COORDINATES = {"lon": "degrees_east", "lat": "degrees_north", "depth": "m"}
 
 
 def field_problems(ds: xr.Dataset) -> list[str]:
@@ -55,4 +59,38 @@ def validate_field(ds: xr.Dataset, path: str | Path) -> xr.Dataset:
     problems = field_problems(ds)
     if problems:
         raise InputError(f"{path}: not a valid field.nc ({'; '.join(problems)})")
+    return ds
+
+
+def paths_problems(ds: xr.Dataset) -> list[str]:
+    """CF DSG trajectory checks of a paths.nc: featureType, cf_role, coordinates, units, dims."""
+    problems = []
+    if ds.attrs.get("featureType") != "trajectory":
+        problems.append(f"attribute featureType is {ds.attrs.get('featureType')!r}, expected 'trajectory'")
+    roles = [name for name, var in ds.variables.items() if var.attrs.get("cf_role") == "trajectory_id"]
+    if len(roles) != 1:
+        problems.append(f"expected one variable with cf_role='trajectory_id', found {len(roles)}")
+    elif ds[roles[0]].dims != ("auv",):
+        problems.append(f"'{roles[0]}' has dims {ds[roles[0]].dims}, expected ('auv',)")
+    for name, units in PATHS_COORDINATES.items():
+        if name not in ds:
+            problems.append(f"coordinate '{name}' is missing")
+        elif ds[name].attrs.get("units") != units:
+            problems.append(f"'{name}' has units {ds[name].attrs.get('units')!r}, expected {units!r}")
+        elif ds[name].dims != ("auv", "step"):
+            problems.append(f"'{name}' has dims {ds[name].dims}, expected ('auv', 'step')")
+    if "depth" in ds and ds["depth"].attrs.get("positive") != "down":
+        problems.append("'depth' must have positive='down'")
+    if "time" not in ds or not np.issubdtype(ds["time"].dtype, np.datetime64):
+        problems.append("'time' is missing or not a CF time")
+    if "temp_obs" in ds and ds["temp_obs"].attrs.get("units") != "degC":
+        problems.append("'temp_obs' must be in degC")
+    return problems
+
+
+def validate_paths(ds: xr.Dataset, path: str | Path) -> xr.Dataset:
+    """Return ``ds`` if it is a valid paths file, else one :class:`InputError` listing the problems."""
+    problems = paths_problems(ds)
+    if problems:
+        raise InputError(f"{path}: not a valid paths file ({'; '.join(problems)})")
     return ds

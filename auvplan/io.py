@@ -119,3 +119,14 @@ def write_netcdf(ds: xr.Dataset, path: Path, encoding: Mapping[str, Mapping] | N
     except OSError as err:
         raise OutputError(f"{path}: cannot write ({err.strerror or err})") from err
     return path
+
+
+def write_text(path: Path, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically."""
+    path = Path(path)
+    try:
+        with atomic_path(path) as tmp:
+            tmp.write_text(text)
+    except OSError as err:
+        raise OutputError(f"{path}: cannot write ({err.strerror or err})") from err
+    return path

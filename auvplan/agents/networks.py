@@ -32,7 +32,8 @@ class GlobalEncoder(nn.Module):
         super().__init__()
         layers, width = [], in_shape[0]
         for out, pool in zip(channels, pools):
-            layers += [nn.Conv3d(width, out, 3, padding=1), nn.ReLU(), nn.MaxPool3d(tuple(pool), ceil_mode=True)]
+            # max-pool before ReLU: the same values (ReLU is monotone) on a tensor 4-8× smaller
+            layers += [nn.Conv3d(width, out, 3, padding=1), nn.MaxPool3d(tuple(pool), ceil_mode=True), nn.ReLU(inplace=True)]
             width = out
         self.conv = nn.Sequential(*layers)
         with torch.no_grad():

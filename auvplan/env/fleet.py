@@ -139,21 +139,52 @@ class FleetEnv:
         actions = np.asarray(actions)
         if actions.shape != (self.n_envs, self.n_auv):
             raise ValueError(f"actions must have shape {(self.n_envs, self.n_auv)}, got {actions.shape}")
-        pitch, turn = kinematics.decode(actions)
-        self.pitch, self.heading = pitch, kinematics.wrap_angle(self.heading + turn)
-        current = self._current_at(self.pos, self.t)
-        move_km = kinematics.displacement_km(self.scenario.fleet.speed_kmh, pitch, self.heading, current, self.dt_h)
-        target = self.pos + self._km_to_index(move_km, self.pos)
-        out_of_range = ~self.obstacles.inside_region(target)
-        collided = self.obstacles.segment_blocked(self.pos, target, self.t * self.dt_h, self.dt_h)
-        moved = ~(out_of_range | collided)
-        self.pos = np.where(moved[..., None], target, self.pos)
+        move = self.transition(self.pos, self.heading, actions, self.t)
+        self.pos, self.heading, self.pitch = move["pos"], move["heading"], move["pitch"]
+        current, collided, out_of_range = move["current"], move["collided"], move["out_of_range"]
         self.t += 1
         parts = self.reward_parts(self.pos, self.heading, self.t, current, collided, out_of_range)
         reward = rewards.total(parts["r_grad"], parts["r_collab"], parts["r_cur"], parts["r_obst"], parts["r_range"])
-        distance = np.where(moved, np.linalg.norm(move_km, axis=-1), 0.0)
+        distance = np.where(move["moved"], np.linalg.norm(move["move_km"], axis=-1), 0.0)
         info = self._info(parts, collided, out_of_range, distance, reward)
         return self.observe(), reward, self.t >= self.steps, info
+
+    def transition(self, pos: np.ndarray, heading: np.ndarray, actions: np.ndarray, frame: int) -> dict[str, np.ndarray]:
+        """Where AUVs at ``pos`` ``(..., 3)`` with ``heading`` go under ``actions`` from ``frame``; no state changes.
+
+        Arrays broadcast (e.g. ``pos`` ``(E, A, 1, 3)`` against ``actions`` ``(E, A, 81)`` to
+        try every action). Returns ``pos`` (after the move; unchanged where blocked),
+        ``heading``, ``pitch``, ``current`` (east, north km/h at departure), ``move_km``,
+        ``collided``, ``out_of_range``, ``moved``.
+        """
+        pitch, turn = kinematics.decode(actions)
+        heading = kinematics.wrap_angle(heading + turn)
+        current = self._current_at(pos, frame)
+        move_km = kinematics.displacement_km(self.scenario.fleet.speed_kmh, pitch, heading, current, self.dt_h)
+        target = pos + self._km_to_index(move_km, pos)
+        out_of_range = ~self.obstacles.inside_region(target)
+        collided = self.obstacles.segment_blocked(np.broadcast_to(pos, target.shape), target, frame * self.dt_h, self.dt_h)
+        moved = ~(out_of_range | collided)
+        return {
+            "pos": np.where(moved[..., None], target, pos), "heading": heading, "pitch": pitch, "current": current,
+            "move_km": move_km, "collided": collided, "out_of_range": out_of_range, "moved": moved,
+        }
+
+    def candidate_rewards(self) -> np.ndarray:
+        """``(n_envs, n_auv, 81)``: each AUV's immediate reward for every action, the others staying put."""
+        actions = np.broadcast_to(np.arange(kinematics.N_ACTIONS), (self.n_envs, self.n_auv, kinematics.N_ACTIONS))
+        move = self.transition(self.pos[:, :, None, :], self.heading[..., None], actions, self.t)
+        cfg, new = self.scenario.rewards, move["pos"]  # [E, A, 81, 3]
+        distance = self.grid.km_between(new[..., None, :], self.pos[:, None, None, :, :])  # [E, A, 81, A]
+        others = ~np.eye(self.n_auv, dtype=bool)[:, None, :]  # [A, 1, A]
+        parts = (
+            rewards.r_grad(trilinear(self._grad_score, self.t, new)),
+            rewards.r_collab(distance, cfg.d_min_km, cfg.k_collab, cfg.penalty, others),
+            rewards.r_cur(move["heading"], *move["current"]) if self._currents is not None else 0.0,
+            np.where(move["collided"], cfg.penalty, 0.0),
+            np.where(move["out_of_range"], cfg.penalty, 0.0),
+        )
+        return rewards.total(*parts)
 
     def _km_to_index(self, move_km: np.ndarray, pos: np.ndarray) -> np.ndarray:
         scale = np.stack([self.grid.dx_km(pos[..., 1]), np.full(pos.shape[:-1], self.grid.dy_km), np.full(pos.shape[:-1], self.grid.layer_km)], axis=-1)

@@ -15,11 +15,15 @@ def r_grad(score: np.ndarray) -> np.ndarray:
     return GRAD_VALUES[np.digitize(score, GRAD_EDGES, right=False)]
 
 
-def r_collab(distance_km: np.ndarray, d_min_km: float, k: float, penalty: float) -> np.ndarray:
-    """Eq. 11 from pairwise distances ``(..., n, n)``: ``penalty`` if any other AUV is closer than
-    ``d_min_km``, else ``(k / n) · Σ_{j≠i} d_ij``. Returns ``(..., n)``; 0 for a single AUV."""
+def r_collab(distance_km: np.ndarray, d_min_km: float, k: float, penalty: float, others: np.ndarray | None = None) -> np.ndarray:
+    """Eq. 11: ``penalty`` if any other AUV is closer than ``d_min_km``, else ``(k / n) · Σ_{j≠i} d_ij``.
+
+    ``distance_km`` ``(..., n)`` holds each AUV's distances to all ``n`` AUVs; ``others``
+    (broadcastable, default: off the diagonal of a square ``(..., n, n)``) marks the entries
+    that are other AUVs. Returns ``distance_km.shape[:-1]``; 0 for a single AUV.
+    """
     n = distance_km.shape[-1]
-    others = ~np.eye(n, dtype=bool)
+    others = ~np.eye(n, dtype=bool) if others is None else others
     too_close = np.any((distance_km < d_min_km) & others, axis=-1)
     spread = (k / n) * np.sum(np.where(others, distance_km, 0.0), axis=-1)
     return np.where(too_close, penalty, spread)

@@ -1,0 +1,1 @@
+"""Data assimilation: the observation operator (numpy only, no torch)."""

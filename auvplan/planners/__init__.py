@@ -1,0 +1,15 @@
+"""Planners: one interface (``reset(env)``, ``act(env, obs) -> actions``) for every strategy.
+
+``random`` (the paper's random sampling), ``lawnmower`` (a boustrophedon survey), ``greedy``
+(myopic best immediate reward) and ``learned`` (a trained checkpoint). Any planner works with
+any scenario.
+"""
+
+from auvplan.planners.base import Planner, Rollout, rollout
+from auvplan.planners.greedy import GreedyPlanner
+from auvplan.planners.lawnmower import LawnmowerPlanner
+from auvplan.planners.random import RandomPlanner
+
+BASELINES = {"random": RandomPlanner, "lawnmower": LawnmowerPlanner, "greedy": GreedyPlanner}
+
+__all__ = ["BASELINES", "GreedyPlanner", "LawnmowerPlanner", "Planner", "RandomPlanner", "Rollout", "rollout"]

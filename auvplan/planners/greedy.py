@@ -1,0 +1,23 @@
+"""Myopic planning: each AUV takes the action with the best immediate reward (Eq. 9), the others
+staying where they are — the baseline a learned policy must beat to show it plans ahead."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from auvplan.env import FleetEnv
+
+
+class GreedyPlanner:
+    """Best one-step reward for every AUV; ties go to the lowest action index."""
+
+    name = "greedy"
+
+    def __init__(self, seed: int | None = None):
+        del seed  # deterministic
+
+    def reset(self, env: FleetEnv) -> None:
+        return None
+
+    def act(self, env: FleetEnv, obs: dict[str, np.ndarray]) -> np.ndarray:
+        return env.candidate_rewards().argmax(axis=-1)

@@ -1,0 +1,159 @@
+"""``auvplan plan``: a planner rolled out on field + scenario → paths.nc (CF trajectories),
+PATHS.metrics.json and, on request, waypoint CSV or GeoJSON.
+
+paths.nc follows CF Discrete Sampling Geometries (``featureType = "trajectory"``, the
+multidimensional array representation): dims ``auv`` (one trajectory per AUV) and ``step``
+(the 21 samples; step 0 is the start), a ``trajectory`` variable with
+``cf_role = "trajectory_id"``, ``time``, ``lon``, ``lat``, ``depth`` (positive down)
+coordinates. ``temp_obs`` is what the AUV measured: the truth (or, without one, the forecast
+field) at the sample's place and time plus Gaussian noise of ``obs_error``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from auvplan import io
+from auvplan.contracts import PATHS_FORMAT, validate_paths
+from auvplan.da.observe import sample
+from auvplan.env import FleetEnv, Scenario
+from auvplan.errors import ConfigError
+from auvplan.ocean.ingest import load_temperature, open_dataset
+from auvplan.planners import BASELINES, Rollout, rollout
+from auvplan.planners.metrics import path_metrics
+from auvplan.steps.scenario import load_field
+
+FORMATS = ("nc", "csv", "geojson")
+REWARD_PARTS = ("r_grad", "r_collab", "r_cur", "r_obst", "r_range")
+
+
+@dataclass
+class PlanResult:
+    """What a plan call wrote and measured."""
+
+    paths: xr.Dataset
+    metrics: dict[str, dict[str, float]]
+    written: list[Path]
+
+
+def run(
+    field_path: Path, scenario_path: Path, output: Path, checkpoint: Path | None = None, planner: str | None = None,
+    truth: Path | None = None, obs_error: float = 0.1, seed: int = 0, formats: tuple[str, ...] = ("nc",),
+    overwrite: bool = False, device: str = "cpu",
+) -> PlanResult:
+    """Plan, sample and write; everything is checked before anything is written."""
+    output = Path(output)
+    targets = _targets(output, formats)
+    for target in targets:
+        io.check_writable(target, overwrite)
+    if (checkpoint is None) == (planner is None):
+        raise ConfigError("give exactly one of --checkpoint and --planner")
+    if obs_error < 0:
+        raise ConfigError(f"--obs-error must not be negative, got {obs_error}")
+    field = load_field(field_path)
+    scenario = Scenario.from_yaml(scenario_path)
+    env = FleetEnv(field, scenario, n_envs=1, seed=seed)
+    chosen = _planner(planner, checkpoint, env, seed, device)
+    truth_temp = load_temperature(open_dataset(truth), truth, land_value=None) if truth is not None else None
+    result = rollout(env, chosen)
+    paths = paths_dataset(result, env, field, truth_temp if truth_temp is not None else field.temp, obs_error, np.random.default_rng(seed + 1))
+    inputs = {"field": Path(field_path), "scenario": Path(scenario_path)} | ({"checkpoint": Path(checkpoint)} if checkpoint else {}) | (
+        {"truth": Path(truth)} if truth else {})
+    options = {"planner": chosen.name, "obs_error": obs_error, "seed": seed, "formats": list(formats)}
+    paths.attrs.update(io.provenance("plan", options, inputs))
+    paths.attrs.update(planner=getattr(chosen, "agent", chosen.name), scenario=scenario.name, obs_source="truth" if truth else "forecast field")
+    validate_paths(paths, output)
+    metrics = path_metrics(result, env.dt_h)
+    return PlanResult(paths, metrics, _write(paths, metrics, targets))
+
+
+def _planner(name: str | None, checkpoint: Path | None, env: FleetEnv, seed: int, device: str):
+    if checkpoint is not None:
+        from auvplan.planners.learned import LearnedPlanner  # imports torch only when needed
+
+        return LearnedPlanner(checkpoint, env, device)
+    if name not in BASELINES:
+        raise ConfigError(f"--planner must be one of {', '.join(BASELINES)}, got '{name}'")
+    return BASELINES[name](seed=seed)
+
+
+def _targets(output: Path, formats: tuple[str, ...]) -> list[Path]:
+    unknown = sorted(set(formats) - set(FORMATS))
+    if unknown:
+        raise ConfigError(f"--format must be among {', '.join(FORMATS)}, got '{unknown[0]}'")
+    extra = [output.with_suffix(f".{fmt}") for fmt in formats if fmt != "nc"]
+    return [output, output.with_suffix(".metrics.json"), *extra]
+
+
+def paths_dataset(result: Rollout, env: FleetEnv, field: xr.Dataset, measured: xr.DataArray, obs_error: float, rng: np.random.Generator) -> xr.Dataset:
+    """The CF trajectory dataset of a rollout (see the module docstring)."""
+    track = result.track
+    n_auv, n_step = track["lon"].shape
+    times = np.broadcast_to(field.time.values[result.frames][None], (n_auv, n_step))
+    truth_values = sample(measured, times, track["depth"], track["lat"], track["lon"])
+    temp_obs = truth_values + rng.normal(0.0, obs_error, truth_values.shape)
+    dims = ("auv", "step")
+    moved = np.arange(n_step) > 0
+    data = {
+        "trajectory": (("auv",), np.array([f"auv_{i}" for i in range(n_auv)], dtype=object), {"cf_role": "trajectory_id", "long_name": "AUV"}),
+        "layer": (dims, track["layer"], {"long_name": "layer (1-based, fractional)", "units": "1"}),
+        "valid": (dims, np.ones((n_auv, n_step), np.int8), {"long_name": "sample is valid", "flag_values": "0 1", "flag_meanings": "no_sample sample"}),
+        "temp_obs": (dims, temp_obs, {"units": "degC", "standard_name": "sea_water_temperature", "long_name": "sampled temperature",
+                                      "obs_error_degC": obs_error, "coordinates": "time lat lon depth"}),
+        "heading": (dims, track["heading"], {"units": "degree", "long_name": "heading, counter-clockwise from east"}),
+        "action": (dims, track["action"].astype(np.int16), {"long_name": "action index (pitch_index * 9 + yaw_index); -1 before the first move"}),
+        "reward": (dims, track["reward"], {"units": "1", "long_name": "reward of the move ending at this sample (Eq. 9)"}),
+        "distance_km": (dims, np.where(moved, track["distance_km"], np.nan), {"units": "km"}),
+        "ground_speed_kmh": (dims, np.where(moved, track["ground_speed_kmh"], np.nan), {"units": "km h-1"}),
+        "collided": (dims, track["collided"].astype(np.int8), {"long_name": "move blocked by land, seabed or an obstacle"}),
+        "out_of_range": (dims, track["out_of_range"].astype(np.int8), {"long_name": "move would have left the region"}),
+    }
+    for part in REWARD_PARTS:
+        data[part] = (dims, np.where(moved, track[part], np.nan), {"units": "1"})
+    coords = {
+        "time": (dims, times, {"standard_name": "time", "long_name": "sample time"}),
+        "lon": (dims, track["lon"], {"standard_name": "longitude", "units": "degrees_east"}),
+        "lat": (dims, track["lat"], {"standard_name": "latitude", "units": "degrees_north"}),
+        "depth": (dims, track["depth"], {"standard_name": "depth", "units": "m", "positive": "down", "axis": "Z"}),
+    }
+    attrs = {"featureType": "trajectory", "Conventions": "CF-1.8", "auvplan_format": PATHS_FORMAT, "step_hours": env.dt_h}
+    return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def _write(paths: xr.Dataset, metrics: dict, targets: list[Path]) -> list[Path]:
+    nc, metrics_path, *extra = targets
+    io.write_netcdf(paths, nc, {"time": {"units": "hours since 2000-01-01 00:00:00"}})
+    io.write_text(metrics_path, json.dumps({"planner": paths.attrs["planner"], "metrics": metrics}, indent=2))
+    for path in extra:
+        io.write_text(path, waypoints_csv(paths) if path.suffix == ".csv" else json.dumps(waypoints_geojson(paths), indent=1))
+    return targets
+
+
+def waypoints_csv(paths: xr.Dataset) -> str:
+    """One row per sample: auv, step, ISO time, lon, lat, depth_m, layer, temp_obs."""
+    frame = pd.DataFrame({
+        "auv": np.repeat(paths.trajectory.values, paths.sizes["step"]),
+        "step": np.tile(paths.step.values if "step" in paths.coords else np.arange(paths.sizes["step"]), paths.sizes["auv"]),
+        "time": pd.to_datetime(paths.time.values.ravel()).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "lon": paths.lon.values.ravel().round(5), "lat": paths.lat.values.ravel().round(5),
+        "depth_m": paths.depth.values.ravel().round(2), "layer": paths.layer.values.ravel().round(3),
+        "temp_obs": paths.temp_obs.values.ravel().round(4),
+    })
+    return frame.to_csv(index=False)
+
+
+def waypoints_geojson(paths: xr.Dataset) -> dict:
+    """A FeatureCollection with one 3-D LineString per AUV (elevation = −depth, m)."""
+    features = []
+    for i, name in enumerate(paths.trajectory.values):
+        coordinates = np.stack([paths.lon.values[i], paths.lat.values[i], -paths.depth.values[i]], axis=-1).round(5).tolist()
+        times = pd.to_datetime(paths.time.values[i]).strftime("%Y-%m-%dT%H:%M:%SZ").tolist()
+        features.append({"type": "Feature", "geometry": {"type": "LineString", "coordinates": coordinates},
+                         "properties": {"auv": str(name), "times": times, "planner": paths.attrs["planner"]}})
+    return {"type": "FeatureCollection", "features": features}

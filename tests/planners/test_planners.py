@@ -1,0 +1,96 @@
+import numpy as np
+import pytest
+
+from auvplan.env import FleetEnv
+from auvplan.env.grid import KM_PER_DEG
+from auvplan.planners import BASELINES, GreedyPlanner, LawnmowerPlanner, RandomPlanner, Rollout, rollout
+from auvplan.planners.metrics import path_metrics
+from tests.env.conftest import N_LAYER, make_field, scenario
+
+OBSTACLES = {"spheres": [{"centre": [113.5, 18.0, 5], "radius_km": 12.0}],
+             "cuboids": [{"lon": [112.9, 113.0], "lat": [17.4, 17.8], "layers": [1, 10]}],
+             "dynamic": [{"lon": [114.0, 114.2], "lat": [18.3, 18.5], "layers": [1, 10], "velocity_kmh": [-4.0, 0.0]}]}
+
+
+def island_field(grad=None):
+    mask = np.ones((N_LAYER, 20, 30), bool)
+    mask[:, 8:11, 18:21] = False  # an island
+    mask[7:, :, :6] = False  # shallow in the west
+    field = make_field(u=0.15, v=-0.05, mask=mask)
+    if grad is not None:
+        field["dtemp_rg"].values[:] = np.where(mask, grad, np.nan)[None]
+    return field
+
+
+def fleet(**overrides):
+    starts = [[112.6, 17.3, 4], [112.6, 18.2, 5], [112.6, 18.8, 3]]
+    return scenario(starts, currents=True, obstacles=OBSTACLES, **overrides)
+
+
+@pytest.mark.parametrize("name", sorted(BASELINES))
+def test_planners_respect_kinematics_and_never_enter_obstacles(name):
+    env = FleetEnv(island_field(), fleet())
+    result = rollout(env, BASELINES[name](seed=1))
+    track = result.track
+    assert track["lon"].shape == (3, 21) and (track["action"][:, 1:] >= 0).all()
+    pos = env.grid.to_index(track["lon"], track["lat"], track["layer"])  # [3, 21, 3]
+    for step in range(21):
+        assert not env.obstacles.occupied(pos[:, step], step * env.dt_h).any(), f"in an obstacle at step {step}"
+    # each move is either blocked (stays put) or at most speed·Δt plus the current
+    step_km = env.grid.km_between(pos[:, 1:], pos[:, :-1])
+    blocked = (track["collided"][:, 1:] > 0) | (track["out_of_range"][:, 1:] > 0)
+    assert np.all(step_km[blocked] < 1e-9)
+    # (km_between measures east-west at the mid-latitude, the move at the start latitude: ~0.01 km apart)
+    assert np.all(step_km[~blocked] <= (42.0 + np.hypot(0.15, 0.05) * 3.6 * 6) * 1.001)
+    np.testing.assert_allclose(track["distance_km"][:, 1:], np.where(blocked, 0.0, step_km), rtol=1e-3, atol=1e-9)
+
+
+def test_greedy_beats_random_on_the_demo_field(scs_field_small):
+    env = FleetEnv(scs_field_small[0], scs_field_small[1])
+    greedy = np.nansum(rollout(env, GreedyPlanner()).track["reward"])
+    randoms = [np.nansum(rollout(env, RandomPlanner(seed)).track["reward"]) for seed in range(5)]
+    assert greedy >= max(randoms)
+
+
+def test_greedy_takes_the_best_immediate_reward():
+    grad = np.full((N_LAYER, 20, 30), -2.5)
+    grad[:, 14:, :] = 3.5  # north is rewarding
+    env = FleetEnv(island_field(grad), scenario([[113.0, 18.0, 5]], currents=False))
+    env.reset()
+    rewards = env.candidate_rewards()[0, 0]
+    action = GreedyPlanner().act(env, env.observe())[0, 0]
+    assert rewards[action] == rewards.max()
+    _, reward, _, _ = env.step(np.array([[action]]))
+    assert reward[0, 0] == pytest.approx(rewards.max())  # with one AUV, the preview is exact
+
+
+def test_lawnmower_covers_the_region():
+    env = FleetEnv(make_field(), scenario([[112.2, 17.3, 4], [112.2, 18.3, 5]]))
+    result = rollout(env, LawnmowerPlanner())
+    lon, lat = result.track["lon"], result.track["lat"]
+    span = lambda values, lo, hi: (values.max() - values.min()) / (hi - lo)  # noqa: E731
+    assert span(lon, 112.0, 114.9) > 0.8 and span(lat, 17.0, 18.9) > 0.6
+    assert np.median(lat[0]) < 17.95 < np.median(lat[1])  # the lanes are split between the AUVs
+    assert result.track["collided"].sum() == 0
+
+
+def test_metrics_equal_a_hand_computation():
+    track = {key: np.zeros((2, 3)) for key in ("lon", "lat", "depth", "layer", "heading", "r_grad", "r_collab", "r_cur", "r_obst", "r_range", "ground_speed_kmh")}
+    track["reward"] = np.array([[np.nan, 4.0, 6.0], [np.nan, -10.0, 8.0]])
+    track["distance_km"] = np.array([[0.0, 42.0, 45.0], [0.0, 0.0, 40.0]])
+    track["collided"] = np.array([[0, 0, 0], [0, 1, 0]])
+    track["out_of_range"] = np.zeros((2, 3))
+    track["action"] = np.array([[-1, 40, 40], [-1, 40, 40]])
+    metrics = path_metrics(Rollout("hand", track, np.arange(3), compute_seconds=0.5), dt_h=6.0)
+    assert metrics["auv_0"] == pytest.approx({"reward": 10.0, "travel_length_km": 87.0, "avg_speed_kmh": 87 / 12, "travel_time_h": 12.0,
+                                              "reward_per_hour": 10 / 12, "computation_time_s": 0.25})
+    assert metrics["auv_1"]["travel_time_h"] == 6.0 and metrics["auv_1"]["avg_speed_kmh"] == pytest.approx(40 / 6)
+    assert metrics["fleet"] == pytest.approx({"reward": 8.0, "travel_length_km": 63.5, "avg_speed_kmh": 127 / 18, "travel_time_h": 9.0,
+                                              "reward_per_hour": 8 / 9, "computation_time_s": 0.5})
+
+
+def test_random_planner_is_seeded():
+    env = FleetEnv(make_field(), scenario([[113.0, 18.0, 5]]))
+    a, b, c = (rollout(env, RandomPlanner(seed)).track["action"] for seed in (3, 3, 4))
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
