@@ -234,6 +234,51 @@ def metrics_table(metrics: dict[str, dict[str, float]], title: str) -> Table:
 
 @app.command()
 @handle_errors
+def assimilate(
+    prior: Annotated[Path, typer.Option(help="Prior ensemble (member dim) or a single forecast (perturbed into members).")],
+    obs: Annotated[Path, typer.Option(help="paths.nc from auvplan plan (or any file of that format).")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="analysis.nc to write.")],
+    truth: Annotated[Optional[Path], typer.Option(help="Nature run: samples without temp_obs are taken from it, and the analysis is scored.")] = None,
+    method: Annotated[str, typer.Option(help="lpf (localised PF), pf (bootstrap SIR) or letkf.")] = "lpf",
+    members: Annotated[Optional[int], typer.Option(help="Members to use (default: all; 32 when perturbing a forecast).")] = None,
+    obs_error: Annotated[float, typer.Option(help="Observation error standard deviation, °C.")] = 0.1,
+    localization_km: Annotated[float, typer.Option(help="Horizontal localisation radius (taper reaches 0), km.")] = 50.0,
+    localization_m: Annotated[float, typer.Option(help="Vertical localisation radius, m.")] = 100.0,
+    propagation: Annotated[bool, typer.Option(help="Carry each analysis to the next frame with the tracer model.")] = True,
+    seed: Annotated[int, typer.Option(help="Seed of resampling, jitter and observation noise.")] = 0,
+    compare: Annotated[Optional[list[Path]], typer.Option(help="More path sets to score on the same prior and truth.")] = None,
+    overwrite: Annotated[bool, typer.Option(help="Replace OUTPUT if it exists.")] = False,
+) -> None:
+    """Assimilate AUV samples into a prior ensemble and score the analysis against the truth."""
+    from auvplan.da.cycle import Settings
+    from auvplan.steps import assimilate as step
+
+    settings = Settings(method=method, obs_error=obs_error, localization_km=localization_km, localization_m=localization_m, propagation=propagation)
+    sets = 1 + len(compare or [])
+    with stage_progress(21 * sets, f"assimilating ({method})") as on_stage:
+        scored = step.run(prior, obs, output, truth, settings, members, seed, compare or [], overwrite, on_frame=lambda k: on_stage(f"frame {k}"))
+    console.print(assimilation_table(scored, method))
+    console.print(f"wrote {output}", highlight=False)
+
+
+def assimilation_table(scored, method: str) -> Table:
+    """Prior against analysis RMSE per path set, with the improvement over the first set (Table 3 layout)."""
+    table = Table(title=f"RMSE against the truth ({method}; per layer over all analysis steps, averaged over layers)", title_justify="left")
+    for column in ("observations", "samples", "prior (°C)", "analysis (°C)", "vs prior", "vs first"):
+        table.add_column(column, justify="right" if column != "observations" else "left")
+    first = scored[0].score_analysis
+    for item in scored:
+        if item.score_analysis is None:
+            table.add_row(item.paths.name, str(item.observations.value.size), "—", "—", "—", "—")
+            continue
+        versus_prior = 100 * (1 - item.score_analysis / item.score_prior)
+        versus_first = "—" if item is scored[0] else f"{100 * (1 - item.score_analysis / first):+.1f} %"
+        table.add_row(item.paths.name, str(item.observations.value.size), f"{item.score_prior:.4f}", f"{item.score_analysis:.4f}", f"{versus_prior:+.1f} %", versus_first)
+    return table
+
+
+@app.command()
+@handle_errors
 def scenario(
     path: Annotated[Path, typer.Argument(help="Scenario YAML (see examples/scenarios/).")],
     field: Annotated[Optional[Path], typer.Option(help="field.nc to check the starts against (land, seabed, region, obstacles).")] = None,

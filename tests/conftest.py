@@ -70,3 +70,22 @@ def scs_ocean():
     """The default synthetic ocean at full resolution with a small ensemble, in memory."""
     config = SynthConfig(seed=0, members=8)
     return config, simulate(config)
+
+
+@pytest.fixture(scope="session")
+def scs_files(scs_ocean, tmp_path_factory):
+    """The default synthetic ocean (8 members) on disk: field.nc, truth.nc, ensemble.nc."""
+    from auvplan.ocean.field import build_field
+    from auvplan.ocean.frames import frame_times
+
+    _, ocean = scs_ocean
+    folder = tmp_path_factory.mktemp("scs")
+    temp = ocean.forecast.temp
+    field = build_field(temp, frame_times(temp.time.values[0], 21, pd.Timedelta("6h")), (ocean.currents.u, ocean.currents.v))
+    field.attrs["auvplan_format"] = "field/1"
+    paths = {"field": folder / "field.nc", "truth": folder / "truth.nc", "ensemble": folder / "ensemble.nc", "forecast": folder / "forecast.nc"}
+    field.to_netcdf(paths["field"])
+    ocean.truth.to_netcdf(paths["truth"])
+    ocean.ensemble.to_netcdf(paths["ensemble"])
+    ocean.forecast.to_netcdf(paths["forecast"])
+    return paths

@@ -22,9 +22,9 @@ def invoke(*args, env=None):
 def test_help_lists_the_commands_that_exist():
     result = invoke("--help")
     assert result.exit_code == 0
-    for command in ("synth", "prep", "train", "scenario", "info"):
-        assert command in result.output
-    assert "│ assimilate" not in result.output  # not a command yet
+    for command in ("synth", "prep", "train", "plan", "assimilate", "scenario", "info"):
+        assert f"│ {command} " in result.output
+    assert "│ report " not in result.output and "│ cycle " not in result.output  # not commands yet
 
 
 def test_version():

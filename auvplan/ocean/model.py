@@ -73,10 +73,17 @@ class TracerModel:
         Horizontal diffusivity, m² s-1.
     max_dt
         Longest internal step, s.
+    interpolation
+        ``cubic`` (quasi-monotone Catmull-Rom, the default) or ``linear`` (bilinear: 4× cheaper
+        and more diffusive, for fields that are smooth on the grid scale, such as analysis
+        increments).
     """
 
-    def __init__(self, grid: OceanGrid, kappa_h: float = 50.0, max_dt: float = 10800.0):
+    def __init__(self, grid: OceanGrid, kappa_h: float = 50.0, max_dt: float = 10800.0, interpolation: str = "cubic"):
+        if interpolation not in INTERPOLATIONS:
+            raise ValueError(f"interpolation must be one of {', '.join(INTERPOLATIONS)}")
         self.grid, self.kappa_h, self.max_dt = grid, kappa_h, max_dt
+        self._interpolate = INTERPOLATIONS[interpolation]
         self._fill = self._nearest_water_index(grid.mask)
         wet = grid.mask
         self._east = wet & np.roll(wet, -1, axis=2)
@@ -107,10 +114,12 @@ class TracerModel:
         filled = np.nan_to_num(self._filled(temp))
         di = np.nan_to_num(u) * dt / self.grid.dx_m[:, None]
         dj = np.nan_to_num(v) * dt / self.grid.dy_m
-        return monotone_cubic(filled, self._j - dj, self._i - di)
+        return self._interpolate(filled, self._j - dj, self._i - di)
 
     def diffuse(self, temp: np.ndarray, dt: float) -> np.ndarray:
         """Explicit diffusion over ``dt`` with no flux through land, sub-stepped to stay stable."""
+        if self.kappa_h == 0:
+            return temp
         courant = self.kappa_h * dt * (1 / self.grid.dx_m.min() ** 2 + 1 / self.grid.dy_m**2)
         n_sub = max(1, int(np.ceil(courant / 0.4)))
         out = temp
@@ -174,7 +183,7 @@ def monotone_cubic(field: np.ndarray, y: np.ndarray, x: np.ndarray) -> np.ndarra
     Parameters
     ----------
     field
-        ``(..., ny, nx)`` finite values.
+        ``(..., ny, nx)`` finite values (float32 or float64; the result has the same type).
     y, x
         Row and column positions (index units), broadcastable to ``field``; clamped to the grid.
 
@@ -184,22 +193,46 @@ def monotone_cubic(field: np.ndarray, y: np.ndarray, x: np.ndarray) -> np.ndarra
         Catmull-Rom cubic values clipped to the range of the four nearest nodes.
     """
     ny, nx = field.shape[-2:]
+    dtype = field.dtype
     y = np.clip(np.broadcast_to(y, field.shape), 0, ny - 1)
     x = np.clip(np.broadcast_to(x, field.shape), 0, nx - 1)
-    j0 = np.minimum(np.floor(y).astype(np.intp), ny - 2)
-    i0 = np.minimum(np.floor(x).astype(np.intp), nx - 2)
-    wy, wx = _catmull_rom(y - j0), _catmull_rom(x - i0)
+    j0 = np.minimum(y.astype(np.intp), ny - 2)  # floor: positions are non-negative
+    i0 = np.minimum(x.astype(np.intp), nx - 2)
+    wy, wx = _catmull_rom((y - j0).astype(dtype)), _catmull_rom((x - i0).astype(dtype))
     n_slices = int(np.prod(field.shape[:-2], dtype=int))
     base = (np.arange(n_slices) * (ny * nx)).reshape(field.shape[:-2] + (1, 1))
     flat = np.ascontiguousarray(field).reshape(-1)
-    out = np.zeros(field.shape)
-    low, high = np.full(field.shape, np.inf), np.full(field.shape, -np.inf)
-    for a in range(4):
-        rows = base + np.clip(j0 + a - 1, 0, ny - 1) * nx
+    columns = [base + np.clip(i0 + b - 1, 0, nx - 1) for b in range(4)]
+    out = np.zeros(field.shape, dtype)
+    low, high = np.full(field.shape, np.inf, dtype), np.full(field.shape, -np.inf, dtype)
+    for a in range(4):  # separable: along x within each of the 4 rows, then along y
+        row_offset = np.clip(j0 + a - 1, 0, ny - 1) * nx
+        row = np.zeros(field.shape, dtype)
         for b in range(4):
-            node = flat[rows + np.clip(i0 + b - 1, 0, nx - 1)]
-            out += wy[a] * wx[b] * node
+            node = flat[row_offset + columns[b]]
+            row += wx[b] * node
             if a in (1, 2) and b in (1, 2):
                 np.minimum(low, node, out=low)
                 np.maximum(high, node, out=high)
-    return np.clip(out, low, high)
+        out += wy[a] * row
+    return np.clip(out, low, high, out=out)
+
+
+def bilinear(field: np.ndarray, y: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Bilinear values of each 2-D slice of ``field`` ``(..., ny, nx)`` at fractional (clamped) indices."""
+    ny, nx = field.shape[-2:]
+    dtype = field.dtype
+    y = np.clip(np.broadcast_to(y, field.shape), 0, ny - 1)
+    x = np.clip(np.broadcast_to(x, field.shape), 0, nx - 1)
+    j0 = np.minimum(y.astype(np.intp), ny - 2)
+    i0 = np.minimum(x.astype(np.intp), nx - 2)
+    fy, fx = (y - j0).astype(dtype), (x - i0).astype(dtype)
+    n_slices = int(np.prod(field.shape[:-2], dtype=int))
+    corner = (np.arange(n_slices) * (ny * nx)).reshape(field.shape[:-2] + (1, 1)) + j0 * nx + i0
+    flat = np.ascontiguousarray(field).reshape(-1)
+    top = flat[corner] * (1 - fx) + flat[corner + 1] * fx
+    bottom = flat[corner + nx] * (1 - fx) + flat[corner + nx + 1] * fx
+    return top * (1 - fy) + bottom * fy
+
+
+INTERPOLATIONS = {"cubic": monotone_cubic, "linear": bilinear}

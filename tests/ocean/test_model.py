@@ -82,3 +82,15 @@ def test_monotone_cubic_is_exact_at_nodes_and_on_linear_fields():
     np.testing.assert_allclose(monotone_cubic(field, j, i), field)
     y, x = j + 0.3, i + 0.6  # off-node; compare where the 4×4 stencil lies inside the grid
     np.testing.assert_allclose(monotone_cubic(field, y, x)[1:-2, 1:-2], (0.5 * x - 0.25 * y)[1:-2, 1:-2], atol=1e-12)
+
+
+def test_bilinear_is_exact_on_linear_fields_and_matches_the_cubic_limits():
+    from auvplan.ocean.model import bilinear
+
+    j, i = np.meshgrid(np.arange(6.0), np.arange(8.0), indexing="ij")
+    field = 0.5 * i - 0.25 * j
+    y, x = np.clip(j + 0.3, 0, 5), np.clip(i - 0.6, 0, 7)
+    np.testing.assert_allclose(bilinear(field, y, x), 0.5 * x - 0.25 * y, atol=1e-12)
+    np.testing.assert_allclose(bilinear(field.astype(np.float32), y, x), 0.5 * x - 0.25 * y, atol=1e-5)
+    with pytest.raises(ValueError, match="interpolation"):
+        TracerModel(open_grid(), interpolation="spline")

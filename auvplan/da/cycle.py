@@ -1,0 +1,163 @@
+"""The assimilation window: analyse each frame's samples, carry the correction to the next frame.
+
+::
+
+    frames     0      1      2    ...    20       (prior ensemble: N members, 6 h apart)
+    obs        y_0    y_1    y_2  ...    y_20     (samples assigned to the nearest frame)
+    analysis   a_0 ─► a_1 ─► a_2  ...    a_20
+                 M(a_0 − p_0) added to p_1 → background of frame 1, and so on
+
+With propagation (the default), the increment ``a_k − p_k`` of each member is advected with
+that member's currents by the tracer model (:mod:`auvplan.ocean.model`) and added to the
+member's prior at the next frame. For the linear tracer model this equals running the model
+from the analysis, and it keeps every other process of the prior run (the diurnal heating,
+for one). Without propagation each frame is analysed from its prior alone.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import xarray as xr
+
+from auvplan.da.letkf import letkf_analysis
+from auvplan.da.localize import ocean_taper
+from auvplan.da.observe import sample
+from auvplan.da.particle import lpf_analysis, pf_analysis
+from auvplan.ocean.model import OceanGrid, TracerModel
+
+METHODS = ("lpf", "pf", "letkf")
+
+
+@dataclass(frozen=True)
+class Observations:
+    """Point observations: ``time`` (datetime64), ``depth`` (m), ``lat``, ``lon`` (degrees), ``value`` (°C), all ``(p,)``."""
+
+    time: np.ndarray
+    depth: np.ndarray
+    lat: np.ndarray
+    lon: np.ndarray
+    value: np.ndarray
+
+    def frames(self, times: np.ndarray) -> np.ndarray:
+        """Index of the nearest analysis time for each observation."""
+        stamps = times.astype("datetime64[s]").astype(np.int64)
+        own = self.time.astype("datetime64[s]").astype(np.int64)
+        return np.abs(own[:, None] - stamps[None, :]).argmin(axis=1)
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Filter settings: method, observation error (°C), localisation radii (km, m), ``jitter`` (prior
+    spreads, particle filters), ``inflation`` (LETKF), ``resampling`` (pf), ``propagation``."""
+
+    method: str = "lpf"
+    obs_error: float = 0.1
+    localization_km: float = 50.0
+    localization_m: float = 100.0
+    jitter: float = 0.1
+    inflation: float = 1.0
+    resampling: str = "systematic"
+    propagation: bool = True
+
+
+@dataclass
+class CycleResult:
+    """Means, spreads and diagnostics of one window; arrays ``(T, L, H, W)`` unless noted."""
+
+    mean: np.ndarray
+    spread: np.ndarray
+    prior_mean: np.ndarray
+    ess: np.ndarray  # (T,)
+    obs_frame: np.ndarray  # (p,)
+    obs_background: np.ndarray  # (p,) background mean at the observations
+    obs_analysis: np.ndarray  # (p,)
+
+
+def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np.random.Generator, on_frame=None) -> CycleResult:
+    """Assimilate ``obs`` into ``prior`` (``temp(member, time, depth, lat, lon)``, optional ``u``, ``v``)."""
+    prior = prior.transpose("member", "time", "depth", "lat", "lon")
+    temp = prior.temp
+    members, times = temp.values, temp.time.values
+    N, T = members.shape[:2]
+    water = np.isfinite(members).all(axis=(0, 1))
+    grid = OceanGrid(temp.lon.values, temp.lat.values, temp.depth.values, water)
+    points = np.meshgrid(temp.depth.values, temp.lat.values, temp.lon.values, indexing="ij")
+    depth_w, lat_w, lon_w = (axis[water] for axis in points)
+    # increments are smooth on the localisation scale: bilinear look-back, one step per frame
+    model = TracerModel(grid, kappa_h=0.0, max_dt=21600.0, interpolation="linear") if settings.propagation else None
+    frame_of = obs.frames(times)
+    out = CycleResult(*(np.full((T,) + water.shape, np.nan) for _ in range(3)), np.full(T, float(N)), frame_of,
+                      np.full(obs.value.shape, np.nan), np.full(obs.value.shape, np.nan))
+    increment = np.zeros((N, int(water.sum())))
+    for k in range(T):
+        background = members[:, k][:, water] + increment  # [N, n]
+        chosen = np.flatnonzero(frame_of == k)
+        analysis = background
+        if chosen.size:
+            analysis, out.ess[k], hx = _analyse(background, water, temp, k, obs, chosen, settings, (lon_w, lat_w, depth_w), rng)
+            out.obs_background[chosen] = hx.mean(axis=0)
+            out.obs_analysis[chosen] = _observe(analysis, water, temp, k, obs, chosen).mean(axis=0)
+        _store(out, k, analysis, members[:, k], water)
+        increment = analysis - members[:, k][:, water]
+        if model is not None and k < T - 1 and np.any(increment):
+            increment = _advect(model, increment, water, prior, k, times)
+        if on_frame is not None:
+            on_frame(k)
+    return out
+
+
+def _observe(X: np.ndarray, water: np.ndarray, temp: xr.DataArray, k: int, obs: Observations, chosen: np.ndarray) -> np.ndarray:
+    """Members at the chosen observations: ``(N, p)``."""
+    full = np.full((X.shape[0], 1) + water.shape, np.nan)
+    full[:, 0][:, water] = X
+    frame = xr.DataArray(full, dims=temp.dims, coords={**{d: temp[d] for d in ("depth", "lat", "lon")}, "time": temp.time.values[k : k + 1]})
+    return sample(frame, np.full(chosen.size, temp.time.values[k]), obs.depth[chosen], obs.lat[chosen], obs.lon[chosen])
+
+
+def _analyse(background, water, temp, k, obs, chosen, settings: Settings, where, rng):
+    """One analysis step; returns (analysis ``(N, n)``, ESS, background in observation space)."""
+    hx = _observe(background, water, temp, k, obs, chosen)
+    y, R = obs.value[chosen], np.full(chosen.size, settings.obs_error**2)
+    if settings.method == "pf":
+        analysis, effective = pf_analysis(background, hx, y, R, rng, settings.resampling, settings.jitter)
+        return analysis, effective, hx
+    lon_w, lat_w, depth_w = where
+    taper = ocean_taper(lon_w, lat_w, depth_w, obs.lon[chosen], obs.lat[chosen], obs.depth[chosen], settings.localization_km, settings.localization_m)
+    if settings.method == "lpf":
+        analysis, local = lpf_analysis(background, hx, y, R, taper, rng, settings.jitter)
+        reached = taper.max(axis=1) > 0
+        return analysis, float(local[reached].mean()) if reached.any() else float(background.shape[0]), hx
+    return letkf_analysis(background, hx, y, R, taper, settings.inflation), float(background.shape[0]), hx
+
+
+def _store(out: CycleResult, k: int, analysis: np.ndarray, prior_k: np.ndarray, water: np.ndarray) -> None:
+    out.mean[k][water] = analysis.mean(axis=0)
+    out.spread[k][water] = analysis.std(axis=0, ddof=1) if analysis.shape[0] > 1 else 0.0
+    out.prior_mean[k][water] = prior_k[:, water].mean(axis=0)
+
+
+def _advect(model: TracerModel, increment: np.ndarray, water: np.ndarray, prior: xr.Dataset, k: int, times: np.ndarray) -> np.ndarray:
+    """Carry each member's increment from frame k to k+1 with its currents (mean of the two frames)."""
+    field = np.full((increment.shape[0],) + water.shape, np.nan, np.float32)
+    field[:, water] = increment
+    if "u" in prior and "v" in prior:
+        u = (0.5 * (prior.u.values[:, k] + prior.u.values[:, k + 1])).astype(np.float32)
+        v = (0.5 * (prior.v.values[:, k] + prior.v.values[:, k + 1])).astype(np.float32)
+    else:
+        u = v = np.zeros_like(field)
+    seconds = float((times[k + 1] - times[k]) / np.timedelta64(1, "s"))
+    moved = model.run(field, np.array([0.0, seconds]), lambda t: (u, v))[-1]
+    return np.nan_to_num(moved[:, water])
+
+
+def layer_rmse(mean: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """``(T, L)`` RMSE over the water of each frame and layer."""
+    return np.sqrt(np.nanmean((mean - truth) ** 2, axis=(-2, -1)))
+
+
+def score(mean: np.ndarray, truth: np.ndarray) -> float:
+    """The paper's score: per layer the RMSE over all analysis steps and water cells, averaged over layers."""
+    per_layer = np.sqrt(np.nanmean(np.moveaxis((mean - truth) ** 2, 1, 0).reshape(mean.shape[1], -1), axis=1))
+    return float(np.nanmean(per_layer))

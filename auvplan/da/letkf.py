@@ -1,0 +1,42 @@
+"""The local ensemble transform Kalman filter (Hunt, Kostelich & Szunyogh 2007), R-localised.
+
+For each state variable the observations are weighted by the taper (their error variance
+divided by it). The ensemble-space matrices ``P̃a = [(N − 1)/ρ I + Ỹ R⁻¹ Ỹᵀ]⁻¹`` and
+``W = [(N − 1) P̃a]^½`` are never formed: with ``U = Ỹ R^-½ = Q Σ Vᵀ`` (thin SVD, ``p`` columns),
+``(a I + U Uᵀ)^s = a^s (I − Q Qᵀ) + Q (a + Σ²)^s Qᵀ``, so each variable costs ``O(N p)`` after a
+batched ``N × p`` SVD — cheap when, as with AUV samples, a few observations reach each point.
+Multiplicative inflation ``ρ`` enters as ``a = (N − 1) / ρ``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def letkf_analysis(X: np.ndarray, HX: np.ndarray, y: np.ndarray, R: np.ndarray, taper: np.ndarray, inflation: float = 1.0, chunk: int = 4096) -> np.ndarray:
+    """Analysis ensemble ``(N, n)`` from ``X`` ``(N, n)``, ``HX`` ``(N, p)``, ``y`` ``(p,)``, ``R`` ``(p,)``, ``taper`` ``(n, p)``."""
+    N = X.shape[0]
+    a = (N - 1) / inflation
+    x_mean, y_mean = X.mean(axis=0), HX.mean(axis=0)
+    Xp, Yp = X - x_mean, HX - y_mean  # [N, n], [N, p]
+    innovation = y - y_mean  # [p]
+    Xa = X.copy()
+    reached = np.flatnonzero(taper.max(axis=1, initial=0.0) > 0)
+    for start in range(0, reached.size, chunk):
+        points = reached[start : start + chunk]
+        r_inv = taper[points] / R[None, :]  # [m, p]
+        Q, sigma, _ = np.linalg.svd(Yp[None] * np.sqrt(r_inv)[:, None, :], full_matrices=False)  # [m, N, k], [m, k]
+        g = np.einsum("ip,mp->mi", Yp, r_inv * innovation)  # [m, N] = Ỹ R⁻¹ d
+        mean_weights = _apply(Q, sigma, g, a, -1.0)  # P̃a g: [m, N]
+        xp = Xp[:, points].T  # [m, N]
+        perturbations = np.sqrt(N - 1) * _apply(Q, sigma, xp, a, -0.5)  # (W xp) per point: [m, N]
+        Xa[:, points] = (x_mean[points] + np.einsum("mi,mi->m", xp, mean_weights))[None, :] + perturbations.T
+    return Xa
+
+
+def _apply(Q: np.ndarray, sigma: np.ndarray, v: np.ndarray, a: float, power: float) -> np.ndarray:
+    """``(a I + U Uᵀ)^power v`` per point, from the thin SVD ``U = Q Σ …`` (``Q`` ``[m, N, k]``, ``v`` ``[m, N]``)."""
+    coefficients = np.einsum("mik,mi->mk", Q, v)  # Qᵀ v
+    inside = np.einsum("mik,mk->mi", Q, coefficients * (a + sigma**2) ** power)
+    outside = a**power * (v - np.einsum("mik,mk->mi", Q, coefficients))
+    return inside + outside

@@ -1,0 +1,116 @@
+"""Particle-filter building blocks and the global and localised particle filters.
+
+Small pure functions, each tested alone: reweighting in log space, the effective sample size,
+four resampling schemes, regularisation jitter; then
+
+* :func:`pf_analysis` — the bootstrap particle filter (SIR) over the whole state;
+* :func:`lpf_analysis` — the localised particle filter of Penny & Miyoshi (2016): each grid
+  point gets its own weights from the observations near it (their log-likelihood terms tapered
+  by distance), and is resampled with one shared uniform draw, so neighbouring points pick the
+  same particles where their weights agree and the analysis stays smooth. Points no
+  observation reaches keep their prior exactly. We chose it over Poterjoy (2016) because it is
+  a few vectorised lines (weights for all points at once, no sequential pass over the
+  observations) and, unlike a global PF, does not collapse with a handful of observations in a
+  30,000–80,000-variable state.
+
+Arrays: ensembles ``X`` are ``(N, n)`` (members, state variables); ``HX`` ``(N, p)`` the
+members in observation space; ``y`` ``(p,)``; ``R`` ``(p,)`` observation error variances;
+``taper`` ``(n, p)`` localisation weights in [0, 1].
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+RESAMPLERS = ("systematic", "stratified", "residual", "multinomial")
+
+
+def normalise_log_weights(log_w: np.ndarray, axis: int = -1) -> np.ndarray:
+    """Weights from log-weights: subtract the max before ``exp`` so nothing underflows to 0/0."""
+    shifted = np.exp(log_w - np.max(log_w, axis=axis, keepdims=True))
+    return shifted / shifted.sum(axis=axis, keepdims=True)
+
+
+def log_likelihood(HX: np.ndarray, y: np.ndarray, R: np.ndarray, taper: np.ndarray | None = None) -> np.ndarray:
+    """Gaussian log-likelihood of each member, ``(N,)``; with ``taper`` ``(n, p)``, per point ``(n, N)``."""
+    terms = -0.5 * (y[None, :] - HX) ** 2 / R[None, :]  # [N, p]
+    return terms.sum(axis=1) if taper is None else taper @ terms.T
+
+
+def ess(weights: np.ndarray, axis: int = -1) -> np.ndarray:
+    """Effective sample size ``1 / Σ w²`` of normalised weights."""
+    return 1.0 / np.sum(weights**2, axis=axis)
+
+
+def _from_positions(weights: np.ndarray, positions: np.ndarray) -> np.ndarray:
+    """Indices of the particles whose cumulative weight interval holds each position in [0, 1)."""
+    cumulative = np.cumsum(weights, axis=-1)
+    cumulative[..., -1] = 1.0
+    if weights.ndim == 1:
+        return np.searchsorted(cumulative, positions, side="right")
+    return np.stack([np.searchsorted(c, p, side="right") for c, p in zip(cumulative, positions)])
+
+
+def resample(weights: np.ndarray, method: str, rng: np.random.Generator) -> np.ndarray:
+    """``N`` particle indices drawn from normalised ``weights`` ``(N,)``; E[copies of i] = N·w_i.
+
+    ``systematic`` (one uniform, evenly spaced), ``stratified`` (one uniform per stratum),
+    ``residual`` (⌊N·w⌋ copies, the rest multinomial on the residuals — the residuals are
+    renormalised, which filterpy's version (#290) does not do), ``multinomial``.
+    """
+    n = weights.size
+    if method == "systematic":
+        return _from_positions(weights, (rng.random() + np.arange(n)) / n)
+    if method == "stratified":
+        return _from_positions(weights, (rng.random(n) + np.arange(n)) / n)
+    if method == "multinomial":
+        return _from_positions(weights, np.sort(rng.random(n)))
+    if method == "residual":
+        copies = np.floor(n * weights).astype(int)
+        rest = n - copies.sum()
+        indices = np.repeat(np.arange(n), copies)
+        if rest:
+            residual = n * weights - copies
+            indices = np.concatenate([indices, _from_positions(residual / residual.sum(), np.sort(rng.random(rest)))])
+        return indices
+    raise ValueError(f"resampling must be one of {', '.join(RESAMPLERS)}, got '{method}'")
+
+
+def jitter(X: np.ndarray, scale: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Regularisation: ``X + N(0, scale²)`` per variable (``scale`` broadcastable to ``X``)."""
+    return X + rng.normal(size=X.shape) * scale
+
+
+def pf_analysis(X, HX, y, R, rng, resampling: str = "systematic", jitter_factor: float = 0.0):
+    """Bootstrap SIR over the whole state: weights from all observations, whole members resampled.
+
+    Returns ``(Xa, ess)``; ``jitter_factor`` × the prior spread of each variable is added as noise.
+    """
+    weights = normalise_log_weights(log_likelihood(HX, y, R))
+    chosen = resample(weights, resampling, rng)
+    Xa = X[chosen]
+    if jitter_factor > 0:
+        Xa = jitter(Xa, jitter_factor * X.std(axis=0, ddof=1), rng)
+    return Xa, float(ess(weights))
+
+
+def lpf_analysis(X, HX, y, R, taper, rng, jitter_factor: float = 0.0):
+    """Localised PF (Penny & Miyoshi 2016); returns ``(Xa, ess)`` with ``ess`` ``(n,)`` per point.
+
+    Only points some observation reaches (``taper > 0``) are touched; each draws its particles by
+    systematic resampling of its own weights with one uniform shared by all points.
+    """
+    N, n = X.shape
+    Xa, local_ess = X.copy(), np.full(n, float(N))
+    reached = np.flatnonzero(taper.max(axis=1, initial=0.0) > 0)
+    if reached.size == 0:
+        return Xa, local_ess
+    weights = normalise_log_weights(log_likelihood(HX, y, R, taper[reached]), axis=-1)  # [m, N]
+    positions = np.broadcast_to((rng.random() + np.arange(N)) / N, weights.shape)
+    chosen = _from_positions(weights, positions)  # [m, N]
+    Xa[:, reached] = np.take_along_axis(X[:, reached], chosen.T, axis=0)
+    if jitter_factor > 0:
+        spread = X[:, reached].std(axis=0, ddof=1) * taper[reached].max(axis=1, initial=0.0)
+        Xa[:, reached] = jitter(Xa[:, reached], jitter_factor * spread, rng)
+    local_ess[reached] = ess(weights)
+    return Xa, local_ess

@@ -1,0 +1,146 @@
+"""``auvplan assimilate``: prior ensemble + AUV samples (+ truth) → analysis.nc, scored."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from auvplan import io
+from auvplan.contracts import validate_paths
+from auvplan.da.cycle import METHODS, CycleResult, Observations, Settings, layer_rmse, run_window, score
+from auvplan.da.observe import sample
+from auvplan.da.perturb import perturbed_members
+from auvplan.errors import ConfigError, InputError
+from auvplan.ocean import ingest
+
+MEMBER_DIMS = ("member", "ensemble", "realization", "number", "ens")
+
+
+@dataclass
+class Scored:
+    """One assimilated path set."""
+
+    paths: Path
+    result: CycleResult
+    observations: Observations
+    score_prior: float | None
+    score_analysis: float | None
+
+
+def load_prior(path: Path, members: int | None, rng: np.random.Generator) -> xr.Dataset:
+    """``temp`` (and ``u``, ``v`` if present) as ``(member, time, depth, lat, lon)``; a file without a
+    member dimension is one forecast, perturbed into ``members`` (default 32) members."""
+    ds = ingest.open_dataset(path)
+    member_dim = next((d for d in MEMBER_DIMS if d in ds.dims), None)
+    names = {"temp": ingest.find_variable(ds, "temp", path)}
+    for kind in ("u", "v"):
+        name = ingest.find_variable(ds, kind, path, required=False)
+        if name is not None:
+            names[kind] = name
+    if member_dim is None:
+        temp = ingest.decode_temperature(ingest.canonical(ds, names["temp"], path), -10.0, path)
+        return xr.Dataset({"temp": perturbed_members(temp, members or 32, rng)})
+    available = ds.sizes[member_dim]
+    if members is not None and members > available:
+        raise InputError(f"{path}: has {available} members, --members asks for {members}")
+    chosen = range(members or available)
+    out = {}
+    for kind, name in names.items():
+        stack = [ingest.canonical(ds.isel({member_dim: j}), name, path) for j in chosen]
+        out[kind] = xr.concat(stack, dim="member").assign_coords(member=np.arange(len(stack)))
+    return xr.Dataset(out)
+
+
+def load_observations(path: Path, truth: xr.DataArray | None, obs_error: float, rng: np.random.Generator) -> Observations:
+    """The valid samples of a paths file; values are its ``temp_obs``, else the truth plus noise."""
+    paths = validate_paths(ingest.open_dataset(path), path)
+    valid = paths["valid"].values.astype(bool) if "valid" in paths else np.ones(paths.lon.shape, bool)
+    coords = {name: paths[name].values[valid] for name in ("time", "depth", "lat", "lon")}
+    if "temp_obs" in paths:
+        value = paths["temp_obs"].values[valid]
+    elif truth is not None:
+        value = sample(truth, coords["time"], coords["depth"], coords["lat"], coords["lon"]) + rng.normal(0.0, obs_error, valid.sum())
+    else:
+        raise InputError(f"{path}: has no temp_obs; give --truth to sample the observations from")
+    keep = np.isfinite(value)
+    return Observations(**{k: v[keep] for k, v in coords.items()}, value=value[keep])
+
+
+def truth_on(prior: xr.Dataset, path: Path) -> xr.DataArray:
+    """The truth's temperature on the prior's grid and frames (interpolated if the grids differ)."""
+    truth = ingest.load_temperature(ingest.open_dataset(path), path, land_value=None)
+    target = {d: prior[d].values for d in ("time", "depth", "lat", "lon")}
+    same_space = all(truth[d].size == target[d].size and np.allclose(truth[d].values, target[d]) for d in ("depth", "lat", "lon"))
+    if same_space and np.array_equal(truth.time.values, target["time"]):
+        return truth
+    t0, t1 = truth.time.values[[0, -1]]
+    if target["time"][0] < t0 or target["time"][-1] > t1:
+        raise InputError(f"{path}: the truth ({t0} … {t1}) does not cover the prior's frames")
+    return truth.interp(target)
+
+
+def run(
+    prior_path: Path, obs_path: Path, output: Path, truth_path: Path | None = None, settings: Settings | None = None,
+    members: int | None = None, seed: int = 0, compare: list[Path] | tuple = (), overwrite: bool = False, on_frame=None,
+) -> list[Scored]:
+    """Assimilate ``obs_path`` (and each ``compare`` path set) into the prior; write ``output``."""
+    settings = settings or Settings()
+    _check(settings)
+    output = Path(output)
+    io.check_writable(output, overwrite)
+    rng = np.random.default_rng(seed)
+    prior = load_prior(prior_path, members, rng)
+    truth = truth_on(prior, truth_path) if truth_path is not None else None
+    scored = []
+    for path in [Path(obs_path), *map(Path, compare)]:
+        window_rng = np.random.default_rng(seed)  # every path set meets the same random numbers
+        obs = load_observations(path, truth, settings.obs_error, window_rng)
+        result = run_window(prior, obs, settings, window_rng, on_frame)
+        scores = (score(result.prior_mean, truth.values), score(result.mean, truth.values)) if truth is not None else (None, None)
+        scored.append(Scored(path, result, obs, *scores))
+    dataset = analysis_dataset(prior, scored[0], truth, settings)
+    inputs = {"prior": Path(prior_path), "obs": Path(obs_path)} | ({"truth": Path(truth_path)} if truth_path else {})
+    dataset.attrs.update(io.provenance("assimilate", asdict(settings) | {"members": prior.sizes["member"], "seed": seed}, inputs))
+    if len(scored) > 1:
+        dataset.attrs["compare"] = json.dumps([{"paths": s.paths.name, "score": s.score_analysis} for s in scored])
+    io.write_netcdf(dataset, output, {name: {"dtype": "float32", "zlib": True, "complevel": 1} for name in ("temp_mean", "temp_spread", "temp_prior_mean")})
+    return scored
+
+
+def _check(settings: Settings) -> None:
+    if settings.method not in METHODS:
+        raise ConfigError(f"--method must be one of {', '.join(METHODS)}, got '{settings.method}'")
+    for key in ("obs_error", "localization_km", "localization_m"):
+        if getattr(settings, key) <= 0:
+            raise ConfigError(f"--{key.replace('_', '-')} must be positive, got {getattr(settings, key)}")
+
+
+def analysis_dataset(prior: xr.Dataset, scored: Scored, truth: xr.DataArray | None, settings: Settings) -> xr.Dataset:
+    """analysis.nc (see docs/formats.md)."""
+    result, obs = scored.result, scored.observations
+    cube = ("time", "depth", "lat", "lon")
+    coords = {d: prior[d].values for d in cube}
+    data = {
+        "temp_mean": (cube, result.mean, {"units": "degC", "long_name": "analysis ensemble mean"}),
+        "temp_spread": (cube, result.spread, {"units": "degC", "long_name": "analysis ensemble standard deviation"}),
+        "temp_prior_mean": (cube, result.prior_mean, {"units": "degC", "long_name": "prior ensemble mean (no observations)"}),
+        "ess": (("time",), result.ess, {"long_name": "effective sample size (lpf: mean over the points observations reach)"}),
+        "obs_time": (("obs",), obs.time), "obs_lon": (("obs",), obs.lon, {"units": "degrees_east"}),
+        "obs_lat": (("obs",), obs.lat, {"units": "degrees_north"}), "obs_depth": (("obs",), obs.depth, {"units": "m", "positive": "down"}),
+        "obs_value": (("obs",), obs.value, {"units": "degC"}),
+        "obs_prior_mean": (("obs",), result.obs_background, {"units": "degC", "long_name": "background mean at the observation"}),
+        "obs_analysis_mean": (("obs",), result.obs_analysis, {"units": "degC", "long_name": "analysis mean at the observation"}),
+    }
+    attrs = {"auvplan_format": "analysis/1", "method": settings.method, "members": prior.sizes["member"], "n_obs": int(obs.value.size)}
+    if truth is not None:
+        data["rmse_prior"] = (("time", "depth"), layer_rmse(result.prior_mean, truth.values), {"units": "degC"})
+        data["rmse_analysis"] = (("time", "depth"), layer_rmse(result.mean, truth.values), {"units": "degC"})
+        attrs |= {"score_prior_degC": scored.score_prior, "score_analysis_degC": scored.score_analysis,
+                  "improvement_percent": 100 * (1 - scored.score_analysis / scored.score_prior)}
+    ds = xr.Dataset(data, coords=coords, attrs=attrs)
+    ds["depth"].attrs = {"units": "m", "positive": "down", "standard_name": "depth"}
+    return ds

@@ -1,0 +1,92 @@
+"""auvplan assimilate on the synthetic ocean: the analysis beats the prior, more AUVs do better."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+from typer.testing import CliRunner
+
+from auvplan.cli import app
+from auvplan.da.cycle import Settings
+from auvplan.errors import ConfigError, InputError
+from auvplan.steps import assimilate, plan
+
+EXAMPLES = Path(__file__).parents[2] / "examples" / "scenarios"
+
+
+@pytest.fixture(scope="module")
+def fleets(scs_files, tmp_path_factory):
+    """Random paths of 7 AUVs sampled from the truth, and their first 3 and 5 as their own files."""
+    folder = tmp_path_factory.mktemp("paths")
+    seven = folder / "random7.nc"
+    plan.run(scs_files["field"], EXAMPLES / "fleet7.yaml", seven, planner="random", truth=scs_files["truth"], seed=2)
+    files = {7: seven}
+    for k in (3, 5):
+        files[k] = folder / f"random{k}.nc"
+        xr.open_dataset(seven).isel(auv=slice(0, k)).to_netcdf(files[k])
+    return files
+
+
+@pytest.mark.parametrize("method", ["lpf", "letkf"])
+def test_the_analysis_beats_the_prior(tmp_path, scs_files, fleets, method):
+    scored = assimilate.run(scs_files["ensemble"], fleets[5], tmp_path / "a.nc", scs_files["truth"], Settings(method=method))
+    result = scored[0]
+    assert result.score_analysis < result.score_prior
+    analysis = xr.open_dataset(tmp_path / "a.nc")
+    assert {"temp_mean", "temp_spread", "temp_prior_mean", "rmse_prior", "rmse_analysis", "ess", "obs_value", "obs_prior_mean", "obs_analysis_mean"} <= set(analysis.variables)
+    assert analysis.attrs["score_analysis_degC"] == pytest.approx(result.score_analysis)
+    assert analysis.ess.dims == ("time",) and analysis.obs_value.size == 5 * 21
+    # the analysis moves towards the observations
+    misfit = lambda name: np.nanmean(np.abs(analysis[name] - analysis.obs_value))  # noqa: E731
+    assert misfit("obs_analysis_mean") < misfit("obs_prior_mean")
+
+
+def test_more_auvs_do_better(tmp_path, scs_files, fleets):
+    scored = assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", scs_files["truth"], Settings(method="letkf"),
+                            compare=[fleets[5], fleets[7]])
+    scores = [s.score_analysis for s in scored]
+    assert scores[0] > scores[1] > scores[2]
+    assert len({s.score_prior for s in scored}) == 1  # the same prior and truth for all
+
+
+def test_same_seed_same_file_and_propagation_matters(tmp_path, scs_files, fleets):
+    for name in ("a.nc", "b.nc"):
+        assimilate.run(scs_files["ensemble"], fleets[5], tmp_path / name, scs_files["truth"], Settings(), seed=4)
+    xr.testing.assert_identical(xr.open_dataset(tmp_path / "a.nc").drop_attrs(), xr.open_dataset(tmp_path / "b.nc").drop_attrs())
+    still = assimilate.run(scs_files["ensemble"], fleets[5], tmp_path / "c.nc", scs_files["truth"], Settings(propagation=False), seed=4)
+    moved = xr.open_dataset(tmp_path / "a.nc")
+    assert not np.allclose(xr.open_dataset(tmp_path / "c.nc").temp_mean, moved.temp_mean, equal_nan=True)
+    assert still[0].score_analysis < still[0].score_prior
+
+
+def test_a_single_forecast_is_perturbed_into_members(tmp_path, scs_files, fleets):
+    scored = assimilate.run(scs_files["forecast"], fleets[5], tmp_path / "a.nc", scs_files["truth"], Settings(method="letkf"), members=12)
+    analysis = xr.open_dataset(tmp_path / "a.nc")
+    assert analysis.attrs["members"] == 12 and scored[0].score_analysis < scored[0].score_prior
+
+
+def test_the_cli_prints_the_comparison(tmp_path, scs_files, fleets):
+    result = CliRunner().invoke(app, ["assimilate", "--prior", str(scs_files["ensemble"]), "--obs", str(fleets[3]), "--truth", str(scs_files["truth"]),
+                                      "--compare", str(fleets[7]), "--method", "letkf", "-o", str(tmp_path / "a.nc")])
+    assert result.exit_code == 0, result.output
+    assert "random3.nc" in result.output and "random7.nc" in result.output and "vs first" in result.output
+
+
+def test_bad_inputs(tmp_path, scs_files, fleets):
+    bare = tmp_path / "bare.nc"
+    xr.open_dataset(fleets[3]).drop_vars("temp_obs").to_netcdf(bare)
+    with pytest.raises(InputError, match="give --truth"):
+        assimilate.run(scs_files["ensemble"], bare, tmp_path / "a.nc")
+    with pytest.raises(InputError, match="not a valid paths file"):
+        assimilate.run(scs_files["ensemble"], scs_files["truth"], tmp_path / "a.nc")
+    with pytest.raises(InputError, match="has 8 members"):
+        assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", members=50)
+    with pytest.raises(ConfigError, match="--method"):
+        assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", settings=Settings(method="enkf"))
+    result = CliRunner().invoke(app, ["assimilate", "--prior", str(tmp_path / "none.nc"), "--obs", str(fleets[3]), "-o", str(tmp_path / "a.nc")])
+    assert result.exit_code == 2 and "no such file" in result.output
+    assert not (tmp_path / "a.nc").exists()
+    # samples are taken from the truth with noise when the paths carry no temp_obs
+    scored = assimilate.run(scs_files["ensemble"], bare, tmp_path / "b.nc", scs_files["truth"], Settings(method="letkf"))
+    assert scored[0].observations.value.size == 3 * 21
