@@ -54,12 +54,15 @@ def field_problems(ds: xr.Dataset) -> list[str]:
     return problems
 
 
+def _validated(ds: xr.Dataset, problems: list[str], path: str | Path, what: str) -> xr.Dataset:
+    if problems:
+        raise InputError(f"{path}: not a valid {what} ({'; '.join(problems)})")
+    return ds
+
+
 def validate_field(ds: xr.Dataset, path: str | Path) -> xr.Dataset:
     """Return ``ds`` if it is a valid field.nc, else raise one :class:`InputError` listing the problems."""
-    problems = field_problems(ds)
-    if problems:
-        raise InputError(f"{path}: not a valid field.nc ({'; '.join(problems)})")
-    return ds
+    return _validated(ds, field_problems(ds), path, "field.nc")
 
 
 def paths_problems(ds: xr.Dataset) -> list[str]:
@@ -90,7 +93,4 @@ def paths_problems(ds: xr.Dataset) -> list[str]:
 
 def validate_paths(ds: xr.Dataset, path: str | Path) -> xr.Dataset:
     """Return ``ds`` if it is a valid paths file, else one :class:`InputError` listing the problems."""
-    problems = paths_problems(ds)
-    if problems:
-        raise InputError(f"{path}: not a valid paths file ({'; '.join(problems)})")
-    return ds
+    return _validated(ds, paths_problems(ds), path, "paths file")
