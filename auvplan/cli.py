@@ -279,6 +279,20 @@ def assimilation_table(scored, method: str) -> Table:
 
 @app.command()
 @handle_errors
+def report(
+    folders: Annotated[list[Path], typer.Argument(help="Folders with training runs, paths files and analyses (searched recursively).")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="Report folder: report.md and PNG figures.")],
+) -> None:
+    """Figures and the paper's Tables 3, 5 and 7 (mean ± 95% CI over seeds, and best 3 of N)."""
+    from auvplan.steps import report as step
+
+    with console.status("drawing the report…"):
+        path = step.run(folders, output)
+    console.print(f"wrote {path} and its figures", highlight=False)
+
+
+@app.command()
+@handle_errors
 def scenario(
     path: Annotated[Path, typer.Argument(help="Scenario YAML (see examples/scenarios/).")],
     field: Annotated[Optional[Path], typer.Option(help="field.nc to check the starts against (land, seabed, region, obstacles).")] = None,

@@ -40,7 +40,7 @@ def paper_case(folder: Path):
     members = perturbed_members(field.temp, 64, np.random.default_rng(0))
     prior = xr.Dataset({"temp": members, "u": field.u.expand_dims(member=64), "v": field.v.expand_dims(member=64)})
     truth = assimilate.truth_on(prior, folder / "truth.nc")
-    obs = assimilate.load_observations(folder / "paths.nc", truth, 0.1, np.random.default_rng(0))
+    obs, _ = assimilate.load_observations(folder / "paths.nc", truth, 0.1, np.random.default_rng(0))
     return prior, truth, obs
 
 

@@ -22,13 +22,17 @@ MEMBER_DIMS = ("member", "ensemble", "realization", "number", "ens")
 
 @dataclass
 class Scored:
-    """One assimilated path set."""
+    """One assimilated path set, with what its paths file says of itself (planner, scenario, …)."""
 
     paths: Path
     result: CycleResult
     observations: Observations
     score_prior: float | None
     score_analysis: float | None
+    meta: dict
+
+    def summary(self) -> dict:
+        return {"paths": self.paths.name, "score_prior": self.score_prior, "score": self.score_analysis, **self.meta}
 
 
 def load_prior(path: Path, members: int | None, rng: np.random.Generator) -> xr.Dataset:
@@ -55,8 +59,19 @@ def load_prior(path: Path, members: int | None, rng: np.random.Generator) -> xr.
     return xr.Dataset(out)
 
 
-def load_observations(path: Path, truth: xr.DataArray | None, obs_error: float, rng: np.random.Generator) -> Observations:
-    """The valid samples of a paths file; values are its ``temp_obs``, else the truth plus noise."""
+def paths_meta(paths: xr.Dataset) -> dict:
+    """Planner, scenario, fleet size, seed, currents and obstacles of a paths file (what reports group by)."""
+    scenario = json.loads(paths.attrs.get("scenario_json", "{}"))
+    obstacles = scenario.get("obstacles", {})
+    return {
+        "planner": paths.attrs.get("planner", "unknown"), "scenario": paths.attrs.get("scenario", "unknown"),
+        "n_auv": int(paths.sizes["auv"]), "seed": int(paths.attrs.get("run_seed", 0)), "currents": bool(scenario.get("currents", False)),
+        "obstacles": sum(len(v) for v in obstacles.values()),
+    }
+
+
+def load_observations(path: Path, truth: xr.DataArray | None, obs_error: float, rng: np.random.Generator) -> tuple[Observations, dict]:
+    """The valid samples of a paths file (values: its ``temp_obs``, else the truth plus noise) and its meta."""
     paths = validate_paths(ingest.open_dataset(path), path)
     valid = paths["valid"].values.astype(bool) if "valid" in paths else np.ones(paths.lon.shape, bool)
     coords = {name: paths[name].values[valid] for name in ("time", "depth", "lat", "lon")}
@@ -67,7 +82,9 @@ def load_observations(path: Path, truth: xr.DataArray | None, obs_error: float, 
     else:
         raise InputError(f"{path}: has no temp_obs; give --truth to sample the observations from")
     keep = np.isfinite(value)
-    return Observations(**{k: v[keep] for k, v in coords.items()}, value=value[keep])
+    if not keep.any():
+        raise InputError(f"{path}: no valid sample to assimilate")
+    return Observations(**{k: v[keep] for k, v in coords.items()}, value=value[keep]), paths_meta(paths)
 
 
 def truth_on(prior: xr.Dataset, path: Path) -> xr.DataArray:
@@ -98,15 +115,14 @@ def run(
     scored = []
     for path in [Path(obs_path), *map(Path, compare)]:
         window_rng = np.random.default_rng(seed)  # every path set meets the same random numbers
-        obs = load_observations(path, truth, settings.obs_error, window_rng)
+        obs, meta = load_observations(path, truth, settings.obs_error, window_rng)
         result = run_window(prior, obs, settings, window_rng, on_frame)
         scores = (score(result.prior_mean, truth.values), score(result.mean, truth.values)) if truth is not None else (None, None)
-        scored.append(Scored(path, result, obs, *scores))
+        scored.append(Scored(path, result, obs, *scores, meta))
     dataset = analysis_dataset(prior, scored[0], truth, settings)
     inputs = {"prior": Path(prior_path), "obs": Path(obs_path)} | ({"truth": Path(truth_path)} if truth_path else {})
     dataset.attrs.update(io.provenance("assimilate", asdict(settings) | {"members": prior.sizes["member"], "seed": seed}, inputs))
-    if len(scored) > 1:
-        dataset.attrs["compare"] = json.dumps([{"paths": s.paths.name, "score": s.score_analysis} for s in scored])
+    dataset.attrs["compare"] = json.dumps([s.summary() for s in scored])
     io.write_netcdf(dataset, output, {name: {"dtype": "float32", "zlib": True, "complevel": 1} for name in ("temp_mean", "temp_spread", "temp_prior_mean")})
     return scored
 

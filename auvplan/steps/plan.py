@@ -12,7 +12,7 @@ field) at the sample's place and time plus Gaussian noise of ``obs_error``.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +20,7 @@ import pandas as pd
 import xarray as xr
 
 from auvplan import io
+from auvplan.config import plain
 from auvplan.contracts import PATHS_FORMAT, validate_paths
 from auvplan.da.observe import sample
 from auvplan.env import FleetEnv, Scenario
@@ -67,7 +68,10 @@ def run(
         {"truth": Path(truth)} if truth else {})
     options = {"planner": chosen.name, "obs_error": obs_error, "seed": seed, "formats": list(formats)}
     paths.attrs.update(io.provenance("plan", options, inputs))
-    paths.attrs.update(planner=getattr(chosen, "agent", chosen.name), scenario=scenario.name, obs_source="truth" if truth else "forecast field")
+    paths.attrs.update(
+        planner=getattr(chosen, "agent", chosen.name), scenario=scenario.name, obs_source="truth" if truth else "forecast field",
+        scenario_json=json.dumps(plain(asdict(scenario))), run_seed=int(getattr(chosen, "payload", {}).get("seed", seed)),
+    )
     validate_paths(paths, output)
     metrics = path_metrics(result, env.dt_h)
     return PlanResult(paths, metrics, _write(paths, metrics, targets))

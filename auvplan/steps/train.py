@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import json
 import signal
 from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, fields
@@ -26,7 +27,7 @@ from auvplan.env import FleetEnv, Scenario
 from auvplan.errors import ConfigError, InputError, OutputError
 from auvplan.steps.scenario import load_field
 
-CHECKPOINT, LOG, CONFIG = "checkpoint.pt", "train_log.csv", "config.yaml"
+CHECKPOINT, LOG, CONFIG, RUN = "checkpoint.pt", "train_log.csv", "config.yaml", "run.json"
 LOG_COLUMNS = [f.name for f in fields(EpisodeLog)]
 
 
@@ -68,6 +69,8 @@ def run(
         trainer.load_state_dict(payload["trainer"])
     else:
         _write_config(run_dir / CONFIG, config)
+        io.write_text(run_dir / RUN, json.dumps({"agent": AGENT_NAMES[config.network.core], "core": config.network.core,
+                                                  "seed": seed, "scenario": scenario.name, "field_sha256": field_hash}))
     meta = {"config": plain(asdict(config)), "scenario": plain(asdict(scenario)), "seed": seed, "field_sha256": field_hash,
             "field_shape": list(trainer.env.global_frames.shape[1:]), "n_auv": scenario.n_auv,
             "agent": AGENT_NAMES[config.network.core], "versions": io.package_versions()}

@@ -1,0 +1,134 @@
+"""The report's figures: reward curves, AUV paths (plan view and 3-D), RMSE bars, the field.
+
+Each function draws one PNG and returns its path; matplotlib runs headless (Agg).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import xarray as xr  # noqa: E402
+from matplotlib.patches import Circle, Rectangle  # noqa: E402
+
+COLOURS = {"GE-D3QN": "#d62728", "LE-D3QN": "#1f77b4", "RE-D3QN": "#2ca02c", "D3QN": "#9467bd",
+           "greedy": "#ff7f0e", "lawnmower": "#8c564b", "random": "#7f7f7f"}
+
+
+def _save(fig, path: Path) -> Path:
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def reward_curves(curves: dict[str, list[np.ndarray]], path: Path, window: int = 10, title: str = "") -> Path:
+    """Fleet reward per episode, smoothed by a moving mean; the band spans min–max over seeds."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for label, runs in sorted(curves.items()):
+        length = min(len(r) for r in runs)
+        stack = np.stack([np.convolve(r[:length], np.ones(window) / window, mode="valid") if length >= window else r[:length] for r in runs])
+        episodes = np.arange(stack.shape[1]) + (window if length >= window else 1)
+        colour = COLOURS.get(label)
+        ax.plot(episodes, stack.mean(axis=0), color=colour, label=f"{label} ({len(runs)} seed{'s' * (len(runs) > 1)})")
+        if len(runs) > 1:
+            ax.fill_between(episodes, stack.min(axis=0), stack.max(axis=0), color=colour, alpha=0.2, linewidth=0)
+    ax.set(xlabel="episode", ylabel=f"fleet reward ({window}-episode mean)", title=title or "Training reward")
+    ax.grid(alpha=0.3)
+    ax.legend(frameon=False)
+    return _save(fig, path)
+
+
+def _obstacle_patches(ax, scenario: dict) -> None:
+    obstacles = scenario.get("obstacles", {})
+    for sphere in obstacles.get("spheres", []):
+        lon, lat, _ = sphere["centre"]
+        radius_deg = sphere["radius_km"] / 111.2
+        ax.add_patch(Circle((lon, lat), radius_deg, fill=False, edgecolor="black", linewidth=1.2))
+    for box in obstacles.get("cuboids", []):
+        ax.add_patch(Rectangle((box["lon"][0], box["lat"][0]), np.ptp(box["lon"]), np.ptp(box["lat"]), fill=False, edgecolor="black", linewidth=1.2))
+    for box in obstacles.get("dynamic", []):
+        ax.add_patch(Rectangle((box["lon"][0], box["lat"][0]), np.ptp(box["lon"]), np.ptp(box["lat"]), fill=False, edgecolor="black", linestyle="--", linewidth=1.2))
+        ve, vn = box["velocity_kmh"]
+        hours = 120.0
+        ax.annotate("", xy=(box["lon"][0] + ve * hours / 111.2, box["lat"][0] + vn * hours / 111.2), xytext=(box["lon"][0], box["lat"][0]),
+                    arrowprops={"arrowstyle": "->", "linestyle": "--", "color": "black"})
+
+
+def paths_plan(field: xr.Dataset, paths: dict[str, xr.Dataset], scenario: dict, path: Path, layer: int = 15) -> Path:
+    """Plan view: each planner's AUV tracks over the mean RankGauss gradient of one layer."""
+    n = len(paths)
+    fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 4.2), squeeze=False, sharey=True)
+    background = field.dtemp_rg.isel(depth=min(layer, field.sizes["depth"] - 1)).mean("gtime")
+    for ax, (label, ds) in zip(axes[0], paths.items()):
+        mesh = ax.pcolormesh(field.lon, field.lat, background, cmap="viridis", shading="auto", vmin=-3, vmax=3)
+        land = field["mask"].isel(depth=0) == 0
+        if land.any():
+            ax.contourf(field.lon, field.lat, land, levels=[0.5, 1.5], colors=["#c8b88a"])
+        for auv in range(ds.sizes["auv"]):
+            ax.plot(ds.lon[auv], ds.lat[auv], "-", color="white", linewidth=1.6)
+            ax.plot(ds.lon[auv], ds.lat[auv], ".", color="black", markersize=3)
+            ax.plot(ds.lon[auv, 0], ds.lat[auv, 0], "o", color="white", markeredgecolor="black", markersize=6)
+        _obstacle_patches(ax, scenario)
+        ax.set(title=label, xlabel="longitude (°E)", xlim=(float(field.lon[0]), float(field.lon[-1])), ylim=(float(field.lat[0]), float(field.lat[-1])))
+        ax.set_aspect("equal")
+    axes[0, 0].set_ylabel("latitude (°N)")
+    fig.colorbar(mesh, ax=axes[0].tolist(), shrink=0.8, label=f"mean RankGauss |ΔT| at {float(field.depth[min(layer, field.sizes['depth'] - 1)]):.0f} m")
+    return _save(fig, path)
+
+
+def paths_3d(paths: dict[str, xr.Dataset], path: Path) -> Path:
+    """3-D tracks (depth down) of each planner, one panel per planner."""
+    n = len(paths)
+    fig = plt.figure(figsize=(4.5 * n, 4.5))
+    for i, (label, ds) in enumerate(paths.items()):
+        ax = fig.add_subplot(1, n, i + 1, projection="3d")
+        for auv in range(ds.sizes["auv"]):
+            ax.plot(ds.lon[auv], ds.lat[auv], -ds.depth[auv], "-o", markersize=2, linewidth=1.2)
+        ax.set(title=label, xlabel="lon (°E)", ylabel="lat (°N)", zlabel="−depth (m)")
+    return _save(fig, path)
+
+
+def rmse_bars(groups: dict[str, list[float]], path: Path, title: str, reference: dict[str, float] | None = None) -> Path:
+    """Mean RMSE per group with a 95 % confidence interval over seeds; the paper's value as a marker."""
+    from auvplan.steps.report import mean_ci  # the one definition of the interval
+
+    labels = list(groups)
+    means, halves = zip(*(mean_ci(groups[label]) for label in labels))
+    fig, ax = plt.subplots(figsize=(1.3 * len(labels) + 2, 4))
+    x = np.arange(len(labels))
+    ax.bar(x, means, yerr=np.nan_to_num(halves), capsize=4, color=[COLOURS.get(label.split(" ")[0], "#4c72b0") for label in labels])
+    if reference:
+        ax.plot([i for i, label in enumerate(labels) if label in reference], [reference[label] for label in labels if label in reference],
+                "k_", markersize=22, markeredgewidth=2, label="paper")
+        ax.legend(frameon=False)
+    ax.set_xticks(x, labels, rotation=20)
+    low = min(m - (h if np.isfinite(h) else 0) for m, h in zip(means, halves))
+    ax.set(ylabel="analysis RMSE (°C)", title=title, ylim=(max(0.0, low * 0.9), None))
+    ax.grid(axis="y", alpha=0.3)
+    return _save(fig, path)
+
+
+def field_panels(field: xr.Dataset, path: Path, frame: int = 10, layer: int = 0) -> Path:
+    """Fig. 3: temperature, its RankGauss, the time gradient and its RankGauss, one frame and layer."""
+    layer = min(layer, field.sizes["depth"] - 1)
+    panels = [
+        (field.temp.isel(time=frame, depth=layer), "temperature (°C)", "RdYlBu_r"),
+        (field.temp_rg.isel(time=frame, depth=layer), "RankGauss temperature", "RdYlBu_r"),
+        (field.dtemp.isel(gtime=frame - 1, depth=layer), "ΔT over 6 h (°C)", "RdBu_r"),
+        (field.dtemp_rg.isel(gtime=frame - 1, depth=layer), "RankGauss |ΔT|", "viridis"),
+    ]
+    fig, axes = plt.subplots(1, 4, figsize=(17, 4), sharey=True)
+    for ax, (values, label, cmap) in zip(axes, panels):
+        limit = float(np.nanmax(np.abs(values))) if "ΔT over" in label else None
+        mesh = ax.pcolormesh(field.lon, field.lat, values, cmap=cmap, shading="auto", vmin=-limit if limit else None, vmax=limit)
+        ax.set(title=label, xlabel="longitude (°E)")
+        ax.set_aspect("equal")
+        fig.colorbar(mesh, ax=ax, shrink=0.75)
+    axes[0].set_ylabel("latitude (°N)")
+    when = str(field.time.values[frame])[:16].replace("T", " ")
+    fig.suptitle(f"field.nc at {when}, {float(field.depth[layer]):.0f} m")
+    return _save(fig, path)

@@ -1,0 +1,232 @@
+"""``auvplan report DIRS… -o REPORT_DIR``: figures and the paper's tables from pipeline outputs.
+
+Reads, recursively under each folder: training runs (``train_log.csv`` with ``run.json``),
+paths files (CF trajectories from ``auvplan plan``, with their ``.metrics.json``), analyses
+(``auvplan assimilate`` output, whose ``compare`` attribute scores every path set) and one
+field.nc. Writes PNG figures and ``report.md``: the paper's Tables 3, 5 and 7 filled with our
+numbers as mean ± 95 % confidence interval over seeds, beside the paper's own "best 3 of N"
+reading computed from ours, and the paper's values.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+from scipy import stats
+
+from auvplan import __version__, io
+from auvplan.errors import InputError
+from auvplan.planners.metrics import METRICS
+from auvplan.plot import figures
+
+AGENTS = ("GE-D3QN", "LE-D3QN", "RE-D3QN", "D3QN")
+PLANNER_ORDER = AGENTS + ("greedy", "lawnmower", "random")
+# the paper's Table 3 (no currents, 5 AUVs): RMSE of the three best strategies, °C
+PAPER_TABLE3 = {"GE-D3QN": (0.4718, 0.4697, 0.4659), "LE-D3QN": (0.4851, 0.4883, 0.4792), "RE-D3QN": (0.5043, 0.5067, 0.4983),
+                "D3QN": (0.5341, 0.5409, 0.5315), "random": (0.5793, 0.5835, 0.5864)}
+# Table 5 (currents, 5 AUVs): reward, length km, speed km/h, time h, reward/h, computation s
+PAPER_TABLE5 = {"GE-D3QN": (416, 909, 7.51, 121.1, 3.44, 0.85), "LE-D3QN": (378, 943, 7.69, 122.6, 3.08, 0.90),
+                "RE-D3QN": (362, 954, 7.88, 121.1, 2.99, 0.84), "D3QN": (341, 950, 7.76, 122.5, 2.78, 0.80)}
+# Table 7: RMSE °C by environment and fleet size (3, 5, 7 AUVs, random)
+PAPER_TABLE7 = {"no currents": (0.5324, 0.4939, 0.4883, 0.5841), "currents": (0.5431, 0.5103, 0.4924, 0.5845),
+                "currents + obstacles": (0.5632, 0.5318, 0.5161, 0.6043)}
+
+
+def mean_ci(values) -> tuple[float, float]:
+    """Mean and the half-width of its 95 % confidence interval (Student t); NaN half-width for one value."""
+    values = np.asarray(list(values), float)
+    if values.size == 0:
+        return float("nan"), float("nan")
+    if values.size == 1:
+        return float(values[0]), float("nan")
+    half = stats.t.ppf(0.975, values.size - 1) * values.std(ddof=1) / np.sqrt(values.size)
+    return float(values.mean()), float(half)
+
+
+def _fmt(mean: float, half: float, digits: int = 4) -> str:
+    if np.isnan(mean):
+        return "—"
+    return f"{mean:.{digits}f}" if np.isnan(half) else f"{mean:.{digits}f} ± {half:.{digits}f}"
+
+
+def environment(meta: dict) -> str:
+    """Table 7's environment of a path set."""
+    if meta.get("obstacles"):
+        return "currents + obstacles"
+    return "currents" if meta.get("currents") else "no currents"
+
+
+@dataclass
+class Collection:
+    """Everything found under the report's folders."""
+
+    runs: list[dict] = field(default_factory=list)  # agent, scenario, seed, rewards
+    paths: list[tuple[Path, dict, dict]] = field(default_factory=list)  # path, meta, fleet metrics
+    scores: list[dict] = field(default_factory=list)  # one per path set per analysis: planner, scenario, n_auv, seed, score, …
+    field: Path | None = None
+
+
+def collect(folders: list[Path]) -> Collection:
+    """Scan ``folders`` for runs, paths, analyses and a field."""
+    from auvplan.steps.assimilate import paths_meta
+
+    found = Collection()
+    for folder in map(Path, folders):
+        if not folder.is_dir():
+            raise InputError(f"{folder}: not a folder")
+        for log in sorted(folder.rglob("train_log.csv")):
+            meta_path = log.parent / "run.json"
+            meta = json.loads(meta_path.read_text()) if meta_path.exists() else {"agent": log.parent.name, "scenario": "?", "seed": 0}
+            with log.open() as handle:
+                rewards = np.array([float(row["fleet_reward"]) for row in csv.DictReader(handle)])
+            found.runs.append({**meta, "rewards": rewards})
+        for nc in sorted(folder.rglob("*.nc")):
+            try:
+                with xr.open_dataset(nc) as ds:
+                    attrs, kind = dict(ds.attrs), ds.attrs.get("auvplan_format", ds.attrs.get("featureType"))
+                    meta = paths_meta(ds) if kind == "paths/1" else None
+            except (OSError, ValueError):
+                continue
+            if kind == "paths/1":
+                metrics_file = nc.with_suffix(".metrics.json")
+                fleet = json.loads(metrics_file.read_text())["metrics"]["fleet"] if metrics_file.exists() else {}
+                found.paths.append((nc, meta, fleet))
+            elif kind == "analysis/1" and "compare" in attrs:
+                found.scores += [entry | {"analysis": nc.name} for entry in json.loads(attrs["compare"]) if entry.get("score") is not None]
+            elif kind == "field/1" and found.field is None:
+                found.field = nc
+    if not (found.runs or found.paths or found.scores):
+        raise InputError(f"{', '.join(map(str, folders))}: no training runs, paths or analyses found")
+    return found
+
+
+def table3(scores: list[dict]) -> str:
+    """Per scenario and fleet size: RMSE by planner, mean ± CI over seeds, best 3 of N, vs random, the
+    paper's Table 3 (which is for 5 AUVs without currents)."""
+    blocks = []
+    for scenario, n_auv in sorted({(s["scenario"], s["n_auv"]) for s in scores}):
+        by_planner = defaultdict(list)
+        for s in scores:
+            if s["scenario"] == scenario and s["n_auv"] == n_auv:
+                by_planner[s["planner"]].append(s["score"])
+        random_mean = mean_ci(by_planner.get("random", []))[0]
+        lines = [f"**{scenario}** ({n_auv} AUVs; analysis RMSE, °C)", "",
+                 "| planner | ours: mean ± 95% CI (n) | ours: best 3 of N | vs random (mean) | paper: best 3 | paper vs random |",
+                 "|---|---|---|---|---|---|"]
+        paper_random = np.mean(PAPER_TABLE3["random"])
+        for planner in [p for p in PLANNER_ORDER if p in by_planner]:
+            values = np.sort(by_planner[planner])
+            mean, half = mean_ci(values)
+            best = ", ".join(f"{v:.4f}" for v in values[:3])
+            versus = "—" if planner == "random" or np.isnan(random_mean) else f"{100 * (1 - mean / random_mean):+.1f} %"
+            paper = PAPER_TABLE3.get(planner)
+            paper_text = ", ".join(f"{v:.4f}" for v in paper) if paper else "—"
+            paper_versus = "—" if not paper or planner == "random" else f"{100 * (1 - np.mean(paper) / paper_random):+.1f} %"
+            lines.append(f"| {planner} | {_fmt(mean, half)} ({values.size}) | {best} | {versus} | {paper_text} | {paper_versus} |")
+        blocks.append("\n".join(lines))
+    return "\n\n".join(blocks) or "_No scored analysis found._"
+
+
+def table5(paths: list[tuple[Path, dict, dict]]) -> str:
+    """Fleet path metrics by planner (mean ± CI over seeds) beside the paper's Table 5."""
+    by_planner = defaultdict(list)
+    for _, meta, fleet in paths:
+        if fleet:
+            by_planner[(meta["scenario"], meta["planner"])].append(fleet)
+    if not by_planner:
+        return "_No path metrics found._"
+    header = "| scenario | planner | reward | length (km) | speed (km/h) | time (h) | reward / h | compute (s) |\n|---|---|---|---|---|---|---|---|"
+    rows = []
+    for (scenario, planner), fleets in sorted(by_planner.items(), key=lambda item: (item[0][0], PLANNER_ORDER.index(item[0][1]) if item[0][1] in PLANNER_ORDER else 99)):
+        cells = [_fmt(*mean_ci(f[key] for f in fleets), digits=2 if key != "computation_time_s" else 3) for key in METRICS]
+        rows.append(f"| {scenario} | {planner} (n={len(fleets)}) | " + " | ".join(cells) + " |")
+    paper = [f"| paper, currents | {agent} | " + " | ".join(str(v) for v in values) + " |" for agent, values in PAPER_TABLE5.items()]
+    return "\n".join([header, *rows, *paper])
+
+
+def table7(scores: list[dict]) -> str:
+    """RMSE by environment × fleet size (learned planners) and random, mean ± CI, beside the paper's Table 7."""
+    cells = defaultdict(list)
+    for s in scores:
+        column = "random" if s["planner"] == "random" else (s["n_auv"] if s["planner"] in AGENTS else None)
+        if column is not None:
+            cells[(environment(s), column)].append(s["score"])
+    if not cells:
+        return "_No analysis of learned or random paths found._"
+    lines = ["| environment | 3 AUVs | 5 AUVs | 7 AUVs | random | paper (3 / 5 / 7 / random) |", "|---|---|---|---|---|---|"]
+    for env in PAPER_TABLE7:
+        ours = [_fmt(*mean_ci(cells.get((env, column), []))) for column in (3, 5, 7, "random")]
+        lines.append(f"| {env} | " + " | ".join(ours) + f" | {' / '.join(f'{v:.4f}' for v in PAPER_TABLE7[env])} |")
+    return "\n".join(lines)
+
+
+def make_figures(found: Collection, out: Path) -> list[Path]:
+    """Every figure the collection supports."""
+    made = []
+    by_scenario = defaultdict(lambda: defaultdict(list))
+    for run in found.runs:
+        by_scenario[run["scenario"]][run["agent"]].append(run["rewards"])
+    for scenario, curves in by_scenario.items():
+        made.append(figures.reward_curves(curves, out / f"rewards_{_slug(scenario)}.png", title=f"Training reward: {scenario}"))
+    if found.field is not None:
+        with xr.open_dataset(found.field) as field_ds:
+            field_ds = field_ds.load()
+        made.append(figures.field_panels(field_ds, out / "field.png"))
+        for scenario in sorted({meta["scenario"] for _, meta, _ in found.paths}):
+            chosen = {}
+            for path, meta, _ in sorted(found.paths, key=lambda item: item[1]["seed"]):
+                if meta["scenario"] == scenario and meta["planner"] not in chosen:
+                    chosen[meta["planner"]] = (path, meta)
+            if not chosen:
+                continue
+            ordered = {p: chosen[p] for p in sorted(chosen, key=lambda p: PLANNER_ORDER.index(p) if p in PLANNER_ORDER else 99)}
+            datasets = {p: xr.open_dataset(path).load() for p, (path, _) in ordered.items()}
+            scenario_json = json.loads(xr.open_dataset(next(iter(ordered.values()))[0]).attrs.get("scenario_json", "{}"))
+            made.append(figures.paths_plan(field_ds, datasets, scenario_json, out / f"paths_{_slug(scenario)}.png"))
+            made.append(figures.paths_3d(datasets, out / f"paths3d_{_slug(scenario)}.png"))
+    by_planner = defaultdict(list)
+    by_fleet = defaultdict(list)
+    fleet_sizes = [s["n_auv"] for s in found.scores]
+    common = max(set(fleet_sizes), key=fleet_sizes.count) if fleet_sizes else None
+    for s in found.scores:
+        if s["n_auv"] == common:
+            by_planner[s["planner"]].append(s["score"])
+        by_fleet[f"{s['n_auv']} AUVs" if s["planner"] != "random" else f"random {s['n_auv']}"].append(s["score"])
+    if by_planner:
+        ordered = {p: by_planner[p] for p in sorted(by_planner, key=lambda p: PLANNER_ORDER.index(p) if p in PLANNER_ORDER else 99)}
+        made.append(figures.rmse_bars(ordered, out / "rmse_by_planner.png", f"Analysis RMSE by planner ({common} AUVs)",
+                                      {k: float(np.mean(v)) for k, v in PAPER_TABLE3.items()}))
+    if len(by_fleet) > 1:
+        made.append(figures.rmse_bars(dict(sorted(by_fleet.items())), out / "rmse_by_fleet.png", "Analysis RMSE by fleet size"))
+    return made
+
+
+def _slug(text: str) -> str:
+    return "".join(c if c.isalnum() else "-" for c in text).strip("-").lower()
+
+
+def run(folders: list[Path], out: Path) -> Path:
+    """Collect, draw, tabulate; return the path of report.md."""
+    found = collect(folders)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    made = make_figures(found, out)
+    seeds = sorted({r["seed"] for r in found.runs})
+    sections = [
+        "# auvplan report", "",
+        f"auvplan {__version__}; {len(found.runs)} training runs (seeds {seeds or '—'}), {len(found.paths)} path sets, "
+        f"{len(found.scores)} scored analyses. Means carry a 95 % confidence interval over seeds (Student t; none for n = 1). "
+        "'best 3 of N' is the paper's reading: the three lowest RMSEs of all our runs.", "",
+        "## Table 3 — analysis RMSE by planner", "", table3(found.scores), "",
+        "## Table 5 — path metrics (fleet)", "", table5(found.paths), "",
+        "## Table 7 — analysis RMSE by environment and fleet size (learned planners)", "", table7(found.scores), "",
+        "## Figures", "",
+    ]
+    sections += [f"![{figure.stem}]({figure.name})" for figure in made]
+    return io.write_text(out / "report.md", "\n".join(sections) + "\n")
