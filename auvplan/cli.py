@@ -101,6 +101,7 @@ def synth(
     out_dir: Annotated[Path, typer.Argument(help="Folder for forecast.nc, currents.nc, truth.nc, ensemble.nc.")],
     seed: Annotated[int, typer.Option(help="Seed of every random draw; same seed, same files.")] = 0,
     resolution: Annotated[float, typer.Option(help="Grid spacing of forecast and truth, degrees.")] = 1 / 6,
+    hours: Annotated[float, typer.Option(help="Length of the window, h (120 per cycle of auvplan cycle).")] = 120.0,
     layers: Annotated[int, typer.Option(help="Number of depth layers.")] = 32,
     members: Annotated[int, typer.Option(help="Ensemble members in ensemble.nc.")] = 32,
     overwrite: Annotated[bool, typer.Option(help="Replace existing files in OUT_DIR.")] = False,
@@ -110,7 +111,7 @@ def synth(
     from auvplan.ocean.synth import STAGES, SynthConfig
     from auvplan.steps import synth as step
 
-    config = SynthConfig(seed=seed, resolution=resolution, layers=layers, members=members)
+    config = SynthConfig(seed=seed, resolution=resolution, layers=layers, members=members, hours=hours)
     with stage_progress(len(STAGES) + len(SYNTH_FILES), "synthetic ocean") as on_stage:
         written, rmse = step.run(out_dir, config, overwrite=overwrite, on_stage=on_stage)
     table = Table(title=f"synthetic ocean in {out_dir}", title_justify="left", caption=f"forecast RMSE against the truth (layer mean): {rmse:.3f} °C", caption_justify="left")
@@ -289,6 +290,35 @@ def report(
     with console.status("drawing the report…"):
         path = step.run(folders, output)
     console.print(f"wrote {path} and its figures", highlight=False)
+
+
+@app.command()
+@handle_errors
+def cycle(
+    ocean: Annotated[Path, typer.Option(help="Folder from auvplan synth --hours 120·K: ensemble.nc (the forecast) and truth.nc.")],
+    scenario: Annotated[Path, typer.Option(help="Scenario YAML (the AUVs' first starts).")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="Folder: cycles.csv and cycles.png.")],
+    cycles: Annotated[int, typer.Option(help="Number of 120 h windows.")] = 2,
+    checkpoint: Annotated[Optional[Path], typer.Option(help="checkpoint.pt: plan with the learned policy.")] = None,
+    planner: Annotated[Optional[str], typer.Option(help="Or a baseline: random, lawnmower or greedy.")] = None,
+    method: Annotated[str, typer.Option(help="lpf, pf or letkf.")] = "lpf",
+    members: Annotated[Optional[int], typer.Option(help="Ensemble members to use.")] = None,
+    seed: Annotated[int, typer.Option(help="Seed of planners, noise and filters.")] = 0,
+    overwrite: Annotated[bool, typer.Option(help="Replace an existing cycles.csv.")] = False,
+) -> None:
+    """The closed loop: plan on the forecast, sample the truth, assimilate, re-forecast, re-plan — K times."""
+    from auvplan.da.cycle import Settings
+    from auvplan.steps import cycle as step
+
+    with console.status(f"cycling {cycles} windows…"):
+        rows = step.run(ocean, scenario, output, cycles, checkpoint, planner, Settings(method=method), members, seed, overwrite)
+    table = Table(title="RMSE against the truth per cycle (°C)", title_justify="left")
+    for column in ("cycle", "strategy", "forecast", "analysis"):
+        table.add_column(column, justify="right" if column != "strategy" else "left")
+    for row in rows:
+        table.add_row(str(row.cycle + 1), row.strategy, f"{row.rmse_forecast:.4f}", f"{row.rmse_analysis:.4f}")
+    console.print(table)
+    console.print(f"wrote {output / 'cycles.csv'} and {output / 'cycles.png'}", highlight=False)
 
 
 @app.command()

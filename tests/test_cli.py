@@ -22,9 +22,8 @@ def invoke(*args, env=None):
 def test_help_lists_the_commands_that_exist():
     result = invoke("--help")
     assert result.exit_code == 0
-    for command in ("synth", "prep", "train", "plan", "assimilate", "report", "scenario", "info"):
+    for command in ("synth", "prep", "train", "plan", "assimilate", "report", "cycle", "scenario", "info"):
         assert f"│ {command} " in result.output
-    assert "│ cycle " not in result.output  # not a command yet
 
 
 def test_version():

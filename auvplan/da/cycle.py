@@ -73,10 +73,17 @@ class CycleResult:
     obs_frame: np.ndarray  # (p,)
     obs_background: np.ndarray  # (p,) background mean at the observations
     obs_analysis: np.ndarray  # (p,)
+    final_increment: np.ndarray | None = None  # (N, water cells): analysis − prior at the last frame
 
 
-def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np.random.Generator, on_frame=None) -> CycleResult:
-    """Assimilate ``obs`` into ``prior`` (``temp(member, time, depth, lat, lon)``, optional ``u``, ``v``)."""
+def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np.random.Generator, on_frame=None,
+               initial_increment: np.ndarray | None = None) -> CycleResult:
+    """Assimilate ``obs`` into ``prior`` (``temp(member, time, depth, lat, lon)``, optional ``u``, ``v``).
+
+    ``initial_increment`` ``(N, water cells)`` is a correction already carried into the first
+    frame (the previous window's ``final_increment``, advected one more step by the caller);
+    with no observations the result's ``mean`` is then the re-forecast from that correction.
+    """
     prior = prior.transpose("member", "time", "depth", "lat", "lon")
     temp = prior.temp
     members, times = temp.values, temp.time.values
@@ -90,7 +97,7 @@ def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np
     frame_of = obs.frames(times)
     out = CycleResult(*(np.full((T,) + water.shape, np.nan) for _ in range(3)), np.full(T, float(N)), frame_of,
                       np.full(obs.value.shape, np.nan), np.full(obs.value.shape, np.nan))
-    increment = np.zeros((N, int(water.sum())))
+    increment = np.zeros((N, int(water.sum()))) if initial_increment is None else initial_increment
     for k in range(T):
         background = members[:, k][:, water] + increment  # [N, n]
         chosen = np.flatnonzero(frame_of == k)
@@ -105,7 +112,14 @@ def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np
             increment = _advect(model, increment, water, prior, k, times)
         if on_frame is not None:
             on_frame(k)
+    out.final_increment = increment
     return out
+
+
+def no_observations() -> Observations:
+    """An empty set of observations."""
+    empty = np.zeros(0)
+    return Observations(np.zeros(0, "datetime64[ns]"), empty, empty, empty, empty)
 
 
 def _observe(X: np.ndarray, water: np.ndarray, temp: xr.DataArray, k: int, obs: Observations, chosen: np.ndarray) -> np.ndarray:

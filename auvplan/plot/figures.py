@@ -132,3 +132,20 @@ def field_panels(field: xr.Dataset, path: Path, frame: int = 10, layer: int = 0)
     when = str(field.time.values[frame])[:16].replace("T", " ")
     fig.suptitle(f"field.nc at {when}, {float(field.depth[layer]):.0f} m")
     return _save(fig, path)
+
+
+def cycle_rmse(rows, path: Path) -> Path:
+    """RMSE of forecast (open) and analysis (filled) per cycle and strategy."""
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for strategy in dict.fromkeys(r.strategy for r in rows):
+        mine = [r for r in rows if r.strategy == strategy]
+        cycles = [r.cycle + 1 for r in mine]
+        colour = COLOURS.get(strategy, "#333333" if strategy == "no observations" else "#d62728")
+        ax.plot(cycles, [r.rmse_analysis for r in mine], "-o", color=colour, label=f"{strategy}: analysis")
+        if strategy != "no observations":
+            ax.plot(cycles, [r.rmse_forecast for r in mine], "--o", color=colour, markerfacecolor="none", label=f"{strategy}: forecast")
+    ax.set(xlabel="cycle (120 h window)", ylabel="RMSE against the truth (°C)", title="Observe–assimilate cycle")
+    ax.set_xticks(sorted({r.cycle + 1 for r in rows}))
+    ax.grid(alpha=0.3)
+    ax.legend(frameon=False, fontsize=8)
+    return _save(fig, path)

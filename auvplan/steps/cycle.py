@@ -1,0 +1,139 @@
+"""``auvplan cycle``: the paper's Figure 1 loop, K windows of plan → observe → assimilate → re-forecast.
+
+::
+
+    window 0 (frames 0–20)    window 1 (frames 20–40)   …      each window: 120 h, 21 frames
+    forecast ─► plan ─► sample truth ─► assimilate ─► analysis at frame 20
+                                                        │ carried into window 1 (tracer model)
+                                 forecast of window 1 ◄─┘ ─► plan ─► …
+
+The forecast of a window is the prior ensemble (from ``synth --hours``) with the previous
+analysis' correction carried through it by the tracer model; its mean and the members' mean
+currents make the field the planner plans on. The AUVs go on from where they stopped. The same
+loop runs with random paths, and the ensemble with no observations is the third reference.
+"""
+
+from __future__ import annotations
+
+import csv
+import io as text_io
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from auvplan import io
+from auvplan.da.cycle import Observations, Settings, no_observations, run_window, score
+from auvplan.da.observe import sample
+from auvplan.env import FleetEnv, Scenario
+from auvplan.errors import ConfigError, InputError
+from auvplan.ocean.field import build_field
+from auvplan.planners import BASELINES, rollout
+from auvplan.plot.figures import cycle_rmse
+from auvplan.steps.assimilate import load_prior, truth_on
+
+FRAMES = 21
+
+
+@dataclass
+class CycleRow:
+    cycle: int
+    strategy: str
+    rmse_forecast: float
+    rmse_analysis: float
+
+
+def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, cycles: int, checkpoint: Path | None = None, planner: str | None = None,
+        settings: Settings | None = None, members: int | None = None, seed: int = 0, overwrite: bool = False) -> list[CycleRow]:
+    """Run the loop for the chosen planner and for random paths; write cycles.csv and cycles.png."""
+    settings = settings or Settings()
+    if (checkpoint is None) == (planner is None):
+        raise ConfigError("give exactly one of --checkpoint and --planner")
+    if cycles < 1:
+        raise ConfigError(f"--cycles must be at least 1, got {cycles}")
+    out_dir = Path(out_dir)
+    table = out_dir / "cycles.csv"
+    if out_dir.is_dir():
+        io.check_writable(table, overwrite)
+    else:
+        out_dir.mkdir(parents=True)
+    ocean_dir = Path(ocean_dir)
+    prior = load_prior(ocean_dir / "ensemble.nc", members, np.random.default_rng(seed))
+    if prior.sizes["time"] < (FRAMES - 1) * cycles + 1:
+        raise InputError(f"{ocean_dir / 'ensemble.nc'}: {prior.sizes['time']} frames cover {(prior.sizes['time'] - 1) // (FRAMES - 1)} "
+                         f"windows of 120 h; --cycles {cycles} needs {(FRAMES - 1) * cycles + 1} (make it with auvplan synth --hours {120 * cycles})")
+    truth = truth_on(prior, ocean_dir / "truth.nc")
+    scenario = Scenario.from_yaml(scenario_path)
+    rows = []
+    for strategy in (planner or "learned", "random") if planner != "random" else ("random",):
+        rows += _loop(prior, truth, scenario, strategy, checkpoint, settings, seed, cycles)
+    rows += _free(prior, truth, cycles)
+    io.write_text(table, _csv(rows))
+    cycle_rmse(rows, out_dir / "cycles.png")
+    return rows
+
+
+def _window(ds: xr.Dataset | xr.DataArray, k: int):
+    return ds.isel(time=slice((FRAMES - 1) * k, (FRAMES - 1) * k + FRAMES))
+
+
+def _loop(prior, truth, scenario: Scenario, strategy: str, checkpoint, settings: Settings, seed: int, cycles: int) -> list[CycleRow]:
+    rng = np.random.default_rng(seed)
+    increment, rows = None, []
+    for k in range(cycles):
+        members, window_truth = _window(prior, k), _window(truth, k)
+        forecast = run_window(members, no_observations(), settings, rng, initial_increment=increment)
+        field = _field(forecast.mean, members)
+        env = FleetEnv(field, scenario, n_envs=1, seed=seed + k)
+        track = rollout(env, _planner(strategy, checkpoint, env, seed + k)).track
+        obs = _observe(window_truth, field, track, settings.obs_error, rng)
+        analysis = run_window(members, obs, settings, rng, initial_increment=increment)
+        increment = analysis.final_increment
+        rows.append(CycleRow(k, strategy, score(forecast.mean, window_truth.values), score(analysis.mean, window_truth.values)))
+        last = np.stack([track["lon"][:, -1], track["lat"][:, -1], track["layer"][:, -1]], axis=-1)
+        scenario = replace(scenario, fleet=replace(scenario.fleet, starts=tuple(map(tuple, last.tolist())), heading_deg=float(np.mean(track["heading"][:, -1]))))
+    return rows
+
+
+def _free(prior, truth, cycles: int) -> list[CycleRow]:
+    """The ensemble without observations: its mean against the truth, window by window."""
+    rows = []
+    for k in range(cycles):
+        rmse = score(_window(prior, k).temp.mean("member").values, _window(truth, k).values)
+        rows.append(CycleRow(k, "no observations", rmse, rmse))
+    return rows
+
+
+def _field(mean: np.ndarray, members: xr.Dataset) -> xr.Dataset:
+    """field.nc of a window's forecast: its ensemble mean temperature and mean currents."""
+    coords = {d: members[d].values for d in ("time", "depth", "lat", "lon")}
+    temp = xr.DataArray(mean, dims=("time", "depth", "lat", "lon"), coords=coords)
+    currents = tuple(members[name].mean("member") for name in ("u", "v")) if "u" in members else None
+    return build_field(temp, coords["time"], currents)
+
+
+def _planner(strategy: str, checkpoint, env: FleetEnv, seed: int):
+    if strategy == "learned":
+        from auvplan.planners.learned import LearnedPlanner
+
+        return LearnedPlanner(checkpoint, env)
+    if strategy not in BASELINES:
+        raise ConfigError(f"--planner must be one of {', '.join(BASELINES)}, got '{strategy}'")
+    return BASELINES[strategy](seed=seed)
+
+
+def _observe(truth: xr.DataArray, field: xr.Dataset, track: dict, obs_error: float, rng) -> Observations:
+    times = np.broadcast_to(field.time.values[None], track["lon"].shape)
+    values = sample(truth, times, track["depth"], track["lat"], track["lon"]) + rng.normal(0.0, obs_error, track["lon"].shape)
+    keep = np.isfinite(values).ravel()
+    flat = lambda a: np.asarray(a).ravel()[keep]  # noqa: E731
+    return Observations(flat(times), flat(track["depth"]), flat(track["lat"]), flat(track["lon"]), flat(values))
+
+
+def _csv(rows: list[CycleRow]) -> str:
+    buffer = text_io.StringIO()
+    writer = csv.writer(buffer)
+    writer.writerow(["cycle", "strategy", "rmse_forecast", "rmse_analysis"])
+    writer.writerows([r.cycle, r.strategy, f"{r.rmse_forecast:.5f}", f"{r.rmse_analysis:.5f}"] for r in rows)
+    return buffer.getvalue()
