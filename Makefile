@@ -6,8 +6,9 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 AUVPLAN := $(BIN)/auvplan
 
-.PHONY: install test demo bench clean
+.PHONY: install test demo bench clean scenario1 scenario2 scenario3 fleet-size
 .DELETE_ON_ERROR:
+.SECONDARY:  # keep checkpoints and paths between pipeline steps
 
 install: $(STAMP)
 
@@ -68,6 +69,58 @@ $(DEMO)/report/report.md: $(DEMO)/analysis.nc
 
 demo: $(DEMO)/report/report.md
 	@echo "report: $(DEMO)/report/report.md"
+
+# --- the paper's experiments (Sections 4.2-4.5) -------------------------------------------
+# All four agents x SEEDS, paper-size training (examples/train/paper.yaml): hours per agent and
+# seed on a CPU, minutes on a GPU. Override e.g.  make scenario1 SEEDS="0 1" EPISODES=300 \
+#     TRAIN_CONFIG=examples/train/demo.yaml DEVICE=cuda
+SEEDS        ?= 0 1 2 3 4
+EPISODES     ?= 5000
+DEVICE       ?= auto
+TRAIN_CONFIG ?= examples/train/paper.yaml
+METHOD       ?= lpf
+AGENTS       ?= gru lstm rnn none
+RESULTS      ?= results
+FIELD        := $(DEMO)/field.nc
+OCEAN        := $(DEMO)/ocean
+
+# $(1) experiment, $(2) scenario file, $(3) agents: the rules from training to the report
+define experiment
+$(RESULTS)/$(1)/runs/%/checkpoint.pt: $(FIELD) $(2) $(TRAIN_CONFIG)
+	rm -rf $(RESULTS)/$(1)/runs/$$*
+	$(AUVPLAN) train --field $(FIELD) --scenario $(2) --config $(TRAIN_CONFIG) --episodes $(EPISODES) --device $(DEVICE) \
+	    --agent $$(word 1,$$(subst -s, ,$$*)) --seed $$(word 2,$$(subst -s, ,$$*)) -o $(RESULTS)/$(1)/runs/$$*
+
+$(RESULTS)/$(1)/paths/random-s%.nc: $(FIELD) $(2)
+	mkdir -p $$(@D)
+	$(AUVPLAN) plan --field $(FIELD) --scenario $(2) --planner random --seed $$* --truth $(OCEAN)/truth.nc -o $$@ --overwrite
+
+$(RESULTS)/$(1)/paths/%.nc: $(RESULTS)/$(1)/runs/%/checkpoint.pt
+	mkdir -p $$(@D)
+	$(AUVPLAN) plan --field $(FIELD) --scenario $(2) --checkpoint $$< --truth $(OCEAN)/truth.nc -o $$@ --overwrite
+
+$(1)_PATHS := $(foreach s,$(SEEDS),$(RESULTS)/$(1)/paths/random-s$(s).nc) \
+              $(foreach a,$(3),$(foreach s,$(SEEDS),$(RESULTS)/$(1)/paths/$(a)-s$(s).nc))
+
+$(RESULTS)/$(1)/analysis.nc: $$($(1)_PATHS)
+	$(AUVPLAN) assimilate --prior $(OCEAN)/ensemble.nc --truth $(OCEAN)/truth.nc --method $(METHOD) \
+	    --obs $$(firstword $$^) $$(foreach p,$$(wordlist 2,1000,$$^),--compare $$(p)) -o $$@ --overwrite
+endef
+
+$(eval $(call experiment,scenario1,examples/scenarios/table2.yaml,$(AGENTS)))
+$(eval $(call experiment,scenario2,examples/scenarios/table4.yaml,$(AGENTS)))
+$(eval $(call experiment,scenario3,examples/scenarios/scenario3.yaml,$(AGENTS)))
+FLEETS := $(foreach n,3 5 7,fleet$(n) fleet$(n)-nocurrents fleet$(n)-obstacles)
+$(foreach f,$(FLEETS),$(eval $(call experiment,$(f),examples/scenarios/$(f).yaml,gru)))
+
+$(RESULTS)/%/report/report.md: $(RESULTS)/%/analysis.nc
+	$(AUVPLAN) report $(RESULTS)/$* $(FIELD) -o $(RESULTS)/$*/report
+
+$(RESULTS)/fleet-size/report/report.md: $(FLEETS:%=$(RESULTS)/%/analysis.nc)
+	$(AUVPLAN) report $(FLEETS:%=$(RESULTS)/%) $(FIELD) -o $(RESULTS)/fleet-size/report
+
+scenario1 scenario2 scenario3 fleet-size: %: $(RESULTS)/%/report/report.md
+	@echo "report: $<"
 
 clean:
 	rm -rf $(DEMO)

@@ -73,20 +73,22 @@ class Collection:
 
 
 def collect(folders: list[Path]) -> Collection:
-    """Scan ``folders`` for runs, paths, analyses and a field."""
+    """Scan ``folders`` (or single files, e.g. a field.nc) for runs, paths, analyses and a field."""
     from auvplan.steps.assimilate import paths_meta
 
     found = Collection()
     for folder in map(Path, folders):
-        if not folder.is_dir():
-            raise InputError(f"{folder}: not a folder")
-        for log in sorted(folder.rglob("train_log.csv")):
+        if not folder.exists():
+            raise InputError(f"{folder}: no such folder or file")
+        netcdf = [folder] if folder.is_file() else sorted(folder.rglob("*.nc"))
+        logs = [] if folder.is_file() else sorted(folder.rglob("train_log.csv"))
+        for log in logs:
             meta_path = log.parent / "run.json"
             meta = json.loads(meta_path.read_text()) if meta_path.exists() else {"agent": log.parent.name, "scenario": "?", "seed": 0}
             with log.open() as handle:
                 rewards = np.array([float(row["fleet_reward"]) for row in csv.DictReader(handle)])
             found.runs.append({**meta, "rewards": rewards})
-        for nc in sorted(folder.rglob("*.nc")):
+        for nc in netcdf:
             try:
                 with xr.open_dataset(nc) as ds:
                     attrs, kind = dict(ds.attrs), ds.attrs.get("auvplan_format", ds.attrs.get("featureType"))
