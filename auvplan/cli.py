@@ -18,6 +18,7 @@ from typing import Annotated, Optional
 import typer
 from rich.console import Console
 from rich.logging import RichHandler
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
@@ -46,10 +47,12 @@ def handle_errors(command: Callable) -> Callable:
     def wrapper(*args, **kwargs):
         try:
             return command(*args, **kwargs)
+        except (typer.Exit, typer.Abort):
+            raise
         except AuvplanError as err:
             if _debug():
                 raise
-            err_console.print(f"[bold red]error:[/] {err}", highlight=False, soft_wrap=True)
+            err_console.print(f"[bold red]error:[/] {escape(str(err))}", highlight=False, soft_wrap=True)
             raise typer.Exit(2) from None
         except KeyboardInterrupt:
             err_console.print("[bold red]interrupted[/]")
@@ -58,7 +61,7 @@ def handle_errors(command: Callable) -> Callable:
             if _debug():
                 raise
             err_console.print(
-                f"[bold red]internal error:[/] {type(err).__name__}: {err} (set AUVPLAN_DEBUG=1 for the traceback)",
+                f"[bold red]internal error:[/] {type(err).__name__}: {escape(str(err))} (set AUVPLAN_DEBUG=1 for the traceback)",
                 highlight=False, soft_wrap=True,
             )
             raise typer.Exit(1) from None
@@ -67,7 +70,7 @@ def handle_errors(command: Callable) -> Callable:
 
 
 @contextlib.contextmanager
-def stage_progress(total: int, what: str):
+def stage_progress(total: int | None, what: str):
     """A rich progress bar over ``total`` named stages; yields the callback that advances it."""
     columns = (SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
     with Progress(*columns, console=err_console, transient=True) as progress:
@@ -206,7 +209,7 @@ def plan(
     obs_error: Annotated[float, typer.Option(help="Standard deviation of the observation noise, °C.")] = 0.1,
     seed: Annotated[int, typer.Option(help="Seed of the planner and the observation noise.")] = 0,
     format: Annotated[str, typer.Option("--format", help="Also write waypoints: csv or geojson (nc is always written).")] = "nc",
-    device: Annotated[str, typer.Option(help="Device of a learned planner: cpu or cuda.")] = "cpu",
+    device: Annotated[str, typer.Option(help="Device of a learned planner: auto, cpu or cuda.")] = "cpu",
     overwrite: Annotated[bool, typer.Option(help="Replace existing outputs.")] = False,
 ) -> None:
     """Roll a learned policy or a baseline planner out into AUV paths with the paper's path metrics."""
@@ -246,6 +249,9 @@ def assimilate(
     localization_km: Annotated[float, typer.Option(help="Horizontal localisation radius (taper reaches 0), km.")] = 50.0,
     localization_m: Annotated[float, typer.Option(help="Vertical localisation radius, m.")] = 100.0,
     propagation: Annotated[bool, typer.Option(help="Carry each analysis to the next frame with the tracer model.")] = True,
+    resampling: Annotated[str, typer.Option(help="pf: systematic, stratified, residual or multinomial.")] = "systematic",
+    jitter: Annotated[float, typer.Option(help="pf/lpf: regularisation noise, in prior spreads.")] = 0.1,
+    inflation: Annotated[float, typer.Option(help="letkf: multiplicative inflation.")] = 1.0,
     seed: Annotated[int, typer.Option(help="Seed of resampling, jitter and observation noise.")] = 0,
     compare: Annotated[Optional[list[Path]], typer.Option(help="More path sets to score on the same prior and truth.")] = None,
     overwrite: Annotated[bool, typer.Option(help="Replace OUTPUT if it exists.")] = False,
@@ -254,9 +260,10 @@ def assimilate(
     from auvplan.da.cycle import Settings
     from auvplan.steps import assimilate as step
 
-    settings = Settings(method=method, obs_error=obs_error, localization_km=localization_km, localization_m=localization_m, propagation=propagation)
+    settings = Settings(method=method, obs_error=obs_error, localization_km=localization_km, localization_m=localization_m,
+                        jitter=jitter, inflation=inflation, resampling=resampling, propagation=propagation)
     sets = 1 + len(compare or [])
-    with stage_progress(21 * sets, f"assimilating ({method})") as on_stage:
+    with stage_progress(None, f"assimilating {sets} path set{'s' * (sets > 1)} ({method})") as on_stage:
         scored = step.run(prior, obs, output, truth, settings, members, seed, compare or [], overwrite, on_frame=lambda k: on_stage(f"frame {k}"))
     console.print(assimilation_table(scored, method))
     console.print(f"wrote {output}", highlight=False)

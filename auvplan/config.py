@@ -29,6 +29,8 @@ def load_yaml(path: str | Path) -> dict:
         raise ConfigError(f"{path}: no such file")
     try:
         data = yaml.safe_load(path.read_text())
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"{path}: not a text (YAML) file") from err
     except yaml.YAMLError as err:
         raise ConfigError(f"{path}: not valid YAML ({str(err).splitlines()[0]})") from err
     if not isinstance(data, dict):

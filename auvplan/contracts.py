@@ -86,6 +86,9 @@ def paths_problems(ds: xr.Dataset) -> list[str]:
         problems.append("'depth' must have positive='down'")
     if "time" not in ds or not np.issubdtype(ds["time"].dtype, np.datetime64):
         problems.append("'time' is missing or not a CF time")
+    for name in ("time", "valid", "temp_obs"):
+        if name in ds and ds[name].dims != ("auv", "step"):
+            problems.append(f"'{name}' has dims {ds[name].dims}, expected ('auv', 'step')")
     if "temp_obs" in ds and ds["temp_obs"].attrs.get("units") != "degC":
         problems.append("'temp_obs' must be in degC")
     return problems

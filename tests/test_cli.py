@@ -190,3 +190,21 @@ def test_synth_refuses_to_overwrite(tmp_path):
     assert_clean_failure(result, "already exists", tmp_path, {tmp_path / "forecast.nc"})
     result = invoke("synth", tmp_path, "--layers", "1")
     assert_clean_failure(result, "--layers", tmp_path, {tmp_path / "forecast.nc"})
+
+
+def test_exit_codes_pass_through_and_brackets_survive(tmp_path):
+    import typer
+
+    from auvplan.cli import handle_errors
+
+    @handle_errors
+    def stopped():
+        raise typer.Exit(130)
+
+    with pytest.raises(typer.Exit) as caught:
+        stopped()
+    assert caught.value.exit_code == 130
+    bad = tmp_path / "s.yaml"
+    bad.write_text("fleet: {starts: [[117.0, 16.0, 0.0]]}\n")
+    result = invoke("scenario", bad)
+    assert result.exit_code == 2 and "is not [lon, lat, 1-based layer]" in result.output

@@ -7,8 +7,6 @@ config and scenario as plain dicts, the agent name, the field's shape and SHA-25
 
 from __future__ import annotations
 
-import pickle
-import zipfile
 from pathlib import Path
 
 import torch
@@ -38,17 +36,23 @@ def load(path: str | Path, device: torch.device | str = "cpu") -> dict:
         raise InputError(f"{path}: no such checkpoint")
     try:
         payload = torch.load(path, map_location=device, weights_only=True)
-    except (RuntimeError, EOFError, pickle.UnpicklingError, zipfile.BadZipFile, ValueError, OSError) as err:
+    except Exception as err:  # torch raises RuntimeError, UnpicklingError, KeyError, EOFError… for damaged files
         raise InputError(f"{path}: not a readable checkpoint (corrupt or truncated: {str(err).splitlines()[0][:120]})") from err
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise InputError(f"{path}: not an auvplan checkpoint (format {payload.get('format') if isinstance(payload, dict) else None!r}, expected {FORMAT!r})")
+    missing = [key for key in ("model_kwargs", "trainer", "n_auv") if key not in payload]
+    if missing:
+        raise InputError(f"{path}: damaged checkpoint: {', '.join(missing)} missing")
     return payload
 
 
 def network_from(payload: dict, which: str = "online") -> QNetwork:
     """The network of a loaded checkpoint, rebuilt from its kwargs with its weights."""
-    net = build_network(payload["model_kwargs"])
-    net.load_state_dict(payload["trainer"][which])
+    try:
+        net = build_network(payload["model_kwargs"])
+        net.load_state_dict(payload["trainer"][which])
+    except (KeyError, TypeError, ValueError, RuntimeError) as err:
+        raise InputError(f"damaged checkpoint: the network cannot be rebuilt ({type(err).__name__}: {str(err).splitlines()[0][:120]})") from err
     return net
 
 

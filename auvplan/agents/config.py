@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from auvplan.config import from_dict, load_yaml
@@ -108,6 +108,17 @@ class TrainConfig:
             ("loss", self.loss in ("huber", "mse"), "must be huber or mse"),
             ("network.global_pool", len(self.network.global_pool) == len(self.network.global_channels), "needs one window per channel entry"),
             ("episodes", self.episodes >= 1, "must be at least 1"),
+            ("learning_rate", 0 < self.learning_rate < 1, "must be in (0, 1)"),
+            ("epsilon_initial", 0.0 <= self.epsilon_final <= self.epsilon_initial <= 1.0, "needs 0 ≤ epsilon_final ≤ epsilon_initial ≤ 1"),
+            ("batch_reuse", self.batch_reuse >= 1, "must be at least 1"),
+            ("minibatches_per_round", self.minibatches_per_round >= 1, "must be at least 1"),
+            ("replay_capacity", self.replay_capacity >= 1000, "must hold at least 1000 transitions"),
+            ("learning_starts", self.learning_starts >= 0, "must not be negative"),
+            ("target_update_every", self.target_update_every >= 1, "must be at least 1"),
+            ("grad_clip", self.grad_clip is None or self.grad_clip > 0, "must be positive or null"),
+            ("network", min(self.network.global_channels + self.network.local_channels
+                            + (self.network.global_features, self.network.local_features, self.network.hidden, self.network.fc)) >= 1,
+             "every width must be at least 1"),
             ("n_envs", self.n_envs >= 1, "must be at least 1"),
             ("batch_size", self.batch_size >= 1, "must be at least 1"),
             ("gamma", 0.0 <= self.gamma <= 1.0, "must be in [0, 1]"),
@@ -128,9 +139,6 @@ class TrainConfig:
         if episodes is not None:
             out = replace(out, episodes=episodes)
         return out.checked("command line")
-
-    def to_dict(self) -> dict:
-        return asdict(self)
 
 
 def load_train_config(path: str | Path | None) -> TrainConfig:

@@ -94,6 +94,7 @@ def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np
     depth_w, lat_w, lon_w = (axis[water] for axis in points)
     # increments are smooth on the localisation scale: bilinear look-back, one step per frame
     model = TracerModel(grid, kappa_h=0.0, max_dt=21600.0, interpolation="linear") if settings.propagation else None
+    _check_inside(obs, temp)
     frame_of = obs.frames(times)
     out = CycleResult(*(np.full((T,) + water.shape, np.nan) for _ in range(3)), np.full(T, float(N)), frame_of,
                       np.full(obs.value.shape, np.nan), np.full(obs.value.shape, np.nan))
@@ -108,11 +109,13 @@ def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np
             out.obs_analysis[chosen] = _observe(analysis, water, temp, k, obs, chosen).mean(axis=0)
         _store(out, k, analysis, members[:, k], water)
         increment = analysis - members[:, k][:, water]
-        if model is not None and k < T - 1 and np.any(increment):
+        out.final_increment = increment
+        if model is None:
+            increment = np.zeros_like(increment)  # frames analysed independently
+        elif k < T - 1 and np.any(increment):
             increment = _advect(model, increment, water, prior, k, times)
         if on_frame is not None:
             on_frame(k)
-    out.final_increment = increment
     return out
 
 
@@ -120,6 +123,27 @@ def no_observations() -> Observations:
     """An empty set of observations."""
     empty = np.zeros(0)
     return Observations(np.zeros(0, "datetime64[ns]"), empty, empty, empty, empty)
+
+
+def _check_inside(obs: Observations, temp: xr.DataArray) -> None:
+    """Observations must lie in the prior's domain (half a cell of slack) and window (half a frame)."""
+    from auvplan.errors import InputError
+
+    if obs.value.size == 0:
+        return
+    for name, values in (("lon", obs.lon), ("lat", obs.lat)):
+        axis = temp[name].values
+        half = 0.5 * float(np.diff(axis).mean()) if axis.size > 1 else 0.0
+        outside = (values < axis[0] - half) | (values > axis[-1] + half)
+        if outside.any():
+            raise InputError(f"{outside.sum()} samples lie outside the prior's {name} range {axis[0]:.3f}..{axis[-1]:.3f}")
+    if (obs.depth < 0).any() or (obs.depth > temp.depth.values[-1]).any():
+        raise InputError(f"samples lie outside the prior's depth range 0..{temp.depth.values[-1]:.0f} m")
+    times = temp.time.values
+    half_frame = (times[1] - times[0]) / 2 if times.size > 1 else np.timedelta64(0, "s")
+    late = (obs.time < times[0] - half_frame) | (obs.time > times[-1] + half_frame)
+    if late.any():
+        raise InputError(f"{late.sum()} samples lie outside the prior's window {times[0]} … {times[-1]}")
 
 
 def _observe(X: np.ndarray, water: np.ndarray, temp: xr.DataArray, k: int, obs: Observations, chosen: np.ndarray) -> np.ndarray:

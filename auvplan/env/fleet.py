@@ -64,6 +64,7 @@ class FleetEnv:
             raise ConfigError(f"{scenario.source}: steps: {self.steps} moves need {self.steps + 1} frames, the field has {self.n_frames}")
         self._padded = _padded_frames(field, PAD)
         self.global_frames = self._padded[:, :, PAD:-PAD, PAD:-PAD, PAD:-PAD]  # a view: the field is held once
+        _check_step(field, scenario)
         self._occupancy = np.pad(self.obstacles.static_occupancy, PAD, constant_values=True).ravel()
         self._patch_offsets = _patch_offsets(self._padded.shape[2:])
         self._grad_score = np.nan_to_num(field["dtemp_rg"].values.astype(np.float64), nan=0.0)
@@ -264,6 +265,16 @@ class FleetEnv:
         progress = np.broadcast_to(np.asarray(frame, float) / self.steps, heading.shape)
         features = (np.cos(heading), np.sin(heading), pitch / np.deg2rad(30.0), progress)
         return np.concatenate([pos / size] + [f[..., None] for f in features], axis=-1).astype(np.float32)
+
+
+def _check_step(field: xr.Dataset, scenario: Scenario) -> None:
+    """The scenario's Δt must be the field's frame interval: one move per frame."""
+    if field.sizes["time"] < 2:
+        return
+    interval_h = float((field.time.values[1] - field.time.values[0]) / np.timedelta64(1, "h"))
+    if abs(interval_h - scenario.step_hours) > 1e-6:
+        raise ConfigError(f"{scenario.source}: step_hours: {scenario.step_hours} h, but the field's frames are {interval_h:g} h apart "
+                          "(one move per frame: prep the field with that --interval, or change step_hours)")
 
 
 def _padded_frames(field: xr.Dataset, pad: int) -> np.ndarray:

@@ -176,8 +176,9 @@ class Scenario:
             yield f"steps: must be at least 1, got {self.steps}"
         if self.vertical_cell_km is not None and self.vertical_cell_km <= 0:
             yield f"vertical_cell_km: must be positive, got {self.vertical_cell_km}"
-        if self.start_jitter_km < 0 or self.rewards.d_min_km < 0:
-            yield "start_jitter_km and rewards.d_min_km must not be negative"
+        for key, value in (("start_jitter_km", self.start_jitter_km), ("rewards.d_min_km", self.rewards.d_min_km)):
+            if value < 0:
+                yield f"{key}: must not be negative, got {value}"
         for i, sphere in enumerate(self.obstacles.spheres):
             if sphere.radius_km <= 0:
                 yield f"obstacles.spheres[{i}].radius_km: must be positive, got {sphere.radius_km}"

@@ -13,6 +13,7 @@ from auvplan import io
 from auvplan.contracts import validate_paths
 from auvplan.da.cycle import METHODS, CycleResult, Observations, Settings, layer_rmse, run_window, score
 from auvplan.da.observe import sample
+from auvplan.da.particle import RESAMPLERS
 from auvplan.da.perturb import perturbed_members
 from auvplan.errors import ConfigError, InputError
 from auvplan.ocean import ingest
@@ -45,10 +46,18 @@ def load_prior(path: Path, members: int | None, rng: np.random.Generator) -> xr.
         name = ingest.find_variable(ds, kind, path, required=False)
         if name is not None:
             names[kind] = name
+    if members is not None and members < 2:
+        raise ConfigError(f"--members must be at least 2, got {members}")
     if member_dim is None:
         temp = ingest.decode_temperature(ingest.canonical(ds, names["temp"], path), -10.0, path)
-        return xr.Dataset({"temp": perturbed_members(temp, members or 32, rng)})
+        out = {"temp": perturbed_members(temp, members or 32, rng)}
+        for kind in ("u", "v"):  # one forecast's currents drive every member
+            if kind in names:
+                out[kind] = ingest.canonical(ds, names[kind], path).expand_dims(member=out["temp"].sizes["member"])
+        return xr.Dataset(out)
     available = ds.sizes[member_dim]
+    if available < 2:
+        raise InputError(f"{path}: has {available} member; an ensemble needs at least 2")
     if members is not None and members > available:
         raise InputError(f"{path}: has {available} members, --members asks for {members}")
     chosen = range(members or available)
@@ -88,16 +97,17 @@ def load_observations(path: Path, truth: xr.DataArray | None, obs_error: float, 
 
 
 def truth_on(prior: xr.Dataset, path: Path) -> xr.DataArray:
-    """The truth's temperature on the prior's grid and frames (interpolated if the grids differ)."""
+    """The truth's temperature at the prior's frames; its grid must be the prior's (an OSSE's truth
+    and ensemble share a grid, and scoring across grids would mix interpolation error into the RMSE)."""
     truth = ingest.load_temperature(ingest.open_dataset(path), path, land_value=None)
-    target = {d: prior[d].values for d in ("time", "depth", "lat", "lon")}
-    same_space = all(truth[d].size == target[d].size and np.allclose(truth[d].values, target[d]) for d in ("depth", "lat", "lon"))
-    if same_space and np.array_equal(truth.time.values, target["time"]):
-        return truth
-    t0, t1 = truth.time.values[[0, -1]]
-    if target["time"][0] < t0 or target["time"][-1] > t1:
-        raise InputError(f"{path}: the truth ({t0} … {t1}) does not cover the prior's frames")
-    return truth.interp(target)
+    for d in ("depth", "lat", "lon"):
+        if truth[d].size != prior[d].size or not np.allclose(truth[d].values, prior[d].values):
+            raise InputError(f"{path}: the truth's {d} grid ({truth[d].size} values) differs from the prior's ({prior[d].size}); "
+                             "regrid one onto the other first")
+    missing = np.setdiff1d(prior.time.values, truth.time.values)
+    if missing.size:
+        raise InputError(f"{path}: the truth has no frame at {missing.size} of the prior's times (first: {missing[0]})")
+    return truth.sel(time=prior.time.values)
 
 
 def run(
@@ -130,9 +140,14 @@ def run(
 def _check(settings: Settings) -> None:
     if settings.method not in METHODS:
         raise ConfigError(f"--method must be one of {', '.join(METHODS)}, got '{settings.method}'")
-    for key in ("obs_error", "localization_km", "localization_m"):
-        if getattr(settings, key) <= 0:
-            raise ConfigError(f"--{key.replace('_', '-')} must be positive, got {getattr(settings, key)}")
+    for key in ("obs_error", "localization_km", "localization_m", "inflation"):
+        value = getattr(settings, key)
+        if not (np.isfinite(value) and value > 0):
+            raise ConfigError(f"--{key.replace('_', '-')} must be a positive number, got {value}")
+    if not (np.isfinite(settings.jitter) and settings.jitter >= 0):
+        raise ConfigError(f"--jitter must be a non-negative number, got {settings.jitter}")
+    if settings.resampling not in RESAMPLERS:
+        raise ConfigError(f"--resampling must be one of {', '.join(RESAMPLERS)}, got '{settings.resampling}'")
 
 
 def analysis_dataset(prior: xr.Dataset, scored: Scored, truth: xr.DataArray | None, settings: Settings) -> xr.Dataset:

@@ -24,7 +24,7 @@ from auvplan.config import plain
 from auvplan.contracts import PATHS_FORMAT, validate_paths
 from auvplan.da.observe import sample
 from auvplan.env import FleetEnv, Scenario
-from auvplan.errors import ConfigError
+from auvplan.errors import ConfigError, InputError
 from auvplan.ocean.ingest import load_temperature, open_dataset
 from auvplan.planners import BASELINES, Rollout, rollout
 from auvplan.planners.metrics import path_metrics
@@ -50,18 +50,20 @@ def run(
 ) -> PlanResult:
     """Plan, sample and write; everything is checked before anything is written."""
     output = Path(output)
+    if output.suffix != ".nc":
+        raise ConfigError(f"{output}: the paths file must end in .nc (waypoint files are written beside it)")
     targets = _targets(output, formats)
     for target in targets:
         io.check_writable(target, overwrite)
     if (checkpoint is None) == (planner is None):
         raise ConfigError("give exactly one of --checkpoint and --planner")
-    if obs_error < 0:
-        raise ConfigError(f"--obs-error must not be negative, got {obs_error}")
+    if not (np.isfinite(obs_error) and obs_error >= 0):
+        raise ConfigError(f"--obs-error must be a non-negative number, got {obs_error}")
     field = load_field(field_path)
     scenario = Scenario.from_yaml(scenario_path)
     env = FleetEnv(field, scenario, n_envs=1, seed=seed)
     chosen = _planner(planner, checkpoint, env, seed, device)
-    truth_temp = load_temperature(open_dataset(truth), truth, land_value=None) if truth is not None else None
+    truth_temp = _truth_covering(field, truth) if truth is not None else None
     result = rollout(env, chosen)
     paths = paths_dataset(result, env, field, truth_temp if truth_temp is not None else field.temp, obs_error, np.random.default_rng(seed + 1))
     inputs = {"field": Path(field_path), "scenario": Path(scenario_path)} | ({"checkpoint": Path(checkpoint)} if checkpoint else {}) | (
@@ -77,11 +79,26 @@ def run(
     return PlanResult(paths, metrics, _write(paths, metrics, targets))
 
 
+def _truth_covering(field: xr.Dataset, path: Path) -> xr.DataArray:
+    """The truth's temperature; it must cover the field's region and window (samples are never extrapolated)."""
+    truth = load_temperature(open_dataset(path), path, land_value=None)
+    for d in ("lon", "lat"):
+        half = 0.5 * float(np.diff(truth[d].values).mean()) if truth[d].size > 1 else 0.0
+        if truth[d].values[0] - half > field[d].values[0] or truth[d].values[-1] + half < field[d].values[-1]:
+            raise InputError(f"{path}: the truth's {d} {truth[d].values[0]:.3f}..{truth[d].values[-1]:.3f} does not cover the field's "
+                             f"{field[d].values[0]:.3f}..{field[d].values[-1]:.3f}")
+    if truth.time.values[0] > field.time.values[0] or truth.time.values[-1] < field.time.values[-1]:
+        raise InputError(f"{path}: the truth ({truth.time.values[0]} … {truth.time.values[-1]}) does not cover the field's frames "
+                         f"({field.time.values[0]} … {field.time.values[-1]})")
+    return truth
+
+
 def _planner(name: str | None, checkpoint: Path | None, env: FleetEnv, seed: int, device: str):
     if checkpoint is not None:
-        from auvplan.planners.learned import LearnedPlanner  # imports torch only when needed
+        from auvplan.agents.trainer import resolve_device  # imports torch only when needed
+        from auvplan.planners.learned import LearnedPlanner
 
-        return LearnedPlanner(checkpoint, env, device)
+        return LearnedPlanner(checkpoint, env, resolve_device(device))
     if name not in BASELINES:
         raise ConfigError(f"--planner must be one of {', '.join(BASELINES)}, got '{name}'")
     return BASELINES[name](seed=seed)

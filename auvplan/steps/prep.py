@@ -11,7 +11,7 @@ import pandas as pd
 import xarray as xr
 
 from auvplan import io
-from auvplan.errors import OutputError
+from auvplan.errors import ConfigError, OutputError
 from auvplan.ocean import ingest
 from auvplan.ocean.field import build_field
 from auvplan.ocean.frames import frame_times, parse_interval
@@ -61,6 +61,9 @@ def run(forecast: Path, output: Path, currents: Path | None = None, options: Pre
         if source is not None and output.resolve() == Path(source).resolve():
             raise OutputError(f"{output}: is also an input; write the field to another file")
     interval = parse_interval(options.interval)
+    frame_times(np.datetime64("2000-01-01"), options.frames, interval)  # options first: no warning before their error
+    if options.land_value is not None and not np.isfinite(options.land_value):
+        raise ConfigError(f"--land-value must be a finite number or 'none', got {options.land_value}")
     forecast_ds = ingest.open_dataset(forecast)
     temp = ingest.load_temperature(forecast_ds, forecast, options.land_value)
     _warn_coarse_frames(temp, interval, forecast)

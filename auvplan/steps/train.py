@@ -64,6 +64,10 @@ def run(
     else:
         config = load_train_config(config_path).with_overrides(agent, episodes)
     trainer = Trainer(FleetEnv(field, scenario, n_envs=config.n_envs), config, seed, resolve_device(device))
+    try:  # only now, with every input checked, does the run folder appear
+        run_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise OutputError(f"{run_dir}: cannot create the run folder ({err.strerror})") from err
     if payload is not None:
         checkpoint.check_compatible(payload, run_dir / CHECKPOINT, trainer.env.global_frames.shape[1:], scenario.n_auv)
         trainer.load_state_dict(payload["trainer"])
@@ -100,10 +104,8 @@ def _resumable(run_dir: Path, resume: bool, field_hash: str, scenario: Scenario,
     if not resume:
         if path.exists():
             raise OutputError(f"{run_dir}: already holds a training run; pass --resume to continue it or choose another folder")
-        try:
-            run_dir.mkdir(parents=True, exist_ok=True)
-        except OSError as err:
-            raise OutputError(f"{run_dir}: cannot create the run folder ({err.strerror})") from err
+        if run_dir.exists() and not run_dir.is_dir():
+            raise OutputError(f"{run_dir}: exists and is not a folder")
         return None
     payload = checkpoint.load(path)
     if payload["field_sha256"] != field_hash:

@@ -184,3 +184,8 @@ def test_start_inside_an_obstacle(field):
 def test_currents_needed_but_missing():
     with pytest.raises(ConfigError, match="needs currents"):
         FleetEnv(make_field(u=None), scenario([[113.0, 18.0, 5]], currents=True))
+
+
+def test_scenario_step_must_match_the_field_frames(field):
+    with pytest.raises(ConfigError, match="step_hours: 3.0 h, but the field's frames are 6 h apart"):
+        FleetEnv(field, scenario([[113.0, 18.0, 5]], step_hours=3.0))

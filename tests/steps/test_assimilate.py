@@ -91,3 +91,47 @@ def test_bad_inputs(tmp_path, scs_files, fleets):
     scored = assimilate.run(scs_files["ensemble"], bare, tmp_path / "b.nc", scs_files["truth"], Settings(method="letkf"))
     assert scored[0].observations.value.size == 3 * 21
     assert scored[0].meta == {"planner": "random", "scenario": "fleet7", "n_auv": 3, "seed": 2, "currents": True, "obstacles": 0}
+
+
+def test_no_propagation_analyses_frames_independently(tmp_path, scs_files, fleets):
+    rng = np.random.default_rng(0)
+    prior = assimilate.load_prior(scs_files["ensemble"], None, rng)
+    obs, _ = assimilate.load_observations(fleets[3], None, 0.1, rng)
+    first = obs.frames(prior.time.values) == 0
+    only_first = type(obs)(*(getattr(obs, f)[first] for f in ("time", "depth", "lat", "lon", "value")))
+    from auvplan.da.cycle import run_window
+
+    still = run_window(prior, only_first, Settings(propagation=False), np.random.default_rng(0))
+    moved = run_window(prior, only_first, Settings(propagation=True), np.random.default_rng(0))
+    change = lambda r: np.nanmax(np.abs(r.mean - r.prior_mean), axis=(1, 2, 3))  # noqa: E731
+    assert change(still)[0] > 0.1 and np.all(change(still)[1:] < 1e-10)  # (means of the same members: rounding only)
+    assert np.all(change(moved)[1:4] > 0)
+
+
+@pytest.mark.parametrize("shift, message", [({"lon": 20.0}, "outside the prior's lon range"), ({"days": 30}, "outside the prior's window"),
+                                             ({"depth": 9000.0}, "outside the prior's depth range")])
+def test_samples_outside_the_domain_or_window(tmp_path, scs_files, fleets, shift, message):
+    paths = xr.open_dataset(fleets[3]).load()
+    if "lon" in shift:
+        paths = paths.assign_coords(lon=paths.lon + shift["lon"])
+    if "days" in shift:
+        paths = paths.assign_coords(time=paths.time + np.timedelta64(shift["days"], "D"))
+    if "depth" in shift:
+        paths = paths.assign_coords(depth=paths.depth * 0 + shift["depth"])
+    bad = tmp_path / "bad.nc"
+    paths.to_netcdf(bad)
+    with pytest.raises(InputError, match=message):
+        assimilate.run(scs_files["ensemble"], bad, tmp_path / "a.nc", scs_files["truth"])
+    assert not (tmp_path / "a.nc").exists()
+
+
+def test_truth_on_another_grid_and_too_few_members(tmp_path, scs_files, fleets):
+    other = tmp_path / "truth.nc"
+    xr.open_dataset(scs_files["truth"]).isel(lat=slice(0, 20)).to_netcdf(other)
+    with pytest.raises(InputError, match="lat grid"):
+        assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", other)
+    with pytest.raises(ConfigError, match="at least 2"):
+        assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", members=1)
+    for bad in (Settings(obs_error=float("nan")), Settings(obs_error=0.0), Settings(resampling="lottery")):
+        with pytest.raises(ConfigError):
+            assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", settings=bad)

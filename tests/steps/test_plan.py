@@ -126,3 +126,12 @@ def test_bad_inputs_write_nothing(tmp_path, inputs):
                                        "--planner", "random"]), "needs currents", tmp_path)
     assert_refused(invoke(inputs, tmp_path / "out.nc", "--planner", "clever"), "--planner must be one of", tmp_path)
     assert_refused(invoke(inputs, tmp_path / "out.nc"), "exactly one of --checkpoint and --planner", tmp_path)
+
+
+def test_outputs_and_truth_are_checked(tmp_path, inputs):
+    assert_refused(invoke(inputs, tmp_path / "out.csv", "--planner", "random", "--format", "csv"), "must end in .nc", tmp_path)
+    shifted = tmp_path / "late.nc"
+    xr.open_dataset(inputs["truth"]).assign_coords(time=lambda d: d.time + np.timedelta64(365, "D")).to_netcdf(shifted)
+    assert_refused(invoke(inputs, tmp_path / "out.nc", "--planner", "random", "--truth", shifted), "does not cover the field's frames", tmp_path)
+    assert_refused(invoke(inputs, tmp_path / "out.nc", "--planner", "random", "--obs-error", "nan"), "--obs-error", tmp_path)
+    assert_refused(invoke(inputs, tmp_path / "out.nc", "--checkpoint", inputs["checkpoint"], "--device", "tpu"), "--device", tmp_path)

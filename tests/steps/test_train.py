@@ -143,3 +143,15 @@ def test_cli_trains_each_agent(tmp_path, inputs):
                                            "--agent", agent, "--episodes", "4", "-o", str(tmp_path / agent), "--device", "cpu"])
         assert outcome.exit_code == 0, outcome.output
         assert checkpoint.load(tmp_path / agent / train.CHECKPOINT)["model_kwargs"]["network"]["core"] == agent
+
+
+def test_no_run_folder_is_left_by_bad_input(tmp_path, inputs):
+    field, scenario, _ = inputs
+    bad = tmp_path / "bad.yaml"
+    for text in ("learning_rate: -1\n", "target_update_every: 0\n", "network: {hidden: 0}\n", "batch_reuse: 0\n"):
+        bad.write_text(text)
+        outcome = CliRunner().invoke(app, ["train", "--field", str(field), "--scenario", str(scenario), "--config", str(bad), "-o", str(tmp_path / "r")])
+        assert outcome.exit_code == 2, outcome.output
+    outcome = CliRunner().invoke(app, ["train", "--field", str(field), "--scenario", str(scenario), "--device", "tpu", "-o", str(tmp_path / "r")])
+    assert outcome.exit_code == 2 and "--device" in outcome.output
+    assert not (tmp_path / "r").exists()
