@@ -99,6 +99,7 @@ def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np
     out = CycleResult(*(np.full((T,) + water.shape, np.nan) for _ in range(3)), np.full(T, float(N)), frame_of,
                       np.full(obs.value.shape, np.nan), np.full(obs.value.shape, np.nan))
     increment = np.zeros((N, int(water.sum()))) if initial_increment is None else initial_increment
+    currents = _currents32(prior) if model is not None else None
     for k in range(T):
         background = members[:, k][:, water] + increment  # [N, n]
         chosen = np.flatnonzero(frame_of == k)
@@ -113,7 +114,7 @@ def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np
         if model is None:
             increment = np.zeros_like(increment)  # frames analysed independently
         elif k < T - 1 and np.any(increment):
-            increment = _advect(model, increment, water, prior, k, times)
+            increment = _advect(model, increment, water, currents, k, times)
         if on_frame is not None:
             on_frame(k)
     return out
@@ -176,13 +177,20 @@ def _store(out: CycleResult, k: int, analysis: np.ndarray, prior_k: np.ndarray, 
     out.prior_mean[k][water] = prior_k[:, water].mean(axis=0)
 
 
-def _advect(model: TracerModel, increment: np.ndarray, water: np.ndarray, prior: xr.Dataset, k: int, times: np.ndarray) -> np.ndarray:
+def _currents32(prior: xr.Dataset) -> tuple[np.ndarray, np.ndarray] | None:
+    """The members' currents as finite float32 ``(N, T, L, H, W)`` arrays (land 0), or None."""
+    if "u" not in prior or "v" not in prior:
+        return None
+    return tuple(np.nan_to_num(prior[name].values.astype(np.float32)) for name in ("u", "v"))
+
+
+def _advect(model: TracerModel, increment: np.ndarray, water: np.ndarray, currents, k: int, times: np.ndarray) -> np.ndarray:
     """Carry each member's increment from frame k to k+1 with its currents (mean of the two frames)."""
     field = np.full((increment.shape[0],) + water.shape, np.nan, np.float32)
     field[:, water] = increment
-    if "u" in prior and "v" in prior:
-        u = (0.5 * (prior.u.values[:, k] + prior.u.values[:, k + 1])).astype(np.float32)
-        v = (0.5 * (prior.v.values[:, k] + prior.v.values[:, k + 1])).astype(np.float32)
+    if currents is not None:
+        u = 0.5 * (currents[0][:, k] + currents[0][:, k + 1])
+        v = 0.5 * (currents[1][:, k] + currents[1][:, k + 1])
     else:
         u = v = np.zeros_like(field)
     seconds = float((times[k + 1] - times[k]) / np.timedelta64(1, "s"))

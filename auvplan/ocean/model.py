@@ -110,11 +110,13 @@ class TracerModel:
         return np.take(flat, self._fill.ravel(), axis=-1).reshape(temp.shape)
 
     def advect(self, temp: np.ndarray, u: np.ndarray, v: np.ndarray, dt: float) -> np.ndarray:
-        """Semi-Lagrangian advection by ``(u, v)`` (m s-1, same shape as ``temp``)."""
+        """Semi-Lagrangian advection by ``(u, v)`` (m s-1, same shape as ``temp``); float32 stays float32."""
+        dtype = np.float32 if temp.dtype == np.float32 else np.float64
         filled = np.nan_to_num(self._filled(temp))
-        di = np.nan_to_num(u) * dt / self.grid.dx_m[:, None]
-        dj = np.nan_to_num(v) * dt / self.grid.dy_m
-        return self._interpolate(filled, self._j - dj, self._i - di)
+        di = np.nan_to_num(u).astype(dtype, copy=False) * (dt / self.grid.dx_m[:, None]).astype(dtype)
+        dj = np.nan_to_num(v).astype(dtype, copy=False) * dtype(dt / self.grid.dy_m)
+        j, i = self._j.astype(dtype, copy=False), self._i.astype(dtype, copy=False)
+        return self._interpolate(filled, j - dj, i - di)
 
     def diffuse(self, temp: np.ndarray, dt: float) -> np.ndarray:
         """Explicit diffusion over ``dt`` with no flux through land, sub-stepped to stay stable."""
