@@ -188,14 +188,17 @@ def _advect(model: TracerModel, increment: np.ndarray, water: np.ndarray, curren
     """Carry each member's increment from frame k to k+1 with its currents (mean of the two frames)."""
     field = np.full((increment.shape[0],) + water.shape, np.nan, np.float32)
     field[:, water] = increment
+    # only layers some increment reaches (vertical localisation keeps them few); layers do not mix
+    layers = np.flatnonzero(np.any(np.nan_to_num(field) != 0, axis=(0, 2, 3)))
     if currents is not None:
-        u = 0.5 * (currents[0][:, k] + currents[0][:, k + 1])
-        v = 0.5 * (currents[1][:, k] + currents[1][:, k + 1])
+        u = 0.5 * (currents[0][:, k, layers] + currents[0][:, k + 1, layers])
+        v = 0.5 * (currents[1][:, k, layers] + currents[1][:, k + 1, layers])
     else:
-        u = v = np.zeros_like(field)
+        u = v = np.zeros((field.shape[0], layers.size) + field.shape[2:], np.float32)
     seconds = float((times[k + 1] - times[k]) / np.timedelta64(1, "s"))
-    moved = model.run(field, np.array([0.0, seconds]), lambda t: (u, v))[-1]
-    return np.nan_to_num(moved[:, water])
+    moved = np.zeros_like(field)
+    moved[:, layers] = model.advect_layers(field, u, v, seconds, layers)
+    return np.where(water, moved, 0.0)[:, water]
 
 
 def layer_rmse(mean: np.ndarray, truth: np.ndarray) -> np.ndarray:

@@ -104,15 +104,19 @@ class TracerModel:
                 index[k] = k * ny * nx + jj * nx + ii
         return index
 
-    def _filled(self, temp: np.ndarray) -> np.ndarray:
-        lead = temp.shape[:-3]
-        flat = temp.reshape(lead + (-1,))
-        return np.take(flat, self._fill.ravel(), axis=-1).reshape(temp.shape)
-
     def advect(self, temp: np.ndarray, u: np.ndarray, v: np.ndarray, dt: float) -> np.ndarray:
         """Semi-Lagrangian advection by ``(u, v)`` (m s-1, same shape as ``temp``); float32 stays float32."""
+        return self.advect_layers(temp, u, v, dt, np.arange(temp.shape[-3]))
+
+    def advect_layers(self, temp: np.ndarray, u: np.ndarray, v: np.ndarray, dt: float, layers: np.ndarray) -> np.ndarray:
+        """:meth:`advect` of the chosen ``layers`` only (layers do not exchange water): ``(..., len(layers), ny, nx)``.
+
+        ``temp`` is the whole ``(..., nz, ny, nx)`` field; ``u``, ``v`` are for the chosen layers only.
+        """
         dtype = np.float32 if temp.dtype == np.float32 else np.float64
-        filled = np.nan_to_num(self._filled(temp))
+        lead = temp.shape[:-3]
+        flat = temp.reshape(lead + (-1,))
+        filled = np.nan_to_num(np.take(flat, self._fill[layers].ravel(), axis=-1).reshape(lead + (len(layers),) + temp.shape[-2:]))
         di = np.nan_to_num(u).astype(dtype, copy=False) * (dt / self.grid.dx_m[:, None]).astype(dtype)
         dj = np.nan_to_num(v).astype(dtype, copy=False) * dtype(dt / self.grid.dy_m)
         j, i = self._j.astype(dtype, copy=False), self._i.astype(dtype, copy=False)

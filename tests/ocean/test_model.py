@@ -94,3 +94,16 @@ def test_bilinear_is_exact_on_linear_fields_and_matches_the_cubic_limits():
     np.testing.assert_allclose(bilinear(field.astype(np.float32), y, x), 0.5 * x - 0.25 * y, atol=1e-5)
     with pytest.raises(ValueError, match="interpolation"):
         TracerModel(open_grid(), interpolation="spline")
+
+
+def test_advecting_chosen_layers_equals_advecting_all():
+    grid = open_grid(nz=4, ny=12, nx=14)
+    mask = grid.mask.copy()
+    mask[:, 3:5, 4:7] = False
+    model = TracerModel(OceanGrid(grid.lon, grid.lat, grid.depth, mask), interpolation="linear")
+    rng = np.random.default_rng(3)
+    field = np.where(mask, rng.normal(size=(2,) + mask.shape), np.nan)
+    u, v = rng.normal(0, 0.4, field.shape), rng.normal(0, 0.4, field.shape)
+    everything = model.advect(field, u, v, 3600.0)
+    chosen = np.array([1, 3])
+    np.testing.assert_allclose(model.advect_layers(field, u[:, chosen], v[:, chosen], 3600.0, chosen), everything[:, chosen])
