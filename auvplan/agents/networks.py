@@ -104,6 +104,22 @@ class QNetwork(nn.Module):
         zeros = torch.zeros(1, batch, self.hidden_size, device=device)
         return (zeros, zeros.clone()) if self.core_kind == "lstm" else zeros
 
+    def step(self, frame_features: torch.Tensor, obs: dict, hidden: Hidden = None):
+        """Q-values ``(n_envs · n_auv, A)`` for one environment observation, the state carried.
+
+        ``frame_features`` ``(T, G)`` are the encoded global frames; each AUV gathers its frame's row.
+        """
+        device = frame_features.device
+        n_envs, n_auv = obs["self"].shape[:2]
+        n = n_envs * n_auv
+        q, hidden = self(
+            frame_features[torch.as_tensor(obs["frame"], device=device)].repeat_interleave(n_auv, dim=0)[:, None],
+            torch.as_tensor(obs["local"].reshape((n, 1) + obs["local"].shape[2:]), device=device),
+            torch.as_tensor(obs["self"].reshape(n, 1, -1), device=device),
+            hidden,
+        )
+        return q[:, 0], hidden
+
     def forward(self, global_features: torch.Tensor, local: torch.Tensor, self_state: torch.Tensor, hidden: Hidden = None):
         """Q-values of sequences.
 

@@ -92,13 +92,8 @@ class Trainer:
         while not done:
             eps = self.current_epsilon()
             epsilons.append(eps)
-            q, hidden = self.online(
-                features[obs["frame"]].repeat_interleave(env.n_auv, dim=0)[:, None],
-                self._tensor(obs["local"].reshape((n, 1) + obs["local"].shape[2:])),
-                self._tensor(obs["self"].reshape(n, 1, -1)),
-                hidden,
-            )
-            greedy = q[:, 0].argmax(dim=-1).cpu().numpy()
+            q, hidden = self.online.step(features, obs, hidden)
+            greedy = q.argmax(dim=-1).cpu().numpy()
             explore = self.rng.random(n) < eps
             actions = np.where(explore, self.rng.integers(0, N_ACTIONS, n), greedy).reshape(env.n_envs, env.n_auv)
             obs, reward, done, _ = env.step(actions)

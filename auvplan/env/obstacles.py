@@ -98,10 +98,7 @@ class ObstacleField:
 
     def occupied(self, pos: np.ndarray, t_h: float) -> np.ndarray:
         """``[...]`` bool: the cell containing each position is blocked at time ``t_h`` (outside the grid counts)."""
-        L, H, W = self.water.shape
-        cell = np.rint(pos).astype(np.intp)
-        in_grid = np.all((cell >= 0) & (cell < np.array([W, H, L])), axis=-1)
-        x, y, z = (np.clip(cell[..., i], 0, n - 1) for i, n in enumerate((W, H, L)))
+        in_grid, (z, y, x) = self._cells(pos)
         blocked = ~in_grid | self.static_occupancy[z, y, x]
         if len(self.dynamic_lo):
             lo, hi = self.dynamic_bounds(t_h)
@@ -137,15 +134,20 @@ class ObstacleField:
         return hit
 
     def _hits_land(self, start: np.ndarray, end: np.ndarray) -> np.ndarray:
-        L, H, W = self.water.shape
         longest = float(np.max(np.linalg.norm(end - start, axis=-1), initial=0.0))
         n_sub = max(2, int(np.ceil(longest / SUBSTEP_CELLS)))
         fractions = np.arange(1, n_sub + 1) / n_sub
         points = start[None] + fractions.reshape((-1,) + (1,) * start.ndim) * (end - start)[None]
-        cell = np.rint(points).astype(np.intp)
+        in_grid, (z, y, x) = self._cells(points)
+        return np.any(in_grid & ~self.water[z, y, x], axis=0)
+
+    def _cells(self, pos: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """Whether the cell containing each ``[..., 3]`` position is in the grid, and its (z, y, x), clamped."""
+        L, H, W = self.water.shape
+        cell = np.rint(pos).astype(np.intp)
         in_grid = np.all((cell >= 0) & (cell < np.array([W, H, L])), axis=-1)
         x, y, z = (np.clip(cell[..., i], 0, n - 1) for i, n in enumerate((W, H, L)))
-        return np.any(in_grid & ~self.water[z, y, x], axis=0)
+        return in_grid, (z, y, x)
 
 
 def _region_bounds(scenario: Scenario, grid: FieldGrid) -> tuple[np.ndarray, np.ndarray]:

@@ -36,11 +36,5 @@ class LearnedPlanner:
 
     @torch.no_grad()
     def act(self, env: FleetEnv, obs: dict[str, np.ndarray]) -> np.ndarray:
-        n = env.n_envs * env.n_auv
-        q, self.hidden = self.net(
-            self.features[torch.as_tensor(obs["frame"], device=self.device)].repeat_interleave(env.n_auv, dim=0)[:, None],
-            torch.as_tensor(obs["local"].reshape((n, 1) + obs["local"].shape[2:]), device=self.device),
-            torch.as_tensor(obs["self"].reshape(n, 1, -1), device=self.device),
-            self.hidden,
-        )
-        return q[:, 0].argmax(dim=-1).cpu().numpy().reshape(env.n_envs, env.n_auv)
+        q, self.hidden = self.net.step(self.features, obs, self.hidden)
+        return q.argmax(dim=-1).cpu().numpy().reshape(env.n_envs, env.n_auv)

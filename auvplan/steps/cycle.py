@@ -29,9 +29,10 @@ from auvplan.da.observe import sample
 from auvplan.env import FleetEnv, Scenario
 from auvplan.errors import ConfigError, InputError
 from auvplan.ocean.field import build_field
-from auvplan.planners import BASELINES, rollout
+from auvplan.planners import rollout
 from auvplan.plot.figures import cycle_rmse
 from auvplan.steps.assimilate import load_prior, truth_on
+from auvplan.steps.plan import make_planner
 
 FRAMES = 21
 
@@ -86,7 +87,8 @@ def _loop(prior, truth, scenario: Scenario, strategy: str, checkpoint, settings:
         forecast = run_window(members, no_observations(), settings, rng, initial_increment=increment)
         field = _field(forecast.mean, members)
         env = FleetEnv(field, scenario, n_envs=1, seed=seed + k)
-        track = rollout(env, _planner(strategy, checkpoint, env, seed + k)).track
+        learned = strategy == "learned"
+        track = rollout(env, make_planner(None if learned else strategy, checkpoint if learned else None, env, seed + k)).track
         obs = _observe(window_truth, field, track, settings.obs_error, rng)
         analysis = run_window(members, obs, settings, rng, initial_increment=increment)
         increment = analysis.final_increment
@@ -111,16 +113,6 @@ def _field(mean: np.ndarray, members: xr.Dataset) -> xr.Dataset:
     temp = xr.DataArray(mean, dims=("time", "depth", "lat", "lon"), coords=coords)
     currents = tuple(members[name].mean("member") for name in ("u", "v")) if "u" in members else None
     return build_field(temp, coords["time"], currents)
-
-
-def _planner(strategy: str, checkpoint, env: FleetEnv, seed: int):
-    if strategy == "learned":
-        from auvplan.planners.learned import LearnedPlanner
-
-        return LearnedPlanner(checkpoint, env)
-    if strategy not in BASELINES:
-        raise ConfigError(f"--planner must be one of {', '.join(BASELINES)}, got '{strategy}'")
-    return BASELINES[strategy](seed=seed)
 
 
 def _observe(truth: xr.DataArray, field: xr.Dataset, track: dict, obs_error: float, rng) -> Observations:

@@ -62,7 +62,7 @@ def run(
     field = load_field(field_path)
     scenario = Scenario.from_yaml(scenario_path)
     env = FleetEnv(field, scenario, n_envs=1, seed=seed)
-    chosen = _planner(planner, checkpoint, env, seed, device)
+    chosen = make_planner(planner, checkpoint, env, seed, device)
     truth_temp = _truth_covering(field, truth) if truth is not None else None
     result = rollout(env, chosen)
     paths = paths_dataset(result, env, field, truth_temp if truth_temp is not None else field.temp, obs_error, np.random.default_rng(seed + 1))
@@ -93,7 +93,8 @@ def _truth_covering(field: xr.Dataset, path: Path) -> xr.DataArray:
     return truth
 
 
-def _planner(name: str | None, checkpoint: Path | None, env: FleetEnv, seed: int, device: str):
+def make_planner(name: str | None, checkpoint: Path | None, env: FleetEnv, seed: int, device: str = "cpu"):
+    """The learned planner of ``checkpoint``, else the baseline called ``name``."""
     if checkpoint is not None:
         from auvplan.agents.trainer import resolve_device  # imports torch only when needed
         from auvplan.planners.learned import LearnedPlanner

@@ -145,7 +145,7 @@ def table5(paths: list[tuple[Path, dict, dict]]) -> str:
         return "_No path metrics found._"
     header = "| scenario | planner | reward | length (km) | speed (km/h) | time (h) | reward / h | compute (s) |\n|---|---|---|---|---|---|---|---|"
     rows = []
-    for (scenario, planner), fleets in sorted(by_planner.items(), key=lambda item: (item[0][0], PLANNER_ORDER.index(item[0][1]) if item[0][1] in PLANNER_ORDER else 99)):
+    for (scenario, planner), fleets in sorted(by_planner.items(), key=lambda item: (item[0][0], _rank(item[0][1]))):
         cells = [_fmt(*mean_ci(f[key] for f in fleets), digits=2 if key != "computation_time_s" else 3) for key in METRICS]
         rows.append(f"| {scenario} | {planner} (n={len(fleets)}) | " + " | ".join(cells) + " |")
     paper = [f"| paper, currents | {agent} | " + " | ".join(str(v) for v in values) + " |" for agent, values in PAPER_TABLE5.items()]
@@ -187,9 +187,8 @@ def make_figures(found: Collection, out: Path) -> list[Path]:
                     chosen[meta["planner"]] = (path, meta)
             if not chosen:
                 continue
-            ordered = {p: chosen[p] for p in sorted(chosen, key=lambda p: PLANNER_ORDER.index(p) if p in PLANNER_ORDER else 99)}
-            datasets = {p: xr.open_dataset(path).load() for p, (path, _) in ordered.items()}
-            scenario_json = json.loads(xr.open_dataset(next(iter(ordered.values()))[0]).attrs.get("scenario_json", "{}"))
+            datasets = {p: xr.open_dataset(chosen[p][0]).load() for p in sorted(chosen, key=_rank)}
+            scenario_json = json.loads(next(iter(datasets.values())).attrs.get("scenario_json", "{}"))
             made.append(figures.paths_plan(field_ds, datasets, scenario_json, out / f"paths_{_slug(scenario)}.png"))
             made.append(figures.paths_3d(datasets, out / f"paths3d_{_slug(scenario)}.png"))
     by_planner = defaultdict(list)
@@ -201,12 +200,17 @@ def make_figures(found: Collection, out: Path) -> list[Path]:
             by_planner[s["planner"]].append(s["score"])
         by_fleet[f"{s['n_auv']} AUVs" if s["planner"] != "random" else f"random {s['n_auv']}"].append(s["score"])
     if by_planner:
-        ordered = {p: by_planner[p] for p in sorted(by_planner, key=lambda p: PLANNER_ORDER.index(p) if p in PLANNER_ORDER else 99)}
+        ordered = {p: by_planner[p] for p in sorted(by_planner, key=_rank)}
         made.append(figures.rmse_bars(ordered, out / "rmse_by_planner.png", f"Analysis RMSE by planner ({common} AUVs)",
                                       {k: float(np.mean(v)) for k, v in PAPER_TABLE3.items()}))
     if len(by_fleet) > 1:
         made.append(figures.rmse_bars(dict(sorted(by_fleet.items())), out / "rmse_by_fleet.png", "Analysis RMSE by fleet size"))
     return made
+
+
+def _rank(planner: str) -> int:
+    """Position of a planner in the tables (learned agents first, random last; unknown at the end)."""
+    return PLANNER_ORDER.index(planner) if planner in PLANNER_ORDER else len(PLANNER_ORDER)
 
 
 def _slug(text: str) -> str:

@@ -71,12 +71,8 @@ def evaluate(trainer, env, greedy: bool) -> float:
     hidden = trainer.online.initial_hidden(n)
     while not done:
         with torch.no_grad():
-            q, hidden = trainer.online(
-                features[obs["frame"]].repeat_interleave(env.n_auv, 0)[:, None],
-                torch.as_tensor(obs["local"].reshape((n, 1) + obs["local"].shape[2:])),
-                torch.as_tensor(obs["self"].reshape(n, 1, -1)), hidden,
-            )
-        actions = q[:, 0].argmax(-1).numpy() if greedy else rng.integers(0, N_ACTIONS, n)
+            q, hidden = trainer.online.step(features, obs, hidden)
+        actions = q.argmax(-1).numpy() if greedy else rng.integers(0, N_ACTIONS, n)
         obs, reward, done, _ = env.step(actions.reshape(env.n_envs, env.n_auv))
         total += reward.sum(axis=1)
     return float(total.mean())
