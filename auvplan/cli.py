@@ -125,25 +125,44 @@ def synth(
     console.print(table)
 
 
+ChunksOption = Annotated[Optional[str], typer.Option(help="Work on dask blocks of this size, e.g. lat=64,lon=64 (or auto); needs auvplan[dask].")]
+SchedulerOption = Annotated[Optional[str], typer.Option(help="Address of a dask.distributed scheduler to run the blocks on.")]
+WorkersOption = Annotated[Optional[int], typer.Option(help="Run the blocks on a local dask cluster of this many processes.")]
+WorkerMemoryOption = Annotated[Optional[str], typer.Option(help="Memory cap of each local worker, e.g. 2GB (default: share of the RAM).")]
+
+
 @app.command()
 @handle_errors
 def prep(
-    forecast: Annotated[Path, typer.Argument(help="3-D temperature forecast (NetCDF, CF or POM/CMEMS/HYCOM names).")],
+    forecast: Annotated[list[Path], typer.Argument(help="3-D temperature forecast (NetCDF, CF or POM/CMEMS/HYCOM names); several files that split the time axis are combined.")],
     output: Annotated[Path, typer.Option("--output", "-o", help="field.nc to write.")],
-    currents: Annotated[Optional[Path], typer.Option(help="Currents file (any regular grid); default: velocities in FORECAST if any.")] = None,
+    currents: Annotated[Optional[list[Path]], typer.Option(help="Currents file (any regular grid; repeat for several); default: velocities in FORECAST if any.")] = None,
     frames: Annotated[int, typer.Option(help="Number of output frames.")] = 21,
     interval: Annotated[str, typer.Option(help="Time between output frames (e.g. 6h, 90min).")] = "6h",
     time_method: Annotated[str, typer.Option(help="Time interpolation: linear or cubic.")] = "linear",
     land_value: Annotated[str, typer.Option(help="Land/seabed sentinel in the temperature, or 'none'.")] = "-10",
+    chunks: ChunksOption = None,
+    scheduler: SchedulerOption = None,
+    workers: WorkersOption = None,
+    worker_memory: WorkerMemoryOption = None,
     overwrite: Annotated[bool, typer.Option(help="Replace OUTPUT if it exists.")] = False,
 ) -> None:
     """Turn a forecast into the planning field: frames, RankGauss, gradients, regridded currents."""
+    from auvplan.parallel import cluster
     from auvplan.steps import prep as step
 
     options = step.PrepOptions(frames=frames, interval=interval, time_method=time_method, land_value=_land_value(land_value))
-    with console.status(f"preparing {forecast.name}…"):
-        field = step.run(forecast, output, currents, options, overwrite=overwrite)
+    blocks = _chunks(chunks, step.CHUNK_DIMS, scheduler, workers)
+    with cluster(scheduler, workers, worker_memory), console.status(f"preparing {forecast[0].name}{' …' * (len(forecast) > 1)}…"):
+        field = step.run(forecast, output, currents, options, overwrite=overwrite, chunks=blocks)
     console.print(field_summary(field, output), highlight=False, soft_wrap=True)
+
+
+def _chunks(text: str | None, dims: tuple[str, ...], scheduler: str | None, workers: int | None) -> dict | None:
+    """Parsed ``--chunks``; ``auto`` when only a cluster is given (a cluster runs blocks)."""
+    from auvplan.parallel import parse_chunks
+
+    return parse_chunks(text if text is not None or (scheduler is None and workers is None) else "auto", dims)
 
 
 def _land_value(text: str) -> float | None:
@@ -195,6 +214,46 @@ def train(
     if result.stopped_by is not None:
         err_console.print(f"stopped by signal {result.stopped_by}: checkpoint saved; continue with --resume", highlight=False)
         raise typer.Exit(128 + result.stopped_by)
+
+
+@app.command()
+@handle_errors
+def sweep(
+    config: Annotated[Path, typer.Argument(help="Sweep YAML: field, scenarios, agents, seeds (examples/sweeps/).")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="Sweep folder: <scenario>/runs/<agent>-s<seed>/ per run, sweep.json.")],
+    address: Annotated[Optional[str], typer.Option(help="Ray cluster to run on (e.g. auto or ray://head:10001); default: a local Ray.")] = None,
+    workers: Annotated[Optional[int], typer.Option(help="CPUs of the local Ray (default: all cores).")] = None,
+    local: Annotated[bool, typer.Option("--local", help="No Ray: run one after another in this process (debugging).")] = False,
+) -> None:
+    """Train a grid of (scenario, agent, seed) runs in parallel on Ray; rerun to resume."""
+    from auvplan.steps import sweep as step
+
+    columns = (SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    with Progress(*columns, console=err_console, transient=True) as progress:
+        task = progress.add_task("sweep", total=None)
+
+        def on_run(status, finished, total):
+            wall = "" if status.wall_s is None else f", {status.wall_s:.1f} s"
+            detail = status.error or f"{status.episodes} episodes{wall}"
+            progress.console.print(f"{escape(status.name)}: {status.status} ({escape(detail)})", highlight=False, soft_wrap=True)
+            progress.update(task, completed=finished, total=total, description=f"sweep: {status.name}")
+
+        result = step.run(config, output, address, workers, local, on_run)
+    table = Table(title=f"sweep in {output}", title_justify="left", caption=f"status of every run: {output / step.SWEEP_FILE}", caption_justify="left")
+    for column in ("scenario", "agent", "seed", "status", "episodes", "wall (s)", "error"):
+        table.add_column(column, justify="right" if column in ("seed", "episodes", "wall (s)") else "left")
+    for run in result.runs:
+        style = {"failed": "red", "stopped": "yellow", "pending": "dim"}.get(run.status)
+        wall = "—" if run.wall_s is None else f"{run.wall_s:.1f}"
+        table.add_row(run.scenario, run.agent, str(run.seed), run.status, str(run.episodes or "—"), wall, escape(run.error or ""), style=style)
+    console.print(table)
+    if result.stopped_by is not None:
+        err_console.print(f"stopped by signal {result.stopped_by}: checkpoints saved; rerun the same command to resume", highlight=False)
+        raise typer.Exit(128 + result.stopped_by)
+    if result.failed:
+        err_console.print(f"[bold red]error:[/] {len(result.failed)} of {len(result.runs)} runs failed (see the table); "
+                          "fix the cause and rerun the same command: finished runs are kept", highlight=False, soft_wrap=True)
+        raise typer.Exit(2)
 
 
 @app.command()
@@ -254,17 +313,25 @@ def assimilate(
     inflation: Annotated[float, typer.Option(help="letkf: multiplicative inflation.")] = 1.0,
     seed: Annotated[int, typer.Option(help="Seed of resampling, jitter and observation noise.")] = 0,
     compare: Annotated[Optional[list[Path]], typer.Option(help="More path sets to score on the same prior and truth.")] = None,
+    chunks: ChunksOption = None,
+    scheduler: SchedulerOption = None,
+    workers: WorkersOption = None,
+    worker_memory: WorkerMemoryOption = None,
     overwrite: Annotated[bool, typer.Option(help="Replace OUTPUT if it exists.")] = False,
 ) -> None:
     """Assimilate AUV samples into a prior ensemble and score the analysis against the truth."""
     from auvplan.da.cycle import Settings
+    from auvplan.parallel import cluster
     from auvplan.steps import assimilate as step
 
     settings = Settings(method=method, obs_error=obs_error, localization_km=localization_km, localization_m=localization_m,
                         jitter=jitter, inflation=inflation, resampling=resampling, propagation=propagation)
+    blocks = _chunks(chunks, step.CHUNK_DIMS, scheduler, workers)
     sets = 1 + len(compare or [])
-    with stage_progress(None, f"assimilating {sets} path set{'s' * (sets > 1)} ({method})") as on_stage:
-        scored = step.run(prior, obs, output, truth, settings, members, seed, compare or [], overwrite, on_frame=lambda k: on_stage(f"frame {k}"))
+    with cluster(scheduler, workers, worker_memory) as client, \
+            stage_progress(None, f"assimilating {sets} path set{'s' * (sets > 1)} ({method})") as on_stage:
+        scored = step.run(prior, obs, output, truth, settings, members, seed, compare or [], overwrite,
+                          on_frame=lambda k: on_stage(f"frame {k}"), chunks=blocks, client=client)
     console.print(assimilation_table(scored, method))
     console.print(f"wrote {output}", highlight=False)
 

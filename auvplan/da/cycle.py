@@ -26,6 +26,7 @@ from auvplan.da.localize import ocean_taper
 from auvplan.da.observe import sample
 from auvplan.da.particle import lpf_analysis, pf_analysis
 from auvplan.ocean.model import OceanGrid, TracerModel
+from auvplan.parallel import Frames, compute, map_items, n_workers
 
 METHODS = ("lpf", "pf", "letkf")
 
@@ -77,44 +78,47 @@ class CycleResult:
 
 
 def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np.random.Generator, on_frame=None,
-               initial_increment: np.ndarray | None = None) -> CycleResult:
+               initial_increment: np.ndarray | None = None, client=None) -> CycleResult:
     """Assimilate ``obs`` into ``prior`` (``temp(member, time, depth, lat, lon)``, optional ``u``, ``v``).
 
     ``initial_increment`` ``(N, water cells)`` is a correction already carried into the first
     frame (the previous window's ``final_increment``, advected one more step by the caller);
     with no observations the result's ``mean`` is then the re-forecast from that correction.
+    The prior may be dask-backed: it is read one frame at a time. With a ``distributed``
+    ``client``, local analyses (blocks of points) and propagation (blocks of members) run on
+    its workers, with the same result.
     """
     prior = prior.transpose("member", "time", "depth", "lat", "lon")
     temp = prior.temp
-    members, times = temp.values, temp.time.values
-    N, T = members.shape[:2]
-    water = np.isfinite(members).all(axis=(0, 1))
-    grid = OceanGrid(temp.lon.values, temp.lat.values, temp.depth.values, water)
+    times, N, T = temp.time.values, temp.sizes["member"], temp.sizes["time"]
+    water = compute(np.isfinite(temp.data).all(axis=(0, 1)))
     points = np.meshgrid(temp.depth.values, temp.lat.values, temp.lon.values, indexing="ij")
-    depth_w, lat_w, lon_w = (axis[water] for axis in points)
+    where = tuple(axis[water] for axis in points[::-1])  # lon, lat, depth of the water cells
     # increments are smooth on the localisation scale: bilinear look-back, one step per frame
+    grid = OceanGrid(temp.lon.values, temp.lat.values, temp.depth.values, water)
     model = TracerModel(grid, kappa_h=0.0, max_dt=21600.0, interpolation="linear") if settings.propagation else None
     _check_inside(obs, temp)
     frame_of = obs.frames(times)
     out = CycleResult(*(np.full((T,) + water.shape, np.nan) for _ in range(3)), np.full(T, float(N)), frame_of,
                       np.full(obs.value.shape, np.nan), np.full(obs.value.shape, np.nan))
     increment = np.zeros((N, int(water.sum()))) if initial_increment is None else initial_increment
-    currents = _currents32(prior) if model is not None else None
+    frames = {name: Frames(prior[name].data) for name in ("temp", "u", "v") if name in prior}
     for k in range(T):
-        background = members[:, k][:, water] + increment  # [N, n]
+        prior_k = frames["temp"][k]  # [N, L, H, W]
+        background = prior_k[:, water] + increment  # [N, n]
         chosen = np.flatnonzero(frame_of == k)
         analysis = background
         if chosen.size:
-            analysis, out.ess[k], hx = _analyse(background, water, temp, k, obs, chosen, settings, (lon_w, lat_w, depth_w), rng)
+            analysis, out.ess[k], hx = _analyse(background, water, temp, k, obs, chosen, settings, where, rng, client)
             out.obs_background[chosen] = hx.mean(axis=0)
             out.obs_analysis[chosen] = _observe(analysis, water, temp, k, obs, chosen).mean(axis=0)
-        _store(out, k, analysis, members[:, k], water)
-        increment = analysis - members[:, k][:, water]
+        _store(out, k, analysis, prior_k, water)
+        increment = analysis - prior_k[:, water]
         out.final_increment = increment
         if model is None:
             increment = np.zeros_like(increment)  # frames analysed independently
         elif k < T - 1 and np.any(increment):
-            increment = _advect(model, increment, water, currents, k, times)
+            increment = _advect(model, increment, water, frames, k, float((times[k + 1] - times[k]) / np.timedelta64(1, "s")), client)
         if on_frame is not None:
             on_frame(k)
     return out
@@ -155,7 +159,7 @@ def _observe(X: np.ndarray, water: np.ndarray, temp: xr.DataArray, k: int, obs: 
     return sample(frame, np.full(chosen.size, temp.time.values[k]), obs.depth[chosen], obs.lat[chosen], obs.lon[chosen])
 
 
-def _analyse(background, water, temp, k, obs, chosen, settings: Settings, where, rng):
+def _analyse(background, water, temp, k, obs, chosen, settings: Settings, where, rng, client=None):
     """One analysis step; returns (analysis ``(N, n)``, ESS, background in observation space)."""
     hx = _observe(background, water, temp, k, obs, chosen)
     y, R = obs.value[chosen], np.full(chosen.size, settings.obs_error**2)
@@ -165,10 +169,10 @@ def _analyse(background, water, temp, k, obs, chosen, settings: Settings, where,
     lon_w, lat_w, depth_w = where
     taper = ocean_taper(lon_w, lat_w, depth_w, obs.lon[chosen], obs.lat[chosen], obs.depth[chosen], settings.localization_km, settings.localization_m)
     if settings.method == "lpf":
-        analysis, local = lpf_analysis(background, hx, y, R, taper, rng, settings.jitter)
+        analysis, local = lpf_analysis(background, hx, y, R, taper, rng, settings.jitter, client)
         reached = taper.max(axis=1) > 0
         return analysis, float(local[reached].mean()) if reached.any() else float(background.shape[0]), hx
-    return letkf_analysis(background, hx, y, R, taper, settings.inflation), float(background.shape[0]), hx
+    return letkf_analysis(background, hx, y, R, taper, settings.inflation, client), float(background.shape[0]), hx
 
 
 def _store(out: CycleResult, k: int, analysis: np.ndarray, prior_k: np.ndarray, water: np.ndarray) -> None:
@@ -177,28 +181,36 @@ def _store(out: CycleResult, k: int, analysis: np.ndarray, prior_k: np.ndarray, 
     out.prior_mean[k][water] = prior_k[:, water].mean(axis=0)
 
 
-def _currents32(prior: xr.Dataset) -> tuple[np.ndarray, np.ndarray] | None:
-    """The members' currents as finite float32 ``(N, T, L, H, W)`` arrays (land 0), or None."""
-    if "u" not in prior or "v" not in prior:
-        return None
-    return tuple(np.nan_to_num(prior[name].values.astype(np.float32)) for name in ("u", "v"))
+def _mean_currents(frames: dict, k: int, layers: np.ndarray, shape: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """The members' currents of ``layers``, mean of frames k and k+1, finite float32 ``(N, len(layers), H, W)``
+    (zero without currents); ``shape`` is ``(N, L, H, W)``."""
+    if "u" not in frames or "v" not in frames:
+        zero = np.zeros((shape[0], layers.size) + shape[2:], np.float32)
+        return zero, zero
+    pair = [[np.nan_to_num(frames[name][j][:, layers].astype(np.float32)) for j in (k, k + 1)] for name in ("u", "v")]
+    return tuple(0.5 * (now + later) for now, later in pair)
 
 
-def _advect(model: TracerModel, increment: np.ndarray, water: np.ndarray, currents, k: int, times: np.ndarray) -> np.ndarray:
-    """Carry each member's increment from frame k to k+1 with its currents (mean of the two frames)."""
+def _advect(model: TracerModel, increment: np.ndarray, water: np.ndarray, frames: dict, k: int, seconds: float, client=None) -> np.ndarray:
+    """Carry each member's increment from frame k to k+1 (``seconds`` later) with its currents (mean of
+    the two frames); blocks of members run on the ``client``'s workers when one is given."""
     field = np.full((increment.shape[0],) + water.shape, np.nan, np.float32)
     field[:, water] = increment
     # only layers some increment reaches (vertical localisation keeps them few); layers do not mix
     layers = np.flatnonzero(np.any(np.nan_to_num(field) != 0, axis=(0, 2, 3)))
-    if currents is not None:
-        u = 0.5 * (currents[0][:, k, layers] + currents[0][:, k + 1, layers])
-        v = 0.5 * (currents[1][:, k, layers] + currents[1][:, k + 1, layers])
-    else:
-        u = v = np.zeros((field.shape[0], layers.size) + field.shape[2:], np.float32)
-    seconds = float((times[k + 1] - times[k]) / np.timedelta64(1, "s"))
+    u, v = _mean_currents(frames, k, layers, field.shape)
+    blocks = np.array_split(np.arange(field.shape[0]), n_workers(client))
     moved = np.zeros_like(field)
-    moved[:, layers] = model.advect_layers(field, u, v, seconds, layers)
+    advected = map_items(client, _advect_members, [(field[b], u[b], v[b]) for b in blocks], model, seconds, layers)
+    for b, block in zip(blocks, advected):
+        moved[b[:, None], layers] = block
     return np.where(water, moved, 0.0)[:, water]
+
+
+def _advect_members(item, model: TracerModel, seconds: float, layers: np.ndarray) -> np.ndarray:
+    """One block of members' increments ``(n, L, H, W)`` advected: ``(n, len(layers), H, W)``."""
+    field, u, v = item
+    return model.advect_layers(field, u, v, seconds, layers)
 
 
 def layer_rmse(mean: np.ndarray, truth: np.ndarray) -> np.ndarray:

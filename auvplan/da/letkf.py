@@ -12,26 +12,39 @@ from __future__ import annotations
 
 import numpy as np
 
+from auvplan.parallel import map_items
 
-def letkf_analysis(X: np.ndarray, HX: np.ndarray, y: np.ndarray, R: np.ndarray, taper: np.ndarray, inflation: float = 1.0, chunk: int = 4096) -> np.ndarray:
-    """Analysis ensemble ``(N, n)`` from ``X`` ``(N, n)``, ``HX`` ``(N, p)``, ``y`` ``(p,)``, ``R`` ``(p,)``, ``taper`` ``(n, p)``."""
+
+def letkf_analysis(X: np.ndarray, HX: np.ndarray, y: np.ndarray, R: np.ndarray, taper: np.ndarray, inflation: float = 1.0,
+                   client=None, block: int = 4096) -> np.ndarray:
+    """Analysis ensemble ``(N, n)`` from ``X`` ``(N, n)``, ``HX`` ``(N, p)``, ``y`` ``(p,)``, ``R`` ``(p,)``, ``taper`` ``(n, p)``.
+
+    The points observations reach are analysed in blocks of ``block``, on the workers of a
+    ``distributed`` ``client`` if given.
+    """
     N = X.shape[0]
-    a = (N - 1) / inflation
     x_mean, y_mean = X.mean(axis=0), HX.mean(axis=0)
-    Xp, Yp = X - x_mean, HX - y_mean  # [N, n], [N, p]
-    innovation = y - y_mean  # [p]
+    Yp, innovation = HX - y_mean, y - y_mean  # [N, p], [p]
     Xa = X.copy()
     reached = np.flatnonzero(taper.max(axis=1, initial=0.0) > 0)
-    for start in range(0, reached.size, chunk):
-        points = reached[start : start + chunk]
-        r_inv = taper[points] / R[None, :]  # [m, p]
-        Q, sigma, _ = np.linalg.svd(Yp[None] * np.sqrt(r_inv)[:, None, :], full_matrices=False)  # [m, N, k], [m, k]
-        g = np.einsum("ip,mp->mi", Yp, r_inv * innovation)  # [m, N] = Ỹ R⁻¹ d
-        mean_weights = _apply(Q, sigma, g, a, -1.0)  # P̃a g: [m, N]
-        xp = Xp[:, points].T  # [m, N]
-        perturbations = np.sqrt(N - 1) * _apply(Q, sigma, xp, a, -0.5)  # (W xp) per point: [m, N]
-        Xa[:, points] = (x_mean[points] + np.einsum("mi,mi->m", xp, mean_weights))[None, :] + perturbations.T
+    starts = range(0, reached.size, block)
+    items = [(X[:, reached[s : s + block]] - x_mean[reached[s : s + block]], x_mean[reached[s : s + block]], taper[reached[s : s + block]]) for s in starts]
+    for s, analysed in zip(starts, map_items(client, _letkf_block, items, Yp, innovation, R, (N - 1) / inflation)):
+        Xa[:, reached[s : s + block]] = analysed
     return Xa
+
+
+def _letkf_block(item, Yp: np.ndarray, innovation: np.ndarray, R: np.ndarray, a: float) -> np.ndarray:
+    """Analysis ``(N, m)`` of one block of points from their perturbations, means and tapers."""
+    Xp, x_mean, taper = item  # [N, m], [m], [m, p]
+    N = Xp.shape[0]
+    r_inv = taper / R[None, :]  # [m, p]
+    Q, sigma, _ = np.linalg.svd(Yp[None] * np.sqrt(r_inv)[:, None, :], full_matrices=False)  # [m, N, k], [m, k]
+    g = np.einsum("ip,mp->mi", Yp, r_inv * innovation)  # [m, N] = Ỹ R⁻¹ d
+    mean_weights = _apply(Q, sigma, g, a, -1.0)  # P̃a g: [m, N]
+    xp = Xp.T  # [m, N]
+    perturbations = np.sqrt(N - 1) * _apply(Q, sigma, xp, a, -0.5)  # (W xp) per point: [m, N]
+    return (x_mean + np.einsum("mi,mi->m", xp, mean_weights))[None, :] + perturbations.T
 
 
 def _apply(Q: np.ndarray, sigma: np.ndarray, v: np.ndarray, a: float, power: float) -> np.ndarray:

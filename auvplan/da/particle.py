@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from auvplan.parallel import map_items
+
 RESAMPLERS = ("systematic", "stratified", "residual", "multinomial")
 
 
@@ -44,11 +46,9 @@ def ess(weights: np.ndarray, axis: int = -1) -> np.ndarray:
 
 def _from_positions(weights: np.ndarray, positions: np.ndarray) -> np.ndarray:
     """Indices of the particles whose cumulative weight interval holds each position in [0, 1)."""
-    cumulative = np.cumsum(weights, axis=-1)
-    cumulative[..., -1] = 1.0
-    if weights.ndim == 1:
-        return np.searchsorted(cumulative, positions, side="right")
-    return np.stack([np.searchsorted(c, p, side="right") for c, p in zip(cumulative, positions)])
+    cumulative = np.cumsum(weights)
+    cumulative[-1] = 1.0
+    return np.searchsorted(cumulative, positions, side="right")
 
 
 def resample(weights: np.ndarray, method: str, rng: np.random.Generator) -> np.ndarray:
@@ -94,23 +94,36 @@ def pf_analysis(X, HX, y, R, rng, resampling: str = "systematic", jitter_factor:
     return Xa, float(ess(weights))
 
 
-def lpf_analysis(X, HX, y, R, taper, rng, jitter_factor: float = 0.0):
+def lpf_analysis(X, HX, y, R, taper, rng, jitter_factor: float = 0.0, client=None, block: int = 4096):
     """Localised PF (Penny & Miyoshi 2016); returns ``(Xa, ess)`` with ``ess`` ``(n,)`` per point.
 
     Only points some observation reaches (``taper > 0``) are touched; each draws its particles by
-    systematic resampling of its own weights with one uniform shared by all points.
+    systematic resampling of its own weights with one uniform shared by all points. The points
+    are analysed in blocks of ``block``, on the workers of a ``distributed`` ``client`` if given;
+    the random numbers are drawn here first, so the result does not depend on where blocks run.
     """
     N, n = X.shape
     Xa, local_ess = X.copy(), np.full(n, float(N))
     reached = np.flatnonzero(taper.max(axis=1, initial=0.0) > 0)
     if reached.size == 0:
         return Xa, local_ess
-    weights = normalise_log_weights(log_likelihood(HX, y, R, taper[reached]), axis=-1)  # [m, N]
-    positions = np.broadcast_to((rng.random() + np.arange(N)) / N, weights.shape)
-    chosen = _from_positions(weights, positions)  # [m, N]
-    Xa[:, reached] = np.take_along_axis(X[:, reached], chosen.T, axis=0)
-    if jitter_factor > 0:
-        spread = X[:, reached].std(axis=0, ddof=1) * taper[reached].max(axis=1, initial=0.0)
-        Xa[:, reached] = jitter(Xa[:, reached], jitter_factor * spread, rng)
-    local_ess[reached] = ess(weights)
+    positions = (rng.random() + np.arange(N)) / N
+    noise = rng.normal(size=(N, reached.size)) if jitter_factor > 0 else np.zeros((N, reached.size))
+    starts = range(0, reached.size, block)
+    items = [(X[:, reached[s : s + block]], taper[reached[s : s + block]], noise[:, s : s + block]) for s in starts]
+    for s, (analysed, effective) in zip(starts, map_items(client, _lpf_block, items, HX, y, R, positions, jitter_factor)):
+        Xa[:, reached[s : s + block]], local_ess[reached[s : s + block]] = analysed, effective
     return Xa, local_ess
+
+
+def _lpf_block(item, HX, y, R, positions, jitter_factor):
+    """Local weights, shared-draw resampling and jitter of one block of points: ``(Xa (N, m), ess (m,))``."""
+    X, taper, noise = item
+    weights = normalise_log_weights(log_likelihood(HX, y, R, taper), axis=-1)  # [m, N]
+    cumulative = np.cumsum(weights, axis=-1)
+    cumulative[:, -1] = 1.0
+    chosen = (cumulative[:, None, :] <= positions[None, :, None]).sum(axis=-1)  # [m, N]: searchsorted, per point
+    Xa = np.take_along_axis(X, chosen.T, axis=0)
+    if jitter_factor > 0:
+        Xa = Xa + noise * (jitter_factor * (X.std(axis=0, ddof=1) * taper.max(axis=1, initial=0.0)))
+    return Xa, ess(weights)

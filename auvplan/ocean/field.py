@@ -15,18 +15,36 @@ from auvplan.errors import InputError
 from auvplan.ocean.frames import interpolate_time, time_gradient
 from auvplan.ocean.rankgauss import RankGauss
 from auvplan.ocean.regrid import regrid_currents
+from auvplan.parallel import compute, elementwise, is_lazy
+
+
+# RankGauss is fitted on at most this many values (128 MiB): beyond it on every k-th water cell
+SAMPLE_CAP = 2**24
 
 
 def water_mask(temp: xr.DataArray) -> np.ndarray:
     """``(depth, lat, lon)`` bool: water where the temperature is finite at every frame."""
-    return np.isfinite(temp.values).all(axis=0)
+    return compute(np.isfinite(temp.data).all(axis=0))
+
+
+def rankgauss_sample(values, mask: np.ndarray, cap: int = SAMPLE_CAP) -> np.ndarray:
+    """The values a RankGauss transform is fitted on, in memory.
+
+    All water values of ``values`` ``(time, depth, lat, lon)`` (numpy or dask), or, when there
+    are more than ``cap``, all frames of every k-th water cell (in C order). The same cells are
+    taken in memory and from dask blocks, so both give the same tables; the rank error of a
+    2²⁴-value sample (~1e-4) is far below the 1/1000 spacing of the tables.
+    """
+    cells = np.flatnonzero(mask)
+    step = max(1, -(-values.shape[0] * cells.size // cap))
+    depth, lat, lon = np.unravel_index(cells[::step], mask.shape)
+    return compute(values.vindex[:, depth, lat, lon] if is_lazy(values) else values[:, depth, lat, lon])
 
 
 def _rankgauss_variables(name: str, values: xr.DataArray, mask: np.ndarray, n_quantiles: int, what: str) -> dict:
-    """``name_rg`` scores plus the tables that invert them, fitted on water cells only."""
-    water = np.broadcast_to(mask, values.shape)
-    transform = RankGauss(n_quantiles).fit(values.values[water])
-    scores = np.where(water, transform.transform(values.values), np.nan)
+    """``name_rg`` scores plus the tables that invert them, fitted on water cells only (land is NaN)."""
+    transform = RankGauss(n_quantiles).fit(rankgauss_sample(values.data, mask))
+    scores = elementwise(transform.transform, values.data)
     return {
         f"{name}_rg": (values.dims, scores, {"units": "1", "long_name": f"RankGauss score of {what}"}),
         f"{name}_rg_quantiles": ("quantile", transform.quantiles_, {"long_name": f"quantiles of {what}"}),
@@ -57,7 +75,9 @@ def build_field(
     Parameters
     ----------
     temp
-        Canonical forecast temperature ``(time, depth, lat, lon)``, °C, land NaN.
+        Canonical forecast temperature ``(time, depth, lat, lon)``, °C, land NaN; numpy-backed,
+        or dask-backed with time in one chunk (the field's variables are then dask arrays of
+        the same spatial blocks, computed when written).
     times
         Output frame times (datetime64), within the forecast's span.
     currents
@@ -72,8 +92,8 @@ def build_field(
     frames = frames.where(xr.DataArray(mask, dims=frames.dims[1:]))
     dtemp = time_gradient(frames)
     data = {
-        "temp": (frames.dims, frames.values, {"units": "degC", "long_name": "sea water temperature"}),
-        "dtemp": (dtemp.dims, dtemp.values, dtemp.attrs),
+        "temp": (frames.dims, frames.data, {"units": "degC", "long_name": "sea water temperature"}),
+        "dtemp": (dtemp.dims, dtemp.data, dtemp.attrs),
         "mask": (frames.dims[1:], mask.astype(np.int8), {"long_name": "water mask", "flag_values": "0 1", "flag_meanings": "land_or_seabed water"}),
     }
     n_quantiles = min(n_quantiles, int(mask.sum()) * dtemp.sizes["gtime"])  # one `quantile` dim for both tables
@@ -98,8 +118,10 @@ def _current_variables(currents, temp, mask, times, time_method, path) -> dict:
     out = {}
     for name, component, long_name in (("u", u, "eastward sea water velocity"), ("v", v, "northward sea water velocity")):
         on_grid = regrid_currents(component, temp, mask, path)
+        if is_lazy(on_grid):  # regridded frame by frame; interpolated in time on the field's blocks
+            on_grid = on_grid.rechunk((-1,) + temp.data.chunks[1:])
         regridded = xr.DataArray(on_grid, dims=component.dims, coords={"time": component.time.values})
-        framed = interpolate_time(regridded, times, time_method, path).values
+        framed = interpolate_time(regridded, times, time_method, path).data
         attrs = {"units": "m s-1", "long_name": long_name, "standard_name": f"{long_name.split()[0]}_sea_water_velocity"}
         out[name] = (("time", "depth", "lat", "lon"), np.where(mask, framed, np.nan), attrs)
     return out

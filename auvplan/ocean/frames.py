@@ -18,6 +18,7 @@ import xarray as xr
 from scipy.interpolate import CubicSpline
 
 from auvplan.errors import ConfigError, InputError
+from auvplan.parallel import map_whole
 
 TIME_METHODS = ("linear", "cubic")
 
@@ -68,7 +69,8 @@ def interpolate_time(da: xr.DataArray, times: np.ndarray, method: str = "linear"
     Parameters
     ----------
     da
-        ``(time, ...)`` array; NaN cells (land) stay NaN.
+        ``(time, ...)`` array, numpy- or dask-backed (then computed per block, time whole);
+        NaN cells (land) stay NaN.
     times
         datetime64 stamps, all within the span of ``da.time``.
     method
@@ -84,13 +86,17 @@ def interpolate_time(da: xr.DataArray, times: np.ndarray, method: str = "linear"
             "use fewer --frames or a shorter --interval"
         )
     dst = np.clip(dst, src[0], src[-1])
-    values = da.values
     if method == "linear" or src.size < 3:
-        out = np.tensordot(linear_weights(src, dst), values, axes=(1, 0))
+        weights = linear_weights(src, dst)
+
+        def interpolate(values: np.ndarray) -> np.ndarray:
+            return np.tensordot(weights, values, axes=(1, 0))
     else:
-        land = ~np.isfinite(values).all(axis=0)
-        spline = CubicSpline(src - src[0], np.where(land, 0.0, values), axis=0)
-        out = np.where(land, np.nan, spline(dst - src[0]))
+        def interpolate(values: np.ndarray) -> np.ndarray:
+            land = ~np.isfinite(values).all(axis=0)
+            spline = CubicSpline(src - src[0], np.where(land, 0.0, values), axis=0)
+            return np.where(land, np.nan, spline(dst - src[0]))
+    out = map_whole(interpolate, da.data, {0: dst.size})  # numpy whole, or dask block by block
     return xr.DataArray(out, dims=da.dims, coords={**da.coords, "time": np.asarray(times)}, attrs=da.attrs)
 
 
@@ -99,7 +105,7 @@ def time_gradient(temp: xr.DataArray) -> xr.DataArray:
 
     Returns a ``(gtime, ...)`` array with ``gtime = time[1:]`` (one frame fewer), in °C per step.
     """
-    change = temp.values[1:] - temp.values[:-1]
+    change = temp.data[1:] - temp.data[:-1]
     dims = ("gtime",) + temp.dims[1:]
     coords = {name: temp.coords[name] for name in temp.dims[1:]}
     coords["gtime"] = temp.time.values[1:]

@@ -16,6 +16,7 @@ import numpy as np
 import xarray as xr
 
 from auvplan.errors import InputError
+from auvplan.parallel import compute
 
 log = logging.getLogger(__name__)
 
@@ -51,24 +52,51 @@ _AXIS_LETTERS = {"lon": "X", "lat": "Y", "depth": "Z", "time": "T"}
 _KELVIN_UNITS = ("k", "kelvin", "degk", "deg_k")
 
 
-def open_dataset(path: str | Path) -> xr.Dataset:
+def open_dataset(path: str | Path, lazy: bool = False) -> xr.Dataset:
     """Open a NetCDF file with CF decoding, times decoded separately (see :func:`decode_time`).
+
+    ``lazy`` gives dask-backed variables in dask's automatic chunks (~128 MiB, multiples of the
+    file's own chunks; callers rechunk).
 
     Raises
     ------
     InputError
         If the file is missing or is not a NetCDF file xarray can read.
     """
+    path = _existing(path)
+    try:
+        ds = xr.open_dataset(path, decode_times=False, chunks="auto" if lazy else None)
+    except Exception as err:  # xarray raises ValueError/OSError/KeyError depending on backend
+        raise InputError(f"{path}: not a readable NetCDF file ({type(err).__name__})") from err
+    return decode_time(ds, path)
+
+
+def open_many(paths: list[Path], lazy: bool = False) -> xr.Dataset:
+    """One dataset of several files that split the time axis (``xr.open_mfdataset``), or of one file.
+
+    Each file's times are decoded on their own first, so files may use different time units.
+    """
+    if len(paths) == 1:
+        return open_dataset(paths[0], lazy)
+    paths = [_existing(path) for path in paths]
+    try:
+        return xr.open_mfdataset(
+            paths, decode_times=False, preprocess=lambda ds: decode_time(ds, Path(ds.encoding["source"])),
+            combine="by_coords", data_vars="minimal", coords="minimal", compat="override", chunks="auto" if lazy else None,
+        )
+    except InputError:
+        raise
+    except Exception as err:
+        raise InputError(f"{paths[0]} … {paths[-1].name}: cannot combine the {len(paths)} files along time ({err})") from err
+
+
+def _existing(path: str | Path) -> Path:
     path = Path(path)
     if not path.exists():
         raise InputError(f"{path}: no such file")
     if path.is_dir():
         raise InputError(f"{path}: is a folder, expected a NetCDF file")
-    try:
-        ds = xr.open_dataset(path, decode_times=False)
-    except Exception as err:  # xarray raises ValueError/OSError/KeyError depending on backend
-        raise InputError(f"{path}: not a readable NetCDF file ({type(err).__name__})") from err
-    return decode_time(ds, path)
+    return path
 
 
 def decode_time(ds: xr.Dataset, path: Path) -> xr.Dataset:
@@ -155,7 +183,8 @@ def _axis_role(ds: xr.Dataset, dim: str) -> str | None:
 
 
 def canonical(ds: xr.Dataset, name: str, path: Path) -> xr.DataArray:
-    """Return variable ``name`` as float64 ``(time, depth, lat, lon)`` on ascending coordinates.
+    """Return variable ``name`` as float64 ``(time, depth, lat, lon)`` on ascending coordinates
+    (dask-backed, unloaded, when the dataset is).
 
     Raises
     ------
@@ -184,7 +213,7 @@ def canonical(ds: xr.Dataset, name: str, path: Path) -> xr.DataArray:
     da = da.rename({dim: role for dim, role in roles.items()}).transpose(*CANONICAL_DIMS)
     da = da.reset_coords(drop=True)
     coords = {role: _coordinate(ds, dim, role, name, path) for dim, role in roles.items()}
-    da = xr.DataArray(np.asarray(da.values, dtype=np.float64), dims=CANONICAL_DIMS, coords=coords, attrs=da.attrs)
+    da = xr.DataArray(da.data.astype(np.float64, copy=False), dims=CANONICAL_DIMS, coords=coords, attrs=da.attrs)
     return da.sortby(["lat", "lon", "depth", "time"])
 
 
@@ -224,13 +253,13 @@ def _coordinate(ds: xr.Dataset, dim: str, role: str, name: str, path: Path) -> n
 
 def decode_temperature(temp: xr.DataArray, land_value: float | None, path: Path) -> xr.DataArray:
     """Land sentinel → NaN and kelvin → °C; check that some water is left."""
-    values = temp.values
+    values = temp.data
     if land_value is not None:
-        values = np.where(np.isclose(values, land_value, rtol=0, atol=1e-4), np.nan, values)
+        values = np.where(abs(values - land_value) <= 1e-4, np.nan, values)
     units = str(temp.attrs.get("units", "")).lower()
     if units in _KELVIN_UNITS:
         values = values - 273.15
-    if not np.isfinite(values).any():
+    if not compute(np.isfinite(values).any()):
         raise InputError(f"{path}: temperature is missing everywhere (all NaN, fill or land value)")
     out = temp.copy(data=values)
     out.attrs = {"units": "degC", "long_name": "sea water temperature"}

@@ -18,6 +18,7 @@ from scipy import ndimage
 
 from auvplan.errors import InputError
 from auvplan.ocean.frames import linear_weights
+from auvplan.parallel import map_whole
 
 
 def _check_covers(src: np.ndarray, dst: np.ndarray, axis: str, path: str) -> None:
@@ -87,7 +88,8 @@ def regrid_currents(component: xr.DataArray, temp: xr.DataArray, mask: np.ndarra
     Parameters
     ----------
     component
-        Canonical ``(time, depth, lat, lon)`` velocity, m s-1, any regular grid.
+        Canonical ``(time, depth, lat, lon)`` velocity, m s-1, any regular grid; numpy-backed, or
+        dask-backed (then regridded per block of frames, each frame whole).
     temp
         Canonical temperature whose ``depth``, ``lat``, ``lon`` are the target.
     mask
@@ -95,11 +97,14 @@ def regrid_currents(component: xr.DataArray, temp: xr.DataArray, mask: np.ndarra
 
     Returns
     -------
-    numpy.ndarray
+    numpy.ndarray or dask.array.Array
         ``(time_src, depth, lat, lon)`` on the target grid; land NaN, water finite.
     """
     for axis in ("lat", "lon"):
         _check_covers(component[axis].values, temp[axis].values, "longitude" if axis == "lon" else "latitude", path)
-    horizontal = regrid_horizontal(component.values, component.lat.values, component.lon.values, temp.lat.values, temp.lon.values)
-    vertical = regrid_vertical(horizontal, component.depth.values, temp.depth.values, axis=1)
-    return fill_nearest(vertical, mask)
+
+    def regrid(values: np.ndarray) -> np.ndarray:
+        horizontal = regrid_horizontal(values, component.lat.values, component.lon.values, temp.lat.values, temp.lon.values)
+        return fill_nearest(regrid_vertical(horizontal, component.depth.values, temp.depth.values, axis=1), mask)
+
+    return map_whole(regrid, component.data, {1: mask.shape[0], 2: mask.shape[1], 3: mask.shape[2]})

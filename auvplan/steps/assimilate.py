@@ -36,10 +36,23 @@ class Scored:
         return {"paths": self.paths.name, "score_prior": self.score_prior, "score": self.score_analysis, **self.meta}
 
 
-def load_prior(path: Path, members: int | None, rng: np.random.Generator) -> xr.Dataset:
+CHUNK_DIMS = ("member", "depth", "lat", "lon")  # time: the file's chunks, read in order by the filter
+
+
+def load_prior(path: Path, members: int | None, rng: np.random.Generator, chunks: dict | None = None) -> xr.Dataset:
     """``temp`` (and ``u``, ``v`` if present) as ``(member, time, depth, lat, lon)``; a file without a
-    member dimension is one forecast, perturbed into ``members`` (default 32) members."""
-    ds = ingest.open_dataset(path)
+    member dimension is one forecast, perturbed into ``members`` (default 32) members.
+
+    With ``chunks`` (dims of :data:`CHUNK_DIMS`) the variables are dask arrays of those blocks and
+    of the file's own time chunks, read when the filter reaches them (a file stored in time
+    chunks of one frame streams frame by frame).
+    """
+    prior = _read_prior(path, members, rng, lazy=chunks is not None)
+    return prior if chunks is None else prior.chunk({d: chunks.get(d, -1) for d in CHUNK_DIMS})
+
+
+def _read_prior(path: Path, members: int | None, rng: np.random.Generator, lazy: bool) -> xr.Dataset:
+    ds = ingest.open_dataset(path, lazy)
     member_dim = next((d for d in MEMBER_DIMS if d in ds.dims), None)
     names = {"temp": ingest.find_variable(ds, "temp", path)}
     for kind in ("u", "v"):
@@ -113,25 +126,30 @@ def truth_on(prior: xr.Dataset, path: Path) -> xr.DataArray:
 def run(
     prior_path: Path, obs_path: Path, output: Path, truth_path: Path | None = None, settings: Settings | None = None,
     members: int | None = None, seed: int = 0, compare: list[Path] | tuple = (), overwrite: bool = False, on_frame=None,
+    chunks: dict | None = None, client=None,
 ) -> list[Scored]:
-    """Assimilate ``obs_path`` (and each ``compare`` path set) into the prior; write ``output``."""
+    """Assimilate ``obs_path`` (and each ``compare`` path set) into the prior; write ``output``.
+
+    ``chunks`` reads the prior lazily in dask blocks (see :func:`load_prior`); a ``distributed``
+    ``client`` runs the local analyses and the propagation on its workers. Neither changes the result.
+    """
     settings = settings or Settings()
     _check(settings)
     output = Path(output)
     io.check_writable(output, overwrite)
     rng = np.random.default_rng(seed)
-    prior = load_prior(prior_path, members, rng)
+    prior = load_prior(prior_path, members, rng, chunks)
     truth = truth_on(prior, truth_path) if truth_path is not None else None
     scored = []
     for path in [Path(obs_path), *map(Path, compare)]:
         window_rng = np.random.default_rng(seed)  # every path set meets the same random numbers
         obs, meta = load_observations(path, truth, settings.obs_error, window_rng)
-        result = run_window(prior, obs, settings, window_rng, on_frame)
+        result = run_window(prior, obs, settings, window_rng, on_frame, client=client)
         scores = (score(result.prior_mean, truth.values), score(result.mean, truth.values)) if truth is not None else (None, None)
         scored.append(Scored(path, result, obs, *scores, meta))
     dataset = analysis_dataset(prior, scored[0], truth, settings)
     inputs = {"prior": Path(prior_path), "obs": Path(obs_path)} | ({"truth": Path(truth_path)} if truth_path else {})
-    dataset.attrs.update(io.provenance("assimilate", asdict(settings) | {"members": prior.sizes["member"], "seed": seed}, inputs))
+    dataset.attrs.update(io.provenance("assimilate", asdict(settings) | {"members": prior.sizes["member"], "seed": seed, "chunks": chunks}, inputs))
     dataset.attrs["compare"] = json.dumps([s.summary() for s in scored])
     io.write_netcdf(dataset, output, {name: {"dtype": "float32", "zlib": True, "complevel": 1} for name in ("temp_mean", "temp_spread", "temp_prior_mean")})
     return scored

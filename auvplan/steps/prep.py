@@ -49,38 +49,62 @@ class PrepOptions:
 ENCODING = {"dtype": "float32"}
 
 
-def run(forecast: Path, output: Path, currents: Path | None = None, options: PrepOptions | None = None, overwrite: bool = False) -> xr.Dataset:
+CHUNK_DIMS = ("depth", "lat", "lon")  # time stays whole: interpolation and gradients need it
+
+
+def run(
+    forecast: Path | list[Path], output: Path, currents: Path | list[Path] | None = None, options: PrepOptions | None = None,
+    overwrite: bool = False, chunks: dict | None = None,
+) -> xr.Dataset:
     """Read the forecast (and currents), build the field, write ``output`` atomically; return it.
 
-    When ``currents`` is None but the forecast file itself holds velocities, those are used.
+    ``forecast`` (and ``currents``) may be several files that split the time axis. When
+    ``currents`` is None but the forecast itself holds velocities, those are used. With
+    ``chunks`` (e.g. ``{"lat": 64, "lon": 64}``) every array is dask-backed and computed block by
+    block while the file is written, on the active dask scheduler; the numbers are those of the
+    in-memory run.
     """
     options = options or PrepOptions()
-    forecast, output = Path(forecast), Path(output)
+    forecasts, flows = _paths(forecast), _paths(currents)
+    output = Path(output)
     io.check_writable(output, overwrite)
-    for source in (forecast, currents):
-        if source is not None and output.resolve() == Path(source).resolve():
+    for source in forecasts + flows:
+        if output.resolve() == source.resolve():
             raise OutputError(f"{output}: is also an input; write the field to another file")
     interval = parse_interval(options.interval)
     frame_times(np.datetime64("2000-01-01"), options.frames, interval)  # options first: no warning before their error
     if options.land_value is not None and not np.isfinite(options.land_value):
         raise ConfigError(f"--land-value must be a finite number or 'none', got {options.land_value}")
-    forecast_ds = ingest.open_dataset(forecast)
-    temp = ingest.load_temperature(forecast_ds, forecast, options.land_value)
-    _warn_coarse_frames(temp, interval, forecast)
-    if currents is None:
-        flow = ingest.load_currents(forecast_ds, forecast, required=False)
+    lazy = chunks is not None
+    forecast_ds = ingest.open_many(forecasts, lazy)
+    temp = ingest.load_temperature(forecast_ds, forecasts[0], options.land_value)
+    _warn_coarse_frames(temp, interval, forecasts[0])
+    if flows:
+        flow = ingest.load_currents(ingest.open_many(flows, lazy), flows[0])
     else:
-        flow = ingest.load_currents(ingest.open_dataset(currents), currents)
-    if currents is None and flow is not None:
-        log.info("%s: using the velocities found in the forecast file", forecast)
+        flow = ingest.load_currents(forecast_ds, forecasts[0], required=False)
+        if flow is not None:
+            log.info("%s: using the velocities found in the forecast file", forecasts[0])
+    if lazy:
+        temp = temp.chunk({"time": -1, **{d: chunks.get(d, -1) for d in CHUNK_DIMS}})
+        flow = None if flow is None else tuple(c.chunk({"time": 1}) for c in flow)
     times = frame_times(temp.time.values[0], options.frames, interval)
-    field = build_field(temp, times, flow, options.time_method, options.n_quantiles, (str(forecast), str(currents or forecast)))
-    inputs = {"forecast": forecast} | ({"currents": Path(currents)} if currents is not None else {})
-    field.attrs.update(io.provenance("prep", asdict(options), inputs))
+    field = build_field(temp, times, flow, options.time_method, options.n_quantiles, (str(forecasts[0]), str((flows or forecasts)[0])))
+    inputs = _roles("forecast", forecasts) | _roles("currents", flows)
+    field.attrs.update(io.provenance("prep", asdict(options) | {"chunks": chunks}, inputs))
     field.attrs["frame_interval"] = str(interval)
     encoding = {name: ENCODING for name, var in field.data_vars.items() if var.dtype.kind == "f"}
     io.write_netcdf(field, output, encoding)
-    return field
+    return xr.open_dataset(output) if lazy else field
+
+
+def _paths(given: Path | list[Path] | None) -> list[Path]:
+    return [] if given is None else [Path(p) for p in given] if isinstance(given, (list, tuple)) else [Path(given)]
+
+
+def _roles(role: str, paths: list[Path]) -> dict[str, Path]:
+    """``{"forecast": a}`` for one file, ``{"forecast_0": a, "forecast_1": b, …}`` for several."""
+    return {role: paths[0]} if len(paths) == 1 else {f"{role}_{i}": path for i, path in enumerate(paths)}
 
 
 def _warn_coarse_frames(temp: xr.DataArray, interval: pd.Timedelta, path: Path) -> None:

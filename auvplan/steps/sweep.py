@@ -1,0 +1,456 @@
+"""``auvplan sweep CONFIG.yaml -o OUT_DIR``: a grid of (scenario, agent, seed) training runs.
+
+Every run is one :func:`auvplan.steps.train.run` call writing its own RUN_DIR,
+``OUT_DIR/<scenario stem>/runs/<agent>-s<seed>/`` (the Makefile's naming), so
+``auvplan report OUT_DIR`` reads the result. Runs go in parallel as Ray tasks (a local Ray, or a
+cluster's with ``address``), or one after another in this process (``local``).
+``OUT_DIR/sweep.json`` records the configuration, the library versions, the inputs' SHA-256 and
+each run's status; it is rewritten atomically whenever a run finishes.
+
+Rerunning the same sweep completes it: a run whose checkpoint has reached the episode total is
+skipped, one with an unfinished checkpoint is resumed, an absent or empty run folder starts
+fresh. A finished run is never retrained, overwritten or deleted. A run that fails is recorded
+with its one-line error and does not stop the others.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import math
+import os
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+from auvplan import io
+from auvplan.agents import checkpoint
+from auvplan.agents.config import CORES, load_train_config
+from auvplan.agents.trainer import torch_threads
+from auvplan.config import from_dict, load_yaml, plain
+from auvplan.env import FleetEnv, Scenario
+from auvplan.errors import AuvplanError, ConfigError, InputError, OutputError
+from auvplan.steps import train
+from auvplan.steps.scenario import load_field
+
+SWEEP_FILE = "sweep.json"
+FORMAT = "auvplan-sweep/1"
+DEVICES = ("auto", "cpu", "cuda")
+# what a run folder holds before its first checkpoint: a run stopped that early starts afresh
+EARLY_FILES = {train.CONFIG, train.RUN, train.LOG}
+FINAL = ("done", "resumed", "skipped")
+
+
+@dataclass(frozen=True)
+class SweepConfig:
+    """The grid and how to run it, as read from the sweep YAML.
+
+    Attributes
+    ----------
+    field
+        field.nc from ``auvplan prep``.
+    scenarios
+        Scenario YAMLs; each run folder is under the scenario file's stem.
+    agents
+        Cores to train: ``gru``, ``lstm``, ``rnn``, ``none``.
+    seeds
+        Seeds (non-negative ints) of the runs.
+    episodes
+        Episode total of every run; default: the training config's.
+    config
+        Training YAML; default: the paper's Table 1.
+    device
+        ``auto``, ``cpu`` or ``cuda``. On Ray, ``auto`` means CUDA only with ``gpus_per_run``
+        above 0 (Ray hides no GPU from a task that asked for none).
+    cpus_per_run, gpus_per_run
+        Ray resources of each run; the run's torch uses ``floor(cpus_per_run)`` threads (at
+        least 1), also with ``local``.
+
+    Paths are relative to the YAML file's folder; :func:`load_sweep_config` makes them absolute.
+    """
+
+    field: str
+    scenarios: tuple[str, ...]
+    agents: tuple[str, ...]
+    seeds: tuple[int, ...]
+    episodes: int | None = None
+    config: str | None = None
+    device: str = "auto"
+    cpus_per_run: float = 1.0
+    gpus_per_run: float = 0.0
+
+    @property
+    def threads(self) -> int:
+        """Torch threads of one run."""
+        return max(1, math.floor(self.cpus_per_run))
+
+
+@dataclass(frozen=True)
+class Job:
+    """Everything one training run needs: the arguments of :func:`train.run`."""
+
+    field: Path
+    scenario: Path
+    config: Path | None
+    agent: str
+    seed: int
+    run_dir: Path
+    episodes: int
+    device: str
+    threads: int
+    resume: bool = False
+
+
+@dataclass
+class Outcome:
+    """How a run ended.
+
+    ``status`` is ``pending``, ``done`` (trained here from scratch), ``resumed`` (continued to
+    the total), ``skipped`` (finished before this sweep), ``stopped`` (a signal stopped it; the
+    checkpoint is saved; ``signal`` says which) or ``failed`` (``error`` says why).
+    """
+
+    status: str = "pending"
+    episodes: int | None = None
+    wall_s: float | None = None
+    error: str | None = None
+    signal: int | None = None
+
+
+@dataclass(kw_only=True)
+class RunStatus(Outcome):
+    """One run's entry in sweep.json: which run, where (relative to OUT_DIR), and its outcome."""
+
+    scenario: str
+    agent: str
+    seed: int
+    run_dir: str
+
+    @property
+    def name(self) -> str:
+        """``<scenario>/<agent>-s<seed>``."""
+        return f"{self.scenario}/{self.agent}-s{self.seed}"
+
+    def record(self, outcome: Outcome) -> RunStatus:
+        """Take over ``outcome``'s fields; return self."""
+        for key, value in asdict(outcome).items():
+            setattr(self, key, value)
+        return self
+
+
+@dataclass
+class SweepResult:
+    """What a sweep did: a status per run, in grid order."""
+
+    out_dir: Path
+    runs: list[RunStatus]
+
+    @property
+    def failed(self) -> list[RunStatus]:
+        """The runs that failed."""
+        return [r for r in self.runs if r.status == "failed"]
+
+    @property
+    def stopped_by(self) -> int | None:
+        """The signal that stopped the sweep early, or None."""
+        return next((r.signal for r in self.runs if r.signal is not None), None)
+
+
+def load_sweep_config(path: str | Path) -> SweepConfig:
+    """Read and check a sweep YAML; relative paths are resolved against its folder.
+
+    Raises
+    ------
+    ConfigError
+        Naming the file and the key, for an unknown key, a bad value, an unknown agent, a
+        missing input file, a duplicate or an empty grid.
+    """
+    path = Path(path)
+    source = str(path)
+    raw = from_dict(SweepConfig, load_yaml(path), source)
+    folder = path.resolve().parent
+
+    def resolve(value: str, key: str) -> str:
+        full = (folder / Path(value).expanduser()).resolve()
+        if not full.is_file():
+            raise ConfigError(f"{source}: {key}: {value}: no such file")
+        return str(full)
+
+    config = replace(
+        raw,
+        field=resolve(raw.field, "field"),
+        scenarios=tuple(resolve(s, f"scenarios[{i}]") for i, s in enumerate(raw.scenarios)),
+        config=None if raw.config is None else resolve(raw.config, "config"),
+    )
+    _check_grid(config, source)
+    _check_values(config, source)
+    return config
+
+
+def _check_grid(config: SweepConfig, source: str) -> None:
+    """Non-empty, known and distinct scenarios, agents and seeds."""
+    for key in ("scenarios", "agents", "seeds"):
+        values = getattr(config, key)
+        if not values:
+            raise ConfigError(f"{source}: {key}: the grid needs at least one entry")
+        labels = [Path(v).stem for v in values] if key == "scenarios" else list(values)
+        repeated = next((i for i, label in enumerate(labels) if label in labels[:i]), None)
+        if repeated is not None:
+            raise ConfigError(f"{source}: {key}[{repeated}]: '{labels[repeated]}' appears twice (run folders would clash)")
+    for i, agent in enumerate(config.agents):
+        if agent not in CORES:
+            raise ConfigError(f"{source}: agents[{i}]: '{agent}' is not an agent (known: {', '.join(CORES)})")
+    for i, seed in enumerate(config.seeds):
+        if seed < 0:
+            raise ConfigError(f"{source}: seeds[{i}]: must not be negative, got {seed}")
+
+
+def _check_values(config: SweepConfig, source: str) -> None:
+    """Scalars in range; the training config, the scenarios and the field as train would check them."""
+    if config.episodes is not None and config.episodes < 1:
+        raise ConfigError(f"{source}: episodes: must be at least 1, got {config.episodes}")
+    if config.device not in DEVICES:
+        raise ConfigError(f"{source}: device: must be one of {', '.join(DEVICES)}, got '{config.device}'")
+    if config.cpus_per_run <= 0:
+        raise ConfigError(f"{source}: cpus_per_run: must be positive, got {config.cpus_per_run:g}")
+    if config.gpus_per_run < 0:
+        raise ConfigError(f"{source}: gpus_per_run: must not be negative, got {config.gpus_per_run:g}")
+    load_train_config(config.config).with_overrides(episodes=config.episodes)
+    field = load_field(config.field)
+    for path in config.scenarios:
+        FleetEnv(field, Scenario.from_yaml(path))  # starts on water, currents present if needed, …
+
+
+def run(
+    config_path: str | Path,
+    out_dir: str | Path,
+    address: str | None = None,
+    workers: int | None = None,
+    local: bool = False,
+    on_run: Callable[[RunStatus, int, int], None] | None = None,
+) -> SweepResult:
+    """Run (or complete) the sweep of ``config_path`` into ``out_dir``.
+
+    Parameters
+    ----------
+    config_path
+        Sweep YAML (see :class:`SweepConfig`).
+    out_dir
+        Output folder: ``<scenario stem>/runs/<agent>-s<seed>/`` per run and ``sweep.json``.
+    address
+        Ray cluster to connect to (``ray.init(address=...)``); default: start a local Ray.
+    workers
+        CPUs of the local Ray (default: ``os.cpu_count()``).
+    local
+        Run in this process, one run after another, without Ray.
+    on_run
+        Called as ``on_run(status, finished, total)`` whenever a run reaches its final status.
+
+    Returns
+    -------
+    SweepResult
+        The status of every run. Failed runs do not raise; a bad configuration does.
+    """
+    _check_options(address, workers, local)
+    config = load_sweep_config(config_path)
+    if not local and config.device == "cuda" and config.gpus_per_run <= 0:
+        raise ConfigError(f"{config_path}: device: cuda on Ray needs gpus_per_run above 0")
+    ray = None if local else import_ray()
+    out_dir = Path(out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise OutputError(f"{out_dir}: cannot create the sweep folder ({err.strerror})") from err
+    grid = _grid(config, out_dir, local)
+    executor = {"mode": "local" if local else "ray", "address": address}
+    ledger = _Ledger(out_dir / SWEEP_FILE, config, Path(config_path), [status for status, _ in grid], executor, on_run)
+    jobs = _triage(grid, ledger.inputs["field"]["sha256"], ledger)
+    ledger.write()
+    if local:
+        _run_serial(jobs, ledger)
+    elif jobs:
+        _run_ray(ray, jobs, config, Path(config_path), address, workers, ledger)
+    return SweepResult(out_dir, ledger.runs)
+
+
+def _check_options(address: str | None, workers: int | None, local: bool) -> None:
+    if local and address:
+        raise ConfigError("--local and --address: choose one (--local runs without Ray)")
+    if workers is not None and (local or address):
+        raise ConfigError("--workers sizes a local Ray; it does not apply with --local or --address")
+    if workers is not None and workers < 1:
+        raise ConfigError(f"--workers must be at least 1, got {workers}")
+
+
+def import_ray():
+    """The ray module, or a :class:`ConfigError` saying how to install it."""
+    try:
+        import ray
+    except ImportError:
+        raise ConfigError("sweeps run on Ray, which is not installed: pip install 'auvplan[ray]' (or pass --local)") from None
+    return ray
+
+
+def _grid(config: SweepConfig, out_dir: Path, local: bool) -> list[tuple[RunStatus, Job]]:
+    """Every (scenario, agent, seed) run, in that order: its status entry and its job."""
+    target = config.episodes or load_train_config(config.config).episodes
+    device = "cpu" if config.device == "auto" and not local and config.gpus_per_run <= 0 else config.device
+    train_config = None if config.config is None else Path(config.config)
+    root = out_dir.resolve()  # Ray workers need not share this process's working directory
+    grid = []
+    for scenario in map(Path, config.scenarios):
+        for agent in config.agents:
+            for seed in config.seeds:
+                run_dir = f"{scenario.stem}/runs/{agent}-s{seed}"
+                job = Job(Path(config.field), scenario, train_config, agent, seed, root / run_dir, target, device, config.threads)
+                grid.append((RunStatus(scenario=scenario.stem, agent=agent, seed=seed, run_dir=run_dir), job))
+    return grid
+
+
+def _triage(grid: list[tuple[RunStatus, Job]], field_hash: str, ledger: _Ledger) -> list[tuple[RunStatus, Job]]:
+    """The runs left to train (fresh or resumed); finished runs are skipped, refused ones failed."""
+    todo = []
+    for status, job in grid:
+        try:
+            done = _progress(job, field_hash)
+        except AuvplanError as err:
+            ledger.finish(status.record(Outcome("failed", error=str(err))))
+            continue
+        if done is not None and done >= job.episodes:
+            ledger.finish(status.record(Outcome("skipped", episodes=done)))
+        else:
+            todo.append((status, replace(job, resume=done is not None)))
+    return todo
+
+
+def _progress(job: Job, field_hash: str) -> int | None:
+    """Episodes in the run folder's checkpoint (None: start fresh), after checking it is this run's."""
+    path = job.run_dir / train.CHECKPOINT
+    if not path.exists():
+        extra = _foreign(job.run_dir) if job.run_dir.is_dir() else []
+        if extra or (job.run_dir.exists() and not job.run_dir.is_dir()):
+            raise OutputError(f"{job.run_dir}: holds {', '.join(extra) or 'a file'}, not a training run; move it away to train here")
+        return None
+    payload = checkpoint.load(path)
+    core, seed = payload["config"]["network"]["core"], int(payload["seed"])
+    if (core, seed) != (job.agent, job.seed):
+        raise InputError(f"{path}: holds a run of {core} with seed {seed}, not {job.agent} with seed {job.seed}; it is left as it is")
+    if payload["field_sha256"] != field_hash:
+        raise InputError(f"{path}: was trained on another field; it is left as it is")
+    return int(payload["trainer"]["counters"]["episodes"])
+
+
+def _foreign(run_dir: Path) -> list[str]:
+    """Names in a run folder without a checkpoint that a run stopped early would not leave there."""
+    ours = EARLY_FILES | {train.CHECKPOINT}
+    leftover = tuple(f".{name}." for name in ours)  # io.atomic_path's temporary files of a killed run
+    return sorted(p.name for p in run_dir.iterdir()
+                  if p.name not in EARLY_FILES and not (p.name.startswith(leftover) and p.name.endswith(".tmp")))
+
+
+def train_job(job: Job) -> Outcome:
+    """Run one job (in a Ray task or in-process) with ``job.threads`` torch threads; never raises for a failed run."""
+    start = time.perf_counter()
+    try:
+        with torch_threads(job.threads):
+            result = train.run(job.field, job.scenario, job.run_dir, job.config, job.agent, job.episodes, job.seed, job.device, job.resume)
+    except Exception as err:  # a failed run must not take the sweep down: keep its one line
+        outcome = Outcome("failed", error=_one_line(err))
+    else:
+        status = "stopped" if result.stopped_by is not None else "resumed" if job.resume else "done"
+        outcome = Outcome(status, result.episodes, signal=result.stopped_by)
+    outcome.wall_s = round(time.perf_counter() - start, 3)
+    return outcome
+
+
+def _one_line(err: BaseException) -> str:
+    lines = str(err).strip().splitlines()
+    message = lines[0] if lines else ""
+    return message if isinstance(err, AuvplanError) else f"internal error: {type(err).__name__}: {message}"
+
+
+def _run_serial(jobs: list[tuple[RunStatus, Job]], ledger: _Ledger) -> None:
+    """One job after another in this process; a signal that stops a run stops the sweep."""
+    for status, job in jobs:
+        ledger.finish(status.record(train_job(job)))
+        if status.signal is not None:
+            return
+
+
+def _run_ray(ray, jobs: list[tuple[RunStatus, Job]], config: SweepConfig, source: Path, address: str | None,
+             workers: int | None, ledger: _Ledger) -> None:
+    """Every job as a Ray task; outcomes are recorded in the order the runs finish."""
+    with ray_session(address, workers):
+        _check_resources(ray.cluster_resources(), config, source)
+        ledger.executor["ray"] = ray.__version__
+        task = ray.remote(num_cpus=config.cpus_per_run, num_gpus=config.gpus_per_run, max_retries=0)(train_job)
+        pending = {task.remote(job): status for status, job in jobs}
+        while pending:
+            (ref,), _ = ray.wait(list(pending), num_returns=1)
+            status = pending.pop(ref)
+            try:
+                outcome = ray.get(ref)
+            except ray.exceptions.RayError as err:  # the worker died (memory, lost node, …)
+                outcome = Outcome("failed", error=f"ray: {_one_line(err)}")
+            ledger.finish(status.record(outcome))
+
+
+@contextlib.contextmanager
+def ray_session(address: str | None = None, workers: int | None = None) -> Iterator[None]:
+    """Connect to ``address`` or start a local Ray of ``workers`` CPUs; shut it down afterwards.
+
+    A Ray already initialised in this process (by a caller, a notebook, a test) is used as it is
+    and left running.
+    """
+    ray = import_ray()
+    if ray.is_initialized():
+        yield
+        return
+    options = {"address": address} if address else {"num_cpus": workers or os.cpu_count(), "include_dashboard": False}
+    try:
+        ray.init(**options, logging_level=logging.WARNING)
+    except (ConnectionError, RuntimeError, ValueError) as err:
+        where = f"--address {address}: cannot reach the Ray cluster" if address else "cannot start a local Ray"
+        raise ConfigError(f"{where} ({_one_line(err)})") from err
+    try:
+        yield
+    finally:
+        ray.shutdown()
+
+
+def _check_resources(resources: dict, config: SweepConfig, source: Path) -> None:
+    """Refuse a run size Ray could never schedule (its tasks would wait forever)."""
+    for key, resource, need in (("cpus_per_run", "CPU", config.cpus_per_run), ("gpus_per_run", "GPU", config.gpus_per_run)):
+        have = resources.get(resource, 0)
+        if need > have:
+            raise ConfigError(f"{source}: {key}: {need:g} per run, but Ray has {have:g} in all")
+
+
+class _Ledger:
+    """sweep.json: the configuration, provenance and every run's status, rewritten atomically."""
+
+    def __init__(self, path: Path, config: SweepConfig, source: Path, runs: list[RunStatus], executor: dict, on_run=None):
+        self.path, self.runs, self.executor, self.on_run = path, runs, executor, on_run
+        self.header = {"format": FORMAT, "source": str(source.resolve()), "config": plain(asdict(config)),
+                       "versions": io.package_versions()}
+        named = {"field": config.field, **{f"scenario_{Path(s).stem}": s for s in config.scenarios}}
+        if config.config is not None:
+            named["config"] = config.config
+        self.inputs = {role: {"path": path, "sha256": io.sha256(path)} for role, path in named.items()}
+        self.start, self.finished = time.perf_counter(), 0
+
+    def finish(self, status: RunStatus) -> None:
+        """Record that ``status`` is final: rewrite sweep.json and tell ``on_run``."""
+        self.finished += 1
+        self.write()
+        if self.on_run is not None:
+            self.on_run(status, self.finished, len(self.runs))
+
+    def write(self) -> None:
+        """Rewrite sweep.json atomically."""
+        summary = {key: sum(r.status == key for r in self.runs) for key in ("pending", *FINAL, "stopped", "failed")}
+        body = {**self.header, "executor": self.executor, "inputs": self.inputs, "summary": summary,
+                "wall_s": round(time.perf_counter() - self.start, 3), "runs": [asdict(r) for r in self.runs]}
+        io.write_text(self.path, json.dumps(body, indent=2) + "\n")
