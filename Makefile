@@ -30,6 +30,7 @@ bench: $(STAMP)
 	$(BIN)/python -m benchmarks.train
 	$(BIN)/python -m benchmarks.plan
 	$(BIN)/python -m benchmarks.assimilate
+	$(BIN)/python -m benchmarks.scale
 
 # --- demo: the whole pipeline on the built-in synthetic ocean (a few minutes on 2 cores) ----
 DEMO          := demo

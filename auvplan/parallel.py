@@ -62,23 +62,28 @@ def cluster(scheduler: str | None = None, workers: int | None = None, memory_lim
     ``workers`` starts a ``LocalCluster`` of that many single-threaded processes (each capped at
     ``memory_limit``, e.g. ``"2GB"``); ``scheduler`` connects to a running one instead.
     """
+    if memory_limit is not None and workers is None:
+        raise ConfigError("--worker-memory caps the workers of --workers (a --scheduler's workers have their own)")
     if scheduler is None and workers is None:
         yield None
         return
     if scheduler is not None and workers is not None:
         raise ConfigError("give either --scheduler or --workers, not both")
-    if memory_limit is not None and workers is None:
-        raise ConfigError("--worker-memory caps the workers of --workers; a --scheduler's workers have their own")
     if workers is not None and workers < 1:
         raise ConfigError(f"--workers must be at least 1, got {workers}")
     try:
         from distributed import Client, LocalCluster
     except ImportError:
         raise ConfigError(f"--{'scheduler' if scheduler else 'workers'} needs dask.distributed: {INSTALL_HINT}") from None
+    import dask
+
     with contextlib.ExitStack() as stack:
         stack.enter_context(_quiet("distributed"))
+        # task-based rechunking: the field's rechunks are small and many, and the peer-to-peer
+        # method's buffers overran workers capped at a few hundred MB
+        stack.enter_context(dask.config.set({"array.rechunk.method": "tasks"}))
         if scheduler is None:
-            local = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+            local = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
                                  memory_limit=memory_limit or "auto", silence_logs=logging.ERROR)
             client = stack.enter_context(Client(stack.enter_context(local)))
         else:
@@ -156,5 +161,6 @@ def map_items(client, func: Callable, items: Sequence, *shared) -> list:
     """
     if client is None:
         return [func(item, *shared) for item in items]
-    remote = [client.scatter(value, broadcast=True) for value in shared]
-    return client.gather(client.map(func, client.scatter(list(items)), *[[r] * len(items) for r in remote], pure=False))
+    remote = [client.scatter(value, broadcast=True, hash=False) for value in shared]
+    sent = client.scatter(list(items), hash=False)  # hash=False: no tokenising of tens of MB per call
+    return client.gather(client.map(func, sent, *[[r] * len(items) for r in remote], pure=False))

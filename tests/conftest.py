@@ -89,3 +89,12 @@ def scs_files(scs_ocean, tmp_path_factory):
     ocean.ensemble.to_netcdf(paths["ensemble"])
     ocean.forecast.to_netcdf(paths["forecast"])
     return paths
+
+
+@pytest.fixture(scope="session")
+def dask_client():
+    """A dask.distributed LocalCluster of 2 single-threaded worker processes, shared by the session."""
+    from auvplan.parallel import cluster
+
+    with cluster(workers=2) as client:
+        yield client

@@ -18,8 +18,9 @@ from auvplan.ocean.regrid import regrid_currents
 from auvplan.parallel import compute, elementwise, is_lazy
 
 
-# RankGauss is fitted on at most this many values (128 MiB): beyond it on every k-th water cell
-SAMPLE_CAP = 2**24
+# RankGauss is fitted on at most this many values (32 MiB, gathered on one worker): beyond it on
+# every k-th water cell. A paper-size field has 1.5 M, so it is fitted on all of them.
+SAMPLE_CAP = 2**22
 
 
 def water_mask(temp: xr.DataArray) -> np.ndarray:
@@ -33,7 +34,7 @@ def rankgauss_sample(values, mask: np.ndarray, cap: int = SAMPLE_CAP) -> np.ndar
     All water values of ``values`` ``(time, depth, lat, lon)`` (numpy or dask), or, when there
     are more than ``cap``, all frames of every k-th water cell (in C order). The same cells are
     taken in memory and from dask blocks, so both give the same tables; the rank error of a
-    2²⁴-value sample (~1e-4) is far below the 1/1000 spacing of the tables.
+    2²²-value sample (~5e-4) is below the 1/1000 spacing of the tables.
     """
     cells = np.flatnonzero(mask)
     step = max(1, -(-values.shape[0] * cells.size // cap))

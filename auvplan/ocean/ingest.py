@@ -9,7 +9,9 @@ naming the file and the variable.
 
 from __future__ import annotations
 
+import contextlib
 import logging
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -52,11 +54,12 @@ _AXIS_LETTERS = {"lon": "X", "lat": "Y", "depth": "Z", "time": "T"}
 _KELVIN_UNITS = ("k", "kelvin", "degk", "deg_k")
 
 
-def open_dataset(path: str | Path, lazy: bool = False) -> xr.Dataset:
+def open_dataset(path: str | Path, chunks: dict | None = None) -> xr.Dataset:
     """Open a NetCDF file with CF decoding, times decoded separately (see :func:`decode_time`).
 
-    ``lazy`` gives dask-backed variables in dask's automatic chunks (~128 MiB, multiples of the
-    file's own chunks; callers rechunk).
+    ``chunks`` gives dask-backed variables: ``{}`` in the file's own netCDF-4 chunks (so each
+    stored chunk is read once), or blocks of ``{"time": 1, "lat": 48, …}`` by canonical axis
+    (each task then reads its own hyperslab); None reads eagerly.
 
     Raises
     ------
@@ -65,29 +68,53 @@ def open_dataset(path: str | Path, lazy: bool = False) -> xr.Dataset:
     """
     path = _existing(path)
     try:
-        ds = xr.open_dataset(path, decode_times=False, chunks="auto" if lazy else None)
+        if chunks is None:
+            ds = xr.open_dataset(path, decode_times=False)
+        else:
+            with xr.open_dataset(path, decode_times=False) as meta:
+                dims = _file_chunks(meta, chunks)
+            with _blocks_below_stored_chunks():
+                ds = xr.open_dataset(path, decode_times=False, chunks=dims)
     except Exception as err:  # xarray raises ValueError/OSError/KeyError depending on backend
         raise InputError(f"{path}: not a readable NetCDF file ({type(err).__name__})") from err
     return decode_time(ds, path)
 
 
-def open_many(paths: list[Path], lazy: bool = False) -> xr.Dataset:
+def open_many(paths: list[Path], chunks: dict | None = None) -> xr.Dataset:
     """One dataset of several files that split the time axis (``xr.open_mfdataset``), or of one file.
 
-    Each file's times are decoded on their own first, so files may use different time units.
+    Each file's times are decoded on their own first, so files may use different time units;
+    ``chunks`` as in :func:`open_dataset`.
     """
     if len(paths) == 1:
-        return open_dataset(paths[0], lazy)
+        return open_dataset(paths[0], chunks)
     paths = [_existing(path) for path in paths]
     try:
-        return xr.open_mfdataset(
-            paths, decode_times=False, preprocess=lambda ds: decode_time(ds, Path(ds.encoding["source"])),
-            combine="by_coords", data_vars="minimal", coords="minimal", compat="override", chunks="auto" if lazy else None,
-        )
+        with xr.open_dataset(paths[0], decode_times=False) as meta:
+            dims = None if chunks is None else _file_chunks(meta, chunks)
+        with _blocks_below_stored_chunks():
+            return xr.open_mfdataset(
+                paths, decode_times=False, preprocess=lambda ds: decode_time(ds, Path(ds.encoding["source"])),
+                combine="by_coords", data_vars="minimal", coords="minimal", compat="override", chunks=dims,
+            )
     except InputError:
         raise
     except Exception as err:
         raise InputError(f"{paths[0]} … {paths[-1].name}: cannot combine the {len(paths)} files along time ({err})") from err
+
+
+@contextlib.contextmanager
+def _blocks_below_stored_chunks():
+    """Silence xarray's advice against blocks smaller than the stored chunks: they are the point
+    (each task reads its own hyperslab, and memory per task stays a block)."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "The specified chunks separate the stored chunks")
+        yield
+
+
+def _file_chunks(ds: xr.Dataset, chunks: dict) -> dict:
+    """Canonical-axis chunks (``{"lat": 48}``) as chunks of the file's own dimension names."""
+    return {dim: chunks[role] for dim in ds.dims if (role := _axis_role(ds, str(dim))) in chunks}
 
 
 def _existing(path: str | Path) -> Path:

@@ -52,7 +52,7 @@ def load_prior(path: Path, members: int | None, rng: np.random.Generator, chunks
 
 
 def _read_prior(path: Path, members: int | None, rng: np.random.Generator, lazy: bool) -> xr.Dataset:
-    ds = ingest.open_dataset(path, lazy)
+    ds = ingest.open_dataset(path, {} if lazy else None)
     member_dim = next((d for d in MEMBER_DIMS if d in ds.dims), None)
     names = {"temp": ingest.find_variable(ds, "temp", path)}
     for kind in ("u", "v"):

@@ -76,11 +76,13 @@ def run(
     if options.land_value is not None and not np.isfinite(options.land_value):
         raise ConfigError(f"--land-value must be a finite number or 'none', got {options.land_value}")
     lazy = chunks is not None
-    forecast_ds = ingest.open_many(forecasts, lazy)
+    # read in frames of the blocks asked for; interpolation then merges each block's frames
+    reading = None if chunks is None else {"time": 1} | {d: c for d, c in chunks.items() if c != "auto"}
+    forecast_ds = ingest.open_many(forecasts, reading)
     temp = ingest.load_temperature(forecast_ds, forecasts[0], options.land_value)
     _warn_coarse_frames(temp, interval, forecasts[0])
     if flows:
-        flow = ingest.load_currents(ingest.open_many(flows, lazy), flows[0])
+        flow = ingest.load_currents(ingest.open_many(flows, None if chunks is None else {"time": 1}), flows[0])
     else:
         flow = ingest.load_currents(forecast_ds, forecasts[0], required=False)
         if flow is not None:

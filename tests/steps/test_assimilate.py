@@ -135,3 +135,24 @@ def test_truth_on_another_grid_and_too_few_members(tmp_path, scs_files, fleets):
     for bad in (Settings(obs_error=float("nan")), Settings(obs_error=0.0), Settings(resampling="lottery")):
         with pytest.raises(ConfigError):
             assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", settings=bad)
+
+
+@pytest.mark.parametrize("method", ["lpf", "letkf"])
+def test_dask_prior_on_a_cluster_gives_the_in_memory_analysis(tmp_path, scs_files, fleets, method, dask_client):
+    settings = Settings(method=method)
+    here = assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", scs_files["truth"], settings)[0]
+    there = assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "b.nc", scs_files["truth"], settings,
+                           chunks={"member": 3, "lat": 16}, client=dask_client)[0]
+    for name in ("mean", "spread", "prior_mean", "ess", "obs_analysis"):
+        np.testing.assert_array_equal(getattr(there.result, name), getattr(here.result, name), err_msg=name)
+
+
+def test_the_cli_runs_on_a_local_cluster(tmp_path, scs_files, fleets):
+    out = tmp_path / "a.nc"
+    result = CliRunner().invoke(app, ["assimilate", "--prior", str(scs_files["ensemble"]), "--obs", str(fleets[3]), "-o", str(out),
+                                      "--truth", str(scs_files["truth"]), "--workers", "2", "--chunks", "member=4"])
+    assert result.exit_code == 0, result.output
+    assert "random3.nc" in result.output and out.exists()
+    bad = CliRunner().invoke(app, ["assimilate", "--prior", str(scs_files["ensemble"]), "--obs", str(fleets[3]), "-o", str(tmp_path / "c.nc"),
+                                   "--chunks", "time=1"])
+    assert bad.exit_code == 2 and "'time' cannot be chunked" in bad.output and len(bad.output.strip().splitlines()) == 1

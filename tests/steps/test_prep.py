@@ -73,3 +73,46 @@ def test_non_overlapping_currents_are_refused(tiny_ocean_dir, tmp_path):
     with pytest.raises(InputError, match="do not overlap"):
         prep.run(tiny_ocean_dir / "forecast.nc", tmp_path / "f.nc", tmp_path / "far.nc")
     assert not (tmp_path / "f.nc").exists()
+
+
+def test_dask_prep_on_a_cluster_equals_the_in_memory_field(tiny_field, tiny_ocean_dir, tmp_path, dask_client):
+    field, _ = tiny_field
+    out = tmp_path / "dask.nc"
+    prep.run(tiny_ocean_dir / "forecast.nc", out, tiny_ocean_dir / "currents.nc", chunks={"lat": 6, "lon": 7, "depth": 4})
+    blocked = xr.open_dataset(out)
+    assert json.loads(blocked.attrs["auvplan_options"])["chunks"] == {"lat": 6, "lon": 7, "depth": 4}
+    for name in field.data_vars:
+        np.testing.assert_array_equal(blocked[name].values, field[name].values, err_msg=name)
+
+
+def test_several_forecast_files_make_the_field_of_one(tiny_field, tiny_ocean_dir, tmp_path):
+    field, _ = tiny_field
+    forecast = xr.open_dataset(tiny_ocean_dir / "forecast.nc", decode_times=False)
+    parts = [tmp_path / "part0.nc", tmp_path / "part1.nc"]
+    forecast.isel(time=slice(0, 6)).to_netcdf(parts[0])
+    forecast.isel(time=slice(6, None)).to_netcdf(parts[1])
+    for chunks in (None, {"lat": 6}):
+        out = tmp_path / f"parts{chunks is None}.nc"
+        prep.run(parts, out, tiny_ocean_dir / "currents.nc", chunks=chunks)
+        combined = xr.open_dataset(out)
+        assert {"input_forecast_0_sha256", "input_forecast_1_sha256"} <= set(combined.attrs)
+        for name in ("temp", "dtemp_rg", "u"):
+            np.testing.assert_array_equal(combined[name].values, field[name].values, err_msg=name)
+
+
+def test_rankgauss_sample_takes_the_same_cells_from_memory_and_dask():
+    from dask import array as dask_array
+
+    from auvplan.ocean.field import rankgauss_sample
+
+    values = np.random.default_rng(0).normal(size=(4, 3, 5, 6))
+    mask = np.random.default_rng(1).random((3, 5, 6)) > 0.3
+    full = rankgauss_sample(values, mask, cap=10**6)
+    assert np.array_equal(np.sort(full.ravel()), np.sort(values[:, mask].ravel()))
+    cells = np.flatnonzero(mask)
+    step = int(np.ceil(4 * cells.size / 20))  # every step-th water cell, all 4 frames: at most 20 values
+    few = rankgauss_sample(values, mask, cap=20)
+    lazy = rankgauss_sample(dask_array.from_array(values, chunks=(2, 2, 2, 3)), mask, cap=20)
+    assert few.size == 4 * cells[::step].size <= 20
+    assert np.array_equal(np.sort(few.ravel()), np.sort(values.reshape(4, -1)[:, cells[::step]].ravel()))
+    assert np.array_equal(np.sort(few.ravel()), np.sort(lazy.ravel()))
