@@ -74,6 +74,8 @@ def _read_prior(path: Path, members: int | None, rng: np.random.Generator, lazy:
     if members is not None and members > available:
         raise InputError(f"{path}: has {available} members, --members asks for {members}")
     chosen = range(members or available)
+    if not lazy:  # read each stored chunk once, not once per member slice
+        ds = ds[list(names.values())].isel({member_dim: slice(0, len(chosen))}).load()
     out = {}
     for kind, name in names.items():
         stack = [ingest.canonical(ds.isel({member_dim: j}), name, path) for j in chosen]
