@@ -127,7 +127,7 @@ def synth(
 
 ChunksOption = Annotated[Optional[str], typer.Option(help="Work on dask blocks of this size, e.g. lat=64,lon=64 (or auto); needs auvplan[dask].")]
 SchedulerOption = Annotated[Optional[str], typer.Option(help="Address of a dask.distributed scheduler to run the blocks on.")]
-WorkersOption = Annotated[Optional[int], typer.Option(help="Run the blocks on a local dask cluster of this many processes.")]
+WorkersOption = Annotated[Optional[int], typer.Option(help="Run the blocks on a local dask cluster of this many worker processes.")]
 WorkerMemoryOption = Annotated[Optional[str], typer.Option(help="Memory cap of each local worker, e.g. 2GB (default: share of the RAM).")]
 
 
@@ -315,8 +315,7 @@ def assimilate(
     compare: Annotated[Optional[list[Path]], typer.Option(help="More path sets to score on the same prior and truth.")] = None,
     chunks: ChunksOption = None,
     scheduler: SchedulerOption = None,
-    workers: WorkersOption = None,
-    worker_memory: WorkerMemoryOption = None,
+    workers: Annotated[Optional[int], typer.Option(help="Run the local analyses and the propagation on a local dask cluster of this many worker threads.")] = None,
     overwrite: Annotated[bool, typer.Option(help="Replace OUTPUT if it exists.")] = False,
 ) -> None:
     """Assimilate AUV samples into a prior ensemble and score the analysis against the truth."""
@@ -328,7 +327,8 @@ def assimilate(
                         jitter=jitter, inflation=inflation, resampling=resampling, propagation=propagation)
     blocks = _chunks(chunks, step.CHUNK_DIMS, scheduler, workers)
     sets = 1 + len(compare or [])
-    with cluster(scheduler, workers, worker_memory) as client, \
+    # threads: the blocks are numpy work that releases the GIL, and threads need no copies of the ensemble
+    with cluster(scheduler, workers, processes=False) as client, \
             stage_progress(None, f"assimilating {sets} path set{'s' * (sets > 1)} ({method})") as on_stage:
         scored = step.run(prior, obs, output, truth, settings, members, seed, compare or [], overwrite,
                           on_frame=lambda k: on_stage(f"frame {k}"), chunks=blocks, client=client)

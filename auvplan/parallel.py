@@ -56,11 +56,14 @@ def parse_chunks(text: str | None, dims: Sequence[str]) -> dict[str, int | str] 
 
 
 @contextlib.contextmanager
-def cluster(scheduler: str | None = None, workers: int | None = None, memory_limit: str | None = None) -> Iterator[object | None]:
+def cluster(scheduler: str | None = None, workers: int | None = None, memory_limit: str | None = None,
+            processes: bool = True) -> Iterator[object | None]:
     """A ``distributed.Client`` for the duration of a step, or None when neither option is given.
 
-    ``workers`` starts a ``LocalCluster`` of that many single-threaded processes (each capped at
-    ``memory_limit``, e.g. ``"2GB"``); ``scheduler`` connects to a running one instead.
+    ``workers`` starts a ``LocalCluster`` of that many single-threaded workers — processes, each
+    capped at ``memory_limit`` (e.g. ``"2GB"``), or with ``processes=False`` threads of this
+    process, which share its arrays without copying them; ``scheduler`` connects to a running
+    cluster instead.
     """
     if memory_limit is not None and workers is None:
         raise ConfigError("--worker-memory caps the workers of --workers (a --scheduler's workers have their own)")
@@ -83,8 +86,8 @@ def cluster(scheduler: str | None = None, workers: int | None = None, memory_lim
         # method's buffers overran workers capped at a few hundred MB
         stack.enter_context(dask.config.set({"array.rechunk.method": "tasks"}))
         if scheduler is None:
-            local = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
-                                 memory_limit=memory_limit or "auto", silence_logs=logging.ERROR)
+            local = LocalCluster(n_workers=workers, threads_per_worker=1, processes=processes, dashboard_address=":0",
+                                 memory_limit=memory_limit or "auto")
             client = stack.enter_context(Client(stack.enter_context(local)))
         else:
             try:

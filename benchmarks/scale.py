@@ -7,7 +7,8 @@
    wall time and the peak memory of the client and of each worker, the same prep in memory (in
    a child process) beside it, and whether the two fields are equal.
 2. The paper-size assimilation window (64 members, 32 × 51 × 51, 21 frames, lpf) in this process,
-   then on LocalClusters of 1 and 2 workers: the speed-up from 1 to 2 workers, and equality.
+   then on LocalClusters of 1 and 2 workers, threads (as ``assimilate --workers`` starts them)
+   and processes: the speed-up from 1 to 2 workers, and equality.
 
     .venv/bin/python -m benchmarks.scale [--scale 20] [--worker-memory 600MB]
 """
@@ -122,15 +123,16 @@ def bench_assimilate() -> None:
     start = time.perf_counter()
     reference = run_window(prior, obs, Settings(), np.random.default_rng(0))
     print(f"  this process: {time.perf_counter() - start:6.1f} s")
-    seconds = {}
-    for workers in (1, 2):
-        with cluster(workers=workers) as client:
-            start = time.perf_counter()
-            result = run_window(prior, obs, Settings(), np.random.default_rng(0), client=client)
-            seconds[workers] = time.perf_counter() - start
-        same = np.array_equal(result.mean, reference.mean, equal_nan=True)
-        print(f"  {workers} worker{'s' * (workers > 1)}:    {seconds[workers]:6.1f} s · analysis equal to this process's: {same}")
-    print(f"  speed-up 1 → 2 workers: {seconds[1] / seconds[2]:.2f}×")
+    for kind, processes in (("threads", False), ("processes", True)):  # auvplan assimilate --workers uses threads
+        seconds = {}
+        for workers in (1, 2):
+            with cluster(workers=workers, processes=processes) as client:
+                start = time.perf_counter()
+                result = run_window(prior, obs, Settings(), np.random.default_rng(0), client=client)
+                seconds[workers] = time.perf_counter() - start
+            same = np.array_equal(result.mean, reference.mean, equal_nan=True)
+            print(f"  {workers} worker {kind}: {seconds[workers]:6.1f} s · analysis equal to this process's: {same}")
+        print(f"  speed-up 1 → 2 worker {kind}: {seconds[1] / seconds[2]:.2f}×")
 
 
 def main() -> None:
