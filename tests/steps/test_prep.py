@@ -116,3 +116,17 @@ def test_rankgauss_sample_takes_the_same_cells_from_memory_and_dask():
     assert few.size == 4 * cells[::step].size <= 20
     assert np.array_equal(np.sort(few.ravel()), np.sort(values.reshape(4, -1)[:, cells[::step]].ravel()))
     assert np.array_equal(np.sort(few.ravel()), np.sort(lazy.ravel()))
+
+
+def test_the_cli_runs_on_a_running_scheduler(tiny_field, tiny_ocean_dir, tmp_path, dask_client):
+    from typer.testing import CliRunner
+
+    from auvplan.cli import app
+
+    field, _ = tiny_field
+    out = tmp_path / "scheduler.nc"
+    result = CliRunner().invoke(app, ["prep", str(tiny_ocean_dir / "forecast.nc"), "--currents", str(tiny_ocean_dir / "currents.nc"),
+                                      "-o", str(out), "--scheduler", dask_client.scheduler.address])
+    assert result.exit_code == 0, result.output
+    assert json.loads(xr.open_dataset(out).attrs["auvplan_options"])["chunks"] == {"depth": "auto", "lat": "auto", "lon": "auto"}
+    np.testing.assert_array_equal(xr.open_dataset(out).dtemp_rg.values, field.dtemp_rg.values)
