@@ -15,3 +15,7 @@ class OutputError(AuvplanError):
 
 class ConfigError(AuvplanError):
     """An option or configuration value is invalid."""
+
+
+class ResourceError(AuvplanError):
+    """The machine or cluster ran out of what a step needs (memory, workers)."""

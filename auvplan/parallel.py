@@ -15,7 +15,7 @@ from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 
-from auvplan.errors import ConfigError
+from auvplan.errors import ConfigError, ResourceError
 
 INSTALL_HINT = "pip install 'auvplan[dask]'"
 
@@ -76,6 +76,7 @@ def cluster(scheduler: str | None = None, workers: int | None = None, memory_lim
         raise ConfigError(f"--workers must be at least 1, got {workers}")
     try:
         from distributed import Client, LocalCluster
+        from distributed.scheduler import KilledWorker
     except ImportError:
         raise ConfigError(f"--{'scheduler' if scheduler else 'workers'} needs dask.distributed: {INSTALL_HINT}") from None
     import dask
@@ -94,7 +95,13 @@ def cluster(scheduler: str | None = None, workers: int | None = None, memory_lim
                 client = stack.enter_context(Client(scheduler, timeout="10s"))
             except OSError as err:
                 raise ConfigError(f"--scheduler {scheduler}: cannot connect ({err})") from None
-        yield client
+        try:
+            yield client
+        except KilledWorker as err:
+            raise ResourceError(
+                f"dask workers died {err.allowed_failures + 1} times running one task (out of memory?); give them more "
+                "memory (--worker-memory) or use smaller --chunks"
+            ) from None
 
 
 @contextlib.contextmanager

@@ -61,3 +61,12 @@ def test_items_on_the_workers_equal_items_here(dask_client):
     assert n_workers(dask_client) == 2
     for a, b in zip(here, there):
         np.testing.assert_array_equal(a, b)
+
+
+def test_workers_that_die_become_a_one_line_error():
+    from distributed.scheduler import KilledWorker
+
+    from auvplan.errors import ResourceError
+
+    with pytest.raises(ResourceError, match="out of memory.*--worker-memory"), cluster(workers=1):
+        raise KilledWorker("task", None, 3)
