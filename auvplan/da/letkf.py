@@ -27,10 +27,10 @@ def letkf_analysis(X: np.ndarray, HX: np.ndarray, y: np.ndarray, R: np.ndarray, 
     Yp, innovation = HX - y_mean, y - y_mean  # [N, p], [p]
     Xa = X.copy()
     reached = np.flatnonzero(taper.max(axis=1, initial=0.0) > 0)
-    starts = range(0, reached.size, block)
-    items = [(X[:, reached[s : s + block]] - x_mean[reached[s : s + block]], x_mean[reached[s : s + block]], taper[reached[s : s + block]]) for s in starts]
-    for s, analysed in zip(starts, map_items(client, _letkf_block, items, Yp, innovation, R, (N - 1) / inflation)):
-        Xa[:, reached[s : s + block]] = analysed
+    points = [reached[s : s + block] for s in range(0, reached.size, block)]
+    items = [(X[:, p] - x_mean[p], x_mean[p], taper[p]) for p in points]
+    for p, analysed in zip(points, map_items(client, _letkf_block, items, Yp, innovation, R, (N - 1) / inflation)):
+        Xa[:, p] = analysed
     return Xa
 
 

@@ -110,9 +110,10 @@ def lpf_analysis(X, HX, y, R, taper, rng, jitter_factor: float = 0.0, client=Non
     positions = (rng.random() + np.arange(N)) / N
     noise = rng.normal(size=(N, reached.size)) if jitter_factor > 0 else np.zeros((N, reached.size))
     starts = range(0, reached.size, block)
-    items = [(X[:, reached[s : s + block]], taper[reached[s : s + block]], noise[:, s : s + block]) for s in starts]
-    for s, (analysed, effective) in zip(starts, map_items(client, _lpf_block, items, HX, y, R, positions, jitter_factor)):
-        Xa[:, reached[s : s + block]], local_ess[reached[s : s + block]] = analysed, effective
+    points = [reached[s : s + block] for s in starts]
+    items = [(X[:, p], taper[p], noise[:, s : s + block]) for s, p in zip(starts, points)]
+    for p, (analysed, effective) in zip(points, map_items(client, _lpf_block, items, HX, y, R, positions, jitter_factor)):
+        Xa[:, p], local_ess[p] = analysed, effective
     return Xa, local_ess
 
 
