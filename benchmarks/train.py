@@ -22,7 +22,8 @@ import pandas as pd
 import torch
 
 from auvplan.agents import dqn
-from auvplan.agents.config import CORES, load_train_config
+from auvplan.agents.config import load_train_config
+from auvplan.agents.cores import CORES
 from auvplan.agents.trainer import Trainer
 from auvplan.env import FleetEnv, Scenario
 from auvplan.ocean.field import build_field

@@ -5,11 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from auvplan.agents.cores import CORES
 from auvplan.config import from_dict, load_yaml
 from auvplan.errors import ConfigError
-
-CORES = ("gru", "lstm", "rnn", "none")
-AGENT_NAMES = {"gru": "GE-D3QN", "lstm": "LE-D3QN", "rnn": "RE-D3QN", "none": "D3QN"}
 
 
 @dataclass(frozen=True)
@@ -19,7 +17,8 @@ class NetworkConfig:
     Attributes
     ----------
     core
-        ``gru`` (GE-D3QN), ``lstm`` (LE-D3QN), ``rnn`` (RE-D3QN) or ``none`` (D3QN).
+        A name in :data:`auvplan.agents.cores.CORES`: ``gru`` (GE-D3QN), ``lstm`` (LE-D3QN), ``rnn``
+        (RE-D3QN), ``none`` (D3QN), or one registered since.
     global_channels, global_pool
         Output channels of each 3×3×3 convolution over the global input and the max-pooling
         window after it (``[1, 2, 2]`` or ``[2, 2, 2]``).
@@ -103,7 +102,7 @@ class TrainConfig:
     def checked(self, source: str = "<config>") -> TrainConfig:
         """Self, or a :class:`ConfigError` naming the first bad key."""
         checks = [
-            ("network.core", self.network.core in CORES, f"must be one of {', '.join(CORES)}"),
+            ("network.core", self.network.core in CORES, f"must be one of {', '.join(CORES)}" ),
             ("epsilon_per", self.epsilon_per in ("episode", "step"), "must be episode or step"),
             ("loss", self.loss in ("huber", "mse"), "must be huber or mse"),
             ("network.global_pool", len(self.network.global_pool) == len(self.network.global_channels), "needs one window per channel entry"),

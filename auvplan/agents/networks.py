@@ -20,6 +20,7 @@ import torch
 from torch import nn
 
 from auvplan.agents.config import NetworkConfig
+from auvplan.agents.cores import CORES
 from auvplan.config import from_dict, plain
 
 Hidden = torch.Tensor | tuple[torch.Tensor, torch.Tensor] | None
@@ -61,7 +62,7 @@ class LocalEncoder(nn.Module):
 
 
 class QNetwork(nn.Module):
-    """Dueling Q-network with a ``gru``, ``lstm``, ``rnn`` or no (``none``) recurrent core.
+    """Dueling Q-network with a core from the table of :mod:`auvplan.agents.cores`.
 
     Parameters
     ----------
@@ -83,26 +84,18 @@ class QNetwork(nn.Module):
         self.global_encoder = GlobalEncoder(tuple(global_shape), cfg.global_channels, cfg.global_pool, cfg.global_features)
         self.local_encoder = LocalEncoder(cfg.local_channels, cfg.local_features)
         width = cfg.global_features + cfg.local_features + self_dim
-        if cfg.core == "none":
-            self.core = nn.Sequential(nn.Linear(width, cfg.hidden), nn.ReLU())
-        else:
-            recurrent = {"gru": nn.GRU, "lstm": nn.LSTM, "rnn": nn.RNN}[cfg.core]
-            self.core = recurrent(width, cfg.hidden, batch_first=True)
+        self.core = CORES[cfg.core].build(width, cfg.hidden)
         self.fc = nn.Sequential(nn.Linear(cfg.hidden, cfg.fc), nn.ReLU())
         self.value = nn.Linear(cfg.fc, 1)
         self.advantage = nn.Linear(cfg.fc, n_actions)
-        self.hidden_size = cfg.hidden
 
     def encode_global(self, frames: torch.Tensor) -> torch.Tensor:
         """``(F, C_g, L, H, W)`` → ``(F, global_features)``."""
         return self.global_encoder(frames)
 
     def initial_hidden(self, batch: int, device=None) -> Hidden:
-        """Zero recurrent state for ``batch`` sequences (None for ``none``)."""
-        if self.core_kind == "none":
-            return None
-        zeros = torch.zeros(1, batch, self.hidden_size, device=device)
-        return (zeros, zeros.clone()) if self.core_kind == "lstm" else zeros
+        """Zero recurrent state for ``batch`` sequences (None for a stateless core)."""
+        return self.core.initial_hidden(batch, device)
 
     def step(self, frame_features: torch.Tensor, obs: dict, hidden: Hidden = None):
         """Q-values ``(n_envs · n_auv, A)`` for one environment observation, the state carried.
@@ -142,10 +135,7 @@ class QNetwork(nn.Module):
         B, T = local.shape[:2]
         local_features = self.local_encoder(local.reshape((B * T,) + local.shape[2:])).reshape(B, T, -1)
         x = torch.cat([global_features, local_features, self_state], dim=-1)  # [B, T, width]
-        if self.core_kind == "none":
-            h, hidden = self.core(x), None
-        else:
-            h, hidden = self.core(x, hidden if hidden is not None else self.initial_hidden(B, x.device))
+        h, hidden = self.core(x, hidden)
         z = self.fc(h)
         return dueling(self.value(z), self.advantage(z)), hidden  # [B, T, A]
 

@@ -15,8 +15,15 @@ import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 from matplotlib.patches import Circle, Rectangle  # noqa: E402
 
-COLOURS = {"GE-D3QN": "#d62728", "LE-D3QN": "#1f77b4", "RE-D3QN": "#2ca02c", "D3QN": "#9467bd",
-           "greedy": "#ff7f0e", "lawnmower": "#8c564b", "random": "#7f7f7f"}
+from auvplan.agents.cores import CORES  # noqa: E402
+
+BASELINE_COLOURS = {"greedy": "#ff7f0e", "lawnmower": "#8c564b", "random": "#7f7f7f"}
+
+
+def planner_colour(label: str, default: str | None = None) -> str | None:
+    """A planner's figure colour: learned agents from the core table, then the baselines."""
+    agents = {core.paper_name: core.colour for core in CORES.values()}
+    return agents.get(label) or BASELINE_COLOURS.get(label, default)
 
 
 def _save(fig, path: Path) -> Path:
@@ -32,7 +39,7 @@ def reward_curves(curves: dict[str, list[np.ndarray]], path: Path, window: int =
         length = min(len(r) for r in runs)
         stack = np.stack([np.convolve(r[:length], np.ones(window) / window, mode="valid") if length >= window else r[:length] for r in runs])
         episodes = np.arange(stack.shape[1]) + (window if length >= window else 1)
-        colour = COLOURS.get(label)
+        colour = planner_colour(label)
         ax.plot(episodes, stack.mean(axis=0), color=colour, label=f"{label} ({len(runs)} seed{'s' * (len(runs) > 1)})")
         if len(runs) > 1:
             ax.fill_between(episodes, stack.min(axis=0), stack.max(axis=0), color=colour, alpha=0.2, linewidth=0)
@@ -100,7 +107,7 @@ def rmse_bars(groups: dict[str, list[float]], path: Path, title: str, reference:
     means, halves = zip(*(mean_ci(groups[label]) for label in labels))
     fig, ax = plt.subplots(figsize=(1.3 * len(labels) + 2, 4))
     x = np.arange(len(labels))
-    ax.bar(x, means, yerr=np.nan_to_num(halves), capsize=4, color=[COLOURS.get(label.split(" ")[0], "#4c72b0") for label in labels])
+    ax.bar(x, means, yerr=np.nan_to_num(halves), capsize=4, color=[planner_colour(label.split(" ")[0], "#4c72b0") for label in labels])
     if reference:
         ax.plot([i for i, label in enumerate(labels) if label in reference], [reference[label] for label in labels if label in reference],
                 "k_", markersize=22, markeredgewidth=2, label="paper")
@@ -140,7 +147,7 @@ def cycle_rmse(rows, path: Path) -> Path:
     for strategy in dict.fromkeys(r.strategy for r in rows):
         mine = [r for r in rows if r.strategy == strategy]
         cycles = [r.cycle + 1 for r in mine]
-        colour = COLOURS.get(strategy, "#333333" if strategy == "no observations" else "#d62728")
+        colour = planner_colour(strategy, "#333333" if strategy == "no observations" else "#d62728")
         ax.plot(cycles, [r.rmse_analysis for r in mine], "-o", color=colour, label=f"{strategy}: analysis")
         if strategy != "no observations":
             ax.plot(cycles, [r.rmse_forecast for r in mine], "--o", color=colour, markerfacecolor="none", label=f"{strategy}: forecast")

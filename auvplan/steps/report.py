@@ -21,12 +21,17 @@ import xarray as xr
 from scipy import stats
 
 from auvplan import __version__, io
+from auvplan.agents.cores import paper_names
 from auvplan.errors import InputError
 from auvplan.planners.metrics import METRICS
 from auvplan.plot import figures
 
-AGENTS = ("GE-D3QN", "LE-D3QN", "RE-D3QN", "D3QN")
-PLANNER_ORDER = AGENTS + ("greedy", "lawnmower", "random")
+BASELINES = ("greedy", "lawnmower", "random")
+
+
+def planner_order() -> tuple[str, ...]:
+    """Learned agents in the order of the core table (those registered since included), then the baselines."""
+    return paper_names() + BASELINES
 # the paper's Table 3 (no currents, 5 AUVs): RMSE of the three best strategies, °C
 PAPER_TABLE3 = {"GE-D3QN": (0.4718, 0.4697, 0.4659), "LE-D3QN": (0.4851, 0.4883, 0.4792), "RE-D3QN": (0.5043, 0.5067, 0.4983),
                 "D3QN": (0.5341, 0.5409, 0.5315), "random": (0.5793, 0.5835, 0.5864)}
@@ -122,7 +127,7 @@ def table3(scores: list[dict]) -> str:
                  "| planner | ours: mean ± 95% CI (n) | ours: best 3 of N | vs random (mean) | paper: best 3 | paper vs random |",
                  "|---|---|---|---|---|---|"]
         paper_random = np.mean(PAPER_TABLE3["random"])
-        for planner in [p for p in PLANNER_ORDER if p in by_planner]:
+        for planner in [p for p in planner_order() if p in by_planner]:
             values = np.sort(by_planner[planner])
             mean, half = mean_ci(values)
             best = ", ".join(f"{v:.4f}" for v in values[:3])
@@ -156,7 +161,7 @@ def table7(scores: list[dict]) -> str:
     """RMSE by environment × fleet size (learned planners) and random, mean ± CI, beside the paper's Table 7."""
     cells = defaultdict(list)
     for s in scores:
-        column = "random" if s["planner"] == "random" else (s["n_auv"] if s["planner"] in AGENTS else None)
+        column = "random" if s["planner"] == "random" else (s["n_auv"] if s["planner"] in paper_names() else None)
         if column is not None:
             cells[(environment(s), column)].append(s["score"])
     if not cells:
@@ -210,7 +215,8 @@ def make_figures(found: Collection, out: Path) -> list[Path]:
 
 def _rank(planner: str) -> int:
     """Position of a planner in the tables (learned agents first, random last; unknown at the end)."""
-    return PLANNER_ORDER.index(planner) if planner in PLANNER_ORDER else len(PLANNER_ORDER)
+    order = planner_order()
+    return order.index(planner) if planner in order else len(order)
 
 
 def _slug(text: str) -> str:

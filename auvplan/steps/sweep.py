@@ -27,7 +27,8 @@ from pathlib import Path
 
 from auvplan import io
 from auvplan.agents import checkpoint
-from auvplan.agents.config import CORES, load_train_config
+from auvplan.agents.config import load_train_config
+from auvplan.agents.cores import CORES
 from auvplan.agents.trainer import torch_threads
 from auvplan.config import from_dict, load_yaml, plain
 from auvplan.env import FleetEnv, Scenario

@@ -20,7 +20,8 @@ import yaml
 
 from auvplan import io
 from auvplan.agents import checkpoint
-from auvplan.agents.config import AGENT_NAMES, TrainConfig, load_train_config, train_config_from_dict
+from auvplan.agents.config import TrainConfig, load_train_config, train_config_from_dict
+from auvplan.agents.cores import paper_name
 from auvplan.agents.trainer import EpisodeLog, Trainer, resolve_device
 from auvplan.config import plain
 from auvplan.env import FleetEnv, Scenario
@@ -73,11 +74,11 @@ def run(
         trainer.load_state_dict(payload["trainer"])
     else:
         _write_config(run_dir / CONFIG, config)
-        io.write_text(run_dir / RUN, json.dumps({"agent": AGENT_NAMES[config.network.core], "core": config.network.core,
+        io.write_text(run_dir / RUN, json.dumps({"agent": paper_name(config.network.core), "core": config.network.core,
                                                   "seed": seed, "scenario": scenario.name, "field_sha256": field_hash}))
     meta = {"config": plain(asdict(config)), "scenario": plain(asdict(scenario)), "seed": seed, "field_sha256": field_hash,
             "field_shape": list(trainer.env.global_frames.shape[1:]), "n_auv": scenario.n_auv,
-            "agent": AGENT_NAMES[config.network.core], "versions": io.package_versions()}
+            "agent": paper_name(config.network.core), "versions": io.package_versions()}
     log = _TrainLog(run_dir / LOG, keep=trainer.episodes)
     stopped = _loop(trainer, config, log, lambda: _save(run_dir, trainer, meta), on_round)
     return TrainResult(run_dir, trainer.episodes, run_dir / CHECKPOINT, stopped)

@@ -4,11 +4,12 @@ import pytest
 import torch
 
 from auvplan.agents.networks import QNetwork, build_network, dueling
-from auvplan.agents.config import CORES, NetworkConfig
+from auvplan.agents.config import NetworkConfig
+from auvplan.agents.cores import CORES
 from tests.agents.conftest import TINY_NETWORK
 
 
-@pytest.mark.parametrize("core", CORES)
+@pytest.mark.parametrize("core", list(CORES))
 def test_shapes_through_each_core(core):
     network = asdict(NetworkConfig(**{**TINY_NETWORK.__dict__, "core": core}))
     net = QNetwork((3, 10, 20, 30), 7, 81, network)
