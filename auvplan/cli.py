@@ -181,7 +181,7 @@ def _land_value(text: str) -> float | None:
 def train(
     field: Annotated[Path, typer.Option(help="field.nc from auvplan prep.")],
     scenario: Annotated[Path, typer.Option(help="Scenario YAML.")],
-    output: Annotated[Path, typer.Option("--output", "-o", help="Run folder: checkpoint.pt, train_log.csv, config.yaml.")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="Run folder: checkpoint.pt, best.pt, train_log.csv, config.yaml.")],
     config: Annotated[Optional[Path], typer.Option(help="Training YAML (examples/train/); default: the paper's Table 1.")] = None,
     agent: Annotated[Optional[str], typer.Option(help="Core: gru (GE-D3QN), lstm (LE-D3QN), rnn (RE-D3QN) or none (D3QN).")] = None,
     episodes: Annotated[Optional[int], typer.Option(help="Total episodes of the run (also when resuming).")] = None,
@@ -210,7 +210,9 @@ def train(
             )
 
         result = step.run(field, scenario, output, config, agent, episodes, seed, device, resume, on_round)
-    console.print(f"{result.episodes} episodes; checkpoint {result.checkpoint}, log {result.run_dir / step.LOG}", highlight=False, soft_wrap=True)
+    best = f"; best policy {result.best} (ε = 0 fleet reward {result.best_eval:.1f})" if result.best else ""
+    console.print(f"{result.episodes} episodes, {result.gradient_steps} gradient steps; checkpoint {result.checkpoint}{best}, "
+                  f"log {result.run_dir / step.LOG}", highlight=False, soft_wrap=True)
     if result.stopped_by is not None:
         err_console.print(f"stopped by signal {result.stopped_by}: checkpoint saved; continue with --resume", highlight=False)
         raise typer.Exit(128 + result.stopped_by)
@@ -262,7 +264,7 @@ def plan(
     field: Annotated[Path, typer.Option(help="field.nc from auvplan prep.")],
     scenario: Annotated[Path, typer.Option(help="Scenario YAML.")],
     output: Annotated[Path, typer.Option("--output", "-o", help="paths.nc to write (plus PATHS.metrics.json).")],
-    checkpoint: Annotated[Optional[Path], typer.Option(help="checkpoint.pt from auvplan train (the learned planner).")] = None,
+    checkpoint: Annotated[Optional[Path], typer.Option(help="The learned planner: a run folder of auvplan train (its best.pt, else checkpoint.pt) or a .pt file.")] = None,
     planner: Annotated[Optional[str], typer.Option(help="A baseline instead: random, lawnmower or greedy.")] = None,
     truth: Annotated[Optional[Path], typer.Option(help="Nature run to sample temp_obs from; default: the forecast field.")] = None,
     obs_error: Annotated[float, typer.Option(help="Standard deviation of the observation noise, °C.")] = 0.1,

@@ -9,6 +9,8 @@ from auvplan.agents.cores import CORES
 from auvplan.config import from_dict, load_yaml
 from auvplan.errors import ConfigError
 
+PRECISIONS = ("float32", "bfloat16")
+
 
 @dataclass(frozen=True)
 class NetworkConfig:
@@ -64,7 +66,12 @@ class TrainConfig:
         Sequences (one AUV's whole episode each) per minibatch and gradient steps per
         minibatch (Table 1: 64, 4).
     minibatches_per_round
-        Minibatches drawn after each round of ``n_envs`` episodes.
+        Minibatches drawn after each round of ``n_envs`` episodes (when ``update_every`` is null).
+    update_every
+        Algorithm 1's f_c: one minibatch (used ``batch_reuse`` times) per this many environment
+        steps (one move of one environment's fleet); null: ``minibatches_per_round`` per round.
+        A round's minibatches are drawn after its episodes end. At 20 moves per episode,
+        ``update_every: 4`` with ``batch_reuse: 4`` is 20 gradient steps per episode.
     replay_capacity
         Transitions the replay holds (Table 1: 1e6).
     learning_starts
@@ -77,6 +84,20 @@ class TrainConfig:
         Gradient-norm clip, or None.
     checkpoint_every
         Episodes between checkpoints (one is also written at the end).
+    n_step
+        Steps of reward summed before bootstrapping (1: the paper's one-step target).
+    reward_scale
+        Factor on rewards in the TD target (the log keeps the unscaled rewards).
+    action_mask
+        Mask the actions the environment knows hit an obstacle or leave the region, in acting
+        (greedy and random choices) and in the target's argmax.
+    eval_every, eval_episodes
+        Every ``eval_every`` episodes (and at the end), play ``eval_episodes`` at ε = 0 and log
+        their mean fleet reward; the best policy so far is kept as best.pt. Null: no evaluation.
+    precision
+        ``float32`` or ``bfloat16`` (autocast of the updates; refused where the device lacks it).
+    max_minutes
+        Stop after the round in which the run's training time passes this (null: no limit).
     """
 
     network: NetworkConfig = field(default_factory=NetworkConfig)
@@ -98,9 +119,17 @@ class TrainConfig:
     loss: str = "huber"
     grad_clip: float | None = 10.0
     checkpoint_every: int = 50
+    update_every: int | None = None
+    n_step: int = 1
+    reward_scale: float = 1.0
+    action_mask: bool = False
+    eval_every: int | None = None
+    eval_episodes: int = 1
+    precision: str = "float32"
+    max_minutes: float | None = None
 
-    def checked(self, source: str = "<config>") -> TrainConfig:
-        """Self, or a :class:`ConfigError` naming the first bad key."""
+    def problems(self) -> list[str]:
+        """One message per bad key, each starting with the key."""
         checks = [
             ("network.core", self.network.core in CORES, f"must be one of {', '.join(CORES)}" ),
             ("epsilon_per", self.epsilon_per in ("episode", "step"), "must be episode or step"),
@@ -124,11 +153,29 @@ class TrainConfig:
             ("epsilon_decay", 0.0 < self.epsilon_decay <= 1.0, "must be in (0, 1]"),
             ("polyak_tau", self.polyak_tau is None or 0.0 < self.polyak_tau <= 1.0, "must be in (0, 1]"),
             ("checkpoint_every", self.checkpoint_every >= 1, "must be at least 1"),
+            ("update_every", self.update_every is None or self.update_every >= 1, "must be at least 1 environment step, or null"),
+            ("n_step", self.n_step >= 1, "must be at least 1"),
+            ("reward_scale", self.reward_scale > 0, "must be positive"),
+            ("eval_every", self.eval_every is None or self.eval_every >= 1, "must be at least 1, or null"),
+            ("eval_episodes", self.eval_episodes >= 1, "must be at least 1"),
+            ("precision", self.precision in PRECISIONS, f"must be one of {', '.join(PRECISIONS)}"),
+            ("max_minutes", self.max_minutes is None or self.max_minutes > 0, "must be positive, or null"),
         ]
-        for key, ok, message in checks:
-            if not ok:
-                raise ConfigError(f"{source}: {key}: {message}")
+        return [f"{key}: {message}" for key, ok, message in checks if not ok]
+
+    def checked(self, source: str = "<config>") -> TrainConfig:
+        """Self, or a :class:`ConfigError` naming the first bad key."""
+        problems = self.problems()
+        if problems:
+            raise ConfigError(f"{source}: {problems[0]}")
         return self
+
+    def minibatches(self, env_steps_before: int, env_steps_after: int) -> int:
+        """Minibatches (each used ``batch_reuse`` times) due after a round that took the environment step
+        counter from ``env_steps_before`` to ``env_steps_after``."""
+        if self.update_every is None:
+            return self.minibatches_per_round
+        return env_steps_after // self.update_every - env_steps_before // self.update_every
 
     def with_overrides(self, agent: str | None = None, episodes: int | None = None) -> TrainConfig:
         """The config with the command line's ``--agent`` and ``--episodes`` applied."""

@@ -24,10 +24,24 @@ def epsilon(counter: int, initial: float, final: float, decay: float) -> float:
     return final + (initial - final) * math.exp(counter * math.log(decay))
 
 
-def double_dqn_targets(next_q_online, next_q_target, rewards, dones, gamma: float) -> torch.Tensor:
-    """``r + γ (1 − done) Q_target(s', argmax_a Q_online(s', a))``, elementwise over ``[..., A]`` inputs."""
+def double_dqn_targets(next_q_online, next_q_target, rewards, dones, gamma: float, n_step: int = 1, next_mask=None) -> torch.Tensor:
+    """n-step double-DQN targets of sequences ``[B, T]`` (Q inputs ``[B, T, A]`` at s_{t+1}).
+
+    ``y_t = Σ_{k<m} γ^k r_{t+k} + γ^m (1 − done) Q_target(s_{t+m}, argmax_a Q_online(s_{t+m}, a))``
+    with ``m = min(n_step, T − t)`` (the sum stops at the episode's end). With ``next_mask``
+    ``[B, T, A]`` (True = allowed), the argmax runs over allowed actions only.
+    """
+    if next_mask is not None:
+        next_q_online = next_q_online.masked_fill(~next_mask, -torch.inf)
     best = next_q_online.argmax(dim=-1, keepdim=True)  # [B, T, 1]
-    return rewards + gamma * (1.0 - dones.float()) * next_q_target.gather(-1, best).squeeze(-1)
+    bootstrap = (1.0 - dones.float()) * next_q_target.gather(-1, best).squeeze(-1)  # [B, T]: value after step t
+    T = rewards.shape[-1]
+    y = torch.zeros_like(rewards)
+    for t0 in range(T):  # T ≤ a few dozen steps: a loop over the sequence is cheap
+        m = min(n_step, T - t0)
+        discounts = gamma ** torch.arange(m, dtype=rewards.dtype, device=rewards.device)
+        y[:, t0] = (rewards[:, t0 : t0 + m] * discounts).sum(-1) + gamma**m * bootstrap[:, t0 + m - 1]
+    return y
 
 
 def sequence_q(net: QNetwork, global_frames: torch.Tensor, frames, local, self_state, dedup: bool = True) -> torch.Tensor:
@@ -47,12 +61,16 @@ def sequence_q(net: QNetwork, global_frames: torch.Tensor, frames, local, self_s
     return q
 
 
-def td_loss(online: QNetwork, target: QNetwork, batch: dict, global_frames: torch.Tensor, gamma: float, kind: str = "huber", dedup: bool = True) -> torch.Tensor:
-    """Mean TD loss of a tensor batch (``frames``, ``local``, ``self``, ``actions``, ``rewards``, ``dones``)."""
-    q = sequence_q(online, global_frames, batch["frames"], batch["local"], batch["self"], dedup)  # [B, T+1, A]
+def td_loss(online: QNetwork, target: QNetwork, batch: dict, global_frames: torch.Tensor, gamma: float, kind: str = "huber",
+            dedup: bool = True, n_step: int = 1, reward_scale: float = 1.0) -> torch.Tensor:
+    """Mean TD loss of a tensor batch (``frames``, ``local``, ``self``, ``actions``, ``rewards``, ``dones``, optional
+    ``masks`` ``[B, T+1, A]``); float32 whatever precision the Q-values were computed in."""
+    q = sequence_q(online, global_frames, batch["frames"], batch["local"], batch["self"], dedup).float()  # [B, T+1, A]
     with torch.no_grad():
-        q_target = sequence_q(target, global_frames, batch["frames"], batch["local"], batch["self"], dedup)
-        y = double_dqn_targets(q[:, 1:].detach(), q_target[:, 1:], batch["rewards"], batch["dones"], gamma)  # [B, T]
+        q_target = sequence_q(target, global_frames, batch["frames"], batch["local"], batch["self"], dedup).float()
+        masks = batch.get("masks")
+        y = double_dqn_targets(q[:, 1:].detach(), q_target[:, 1:], batch["rewards"] * reward_scale, batch["dones"], gamma, n_step,
+                               None if masks is None else masks[:, 1:])  # [B, T]
     taken = q[:, :-1].gather(-1, batch["actions"].unsqueeze(-1)).squeeze(-1)  # [B, T]
     return F.smooth_l1_loss(taken, y) if kind == "huber" else F.mse_loss(taken, y)
 

@@ -25,7 +25,9 @@ FIELDS = {
     "actions": np.uint8,  # (T,)
     "rewards": np.float32,  # (T,)
     "dones": np.bool_,  # (T,)
+    "masks": np.uint8,  # (T+1, 11) allowed actions of each observation, bit-packed (all zero: not recorded)
 }
+MASK_BYTES = 11  # ceil(81 / 8)
 
 
 class SequenceBatch(NamedTuple):
@@ -38,6 +40,7 @@ class SequenceBatch(NamedTuple):
     actions: np.ndarray
     rewards: np.ndarray
     dones: np.ndarray
+    masks: np.ndarray | None = None  # (B, T+1, 11) bit-packed allowed actions
 
 
 class SequenceReplay:
@@ -56,7 +59,7 @@ class SequenceReplay:
     def __init__(self, capacity: int, steps: int, seed: int | None = None):
         self.steps = steps
         self.n_sequences = max(1, capacity // steps)
-        shapes = {"frames": (steps + 1,), "pos": (steps + 1, 3), "heading": (steps + 1,), "pitch": (steps + 1,)}
+        shapes = {"frames": (steps + 1,), "pos": (steps + 1, 3), "heading": (steps + 1,), "pitch": (steps + 1,), "masks": (steps + 1, MASK_BYTES)}
         self.data = {name: np.zeros((self.n_sequences,) + shapes.get(name, (steps,)), dtype) for name, dtype in FIELDS.items()}
         self.size, self.cursor = 0, 0
         self.rng = np.random.default_rng(seed)
@@ -74,11 +77,11 @@ class SequenceReplay:
         return self.size
 
     def add(self, **episodes: np.ndarray) -> None:
-        """Append ``N`` sequences (keyword per field, leading dim ``N``), overwriting the oldest."""
+        """Append ``N`` sequences (keyword per field, leading dim ``N``; ``masks`` optional), overwriting the oldest."""
         n = len(episodes["actions"])
         slots = (self.cursor + np.arange(n)) % self.n_sequences
         for name in FIELDS:
-            self.data[name][slots] = episodes[name]
+            self.data[name][slots] = episodes.get(name, 0)
         self.cursor = int((self.cursor + n) % self.n_sequences)
         self.size = int(min(self.size + n, self.n_sequences))
 

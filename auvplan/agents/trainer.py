@@ -3,8 +3,12 @@
 A round plays ``n_envs`` episodes at once in one vectorised environment; each AUV acts
 ε-greedily on its own Q-values, carrying its recurrent state across the steps (centralised
 training with one shared network, decentralised execution). The round's sequences go into
-the replay; then ``minibatches_per_round`` minibatches are each used for ``batch_reuse``
-gradient steps.
+the replay; then the round's minibatches (``update_every`` environment steps each, or
+``minibatches_per_round``) are each used for ``batch_reuse`` gradient steps. With
+``eval_every`` the policy is also played at ε = 0 (:meth:`Trainer.evaluate`).
+
+Updates run on channels-last 3-D tensors (the same numbers, ~2× faster 3-D convolutions on
+CPU) and, with ``precision: bfloat16``, under bfloat16 autocast.
 """
 
 from __future__ import annotations
@@ -37,6 +41,22 @@ class EpisodeLog:
     epsilon: float
     loss: float
     wall_time: float
+    gradient_steps: int
+    eval_reward: float  # mean fleet reward of the ε = 0 evaluation after this episode's round, NaN when none ran
+
+
+def check_precision(precision: str, device: torch.device) -> None:
+    """Refuse ``bfloat16`` on a device without fast bfloat16 (a one-line :class:`ConfigError`)."""
+    from auvplan.errors import ConfigError
+
+    if precision != "bfloat16":
+        return
+    if device.type == "cuda":
+        ok = torch.cuda.is_bf16_supported()
+    else:
+        ok = torch.backends.mkldnn.is_available() and torch.ops.mkldnn._is_mkldnn_bf16_supported()
+    if not ok:
+        raise ConfigError(f"precision: bfloat16 is not supported on this {device.type.upper()} (no AVX-512-BF16/AMX or bf16 GPU); use float32")
 
 
 def resolve_device(name: str) -> torch.device:
@@ -72,17 +92,21 @@ class Trainer:
 
     def __init__(self, env: FleetEnv, config: TrainConfig, seed: int = 0, device: torch.device | str = "cpu"):
         self.env, self.config, self.device = env, config, torch.device(device)
+        check_precision(config.precision, self.device)
         self.rng = np.random.default_rng(seed)
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(seed)
-            self.online = QNetwork(env.global_frames.shape[1:], len(SELF_FEATURES), N_ACTIONS, _network_dict(config)).to(self.device)
+            net = QNetwork(env.global_frames.shape[1:], len(SELF_FEATURES), N_ACTIONS, _network_dict(config))
+        self.online = net.to(self.device, memory_format=torch.channels_last_3d)
         self.target = copy.deepcopy(self.online)
         self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.learning_rate)
         self.replay = SequenceReplay(config.replay_capacity, env.steps, seed=seed + 1)
-        self.global_frames = torch.from_numpy(np.ascontiguousarray(env.global_frames)).to(self.device)
+        frames = torch.from_numpy(np.ascontiguousarray(env.global_frames))
+        self.global_frames = frames.to(self.device, memory_format=torch.channels_last_3d)
         self.env_seed = seed + 2
         self.episodes = self.updates = self.epsilon_counter = self.env_steps = 0
         self.wall_time = 0.0
+        self.best_eval = -math.inf
 
     # -- acting ---------------------------------------------------------------------------
     def current_epsilon(self) -> float:
@@ -94,34 +118,58 @@ class Trainer:
 
     @torch.no_grad()
     def play_round(self, n_episodes: int | None = None) -> tuple[list[float], list[float], dict[str, np.ndarray]]:
-        """Play ``n_episodes`` (default ``n_envs``) episodes at once; return their fleet rewards,
-        the ε of each step and the sequences."""
+        """Play ``n_episodes`` (default ``n_envs``) ε-greedy episodes at once; return their fleet
+        rewards, the ε of each step and the sequences."""
         cfg = self.config
         n_episodes = n_episodes or self.env.n_envs
         env = self.env if n_episodes == self.env.n_envs else self.env.resized(n_episodes)
-        obs = env.reset(seed=self.env_seed + self.episodes)
-        n = env.n_envs * env.n_auv
-        features = self.online.encode_global(self.global_frames)  # [T, G]: weights are fixed during a round
-        hidden = self.online.initial_hidden(n, self.device)
-        record = _Recorder(env)
-        epsilons, fleet = [], np.zeros(env.n_envs)
-        done = False
-        while not done:
+        epsilons = []
+
+        def choose(q: torch.Tensor, mask: np.ndarray | None) -> np.ndarray:
             eps = self.current_epsilon()
             epsilons.append(eps)
-            q, hidden = self.online.step(features, obs, hidden)
-            greedy = q.argmax(dim=-1).cpu().numpy()
+            n = q.shape[0]
             explore = self.rng.random(n) < eps
-            actions = np.where(explore, self.rng.integers(0, N_ACTIONS, n), greedy).reshape(env.n_envs, env.n_auv)
-            obs, reward, done, _ = env.step(actions)
-            record.step(actions, reward, done)
-            fleet += reward.sum(axis=1)
+            if mask is None:
+                random = self.rng.integers(0, N_ACTIONS, n)
+            else:  # uniform over the allowed actions
+                random = (self.rng.random((n, N_ACTIONS)) * mask.reshape(n, N_ACTIONS)).argmax(axis=-1)
             self.env_steps += env.n_envs
             if cfg.epsilon_per == "step":
                 self.epsilon_counter += env.n_envs
+            return np.where(explore, random, greedy_actions(q, mask))
+
+        fleet, record = self._play(env, self.env_seed + self.episodes, choose, record=True)
         if cfg.epsilon_per == "episode":
             self.epsilon_counter += env.n_envs
         return fleet.tolist(), epsilons, record.sequences()
+
+    @torch.no_grad()
+    def evaluate(self) -> float:
+        """Mean fleet reward of ``eval_episodes`` played at ε = 0 (the planner's rollout); no state changes."""
+        env = self.env.resized(self.config.eval_episodes)
+        return float(self._play(env, 0, greedy_actions)[0].mean())
+
+    def _play(self, env: FleetEnv, seed: int, choose, record: bool = False) -> tuple[np.ndarray, _Recorder | None]:
+        """One episode of every environment of ``env``, ``choose(q, mask)`` giving flat actions: fleet rewards
+        ``(n_envs,)`` and, with ``record``, the recorded sequences."""
+        obs = env.reset(seed=seed)
+        record = _Recorder(env) if record else None
+        features = self.online.encode_global(self.global_frames)  # [T, G]: weights are fixed during a round
+        hidden = self.online.initial_hidden(env.n_envs * env.n_auv, self.device)
+        fleet, done = np.zeros(env.n_envs), False
+        mask = env.action_mask() if self.config.action_mask else None
+        if record is not None:
+            record.masks.append(mask)
+        while not done:
+            q, hidden = self.online.step(features, obs, hidden)
+            actions = choose(q, mask).reshape(env.n_envs, env.n_auv)
+            obs, reward, done, _ = env.step(actions)
+            mask = env.action_mask() if self.config.action_mask else None
+            if record is not None:
+                record.step(actions, reward, done, mask)
+            fleet += reward.sum(axis=1)
+        return fleet, record
 
     # -- learning -------------------------------------------------------------------------
     def batch_tensors(self, batch: SequenceBatch) -> dict[str, torch.Tensor]:
@@ -132,7 +180,7 @@ class Trainer:
             where = batch.frames == frame
             local[where] = env.local_patches(batch.pos[where].astype(np.float64), int(frame))
         self_state = env.self_state(batch.pos.astype(np.float64), batch.heading, batch.pitch, batch.frames)
-        return {
+        tensors = {
             "frames": self._tensor(batch.frames, torch.long),
             "local": self._tensor(local),
             "self": self._tensor(self_state),
@@ -140,37 +188,51 @@ class Trainer:
             "rewards": self._tensor(batch.rewards),
             "dones": self._tensor(batch.dones, torch.bool),
         }
+        if self.config.action_mask and batch.masks is not None:
+            mask = np.unpackbits(batch.masks, axis=-1, count=N_ACTIONS).astype(bool)  # [B, T+1, A]
+            tensors["masks"] = self._tensor(mask | ~mask.any(axis=-1, keepdims=True), torch.bool)  # unrecorded: all allowed
+        return tensors
 
-    def learn(self) -> float:
-        """Minibatch updates after a round; mean loss, or NaN while the replay warms up."""
+    def update(self, batch: dict[str, torch.Tensor]) -> float:
+        """One gradient step on a tensor batch (and the target update it triggers); the loss."""
         cfg = self.config
-        if len(self.replay) < cfg.learning_starts:
+        with torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=cfg.precision == "bfloat16"):
+            loss = dqn.td_loss(self.online, self.target, batch, self.global_frames, cfg.gamma, cfg.loss, n_step=cfg.n_step,
+                               reward_scale=cfg.reward_scale)
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        if cfg.grad_clip is not None:
+            torch.nn.utils.clip_grad_norm_(self.online.parameters(), cfg.grad_clip)
+        self.optimizer.step()
+        self.updates += 1
+        if cfg.polyak_tau is not None or self.updates % cfg.target_update_every == 0:
+            dqn.update_target(self.target, self.online, cfg.polyak_tau)
+        return loss.item()
+
+    def learn(self, minibatches: int) -> float:
+        """``minibatches`` minibatches, each for ``batch_reuse`` gradient steps; mean loss, or NaN when none ran
+        (also while the replay warms up)."""
+        cfg = self.config
+        if len(self.replay) < cfg.learning_starts or minibatches < 1:
             return math.nan
         losses = []
-        for _ in range(cfg.minibatches_per_round):
+        for _ in range(minibatches):
             batch = self.batch_tensors(self.replay.sample(cfg.batch_size))
-            for _ in range(cfg.batch_reuse):
-                loss = dqn.td_loss(self.online, self.target, batch, self.global_frames, cfg.gamma, cfg.loss)
-                self.optimizer.zero_grad(set_to_none=True)
-                loss.backward()
-                if cfg.grad_clip is not None:
-                    torch.nn.utils.clip_grad_norm_(self.online.parameters(), cfg.grad_clip)
-                self.optimizer.step()
-                self.updates += 1
-                if cfg.polyak_tau is not None or self.updates % cfg.target_update_every == 0:
-                    dqn.update_target(self.target, self.online, cfg.polyak_tau)
-                losses.append(loss.item())
+            losses += [self.update(batch) for _ in range(cfg.batch_reuse)]
         return float(np.mean(losses))
 
-    def train_round(self, n_episodes: int | None = None) -> list[EpisodeLog]:
-        """One round: play, store, learn; the log rows of its episodes."""
+    def train_round(self, n_episodes: int | None = None, evaluate: bool = False) -> list[EpisodeLog]:
+        """One round: play, store, learn (and evaluate at ε = 0 if asked); the log rows of its episodes."""
         start = time.perf_counter()
+        steps_before = self.env_steps
         fleet, epsilons, sequences = self.play_round(n_episodes)
         self.replay.add(**sequences)
-        loss = self.learn()
+        loss = self.learn(self.config.minibatches(steps_before, self.env_steps))
+        score = self.evaluate() if evaluate else math.nan
         self.wall_time += time.perf_counter() - start
         rows = [
-            EpisodeLog(self.episodes + i + 1, reward, reward / self.env.n_auv, epsilons[0], loss, round(self.wall_time, 3))
+            EpisodeLog(self.episodes + i + 1, reward, reward / self.env.n_auv, epsilons[0], loss, round(self.wall_time, 3), self.updates,
+                       score if i == len(fleet) - 1 else math.nan)
             for i, reward in enumerate(fleet)
         ]
         self.episodes += len(fleet)
@@ -185,7 +247,7 @@ class Trainer:
             "optimizer": self.optimizer.state_dict(),
             "replay": self.replay.state_dict(),
             "counters": {"episodes": self.episodes, "updates": self.updates, "epsilon_counter": self.epsilon_counter,
-                         "env_steps": self.env_steps, "wall_time": self.wall_time},
+                         "env_steps": self.env_steps, "wall_time": self.wall_time, "best_eval": self.best_eval},
             "epsilon": self.current_epsilon(),
             "rng": self.rng.bit_generator.state,
         }
@@ -199,6 +261,7 @@ class Trainer:
         self.episodes, self.updates = int(counters["episodes"]), int(counters["updates"])
         self.epsilon_counter, self.env_steps = int(counters["epsilon_counter"]), int(counters["env_steps"])
         self.wall_time = float(counters["wall_time"])
+        self.best_eval = float(counters.get("best_eval", -math.inf))
         self.rng.bit_generator.state = state["rng"]
 
 
@@ -208,10 +271,11 @@ class _Recorder:
     def __init__(self, env: FleetEnv):
         self.env = env
         self.frames, self.pos, self.heading, self.pitch = [env.t], [env.pos.copy()], [env.heading.copy()], [env.pitch.copy()]
-        self.actions, self.rewards, self.dones = [], [], []
+        self.actions, self.rewards, self.dones, self.masks = [], [], [], []
 
-    def step(self, actions, reward, done) -> None:
+    def step(self, actions, reward, done, mask) -> None:
         env = self.env
+        self.masks.append(mask)
         self.frames.append(env.t)
         self.pos.append(env.pos.copy())
         self.heading.append(env.heading.copy())
@@ -230,10 +294,20 @@ class _Recorder:
             return np.moveaxis(stacked, 0, 2).reshape((n, len(items)) + stacked.shape[3:])
 
         frames = np.broadcast_to(np.array(self.frames)[None], (n, len(self.frames)))
-        return {
+        out = {
             "frames": frames, "pos": rows(self.pos), "heading": rows(self.heading), "pitch": rows(self.pitch),
             "actions": rows(self.actions), "rewards": rows(self.rewards), "dones": rows(self.dones),
         }
+        if self.masks[0] is not None:
+            out["masks"] = rows([np.packbits(m, axis=-1) for m in self.masks])  # [E·A, T+1, 11]
+        return out
+
+
+def greedy_actions(q: torch.Tensor, mask: np.ndarray | None) -> np.ndarray:
+    """Argmax of ``q`` ``(N, A)`` over the allowed actions of ``mask`` (``(..., A)`` bool, None: all)."""
+    if mask is not None:
+        q = q.masked_fill(~torch.as_tensor(mask.reshape(q.shape), device=q.device), -torch.inf)
+    return q.argmax(dim=-1).cpu().numpy()
 
 
 def _network_dict(config: TrainConfig) -> dict:

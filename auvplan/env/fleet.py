@@ -171,6 +171,16 @@ class FleetEnv:
             "move_km": move_km, "collided": collided, "out_of_range": out_of_range, "moved": moved,
         }
 
+    def action_mask(self) -> np.ndarray:
+        """``(n_envs, n_auv, 81)`` bool: True where an action neither hits an obstacle nor leaves the region.
+
+        An AUV with no such action (boxed in) gets every action allowed, so a policy always has a choice.
+        """
+        actions = np.broadcast_to(np.arange(kinematics.N_ACTIONS), (self.n_envs, self.n_auv, kinematics.N_ACTIONS))
+        move = self.transition(self.pos[:, :, None, :], self.heading[..., None], actions, self.t)
+        allowed = move["moved"]
+        return allowed | ~allowed.any(axis=-1, keepdims=True)
+
     def candidate_rewards(self) -> np.ndarray:
         """``(n_envs, n_auv, 81)``: each AUV's immediate reward for every action, the others staying put."""
         actions = np.broadcast_to(np.arange(kinematics.N_ACTIONS), (self.n_envs, self.n_auv, kinematics.N_ACTIONS))

@@ -1,5 +1,10 @@
 """A trained policy from ``auvplan train``: greedy actions, the recurrent state carried across
-steps, the global encoder run once per frame (21 encodings per episode, shared by all AUVs)."""
+steps, the global encoder run once per frame (21 encodings per episode, shared by all AUVs).
+
+A run folder stands for its best.pt (the best ε = 0 evaluation) when there is one, else its
+checkpoint.pt (the last weights); a file is used as it is. A policy trained with
+``action_mask`` plans with the same mask.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +14,17 @@ import numpy as np
 import torch
 
 from auvplan.agents import checkpoint
+from auvplan.agents.trainer import greedy_actions
 from auvplan.env import FleetEnv
+
+
+def resolve_checkpoint(path: str | Path) -> Path:
+    """``path`` itself, or for a run folder its best.pt, else its checkpoint.pt."""
+    path = Path(path)
+    if not path.is_dir():
+        return path
+    best = path / "best.pt"
+    return best if best.is_file() else path / "checkpoint.pt"
 
 
 class LearnedPlanner:
@@ -18,13 +33,14 @@ class LearnedPlanner:
     name = "learned"
 
     def __init__(self, path: str | Path, env: FleetEnv, device: str | torch.device = "cpu"):
-        self.path = Path(path)
+        self.path = resolve_checkpoint(path)
         self.payload = checkpoint.load(self.path, device)
         checkpoint.check_compatible(self.payload, self.path, env.global_frames.shape[1:], env.n_auv)
         self.device = torch.device(device)
         # channels-last 3-D layout: ~2× faster 3-D convolutions for inference on CPU (oneDNN)
         self.net = checkpoint.network_from(self.payload).to(self.device, memory_format=torch.channels_last_3d).eval()
         self.agent = self.payload.get("agent", "learned")
+        self.masked = bool(self.payload.get("config", {}).get("action_mask", False))
         self.features = None
         self.hidden = None
 
@@ -37,4 +53,4 @@ class LearnedPlanner:
     @torch.no_grad()
     def act(self, env: FleetEnv, obs: dict[str, np.ndarray]) -> np.ndarray:
         q, self.hidden = self.net.step(self.features, obs, self.hidden)
-        return q.argmax(dim=-1).cpu().numpy().reshape(env.n_envs, env.n_auv)
+        return greedy_actions(q, env.action_mask() if self.masked else None).reshape(env.n_envs, env.n_auv)

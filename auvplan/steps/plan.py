@@ -66,7 +66,7 @@ def run(
     truth_temp = _truth_covering(field, truth) if truth is not None else None
     result = rollout(env, chosen)
     paths = paths_dataset(result, env, field, truth_temp if truth_temp is not None else field.temp, obs_error, np.random.default_rng(seed + 1))
-    inputs = {"field": Path(field_path), "scenario": Path(scenario_path)} | ({"checkpoint": Path(checkpoint)} if checkpoint else {}) | (
+    inputs = {"field": Path(field_path), "scenario": Path(scenario_path)} | ({"checkpoint": chosen.path} if checkpoint else {}) | (
         {"truth": Path(truth)} if truth else {})
     options = {"planner": chosen.name, "obs_error": obs_error, "seed": seed, "formats": list(formats)}
     paths.attrs.update(io.provenance("plan", options, inputs))

@@ -1,4 +1,5 @@
-"""``auvplan train``: field + scenario (+ config) → RUN_DIR/checkpoint.pt, train_log.csv, config.yaml.
+"""``auvplan train``: field + scenario (+ config) → RUN_DIR/checkpoint.pt, train_log.csv, config.yaml
+(and best.pt, the best policy of the ε = 0 evaluations, when the config asks for evaluations).
 
 Checkpoints are written atomically every ``checkpoint_every`` episodes, at the end, and when
 SIGINT or SIGTERM arrives (the round in progress finishes first). ``resume`` continues from
@@ -11,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import json
+import math
 import signal
 from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, fields
@@ -28,7 +30,7 @@ from auvplan.env import FleetEnv, Scenario
 from auvplan.errors import ConfigError, InputError, OutputError
 from auvplan.steps.scenario import load_field
 
-CHECKPOINT, LOG, CONFIG, RUN = "checkpoint.pt", "train_log.csv", "config.yaml", "run.json"
+CHECKPOINT, BEST, LOG, CONFIG, RUN = "checkpoint.pt", "best.pt", "train_log.csv", "config.yaml", "run.json"
 LOG_COLUMNS = [f.name for f in fields(EpisodeLog)]
 
 
@@ -40,6 +42,9 @@ class TrainResult:
     episodes: int
     checkpoint: Path
     stopped_by: int | None  # the signal that stopped the run early, or None
+    gradient_steps: int
+    best: Path | None  # best.pt, when evaluations ran
+    best_eval: float  # its evaluation's mean fleet reward (−inf without evaluations)
 
 
 def run(
@@ -80,17 +85,28 @@ def run(
             "field_shape": list(trainer.env.global_frames.shape[1:]), "n_auv": scenario.n_auv,
             "agent": paper_name(config.network.core), "versions": io.package_versions()}
     log = _TrainLog(run_dir / LOG, keep=trainer.episodes)
-    stopped = _loop(trainer, config, log, lambda: _save(run_dir, trainer, meta), on_round)
-    return TrainResult(run_dir, trainer.episodes, run_dir / CHECKPOINT, stopped)
+    stopped = _loop(trainer, config, log, lambda: _save(run_dir / CHECKPOINT, trainer, meta),
+                    lambda: _save(run_dir / BEST, trainer, meta, weights_only=True), on_round)
+    best = run_dir / BEST if (run_dir / BEST).exists() else None
+    return TrainResult(run_dir, trainer.episodes, run_dir / CHECKPOINT, stopped, trainer.updates, best, trainer.best_eval)
 
 
-def _loop(trainer: Trainer, config: TrainConfig, log: _TrainLog, save: Callable[[], None], on_round) -> int | None:
-    """Rounds until the episode total is reached or a signal arrives; checkpoints on the way."""
+def _loop(trainer: Trainer, config: TrainConfig, log: _TrainLog, save: Callable[[], None], save_best: Callable[[], None],
+          on_round) -> int | None:
+    """Rounds until the episode total or ``max_minutes`` is reached or a signal arrives; checkpoints on the way,
+    best.pt whenever an evaluation beats the best so far."""
+    limit_s = math.inf if config.max_minutes is None else config.max_minutes * 60.0
     with _stop_signals() as stop:
-        while trainer.episodes < config.episodes and stop.signum is None:
+        while trainer.episodes < config.episodes and trainer.wall_time < limit_s and stop.signum is None:
             before = trainer.episodes
-            rows = trainer.train_round(min(config.n_envs, config.episodes - trainer.episodes))
+            n = min(config.n_envs, config.episodes - trainer.episodes)
+            last = trainer.episodes + n >= config.episodes
+            evaluate = config.eval_every is not None and (last or (trainer.episodes + n) // config.eval_every > before // config.eval_every)
+            rows = trainer.train_round(n, evaluate=evaluate)
             log.append(rows)
+            if evaluate and rows[-1].eval_reward > trainer.best_eval:
+                trainer.best_eval = rows[-1].eval_reward
+                save_best()
             if trainer.episodes // config.checkpoint_every > before // config.checkpoint_every:
                 save()
             if on_round is not None:
@@ -120,8 +136,10 @@ def _resumable(run_dir: Path, resume: bool, field_hash: str, scenario: Scenario,
     return payload
 
 
-def _save(run_dir: Path, trainer: Trainer, meta: dict) -> None:
-    checkpoint.save(run_dir / CHECKPOINT, {**meta, "model_kwargs": trainer.online.kwargs, "trainer": trainer.state_dict()})
+def _save(path: Path, trainer: Trainer, meta: dict, weights_only: bool = False) -> None:
+    """checkpoint.pt (everything to resume) or, ``weights_only``, a policy: the online weights, episode and score."""
+    state = {"online": trainer.online.state_dict(), "episode": trainer.episodes, "eval_reward": trainer.best_eval} if weights_only else trainer.state_dict()
+    checkpoint.save(path, {**meta, "model_kwargs": trainer.online.kwargs, "trainer": state})
 
 
 def _write_config(path: Path, config: TrainConfig) -> None:

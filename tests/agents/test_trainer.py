@@ -24,7 +24,7 @@ def test_replay_holds_positions_not_fields():
     trainer = Trainer(tiny_env(), tiny_config(), seed=0)
     trainer.train_round()
     assert len(trainer.replay) == 4 * 2  # one sequence per env and AUV
-    assert set(trainer.replay.data) == {"frames", "pos", "heading", "pitch", "actions", "rewards", "dones"}
+    assert set(trainer.replay.data) == {"frames", "pos", "heading", "pitch", "actions", "rewards", "dones", "masks"}
     batch = trainer.batch_tensors(trainer.replay.sample(3))
     assert batch["local"].shape == (3, 21, 3, 5, 5, 5) and batch["self"].shape == (3, 21, 7)
     assert batch["frames"].tolist()[0] == list(range(21))
