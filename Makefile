@@ -6,7 +6,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 AUVPLAN := $(BIN)/auvplan
 
-.PHONY: install test demo bench clean scenario1 scenario2 scenario3 fleet-size
+.PHONY: install test demo bench learning clean scenario1 scenario2 scenario3 fleet-size
 .DELETE_ON_ERROR:
 .SECONDARY:  # keep checkpoints and paths between pipeline steps
 
@@ -31,6 +31,12 @@ bench: $(STAMP)
 	$(BIN)/python -m benchmarks.plan
 	$(BIN)/python -m benchmarks.assimilate
 	$(BIN)/python -m benchmarks.scale
+
+# --- learning: learned vs greedy, lawnmower and random on two synthetic oceans (issue #12) ---
+# 2 oceans × 3 seeds of examples/train/cpu.yaml, LEARNING_MINUTES of training each, 3 runs at a time
+LEARNING_MINUTES ?= 12
+learning: $(STAMP)
+	$(BIN)/python -m benchmarks.learning --work learning --minutes $(LEARNING_MINUTES) --jobs 3
 
 # --- demo: the whole pipeline on the built-in synthetic ocean (a few minutes on 2 cores) ----
 DEMO          := demo

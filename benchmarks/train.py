@@ -1,14 +1,20 @@
-"""Benchmark of issue #4: training speed of each core at demo and paper size, against the
-straightforward update (global encoder on every step of every sequence) in the same run.
+"""Benchmark of issue #12: one GE-D3QN update (and each other core's) at demo and paper size,
+today's float32 form against the fast forms, in the same run.
+
+- ``fp32 (old)``: float32, contiguous NCDHW tensors, the target network re-encoding the 21
+  frames every update (the update before issue #12);
+- ``fp32 fast``: channels-last 3-D tensors, the target's frame encodings cached between target
+  copies (the same numbers, the layout and the work differ);
+- ``bf16 fast``: the same under bfloat16 autocast (``precision: bfloat16``; AMX / AVX-512-BF16
+  on CPU), the loss and the optimiser in float32.
 
 Demo size: the default synthetic ocean (1/6°: 3 × 32 × 31 × 31 global input) with
 examples/train/demo.yaml's widths; paper size: 0.1° (3 × 32 × 51 × 51) with
 examples/train/paper.yaml's widths. Both with the Table-4 fleet (5 AUVs), minibatch 64 sequences
-× 20 steps. At paper size the straightforward update of a full minibatch needs ~20 GiB of
-activations, more than this machine has free, so it is timed on 4 sequences and scaled ×16
-(its cost is linear in the batch); the line says so.
+× 20 steps, Adam. The variants are timed interleaved (best of ``--repeats``), so load from
+other jobs hits them alike; acting is one round of 8 episodes with the trainer's network.
 
-    .venv/bin/python benchmarks/train.py [--device cpu|cuda] [--repeats 3]
+    .venv/bin/python -m benchmarks.train [--device cpu|cuda] [--repeats 3] [--cores gru,lstm,rnn,none] [--sizes demo,paper]
 """
 
 from __future__ import annotations
@@ -32,6 +38,7 @@ from auvplan.ocean.synth import SynthConfig, simulate
 
 ROOT = Path(__file__).parents[1]
 SCENARIO = ROOT / "examples" / "scenarios" / "table4.yaml"
+SIZES = {"demo": (1 / 6, "demo.yaml"), "paper": (0.1, "paper.yaml")}
 
 
 def field_at(resolution: float):
@@ -40,62 +47,71 @@ def field_at(resolution: float):
     return build_field(temp, frame_times(temp.time.values[0], 21, pd.Timedelta("6h")), (ocean.currents.u, ocean.currents.v))
 
 
-def timed(fn, repeats: int, device) -> float:
-    """Best wall seconds of ``repeats`` calls after one warm-up."""
+def seconds(fn, device) -> float:
+    if device.type == "cuda":
+        torch.cuda.synchronize()
+    start = time.perf_counter()
     fn()
-    best = float("inf")
-    for _ in range(repeats):
-        if device.type == "cuda":
-            torch.cuda.synchronize()
-        start = time.perf_counter()
-        fn()
-        if device.type == "cuda":
-            torch.cuda.synchronize()
-        best = min(best, time.perf_counter() - start)
-    return best
+    if device.type == "cuda":
+        torch.cuda.synchronize()
+    return time.perf_counter() - start
 
 
-def measure(label: str, field, config_path: Path, device, repeats: int, naive_sequences: int | None) -> None:
+def old_update(trainer: Trainer, batch: dict):
+    """The float32 update as it was: contiguous tensors, the target encoding every frame each time."""
+    online = trainer.online.to(memory_format=torch.contiguous_format)
+    target = trainer.target.to(memory_format=torch.contiguous_format)
+    frames = trainer.global_frames.contiguous()
+    cfg = trainer.config
+
+    def update():
+        loss = dqn.td_loss(online, target, batch, frames, cfg.gamma, cfg.loss)
+        trainer.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(online.parameters(), cfg.grad_clip)
+        trainer.optimizer.step()
+
+    return update
+
+
+def measure(label: str, field, config_path: Path, device, repeats: int, cores: list[str]) -> None:
     scenario = Scenario.from_yaml(SCENARIO)
-    for core in CORES:
-        config = load_train_config(config_path).with_overrides(agent=core)
-        config = replace(config, learning_starts=config.batch_size)
-        trainer = Trainer(FleetEnv(field, scenario, n_envs=config.n_envs), config, seed=0, device=device)
-        while len(trainer.replay) < config.batch_size:
-            trainer.replay.add(**trainer.play_round()[2])
-        batch = trainer.batch_tensors(trainer.replay.sample(config.batch_size))
-
-        def update(sub=batch, dedup=True):
-            loss = dqn.td_loss(trainer.online, trainer.target, sub, trainer.global_frames, config.gamma, config.loss, dedup)
-            trainer.optimizer.zero_grad(set_to_none=True)
-            loss.backward()
-            trainer.optimizer.step()
-
-        fast = timed(update, repeats, device)
-        if naive_sequences is None:
-            naive, note = timed(lambda: update(dedup=False), repeats, device), ""
-        else:
-            small = {k: v[:naive_sequences] for k, v in batch.items()}
-            naive = timed(lambda: update(small, dedup=False), repeats, device) * config.batch_size / naive_sequences
-            note = f" (timed on {naive_sequences} sequences, ×{config.batch_size // naive_sequences})"
-        play = timed(trainer.play_round, 1, device)
-        steps = config.n_envs * trainer.env.steps
-        print(
-            f"{label:5s} {core:4s}: {1 / fast:6.2f} updates/s ({fast * 1000:7.1f} ms) · straightforward {naive * 1000:9.1f} ms{note} "
-            f"→ {naive / fast:5.1f}× · acting {steps / play:7.0f} env-steps/s ({config.n_envs} envs × {scenario.n_auv} AUVs)"
-        )
+    for core in cores:
+        base = replace(load_train_config(config_path).with_overrides(agent=core), learning_starts=64, batch_size=64, target_update_every=10**6)
+        variants = {name: Trainer(FleetEnv(field, scenario, n_envs=base.n_envs), replace(base, precision=precision), seed=0, device=device)
+                    for name, precision in (("fp32 (old)", "float32"), ("fp32 fast", "float32"), ("bf16 fast", "bfloat16"))}
+        first = variants["fp32 (old)"]
+        while len(first.replay) < base.batch_size:
+            first.replay.add(**first.play_round()[2])
+        batch = first.batch_tensors(first.replay.sample(base.batch_size))
+        updates = {name: (old_update(t, batch) if name == "fp32 (old)" else (lambda t=t: t.update(batch))) for name, t in variants.items()}
+        best = dict.fromkeys(updates, float("inf"))
+        for fn in updates.values():
+            fn()  # warm-up
+        for _ in range(repeats):
+            for name, fn in updates.items():
+                best[name] = min(best[name], seconds(fn, device))
+        play = seconds(variants["bf16 fast"].play_round, device)
+        steps = base.n_envs * first.env.steps
+        old = best["fp32 (old)"]
+        cells = " · ".join(f"{name} {ms * 1000:7.1f} ms ({old / ms:4.2f}×)" for name, ms in best.items())
+        print(f"{label:5s} {core:4s}: {cells} · acting {steps / play:6.0f} env-steps/s ({base.n_envs} envs × {scenario.n_auv} AUVs)", flush=True)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--cores", default=",".join(CORES))
+    parser.add_argument("--sizes", default="demo,paper")
     args = parser.parse_args()
     device = torch.device(args.device)
     print(f"device: {device}{' (' + torch.cuda.get_device_name() + ')' if device.type == 'cuda' else ''}, torch {torch.__version__}, "
-          f"{torch.get_num_threads()} threads; minibatch 64 sequences × 20 steps = 1280 TD terms")
-    measure("demo", field_at(1 / 6), ROOT / "examples" / "train" / "demo.yaml", device, args.repeats, None)
-    measure("paper", field_at(0.1), ROOT / "examples" / "train" / "paper.yaml", device, args.repeats, 4 if device.type == "cpu" else None)
+          f"{torch.get_num_threads()} threads, bf16 {'supported' if torch.ops.mkldnn._is_mkldnn_bf16_supported() else 'not supported'}; "
+          "minibatch 64 sequences × 20 steps = 1280 TD terms; ratios against fp32 (old)")
+    for size in args.sizes.split(","):
+        resolution, config = SIZES[size]
+        measure(size, field_at(resolution), ROOT / "examples" / "train" / config, device, args.repeats, args.cores.split(","))
 
 
 if __name__ == "__main__":

@@ -44,15 +44,19 @@ def double_dqn_targets(next_q_online, next_q_target, rewards, dones, gamma: floa
     return y
 
 
-def sequence_q(net: QNetwork, global_frames: torch.Tensor, frames, local, self_state, dedup: bool = True) -> torch.Tensor:
+def sequence_q(net: QNetwork, global_frames: torch.Tensor, frames, local, self_state, dedup: bool = True,
+               frame_features: torch.Tensor | None = None) -> torch.Tensor:
     """Q-values ``(B, T+1, A)`` of whole sequences unrolled from a zero state.
 
     With ``dedup``, each distinct frame is encoded once and the features gathered (at most 21
     encodings per batch); without it, the global encoder runs on every step of every sequence
-    (the straightforward way, kept for benchmarks).
+    (the straightforward way, kept for benchmarks). ``frame_features`` ``(F, G)``, the encodings
+    of all frames, replace the encoder (the target network's, unchanged between its updates).
     """
     B, T1 = frames.shape
-    if dedup:
+    if frame_features is not None:
+        features = frame_features[frames]
+    elif dedup:
         unique, inverse = torch.unique(frames, return_inverse=True)
         features = net.encode_global(global_frames[unique])[inverse]  # [B, T+1, G]
     else:
@@ -62,12 +66,13 @@ def sequence_q(net: QNetwork, global_frames: torch.Tensor, frames, local, self_s
 
 
 def td_loss(online: QNetwork, target: QNetwork, batch: dict, global_frames: torch.Tensor, gamma: float, kind: str = "huber",
-            dedup: bool = True, n_step: int = 1, reward_scale: float = 1.0) -> torch.Tensor:
+            dedup: bool = True, n_step: int = 1, reward_scale: float = 1.0, target_features: torch.Tensor | None = None) -> torch.Tensor:
     """Mean TD loss of a tensor batch (``frames``, ``local``, ``self``, ``actions``, ``rewards``, ``dones``, optional
-    ``masks`` ``[B, T+1, A]``); float32 whatever precision the Q-values were computed in."""
+    ``masks`` ``[B, T+1, A]``); float32 whatever precision the Q-values were computed in. ``target_features``: the
+    target network's encodings of all frames, if known."""
     q = sequence_q(online, global_frames, batch["frames"], batch["local"], batch["self"], dedup).float()  # [B, T+1, A]
     with torch.no_grad():
-        q_target = sequence_q(target, global_frames, batch["frames"], batch["local"], batch["self"], dedup).float()
+        q_target = sequence_q(target, global_frames, batch["frames"], batch["local"], batch["self"], dedup, target_features).float()
         masks = batch.get("masks")
         y = double_dqn_targets(q[:, 1:].detach(), q_target[:, 1:], batch["rewards"] * reward_scale, batch["dones"], gamma, n_step,
                                None if masks is None else masks[:, 1:])  # [B, T]

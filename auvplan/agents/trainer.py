@@ -107,6 +107,7 @@ class Trainer:
         self.episodes = self.updates = self.epsilon_counter = self.env_steps = 0
         self.wall_time = 0.0
         self.best_eval = -math.inf
+        self._target_features = None  # the target network's encodings of all frames, until its next update
 
     # -- acting ---------------------------------------------------------------------------
     def current_epsilon(self) -> float:
@@ -197,8 +198,11 @@ class Trainer:
         """One gradient step on a tensor batch (and the target update it triggers); the loss."""
         cfg = self.config
         with torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=cfg.precision == "bfloat16"):
+            if self._target_features is None or cfg.polyak_tau is not None:  # hard copies: encode the frames once per copy
+                with torch.no_grad():
+                    self._target_features = self.target.encode_global(self.global_frames)
             loss = dqn.td_loss(self.online, self.target, batch, self.global_frames, cfg.gamma, cfg.loss, n_step=cfg.n_step,
-                               reward_scale=cfg.reward_scale)
+                               reward_scale=cfg.reward_scale, target_features=self._target_features)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         if cfg.grad_clip is not None:
@@ -207,6 +211,7 @@ class Trainer:
         self.updates += 1
         if cfg.polyak_tau is not None or self.updates % cfg.target_update_every == 0:
             dqn.update_target(self.target, self.online, cfg.polyak_tau)
+            self._target_features = None
         return loss.item()
 
     def learn(self, minibatches: int) -> float:
@@ -255,6 +260,7 @@ class Trainer:
     def load_state_dict(self, state: dict) -> None:
         self.online.load_state_dict(state["online"])
         self.target.load_state_dict(state["target"])
+        self._target_features = None
         self.optimizer.load_state_dict(state["optimizer"])
         self.replay.load_state_dict(state["replay"])
         counters = state["counters"]

@@ -10,7 +10,8 @@ epsilon_decay: 0.995      # per episode: 0.05 after ~600 episodes, 0.01 after ~9
 epsilon_per: episode
 batch_size: 64
 batch_reuse: 4
-minibatches_per_round: 2
+update_every: 4           # Algorithm 1's f_c: a minibatch per 4 environment steps, used 4 times:
+                          # 20 gradient steps per 20-move episode, 10^5 in 5000 episodes
 replay_capacity: 1000000
 learning_starts: 256
 target_update_every: 100

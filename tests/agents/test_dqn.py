@@ -32,3 +32,45 @@ def test_targets_update_hard_and_soft():
     torch.testing.assert_close(target.weight, torch.full((1, 2), 0.25))
     dqn.update_target(target, online, tau=None)
     torch.testing.assert_close(target.weight, online.weight)
+
+
+def test_n_step_targets_by_hand():
+    next_online = torch.zeros(1, 3, 2)
+    next_target = torch.tensor([[[5.0, 0.0], [6.0, 0.0], [7.0, 0.0]]])  # argmax of zeros: action 0
+    rewards, dones = torch.tensor([[1.0, 2.0, 4.0]]), torch.tensor([[False, False, True]])
+    y = dqn.double_dqn_targets(next_online, next_target, rewards, dones, gamma=0.5, n_step=2)
+    # t=0: 1 + .5·2 + .25·Q(s_2)=.25·6; t=1: 2 + .5·4 (the episode ends); t=2: 4
+    torch.testing.assert_close(y, torch.tensor([[1.0 + 1.0 + 1.5, 2.0 + 2.0, 4.0]]))
+
+
+def test_masked_argmax_in_the_target():
+    next_online = torch.tensor([[[1.0, 3.0, 2.0]]])
+    next_target = torch.tensor([[[10.0, 20.0, 30.0]]])
+    mask = torch.tensor([[[True, False, True]]])  # the online favourite (1) is blocked: take 2
+    y = dqn.double_dqn_targets(next_online, next_target, torch.zeros(1, 1), torch.tensor([[False]]), 1.0, next_mask=mask)
+    torch.testing.assert_close(y, torch.tensor([[30.0]]))
+
+
+@pytest.mark.skipif(not torch.ops.mkldnn._is_mkldnn_bf16_supported(), reason="no bfloat16 on this CPU")
+def test_bf16_loss_and_gradients_match_fp32():
+    """bfloat16 keeps 8 mantissa bits (relative rounding 2^-9 ≈ 0.2 % per value); over the network's sums the errors
+    partly cancel. Seen on one batch: loss within ~0.5 %, gradients within ~2 % in norm, cosine > 0.999. The bounds
+    (2 %, 8 %, 0.99) leave room for other CPUs yet fail for a real bug (a wrong cast or layout changes the loss by far more)."""
+    from tests.agents.conftest import tiny_config, tiny_env
+    from auvplan.agents.trainer import Trainer
+
+    trainer = Trainer(tiny_env(), tiny_config(), seed=0)
+    for _ in range(2):
+        trainer.replay.add(**trainer.play_round()[2])
+    batch = trainer.batch_tensors(trainer.replay.sample(16))
+    results = []
+    for bf16 in (False, True):
+        trainer.online.zero_grad()
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+            loss = dqn.td_loss(trainer.online, trainer.target, batch, trainer.global_frames, 0.9)
+        loss.backward()
+        results.append((loss.item(), torch.cat([p.grad.flatten() for p in trainer.online.parameters()])))
+    (loss32, grad32), (loss16, grad16) = results
+    assert loss16 == pytest.approx(loss32, rel=0.02)
+    assert (grad16 - grad32).norm() < 0.08 * grad32.norm()
+    assert torch.nn.functional.cosine_similarity(grad16, grad32, dim=0) > 0.99

@@ -189,3 +189,16 @@ def test_currents_needed_but_missing():
 def test_scenario_step_must_match_the_field_frames(field):
     with pytest.raises(ConfigError, match="step_hours: 3.0 h, but the field's frames are 6 h apart"):
         FleetEnv(field, scenario([[113.0, 18.0, 5]], step_hours=3.0))
+
+
+def test_action_mask_marks_moves_that_leave_the_region_or_hit_obstacles():
+    env = FleetEnv(make_field(), scenario([[113.4, 18.0, 5]]), n_envs=2)
+    env.reset()
+    mask = env.action_mask()
+    assert mask.shape == (2, 1, 81) and mask.dtype == bool and mask.any()
+    actions = np.broadcast_to(np.arange(81), (2, 1, 81))
+    move = env.transition(env.pos[:, :, None, :], env.heading[..., None], actions, env.t)
+    np.testing.assert_array_equal(mask, ~(move["collided"] | move["out_of_range"]))
+    env.pos[:] = [14, env.grid.shape[1] - 1, 4]  # on the north edge, heading north: moves ahead leave the region
+    edge = env.action_mask()
+    assert not edge.all() and edge.any()

@@ -125,7 +125,9 @@ def test_corrupt_checkpoint_is_a_clear_error(tmp_path, inputs, damage):
 @pytest.mark.parametrize(
     "text, message",
     [("batch_sise: 32\n", "batch_sise: unknown key"), ("gamma: high\n", "gamma: expected float"),
-     ("network: {core: transformer}\n", "network.core: must be one of"), ("network: {hidden: 1.5}\n", "network.hidden: expected int")],
+     ("network: {core: transformer}\n", "network.core: must be one of"), ("network: {hidden: 1.5}\n", "network.hidden: expected int"),
+     ("update_every: 0\n", "update_every: must be at least 1"), ("batch_reuse: 0\n", "batch_reuse: must be at least 1"),
+     ("precision: float16\n", "precision: must be one of")],
 )
 def test_bad_training_config(tmp_path, inputs, text, message):
     field, scenario, _ = inputs
@@ -155,3 +157,34 @@ def test_no_run_folder_is_left_by_bad_input(tmp_path, inputs):
     outcome = CliRunner().invoke(app, ["train", "--field", str(field), "--scenario", str(scenario), "--device", "tpu", "-o", str(tmp_path / "r")])
     assert outcome.exit_code == 2 and "--device" in outcome.output
     assert not (tmp_path / "r").exists()
+
+
+def test_bf16_where_unsupported_is_refused_before_training(tmp_path, inputs, monkeypatch):
+    field, scenario, _ = inputs
+    monkeypatch.setattr(torch.ops.mkldnn, "_is_mkldnn_bf16_supported", lambda: False)
+    bad = tmp_path / "bf16.yaml"
+    bad.write_text("precision: bfloat16\n")
+    outcome = CliRunner().invoke(app, ["train", "--field", str(field), "--scenario", str(scenario), "--config", str(bad), "--device", "cpu",
+                                       "-o", str(tmp_path / "r")])
+    assert outcome.exit_code == 2 and "precision: bfloat16 is not supported" in outcome.output and outcome.output.count("error") == 1
+    assert not (tmp_path / "r").exists()
+
+
+def test_schedule_evaluations_and_best_policy(tmp_path, inputs):
+    field, scenario, _ = inputs
+    config = tmp_path / "sched.yaml"
+    config.write_text(yaml.safe_dump(plain(asdict(tiny_config(episodes=12, update_every=5, batch_reuse=2, eval_every=4, action_mask=True, n_step=2)))))
+    outcome = CliRunner().invoke(app, ["train", "--field", str(field), "--scenario", str(scenario), "--config", str(config), "--device", "cpu",
+                                       "-o", str(tmp_path / "run")])
+    assert outcome.exit_code == 0, outcome.output
+    rows = read_log(tmp_path / "run")
+    # 4 envs × 20 moves = 80 environment steps per round: 16 minibatches × 2 reuses, from the round the replay holds 16 sequences
+    steps = [int(r["gradient_steps"]) for r in rows]
+    assert steps[3] == 0 and steps[7] == 32 and steps[11] == 64
+    evals = [float(r["eval_reward"]) for r in rows]
+    assert all(np.isfinite(evals[i]) == (i in (3, 7, 11)) for i in range(12))
+    assert "64 gradient steps" in outcome.output and "best.pt" in outcome.output
+    best = checkpoint.load(tmp_path / "run" / train.BEST)
+    assert set(best["trainer"]) == {"online", "episode", "eval_reward"}  # a policy, not a resumable state
+    assert best["trainer"]["eval_reward"] == max(evals[i] for i in (3, 7, 11))
+    assert torch.load(tmp_path / "run" / train.BEST, weights_only=True)["format"] == checkpoint.FORMAT
