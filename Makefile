@@ -41,7 +41,7 @@ learning: $(STAMP)
 # --- demo: the whole pipeline on the built-in synthetic ocean (a few minutes on 2 cores) ----
 DEMO          := demo
 DEMO_SCENARIO := examples/scenarios/table4.yaml
-DEMO_EPISODES ?= 400
+DEMO_MINUTES  ?= 6
 DEMO_PLANNERS := random greedy lawnmower
 
 $(DEMO)/ocean/forecast.nc: $(STAMP)
@@ -50,14 +50,15 @@ $(DEMO)/ocean/forecast.nc: $(STAMP)
 $(DEMO)/field.nc: $(DEMO)/ocean/forecast.nc
 	$(AUVPLAN) prep $(DEMO)/ocean/forecast.nc --currents $(DEMO)/ocean/currents.nc -o $@ --overwrite
 
-$(DEMO)/runs/gru/checkpoint.pt: $(DEMO)/field.nc $(DEMO_SCENARIO) examples/train/demo.yaml
+# examples/train/cpu.yaml for DEMO_MINUTES of training; plan uses the run's best policy (best.pt)
+$(DEMO)/runs/gru/checkpoint.pt: $(DEMO)/field.nc $(DEMO_SCENARIO) examples/train/cpu.yaml
 	rm -rf $(DEMO)/runs/gru
-	$(AUVPLAN) train --field $< --scenario $(DEMO_SCENARIO) --config examples/train/demo.yaml \
-	    --agent gru --episodes $(DEMO_EPISODES) --seed 0 --device cpu -o $(DEMO)/runs/gru
+	$(AUVPLAN) train --field $< --scenario $(DEMO_SCENARIO) --config examples/train/cpu.yaml \
+	    --agent gru --max-minutes $(DEMO_MINUTES) --seed 0 --device cpu -o $(DEMO)/runs/gru
 
 $(DEMO)/paths/learned.nc: $(DEMO)/runs/gru/checkpoint.pt
 	mkdir -p $(DEMO)/paths
-	$(AUVPLAN) plan --field $(DEMO)/field.nc --scenario $(DEMO_SCENARIO) --checkpoint $< \
+	$(AUVPLAN) plan --field $(DEMO)/field.nc --scenario $(DEMO_SCENARIO) --checkpoint $(DEMO)/runs/gru \
 	    --truth $(DEMO)/ocean/truth.nc --format geojson -o $@ --overwrite
 
 $(DEMO)/paths/%.nc: $(DEMO)/field.nc
@@ -104,7 +105,7 @@ $(RESULTS)/$(1)/paths/random-s%.nc: $(FIELD) $(2)
 
 $(RESULTS)/$(1)/paths/%.nc: $(RESULTS)/$(1)/runs/%/checkpoint.pt
 	mkdir -p $$(@D)
-	$(AUVPLAN) plan --field $(FIELD) --scenario $(2) --checkpoint $$< --truth $(OCEAN)/truth.nc -o $$@ --overwrite
+	$(AUVPLAN) plan --field $(FIELD) --scenario $(2) --checkpoint $$(<D) --truth $(OCEAN)/truth.nc -o $$@ --overwrite
 
 $(1)_PATHS := $(foreach s,$(SEEDS),$(RESULTS)/$(1)/paths/random-s$(s).nc) \
               $(foreach a,$(3),$(foreach s,$(SEEDS),$(RESULTS)/$(1)/paths/$(a)-s$(s).nc))

@@ -188,6 +188,7 @@ def train(
     seed: Annotated[int, typer.Option(help="Seed of every generator of the run.")] = 0,
     device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
     resume: Annotated[bool, typer.Option(help="Continue the run in OUTPUT from its last checkpoint.")] = False,
+    max_minutes: Annotated[Optional[float], typer.Option(help="Stop after this many minutes of training (the config's max_minutes).")] = None,
 ) -> None:
     """Train GE-D3QN or a baseline on a field and scenario; Ctrl-C saves a checkpoint."""
     import math
@@ -209,7 +210,7 @@ def train(
                 ),
             )
 
-        result = step.run(field, scenario, output, config, agent, episodes, seed, device, resume, on_round)
+        result = step.run(field, scenario, output, config, agent, episodes, seed, device, resume, on_round, max_minutes)
     best = f"; best policy {result.best} (ε = 0 fleet reward {result.best_eval:.1f})" if result.best else ""
     console.print(f"{result.episodes} episodes, {result.gradient_steps} gradient steps; checkpoint {result.checkpoint}{best}, "
                   f"log {result.run_dir / step.LOG}", highlight=False, soft_wrap=True)

@@ -177,13 +177,15 @@ class TrainConfig:
             return self.minibatches_per_round
         return env_steps_after // self.update_every - env_steps_before // self.update_every
 
-    def with_overrides(self, agent: str | None = None, episodes: int | None = None) -> TrainConfig:
-        """The config with the command line's ``--agent`` and ``--episodes`` applied."""
+    def with_overrides(self, agent: str | None = None, episodes: int | None = None, max_minutes: float | None = None) -> TrainConfig:
+        """The config with the command line's ``--agent``, ``--episodes`` and ``--max-minutes`` applied."""
         out = self
         if agent is not None:
             out = replace(out, network=replace(out.network, core=agent))
         if episodes is not None:
             out = replace(out, episodes=episodes)
+        if max_minutes is not None:
+            out = replace(out, max_minutes=max_minutes)
         return out.checked("command line")
 
 

@@ -58,6 +58,7 @@ def run(
     device: str = "auto",
     resume: bool = False,
     on_round: Callable[[Trainer, list[EpisodeLog]], None] | None = None,
+    max_minutes: float | None = None,
 ) -> TrainResult:
     """Train (or continue training) one agent; see the module docstring."""
     run_dir = Path(run_dir)
@@ -66,9 +67,9 @@ def run(
     field_hash = io.sha256(field_path)
     payload = _resumable(run_dir, resume, field_hash, scenario, agent)
     if payload is not None:
-        config, seed = train_config_from_dict(payload["config"]).with_overrides(episodes=episodes), int(payload["seed"])
+        config, seed = train_config_from_dict(payload["config"]).with_overrides(episodes=episodes, max_minutes=max_minutes), int(payload["seed"])
     else:
-        config = load_train_config(config_path).with_overrides(agent, episodes)
+        config = load_train_config(config_path).with_overrides(agent, episodes, max_minutes)
     trainer = Trainer(FleetEnv(field, scenario, n_envs=config.n_envs), config, seed, resolve_device(device))
     try:  # only now, with every input checked, does the run folder appear
         run_dir.mkdir(parents=True, exist_ok=True)

@@ -1,0 +1,31 @@
+# The best setting found for 2 CPU cores (issue #12; ablations in docs/training.md): the demo's
+# widths, Algorithm 1's schedule at 16 gradient steps per round of 8 episodes, masked actions,
+# 3-step targets, bfloat16 updates, an ε = 0 evaluation every round with the best policy kept
+# as best.pt (what `auvplan plan --checkpoint RUN_DIR` uses). Stops at `max_minutes` of training.
+episodes: 3000
+n_envs: 8
+learning_rate: 0.0005
+gamma: 0.9
+epsilon_initial: 1.0
+epsilon_final: 0.02
+epsilon_decay: 0.99       # per episode: 0.07 after 300 episodes
+batch_size: 64
+batch_reuse: 2
+update_every: 20          # 160 environment steps per round: 8 minibatches × 2 = 16 gradient steps
+learning_starts: 64
+target_update_every: 50
+checkpoint_every: 200
+action_mask: true
+n_step: 3
+eval_every: 8
+precision: bfloat16       # refused on a CPU without AVX-512-BF16 / AMX: use float32 there
+max_minutes: 18
+network:
+  core: gru
+  global_channels: [4, 8, 16]
+  global_pool: [[1, 2, 2], [2, 2, 2], [2, 2, 2]]
+  global_features: 64
+  local_channels: [8, 16]
+  local_features: 32
+  hidden: 64
+  fc: 64
