@@ -6,7 +6,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 AUVPLAN := $(BIN)/auvplan
 
-.PHONY: install test demo bench clean scenario1 scenario2 scenario3 fleet-size
+.PHONY: install lint test demo bench clean scenario1 scenario2 scenario3 fleet-size
 .DELETE_ON_ERROR:
 .SECONDARY:  # keep checkpoints and paths between pipeline steps
 
@@ -20,7 +20,10 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test,marl,dask,ray]'
 	touch $(STAMP)
 
-test: $(STAMP)
+lint: $(STAMP)
+	$(BIN)/ruff check auvplan tests benchmarks
+
+test: lint
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)

@@ -8,12 +8,13 @@ errors (:class:`~auvplan.errors.AuvplanError`) become a one-line message and exi
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import functools
 import logging
 import os
 from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated, TypeVar
 
 import typer
 from rich.console import Console
@@ -24,6 +25,8 @@ from rich.table import Table
 
 from auvplan import __version__
 from auvplan.errors import AuvplanError
+
+T = TypeVar("T")
 
 app = typer.Typer(
     name="auvplan",
@@ -67,6 +70,14 @@ def handle_errors(command: Callable) -> Callable:
             raise typer.Exit(1) from None
 
     return wrapper
+
+
+def options_checked(config: T) -> T:
+    """``config`` built from command-line options, validated; a problem names the option's flag."""
+    from auvplan.config import validated
+
+    flags = {f.name: "--" + f.name.replace("_", "-") for f in dataclasses.fields(config)}
+    return validated(config, "command line", flags=flags)
 
 
 @contextlib.contextmanager
@@ -114,10 +125,15 @@ def synth(
     from auvplan.ocean.synth import STAGES, SynthConfig
     from auvplan.steps import synth as step
 
-    config = SynthConfig(seed=seed, resolution=resolution, layers=layers, members=members, hours=hours)
+    config = options_checked(SynthConfig(seed=seed, resolution=resolution, layers=layers, members=members, hours=hours))
     with stage_progress(len(STAGES) + len(SYNTH_FILES), "synthetic ocean") as on_stage:
         written, rmse = step.run(out_dir, config, overwrite=overwrite, on_stage=on_stage)
-    table = Table(title=f"synthetic ocean in {out_dir}", title_justify="left", caption=f"forecast RMSE against the truth (layer mean): {rmse:.3f} °C", caption_justify="left")
+    table = Table(
+        title=f"synthetic ocean in {out_dir}",
+        title_justify="left",
+        caption=f"forecast RMSE against the truth (layer mean): {rmse:.3f} °C",
+        caption_justify="left",
+    )
     for column in ("file", "variables", "shape", "size"):
         table.add_column(column)
     for path, (variables, shape) in written.items():
@@ -125,18 +141,23 @@ def synth(
     console.print(table)
 
 
-ChunksOption = Annotated[Optional[str], typer.Option(help="Work on dask blocks of this size, e.g. lat=64,lon=64 (or auto); needs auvplan[dask].")]
-SchedulerOption = Annotated[Optional[str], typer.Option(help="Address of a dask.distributed scheduler to run the blocks on.")]
-WorkersOption = Annotated[Optional[int], typer.Option(help="Run the blocks on a local dask cluster of this many worker processes.")]
-WorkerMemoryOption = Annotated[Optional[str], typer.Option(help="Memory cap of each local worker, e.g. 2GB (default: share of the RAM).")]
+ChunksOption = Annotated[str | None, typer.Option(help="Work on dask blocks of this size, e.g. lat=64,lon=64 (or auto); needs auvplan[dask].")]
+SchedulerOption = Annotated[str | None, typer.Option(help="Address of a dask.distributed scheduler to run the blocks on.")]
+WorkersOption = Annotated[int | None, typer.Option(help="Run the blocks on a local dask cluster of this many worker processes.")]
+WorkerMemoryOption = Annotated[str | None, typer.Option(help="Memory cap of each local worker, e.g. 2GB (default: share of the RAM).")]
 
 
 @app.command()
 @handle_errors
 def prep(
-    forecast: Annotated[list[Path], typer.Argument(help="3-D temperature forecast (NetCDF, CF or POM/CMEMS/HYCOM names); several files that split the time axis are combined.")],
+    forecast: Annotated[
+        list[Path],
+        typer.Argument(help="3-D temperature forecast (NetCDF, CF or POM/CMEMS/HYCOM names); several files that split the time axis are combined."),
+    ],
     output: Annotated[Path, typer.Option("--output", "-o", help="field.nc to write.")],
-    currents: Annotated[Optional[list[Path]], typer.Option(help="Currents file (any regular grid; repeat for several); default: velocities in FORECAST if any.")] = None,
+    currents: Annotated[
+        list[Path] | None, typer.Option(help="Currents file (any regular grid; repeat for several); default: velocities in FORECAST if any.")
+    ] = None,
     frames: Annotated[int, typer.Option(help="Number of output frames.")] = 21,
     interval: Annotated[str, typer.Option(help="Time between output frames (e.g. 6h, 90min).")] = "6h",
     time_method: Annotated[str, typer.Option(help="Time interpolation: linear or cubic.")] = "linear",
@@ -151,10 +172,10 @@ def prep(
     from auvplan.parallel import cluster
     from auvplan.steps import prep as step
 
-    options = step.PrepOptions(frames=frames, interval=interval, time_method=time_method, land_value=_land_value(land_value))
+    options = options_checked(step.PrepOptions(frames=frames, interval=interval, time_method=time_method, land_value=_land_value(land_value)))
     blocks = _chunks(chunks, step.CHUNK_DIMS, scheduler, workers)
     with cluster(scheduler, workers, worker_memory), console.status(f"preparing {forecast[0].name}{' …' * (len(forecast) > 1)}…"):
-        field = step.run(forecast, output, currents, options, overwrite=overwrite, chunks=blocks)
+        field = step.run(forecast, output, currents=currents, options=options, overwrite=overwrite, chunks=blocks)
     console.print(field_summary(field, output), highlight=False, soft_wrap=True)
 
 
@@ -182,9 +203,9 @@ def train(
     field: Annotated[Path, typer.Option(help="field.nc from auvplan prep.")],
     scenario: Annotated[Path, typer.Option(help="Scenario YAML.")],
     output: Annotated[Path, typer.Option("--output", "-o", help="Run folder: checkpoint.pt, train_log.csv, config.yaml.")],
-    config: Annotated[Optional[Path], typer.Option(help="Training YAML (examples/train/); default: the paper's Table 1.")] = None,
-    agent: Annotated[Optional[str], typer.Option(help="Core: gru (GE-D3QN), lstm (LE-D3QN), rnn (RE-D3QN) or none (D3QN).")] = None,
-    episodes: Annotated[Optional[int], typer.Option(help="Total episodes of the run (also when resuming).")] = None,
+    config: Annotated[Path | None, typer.Option(help="Training YAML (examples/train/); default: the paper's Table 1.")] = None,
+    agent: Annotated[str | None, typer.Option(help="Core: gru (GE-D3QN), lstm (LE-D3QN), rnn (RE-D3QN) or none (D3QN).")] = None,
+    episodes: Annotated[int | None, typer.Option(help="Total episodes of the run (also when resuming).")] = None,
     seed: Annotated[int, typer.Option(help="Seed of every generator of the run.")] = 0,
     device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
     resume: Annotated[bool, typer.Option(help="Continue the run in OUTPUT from its last checkpoint.")] = False,
@@ -209,7 +230,8 @@ def train(
                 ),
             )
 
-        result = step.run(field, scenario, output, config, agent, episodes, seed, device, resume, on_round)
+        result = step.run(field, scenario, output, config_path=config, agent=agent, episodes=episodes, seed=seed, device=device,
+                          resume=resume, on_round=on_round)
     console.print(f"{result.episodes} episodes; checkpoint {result.checkpoint}, log {result.run_dir / step.LOG}", highlight=False, soft_wrap=True)
     if result.stopped_by is not None:
         err_console.print(f"stopped by signal {result.stopped_by}: checkpoint saved; continue with --resume", highlight=False)
@@ -221,8 +243,8 @@ def train(
 def sweep(
     config: Annotated[Path, typer.Argument(help="Sweep YAML: field, scenarios, agents, seeds (examples/sweeps/).")],
     output: Annotated[Path, typer.Option("--output", "-o", help="Sweep folder: <scenario>/runs/<agent>-s<seed>/ per run, sweep.json.")],
-    address: Annotated[Optional[str], typer.Option(help="Ray cluster to run on (e.g. auto or ray://head:10001); default: a local Ray.")] = None,
-    workers: Annotated[Optional[int], typer.Option(help="CPUs of the local Ray (default: all cores).")] = None,
+    address: Annotated[str | None, typer.Option(help="Ray cluster to run on (e.g. auto or ray://head:10001); default: a local Ray.")] = None,
+    workers: Annotated[int | None, typer.Option(help="CPUs of the local Ray (default: all cores).")] = None,
     local: Annotated[bool, typer.Option("--local", help="No Ray: run one after another in this process (debugging).")] = False,
 ) -> None:
     """Train a grid of (scenario, agent, seed) runs in parallel on Ray; rerun to resume."""
@@ -238,8 +260,10 @@ def sweep(
             progress.console.print(f"{escape(status.name)}: {status.status} ({escape(detail)})", highlight=False, soft_wrap=True)
             progress.update(task, completed=finished, total=total, description=f"sweep: {status.name}")
 
-        result = step.run(config, output, address, workers, local, on_run)
-    table = Table(title=f"sweep in {output}", title_justify="left", caption=f"status of every run: {output / step.SWEEP_FILE}", caption_justify="left")
+        result = step.run(config, output, address=address, workers=workers, local=local, on_run=on_run)
+    table = Table(
+        title=f"sweep in {output}", title_justify="left", caption=f"status of every run: {output / step.SWEEP_FILE}", caption_justify="left"
+    )
     for column in ("scenario", "agent", "seed", "status", "episodes", "wall (s)", "error"):
         table.add_column(column, justify="right" if column in ("seed", "episodes", "wall (s)") else "left")
     for run in result.runs:
@@ -262,9 +286,9 @@ def plan(
     field: Annotated[Path, typer.Option(help="field.nc from auvplan prep.")],
     scenario: Annotated[Path, typer.Option(help="Scenario YAML.")],
     output: Annotated[Path, typer.Option("--output", "-o", help="paths.nc to write (plus PATHS.metrics.json).")],
-    checkpoint: Annotated[Optional[Path], typer.Option(help="checkpoint.pt from auvplan train (the learned planner).")] = None,
-    planner: Annotated[Optional[str], typer.Option(help="A baseline instead: random, lawnmower or greedy.")] = None,
-    truth: Annotated[Optional[Path], typer.Option(help="Nature run to sample temp_obs from; default: the forecast field.")] = None,
+    checkpoint: Annotated[Path | None, typer.Option(help="checkpoint.pt from auvplan train (the learned planner).")] = None,
+    planner: Annotated[str | None, typer.Option(help="A baseline instead: random, lawnmower or greedy.")] = None,
+    truth: Annotated[Path | None, typer.Option(help="Nature run to sample temp_obs from; default: the forecast field.")] = None,
     obs_error: Annotated[float, typer.Option(help="Standard deviation of the observation noise, °C.")] = 0.1,
     seed: Annotated[int, typer.Option(help="Seed of the planner and the observation noise.")] = 0,
     format: Annotated[str, typer.Option("--format", help="Also write waypoints: csv or geojson (nc is always written).")] = "nc",
@@ -275,7 +299,8 @@ def plan(
     from auvplan.steps import plan as step
 
     formats = ("nc",) if format == "nc" else ("nc", format)
-    result = step.run(field, scenario, output, checkpoint, planner, truth, obs_error, seed, formats, overwrite, device)
+    result = step.run(field, scenario, output, checkpoint=checkpoint, planner=planner, truth=truth, obs_error=obs_error, seed=seed,
+                      formats=formats, overwrite=overwrite, device=device)
     console.print(metrics_table(result.metrics, f"{result.paths.attrs['planner']} on {result.paths.attrs['scenario']}"))
     console.print("wrote " + ", ".join(str(p) for p in result.written), highlight=False, soft_wrap=True)
 
@@ -301,9 +326,9 @@ def assimilate(
     prior: Annotated[Path, typer.Option(help="Prior ensemble (member dim) or a single forecast (perturbed into members).")],
     obs: Annotated[Path, typer.Option(help="paths.nc from auvplan plan (or any file of that format).")],
     output: Annotated[Path, typer.Option("--output", "-o", help="analysis.nc to write.")],
-    truth: Annotated[Optional[Path], typer.Option(help="Nature run: samples without temp_obs are taken from it, and the analysis is scored.")] = None,
+    truth: Annotated[Path | None, typer.Option(help="Nature run: samples without temp_obs are taken from it, and the analysis is scored.")] = None,
     method: Annotated[str, typer.Option(help="lpf (localised PF), pf (bootstrap SIR) or letkf.")] = "lpf",
-    members: Annotated[Optional[int], typer.Option(help="Members to use (default: all; 32 when perturbing a forecast).")] = None,
+    members: Annotated[int | None, typer.Option(help="Members to use (default: all; 32 when perturbing a forecast).")] = None,
     obs_error: Annotated[float, typer.Option(help="Observation error standard deviation, °C.")] = 0.1,
     localization_km: Annotated[float, typer.Option(help="Horizontal localisation radius (taper reaches 0), km.")] = 50.0,
     localization_m: Annotated[float, typer.Option(help="Vertical localisation radius, m.")] = 100.0,
@@ -312,10 +337,12 @@ def assimilate(
     jitter: Annotated[float, typer.Option(help="pf/lpf: regularisation noise, in prior spreads.")] = 0.1,
     inflation: Annotated[float, typer.Option(help="letkf: multiplicative inflation.")] = 1.0,
     seed: Annotated[int, typer.Option(help="Seed of resampling, jitter and observation noise.")] = 0,
-    compare: Annotated[Optional[list[Path]], typer.Option(help="More path sets to score on the same prior and truth.")] = None,
+    compare: Annotated[list[Path] | None, typer.Option(help="More path sets to score on the same prior and truth.")] = None,
     chunks: ChunksOption = None,
     scheduler: SchedulerOption = None,
-    workers: Annotated[Optional[int], typer.Option(help="Run the local analyses and the propagation on a local dask cluster of this many worker threads.")] = None,
+    workers: Annotated[
+        int | None, typer.Option(help="Run the local analyses and the propagation on a local dask cluster of this many worker threads.")
+    ] = None,
     overwrite: Annotated[bool, typer.Option(help="Replace OUTPUT if it exists.")] = False,
 ) -> None:
     """Assimilate AUV samples into a prior ensemble and score the analysis against the truth."""
@@ -330,8 +357,8 @@ def assimilate(
     # threads: the blocks are numpy work that releases the GIL, and threads need no copies of the ensemble
     with cluster(scheduler, workers, processes=False) as client, \
             stage_progress(None, f"assimilating {sets} path set{'s' * (sets > 1)} ({method})") as on_stage:
-        scored = step.run(prior, obs, output, truth, settings, members, seed, compare or [], overwrite,
-                          on_frame=lambda k: on_stage(f"frame {k}"), chunks=blocks, client=client)
+        scored = step.run(prior, obs, output, truth_path=truth, settings=settings, members=members, seed=seed, compare=compare or [],
+                          overwrite=overwrite, on_frame=lambda k: on_stage(f"frame {k}"), chunks=blocks, client=client)
     console.print(assimilation_table(scored, method))
     console.print(f"wrote {output}", highlight=False)
 
@@ -348,7 +375,14 @@ def assimilation_table(scored, method: str) -> Table:
             continue
         versus_prior = 100 * (1 - item.score_analysis / item.score_prior)
         versus_first = "—" if item is scored[0] else f"{100 * (1 - item.score_analysis / first):+.1f} %"
-        table.add_row(item.paths.name, str(item.observations.value.size), f"{item.score_prior:.4f}", f"{item.score_analysis:.4f}", f"{versus_prior:+.1f} %", versus_first)
+        table.add_row(
+            item.paths.name,
+            str(item.observations.value.size),
+            f"{item.score_prior:.4f}",
+            f"{item.score_analysis:.4f}",
+            f"{versus_prior:+.1f} %",
+            versus_first,
+        )
     return table
 
 
@@ -373,10 +407,10 @@ def cycle(
     scenario: Annotated[Path, typer.Option(help="Scenario YAML (the AUVs' first starts).")],
     output: Annotated[Path, typer.Option("--output", "-o", help="Folder: cycles.csv and cycles.png.")],
     cycles: Annotated[int, typer.Option(help="Number of 120 h windows.")] = 2,
-    checkpoint: Annotated[Optional[Path], typer.Option(help="checkpoint.pt: plan with the learned policy.")] = None,
-    planner: Annotated[Optional[str], typer.Option(help="Or a baseline: random, lawnmower or greedy.")] = None,
+    checkpoint: Annotated[Path | None, typer.Option(help="checkpoint.pt: plan with the learned policy.")] = None,
+    planner: Annotated[str | None, typer.Option(help="Or a baseline: random, lawnmower or greedy.")] = None,
     method: Annotated[str, typer.Option(help="lpf, pf or letkf.")] = "lpf",
-    members: Annotated[Optional[int], typer.Option(help="Ensemble members to use.")] = None,
+    members: Annotated[int | None, typer.Option(help="Ensemble members to use.")] = None,
     seed: Annotated[int, typer.Option(help="Seed of planners, noise and filters.")] = 0,
     overwrite: Annotated[bool, typer.Option(help="Replace an existing cycles.csv.")] = False,
 ) -> None:
@@ -385,7 +419,8 @@ def cycle(
     from auvplan.steps import cycle as step
 
     with console.status(f"cycling {cycles} windows…"):
-        rows = step.run(ocean, scenario, output, cycles, checkpoint, planner, Settings(method=method), members, seed, overwrite)
+        rows = step.run(ocean, scenario, output, cycles=cycles, checkpoint=checkpoint, planner=planner, settings=Settings(method=method),
+                        members=members, seed=seed, overwrite=overwrite)
     table = Table(title="RMSE against the truth per cycle (°C)", title_justify="left")
     for column in ("cycle", "strategy", "forecast", "analysis"):
         table.add_column(column, justify="right" if column != "strategy" else "left")
@@ -399,7 +434,7 @@ def cycle(
 @handle_errors
 def scenario(
     path: Annotated[Path, typer.Argument(help="Scenario YAML (see examples/scenarios/).")],
-    field: Annotated[Optional[Path], typer.Option(help="field.nc to check the starts against (land, seabed, region, obstacles).")] = None,
+    field: Annotated[Path | None, typer.Option(help="field.nc to check the starts against (land, seabed, region, obstacles).")] = None,
 ) -> None:
     """Check a scenario file (and, with --field, its starts against a field) and summarise it."""
     from auvplan.steps import scenario as step

@@ -5,6 +5,12 @@ naming the file and the dotted key, any unknown key, missing required key or val
 wrong type. Supported field types: ``bool``, ``int``, ``float``, ``str``, ``X | None``,
 ``tuple[...]``/``list[X]`` and nested dataclasses (also in lists). Fields whose metadata
 marks them ``internal`` are set by code, never read from a file.
+
+One validation convention for every config dataclass: it defines ``problems(self) -> list[str]``,
+each message starting with the (dotted) config key it is about, e.g. ``"speed_kmh: must be
+positive, got -1"``. :func:`from_dict` calls it on every dataclass it builds, nested ones
+included, and :func:`validated` on objects built in code (from command-line options); the CLI
+passes a table that names each key's flag, so the library never names flags itself.
 """
 
 from __future__ import annotations
@@ -12,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import types
 import typing
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -56,7 +63,32 @@ def from_dict(cls: type[T], data: Any, source: str, key: str = "") -> T:
             values[name] = _convert(hints[name], data[name], source, dotted)
         elif field.default is dataclasses.MISSING and field.default_factory is dataclasses.MISSING:
             raise ConfigError(f"{source}: {dotted}: required key is missing")
-    return cls(**values)
+    return validated(cls(**values), source, prefix=f"{key}." if key else "")
+
+
+def validated(obj: T, source: str, flags: Mapping[str, str] | None = None, prefix: str = "") -> T:
+    """``obj``, or a :class:`ConfigError` for the first of its ``problems()``.
+
+    Parameters
+    ----------
+    obj
+        A dataclass; one without a ``problems`` method is returned as it is.
+    source
+        What the values came from (a file name, ``"command line"``), first in the message.
+    flags
+        Config key → command-line flag (``{"hours": "--hours"}``): a problem about a key given
+        as a flag names the flag instead.
+    prefix
+        Dotted key of ``obj`` inside a larger config (``"fleet."``), put before each key.
+    """
+    check = getattr(obj, "problems", None)
+    problems = check() if check is not None else []
+    if problems:
+        key, _, message = problems[0].partition(": ")
+        name = (flags or {}).get(key, prefix + key)
+        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+        raise ConfigError(f"{source}: {name}: {message}{more}")
+    return obj
 
 
 def _convert(hint: Any, value: Any, source: str, key: str) -> Any:

@@ -19,8 +19,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from auvplan.env import FleetEnv, Scenario
-from auvplan.env import kinematics
+from auvplan.env import FleetEnv, Scenario, kinematics
 from auvplan.ocean.field import build_field
 from auvplan.ocean.frames import frame_times
 from auvplan.ocean.synth import SynthConfig, simulate

@@ -13,7 +13,6 @@ from __future__ import annotations
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
@@ -67,7 +66,7 @@ def main() -> None:
         forecast, currents = paper_size_inputs(folder)
         prep_code = (
             "import time; from auvplan.steps import prep; t = time.perf_counter(); "
-            f"prep.run({str(forecast)!r}, {str(folder / 'field.nc')!r}, {str(currents)!r}); "
+            f"prep.run({str(forecast)!r}, {str(folder / 'field.nc')!r}, currents={str(currents)!r}); "
             "seconds = time.perf_counter() - t"
         )
         seconds, peak = in_child(prep_code)

@@ -20,7 +20,10 @@ def main() -> None:
     for size in PAPER_GLOBAL:
         field_bytes *= size
     naive = CAPACITY * 2 * field_bytes  # s and s' each with a float32 copy of the global input
-    print(f"replay: {replay.bytes_per_transition:.1f} bytes per transition; {CAPACITY:,} transitions: {replay.nbytes / 2**20:.1f} MiB (target ≤ 256 MiB)")
+    print(
+        f"replay: {replay.bytes_per_transition:.1f} bytes per transition; {CAPACITY:,} transitions: "
+        f"{replay.nbytes / 2**20:.1f} MiB (target ≤ 256 MiB)"
+    )
     print(f"storing the float32 global input {PAPER_GLOBAL} with each transition instead: {naive / 2 / 2**30:,.0f} GiB "
           f"(s only), {naive / 2**30:,.0f} GiB (s and s')")
 

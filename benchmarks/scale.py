@@ -84,7 +84,7 @@ def big_forecast(folder: Path, scale: float) -> tuple[Path, Path]:
 
 def in_memory_prep(forecast: Path, currents: Path, out: Path) -> tuple[float, float]:
     """Wall seconds and peak RSS (GiB) of the in-memory prep, run in a child process."""
-    code = f"from auvplan.steps import prep; prep.run({str(forecast)!r}, {str(out)!r}, {str(currents)!r})"
+    code = f"from auvplan.steps import prep; prep.run({str(forecast)!r}, {str(out)!r}, currents={str(currents)!r})"
     start = time.perf_counter()
     subprocess.run([sys.executable, "-c", code], check=True)
     return time.perf_counter() - start, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 2**20
@@ -104,7 +104,7 @@ def bench_prep(scale: float, worker_memory: str) -> None:
               f"2 workers capped at {worker_memory}")
         with cluster(workers=2, memory_limit=worker_memory), PeakMemory() as peak:
             start = time.perf_counter()
-            prep.run(forecast, folder / "dask.nc", currents, chunks={"lat": 48, "lon": 48})
+            prep.run(forecast, folder / "dask.nc", currents=currents, chunks={"lat": 48, "lon": 48})
             seconds = time.perf_counter() - start
         size = (folder / "dask.nc").stat().st_size / 2**20
         workers = ", ".join(f"{rss / 2**20:.0f}" for rss in sorted(peak.workers.values(), reverse=True)[:2])

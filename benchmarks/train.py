@@ -64,7 +64,7 @@ def measure(label: str, field, config_path: Path, device, repeats: int, naive_se
             trainer.replay.add(**trainer.play_round()[2])
         batch = trainer.batch_tensors(trainer.replay.sample(config.batch_size))
 
-        def update(sub=batch, dedup=True):
+        def update(sub=batch, dedup=True, trainer=trainer, config=config):
             loss = dqn.td_loss(trainer.online, trainer.target, sub, trainer.global_frames, config.gamma, config.loss, dedup)
             trainer.optimizer.zero_grad(set_to_none=True)
             loss.backward()
@@ -75,7 +75,7 @@ def measure(label: str, field, config_path: Path, device, repeats: int, naive_se
             naive, note = timed(lambda: update(dedup=False), repeats, device), ""
         else:
             small = {k: v[:naive_sequences] for k, v in batch.items()}
-            naive = timed(lambda: update(small, dedup=False), repeats, device) * config.batch_size / naive_sequences
+            naive = timed(lambda small=small: update(small, dedup=False), repeats, device) * config.batch_size / naive_sequences
             note = f" (timed on {naive_sequences} sequences, ×{config.batch_size // naive_sequences})"
         play = timed(trainer.play_round, 1, device)
         steps = config.n_envs * trainer.env.steps

@@ -40,7 +40,21 @@ def pipeline(tmp_path_factory):
         for how, value in (("--checkpoint", run / "checkpoint.pt"), ("--planner", "random")):
             name = root / "paths" / f"{'learned' if how == '--checkpoint' else 'random'}-{seed}.nc"
             name.parent.mkdir(exist_ok=True)
-            cli("plan", "--field", root / "field.nc", "--scenario", scenario, how, value, "--seed", seed, "--truth", root / "ocean" / "truth.nc", "-o", name)
+            cli(
+                "plan",
+                "--field",
+                root / "field.nc",
+                "--scenario",
+                scenario,
+                how,
+                value,
+                "--seed",
+                seed,
+                "--truth",
+                root / "ocean" / "truth.nc",
+                "-o",
+                name,
+            )
             compare.append(name)
     cli("assimilate", "--prior", root / "ocean" / "ensemble.nc", "--truth", root / "ocean" / "truth.nc", "--method", "letkf",
         "--obs", compare[1], *[arg for path in (compare[0], compare[2], compare[3]) for arg in ("--compare", path)], "-o", root / "analysis.nc")

@@ -39,7 +39,9 @@ def load(path: str | Path, device: torch.device | str = "cpu") -> dict:
     except Exception as err:  # torch raises RuntimeError, UnpicklingError, KeyError, EOFError… for damaged files
         raise InputError(f"{path}: not a readable checkpoint (corrupt or truncated: {str(err).splitlines()[0][:120]})") from err
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
-        raise InputError(f"{path}: not an auvplan checkpoint (format {payload.get('format') if isinstance(payload, dict) else None!r}, expected {FORMAT!r})")
+        raise InputError(
+            f"{path}: not an auvplan checkpoint (format {payload.get('format') if isinstance(payload, dict) else None!r}, expected {FORMAT!r})"
+        )
     missing = [key for key in ("model_kwargs", "trainer", "n_auv") if key not in payload]
     if missing:
         raise InputError(f"{path}: damaged checkpoint: {', '.join(missing)} missing")

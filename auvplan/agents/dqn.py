@@ -47,7 +47,9 @@ def sequence_q(net: QNetwork, global_frames: torch.Tensor, frames, local, self_s
     return q
 
 
-def td_loss(online: QNetwork, target: QNetwork, batch: dict, global_frames: torch.Tensor, gamma: float, kind: str = "huber", dedup: bool = True) -> torch.Tensor:
+def td_loss(
+    online: QNetwork, target: QNetwork, batch: dict, global_frames: torch.Tensor, gamma: float, kind: str = "huber", dedup: bool = True
+) -> torch.Tensor:
     """Mean TD loss of a tensor batch (``frames``, ``local``, ``self``, ``actions``, ``rewards``, ``dones``)."""
     q = sequence_q(online, global_frames, batch["frames"], batch["local"], batch["self"], dedup)  # [B, T+1, A]
     with torch.no_grad():

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from auvplan.env.grid import KM_PER_DEG
+from auvplan.geo import KM_PER_DEG
 
 
 def gaspari_cohn(distance: np.ndarray, radius: float) -> np.ndarray:

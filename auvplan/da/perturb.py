@@ -13,7 +13,7 @@ import numpy as np
 import xarray as xr
 from scipy import ndimage
 
-from auvplan.env.grid import KM_PER_DEG
+from auvplan.geo import KM_PER_DEG
 
 
 def perturbed_members(forecast: xr.DataArray, n: int, rng: np.random.Generator, scale: float = 0.5, length_km: float = 50.0) -> xr.DataArray:
@@ -27,4 +27,8 @@ def perturbed_members(forecast: xr.DataArray, n: int, rng: np.random.Generator, 
     noise /= noise.std(axis=(1, 2, 3), keepdims=True)
     members = values[None] + (scale * sigma_layer[None, None, :, None, None]) * noise[:, None]
     members = np.where(water[None, None], members, np.nan)
-    return xr.DataArray(members, dims=("member",) + ("time", "depth", "lat", "lon"), coords={"member": np.arange(n), **{d: forecast[d].values for d in ("time", "depth", "lat", "lon")}})
+    return xr.DataArray(
+        members,
+        dims=("member",) + ("time", "depth", "lat", "lon"),
+        coords={"member": np.arange(n), **{d: forecast[d].values for d in ("time", "depth", "lat", "lon")}},
+    )

@@ -188,7 +188,9 @@ class FleetEnv:
         return rewards.total(*parts)
 
     def _km_to_index(self, move_km: np.ndarray, pos: np.ndarray) -> np.ndarray:
-        scale = np.stack([self.grid.dx_km(pos[..., 1]), np.full(pos.shape[:-1], self.grid.dy_km), np.full(pos.shape[:-1], self.grid.layer_km)], axis=-1)
+        scale = np.stack(
+            [self.grid.dx_km(pos[..., 1]), np.full(pos.shape[:-1], self.grid.dy_km), np.full(pos.shape[:-1], self.grid.layer_km)], axis=-1
+        )
         return move_km / scale
 
     def _current_at(self, pos: np.ndarray, frame: int) -> tuple[np.ndarray, np.ndarray]:

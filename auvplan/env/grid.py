@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
-KM_PER_DEG = 111.19492664455873  # mean Earth radius 6371 km
+from auvplan.geo import KM_PER_DEG
 
 
 @dataclass(frozen=True)

@@ -13,8 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from auvplan.env.grid import KM_PER_DEG, FieldGrid
+from auvplan.env.grid import FieldGrid
 from auvplan.env.scenario import Scenario
+from auvplan.geo import KM_PER_DEG
 
 SUBSTEP_CELLS = 0.25
 

@@ -30,19 +30,19 @@ class ParallelFleetEnv(ParallelEnv):
         self.possible_agents = [f"auv_{i}" for i in range(self.fleet.n_auv)]
         self.agents: list[str] = []
         self.render_mode = None
-
-    @functools.lru_cache(maxsize=None)
-    def observation_space(self, agent: str) -> spaces.Dict:
         unbounded = functools.partial(spaces.Box, low=-np.inf, high=np.inf, dtype=np.float32)
-        return spaces.Dict({
+        observation = spaces.Dict({
             "global": unbounded(shape=self.fleet.global_frames.shape[1:]),
             "local": unbounded(shape=(3, PATCH, PATCH, PATCH)),
             "self": unbounded(shape=(len(SELF_FEATURES),)),
         })
+        self._spaces = {agent: (observation, spaces.Discrete(N_ACTIONS)) for agent in self.possible_agents}
 
-    @functools.lru_cache(maxsize=None)
+    def observation_space(self, agent: str) -> spaces.Dict:
+        return self._spaces[agent][0]
+
     def action_space(self, agent: str) -> spaces.Discrete:
-        return spaces.Discrete(N_ACTIONS)
+        return self._spaces[agent][1]
 
     def _split(self, obs: dict[str, np.ndarray]) -> dict[str, dict[str, np.ndarray]]:
         frame = self.fleet.global_frames[obs["frame"][0]]

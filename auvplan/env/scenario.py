@@ -11,7 +11,6 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from auvplan.config import from_dict, load_yaml
-from auvplan.errors import ConfigError
 
 Point = tuple[float, float, float]
 Bounds = tuple[float, float]
@@ -148,22 +147,18 @@ class Scenario:
     @classmethod
     def from_yaml(cls, path: str | Path) -> Scenario:
         """Load and check a scenario file; every problem names the file and the key."""
-        scenario = from_dict(cls, load_yaml(path), str(path))
-        return replace(scenario, source=str(path)).checked()
+        return replace(from_dict(cls, load_yaml(path), str(path)), source=str(path))
 
     @classmethod
     def from_mapping(cls, data: dict, source: str = "<scenario>") -> Scenario:
         """Build and check a scenario from plain data (as read from YAML)."""
-        return replace(from_dict(cls, data, source), source=source).checked()
+        return replace(from_dict(cls, data, source), source=source)
 
-    def checked(self) -> Scenario:
-        """Return self, or raise a :class:`ConfigError` for the first value out of its range."""
-        problems = list(self._problems())
-        if problems:
-            raise ConfigError(f"{self.source}: {problems[0]}")
-        return self
+    def problems(self) -> list[str]:
+        """Every value out of its range, each message starting with its key (see :mod:`auvplan.config`)."""
+        return list(self._range_problems())
 
-    def _problems(self):
+    def _range_problems(self):
         if not self.fleet.starts:
             yield "fleet.starts: at least one AUV is needed"
         for i, (lon, lat, layer) in enumerate(self.fleet.starts):

@@ -17,7 +17,6 @@ from auvplan.ocean.rankgauss import RankGauss
 from auvplan.ocean.regrid import regrid_currents
 from auvplan.parallel import compute, elementwise, is_lazy
 
-
 # RankGauss is fitted on at most this many values (32 MiB, gathered on one worker): beyond it on
 # every k-th water cell. A paper-size field has 1.5 M, so it is fitted on all of them.
 SAMPLE_CAP = 2**22

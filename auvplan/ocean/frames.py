@@ -26,9 +26,9 @@ TIME_METHODS = ("linear", "cubic")
 def frame_times(start: np.datetime64, n_frames: int, interval: pd.Timedelta) -> np.ndarray:
     """``n_frames`` datetime64[ns] stamps from ``start``, ``interval`` apart."""
     if n_frames < 2:
-        raise ConfigError(f"--frames must be at least 2, got {n_frames}")
+        raise ConfigError(f"frames: must be at least 2, got {n_frames}")
     if interval <= pd.Timedelta(0):
-        raise ConfigError(f"--interval must be positive, got {interval}")
+        raise ConfigError(f"interval: must be positive, got {interval}")
     return pd.Timestamp(start).to_datetime64().astype("datetime64[ns]") + np.arange(n_frames) * interval.to_timedelta64().astype("timedelta64[ns]")
 
 
@@ -37,7 +37,7 @@ def parse_interval(text: str) -> pd.Timedelta:
     try:
         return pd.Timedelta(text)
     except (ValueError, TypeError) as err:
-        raise ConfigError(f"--interval: cannot read '{text}' as a duration (e.g. 6h, 90min, 1D)") from err
+        raise ConfigError(f"interval: cannot read '{text}' as a duration (e.g. 6h, 90min, 1D)") from err
 
 
 def _seconds(times: np.ndarray) -> np.ndarray:
@@ -77,7 +77,7 @@ def interpolate_time(da: xr.DataArray, times: np.ndarray, method: str = "linear"
         ``"linear"`` or ``"cubic"`` (not-a-knot cubic spline through the frames).
     """
     if method not in TIME_METHODS:
-        raise ConfigError(f"--time-method must be one of {', '.join(TIME_METHODS)}, got '{method}'")
+        raise ConfigError(f"time_method: must be one of {', '.join(TIME_METHODS)}, got '{method}'")
     src, dst = _seconds(da.time.values), _seconds(np.asarray(times))
     if dst[0] < src[0] - 1e-3 or dst[-1] > src[-1] + 1e-3:
         raise InputError(

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-EARTH_RADIUS_M = 6_371_000.0
+from auvplan.geo import EARTH_RADIUS_M
 
 Velocity = Callable[[float], tuple[np.ndarray, np.ndarray]]
 Source = Callable[[float], np.ndarray]

@@ -33,12 +33,11 @@ import pandas as pd
 import xarray as xr
 from scipy.interpolate import PchipInterpolator
 
-from auvplan.errors import ConfigError
-from auvplan.ocean.model import EARTH_RADIUS_M, OceanGrid, TracerModel
+from auvplan.geo import KM_PER_DEG
+from auvplan.ocean.model import OceanGrid, TracerModel
 
 GRAVITY = 9.81  # m s-2
 OMEGA = 7.2921e-5  # s-1
-KM_PER_DEG = np.deg2rad(1.0) * EARTH_RADIUS_M / 1000.0
 
 # Representative South China Sea summer profile (depth m, °C), smooth and monotone.
 PROFILE_DEPTH = np.array([0, 20, 35, 50, 75, 100, 150, 200, 300, 500, 800, 1000, 1500, 2000, 2500, 3000, 5000.0])
@@ -115,13 +114,16 @@ class SynthConfig:
     thermocline_bias_m: float = 5.0
     kappa_h: float = 50.0
 
-    def __post_init__(self):
-        if not 0.01 <= self.resolution <= 1.0:
-            raise ConfigError(f"--resolution must be between 0.01 and 1 degree, got {self.resolution}")
-        if not 2 <= self.layers <= 200:
-            raise ConfigError(f"--layers must be between 2 and 200, got {self.layers}")
-        if not 1 <= self.members <= 1000:
-            raise ConfigError(f"--members must be between 1 and 1000, got {self.members}")
+    def problems(self) -> list[str]:
+        """Values out of range, each message starting with its key (see :mod:`auvplan.config`)."""
+        checks = [
+            ("resolution", 0.01 <= self.resolution <= 1.0, f"must be between 0.01 and 1 degree, got {self.resolution}"),
+            ("layers", 2 <= self.layers <= 200, f"must be between 2 and 200, got {self.layers}"),
+            ("members", 1 <= self.members <= 1000, f"must be between 1 and 1000, got {self.members}"),
+            ("hours", self.forecast_step_h <= self.hours <= 24 * 366,
+             f"must be between {self.forecast_step_h:g} h (two forecast frames) and a year, got {self.hours}"),
+        ]
+        return [f"{key}: {message}" for key, ok, message in checks if not ok]
 
 
 @dataclass

@@ -15,6 +15,9 @@ import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 from matplotlib.patches import Circle, Rectangle  # noqa: E402
 
+from auvplan.geo import KM_PER_DEG  # noqa: E402
+from auvplan.stats import mean_ci  # noqa: E402
+
 COLOURS = {"GE-D3QN": "#d62728", "LE-D3QN": "#1f77b4", "RE-D3QN": "#2ca02c", "D3QN": "#9467bd",
            "greedy": "#ff7f0e", "lawnmower": "#8c564b", "random": "#7f7f7f"}
 
@@ -46,15 +49,19 @@ def _obstacle_patches(ax, scenario: dict) -> None:
     obstacles = scenario.get("obstacles", {})
     for sphere in obstacles.get("spheres", []):
         lon, lat, _ = sphere["centre"]
-        radius_deg = sphere["radius_km"] / 111.2
+        radius_deg = sphere["radius_km"] / KM_PER_DEG
         ax.add_patch(Circle((lon, lat), radius_deg, fill=False, edgecolor="black", linewidth=1.2))
     for box in obstacles.get("cuboids", []):
         ax.add_patch(Rectangle((box["lon"][0], box["lat"][0]), np.ptp(box["lon"]), np.ptp(box["lat"]), fill=False, edgecolor="black", linewidth=1.2))
     for box in obstacles.get("dynamic", []):
-        ax.add_patch(Rectangle((box["lon"][0], box["lat"][0]), np.ptp(box["lon"]), np.ptp(box["lat"]), fill=False, edgecolor="black", linestyle="--", linewidth=1.2))
+        ax.add_patch(
+            Rectangle(
+                (box["lon"][0], box["lat"][0]), np.ptp(box["lon"]), np.ptp(box["lat"]), fill=False, edgecolor="black", linestyle="--", linewidth=1.2
+            )
+        )
         ve, vn = box["velocity_kmh"]
         hours = 120.0
-        ax.annotate("", xy=(box["lon"][0] + ve * hours / 111.2, box["lat"][0] + vn * hours / 111.2), xytext=(box["lon"][0], box["lat"][0]),
+        ax.annotate("", xy=(box["lon"][0] + ve * hours / KM_PER_DEG, box["lat"][0] + vn * hours / KM_PER_DEG), xytext=(box["lon"][0], box["lat"][0]),
                     arrowprops={"arrowstyle": "->", "linestyle": "--", "color": "black"})
 
 
@@ -73,10 +80,14 @@ def paths_plan(field: xr.Dataset, paths: dict[str, xr.Dataset], scenario: dict, 
             ax.plot(ds.lon[auv], ds.lat[auv], ".", color="black", markersize=3)
             ax.plot(ds.lon[auv, 0], ds.lat[auv, 0], "o", color="white", markeredgecolor="black", markersize=6)
         _obstacle_patches(ax, scenario)
-        ax.set(title=label, xlabel="longitude (°E)", xlim=(float(field.lon[0]), float(field.lon[-1])), ylim=(float(field.lat[0]), float(field.lat[-1])))
+        ax.set(
+            title=label, xlabel="longitude (°E)", xlim=(float(field.lon[0]), float(field.lon[-1])), ylim=(float(field.lat[0]), float(field.lat[-1]))
+        )
         ax.set_aspect("equal")
     axes[0, 0].set_ylabel("latitude (°N)")
-    fig.colorbar(mesh, ax=axes[0].tolist(), shrink=0.8, label=f"mean RankGauss |ΔT| at {float(field.depth[min(layer, field.sizes['depth'] - 1)]):.0f} m")
+    fig.colorbar(
+        mesh, ax=axes[0].tolist(), shrink=0.8, label=f"mean RankGauss |ΔT| at {float(field.depth[min(layer, field.sizes['depth'] - 1)]):.0f} m"
+    )
     return _save(fig, path)
 
 
@@ -94,7 +105,6 @@ def paths_3d(paths: dict[str, xr.Dataset], path: Path) -> Path:
 
 def rmse_bars(groups: dict[str, list[float]], path: Path, title: str, reference: dict[str, float] | None = None) -> Path:
     """Mean RMSE per group with a 95 % confidence interval over seeds; the paper's value as a marker."""
-    from auvplan.steps.report import mean_ci  # the one definition of the interval
 
     labels = list(groups)
     means, halves = zip(*(mean_ci(groups[label]) for label in labels))

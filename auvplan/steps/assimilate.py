@@ -126,7 +126,7 @@ def truth_on(prior: xr.Dataset, path: Path) -> xr.DataArray:
 
 
 def run(
-    prior_path: Path, obs_path: Path, output: Path, truth_path: Path | None = None, settings: Settings | None = None,
+    prior_path: Path, obs_path: Path, output: Path, *, truth_path: Path | None = None, settings: Settings | None = None,
     members: int | None = None, seed: int = 0, compare: list[Path] | tuple = (), overwrite: bool = False, on_frame=None,
     chunks: dict | None = None, client=None,
 ) -> list[Scored]:
@@ -153,7 +153,9 @@ def run(
     inputs = {"prior": Path(prior_path), "obs": Path(obs_path)} | ({"truth": Path(truth_path)} if truth_path else {})
     dataset.attrs.update(io.provenance("assimilate", asdict(settings) | {"members": prior.sizes["member"], "seed": seed, "chunks": chunks}, inputs))
     dataset.attrs["compare"] = json.dumps([s.summary() for s in scored])
-    io.write_netcdf(dataset, output, {name: {"dtype": "float32", "zlib": True, "complevel": 1} for name in ("temp_mean", "temp_spread", "temp_prior_mean")})
+    io.write_netcdf(
+        dataset, output, {name: {"dtype": "float32", "zlib": True, "complevel": 1} for name in ("temp_mean", "temp_spread", "temp_prior_mean")}
+    )
     return scored
 
 

@@ -45,7 +45,7 @@ class CycleRow:
     rmse_analysis: float
 
 
-def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, cycles: int, checkpoint: Path | None = None, planner: str | None = None,
+def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, checkpoint: Path | None = None, planner: str | None = None,
         settings: Settings | None = None, members: int | None = None, seed: int = 0, overwrite: bool = False) -> list[CycleRow]:
     """Run the loop for the chosen planner and for random paths; write cycles.csv and cycles.png."""
     settings = settings or Settings()
@@ -94,7 +94,9 @@ def _loop(prior, truth, scenario: Scenario, strategy: str, checkpoint, settings:
         increment = analysis.final_increment
         rows.append(CycleRow(k, strategy, score(forecast.mean, window_truth.values), score(analysis.mean, window_truth.values)))
         last = np.stack([track["lon"][:, -1], track["lat"][:, -1], track["layer"][:, -1]], axis=-1)
-        scenario = replace(scenario, fleet=replace(scenario.fleet, starts=tuple(map(tuple, last.tolist())), heading_deg=float(np.mean(track["heading"][:, -1]))))
+        scenario = replace(
+            scenario, fleet=replace(scenario.fleet, starts=tuple(map(tuple, last.tolist())), heading_deg=float(np.mean(track["heading"][:, -1])))
+        )
     return rows
 
 

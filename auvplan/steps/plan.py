@@ -44,7 +44,7 @@ class PlanResult:
 
 
 def run(
-    field_path: Path, scenario_path: Path, output: Path, checkpoint: Path | None = None, planner: str | None = None,
+    field_path: Path, scenario_path: Path, output: Path, *, checkpoint: Path | None = None, planner: str | None = None,
     truth: Path | None = None, obs_error: float = 0.1, seed: int = 0, formats: tuple[str, ...] = ("nc",),
     overwrite: bool = False, device: str = "cpu",
 ) -> PlanResult:
@@ -113,7 +113,9 @@ def _targets(output: Path, formats: tuple[str, ...]) -> list[Path]:
     return [output, output.with_suffix(".metrics.json"), *extra]
 
 
-def paths_dataset(result: Rollout, env: FleetEnv, field: xr.Dataset, measured: xr.DataArray, obs_error: float, rng: np.random.Generator) -> xr.Dataset:
+def paths_dataset(
+    result: Rollout, env: FleetEnv, field: xr.Dataset, measured: xr.DataArray, obs_error: float, rng: np.random.Generator
+) -> xr.Dataset:
     """The CF trajectory dataset of a rollout (see the module docstring)."""
     track = result.track
     n_auv, n_step = track["lon"].shape
@@ -125,9 +127,22 @@ def paths_dataset(result: Rollout, env: FleetEnv, field: xr.Dataset, measured: x
     data = {
         "trajectory": (("auv",), np.array([f"auv_{i}" for i in range(n_auv)], dtype=object), {"cf_role": "trajectory_id", "long_name": "AUV"}),
         "layer": (dims, track["layer"], {"long_name": "layer (1-based, fractional)", "units": "1"}),
-        "valid": (dims, np.ones((n_auv, n_step), np.int8), {"long_name": "sample is valid", "flag_values": "0 1", "flag_meanings": "no_sample sample"}),
-        "temp_obs": (dims, temp_obs, {"units": "degC", "standard_name": "sea_water_temperature", "long_name": "sampled temperature",
-                                      "obs_error_degC": obs_error, "coordinates": "time lat lon depth"}),
+        "valid": (
+            dims,
+            np.ones((n_auv, n_step), np.int8),
+            {"long_name": "sample is valid", "flag_values": "0 1", "flag_meanings": "no_sample sample"},
+        ),
+        "temp_obs": (
+            dims,
+            temp_obs,
+            {
+                "units": "degC",
+                "standard_name": "sea_water_temperature",
+                "long_name": "sampled temperature",
+                "obs_error_degC": obs_error,
+                "coordinates": "time lat lon depth",
+            },
+        ),
         "heading": (dims, track["heading"], {"units": "degree", "long_name": "heading, counter-clockwise from east"}),
         "action": (dims, track["action"].astype(np.int16), {"long_name": "action index (pitch_index * 9 + yaw_index); -1 before the first move"}),
         "reward": (dims, track["reward"], {"units": "1", "long_name": "reward of the move ending at this sample (Eq. 9)"}),

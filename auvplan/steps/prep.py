@@ -11,10 +11,11 @@ import pandas as pd
 import xarray as xr
 
 from auvplan import io
+from auvplan.config import validated
 from auvplan.errors import ConfigError, OutputError
 from auvplan.ocean import ingest
 from auvplan.ocean.field import build_field
-from auvplan.ocean.frames import frame_times, parse_interval
+from auvplan.ocean.frames import TIME_METHODS, frame_times, parse_interval
 
 log = logging.getLogger(__name__)
 
@@ -43,6 +44,24 @@ class PrepOptions:
     land_value: float | None = -10.0
     n_quantiles: int = 1000
 
+    def problems(self) -> list[str]:
+        """Values out of range, each message starting with its key (see :mod:`auvplan.config`)."""
+        found = []
+        if self.frames < 2:
+            found.append(f"frames: must be at least 2, got {self.frames}")
+        try:
+            if parse_interval(self.interval) <= pd.Timedelta(0):
+                found.append(f"interval: must be positive, got {self.interval}")
+        except ConfigError as err:
+            found.append(str(err))
+        if self.time_method not in TIME_METHODS:
+            found.append(f"time_method: must be one of {', '.join(TIME_METHODS)}, got '{self.time_method}'")
+        if self.land_value is not None and not np.isfinite(self.land_value):
+            found.append(f"land_value: must be a finite number or none, got {self.land_value}")
+        if self.n_quantiles < 2:
+            found.append(f"n_quantiles: must be at least 2, got {self.n_quantiles}")
+        return found
+
 
 # Uncompressed: field.nc is an intermediate read whole by every later step, and zlib would
 # triple the write time of a paper-size field for a file of tens of MB.
@@ -53,7 +72,7 @@ CHUNK_DIMS = ("depth", "lat", "lon")  # time stays whole: interpolation and grad
 
 
 def run(
-    forecast: Path | list[Path], output: Path, currents: Path | list[Path] | None = None, options: PrepOptions | None = None,
+    forecast: Path | list[Path], output: Path, *, currents: Path | list[Path] | None = None, options: PrepOptions | None = None,
     overwrite: bool = False, chunks: dict | None = None,
 ) -> xr.Dataset:
     """Read the forecast (and currents), build the field, write ``output`` atomically; return it.
@@ -64,7 +83,7 @@ def run(
     block while the file is written, on the active dask scheduler; the numbers are those of the
     in-memory run.
     """
-    options = options or PrepOptions()
+    options = validated(options or PrepOptions(), "prep options")
     forecasts, flows = _paths(forecast), _paths(currents)
     output = Path(output)
     io.check_writable(output, overwrite)
@@ -72,9 +91,6 @@ def run(
         if output.resolve() == source.resolve():
             raise OutputError(f"{output}: is also an input; write the field to another file")
     interval = parse_interval(options.interval)
-    frame_times(np.datetime64("2000-01-01"), options.frames, interval)  # options first: no warning before their error
-    if options.land_value is not None and not np.isfinite(options.land_value):
-        raise ConfigError(f"--land-value must be a finite number or 'none', got {options.land_value}")
     lazy = chunks is not None
     # read in frames of the blocks asked for; interpolation then merges each block's frames
     reading = None if chunks is None else {"time": 1} | {d: c for d, c in chunks.items() if c != "auto"}

@@ -18,12 +18,12 @@ from pathlib import Path
 
 import numpy as np
 import xarray as xr
-from scipy import stats
 
 from auvplan import __version__, io
 from auvplan.errors import InputError
 from auvplan.planners.metrics import METRICS
 from auvplan.plot import figures
+from auvplan.stats import mean_ci
 
 AGENTS = ("GE-D3QN", "LE-D3QN", "RE-D3QN", "D3QN")
 PLANNER_ORDER = AGENTS + ("greedy", "lawnmower", "random")
@@ -36,17 +36,6 @@ PAPER_TABLE5 = {"GE-D3QN": (416, 909, 7.51, 121.1, 3.44, 0.85), "LE-D3QN": (378,
 # Table 7: RMSE °C by environment and fleet size (3, 5, 7 AUVs, random)
 PAPER_TABLE7 = {"no currents": (0.5324, 0.4939, 0.4883, 0.5841), "currents": (0.5431, 0.5103, 0.4924, 0.5845),
                 "currents + obstacles": (0.5632, 0.5318, 0.5161, 0.6043)}
-
-
-def mean_ci(values) -> tuple[float, float]:
-    """Mean and the half-width of its 95 % confidence interval (Student t); NaN half-width for one value."""
-    values = np.asarray(list(values), float)
-    if values.size == 0:
-        return float("nan"), float("nan")
-    if values.size == 1:
-        return float(values[0]), float("nan")
-    half = stats.t.ppf(0.975, values.size - 1) * values.std(ddof=1) / np.sqrt(values.size)
-    return float(values.mean()), float(half)
 
 
 def _fmt(mean: float, half: float, digits: int = 4) -> str:

@@ -86,6 +86,36 @@ class SweepConfig:
         """Torch threads of one run."""
         return max(1, math.floor(self.cpus_per_run))
 
+    def problems(self) -> list[str]:
+        """Empty, unknown or repeated grid entries and scalars out of range, each starting with its key."""
+        return list(self._grid_problems()) + list(self._value_problems())
+
+    def _grid_problems(self):
+        for key in ("scenarios", "agents", "seeds"):
+            values = getattr(self, key)
+            if not values:
+                yield f"{key}: the grid needs at least one entry"
+            labels = [Path(v).stem for v in values] if key == "scenarios" else list(values)
+            repeated = next((i for i, label in enumerate(labels) if label in labels[:i]), None)
+            if repeated is not None:
+                yield f"{key}[{repeated}]: '{labels[repeated]}' appears twice (run folders would clash)"
+        for i, agent in enumerate(self.agents):
+            if agent not in CORES:
+                yield f"agents[{i}]: '{agent}' is not an agent (known: {', '.join(CORES)})"
+        for i, seed in enumerate(self.seeds):
+            if seed < 0:
+                yield f"seeds[{i}]: must not be negative, got {seed}"
+
+    def _value_problems(self):
+        if self.episodes is not None and self.episodes < 1:
+            yield f"episodes: must be at least 1, got {self.episodes}"
+        if self.device not in DEVICES:
+            yield f"device: must be one of {', '.join(DEVICES)}, got '{self.device}'"
+        if not self.cpus_per_run > 0:
+            yield f"cpus_per_run: must be positive, got {self.cpus_per_run:g}"
+        if not self.gpus_per_run >= 0:
+            yield f"gpus_per_run: must not be negative, got {self.gpus_per_run:g}"
+
 
 @dataclass(frozen=True)
 class Job:
@@ -184,39 +214,12 @@ def load_sweep_config(path: str | Path) -> SweepConfig:
         scenarios=tuple(resolve(s, f"scenarios[{i}]") for i, s in enumerate(raw.scenarios)),
         config=None if raw.config is None else resolve(raw.config, "config"),
     )
-    _check_grid(config, source)
-    _check_values(config, source)
+    _check_inputs(config)
     return config
 
 
-def _check_grid(config: SweepConfig, source: str) -> None:
-    """Non-empty, known and distinct scenarios, agents and seeds."""
-    for key in ("scenarios", "agents", "seeds"):
-        values = getattr(config, key)
-        if not values:
-            raise ConfigError(f"{source}: {key}: the grid needs at least one entry")
-        labels = [Path(v).stem for v in values] if key == "scenarios" else list(values)
-        repeated = next((i for i, label in enumerate(labels) if label in labels[:i]), None)
-        if repeated is not None:
-            raise ConfigError(f"{source}: {key}[{repeated}]: '{labels[repeated]}' appears twice (run folders would clash)")
-    for i, agent in enumerate(config.agents):
-        if agent not in CORES:
-            raise ConfigError(f"{source}: agents[{i}]: '{agent}' is not an agent (known: {', '.join(CORES)})")
-    for i, seed in enumerate(config.seeds):
-        if seed < 0:
-            raise ConfigError(f"{source}: seeds[{i}]: must not be negative, got {seed}")
-
-
-def _check_values(config: SweepConfig, source: str) -> None:
-    """Scalars in range; the training config, the scenarios and the field as train would check them."""
-    if config.episodes is not None and config.episodes < 1:
-        raise ConfigError(f"{source}: episodes: must be at least 1, got {config.episodes}")
-    if config.device not in DEVICES:
-        raise ConfigError(f"{source}: device: must be one of {', '.join(DEVICES)}, got '{config.device}'")
-    if config.cpus_per_run <= 0:
-        raise ConfigError(f"{source}: cpus_per_run: must be positive, got {config.cpus_per_run:g}")
-    if config.gpus_per_run < 0:
-        raise ConfigError(f"{source}: gpus_per_run: must not be negative, got {config.gpus_per_run:g}")
+def _check_inputs(config: SweepConfig) -> None:
+    """The training config, the scenarios and the field, as train would check them."""
     load_train_config(config.config).with_overrides(episodes=config.episodes)
     field = load_field(config.field)
     for path in config.scenarios:
@@ -226,6 +229,7 @@ def _check_values(config: SweepConfig, source: str) -> None:
 def run(
     config_path: str | Path,
     out_dir: str | Path,
+    *,
     address: str | None = None,
     workers: int | None = None,
     local: bool = False,
@@ -355,7 +359,8 @@ def train_job(job: Job) -> Outcome:
     start = time.perf_counter()
     try:
         with torch_threads(job.threads):
-            result = train.run(job.field, job.scenario, job.run_dir, job.config, job.agent, job.episodes, job.seed, job.device, job.resume)
+            result = train.run(job.field, job.scenario, job.run_dir, config_path=job.config, agent=job.agent, episodes=job.episodes,
+                               seed=job.seed, device=job.device, resume=job.resume)
     except Exception as err:  # a failed run must not take the sweep down: keep its one line
         outcome = Outcome("failed", error=_one_line(err))
     else:

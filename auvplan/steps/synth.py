@@ -17,6 +17,7 @@ import numpy as np
 import xarray as xr
 
 from auvplan import io
+from auvplan.config import validated
 from auvplan.contracts import SYNTH_FILES
 from auvplan.errors import OutputError
 from auvplan.ocean.synth import SynthConfig, SyntheticOcean, bathymetry_path, forecast_rmse, simulate
@@ -66,7 +67,7 @@ def layouts(ocean: SyntheticOcean) -> dict[str, tuple[xr.Dataset, dict]]:
 
 
 def run(
-    out_dir: Path, config: SynthConfig, overwrite: bool = False, on_stage: Callable[[str], None] | None = None
+    out_dir: Path, config: SynthConfig, *, overwrite: bool = False, on_stage: Callable[[str], None] | None = None
 ) -> tuple[dict[Path, tuple[list[str], str]], float]:
     """Simulate and write the four files into ``out_dir``.
 
@@ -79,6 +80,7 @@ def run(
     rmse
         The forecast's layer-mean RMSE against the truth, °C (also in the files' attributes).
     """
+    validated(config, "synth config")
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise OutputError(f"{out_dir}: exists and is not a folder")

@@ -45,6 +45,7 @@ def run(
     field_path: Path,
     scenario_path: Path,
     run_dir: Path,
+    *,
     config_path: Path | None = None,
     agent: str | None = None,
     episodes: int | None = None,

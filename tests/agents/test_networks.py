@@ -3,8 +3,8 @@ from dataclasses import asdict
 import pytest
 import torch
 
-from auvplan.agents.networks import QNetwork, build_network, dueling
 from auvplan.agents.config import CORES, NetworkConfig
+from auvplan.agents.networks import QNetwork, build_network, dueling
 from tests.agents.conftest import TINY_NETWORK
 
 
@@ -26,7 +26,9 @@ def test_shapes_through_each_core(core):
         for t in range(3):
             out, state = net(features[None, t : t + 1].expand(5, -1, -1), torch.zeros(5, 1, 3, 5, 5, 5), torch.zeros(5, 1, 7), state)
             step_q.append(out)
-        torch.testing.assert_close(torch.cat(step_q, dim=1), net(features[None, :3].expand(5, -1, -1), torch.zeros(5, 3, 3, 5, 5, 5), torch.zeros(5, 3, 7))[0])
+        torch.testing.assert_close(
+            torch.cat(step_q, dim=1), net(features[None, :3].expand(5, -1, -1), torch.zeros(5, 3, 3, 5, 5, 5), torch.zeros(5, 3, 7))[0]
+        )
 
 
 def test_paper_size_global_input():

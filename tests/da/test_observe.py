@@ -1,6 +1,5 @@
 import numpy as np
 import pandas as pd
-import pytest
 import xarray as xr
 
 from auvplan.da.observe import sample

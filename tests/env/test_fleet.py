@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 
 from auvplan.env import FleetEnv
-from auvplan.env.grid import KM_PER_DEG
 from auvplan.env.kinematics import STRAIGHT_ON, action_index
 from auvplan.errors import ConfigError
+from auvplan.geo import KM_PER_DEG
 from tests.env.conftest import N_LAYER, make_field, scenario
 
 EAST = {"heading_deg": 0.0}

@@ -58,7 +58,7 @@ def test_bad_options_are_config_errors():
         parse_interval("soon")
     with pytest.raises(ConfigError):
         frame_times(np.datetime64("2021-07-01"), 1, pd.Timedelta("6h"))
-    with pytest.raises(ConfigError, match="time-method"):
+    with pytest.raises(ConfigError, match="time_method"):
         interpolate_time(forecast([1.0, 2.0]), forecast([1.0, 2.0]).time.values, "quadratic")
 
 

@@ -101,7 +101,12 @@ def test_real_curvilinear_grid_is_refused_with_advice():
     [
         (lambda p: p.write_text("not a netcdf file"), "not a readable NetCDF file"),
         (lambda p: xr.Dataset({"salt": (("time", "lat", "lon"), np.ones((2, 2, 2)))}).to_netcdf(p), "no temperature variable"),
-        (lambda p: xr.Dataset({"temp": (("depth", "lat", "lon"), np.ones((2, 2, 2)))}, coords={"lat": [1.0, 2.0], "lon": [1.0, 2.0], "depth": [0.0, 5.0]}).to_netcdf(p), "no time dimension"),
+        (
+            lambda p: xr.Dataset(
+                {"temp": (("depth", "lat", "lon"), np.ones((2, 2, 2)))}, coords={"lat": [1.0, 2.0], "lon": [1.0, 2.0], "depth": [0.0, 5.0]}
+            ).to_netcdf(p),
+            "no time dimension",
+        ),
         (lambda p: pom_like(p, np.full((2, 2, 2, 2), np.nan)), "missing everywhere"),
     ],
 )

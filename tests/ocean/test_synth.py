@@ -2,7 +2,10 @@
 
 import numpy as np
 import pytest
+from typer.testing import CliRunner
 
+from auvplan.cli import app
+from auvplan.config import validated
 from auvplan.errors import ConfigError
 from auvplan.ocean import synth
 from auvplan.ocean.synth import SynthConfig, simulate
@@ -123,7 +126,17 @@ def test_layers_keep_the_paper_start_points_in_water():
 
 
 def test_invalid_configuration():
-    with pytest.raises(ConfigError, match="--layers"):
-        SynthConfig(layers=1)
-    with pytest.raises(ConfigError, match="--resolution"):
-        SynthConfig(resolution=0.0)
+    with pytest.raises(ConfigError, match="synth config: layers: must be between 2 and 200"):
+        validated(SynthConfig(layers=1), "synth config")
+    with pytest.raises(ConfigError, match="resolution"):
+        validated(SynthConfig(resolution=0.0), "synth config")
+    for hours in (-5.0, float("nan"), 0.0):
+        with pytest.raises(ConfigError, match="hours"):
+            validated(SynthConfig(hours=hours), "synth config")
+
+
+def test_the_command_line_names_the_flag(tmp_path):
+    result = CliRunner().invoke(app, ["synth", str(tmp_path / "o"), "--hours", "-5"])
+    assert result.exit_code == 2
+    assert "command line: --hours: must be between" in result.output
+    assert not (tmp_path / "o").exists()

@@ -2,7 +2,6 @@ import numpy as np
 import pytest
 
 from auvplan.env import FleetEnv
-from auvplan.env.grid import KM_PER_DEG
 from auvplan.planners import BASELINES, GreedyPlanner, LawnmowerPlanner, RandomPlanner, Rollout, rollout
 from auvplan.planners.metrics import path_metrics
 from tests.env.conftest import N_LAYER, make_field, scenario
@@ -75,7 +74,10 @@ def test_lawnmower_covers_the_region():
 
 
 def test_metrics_equal_a_hand_computation():
-    track = {key: np.zeros((2, 3)) for key in ("lon", "lat", "depth", "layer", "heading", "r_grad", "r_collab", "r_cur", "r_obst", "r_range", "ground_speed_kmh")}
+    track = {
+        key: np.zeros((2, 3))
+        for key in ("lon", "lat", "depth", "layer", "heading", "r_grad", "r_collab", "r_cur", "r_obst", "r_range", "ground_speed_kmh")
+    }
     track["reward"] = np.array([[np.nan, 4.0, 6.0], [np.nan, -10.0, 8.0]])
     track["distance_km"] = np.array([[0.0, 42.0, 45.0], [0.0, 0.0, 40.0]])
     track["collided"] = np.array([[0, 0, 0], [0, 1, 0]])

@@ -30,11 +30,21 @@ def fleets(scs_files, tmp_path_factory):
 
 @pytest.mark.parametrize("method", ["lpf", "letkf"])
 def test_the_analysis_beats_the_prior(tmp_path, scs_files, fleets, method):
-    scored = assimilate.run(scs_files["ensemble"], fleets[5], tmp_path / "a.nc", scs_files["truth"], Settings(method=method))
+    scored = assimilate.run(scs_files["ensemble"], fleets[5], tmp_path / "a.nc", truth_path=scs_files["truth"], settings=Settings(method=method))
     result = scored[0]
     assert result.score_analysis < result.score_prior
     analysis = xr.open_dataset(tmp_path / "a.nc")
-    assert {"temp_mean", "temp_spread", "temp_prior_mean", "rmse_prior", "rmse_analysis", "ess", "obs_value", "obs_prior_mean", "obs_analysis_mean"} <= set(analysis.variables)
+    assert {
+        "temp_mean",
+        "temp_spread",
+        "temp_prior_mean",
+        "rmse_prior",
+        "rmse_analysis",
+        "ess",
+        "obs_value",
+        "obs_prior_mean",
+        "obs_analysis_mean",
+    } <= set(analysis.variables)
     assert analysis.attrs["score_analysis_degC"] == pytest.approx(result.score_analysis)
     assert analysis.ess.dims == ("time",) and analysis.obs_value.size == 5 * 21
     # the analysis moves towards the observations
@@ -43,7 +53,7 @@ def test_the_analysis_beats_the_prior(tmp_path, scs_files, fleets, method):
 
 
 def test_more_auvs_do_better(tmp_path, scs_files, fleets):
-    scored = assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", scs_files["truth"], Settings(method="letkf"),
+    scored = assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", truth_path=scs_files["truth"], settings=Settings(method="letkf"),
                             compare=[fleets[5], fleets[7]])
     scores = [s.score_analysis for s in scored]
     assert scores[0] > scores[1] > scores[2]
@@ -52,23 +62,43 @@ def test_more_auvs_do_better(tmp_path, scs_files, fleets):
 
 def test_same_seed_same_file_and_propagation_matters(tmp_path, scs_files, fleets):
     for name in ("a.nc", "b.nc"):
-        assimilate.run(scs_files["ensemble"], fleets[5], tmp_path / name, scs_files["truth"], Settings(), seed=4)
+        assimilate.run(scs_files["ensemble"], fleets[5], tmp_path / name, truth_path=scs_files["truth"], settings=Settings(), seed=4)
     xr.testing.assert_identical(xr.open_dataset(tmp_path / "a.nc").drop_attrs(), xr.open_dataset(tmp_path / "b.nc").drop_attrs())
-    still = assimilate.run(scs_files["ensemble"], fleets[5], tmp_path / "c.nc", scs_files["truth"], Settings(propagation=False), seed=4)
+    still = assimilate.run(
+        scs_files["ensemble"], fleets[5], tmp_path / "c.nc", truth_path=scs_files["truth"], settings=Settings(propagation=False), seed=4
+    )
     moved = xr.open_dataset(tmp_path / "a.nc")
     assert not np.allclose(xr.open_dataset(tmp_path / "c.nc").temp_mean, moved.temp_mean, equal_nan=True)
     assert still[0].score_analysis < still[0].score_prior
 
 
 def test_a_single_forecast_is_perturbed_into_members(tmp_path, scs_files, fleets):
-    scored = assimilate.run(scs_files["forecast"], fleets[5], tmp_path / "a.nc", scs_files["truth"], Settings(method="letkf"), members=12)
+    scored = assimilate.run(
+        scs_files["forecast"], fleets[5], tmp_path / "a.nc", truth_path=scs_files["truth"], settings=Settings(method="letkf"), members=12
+    )
     analysis = xr.open_dataset(tmp_path / "a.nc")
     assert analysis.attrs["members"] == 12 and scored[0].score_analysis < scored[0].score_prior
 
 
 def test_the_cli_prints_the_comparison(tmp_path, scs_files, fleets):
-    result = CliRunner().invoke(app, ["assimilate", "--prior", str(scs_files["ensemble"]), "--obs", str(fleets[3]), "--truth", str(scs_files["truth"]),
-                                      "--compare", str(fleets[7]), "--method", "letkf", "-o", str(tmp_path / "a.nc")])
+    result = CliRunner().invoke(
+        app,
+        [
+            "assimilate",
+            "--prior",
+            str(scs_files["ensemble"]),
+            "--obs",
+            str(fleets[3]),
+            "--truth",
+            str(scs_files["truth"]),
+            "--compare",
+            str(fleets[7]),
+            "--method",
+            "letkf",
+            "-o",
+            str(tmp_path / "a.nc"),
+        ],
+    )
     assert result.exit_code == 0, result.output
     assert "random3.nc" in result.output and "random7.nc" in result.output and "vs first" in result.output
 
@@ -88,7 +118,7 @@ def test_bad_inputs(tmp_path, scs_files, fleets):
     assert result.exit_code == 2 and "no such file" in result.output
     assert not (tmp_path / "a.nc").exists()
     # samples are taken from the truth with noise when the paths carry no temp_obs
-    scored = assimilate.run(scs_files["ensemble"], bare, tmp_path / "b.nc", scs_files["truth"], Settings(method="letkf"))
+    scored = assimilate.run(scs_files["ensemble"], bare, tmp_path / "b.nc", truth_path=scs_files["truth"], settings=Settings(method="letkf"))
     assert scored[0].observations.value.size == 3 * 21
     assert scored[0].meta == {"planner": "random", "scenario": "fleet7", "n_auv": 3, "seed": 2, "currents": True, "obstacles": 0}
 
@@ -121,7 +151,7 @@ def test_samples_outside_the_domain_or_window(tmp_path, scs_files, fleets, shift
     bad = tmp_path / "bad.nc"
     paths.to_netcdf(bad)
     with pytest.raises(InputError, match=message):
-        assimilate.run(scs_files["ensemble"], bad, tmp_path / "a.nc", scs_files["truth"])
+        assimilate.run(scs_files["ensemble"], bad, tmp_path / "a.nc", truth_path=scs_files["truth"])
     assert not (tmp_path / "a.nc").exists()
 
 
@@ -129,7 +159,7 @@ def test_truth_on_another_grid_and_too_few_members(tmp_path, scs_files, fleets):
     other = tmp_path / "truth.nc"
     xr.open_dataset(scs_files["truth"]).isel(lat=slice(0, 20)).to_netcdf(other)
     with pytest.raises(InputError, match="lat grid"):
-        assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", other)
+        assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", truth_path=other)
     with pytest.raises(ConfigError, match="at least 2"):
         assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", members=1)
     for bad in (Settings(obs_error=float("nan")), Settings(obs_error=0.0), Settings(resampling="lottery")):
@@ -140,8 +170,8 @@ def test_truth_on_another_grid_and_too_few_members(tmp_path, scs_files, fleets):
 @pytest.mark.parametrize("method", ["lpf", "letkf"])
 def test_dask_prior_on_a_cluster_gives_the_in_memory_analysis(tmp_path, scs_files, fleets, method, dask_client):
     settings = Settings(method=method)
-    here = assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", scs_files["truth"], settings)[0]
-    there = assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "b.nc", scs_files["truth"], settings,
+    here = assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", truth_path=scs_files["truth"], settings=settings)[0]
+    there = assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "b.nc", truth_path=scs_files["truth"], settings=settings,
                            chunks={"member": 3, "lat": 16}, client=dask_client)[0]
     for name in ("mean", "spread", "prior_mean", "ess", "obs_analysis"):
         np.testing.assert_array_equal(getattr(there.result, name), getattr(here.result, name), err_msg=name)

@@ -44,4 +44,4 @@ def test_two_cycles_from_the_cli(two_windows):
 def test_the_ocean_must_cover_the_cycles(two_windows):
     folder, scenario = two_windows
     with pytest.raises(InputError, match="--cycles 3 needs 61"):
-        cycle.run(folder / "ocean", scenario, folder / "out3", 3, planner="random")
+        cycle.run(folder / "ocean", scenario, folder / "out3", cycles=3, planner="random")

@@ -1,6 +1,7 @@
 """auvplan plan end to end: every planner from the CLI, paths.nc as CF trajectories, bad inputs."""
 
 import json
+from dataclasses import asdict
 
 import numpy as np
 import pytest
@@ -9,14 +10,13 @@ import yaml
 from typer.testing import CliRunner
 
 from auvplan.cli import app
+from auvplan.config import plain
 from auvplan.contracts import paths_problems, validate_paths
-from auvplan.errors import InputError
 from auvplan.da.observe import sample
+from auvplan.errors import InputError
 from auvplan.steps import plan, train
 from tests.agents.conftest import TINY_SCENARIO, east_is_better_field, tiny_config
 from tests.env.conftest import make_field
-from auvplan.config import plain
-from dataclasses import asdict
 
 runner = CliRunner()
 
@@ -32,7 +32,7 @@ def inputs(tmp_path_factory):
     scenario.write_text(yaml.safe_dump({"fleet": {"starts": TINY_SCENARIO["starts"], **TINY_SCENARIO["fleet"]}}))
     config = folder / "train.yaml"
     config.write_text(yaml.safe_dump(plain(asdict(tiny_config(episodes=4)))))
-    train.run(field, scenario, folder / "run", config, device="cpu")
+    train.run(field, scenario, folder / "run", config_path=config, device="cpu")
     return {"field": field, "truth": truth, "scenario": scenario, "checkpoint": folder / "run" / train.CHECKPOINT, "folder": folder}
 
 

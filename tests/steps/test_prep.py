@@ -7,16 +7,15 @@ import xarray as xr
 from auvplan.contracts import validate_field
 from auvplan.errors import InputError, OutputError
 from auvplan.io import sha256
-from auvplan.ocean import synth
 from auvplan.steps import prep
 from auvplan.steps.prep import PrepOptions
-from tests.conftest import DATA, TINY
+from tests.conftest import DATA
 
 
 @pytest.fixture(scope="module")
 def tiny_field(tiny_ocean_dir, tmp_path_factory):
     out = tmp_path_factory.mktemp("field") / "field.nc"
-    prep.run(tiny_ocean_dir / "forecast.nc", out, tiny_ocean_dir / "currents.nc")
+    prep.run(tiny_ocean_dir / "forecast.nc", out, currents=tiny_ocean_dir / "currents.nc")
     return xr.open_dataset(out), out
 
 
@@ -71,14 +70,14 @@ def test_non_overlapping_currents_are_refused(tiny_ocean_dir, tmp_path):
     moved = moved.assign_coords(longitude=moved.longitude + 20.0)
     moved.to_netcdf(tmp_path / "far.nc")
     with pytest.raises(InputError, match="do not overlap"):
-        prep.run(tiny_ocean_dir / "forecast.nc", tmp_path / "f.nc", tmp_path / "far.nc")
+        prep.run(tiny_ocean_dir / "forecast.nc", tmp_path / "f.nc", currents=tmp_path / "far.nc")
     assert not (tmp_path / "f.nc").exists()
 
 
 def test_dask_prep_on_a_cluster_equals_the_in_memory_field(tiny_field, tiny_ocean_dir, tmp_path, dask_client):
     field, _ = tiny_field
     out = tmp_path / "dask.nc"
-    prep.run(tiny_ocean_dir / "forecast.nc", out, tiny_ocean_dir / "currents.nc", chunks={"lat": 6, "lon": 7, "depth": 4})
+    prep.run(tiny_ocean_dir / "forecast.nc", out, currents=tiny_ocean_dir / "currents.nc", chunks={"lat": 6, "lon": 7, "depth": 4})
     blocked = xr.open_dataset(out)
     assert json.loads(blocked.attrs["auvplan_options"])["chunks"] == {"lat": 6, "lon": 7, "depth": 4}
     for name in field.data_vars:
@@ -93,7 +92,7 @@ def test_several_forecast_files_make_the_field_of_one(tiny_field, tiny_ocean_dir
     forecast.isel(time=slice(6, None)).to_netcdf(parts[1])
     for chunks in (None, {"lat": 6}):
         out = tmp_path / f"parts{chunks is None}.nc"
-        prep.run(parts, out, tiny_ocean_dir / "currents.nc", chunks=chunks)
+        prep.run(parts, out, currents=tiny_ocean_dir / "currents.nc", chunks=chunks)
         combined = xr.open_dataset(out)
         assert {"input_forecast_0_sha256", "input_forecast_1_sha256"} <= set(combined.attrs)
         for name in ("temp", "dtemp_rg", "u"):

@@ -92,7 +92,16 @@ def test_ray_sweep_writes_a_run_dir_per_run_that_report_reads(ray_sweep, tmp_pat
 def test_a_sweep_run_equals_a_direct_train_run(ray_sweep, inputs, tmp_path):
     out, _ = ray_sweep
     with torch_threads(1):  # the sweep's cpus_per_run: torch results depend on the thread count
-        train.run(inputs / "field.nc", inputs / "tiny.yaml", tmp_path / "direct", inputs / "train.yaml", "lstm", EPISODES, 1, "cpu")
+        train.run(
+            inputs / "field.nc",
+            inputs / "tiny.yaml",
+            tmp_path / "direct",
+            config_path=inputs / "train.yaml",
+            agent="lstm",
+            episodes=EPISODES,
+            seed=1,
+            device="cpu",
+        )
     assert_same_run(out / "tiny/runs/lstm-s1", tmp_path / "direct")
 
 
@@ -110,7 +119,16 @@ def test_rerun_skips_finished_runs_and_leaves_them_alone(ray_sweep, inputs):
 def test_interrupted_runs_are_completed_locally_like_on_ray(ray_sweep, inputs, tmp_path):
     out, _ = ray_sweep
     with torch_threads(1):  # gru-s0 stopped after 4 of 8 episodes; gru-s1 before its first checkpoint
-        train.run(inputs / "field.nc", inputs / "tiny.yaml", tmp_path / "tiny/runs/gru-s0", inputs / "train.yaml", "gru", 4, 0, "cpu")
+        train.run(
+            inputs / "field.nc",
+            inputs / "tiny.yaml",
+            tmp_path / "tiny/runs/gru-s0",
+            config_path=inputs / "train.yaml",
+            agent="gru",
+            episodes=4,
+            seed=0,
+            device="cpu",
+        )
     (tmp_path / "tiny/runs/gru-s1").mkdir(parents=True)
     (tmp_path / "tiny/runs/gru-s1" / train.CONFIG).write_text("episodes: 8\n")
     (tmp_path / "tiny/runs/gru-s1" / ".checkpoint.pt.x1y2.tmp").write_bytes(b"")  # left by a kill mid-write
@@ -121,7 +139,7 @@ def test_interrupted_runs_are_completed_locally_like_on_ray(ray_sweep, inputs, t
 
 
 def test_failed_runs_do_not_stop_the_others_and_exit_2(inputs, tmp_path, monkeypatch):
-    def fake_train(field, scenario, run_dir, config, agent, episodes, seed, device, resume):
+    def fake_train(field, scenario, run_dir, *, config_path, agent, episodes, seed, device, resume):
         if seed == 1:
             raise InputError(f"{run_dir}: something the user can fix")
         if seed == 2:

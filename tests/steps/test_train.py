@@ -3,8 +3,8 @@
 import csv
 import os
 import signal
+from dataclasses import asdict
 
-import numpy as np
 import pytest
 import torch
 import yaml
@@ -16,7 +16,6 @@ from auvplan.config import plain
 from auvplan.errors import ConfigError, InputError, OutputError
 from auvplan.steps import train
 from tests.agents.conftest import TINY_SCENARIO, east_is_better_field, tiny_config
-from dataclasses import asdict
 
 
 @pytest.fixture
@@ -37,7 +36,7 @@ def read_log(run_dir):
 
 def test_run_writes_checkpoint_log_and_config(tmp_path, inputs):
     field, scenario, config = inputs
-    result = train.run(field, scenario, tmp_path / "run", config, agent="lstm", episodes=6, seed=1, device="cpu")
+    result = train.run(field, scenario, tmp_path / "run", config_path=config, agent="lstm", episodes=6, seed=1, device="cpu")
     assert result.episodes == 6 and result.stopped_by is None
     rows = read_log(tmp_path / "run")
     assert [int(r["episode"]) for r in rows] == [1, 2, 3, 4, 5, 6]  # 6 is not a multiple of n_envs=4: the last round plays 2
@@ -52,10 +51,10 @@ def test_run_writes_checkpoint_log_and_config(tmp_path, inputs):
 
 def test_interrupted_and_resumed_run_equals_an_uninterrupted_one(tmp_path, inputs):
     field, scenario, config = inputs
-    straight = train.run(field, scenario, tmp_path / "straight", config, seed=3, device="cpu")
-    train.run(field, scenario, tmp_path / "split", config, episodes=4, seed=3, device="cpu")
+    straight = train.run(field, scenario, tmp_path / "straight", config_path=config, seed=3, device="cpu")
+    train.run(field, scenario, tmp_path / "split", config_path=config, episodes=4, seed=3, device="cpu")
     with pytest.raises(OutputError, match="--resume"):
-        train.run(field, scenario, tmp_path / "split", config, seed=3, device="cpu")
+        train.run(field, scenario, tmp_path / "split", config_path=config, seed=3, device="cpu")
     resumed = train.run(field, scenario, tmp_path / "split", episodes=12, resume=True, device="cpu")  # the total
     assert straight.episodes == resumed.episodes == 12
     assert read_log(tmp_path / "straight") == read_log(tmp_path / "split")
@@ -73,17 +72,17 @@ def test_sigint_saves_a_checkpoint_and_resume_finishes_the_same(tmp_path, inputs
         if trainer.episodes == 4:
             os.kill(os.getpid(), signal.SIGINT)
 
-    stopped = train.run(field, scenario, tmp_path / "run", config, seed=3, device="cpu", on_round=interrupt_after_first_round)
+    stopped = train.run(field, scenario, tmp_path / "run", config_path=config, seed=3, device="cpu", on_round=interrupt_after_first_round)
     assert stopped.stopped_by == signal.SIGINT and stopped.episodes == 4
     assert torch.load(stopped.checkpoint, weights_only=True)["trainer"]["counters"]["episodes"] == 4
     train.run(field, scenario, tmp_path / "run", resume=True, device="cpu")
-    straight = train.run(field, scenario, tmp_path / "straight", config, seed=3, device="cpu")
+    straight = train.run(field, scenario, tmp_path / "straight", config_path=config, seed=3, device="cpu")
     assert read_log(tmp_path / "run") == read_log(straight.run_dir)
 
 
 def test_resume_checks_the_inputs(tmp_path, inputs):
     field, scenario, config = inputs
-    train.run(field, scenario, tmp_path / "run", config, episodes=4, device="cpu")
+    train.run(field, scenario, tmp_path / "run", config_path=config, episodes=4, device="cpu")
     with pytest.raises(ConfigError, match="trains 'gru'"):
         train.run(field, scenario, tmp_path / "run", agent="rnn", resume=True)
     other = tmp_path / "other.yaml"
@@ -96,7 +95,7 @@ def test_resume_checks_the_inputs(tmp_path, inputs):
 
 def test_checkpoint_of_another_grid_or_fleet_is_refused(tmp_path, inputs):
     field, scenario, config = inputs
-    result = train.run(field, scenario, tmp_path / "run", config, episodes=4, device="cpu")
+    result = train.run(field, scenario, tmp_path / "run", config_path=config, episodes=4, device="cpu")
     payload = checkpoint.load(result.checkpoint)
     with pytest.raises(InputError, match="trained on a field of shape"):
         checkpoint.check_compatible(payload, result.checkpoint, (3, 10, 20, 31), 2)
@@ -107,7 +106,7 @@ def test_checkpoint_of_another_grid_or_fleet_is_refused(tmp_path, inputs):
 @pytest.mark.parametrize("damage", ["truncate", "garbage", "foreign"])
 def test_corrupt_checkpoint_is_a_clear_error(tmp_path, inputs, damage):
     field, scenario, config = inputs
-    result = train.run(field, scenario, tmp_path / "run", config, episodes=4, device="cpu")
+    result = train.run(field, scenario, tmp_path / "run", config_path=config, episodes=4, device="cpu")
     data = result.checkpoint.read_bytes()
     if damage == "truncate":
         result.checkpoint.write_bytes(data[: len(data) // 2])
@@ -150,7 +149,9 @@ def test_no_run_folder_is_left_by_bad_input(tmp_path, inputs):
     bad = tmp_path / "bad.yaml"
     for text in ("learning_rate: -1\n", "target_update_every: 0\n", "network: {hidden: 0}\n", "batch_reuse: 0\n"):
         bad.write_text(text)
-        outcome = CliRunner().invoke(app, ["train", "--field", str(field), "--scenario", str(scenario), "--config", str(bad), "-o", str(tmp_path / "r")])
+        outcome = CliRunner().invoke(
+            app, ["train", "--field", str(field), "--scenario", str(scenario), "--config", str(bad), "-o", str(tmp_path / "r")]
+        )
         assert outcome.exit_code == 2, outcome.output
     outcome = CliRunner().invoke(app, ["train", "--field", str(field), "--scenario", str(scenario), "--device", "tpu", "-o", str(tmp_path / "r")])
     assert outcome.exit_code == 2 and "--device" in outcome.output
