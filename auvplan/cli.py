@@ -502,5 +502,5 @@ def field_summary(field, path: Path) -> str:
 
 
 def main() -> None:
-    """Console-script entry point."""
-    app()
+    """Entry point of the ``auvplan`` script and of ``python -m auvplan``."""
+    app(prog_name="auvplan")
