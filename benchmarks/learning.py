@@ -29,8 +29,8 @@ import pandas as pd
 import yaml
 
 from auvplan.da.cycle import Settings
+from auvplan.stats import mean_ci
 from auvplan.steps import assimilate
-from auvplan.steps.report import mean_ci
 
 ROOT = Path(__file__).parents[1]
 SCENARIO = ROOT / "examples" / "scenarios" / "table4.yaml"

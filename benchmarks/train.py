@@ -84,7 +84,7 @@ def measure(label: str, field, config_path: Path, device, repeats: int, cores: l
         while len(first.replay) < base.batch_size:
             first.replay.add(**first.play_round()[2])
         batch = first.batch_tensors(first.replay.sample(base.batch_size))
-        updates = {name: (old_update(t, batch) if name == "fp32 (old)" else (lambda t=t: t.update(batch))) for name, t in variants.items()}
+        updates = {name: (old_update(t, batch) if name == "fp32 (old)" else (lambda t=t, b=batch: t.update(b))) for name, t in variants.items()}
         best = dict.fromkeys(updates, float("inf"))
         for fn in updates.values():
             fn()  # warm-up

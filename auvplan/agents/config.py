@@ -6,10 +6,10 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from auvplan.agents.cores import CORES
-from auvplan.config import from_dict, load_yaml
-from auvplan.errors import ConfigError
+from auvplan.config import from_dict, load_yaml, validated
 
 PRECISIONS = ("float32", "bfloat16")
+FLAGS = {"network.core": "--agent", "episodes": "--episodes", "max_minutes": "--max-minutes"}  # keys the command line sets
 
 
 @dataclass(frozen=True)
@@ -131,7 +131,7 @@ class TrainConfig:
     def problems(self) -> list[str]:
         """One message per bad key, each starting with the key."""
         checks = [
-            ("network.core", self.network.core in CORES, f"must be one of {', '.join(CORES)}" ),
+            ("network.core", self.network.core in CORES, f"must be one of {', '.join(CORES)}"),
             ("epsilon_per", self.epsilon_per in ("episode", "step"), "must be episode or step"),
             ("loss", self.loss in ("huber", "mse"), "must be huber or mse"),
             ("network.global_pool", len(self.network.global_pool) == len(self.network.global_channels), "needs one window per channel entry"),
@@ -163,13 +163,6 @@ class TrainConfig:
         ]
         return [f"{key}: {message}" for key, ok, message in checks if not ok]
 
-    def checked(self, source: str = "<config>") -> TrainConfig:
-        """Self, or a :class:`ConfigError` naming the first bad key."""
-        problems = self.problems()
-        if problems:
-            raise ConfigError(f"{source}: {problems[0]}")
-        return self
-
     def minibatches(self, env_steps_before: int, env_steps_after: int) -> int:
         """Minibatches (each used ``batch_reuse`` times) due after a round that took the environment step
         counter from ``env_steps_before`` to ``env_steps_after``."""
@@ -186,16 +179,16 @@ class TrainConfig:
             out = replace(out, episodes=episodes)
         if max_minutes is not None:
             out = replace(out, max_minutes=max_minutes)
-        return out.checked("command line")
+        return validated(out, "command line", FLAGS)
 
 
 def load_train_config(path: str | Path | None) -> TrainConfig:
     """Read a training YAML (every key optional); the defaults without a path."""
     if path is None:
         return TrainConfig()
-    return from_dict(TrainConfig, load_yaml(path), str(path)).checked(str(path))
+    return from_dict(TrainConfig, load_yaml(path), str(path))
 
 
 def train_config_from_dict(data: dict, source: str = "checkpoint") -> TrainConfig:
     """Rebuild a config stored as plain data (e.g. in a checkpoint)."""
-    return from_dict(TrainConfig, data, source).checked(source)
+    return from_dict(TrainConfig, data, source)

@@ -51,6 +51,7 @@ def run(
     field_path: Path,
     scenario_path: Path,
     run_dir: Path,
+    *,
     config_path: Path | None = None,
     agent: str | None = None,
     episodes: int | None = None,
@@ -139,7 +140,10 @@ def _resumable(run_dir: Path, resume: bool, field_hash: str, scenario: Scenario,
 
 def _save(path: Path, trainer: Trainer, meta: dict, weights_only: bool = False) -> None:
     """checkpoint.pt (everything to resume) or, ``weights_only``, a policy: the online weights, episode and score."""
-    state = {"online": trainer.online.state_dict(), "episode": trainer.episodes, "eval_reward": trainer.best_eval} if weights_only else trainer.state_dict()
+    if weights_only:
+        state = {"online": trainer.online.state_dict(), "episode": trainer.episodes, "eval_reward": trainer.best_eval}
+    else:
+        state = trainer.state_dict()
     checkpoint.save(path, {**meta, "model_kwargs": trainer.online.kwargs, "trainer": state})
 
 

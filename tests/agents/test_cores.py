@@ -28,7 +28,7 @@ class ToyCore(nn.Module):
 
 def test_a_registered_core_builds_steps_and_appears_in_report_and_figures(monkeypatch):
     monkeypatch.setitem(cores.CORES, "toy", cores.Core("toy", "TOY-D3QN", "#123456", ToyCore))  # removed again after the test
-    TrainConfig(network=replace(TINY_NETWORK, core="toy")).checked()  # the config check reads the table
+    assert TrainConfig(network=replace(TINY_NETWORK, core="toy")).problems() == []  # the config check reads the table
     env = tiny_env(2)
     net = QNetwork(env.global_frames.shape[1:], 7, 81, {**asdict(TINY_NETWORK), "core": "toy"})
     assert isinstance(net.core, ToyCore)

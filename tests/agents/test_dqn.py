@@ -56,8 +56,8 @@ def test_bf16_loss_and_gradients_match_fp32():
     """bfloat16 keeps 8 mantissa bits (relative rounding 2^-9 ≈ 0.2 % per value); over the network's sums the errors
     partly cancel. Seen on one batch: loss within ~0.5 %, gradients within ~2 % in norm, cosine > 0.999. The bounds
     (2 %, 8 %, 0.99) leave room for other CPUs yet fail for a real bug (a wrong cast or layout changes the loss by far more)."""
-    from tests.agents.conftest import tiny_config, tiny_env
     from auvplan.agents.trainer import Trainer
+    from tests.agents.conftest import tiny_config, tiny_env
 
     trainer = Trainer(tiny_env(), tiny_config(), seed=0)
     for _ in range(2):
