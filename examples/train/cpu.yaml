@@ -17,6 +17,7 @@ target_update_every: 50
 checkpoint_every: 200
 action_mask: true
 n_step: 3
+reward_scale: 0.1        # Q-values ~10× smaller: TD errors in the Huber loss's quadratic range
 eval_every: 8
 precision: bfloat16       # refused on a CPU without AVX-512-BF16 / AMX: use float32 there
 max_minutes: 18
