@@ -76,3 +76,23 @@ def evaluate(trainer, env, greedy: bool) -> float:
         obs, reward, done, _ = env.step(actions.reshape(env.n_envs, env.n_auv))
         total += reward.sum(axis=1)
     return float(total.mean())
+
+
+def test_evaluations_leave_training_unchanged():
+    runs = []
+    for evaluate in (False, True):
+        trainer = Trainer(tiny_env(), tiny_config(action_mask=True, update_every=40), seed=2)
+        rows = [row for _ in range(3) for row in trainer.train_round(evaluate=evaluate)]
+        runs.append((rows, trainer.online.state_dict()))
+    assert [r.fleet_reward for r in runs[0][0]] == [r.fleet_reward for r in runs[1][0]]
+    assert all(np.isnan(r.eval_reward) for r in runs[0][0]) and np.isfinite(runs[1][0][-1].eval_reward)
+    for name, tensor in runs[0][1].items():
+        assert torch.equal(tensor, runs[1][1][name]), name
+
+
+def test_masked_acting_never_picks_a_blocked_move():
+    trainer = Trainer(tiny_env(), tiny_config(action_mask=True, epsilon_initial=1.0, epsilon_final=1.0), seed=0)
+    _, _, sequences = trainer.play_round()
+    masks = np.unpackbits(sequences["masks"], axis=-1, count=N_ACTIONS).astype(bool)  # [N, T+1, A]
+    taken = np.take_along_axis(masks[:, :-1], sequences["actions"][..., None].astype(int), axis=-1)
+    assert taken.all() and not masks.all()  # some moves were blocked, none of them was taken
