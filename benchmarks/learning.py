@@ -35,7 +35,7 @@ from auvplan.steps import assimilate
 ROOT = Path(__file__).parents[1]
 SCENARIO = ROOT / "examples" / "scenarios" / "table4.yaml"
 AUVPLAN = [str(Path(sys.executable).parent / "auvplan")]  # the console script beside this interpreter
-BASELINES = ("greedy", "lawnmower", "random")
+DONE = "benchmark-done"  # marks a run folder whose training finished (checkpoint.pt appears before that)
 
 
 def sh(*args, env: dict | None = None) -> None:
@@ -62,7 +62,7 @@ def plan(folder: Path, name: str, *how) -> Path:
 def train_all(jobs: list[tuple[Path, int]], config: Path, parallel: int) -> None:
     """Train every (ocean folder, seed) not trained yet, ``parallel`` at a time, one torch thread each."""
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    todo = [(f, s) for f, s in jobs if not (f / "runs" / f"gru-s{s}" / "checkpoint.pt").exists()]
+    todo = [(f, s) for f, s in jobs if not (f / "runs" / f"gru-s{s}" / DONE).exists()]
     running: list[subprocess.Popen] = []
     while todo or running:
         while todo and len(running) < parallel:
@@ -75,7 +75,7 @@ def train_all(jobs: list[tuple[Path, int]], config: Path, parallel: int) -> None
         running[0].wait()
         if running[0].returncode:
             raise SystemExit(f"training failed: {running[0].args}")
-        running.pop(0)
+        (Path(running.pop(0).args[-1]) / DONE).touch()
 
 
 def fleet_reward(paths: Path) -> float:
