@@ -139,3 +139,11 @@ def test_validate_paths_names_the_file_and_joins_every_problem():
     assert str(raised.value) == "out/paths.nc: not a valid paths file ('time' is missing or not a CF time; 'temp_obs' must be in degC)"
     valid = make_paths()
     assert validate_paths(valid, "out/paths.nc") is valid
+
+
+@pytest.mark.xfail(strict=True, raises=ValueError, reason="field_problems' ascending check calls diff('lat') on a lat that is not a dimension")
+def test_a_curvilinear_file_is_an_input_error_not_a_traceback():
+    lat, lon = np.meshgrid(np.linspace(17, 18, 4), np.linspace(112, 113, 5), indexing="ij")
+    roms = xr.Dataset({"temp": (("time", "depth", "y", "x"), np.zeros((2, 3, 4, 5)))}, coords={"lat": (("y", "x"), lat), "lon": (("y", "x"), lon)})
+    with pytest.raises(InputError, match="roms.nc: not a valid field.nc"):
+        validate_field(roms, "roms.nc")
