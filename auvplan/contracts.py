@@ -47,7 +47,9 @@ def field_problems(ds: xr.Dataset) -> list[str]:
         elif tuple(ds[name].dims) != dims:
             problems.append(f"variable '{name}' has dims {tuple(ds[name].dims)}, expected {dims}")
     for coord in ("lon", "lat", "depth"):
-        if coord in ds.coords and not bool((ds[coord].diff(coord) > 0).all()):
+        if coord in ds.coords and ds[coord].dims != (coord,):
+            problems.append(f"coordinate '{coord}' has dims {ds[coord].dims}, expected ('{coord}',) (a regular grid)")
+        elif coord in ds.coords and not bool((ds[coord].diff(coord) > 0).all()):
             problems.append(f"coordinate '{coord}' is not ascending")
     if {"time", "gtime"} <= set(ds.sizes) and ds.sizes["gtime"] != ds.sizes["time"] - 1:
         problems.append(f"gtime has {ds.sizes['gtime']} frames, expected time - 1 = {ds.sizes['time'] - 1}")

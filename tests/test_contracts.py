@@ -141,7 +141,6 @@ def test_validate_paths_names_the_file_and_joins_every_problem():
     assert validate_paths(valid, "out/paths.nc") is valid
 
 
-@pytest.mark.xfail(strict=True, raises=ValueError, reason="field_problems' ascending check calls diff('lat') on a lat that is not a dimension")
 def test_a_curvilinear_file_is_an_input_error_not_a_traceback():
     lat, lon = np.meshgrid(np.linspace(17, 18, 4), np.linspace(112, 113, 5), indexing="ij")
     roms = xr.Dataset({"temp": (("time", "depth", "y", "x"), np.zeros((2, 3, 4, 5)))}, coords={"lat": (("y", "x"), lat), "lon": (("y", "x"), lon)})

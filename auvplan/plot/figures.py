@@ -123,8 +123,12 @@ def rmse_bars(groups: dict[str, list[float]], path: Path, title: str, reference:
 
 
 def field_panels(field: xr.Dataset, path: Path, frame: int = 10, layer: int = 0) -> Path:
-    """Fig. 3: temperature, its RankGauss, the time gradient and its RankGauss, one frame and layer."""
+    """Fig. 3: temperature, its RankGauss, the time gradient and its RankGauss, one frame and layer.
+
+    ``frame`` and ``layer`` are clamped to the field: frame 0 has no gradient, so frames start at 1.
+    """
     layer = min(layer, field.sizes["depth"] - 1)
+    frame = min(max(frame, 1), field.sizes["time"] - 1)
     panels = [
         (field.temp.isel(time=frame, depth=layer), "temperature (°C)", "RdYlBu_r"),
         (field.temp_rg.isel(time=frame, depth=layer), "RankGauss temperature", "RdYlBu_r"),

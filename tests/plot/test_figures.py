@@ -121,14 +121,12 @@ def test_field_panels_show_four_fields_of_one_frame_and_the_deepest_layer_at_mos
     np.testing.assert_allclose([mesh.get_array().min(), mesh.get_array().max()], [-0.3, 0.2])
 
 
-@pytest.mark.xfail(strict=True, raises=IndexError, reason="field_panels' default frame 10 is out of range for a field of < 11 frames (prep --frames)")
 def test_field_panels_of_a_short_field_draw_its_last_frame(tmp_path, drawn):
     short = make_field().isel(time=slice(0, 5), gtime=slice(0, 4))  # a valid field.nc of 5 frames
     figures.field_panels(short, tmp_path / "field.png")
     assert drawn[0].get_suptitle().startswith("field.nc at 2021-07-02 00:00")
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason="field_panels(frame=0) draws the last frame's ΔT (isel gtime=-1): frame 0 has none")
 def test_field_panels_never_draw_a_later_frames_gradient(tmp_path, drawn):
     field = make_field()
     field["dtemp"].values[:] = np.arange(field.sizes["gtime"], dtype=float)[:, None, None, None]  # ΔT value = its gtime index
