@@ -60,7 +60,7 @@ def test_reward_curves_smooth_each_planner_and_band_the_seeds(tmp_path, drawn):
     np.testing.assert_allclose(rand.get_xdata(), np.arange(1, 7))  # shorter than the window: unsmoothed
     np.testing.assert_allclose(rand.get_ydata(), np.arange(6.0))
     assert len([c for c in ax.collections if isinstance(c, PolyCollection)]) == 1  # a band only where there are several seeds
-    assert matplotlib.colors.to_hex(ge.get_color()) == figures.COLOURS["GE-D3QN"]
+    assert matplotlib.colors.to_hex(ge.get_color()) == figures.planner_colour("GE-D3QN")
 
 
 def test_paths_plan_draws_one_panel_per_planner_with_its_tracks_and_obstacles(tmp_path, drawn):
@@ -94,7 +94,7 @@ def test_rmse_bars_are_the_means_with_their_intervals_and_the_paper_marker(tmp_p
     assert_png(path, figures.rmse_bars(groups, path, "RMSE", reference={"GE-D3QN": 0.5324}))
     (ax,) = drawn[0].axes
     np.testing.assert_allclose([bar.get_height() for bar in ax.patches], [0.51, 0.60])
-    assert matplotlib.colors.to_hex(ax.patches[1].get_facecolor()) == figures.COLOURS["random"]  # colour by the first word
+    assert matplotlib.colors.to_hex(ax.patches[1].get_facecolor()) == figures.planner_colour("random")  # colour by the first word
     half = stats.t.ppf(0.975, 2) * np.std(groups["GE-D3QN"], ddof=1) / np.sqrt(3)  # 95 % Student t, 3 seeds
     (errorbar,) = [c for c in ax.containers if isinstance(c, ErrorbarContainer)]
     (bars,) = errorbar.lines[2]  # (data line, caps, bar lines)
