@@ -36,10 +36,10 @@ bench: $(STAMP)
 	$(BIN)/python -m benchmarks.scale
 
 # --- learning: learned vs greedy, lawnmower and random on two synthetic oceans (issue #12) ---
-# 2 oceans × 3 seeds of examples/train/cpu.yaml, LEARNING_MINUTES of training each, 3 runs at a time
-LEARNING_MINUTES ?= 12
+# 2 oceans × 3 seeds of examples/train/cpu.yaml, LEARNING_MINUTES of training each, all 6 at a time (one thread each)
+LEARNING_MINUTES ?= 18
 learning: $(STAMP)
-	$(BIN)/python -m benchmarks.learning --work learning --minutes $(LEARNING_MINUTES) --jobs 3
+	$(BIN)/python -m benchmarks.learning --work learning --minutes $(LEARNING_MINUTES) --jobs 6
 
 # --- demo: the whole pipeline on the built-in synthetic ocean (a few minutes on 2 cores) ----
 DEMO          := demo
