@@ -42,9 +42,9 @@ class TrainResult:
     episodes: int
     checkpoint: Path
     stopped_by: int | None  # the signal that stopped the run early, or None
-    gradient_steps: int
-    best: Path | None  # best.pt, when evaluations ran
-    best_eval: float  # its evaluation's mean fleet reward (−inf without evaluations)
+    gradient_steps: int = 0
+    best: Path | None = None  # best.pt, when evaluations ran
+    best_eval: float = -math.inf  # its evaluation's mean fleet reward (−inf without evaluations)
 
 
 def run(
