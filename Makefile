@@ -66,7 +66,7 @@ $(DEMO)/analysis.nc: $(DEMO_PATHS)
 	    -o $@ --overwrite
 
 $(DEMO)/report/report.md: $(DEMO)/analysis.nc
-	$(AUVPLAN) report $(DEMO) -o $(DEMO)/report
+	$(AUVPLAN) report $(DEMO) -o $(DEMO)/report --overwrite
 
 demo: $(DEMO)/report/report.md
 	@echo "report: $(DEMO)/report/report.md"
@@ -115,10 +115,10 @@ FLEETS := $(foreach n,3 5 7,fleet$(n) fleet$(n)-nocurrents fleet$(n)-obstacles)
 $(foreach f,$(FLEETS),$(eval $(call experiment,$(f),examples/scenarios/$(f).yaml,gru)))
 
 $(RESULTS)/%/report/report.md: $(RESULTS)/%/analysis.nc
-	$(AUVPLAN) report $(RESULTS)/$* $(FIELD) -o $(RESULTS)/$*/report
+	$(AUVPLAN) report $(RESULTS)/$* $(FIELD) -o $(RESULTS)/$*/report --overwrite
 
 $(RESULTS)/fleet-size/report/report.md: $(FLEETS:%=$(RESULTS)/%/analysis.nc)
-	$(AUVPLAN) report $(FLEETS:%=$(RESULTS)/%) $(FIELD) -o $(RESULTS)/fleet-size/report
+	$(AUVPLAN) report $(FLEETS:%=$(RESULTS)/%) $(FIELD) -o $(RESULTS)/fleet-size/report --overwrite
 
 scenario1 scenario2 scenario3 fleet-size: %: $(RESULTS)/%/report/report.md
 	@echo "report: $<"

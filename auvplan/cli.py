@@ -1,8 +1,10 @@
 """The ``auvplan`` command line: thin typer commands over :mod:`auvplan.steps`.
 
 Each command parses its options, calls one plain function and prints a rich summary. Known
-errors (:class:`~auvplan.errors.AuvplanError`) become a one-line message and exit code 2;
-``AUVPLAN_DEBUG=1`` shows the traceback instead.
+errors (:class:`~auvplan.errors.AuvplanError`) and usage errors become a one-line message and
+exit code 2; ``AUVPLAN_DEBUG=1`` shows the traceback instead. SIGTERM is handled like Ctrl-C
+(temporary files removed, exit 128 + signal number). Warnings of the libraries underneath
+(numpy, torch, …) are shown only with ``-v``, one line each.
 """
 
 from __future__ import annotations
@@ -11,11 +13,20 @@ import contextlib
 import functools
 import logging
 import os
+import signal
+import sys
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
+from typer.core import TyperGroup
+
+try:  # typer ≥ 0.20 parses with its own copy of click
+    from typer._click import exceptions as click_errors
+except ImportError:  # pragma: no cover - older typer on click itself
+    from click import exceptions as click_errors
 from rich.console import Console
 from rich.logging import RichHandler
 from rich.markup import escape
@@ -25,7 +36,35 @@ from rich.table import Table
 from auvplan import __version__
 from auvplan.errors import AuvplanError
 
+class _OneLineErrors(TyperGroup):
+    """Usage errors (missing or bad option, unknown command) as one line on stderr, exit code 2."""
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        try:
+            code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        except click_errors.NoArgsIsHelpError as err:  # `auvplan` alone: the help, as before
+            if not standalone_mode:
+                raise
+            err.show()
+            sys.exit(err.exit_code)
+        except click_errors.ClickException as err:
+            if not standalone_mode:
+                raise
+            command = err.ctx.command_path if isinstance(err, click_errors.UsageError) and err.ctx is not None else "auvplan"
+            err_console.print(f"[bold red]error:[/] {escape(err.format_message())} (see {command} --help)", highlight=False, soft_wrap=True)
+            sys.exit(err.exit_code)
+        except typer.Abort:
+            if not standalone_mode:
+                raise
+            err_console.print("[bold red]aborted[/]")
+            sys.exit(1)
+        if standalone_mode:
+            sys.exit(code if isinstance(code, int) else 0)
+        return code
+
+
 app = typer.Typer(
+    cls=_OneLineErrors,
     name="auvplan",
     help="Adaptive observation planning for AUV fleets in the ocean observe–assimilate cycle.",
     no_args_is_help=True,
@@ -40,13 +79,51 @@ def _debug() -> bool:
     return os.environ.get("AUVPLAN_DEBUG", "") not in ("", "0")
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like Ctrl-C's KeyboardInterrupt so that every cleanup (temporary files) runs."""
+
+    signum = signal.SIGTERM
+
+
+def _terminate(signum, _frame):
+    raise Terminated
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    """SIGTERM raises :class:`Terminated` while a command runs (main thread only)."""
+    try:
+        previous = signal.signal(signal.SIGTERM, _terminate)
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _log_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    logging.getLogger("auvplan.warnings").info("%s: %s (%s:%s)", category.__name__, str(message).strip().splitlines()[0], Path(filename).name, lineno)
+
+
+@contextlib.contextmanager
+def _quiet_library_warnings():
+    """Warnings from the libraries underneath become informational log lines (shown with ``-v``)."""
+    with warnings.catch_warnings():
+        warnings.showwarning = _log_warning
+        yield
+
+
 def handle_errors(command: Callable) -> Callable:
-    """Turn library errors into one line on stderr and exit code 2 (traceback with AUVPLAN_DEBUG=1)."""
+    """Turn library errors into one line on stderr and exit code 2 (traceback with AUVPLAN_DEBUG=1);
+    SIGINT and SIGTERM into exit 128 + the signal number, after every temporary file is removed."""
 
     @functools.wraps(command)
     def wrapper(*args, **kwargs):
         try:
-            return command(*args, **kwargs)
+            with _sigterm_as_interrupt(), _quiet_library_warnings():
+                return command(*args, **kwargs)
         except (typer.Exit, typer.Abort):
             raise
         except AuvplanError as err:
@@ -54,9 +131,10 @@ def handle_errors(command: Callable) -> Callable:
                 raise
             err_console.print(f"[bold red]error:[/] {escape(str(err))}", highlight=False, soft_wrap=True)
             raise typer.Exit(2) from None
-        except KeyboardInterrupt:
-            err_console.print("[bold red]interrupted[/]")
-            raise typer.Exit(130) from None
+        except KeyboardInterrupt as err:
+            signum = getattr(err, "signum", signal.SIGINT)
+            err_console.print(f"[bold red]interrupted[/] ({signal.Signals(signum).name})")
+            raise typer.Exit(128 + signum) from None
         except Exception as err:  # a bug, not a user error: still one line unless debugging
             if _debug():
                 raise
@@ -102,7 +180,7 @@ def main_callback(
 @handle_errors
 def synth(
     out_dir: Annotated[Path, typer.Argument(help="Folder for forecast.nc, currents.nc, truth.nc, ensemble.nc.")],
-    seed: Annotated[int, typer.Option(help="Seed of every random draw; same seed, same files.")] = 0,
+    seed: Annotated[int, typer.Option(min=0, help="Seed of every random draw; same seed, same files.")] = 0,
     resolution: Annotated[float, typer.Option(help="Grid spacing of forecast and truth, degrees.")] = 1 / 6,
     hours: Annotated[float, typer.Option(help="Length of the window, h (120 per cycle of auvplan cycle).")] = 120.0,
     layers: Annotated[int, typer.Option(help="Number of depth layers.")] = 32,
@@ -128,6 +206,7 @@ def synth(
 ChunksOption = Annotated[Optional[str], typer.Option(help="Work on dask blocks of this size, e.g. lat=64,lon=64 (or auto); needs auvplan[dask].")]
 SchedulerOption = Annotated[Optional[str], typer.Option(help="Address of a dask.distributed scheduler to run the blocks on.")]
 WorkersOption = Annotated[Optional[int], typer.Option(help="Run the blocks on a local dask cluster of this many worker processes.")]
+TempRangeOption = Annotated[str, typer.Option(help="Plausible temperatures LO,HI (°C); values outside are refused as a decoding error.")]
 WorkerMemoryOption = Annotated[Optional[str], typer.Option(help="Memory cap of each local worker, e.g. 2GB (default: share of the RAM).")]
 
 
@@ -141,6 +220,7 @@ def prep(
     interval: Annotated[str, typer.Option(help="Time between output frames (e.g. 6h, 90min).")] = "6h",
     time_method: Annotated[str, typer.Option(help="Time interpolation: linear or cubic.")] = "linear",
     land_value: Annotated[str, typer.Option(help="Land/seabed sentinel in the temperature, or 'none'.")] = "-10",
+    temp_range: TempRangeOption = "-5,45",
     chunks: ChunksOption = None,
     scheduler: SchedulerOption = None,
     workers: WorkersOption = None,
@@ -151,7 +231,8 @@ def prep(
     from auvplan.parallel import cluster
     from auvplan.steps import prep as step
 
-    options = step.PrepOptions(frames=frames, interval=interval, time_method=time_method, land_value=_land_value(land_value))
+    options = step.PrepOptions(frames=frames, interval=interval, time_method=time_method, land_value=_land_value(land_value),
+                               temp_range=_temp_range(temp_range))
     blocks = _chunks(chunks, step.CHUNK_DIMS, scheduler, workers)
     with cluster(scheduler, workers, worker_memory), console.status(f"preparing {forecast[0].name}{' …' * (len(forecast) > 1)}…"):
         field = step.run(forecast, output, currents, options, overwrite=overwrite, chunks=blocks)
@@ -163,6 +244,16 @@ def _chunks(text: str | None, dims: tuple[str, ...], scheduler: str | None, work
     from auvplan.parallel import parse_chunks
 
     return parse_chunks(text if text is not None or (scheduler is None and workers is None) else "auto", dims)
+
+
+def _temp_range(text: str) -> tuple[float, float]:
+    from auvplan.errors import ConfigError
+
+    try:
+        low, high = (float(part) for part in text.split(","))
+    except ValueError:
+        raise ConfigError(f"--temp-range must be LO,HI in °C (e.g. -5,45), got '{text}'") from None
+    return low, high
 
 
 def _land_value(text: str) -> float | None:
@@ -185,7 +276,7 @@ def train(
     config: Annotated[Optional[Path], typer.Option(help="Training YAML (examples/train/); default: the paper's Table 1.")] = None,
     agent: Annotated[Optional[str], typer.Option(help="Core: gru (GE-D3QN), lstm (LE-D3QN), rnn (RE-D3QN) or none (D3QN).")] = None,
     episodes: Annotated[Optional[int], typer.Option(help="Total episodes of the run (also when resuming).")] = None,
-    seed: Annotated[int, typer.Option(help="Seed of every generator of the run.")] = 0,
+    seed: Annotated[Optional[int], typer.Option(min=0, help="Seed of every generator of the run (default 0; with --resume, the run's own).")] = None,
     device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
     resume: Annotated[bool, typer.Option(help="Continue the run in OUTPUT from its last checkpoint.")] = False,
 ) -> None:
@@ -195,7 +286,7 @@ def train(
     from auvplan.steps import train as step
 
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn())
-    with Progress(*columns, console=err_console) as progress:
+    with Progress(*columns, console=err_console, transient=True) as progress:  # transient: a refused run prints one line
         task = progress.add_task("training", total=None)
 
         def on_round(trainer, rows):
@@ -266,7 +357,7 @@ def plan(
     planner: Annotated[Optional[str], typer.Option(help="A baseline instead: random, lawnmower or greedy.")] = None,
     truth: Annotated[Optional[Path], typer.Option(help="Nature run to sample temp_obs from; default: the forecast field.")] = None,
     obs_error: Annotated[float, typer.Option(help="Standard deviation of the observation noise, °C.")] = 0.1,
-    seed: Annotated[int, typer.Option(help="Seed of the planner and the observation noise.")] = 0,
+    seed: Annotated[int, typer.Option(min=0, help="Seed of the planner and the observation noise.")] = 0,
     format: Annotated[str, typer.Option("--format", help="Also write waypoints: csv or geojson (nc is always written).")] = "nc",
     device: Annotated[str, typer.Option(help="Device of a learned planner: auto, cpu or cuda.")] = "cpu",
     overwrite: Annotated[bool, typer.Option(help="Replace existing outputs.")] = False,
@@ -311,8 +402,9 @@ def assimilate(
     resampling: Annotated[str, typer.Option(help="pf: systematic, stratified, residual or multinomial.")] = "systematic",
     jitter: Annotated[float, typer.Option(help="pf/lpf: regularisation noise, in prior spreads.")] = 0.1,
     inflation: Annotated[float, typer.Option(help="letkf: multiplicative inflation.")] = 1.0,
-    seed: Annotated[int, typer.Option(help="Seed of resampling, jitter and observation noise.")] = 0,
+    seed: Annotated[int, typer.Option(min=0, help="Seed of resampling, jitter and observation noise.")] = 0,
     compare: Annotated[Optional[list[Path]], typer.Option(help="More path sets to score on the same prior and truth.")] = None,
+    temp_range: TempRangeOption = "-5,45",
     chunks: ChunksOption = None,
     scheduler: SchedulerOption = None,
     workers: Annotated[Optional[int], typer.Option(help="Run the local analyses and the propagation on a local dask cluster of this many worker threads.")] = None,
@@ -331,7 +423,7 @@ def assimilate(
     with cluster(scheduler, workers, processes=False) as client, \
             stage_progress(None, f"assimilating {sets} path set{'s' * (sets > 1)} ({method})") as on_stage:
         scored = step.run(prior, obs, output, truth, settings, members, seed, compare or [], overwrite,
-                          on_frame=lambda k: on_stage(f"frame {k}"), chunks=blocks, client=client)
+                          on_frame=lambda k: on_stage(f"frame {k}"), chunks=blocks, client=client, temp_range=_temp_range(temp_range))
     console.print(assimilation_table(scored, method))
     console.print(f"wrote {output}", highlight=False)
 
@@ -357,12 +449,13 @@ def assimilation_table(scored, method: str) -> Table:
 def report(
     folders: Annotated[list[Path], typer.Argument(help="Folders with training runs, paths files and analyses (searched recursively).")],
     output: Annotated[Path, typer.Option("--output", "-o", help="Report folder: report.md and PNG figures.")],
+    overwrite: Annotated[bool, typer.Option(help="Replace an existing report (and remove its figures this one does not draw).")] = False,
 ) -> None:
     """Figures and the paper's Tables 3, 5 and 7 (mean ± 95% CI over seeds, and best 3 of N)."""
     from auvplan.steps import report as step
 
     with console.status("drawing the report…"):
-        path = step.run(folders, output)
+        path = step.run(folders, output, overwrite)
     console.print(f"wrote {path} and its figures", highlight=False)
 
 
@@ -377,7 +470,7 @@ def cycle(
     planner: Annotated[Optional[str], typer.Option(help="Or a baseline: random, lawnmower or greedy.")] = None,
     method: Annotated[str, typer.Option(help="lpf, pf or letkf.")] = "lpf",
     members: Annotated[Optional[int], typer.Option(help="Ensemble members to use.")] = None,
-    seed: Annotated[int, typer.Option(help="Seed of planners, noise and filters.")] = 0,
+    seed: Annotated[int, typer.Option(min=0, help="Seed of planners, noise and filters.")] = 0,
     overwrite: Annotated[bool, typer.Option(help="Replace an existing cycles.csv.")] = False,
 ) -> None:
     """The closed loop: plan on the forecast, sample the truth, assimilate, re-forecast, re-plan — K times."""
@@ -450,7 +543,7 @@ def field_table(ds, path: Path) -> Table:
         values = np.asarray(var.values, dtype=float) if var.dtype.kind in "fiu" else np.array([np.nan])
         finite = values[np.isfinite(values)]
         stats = [f"{f(finite):.3g}" for f in (np.min, np.mean, np.max)] if finite.size else ["", "", ""]
-        share = f"{100 * finite.size / values.size:.0f}%"
+        share = f"{100 * finite.size / values.size:.0f}%" if values.size else "empty"
         table.add_row(str(name), ",".join(map(str, var.dims)), str(var.attrs.get("units", "")), *stats, share)
     return table
 

@@ -10,6 +10,7 @@ marks them ``internal`` are set by code, never read from a file.
 from __future__ import annotations
 
 import dataclasses
+import math
 import types
 import typing
 from pathlib import Path
@@ -17,9 +18,46 @@ from typing import Any, TypeVar
 
 import yaml
 
-from auvplan.errors import ConfigError
+from auvplan.errors import ConfigError, brief
 
 T = TypeVar("T")
+
+# Values a YAML document may hold once its aliases are expanded: far above any real config (a
+# paper scenario has a few hundred), far below what an alias bomb ("billion laughs") makes.
+MAX_YAML_VALUES = 100_000
+
+
+class _AliasBomb(Exception):
+    pass
+
+
+class _BoundedLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that refuses a document whose aliases expand beyond :data:`MAX_YAML_VALUES` values."""
+
+    def get_single_node(self):
+        node = super().get_single_node()
+        if node is not None:
+            _expanded_size(node, {})
+        return node
+
+
+def _expanded_size(node: yaml.Node, sizes: dict[int, int]) -> int:
+    """Values under ``node`` with every alias expanded, counted once per node (memo ``sizes``), stopping at the cap."""
+    if id(node) in sizes:
+        return sizes[id(node)]
+    size = 1
+    if isinstance(node, yaml.SequenceNode):
+        children = node.value
+    elif isinstance(node, yaml.MappingNode):
+        children = [item for pair in node.value for item in pair]
+    else:
+        children = []
+    for child in children:
+        size += _expanded_size(child, sizes)
+        if size > MAX_YAML_VALUES:
+            raise _AliasBomb
+    sizes[id(node)] = size
+    return size
 
 
 def load_yaml(path: str | Path) -> dict:
@@ -28,7 +66,11 @@ def load_yaml(path: str | Path) -> dict:
     if not path.is_file():
         raise ConfigError(f"{path}: no such file")
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.load(path.read_text(), Loader=_BoundedLoader)  # a SafeLoader
+    except _AliasBomb:
+        raise ConfigError(f"{path}: its aliases expand to more than {MAX_YAML_VALUES:,} values; refusing it (a YAML alias bomb?)") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: nested too deeply to be a configuration") from None
     except UnicodeDecodeError as err:
         raise ConfigError(f"{path}: not a text (YAML) file") from err
     except yaml.YAMLError as err:
@@ -70,7 +112,7 @@ def _convert(hint: Any, value: Any, source: str, key: str) -> Any:
         return from_dict(hint, value, source, key)
     if origin in (list, tuple):
         if not isinstance(value, list | tuple):
-            raise ConfigError(f"{source}: {key}: expected a list, got {value!r}")
+            raise ConfigError(f"{source}: {key}: expected a list, got {brief(value)}")
         if origin is tuple and args and args[-1] is not Ellipsis:
             if len(value) != len(args):
                 raise ConfigError(f"{source}: {key}: expected {len(args)} values, got {len(value)}")
@@ -89,6 +131,8 @@ def _scalar(hint: Any, value: Any, source: str, key: str) -> Any:
             return value
     elif hint is float:
         if isinstance(value, int | float) and not isinstance(value, bool):
+            if not math.isfinite(value):
+                raise ConfigError(f"{source}: {key}: expected a finite number, got {value}")
             return float(value)
     elif hint is int:
         if isinstance(value, int) and not isinstance(value, bool):
@@ -98,7 +142,7 @@ def _scalar(hint: Any, value: Any, source: str, key: str) -> Any:
             return value
     else:
         raise TypeError(f"unsupported config type {hint!r}")
-    raise ConfigError(f"{source}: {key}: expected {hint.__name__}, got {value!r}")
+    raise ConfigError(f"{source}: {key}: expected {hint.__name__}, got {brief(value)}")
 
 
 def plain(value: Any) -> Any:

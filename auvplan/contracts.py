@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from auvplan.errors import InputError
+from auvplan.errors import ConfigError, InputError
+from auvplan.parallel import compute
 
 FIELD_FORMAT = "field/1"
 FIELD_VARIABLES = {
@@ -28,6 +29,12 @@ FIELD_VARIABLES = {
 FIELD_CURRENTS = {"u": ("time", "depth", "lat", "lon"), "v": ("time", "depth", "lat", "lon")}
 
 SYNTH_FILES = ("forecast.nc", "currents.nc", "truth.nc", "ensemble.nc")
+
+# Plausible sea water temperatures, °C: sea ice forms near −1.9 °C, the warmest open seas stay
+# below about 35 °C. Values outside are almost always a decoding problem (packed integers
+# without scale_factor, kelvin without units, a fill value that is not declared); a user who
+# knows better widens the range with --temp-range.
+TEMP_RANGE = (-5.0, 45.0)
 
 PATHS_FORMAT = "paths/1"
 PATHS_COORDINATES = {"lon": "degrees_east", "lat": "degrees_north", "depth": "m"}
@@ -54,15 +61,50 @@ def field_problems(ds: xr.Dataset) -> list[str]:
     return problems
 
 
+def field_value_problems(ds: xr.Dataset) -> list[str]:
+    """Non-finite values in the water cells (``mask`` = 1) of a loaded field.nc (empty list if none).
+
+    prep never writes them; a hand-edited or foreign file may hold them, and one NaN or inf in a
+    water cell turns rewards, observations and metrics into NaN.
+    """
+    if "mask" not in ds:
+        return []
+    water = ds["mask"].values.astype(bool)
+    problems = []
+    for name in ("temp", "temp_rg", "dtemp", "dtemp_rg", "u", "v"):
+        if name in ds and ds[name].dims[1:] == ds["mask"].dims:
+            bad = int((~np.isfinite(ds[name].values[:, water])).sum())
+            if bad:
+                problems.append(f"variable '{name}' has {bad} non-finite values in water cells (mask = 1)")
+    return problems
+
+
+def check_temperature_range(values, valid: tuple[float, float], what: str, option: str) -> None:
+    """Raise an :class:`InputError` naming ``what`` if a finite-or-infinite temperature (°C; NaN
+    ignored; numpy or dask) lies outside ``valid``; ``option`` is the option that widens it."""
+    lo, hi = (float(compute(f(values))) for f in (np.nanmin, np.nanmax))
+    if lo < valid[0] or hi > valid[1]:
+        raise InputError(f"{what}: temperatures {lo:.4g} … {hi:.4g} °C lie outside the plausible {valid[0]:g} … {valid[1]:g} °C "
+                         f"(packed integers without scale_factor? kelvin without units?); if they are right, pass {option} LO,HI")
+
+
+def check_range_option(valid: tuple[float, float], option: str = "--temp-range") -> None:
+    """A (lowest, highest) temperature range must be two finite numbers, lowest below highest."""
+    if not (len(valid) == 2 and np.all(np.isfinite(valid)) and valid[0] < valid[1]):
+        raise ConfigError(f"{option} must be LO,HI with LO < HI (°C), got {','.join(map(str, valid))}")
+
+
 def _validated(ds: xr.Dataset, problems: list[str], path: str | Path, what: str) -> xr.Dataset:
     if problems:
         raise InputError(f"{path}: not a valid {what} ({'; '.join(problems)})")
     return ds
 
 
-def validate_field(ds: xr.Dataset, path: str | Path) -> xr.Dataset:
-    """Return ``ds`` if it is a valid field.nc, else raise one :class:`InputError` listing the problems."""
-    return _validated(ds, field_problems(ds), path, "field.nc")
+def validate_field(ds: xr.Dataset, path: str | Path, values: bool = False) -> xr.Dataset:
+    """Return ``ds`` if it is a valid field.nc, else raise one :class:`InputError` listing the problems;
+    with ``values`` (a loaded ``ds``), also its water cells are checked (:func:`field_value_problems`)."""
+    problems = field_problems(ds)
+    return _validated(ds, problems + (field_value_problems(ds) if values and not problems else []), path, "field.nc")
 
 
 def paths_problems(ds: xr.Dataset) -> list[str]:

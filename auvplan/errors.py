@@ -19,3 +19,25 @@ class ConfigError(AuvplanError):
 
 class ResourceError(AuvplanError):
     """The machine or cluster ran out of what a step needs (memory, workers)."""
+
+
+def brief(value: object, limit: int = 60) -> str:
+    """``repr(value)`` cut to at most ``limit`` characters, for messages (a value may be huge).
+
+    Containers are summarised by :mod:`reprlib` before anything is formatted, so even a value of
+    millions of elements (a YAML alias bomb) costs only the first few.
+    """
+    import reprlib
+
+    shortener = reprlib.Repr()
+    shortener.maxlevel, shortener.maxlist, shortener.maxtuple, shortener.maxdict = 2, 4, 4, 4
+    shortener.maxstring = shortener.maxother = shortener.maxlong = limit
+    text = shortener.repr(value)
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+def first_line(err: BaseException, limit: int = 120) -> str:
+    """The first line of an exception's message, at most ``limit`` characters; its type name when it has none."""
+    lines = str(err).strip().splitlines()
+    text = lines[0] if lines else type(err).__name__
+    return text if len(text) <= limit else text[: limit - 1] + "…"

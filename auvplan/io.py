@@ -1,14 +1,23 @@
-"""Atomic writes, content hashes and provenance attributes shared by every step."""
+"""Atomic writes, locks, the output guards, content hashes and provenance attributes shared by every step.
+
+A step claims its outputs before any work (:func:`claim`): each must be writable, must not be
+one of the step's inputs (through symlinks, ``..`` or hard links) and must not be in use by
+another auvplan process (an ``flock`` lock, released when the process ends however it ends).
+Folders of outputs are made by :func:`make_folder`; files are written atomically.
+"""
 
 from __future__ import annotations
 
 import contextlib
+import errno
+import fcntl
 import hashlib
 import json
+import math
 import os
 import platform
 import tempfile
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
@@ -16,7 +25,7 @@ from typing import Any
 import xarray as xr
 
 from auvplan import __version__
-from auvplan.errors import OutputError
+from auvplan.errors import OutputError, first_line
 
 _VERSIONED = ("numpy", "scipy", "xarray", "netCDF4", "pandas", "torch")
 
@@ -85,6 +94,137 @@ def check_writable(path: Path, overwrite: bool) -> None:
         raise OutputError(f"{path}: folder {parent} is not writable")
 
 
+def same_file(a: str | os.PathLike, b: str | os.PathLike) -> bool:
+    """Whether two paths name one file: the same inode (hard links, symlinks) or, for a file not yet
+    there, the same resolved path (``..`` and symlinked folders resolved)."""
+    a, b = Path(a), Path(b)
+    with contextlib.suppress(OSError):
+        if a.exists() and b.exists():
+            return os.path.samefile(a, b)
+    return a.resolve() == b.resolve()
+
+
+def refuse_inputs(outputs: Iterable[Path], inputs: Mapping[str, Path | None]) -> None:
+    """Raise an :class:`OutputError` if any output is one of the inputs (role → path; None skipped).
+
+    Every step calls this for every output and every input before any work, so no output ever
+    replaces a file the step reads, even with ``--overwrite``.
+    """
+    for output in outputs:
+        for role, source in inputs.items():
+            if source is not None and same_file(output, source):
+                spelled = "" if Path(source) == Path(output) else f" ({source})"
+                raise OutputError(f"{output}: is also the {role} input{spelled}; write to another file")
+
+
+_HELD: set[str] = set()  # the locks this process holds, by resolved path (a second claim in-process is refused too)
+
+
+@contextlib.contextmanager
+def locked(path: str | os.PathLike) -> Iterator[None]:
+    """Hold an exclusive ``flock`` on ``path``'s lock while the block runs.
+
+    A folder is locked itself (nothing is written into it); a file ``X`` through ``.X.lock``
+    beside it, removed again on release. The kernel drops the lock when the process ends, even
+    by ``kill -9``, so a crash never strands a stale lock (at most an unlocked ``.X.lock`` file,
+    which the next run takes over).
+
+    Raises
+    ------
+    OutputError
+        If another process (or this one) holds the lock.
+    """
+    path = Path(path)
+    folder = path.is_dir()
+    target = path if folder else path.parent / f".{path.name}.lock"
+    key = str(target.resolve())
+    busy = OutputError(f"{path}: is in use by another auvplan run; wait for it to finish or choose another {'folder' if folder else 'file'}")
+    if key in _HELD:
+        raise busy
+    while True:
+        try:
+            fd = os.open(target, os.O_RDONLY | os.O_DIRECTORY) if folder else os.open(target, os.O_RDWR | os.O_CREAT, 0o666)
+        except OSError as err:
+            raise OutputError(f"{path}: cannot lock ({err.strerror or err})") from err
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as err:
+            os.close(fd)
+            if err.errno in (errno.EWOULDBLOCK, errno.EACCES):
+                raise busy from None
+            raise OutputError(f"{path}: cannot lock ({err.strerror or err})") from err
+        # the lock file may have been removed by its previous holder between our open and our lock
+        if folder or _same_inode(fd, target):
+            break
+        os.close(fd)
+    _HELD.add(key)
+    try:
+        yield
+    finally:
+        _HELD.discard(key)
+        if not folder:
+            with contextlib.suppress(OSError):
+                os.unlink(target)
+        os.close(fd)
+
+
+def _same_inode(fd: int, path: Path) -> bool:
+    try:
+        return os.path.samestat(os.fstat(fd), os.stat(path))
+    except OSError:
+        return False
+
+
+@contextlib.contextmanager
+def claim(outputs: Iterable[Path], inputs: Mapping[str, Path | None] | None = None, overwrite: bool = False) -> Iterator[None]:
+    """Check and lock the files a step will write, for the duration of the step.
+
+    Each output must be writable (:func:`check_writable`), must not be an input
+    (:func:`refuse_inputs`) and must not be written by another run at the same time
+    (:func:`locked`).
+    """
+    outputs = [Path(p) for p in outputs]
+    for output in outputs:
+        check_writable(output, overwrite)
+    refuse_inputs(outputs, inputs or {})
+    with contextlib.ExitStack() as stack:
+        for output in outputs:
+            stack.enter_context(locked(output))
+        yield
+
+
+def make_folder(path: str | os.PathLike, what: str = "output folder") -> Path:
+    """Create folder ``path`` (and its parents) or raise one :class:`OutputError` saying why not."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"{path}: exists and is not a folder; the {what} must be a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise OutputError(f"{path}: cannot create the {what} ({err.strerror or err})") from err
+    return path
+
+
+@contextlib.contextmanager
+def output_folder(path: str | os.PathLike, what: str = "output folder", lock: bool = True) -> Iterator[Path]:
+    """:func:`make_folder` and, with ``lock``, hold its lock (:func:`locked`) while the block runs.
+
+    A folder made here is removed again when the block fails while the folder is still empty,
+    so a refused or failed run leaves no empty folder behind.
+    """
+    path = Path(path)
+    created = not path.exists()
+    make_folder(path, what)
+    try:
+        with locked(path) if lock else contextlib.nullcontext():
+            yield path
+    except BaseException:
+        if created:
+            with contextlib.suppress(OSError):
+                path.rmdir()  # only while empty
+        raise
+
+
 @contextlib.contextmanager
 def atomic_path(path: Path) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it onto ``path`` only on success.
@@ -116,9 +256,13 @@ def write_netcdf(ds: xr.Dataset, path: Path, encoding: Mapping[str, Mapping] | N
     try:
         with atomic_path(path) as tmp:
             ds.to_netcdf(tmp, engine="netcdf4", encoding=dict(encoding or {}))
-    except OSError as err:
-        raise OutputError(f"{path}: cannot write ({err.strerror or err})") from err
+    except (OSError, RuntimeError) as err:  # netCDF4 reports a full disk or an HDF failure as RuntimeError
+        raise OutputError(f"{path}: cannot write ({_reason(err)})") from err
     return path
+
+
+def _reason(err: BaseException) -> str:
+    return (err.strerror if isinstance(err, OSError) and err.strerror else None) or first_line(err)
 
 
 def write_text(path: Path, text: str) -> Path:
@@ -128,5 +272,31 @@ def write_text(path: Path, text: str) -> Path:
         with atomic_path(path) as tmp:
             tmp.write_text(text)
     except OSError as err:
-        raise OutputError(f"{path}: cannot write ({err.strerror or err})") from err
+        raise OutputError(f"{path}: cannot write ({_reason(err)})") from err
     return path
+
+
+def strict_json(value: Any, indent: int | None = 2) -> str:
+    """Standard JSON text of ``value``: NaN and ±inf (not JSON) become ``null``; numpy scalars become numbers."""
+    return json.dumps(_finite(value), indent=indent, allow_nan=False, default=_plain_scalar)
+
+
+def _finite(value: Any) -> Any:
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, Mapping):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(v) for v in value]
+    if hasattr(value, "item") and getattr(value, "ndim", None) == 0:  # numpy scalar
+        return _finite(value.item())
+    return value
+
+
+def _plain_scalar(value: Any) -> Any:
+    return str(value)
+
+
+def write_json(path: Path, value: Any, indent: int | None = 2) -> Path:
+    """Write ``value`` as strict JSON (:func:`strict_json`) to ``path`` atomically."""
+    return write_text(path, strict_json(value, indent) + "\n")

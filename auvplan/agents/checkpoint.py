@@ -13,7 +13,7 @@ import torch
 
 from auvplan import io
 from auvplan.agents.networks import QNetwork, build_network
-from auvplan.errors import InputError, OutputError
+from auvplan.errors import InputError, OutputError, brief, first_line
 
 FORMAT = "auvplan-checkpoint/1"
 
@@ -24,8 +24,8 @@ def save(path: Path, payload: dict) -> Path:
     try:
         with io.atomic_path(path) as tmp:
             torch.save({"format": FORMAT, **payload}, tmp)
-    except OSError as err:
-        raise OutputError(f"{path}: cannot write the checkpoint ({err.strerror or err})") from err
+    except (OSError, RuntimeError) as err:  # torch reports a full disk as RuntimeError
+        raise OutputError(f"{path}: cannot write the checkpoint ({err.strerror or first_line(err)})") from err
     return path
 
 
@@ -34,12 +34,15 @@ def load(path: str | Path, device: torch.device | str = "cpu") -> dict:
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{path}: no such checkpoint")
+    if path.stat().st_size == 0:
+        raise InputError(f"{path}: empty file, not a checkpoint")
     try:
         payload = torch.load(path, map_location=device, weights_only=True)
     except Exception as err:  # torch raises RuntimeError, UnpicklingError, KeyError, EOFError… for damaged files
-        raise InputError(f"{path}: not a readable checkpoint (corrupt or truncated: {str(err).splitlines()[0][:120]})") from err
+        raise InputError(f"{path}: not a readable checkpoint (corrupt or truncated: {first_line(err)})") from err
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
-        raise InputError(f"{path}: not an auvplan checkpoint (format {payload.get('format') if isinstance(payload, dict) else None!r}, expected {FORMAT!r})")
+        found = brief(payload.get("format")) if isinstance(payload, dict) else type(payload).__name__
+        raise InputError(f"{path}: not an auvplan checkpoint (format {found}, expected {FORMAT!r})")
     missing = [key for key in ("model_kwargs", "trainer", "n_auv") if key not in payload]
     if missing:
         raise InputError(f"{path}: damaged checkpoint: {', '.join(missing)} missing")
@@ -52,7 +55,7 @@ def network_from(payload: dict, which: str = "online") -> QNetwork:
         net = build_network(payload["model_kwargs"])
         net.load_state_dict(payload["trainer"][which])
     except (KeyError, TypeError, ValueError, RuntimeError) as err:
-        raise InputError(f"damaged checkpoint: the network cannot be rebuilt ({type(err).__name__}: {str(err).splitlines()[0][:120]})") from err
+        raise InputError(f"damaged checkpoint: the network cannot be rebuilt ({type(err).__name__}: {first_line(err)})") from err
     return net
 
 

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
+from auvplan.ocean.ingest import wrap_longitude
+
 KM_PER_DEG = 111.19492664455873  # mean Earth radius 6371 km
 
 
@@ -64,7 +66,7 @@ class FieldGrid:
 
     def to_index(self, lon, lat, layer) -> np.ndarray:
         """``[..., 3]`` index positions of lon/lat (degrees) and 1-based layers."""
-        x = (np.asarray(lon, float) - self.lon[0]) / self.dlon
+        x = (wrap_longitude(lon, self.lon) - self.lon[0]) / self.dlon  # −180…180 or 0–360: the grid's convention
         y = (np.asarray(lat, float) - self.lat[0]) / self.dlat
         return np.stack(np.broadcast_arrays(x, y, np.asarray(layer, float) - 1.0), axis=-1)
 

@@ -155,7 +155,7 @@ def _region_bounds(scenario: Scenario, grid: FieldGrid) -> tuple[np.ndarray, np.
     lo, hi = np.zeros(3), np.array([W - 1, H - 1, L - 1], float)
     region = scenario.region
     if region.lon is not None:
-        lo[0], hi[0] = np.clip((np.array(region.lon) - grid.lon[0]) / grid.dlon, lo[0], hi[0])
+        lo[0], hi[0] = np.clip(grid.to_index(np.array(region.lon), 0.0, 1.0)[..., 0], lo[0], hi[0])
     if region.lat is not None:
         lo[1], hi[1] = np.clip((np.array(region.lat) - grid.lat[0]) / grid.dlat, lo[1], hi[1])
     if region.layers is not None:

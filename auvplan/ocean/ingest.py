@@ -2,8 +2,9 @@
 
 Variables are found by CF ``standard_name`` first, then by the common names of POM, CMEMS and
 HYCOM output. Packed integers and ``_FillValue`` are decoded by xarray; on top of that this
-module decodes the land sentinel (the paper's −10), descending latitude, 0–360 longitude,
-depth given positive up, and temperature in kelvin. Every failure is an :class:`InputError`
+module decodes the land sentinel (the paper's −10), descending latitude, 0–360 longitude
+(to −180…180, unless that would split a region crossing 180°, which stays 0–360 and
+contiguous), depth given positive up, and temperature in kelvin. Every failure is an :class:`InputError`
 naming the file and the variable.
 """
 
@@ -270,12 +271,42 @@ def _coordinate(ds: xr.Dataset, dim: str, role: str, name: str, path: Path) -> n
     if steps.size and not (np.all(steps > 0) or np.all(steps < 0)):
         raise InputError(f"{path}: coordinate '{dim}' is not strictly monotonic")
     if role == "lon":
-        values = np.where(values > 180.0, values - 360.0, values)
-        if np.unique(values).size != values.size:
-            raise InputError(f"{path}: longitude '{dim}' repeats after wrapping 0..360 to -180..180")
+        values = _longitudes(values, dim, path)
     if role == "depth" and (ds[dim].attrs.get("positive") == "up" or np.all(values <= 0) and np.any(values < 0)):
         values = -values
     return values
+
+
+def _longitudes(values: np.ndarray, dim: str, path: Path) -> np.ndarray:
+    """0–360 longitudes as −180…180, unless wrapping would split the region: a grid crossing 180°
+    (e.g. 178…183) keeps its 0–360 values, so that it stays one contiguous ascending axis."""
+    if not np.any(values > 180.0):
+        return values
+    wrapped = np.where(values > 180.0, values - 360.0, values)
+    if np.unique(wrapped).size != wrapped.size:
+        raise InputError(f"{path}: longitude '{dim}' repeats after wrapping 0..360 to -180..180")
+    if values.size > 1 and np.max(np.diff(np.sort(wrapped))) > 1.5 * np.max(np.abs(np.diff(values))):
+        return values  # wrapping would open a gap inside the region
+    return wrapped
+
+
+def wrap_longitude(lon, reference) -> np.ndarray:
+    """Longitudes ``lon`` (degrees) shifted by whole turns into the 360° centred on the ``reference``
+    longitudes (a grid), so that positions and grids given in −180…180 and 0–360 compare
+    consistently; NaN stays NaN."""
+    ref = np.asarray(reference, float)
+    start = 0.5 * (np.nanmin(ref) + np.nanmax(ref)) - 180.0
+    return start + np.mod(np.asarray(lon, float) - start, 360.0)
+
+
+def align_longitudes(da: xr.DataArray, reference) -> xr.DataArray:
+    """``da`` (with a ``lon`` axis) in the longitude convention of the ``reference`` grid, ascending
+    (a column repeated after wrapping, as 180° and −180° of a global grid, is kept once)."""
+    lon = wrap_longitude(da.lon.values, reference)
+    if np.allclose(lon, da.lon.values):
+        return da
+    _, first = np.unique(lon, return_index=True)
+    return da.assign_coords(lon=lon).isel(lon=np.sort(first)).sortby("lon")
 
 
 def decode_temperature(temp: xr.DataArray, land_value: float | None, path: Path) -> xr.DataArray:

@@ -122,6 +122,8 @@ class SynthConfig:
             raise ConfigError(f"--layers must be between 2 and 200, got {self.layers}")
         if not 1 <= self.members <= 1000:
             raise ConfigError(f"--members must be between 1 and 1000, got {self.members}")
+        if not 24.0 <= self.hours <= 8760.0:  # False for NaN too; 24 h: two frames of the daily currents, the least prep can use
+            raise ConfigError(f"--hours must be between 24 and 8760 (a year), got {self.hours}")
 
 
 @dataclass

@@ -20,7 +20,7 @@ COLOURS = {"GE-D3QN": "#d62728", "LE-D3QN": "#1f77b4", "RE-D3QN": "#2ca02c", "D3
 
 
 def _save(fig, path: Path) -> Path:
-    fig.savefig(path, dpi=120, bbox_inches="tight")
+    fig.savefig(path, dpi=120, bbox_inches="tight", format="png")  # PNG also when written to a temporary name
     plt.close(fig)
     return path
 

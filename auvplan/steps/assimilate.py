@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
 from auvplan import io
-from auvplan.contracts import validate_paths
+from auvplan.contracts import TEMP_RANGE, check_range_option, check_temperature_range, validate_paths
 from auvplan.da.cycle import METHODS, CycleResult, Observations, Settings, layer_rmse, run_window, score
 from auvplan.da.observe import sample
 from auvplan.da.particle import RESAMPLERS
@@ -94,13 +94,24 @@ def paths_meta(paths: xr.Dataset) -> dict:
     }
 
 
-def load_observations(path: Path, truth: xr.DataArray | None, obs_error: float, rng: np.random.Generator) -> tuple[Observations, dict]:
-    """The valid samples of a paths file (values: its ``temp_obs``, else the truth plus noise) and its meta."""
+def load_observations(path: Path, truth: xr.DataArray | None, obs_error: float, rng: np.random.Generator,
+                      temp_range: tuple[float, float] = TEMP_RANGE) -> tuple[Observations, dict]:
+    """The valid samples of a paths file (values: its ``temp_obs``, else the truth plus noise) and its meta.
+
+    A valid sample without a finite position is refused (comparisons with NaN are false, so it
+    would pass every domain check), as is a ``temp_obs`` outside ``temp_range`` (°C). A NaN
+    ``temp_obs`` is a sample that was not taken and is skipped.
+    """
     paths = validate_paths(ingest.open_dataset(path), path)
     valid = paths["valid"].values.astype(bool) if "valid" in paths else np.ones(paths.lon.shape, bool)
     coords = {name: paths[name].values[valid] for name in ("time", "depth", "lat", "lon")}
+    unplaced = ~np.isfinite(coords["depth"]) | ~np.isfinite(coords["lat"]) | ~np.isfinite(coords["lon"]) | np.isnat(coords["time"])
+    if unplaced.any():
+        raise InputError(f"{path}: {int(unplaced.sum())} valid samples have no finite position (NaN lon, lat, depth or time); "
+                         "set their 'valid' to 0 or remove them")
     if "temp_obs" in paths:
         value = paths["temp_obs"].values[valid]
+        check_temperature_range(value, temp_range, f"{path}: temp_obs", "--temp-range")
     elif truth is not None:
         value = sample(truth, coords["time"], coords["depth"], coords["lat"], coords["lon"]) + rng.normal(0.0, obs_error, valid.sum())
     else:
@@ -114,7 +125,7 @@ def load_observations(path: Path, truth: xr.DataArray | None, obs_error: float, 
 def truth_on(prior: xr.Dataset, path: Path) -> xr.DataArray:
     """The truth's temperature at the prior's frames; its grid must be the prior's (an OSSE's truth
     and ensemble share a grid, and scoring across grids would mix interpolation error into the RMSE)."""
-    truth = ingest.load_temperature(ingest.open_dataset(path), path, land_value=None)
+    truth = ingest.align_longitudes(ingest.load_temperature(ingest.open_dataset(path), path, land_value=None), prior.lon.values)
     for d in ("depth", "lat", "lon"):
         if truth[d].size != prior[d].size or not np.allclose(truth[d].values, prior[d].values):
             raise InputError(f"{path}: the truth's {d} grid ({truth[d].size} values) differs from the prior's ({prior[d].size}); "
@@ -128,24 +139,33 @@ def truth_on(prior: xr.Dataset, path: Path) -> xr.DataArray:
 def run(
     prior_path: Path, obs_path: Path, output: Path, truth_path: Path | None = None, settings: Settings | None = None,
     members: int | None = None, seed: int = 0, compare: list[Path] | tuple = (), overwrite: bool = False, on_frame=None,
-    chunks: dict | None = None, client=None,
+    chunks: dict | None = None, client=None, temp_range: tuple[float, float] = TEMP_RANGE,
 ) -> list[Scored]:
     """Assimilate ``obs_path`` (and each ``compare`` path set) into the prior; write ``output``.
 
     ``chunks`` reads the prior lazily in dask blocks (see :func:`load_prior`); a ``distributed``
     ``client`` runs the local analyses and the propagation on its workers. Neither changes the result.
+    Observations outside ``temp_range`` (°C) are refused. ``output`` may be none of the inputs.
     """
     settings = settings or Settings()
     _check(settings)
+    check_range_option(temp_range)
     output = Path(output)
-    io.check_writable(output, overwrite)
+    inputs = {"prior": Path(prior_path), "obs": Path(obs_path), "truth": truth_path} | {f"compare[{i}]": Path(p) for i, p in enumerate(compare)}
+    with io.claim([output], inputs, overwrite):
+        return _assimilate(prior_path, obs_path, output, truth_path, settings, members, seed, compare, on_frame, chunks, client, temp_range)
+
+
+def _assimilate(prior_path, obs_path, output: Path, truth_path, settings: Settings, members, seed, compare, on_frame, chunks, client,
+                temp_range) -> list[Scored]:
     rng = np.random.default_rng(seed)
     prior = load_prior(prior_path, members, rng, chunks)
     truth = truth_on(prior, truth_path) if truth_path is not None else None
     scored = []
     for path in [Path(obs_path), *map(Path, compare)]:
         window_rng = np.random.default_rng(seed)  # every path set meets the same random numbers
-        obs, meta = load_observations(path, truth, settings.obs_error, window_rng)
+        obs, meta = load_observations(path, truth, settings.obs_error, window_rng, temp_range)
+        obs = replace(obs, lon=ingest.wrap_longitude(obs.lon, prior.lon.values))  # the prior's convention (−180…180 or 0–360)
         result = run_window(prior, obs, settings, window_rng, on_frame, client=client)
         scores = (score(result.prior_mean, truth.values), score(result.mean, truth.values)) if truth is not None else (None, None)
         scored.append(Scored(path, result, obs, *scores, meta))

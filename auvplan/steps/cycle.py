@@ -27,10 +27,11 @@ from auvplan import io
 from auvplan.da.cycle import Observations, Settings, no_observations, run_window, score
 from auvplan.da.observe import sample
 from auvplan.env import FleetEnv, Scenario
-from auvplan.errors import ConfigError, InputError
+from auvplan.errors import ConfigError, InputError, OutputError
 from auvplan.ocean.field import build_field
 from auvplan.planners import rollout
 from auvplan.plot.figures import cycle_rmse
+from auvplan.steps.assimilate import _check as check_settings
 from auvplan.steps.assimilate import load_prior, truth_on
 from auvplan.steps.plan import make_planner
 
@@ -47,31 +48,43 @@ class CycleRow:
 
 def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, cycles: int, checkpoint: Path | None = None, planner: str | None = None,
         settings: Settings | None = None, members: int | None = None, seed: int = 0, overwrite: bool = False) -> list[CycleRow]:
-    """Run the loop for the chosen planner and for random paths; write cycles.csv and cycles.png."""
+    """Run the loop for the chosen planner and for random paths; write cycles.csv and cycles.png.
+
+    Every input is checked before the output folder is made, so a refused run leaves nothing.
+    """
     settings = settings or Settings()
+    check_settings(settings)
     if (checkpoint is None) == (planner is None):
         raise ConfigError("give exactly one of --checkpoint and --planner")
     if cycles < 1:
         raise ConfigError(f"--cycles must be at least 1, got {cycles}")
-    out_dir = Path(out_dir)
-    table = out_dir / "cycles.csv"
+    out_dir, ocean_dir = Path(out_dir), Path(ocean_dir)
+    outputs = [out_dir / "cycles.csv", out_dir / "cycles.png"]
+    inputs = {"ensemble": ocean_dir / "ensemble.nc", "truth": ocean_dir / "truth.nc", "scenario": Path(scenario_path), "checkpoint": checkpoint}
+    io.refuse_inputs(outputs, inputs)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise OutputError(f"{out_dir}: exists and is not a folder; the output folder must be a folder")
     if out_dir.is_dir():
-        io.check_writable(table, overwrite)
-    else:
-        out_dir.mkdir(parents=True)
-    ocean_dir = Path(ocean_dir)
+        for output in outputs:
+            io.check_writable(output, overwrite)
+    scenario = Scenario.from_yaml(scenario_path)
     prior = load_prior(ocean_dir / "ensemble.nc", members, np.random.default_rng(seed))
     if prior.sizes["time"] < (FRAMES - 1) * cycles + 1:
         raise InputError(f"{ocean_dir / 'ensemble.nc'}: {prior.sizes['time']} frames cover {(prior.sizes['time'] - 1) // (FRAMES - 1)} "
                          f"windows of 120 h; --cycles {cycles} needs {(FRAMES - 1) * cycles + 1} (make it with auvplan synth --hours {120 * cycles})")
     truth = truth_on(prior, ocean_dir / "truth.nc")
-    scenario = Scenario.from_yaml(scenario_path)
-    rows = []
-    for strategy in (planner or "learned", "random") if planner != "random" else ("random",):
-        rows += _loop(prior, truth, scenario, strategy, checkpoint, settings, seed, cycles)
-    rows += _free(prior, truth, cycles)
-    io.write_text(table, _csv(rows))
-    cycle_rmse(rows, out_dir / "cycles.png")
+    if checkpoint is not None:
+        from auvplan.agents.checkpoint import load  # imports torch only when needed
+
+        load(checkpoint)  # a missing or damaged checkpoint is refused now, not after the folder is made
+    with io.output_folder(out_dir, lock=False), io.claim(outputs, inputs, overwrite):
+        rows = []
+        for strategy in (planner or "learned", "random") if planner != "random" else ("random",):
+            rows += _loop(prior, truth, scenario, strategy, checkpoint, settings, seed, cycles)
+        rows += _free(prior, truth, cycles)
+        io.write_text(outputs[0], _csv(rows))
+        with io.atomic_path(outputs[1]) as tmp:
+            cycle_rmse(rows, tmp)
     return rows
 
 

@@ -25,7 +25,7 @@ from auvplan.contracts import PATHS_FORMAT, validate_paths
 from auvplan.da.observe import sample
 from auvplan.env import FleetEnv, Scenario
 from auvplan.errors import ConfigError, InputError
-from auvplan.ocean.ingest import load_temperature, open_dataset
+from auvplan.ocean.ingest import align_longitudes, load_temperature, open_dataset
 from auvplan.planners import BASELINES, Rollout, rollout
 from auvplan.planners.metrics import path_metrics
 from auvplan.steps.scenario import load_field
@@ -48,13 +48,18 @@ def run(
     truth: Path | None = None, obs_error: float = 0.1, seed: int = 0, formats: tuple[str, ...] = ("nc",),
     overwrite: bool = False, device: str = "cpu",
 ) -> PlanResult:
-    """Plan, sample and write; everything is checked before anything is written."""
+    """Plan, sample and write; everything is checked before anything is written, and no output may be an input."""
     output = Path(output)
     if output.suffix != ".nc":
         raise ConfigError(f"{output}: the paths file must end in .nc (waypoint files are written beside it)")
     targets = _targets(output, formats)
-    for target in targets:
-        io.check_writable(target, overwrite)
+    inputs = {"field": Path(field_path), "scenario": Path(scenario_path), "checkpoint": checkpoint, "truth": truth}
+    with io.claim(targets, inputs, overwrite):
+        return _plan(field_path, scenario_path, targets, checkpoint, planner, truth, obs_error, seed, formats, device)
+
+
+def _plan(field_path, scenario_path, targets: list[Path], checkpoint, planner, truth, obs_error, seed, formats, device) -> PlanResult:
+    output = targets[0]
     if (checkpoint is None) == (planner is None):
         raise ConfigError("give exactly one of --checkpoint and --planner")
     if not (np.isfinite(obs_error) and obs_error >= 0):
@@ -81,7 +86,7 @@ def run(
 
 def _truth_covering(field: xr.Dataset, path: Path) -> xr.DataArray:
     """The truth's temperature; it must cover the field's region and window (samples are never extrapolated)."""
-    truth = load_temperature(open_dataset(path), path, land_value=None)
+    truth = align_longitudes(load_temperature(open_dataset(path), path, land_value=None), field.lon.values)
     for d in ("lon", "lat"):
         half = 0.5 * float(np.diff(truth[d].values).mean()) if truth[d].size > 1 else 0.0
         if truth[d].values[0] - half > field[d].values[0] or truth[d].values[-1] + half < field[d].values[-1]:
@@ -151,7 +156,7 @@ def paths_dataset(result: Rollout, env: FleetEnv, field: xr.Dataset, measured: x
 def _write(paths: xr.Dataset, metrics: dict, targets: list[Path]) -> list[Path]:
     nc, metrics_path, *extra = targets
     io.write_netcdf(paths, nc, {"time": {"units": "hours since 2000-01-01 00:00:00"}})
-    io.write_text(metrics_path, json.dumps({"planner": paths.attrs["planner"], "metrics": metrics}, indent=2))
+    io.write_json(metrics_path, {"planner": paths.attrs["planner"], "metrics": metrics})  # NaN (no move) → null
     for path in extra:
         io.write_text(path, waypoints_csv(paths) if path.suffix == ".csv" else json.dumps(waypoints_geojson(paths), indent=1))
     return targets

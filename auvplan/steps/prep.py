@@ -11,7 +11,8 @@ import pandas as pd
 import xarray as xr
 
 from auvplan import io
-from auvplan.errors import ConfigError, OutputError
+from auvplan.contracts import TEMP_RANGE, check_range_option, check_temperature_range
+from auvplan.errors import ConfigError
 from auvplan.ocean import ingest
 from auvplan.ocean.field import build_field
 from auvplan.ocean.frames import frame_times, parse_interval
@@ -35,6 +36,8 @@ class PrepOptions:
         Sentinel marking land and seabed in the temperature (the paper: −10); None for none.
     n_quantiles
         Size of the RankGauss quantile tables.
+    temp_range
+        Plausible temperatures, °C (lowest, highest); a forecast with values outside is refused.
     """
 
     frames: int = 21
@@ -42,6 +45,7 @@ class PrepOptions:
     time_method: str = "linear"
     land_value: float | None = -10.0
     n_quantiles: int = 1000
+    temp_range: tuple[float, float] = TEMP_RANGE
 
 
 # Uncompressed: field.nc is an intermediate read whole by every later step, and zlib would
@@ -67,19 +71,22 @@ def run(
     options = options or PrepOptions()
     forecasts, flows = _paths(forecast), _paths(currents)
     output = Path(output)
-    io.check_writable(output, overwrite)
-    for source in forecasts + flows:
-        if output.resolve() == source.resolve():
-            raise OutputError(f"{output}: is also an input; write the field to another file")
+    with io.claim([output], _roles("forecast", forecasts) | _roles("currents", flows), overwrite):
+        return _prep(forecasts, flows, output, options, chunks)
+
+
+def _prep(forecasts: list[Path], flows: list[Path], output: Path, options: PrepOptions, chunks: dict | None) -> xr.Dataset:
     interval = parse_interval(options.interval)
     frame_times(np.datetime64("2000-01-01"), options.frames, interval)  # options first: no warning before their error
     if options.land_value is not None and not np.isfinite(options.land_value):
         raise ConfigError(f"--land-value must be a finite number or 'none', got {options.land_value}")
+    check_range_option(options.temp_range)
     lazy = chunks is not None
     # read in frames of the blocks asked for; interpolation then merges each block's frames
     reading = None if chunks is None else {"time": 1} | {d: c for d, c in chunks.items() if c != "auto"}
     forecast_ds = ingest.open_many(forecasts, reading)
     temp = ingest.load_temperature(forecast_ds, forecasts[0], options.land_value)
+    check_temperature_range(temp.data, options.temp_range, f"{forecasts[0]}: '{ingest.find_variable(forecast_ds, 'temp', forecasts[0])}'", "--temp-range")
     _warn_coarse_frames(temp, interval, forecasts[0])
     if flows:
         flow = ingest.load_currents(ingest.open_many(flows, None if chunks is None else {"time": 1}), flows[0])
@@ -87,6 +94,8 @@ def run(
         flow = ingest.load_currents(forecast_ds, forecasts[0], required=False)
         if flow is not None:
             log.info("%s: using the velocities found in the forecast file", forecasts[0])
+    if flow is not None:  # currents in the temperature's longitude convention (−180…180 or 0–360)
+        flow = tuple(ingest.align_longitudes(c, temp.lon.values) for c in flow)
     if lazy:
         temp = temp.chunk({"time": -1, **{d: chunks.get(d, -1) for d in CHUNK_DIMS}})
         flow = None if flow is None else tuple(c.chunk({"time": 1}) for c in flow)

@@ -12,6 +12,9 @@ from __future__ import annotations
 
 import csv
 import json
+import os
+import re
+import tempfile
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,7 +24,7 @@ import xarray as xr
 from scipy import stats
 
 from auvplan import __version__, io
-from auvplan.errors import InputError
+from auvplan.errors import InputError, OutputError
 from auvplan.planners.metrics import METRICS
 from auvplan.plot import figures
 
@@ -217,12 +220,43 @@ def _slug(text: str) -> str:
     return "".join(c if c.isalnum() else "-" for c in text).strip("-").lower()
 
 
-def run(folders: list[Path], out: Path) -> Path:
-    """Collect, draw, tabulate; return the path of report.md."""
+def run(folders: list[Path], out: Path, overwrite: bool = False) -> Path:
+    """Collect, draw, tabulate; return the path of report.md.
+
+    An existing report is replaced only with ``overwrite``; the figures of the earlier report
+    that this one does not draw are then removed (other files in the folder are left alone).
+    Figures are drawn in a temporary folder inside ``out`` and moved in only when all are drawn.
+    """
     found = collect(folders)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    made = make_figures(found, out)
+    report = out / "report.md"
+    io.refuse_inputs([report], {f"folders[{i}]": Path(f) for i, f in enumerate(folders)})
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"{out}: exists and is not a folder; the report folder must be a folder")
+    if report.exists() and not overwrite:
+        raise OutputError(f"{report}: already exists; pass --overwrite to replace the report")
+    with io.output_folder(out, "report folder"):
+        earlier = _figures_of(report)
+        with tempfile.TemporaryDirectory(prefix=".report.", dir=out) as tmp:
+            made = make_figures(found, Path(tmp))
+            text = _markdown(found, made)
+            for figure in made:
+                os.replace(figure, out / figure.name)
+        io.write_text(report, text)
+        for stale in earlier - {figure.name for figure in made}:
+            (out / stale).unlink(missing_ok=True)
+    return report
+
+
+def _figures_of(report: Path) -> set[str]:
+    """Names of the PNG figures a report.md links (plain names in its folder only)."""
+    if not report.is_file():
+        return set()
+    names = re.findall(r"!\[[^\]]*\]\(([^)/\\]+\.png)\)", report.read_text(errors="replace"))
+    return {name for name in names if not name.startswith(".")}
+
+
+def _markdown(found: Collection, made: list[Path]) -> str:
     seeds = sorted({r["seed"] for r in found.runs})
     sections = [
         "# auvplan report", "",
@@ -235,4 +269,4 @@ def run(folders: list[Path], out: Path) -> Path:
         "## Figures", "",
     ]
     sections += [f"![{figure.stem}]({figure.name})" for figure in made]
-    return io.write_text(out / "report.md", "\n".join(sections) + "\n")
+    return "\n".join(sections) + "\n"

@@ -12,9 +12,9 @@ from auvplan.ocean.ingest import open_dataset
 
 
 def load_field(path: str | Path) -> xr.Dataset:
-    """Open and validate a field.nc, loaded into memory."""
-    ds = open_dataset(path)
-    return validate_field(ds, path).load()
+    """Open and validate a field.nc (its layout, then the values of its water cells), loaded into memory."""
+    ds = validate_field(open_dataset(path), path).load()
+    return validate_field(ds, path, values=True)
 
 
 def run(scenario_path: Path, field_path: Path | None = None) -> tuple[Scenario, FleetEnv | None]:

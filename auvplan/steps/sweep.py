@@ -16,7 +16,6 @@ with its one-line error and does not stop the others.
 from __future__ import annotations
 
 import contextlib
-import json
 import logging
 import math
 import os
@@ -259,19 +258,19 @@ def run(
         raise ConfigError(f"{config_path}: device: cuda on Ray needs gpus_per_run above 0")
     ray = None if local else import_ray()
     out_dir = Path(out_dir)
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise OutputError(f"{out_dir}: cannot create the sweep folder ({err.strerror})") from err
-    grid = _grid(config, out_dir, local)
-    executor = {"mode": "local" if local else "ray", "address": address}
-    ledger = _Ledger(out_dir / SWEEP_FILE, config, Path(config_path), [status for status, _ in grid], executor, on_run)
-    jobs = _triage(grid, ledger.inputs["field"]["sha256"], ledger)
-    ledger.write()
-    if local:
-        _run_serial(jobs, ledger)
-    elif jobs:
-        _run_ray(ray, jobs, config, Path(config_path), address, workers, ledger)
+    inputs = {"sweep config": Path(config_path), "field": Path(config.field), "training config": config.config and Path(config.config)}
+    io.refuse_inputs([out_dir / SWEEP_FILE], inputs | {f"scenario {Path(s).stem}": Path(s) for s in config.scenarios})
+    io.make_folder(out_dir, "sweep folder")
+    with io.locked(out_dir):  # one sweep at a time in a folder
+        grid = _grid(config, out_dir, local)
+        executor = {"mode": "local" if local else "ray", "address": address}
+        ledger = _Ledger(out_dir / SWEEP_FILE, config, Path(config_path), [status for status, _ in grid], executor, on_run)
+        jobs = _triage(grid, ledger.inputs["field"]["sha256"], ledger)
+        ledger.write()
+        if local:
+            _run_serial(jobs, ledger)
+        elif jobs:
+            _run_ray(ray, jobs, config, Path(config_path), address, workers, ledger)
     return SweepResult(out_dir, ledger.runs)
 
 
@@ -453,4 +452,4 @@ class _Ledger:
         summary = {key: sum(r.status == key for r in self.runs) for key in ("pending", *FINAL, "stopped", "failed")}
         body = {**self.header, "executor": self.executor, "inputs": self.inputs, "summary": summary,
                 "wall_s": round(time.perf_counter() - self.start, 3), "runs": [asdict(r) for r in self.runs]}
-        io.write_text(self.path, json.dumps(body, indent=2) + "\n")
+        io.write_json(self.path, body)

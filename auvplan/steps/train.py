@@ -48,26 +48,33 @@ def run(
     config_path: Path | None = None,
     agent: str | None = None,
     episodes: int | None = None,
-    seed: int = 0,
+    seed: int | None = None,
     device: str = "auto",
     resume: bool = False,
     on_round: Callable[[Trainer, list[EpisodeLog]], None] | None = None,
 ) -> TrainResult:
-    """Train (or continue training) one agent; see the module docstring."""
+    """Train (or continue training) one agent; see the module docstring.
+
+    ``seed`` defaults to 0 for a new run and to the run's own seed on ``resume`` (another one is
+    refused). The run folder is locked while the run goes on: a second run in it is refused.
+    """
     run_dir = Path(run_dir)
+    outputs = [run_dir / name for name in (CHECKPOINT, LOG, CONFIG, RUN)]
+    io.refuse_inputs(outputs, {"field": Path(field_path), "scenario": Path(scenario_path), "config": config_path and Path(config_path)})
+    with io.output_folder(run_dir, "run folder"):  # locked: one run at a time in a folder
+        return _run(field_path, scenario_path, run_dir, config_path, agent, episodes, seed, device, resume, on_round)
+
+
+def _run(field_path, scenario_path, run_dir: Path, config_path, agent, episodes, seed, device, resume, on_round) -> TrainResult:
     field = load_field(field_path)
     scenario = Scenario.from_yaml(scenario_path)
     field_hash = io.sha256(field_path)
-    payload = _resumable(run_dir, resume, field_hash, scenario, agent)
+    payload = _resumable(run_dir, resume, field_hash, scenario, agent, seed)
     if payload is not None:
         config, seed = train_config_from_dict(payload["config"]).with_overrides(episodes=episodes), int(payload["seed"])
     else:
-        config = load_train_config(config_path).with_overrides(agent, episodes)
+        config, seed = load_train_config(config_path).with_overrides(agent, episodes), seed or 0
     trainer = Trainer(FleetEnv(field, scenario, n_envs=config.n_envs), config, seed, resolve_device(device))
-    try:  # only now, with every input checked, does the run folder appear
-        run_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise OutputError(f"{run_dir}: cannot create the run folder ({err.strerror})") from err
     if payload is not None:
         checkpoint.check_compatible(payload, run_dir / CHECKPOINT, trainer.env.global_frames.shape[1:], scenario.n_auv)
         trainer.load_state_dict(payload["trainer"])
@@ -98,14 +105,12 @@ def _loop(trainer: Trainer, config: TrainConfig, log: _TrainLog, save: Callable[
         return stop.signum
 
 
-def _resumable(run_dir: Path, resume: bool, field_hash: str, scenario: Scenario, agent: str | None) -> dict | None:
+def _resumable(run_dir: Path, resume: bool, field_hash: str, scenario: Scenario, agent: str | None, seed: int | None) -> dict | None:
     """The checkpoint to continue from (with ``resume``), after checking it fits the inputs."""
     path = run_dir / CHECKPOINT
     if not resume:
         if path.exists():
             raise OutputError(f"{run_dir}: already holds a training run; pass --resume to continue it or choose another folder")
-        if run_dir.exists() and not run_dir.is_dir():
-            raise OutputError(f"{run_dir}: exists and is not a folder")
         return None
     payload = checkpoint.load(path)
     if payload["field_sha256"] != field_hash:
@@ -116,6 +121,8 @@ def _resumable(run_dir: Path, resume: bool, field_hash: str, scenario: Scenario,
     core = payload["config"]["network"]["core"]
     if agent is not None and agent != core:
         raise ConfigError(f"--agent {agent}: the run in {run_dir} trains '{core}'")
+    if seed is not None and seed != int(payload["seed"]):
+        raise ConfigError(f"--seed {seed}: the run in {run_dir} has seed {payload['seed']}; a resumed run keeps its seed (leave --seed out)")
     return payload
 
 

@@ -62,7 +62,7 @@ def test_cubic_and_custom_frames(tiny_ocean_dir, tmp_path):
 def test_output_may_not_replace_an_input(tiny_ocean_dir, tmp_path):
     forecast = tmp_path / "forecast.nc"
     forecast.write_bytes((tiny_ocean_dir / "forecast.nc").read_bytes())
-    with pytest.raises(OutputError, match="is also an input"):
+    with pytest.raises(OutputError, match="is also the forecast input"):
         prep.run(forecast, forecast, overwrite=True)
 
 
