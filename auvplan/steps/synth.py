@@ -18,7 +18,6 @@ import xarray as xr
 
 from auvplan import io
 from auvplan.contracts import SYNTH_FILES
-from auvplan.errors import OutputError
 from auvplan.ocean.synth import SynthConfig, SyntheticOcean, bathymetry_path, forecast_rmse, simulate
 
 LAND_SENTINEL = -10.0
@@ -80,15 +79,12 @@ def run(
         The forecast's layer-mean RMSE against the truth, °C (also in the files' attributes).
     """
     out_dir = Path(out_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise OutputError(f"{out_dir}: exists and is not a folder")
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise OutputError(f"{out_dir}: cannot create the folder ({err.strerror})") from err
     targets = [out_dir / name for name in SYNTH_FILES]
-    for target in targets:
-        io.check_writable(target, overwrite)
+    with io.output_folder(out_dir, lock=False), io.claim(targets, overwrite=overwrite):
+        return _write(targets, config, on_stage)
+
+
+def _write(targets: list[Path], config: SynthConfig, on_stage) -> tuple[dict[Path, tuple[list[str], str]], float]:
     ocean = simulate(config, on_stage)
     rmse = forecast_rmse(ocean)
     attrs = io.provenance("synth", asdict(config), {"bathymetry": bathymetry_path()}) | {"forecast_rmse_degC": rmse}
