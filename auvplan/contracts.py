@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from auvplan.errors import ConfigError, InputError
+from auvplan.errors import ConfigError, InputError, brief
 from auvplan.parallel import compute
 
 FIELD_FORMAT = "field/1"
@@ -44,7 +44,7 @@ def field_problems(ds: xr.Dataset) -> list[str]:
     """Everything that keeps ``ds`` from being a valid field.nc (empty list if valid)."""
     problems = []
     if ds.attrs.get("auvplan_format") != FIELD_FORMAT:
-        problems.append(f"attribute auvplan_format is {ds.attrs.get('auvplan_format')!r}, expected {FIELD_FORMAT!r}")
+        problems.append(f"attribute auvplan_format is {brief(ds.attrs.get('auvplan_format'))}, expected {FIELD_FORMAT!r}")
     expected = dict(FIELD_VARIABLES)
     if "u" in ds or "v" in ds:
         expected.update(FIELD_CURRENTS)
@@ -111,7 +111,7 @@ def paths_problems(ds: xr.Dataset) -> list[str]:
     """CF DSG trajectory checks of a paths.nc: featureType, cf_role, coordinates, units, dims."""
     problems = []
     if ds.attrs.get("featureType") != "trajectory":
-        problems.append(f"attribute featureType is {ds.attrs.get('featureType')!r}, expected 'trajectory'")
+        problems.append(f"attribute featureType is {brief(ds.attrs.get('featureType'))}, expected 'trajectory'")
     roles = [name for name, var in ds.variables.items() if var.attrs.get("cf_role") == "trajectory_id"]
     if len(roles) != 1:
         problems.append(f"expected one variable with cf_role='trajectory_id', found {len(roles)}")
@@ -121,7 +121,7 @@ def paths_problems(ds: xr.Dataset) -> list[str]:
         if name not in ds:
             problems.append(f"coordinate '{name}' is missing")
         elif ds[name].attrs.get("units") != units:
-            problems.append(f"'{name}' has units {ds[name].attrs.get('units')!r}, expected {units!r}")
+            problems.append(f"'{name}' has units {brief(ds[name].attrs.get('units'))}, expected {units!r}")
         elif ds[name].dims != ("auv", "step"):
             problems.append(f"'{name}' has dims {ds[name].dims}, expected ('auv', 'step')")
     if "depth" in ds and ds["depth"].attrs.get("positive") != "down":

@@ -15,7 +15,7 @@ from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 
-from auvplan.errors import ConfigError, ResourceError
+from auvplan.errors import ConfigError, ResourceError, first_line
 
 INSTALL_HINT = "pip install 'auvplan[dask]'"
 
@@ -94,7 +94,7 @@ def cluster(scheduler: str | None = None, workers: int | None = None, memory_lim
             try:
                 client = stack.enter_context(Client(scheduler, timeout="10s"))
             except OSError as err:
-                raise ConfigError(f"--scheduler {scheduler}: cannot connect ({err})") from None
+                raise ConfigError(f"--scheduler {scheduler}: cannot connect ({first_line(err)})") from None
         try:
             yield client
         except KilledWorker as err:

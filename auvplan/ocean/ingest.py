@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from auvplan.errors import InputError
+from auvplan.errors import InputError, first_line
 from auvplan.parallel import compute
 
 log = logging.getLogger(__name__)
@@ -101,7 +101,7 @@ def open_many(paths: list[Path], chunks: dict | None = None) -> xr.Dataset:
     except InputError:
         raise
     except Exception as err:
-        raise InputError(f"{paths[0]} … {paths[-1].name}: cannot combine the {len(paths)} files along time ({err})") from err
+        raise InputError(f"{paths[0]} … {paths[-1].name}: cannot combine the {len(paths)} files along time ({first_line(err)})") from err
 
 
 @contextlib.contextmanager
@@ -155,7 +155,7 @@ def decode_time(ds: xr.Dataset, path: Path) -> xr.Dataset:
     try:
         return xr.decode_cf(ds, decode_times=True, mask_and_scale=False)
     except Exception as err:
-        raise InputError(f"{path}: time cannot be decoded ({err})") from err
+        raise InputError(f"{path}: time cannot be decoded ({first_line(err)})") from err
 
 
 def _is_time_variable(name: str, var: xr.Variable) -> bool:
