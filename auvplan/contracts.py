@@ -88,10 +88,17 @@ def check_temperature_range(values, valid: tuple[float, float], what: str, optio
                          f"(packed integers without scale_factor? kelvin without units?); if they are right, pass {option} LO,HI")
 
 
+def range_problem(valid: tuple[float, float]) -> str | None:
+    """What is wrong with a (lowest, highest) temperature range, or None: two finite numbers, lowest below highest."""
+    if len(valid) == 2 and np.all(np.isfinite(valid)) and valid[0] < valid[1]:
+        return None
+    return f"must be LO,HI with LO < HI (°C), got {','.join(map(str, valid))}"
+
+
 def check_range_option(valid: tuple[float, float], option: str = "--temp-range") -> None:
-    """A (lowest, highest) temperature range must be two finite numbers, lowest below highest."""
-    if not (len(valid) == 2 and np.all(np.isfinite(valid)) and valid[0] < valid[1]):
-        raise ConfigError(f"{option} must be LO,HI with LO < HI (°C), got {','.join(map(str, valid))}")
+    """Raise a :class:`ConfigError` naming ``option`` for a bad range (:func:`range_problem`)."""
+    if (problem := range_problem(valid)) is not None:
+        raise ConfigError(f"{option} {problem}")
 
 
 def _validated(ds: xr.Dataset, problems: list[str], path: str | Path, what: str) -> xr.Dataset:

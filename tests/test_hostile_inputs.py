@@ -70,7 +70,7 @@ def base(tiny_ocean_dir, tmp_path_factory) -> Path:
     folder = tmp_path_factory.mktemp("hostile")
     for name in ("forecast.nc", "currents.nc", "truth.nc", "ensemble.nc"):
         shutil.copy(tiny_ocean_dir / name, folder / name)
-    prep_step.run(folder / "forecast.nc", folder / "field.nc", folder / "currents.nc")
+    prep_step.run(folder / "forecast.nc", folder / "field.nc", currents=folder / "currents.nc")
     (folder / "scenario.yaml").write_text(yaml.safe_dump({"name": "tiny", "currents": True, "fleet": {"heading_deg": 180.0, "starts": STARTS}}))
     plan_step.run(folder / "field.nc", folder / "scenario.yaml", folder / "paths.nc", planner="random", truth=folder / "truth.nc")
     return folder
@@ -91,7 +91,7 @@ def learned(tmp_path_factory) -> Path:
     east_is_better_field().to_netcdf(folder / "field.nc")
     (folder / "scenario.yaml").write_text(yaml.safe_dump({"fleet": {"starts": TINY_SCENARIO["starts"], **TINY_SCENARIO["fleet"]}}))
     (folder / "train.yaml").write_text(yaml.safe_dump(plain(asdict(tiny_config(episodes=4)))))
-    train_step.run(folder / "field.nc", folder / "scenario.yaml", folder / "run", folder / "train.yaml", device="cpu")
+    train_step.run(folder / "field.nc", folder / "scenario.yaml", folder / "run", config_path=folder / "train.yaml", device="cpu")
     return folder
 
 
@@ -414,7 +414,8 @@ def test_infinite_speed_in_a_scenario_is_refused(work, tmp_path, value):
 def test_an_empty_checkpoint_is_one_line(work):
     (work / "empty.pt").write_bytes(b"")
     before = snapshot(work)
-    result = invoke("plan", "--field", work / "field.nc", "--scenario", work / "scenario.yaml", "--checkpoint", work / "empty.pt", "-o", work / "p.nc")
+    result = invoke("plan", "--field", work / "field.nc", "--scenario", work / "scenario.yaml", "--checkpoint", work / "empty.pt",
+                    "-o", work / "p.nc")
     refused(result, work, before, "empty.pt", "checkpoint")
 
 

@@ -12,9 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
+from auvplan.geo import KM_PER_DEG
 from auvplan.ocean.ingest import wrap_longitude
-
-KM_PER_DEG = 111.19492664455873  # mean Earth radius 6371 km
 
 
 @dataclass(frozen=True)

@@ -7,11 +7,11 @@ counter-clockwise from east (0 = east, 90 = north); pitch is degrees, positive =
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from auvplan.config import from_dict, load_yaml
-from auvplan.errors import ConfigError
 
 Point = tuple[float, float, float]
 Bounds = tuple[float, float]
@@ -148,30 +148,26 @@ class Scenario:
     @classmethod
     def from_yaml(cls, path: str | Path) -> Scenario:
         """Load and check a scenario file; every problem names the file and the key."""
-        scenario = from_dict(cls, load_yaml(path), str(path))
-        return replace(scenario, source=str(path)).checked()
+        return replace(from_dict(cls, load_yaml(path), str(path)), source=str(path))
 
     @classmethod
     def from_mapping(cls, data: dict, source: str = "<scenario>") -> Scenario:
         """Build and check a scenario from plain data (as read from YAML)."""
-        return replace(from_dict(cls, data, source), source=source).checked()
+        return replace(from_dict(cls, data, source), source=source)
 
-    def checked(self) -> Scenario:
-        """Return self, or raise a :class:`ConfigError` for the first value out of its range."""
-        problems = list(self._problems())
-        if problems:
-            raise ConfigError(f"{self.source}: {problems[0]}")
-        return self
+    def problems(self) -> list[str]:
+        """Every value out of its range, each message starting with its key (see :mod:`auvplan.config`)."""
+        return list(self._range_problems())
 
-    def _problems(self):
+    def _range_problems(self):
         if not self.fleet.starts:
             yield "fleet.starts: at least one AUV is needed"
         for i, (lon, lat, layer) in enumerate(self.fleet.starts):
             if not (-180 <= lon <= 360 and -90 <= lat <= 90 and layer >= 1):
                 yield f"fleet.starts[{i}]: {[lon, lat, layer]} is not [lon, lat, 1-based layer]"
         for key, value in (("fleet.speed_kmh", self.fleet.speed_kmh), ("step_hours", self.step_hours)):
-            if value <= 0:
-                yield f"{key}: must be positive, got {value}"
+            if not 0 < value < math.inf:  # False for NaN too
+                yield f"{key}: must be a positive finite number, got {value}"
         if self.steps is not None and self.steps < 1:
             yield f"steps: must be at least 1, got {self.steps}"
         if self.vertical_cell_km is not None and self.vertical_cell_km <= 0:

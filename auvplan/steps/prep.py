@@ -11,11 +11,12 @@ import pandas as pd
 import xarray as xr
 
 from auvplan import io
-from auvplan.contracts import TEMP_RANGE, check_range_option, check_temperature_range
+from auvplan.config import validated
+from auvplan.contracts import TEMP_RANGE, check_temperature_range, range_problem
 from auvplan.errors import ConfigError
 from auvplan.ocean import ingest
 from auvplan.ocean.field import build_field
-from auvplan.ocean.frames import frame_times, parse_interval
+from auvplan.ocean.frames import TIME_METHODS, frame_times, parse_interval
 
 log = logging.getLogger(__name__)
 
@@ -47,6 +48,26 @@ class PrepOptions:
     n_quantiles: int = 1000
     temp_range: tuple[float, float] = TEMP_RANGE
 
+    def problems(self) -> list[str]:
+        """Values out of range, each message starting with its key (see :mod:`auvplan.config`)."""
+        found = []
+        if self.frames < 2:
+            found.append(f"frames: must be at least 2, got {self.frames}")
+        try:
+            if parse_interval(self.interval) <= pd.Timedelta(0):
+                found.append(f"interval: must be positive, got {self.interval}")
+        except ConfigError as err:
+            found.append(str(err))
+        if self.time_method not in TIME_METHODS:
+            found.append(f"time_method: must be one of {', '.join(TIME_METHODS)}, got '{self.time_method}'")
+        if self.land_value is not None and not np.isfinite(self.land_value):
+            found.append(f"land_value: must be a finite number or none, got {self.land_value}")
+        if self.n_quantiles < 2:
+            found.append(f"n_quantiles: must be at least 2, got {self.n_quantiles}")
+        if (problem := range_problem(self.temp_range)) is not None:
+            found.append(f"temp_range: {problem}")
+        return found
+
 
 # Uncompressed: field.nc is an intermediate read whole by every later step, and zlib would
 # triple the write time of a paper-size field for a file of tens of MB.
@@ -57,7 +78,7 @@ CHUNK_DIMS = ("depth", "lat", "lon")  # time stays whole: interpolation and grad
 
 
 def run(
-    forecast: Path | list[Path], output: Path, currents: Path | list[Path] | None = None, options: PrepOptions | None = None,
+    forecast: Path | list[Path], output: Path, *, currents: Path | list[Path] | None = None, options: PrepOptions | None = None,
     overwrite: bool = False, chunks: dict | None = None,
 ) -> xr.Dataset:
     """Read the forecast (and currents), build the field, write ``output`` atomically; return it.
@@ -68,7 +89,7 @@ def run(
     block while the file is written, on the active dask scheduler; the numbers are those of the
     in-memory run.
     """
-    options = options or PrepOptions()
+    options = validated(options or PrepOptions(), "prep options")
     forecasts, flows = _paths(forecast), _paths(currents)
     output = Path(output)
     with io.claim([output], _roles("forecast", forecasts) | _roles("currents", flows), overwrite):
@@ -77,16 +98,13 @@ def run(
 
 def _prep(forecasts: list[Path], flows: list[Path], output: Path, options: PrepOptions, chunks: dict | None) -> xr.Dataset:
     interval = parse_interval(options.interval)
-    frame_times(np.datetime64("2000-01-01"), options.frames, interval)  # options first: no warning before their error
-    if options.land_value is not None and not np.isfinite(options.land_value):
-        raise ConfigError(f"--land-value must be a finite number or 'none', got {options.land_value}")
-    check_range_option(options.temp_range)
     lazy = chunks is not None
     # read in frames of the blocks asked for; interpolation then merges each block's frames
     reading = None if chunks is None else {"time": 1} | {d: c for d, c in chunks.items() if c != "auto"}
     forecast_ds = ingest.open_many(forecasts, reading)
     temp = ingest.load_temperature(forecast_ds, forecasts[0], options.land_value)
-    check_temperature_range(temp.data, options.temp_range, f"{forecasts[0]}: '{ingest.find_variable(forecast_ds, 'temp', forecasts[0])}'", "--temp-range")
+    name = ingest.find_variable(forecast_ds, "temp", forecasts[0])
+    check_temperature_range(temp.data, options.temp_range, f"{forecasts[0]}: '{name}'", "--temp-range")
     _warn_coarse_frames(temp, interval, forecasts[0])
     if flows:
         flow = ingest.load_currents(ingest.open_many(flows, None if chunks is None else {"time": 1}), flows[0])
