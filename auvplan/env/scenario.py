@@ -167,7 +167,7 @@ class Scenario:
                 yield f"fleet.starts[{i}]: {[lon, lat, layer]} is not [lon, lat, 1-based layer]"
         for key, value in (("fleet.speed_kmh", self.fleet.speed_kmh), ("step_hours", self.step_hours)):
             if not 0 < value < math.inf:  # False for NaN too
-                yield f"{key}: must be a positive finite number, got {value}"
+                yield f"{key}: must be positive and finite, got {value}"
         if self.steps is not None and self.steps < 1:
             yield f"steps: must be at least 1, got {self.steps}"
         if self.vertical_cell_km is not None and self.vertical_cell_km <= 0:
