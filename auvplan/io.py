@@ -190,6 +190,8 @@ def claim(outputs: Iterable[Path], inputs: Mapping[str, Path | None] | None = No
     with contextlib.ExitStack() as stack:
         for output in outputs:
             stack.enter_context(locked(output))
+        for output in outputs:  # again under the lock: a run that finished meanwhile may have written it
+            check_writable(output, overwrite)
         yield
 
 
