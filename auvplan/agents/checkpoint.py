@@ -35,13 +35,13 @@ def load(path: str | Path, device: torch.device | str = "cpu") -> dict:
     if not path.is_file():
         raise InputError(f"{path}: no such checkpoint")
     if path.stat().st_size == 0:
-        raise InputError(f"{path}: empty file, not a checkpoint")
+        raise InputError(f"{path}: not a readable checkpoint (empty file)")
     try:
         payload = torch.load(path, map_location=device, weights_only=True)
     except Exception as err:  # torch raises RuntimeError, UnpicklingError, KeyError, EOFError… for damaged files
         raise InputError(f"{path}: not a readable checkpoint (corrupt or truncated: {first_line(err)})") from err
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
-        found = brief(payload.get("format")) if isinstance(payload, dict) else type(payload).__name__
+        found = brief(payload.get("format") if isinstance(payload, dict) else None)
         raise InputError(f"{path}: not an auvplan checkpoint (format {found}, expected {FORMAT!r})")
     missing = [key for key in ("model_kwargs", "trainer", "n_auv") if key not in payload]
     if missing:

@@ -104,7 +104,6 @@ def test_a_damaged_file_is_an_input_error(saved, damage):
         checkpoint.load(saved)
 
 
-@pytest.mark.xfail(strict=True, raises=IndexError, reason="issue 17 item 8")
 def test_an_empty_file_is_an_input_error(tmp_path):
     (tmp_path / "empty.pt").write_bytes(b"")
     with pytest.raises(InputError, match="not a readable checkpoint"):
