@@ -302,7 +302,7 @@ def assimilate(
     obs: Annotated[Path, typer.Option(help="paths.nc from auvplan plan (or any file of that format).")],
     output: Annotated[Path, typer.Option("--output", "-o", help="analysis.nc to write.")],
     truth: Annotated[Optional[Path], typer.Option(help="Nature run: samples without temp_obs are taken from it, and the analysis is scored.")] = None,
-    method: Annotated[str, typer.Option(help="lpf (localised PF), pf (bootstrap SIR) or letkf.")] = "lpf",
+    method: Annotated[str, typer.Option(help="Filter: lpf (localised PF), pf (bootstrap SIR) or letkf (auvplan.da.methods.FILTERS).")] = "lpf",
     members: Annotated[Optional[int], typer.Option(help="Members to use (default: all; 32 when perturbing a forecast).")] = None,
     obs_error: Annotated[float, typer.Option(help="Observation error standard deviation, °C.")] = 0.1,
     localization_km: Annotated[float, typer.Option(help="Horizontal localisation radius (taper reaches 0), km.")] = 50.0,
@@ -320,11 +320,13 @@ def assimilate(
 ) -> None:
     """Assimilate AUV samples into a prior ensemble and score the analysis against the truth."""
     from auvplan.da.cycle import Settings
+    from auvplan.da.methods import make_filter
     from auvplan.parallel import cluster
     from auvplan.steps import assimilate as step
 
-    settings = Settings(method=method, obs_error=obs_error, localization_km=localization_km, localization_m=localization_m,
-                        jitter=jitter, inflation=inflation, resampling=resampling, propagation=propagation)
+    chosen = make_filter(method, obs_error=obs_error, localization_km=localization_km, localization_m=localization_m,
+                         jitter=jitter, inflation=inflation, resampling=resampling)
+    settings = Settings(chosen, propagation)
     blocks = _chunks(chunks, step.CHUNK_DIMS, scheduler, workers)
     sets = 1 + len(compare or [])
     # threads: the blocks are numpy work that releases the GIL, and threads need no copies of the ensemble
@@ -375,17 +377,19 @@ def cycle(
     cycles: Annotated[int, typer.Option(help="Number of 120 h windows.")] = 2,
     checkpoint: Annotated[Optional[Path], typer.Option(help="checkpoint.pt: plan with the learned policy.")] = None,
     planner: Annotated[Optional[str], typer.Option(help="Or a baseline: random, lawnmower or greedy.")] = None,
-    method: Annotated[str, typer.Option(help="lpf, pf or letkf.")] = "lpf",
+    method: Annotated[str, typer.Option(help="Filter: lpf, pf or letkf (auvplan.da.methods.FILTERS).")] = "lpf",
     members: Annotated[Optional[int], typer.Option(help="Ensemble members to use.")] = None,
     seed: Annotated[int, typer.Option(help="Seed of planners, noise and filters.")] = 0,
     overwrite: Annotated[bool, typer.Option(help="Replace an existing cycles.csv.")] = False,
 ) -> None:
     """The closed loop: plan on the forecast, sample the truth, assimilate, re-forecast, re-plan — K times."""
     from auvplan.da.cycle import Settings
+    from auvplan.da.methods import make_filter
     from auvplan.steps import cycle as step
 
+    settings = Settings(make_filter(method))
     with console.status(f"cycling {cycles} windows…"):
-        rows = step.run(ocean, scenario, output, cycles, checkpoint, planner, Settings(method=method), members, seed, overwrite)
+        rows = step.run(ocean, scenario, output, cycles, checkpoint, planner, settings, members, seed, overwrite)
     table = Table(title="RMSE against the truth per cycle (°C)", title_justify="left")
     for column in ("cycle", "strategy", "forecast", "analysis"):
         table.add_column(column, justify="right" if column != "strategy" else "left")

@@ -16,19 +16,17 @@ for one). Without propagation each frame is analysed from its prior alone.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import dataclasses
+from dataclasses import dataclass, field
 
 import numpy as np
 import xarray as xr
 
-from auvplan.da.letkf import letkf_analysis
 from auvplan.da.localize import ocean_taper
-from auvplan.da.observe import sample
-from auvplan.da.particle import lpf_analysis, pf_analysis
+from auvplan.da.methods import Filter, LocalParticleFilter, name_of
+from auvplan.da.observe import WaterSampler
 from auvplan.ocean.model import OceanGrid, TracerModel
 from auvplan.parallel import Frames, compute, map_items, n_workers
-
-METHODS = ("lpf", "pf", "letkf")
 
 
 @dataclass(frozen=True)
@@ -50,17 +48,19 @@ class Observations:
 
 @dataclass(frozen=True)
 class Settings:
-    """Filter settings: method, observation error (°C), localisation radii (km, m), ``jitter`` (prior
-    spreads, particle filters), ``inflation`` (LETKF), ``resampling`` (pf), ``propagation``."""
+    """The window's settings: the ``filter`` (one of :data:`auvplan.da.methods.FILTERS`, with its parameters) and
+    ``propagation`` (carry each frame's increment to the next with the tracer model)."""
 
-    method: str = "lpf"
-    obs_error: float = 0.1
-    localization_km: float = 50.0
-    localization_m: float = 100.0
-    jitter: float = 0.1
-    inflation: float = 1.0
-    resampling: str = "systematic"
+    filter: Filter = field(default_factory=LocalParticleFilter)
     propagation: bool = True
+
+    def problems(self) -> list[str]:
+        """The filter's problems (see :meth:`Filter.problems`)."""
+        return self.filter.problems()
+
+    def options(self) -> dict:
+        """Flat ``{"method": name, **filter parameters, "propagation": …}``, as provenance records them."""
+        return {"method": name_of(self.filter), **dataclasses.asdict(self.filter), "propagation": self.propagation}
 
 
 @dataclass
@@ -91,12 +91,10 @@ def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np
     prior = prior.transpose("member", "time", "depth", "lat", "lon")
     temp = prior.temp
     times, N, T = temp.time.values, temp.sizes["member"], temp.sizes["time"]
+    axes = tuple(temp[d].values for d in ("depth", "lat", "lon"))
     water = compute(np.isfinite(temp.data).all(axis=(0, 1)))
-    points = np.meshgrid(temp.depth.values, temp.lat.values, temp.lon.values, indexing="ij")
-    where = tuple(axis[water] for axis in points[::-1])  # lon, lat, depth of the water cells
     # increments are smooth on the localisation scale: bilinear look-back, one step per frame
-    grid = OceanGrid(temp.lon.values, temp.lat.values, temp.depth.values, water)
-    model = TracerModel(grid, kappa_h=0.0, max_dt=21600.0, interpolation="linear") if settings.propagation else None
+    model = TracerModel(OceanGrid(axes[2], axes[1], axes[0], water), kappa_h=0.0, max_dt=21600.0, interpolation="linear") if settings.propagation else None
     _check_inside(obs, temp)
     frame_of = obs.frames(times)
     out = CycleResult(*(np.full((T,) + water.shape, np.nan) for _ in range(3)), np.full(T, float(N)), frame_of,
@@ -109,9 +107,11 @@ def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np
         chosen = np.flatnonzero(frame_of == k)
         analysis = background
         if chosen.size:
-            analysis, out.ess[k], hx = _analyse(background, water, temp, k, obs, chosen, settings, where, rng, client)
+            observe = WaterSampler(axes, water, obs.depth[chosen], obs.lat[chosen], obs.lon[chosen])
+            hx = observe(background)
+            analysis, out.ess[k] = _analyse(settings.filter, background, hx, axes, water, obs, chosen, rng, client)
             out.obs_background[chosen] = hx.mean(axis=0)
-            out.obs_analysis[chosen] = _observe(analysis, water, temp, k, obs, chosen).mean(axis=0)
+            out.obs_analysis[chosen] = observe(analysis).mean(axis=0)
         _store(out, k, analysis, prior_k, water)
         increment = analysis - prior_k[:, water]
         out.final_increment = increment
@@ -151,28 +151,13 @@ def _check_inside(obs: Observations, temp: xr.DataArray) -> None:
         raise InputError(f"{late.sum()} samples lie outside the prior's window {times[0]} … {times[-1]}")
 
 
-def _observe(X: np.ndarray, water: np.ndarray, temp: xr.DataArray, k: int, obs: Observations, chosen: np.ndarray) -> np.ndarray:
-    """Members at the chosen observations: ``(N, p)``."""
-    full = np.full((X.shape[0], 1) + water.shape, np.nan)
-    full[:, 0][:, water] = X
-    frame = xr.DataArray(full, dims=temp.dims, coords={**{d: temp[d] for d in ("depth", "lat", "lon")}, "time": temp.time.values[k : k + 1]})
-    return sample(frame, np.full(chosen.size, temp.time.values[k]), obs.depth[chosen], obs.lat[chosen], obs.lon[chosen])
-
-
-def _analyse(background, water, temp, k, obs, chosen, settings: Settings, where, rng, client=None):
-    """One analysis step; returns (analysis ``(N, n)``, ESS, background in observation space)."""
-    hx = _observe(background, water, temp, k, obs, chosen)
-    y, R = obs.value[chosen], np.full(chosen.size, settings.obs_error**2)
-    if settings.method == "pf":
-        analysis, effective = pf_analysis(background, hx, y, R, rng, settings.resampling, settings.jitter)
-        return analysis, effective, hx
-    lon_w, lat_w, depth_w = where
-    taper = ocean_taper(lon_w, lat_w, depth_w, obs.lon[chosen], obs.lat[chosen], obs.depth[chosen], settings.localization_km, settings.localization_m)
-    if settings.method == "lpf":
-        analysis, local = lpf_analysis(background, hx, y, R, taper, rng, settings.jitter, client)
-        reached = taper.max(axis=1) > 0
-        return analysis, float(local[reached].mean()) if reached.any() else float(background.shape[0]), hx
-    return letkf_analysis(background, hx, y, R, taper, settings.inflation, client), float(background.shape[0]), hx
+def _analyse(method: Filter, background, hx, axes, water, obs: Observations, chosen, rng, client=None) -> tuple[np.ndarray, float]:
+    """One analysis step: the analysis ``(N, n)`` and its ESS; localised filters get the taper of their radii."""
+    taper = None
+    if method.localised:
+        depth, lat, lon = axes
+        taper = ocean_taper(lon, lat, depth, water, obs.lon[chosen], obs.lat[chosen], obs.depth[chosen], *method.radii())
+    return method.analyse(background, hx, obs.value[chosen], taper, rng, client)
 
 
 def _store(out: CycleResult, k: int, analysis: np.ndarray, prior_k: np.ndarray, water: np.ndarray) -> None:

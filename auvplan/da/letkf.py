@@ -12,35 +12,38 @@ from __future__ import annotations
 
 import numpy as np
 
+from auvplan.da.localize import Taper
 from auvplan.parallel import map_items
 
 
-def letkf_analysis(X: np.ndarray, HX: np.ndarray, y: np.ndarray, R: np.ndarray, taper: np.ndarray, inflation: float = 1.0,
+def letkf_analysis(X: np.ndarray, HX: np.ndarray, y: np.ndarray, R: np.ndarray, taper: Taper, inflation: float = 1.0,
                    client=None, block: int = 4096) -> np.ndarray:
-    """Analysis ensemble ``(N, n)`` from ``X`` ``(N, n)``, ``HX`` ``(N, p)``, ``y`` ``(p,)``, ``R`` ``(p,)``, ``taper`` ``(n, p)``.
+    """Analysis ensemble ``(N, n)`` from ``X`` ``(N, n)``, ``HX`` ``(N, p)``, ``y`` ``(p,)``, ``R`` ``(p,)`` and the sparse ``taper``.
 
-    The points observations reach are analysed in blocks of ``block``, on the workers of a
-    ``distributed`` ``client`` if given.
+    The points observations reach are analysed in blocks of ``block``, each with only its own
+    observations (padded to the block's most, with weight 0), on the workers of a ``distributed``
+    ``client`` if given.
     """
     N = X.shape[0]
     x_mean, y_mean = X.mean(axis=0), HX.mean(axis=0)
     Yp, innovation = HX - y_mean, y - y_mean  # [N, p], [p]
     Xa = X.copy()
-    reached = np.flatnonzero(taper.max(axis=1, initial=0.0) > 0)
-    points = [reached[s : s + block] for s in range(0, reached.size, block)]
-    items = [(X[:, p] - x_mean[p], x_mean[p], taper[p]) for p in points]
+    starts = range(0, taper.points.size, block)
+    points = [taper.points[s : s + block] for s in starts]
+    items = [(X[:, p] - x_mean[p], x_mean[p], *taper.rows(s, s + p.size)) for s, p in zip(starts, points)]
     for p, analysed in zip(points, map_items(client, _letkf_block, items, Yp, innovation, R, (N - 1) / inflation)):
         Xa[:, p] = analysed
     return Xa
 
 
 def _letkf_block(item, Yp: np.ndarray, innovation: np.ndarray, R: np.ndarray, a: float) -> np.ndarray:
-    """Analysis ``(N, m)`` of one block of points from their perturbations, means and tapers."""
-    Xp, x_mean, taper = item  # [N, m], [m], [m, p]
+    """Analysis ``(N, m)`` of one block of points from their perturbations, means and local observations ``(m, k)``."""
+    Xp, x_mean, local, taper = item  # [N, m], [m], [m, k] observation indices, [m, k] weights
     N = Xp.shape[0]
-    r_inv = taper / R[None, :]  # [m, p]
-    Q, sigma, _ = np.linalg.svd(Yp[None] * np.sqrt(r_inv)[:, None, :], full_matrices=False)  # [m, N, k], [m, k]
-    g = np.einsum("ip,mp->mi", Yp, r_inv * innovation)  # [m, N] = Ỹ R⁻¹ d
+    r_inv = taper / R[local]  # [m, k]
+    Y_local = np.moveaxis(Yp[:, local], 0, 1)  # [m, N, k]
+    Q, sigma, _ = np.linalg.svd(Y_local * np.sqrt(r_inv)[:, None, :], full_matrices=False)  # [m, N, k'], [m, k']
+    g = np.einsum("mik,mk->mi", Y_local, r_inv * innovation[local])  # [m, N] = Ỹ R⁻¹ d
     mean_weights = _apply(Q, sigma, g, a, -1.0)  # P̃a g: [m, N]
     xp = Xp.T  # [m, N]
     perturbations = np.sqrt(N - 1) * _apply(Q, sigma, xp, a, -0.5)  # (W xp) per point: [m, N]

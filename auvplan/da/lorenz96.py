@@ -9,9 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from auvplan.da.letkf import letkf_analysis
-from auvplan.da.localize import gaspari_cohn
-from auvplan.da.particle import lpf_analysis, pf_analysis
+from auvplan.da.localize import Taper, gaspari_cohn
+from auvplan.da.methods import FILTERS
 
 N_VARS, FORCING, DT = 40, 8.0, 0.05
 
@@ -39,32 +38,29 @@ def periodic_taper(radius: float) -> np.ndarray:
 
 # tuned here: LETKF localisation radius 10 (half-width 5) and inflation 1.03; the particle
 # filters need regularisation (jitter of 0.4 prior spreads) and the LPF a tighter radius
-SETTINGS = {"letkf": {"radius": 10.0, "inflation": 1.03}, "lpf": {"radius": 4.0, "jitter_factor": 0.4}, "pf": {"jitter_factor": 0.4}}
+SETTINGS = {"letkf": {"radius": 10.0, "inflation": 1.03}, "lpf": {"radius": 4.0, "jitter": 0.4}, "pf": {"jitter": 0.4}}
 
 
 def twin(method: str, members: int, cycles: int = 5000, spinup: int = 500, seed: int = 0, **settings) -> float:
-    """Time-mean analysis RMSE of ``method`` (``letkf``, ``lpf``, ``pf``) over ``cycles`` after ``spinup``.
+    """Time-mean analysis RMSE of the filter ``method`` of :data:`~auvplan.da.methods.FILTERS` over ``cycles`` after ``spinup``.
 
-    ``settings`` override :data:`SETTINGS` (``radius``, ``inflation``, ``jitter_factor``).
+    ``settings`` override :data:`SETTINGS`: ``radius`` (variables, localised filters) and the filter's own
+    parameters (``inflation``, ``jitter``, …); the observation error is 1.
     """
-    options = {"radius": 10.0, "inflation": 1.0, "jitter_factor": 0.0} | SETTINGS[method] | settings
-    radius, inflation, jitter_factor = options["radius"], options["inflation"], options["jitter_factor"]
+    options = {"radius": 10.0} | SETTINGS.get(method, {}) | settings
+    radius = options.pop("radius")
+    chosen = FILTERS[method](obs_error=1.0, **options)
     rng = np.random.default_rng(seed)
     truth = rng.normal(FORCING, 1.0, N_VARS)
     for _ in range(1000):  # onto the attractor
         truth = step(truth)
     X = truth + rng.normal(0.0, 1.0, (members, N_VARS))
-    taper, R = periodic_taper(radius), np.ones(N_VARS)
+    taper = Taper.from_dense(periodic_taper(radius)) if chosen.localised else None
     errors = []
     for cycle in range(spinup + cycles):
         truth, X = step(truth), step(X)
         y = truth + rng.normal(0.0, 1.0, N_VARS)
-        if method == "letkf":
-            X = letkf_analysis(X, X, y, R, taper, inflation)
-        elif method == "lpf":
-            X, _ = lpf_analysis(X, X, y, R, taper, rng, jitter_factor)
-        else:
-            X, _ = pf_analysis(X, X, y, R, rng, jitter_factor=jitter_factor)
+        X, _ = chosen.analyse(X, X, y, taper, rng)
         if cycle >= spinup:
             errors.append(np.sqrt(np.mean((X.mean(axis=0) - truth) ** 2)))
     return float(np.mean(errors))

@@ -15,13 +15,14 @@ four resampling schemes, regularisation jitter; then
 
 Arrays: ensembles ``X`` are ``(N, n)`` (members, state variables); ``HX`` ``(N, p)`` the
 members in observation space; ``y`` ``(p,)``; ``R`` ``(p,)`` observation error variances;
-``taper`` ``(n, p)`` localisation weights in [0, 1].
+``taper`` a sparse :class:`~auvplan.da.localize.Taper` of localisation weights in (0, 1].
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from auvplan.da.localize import Taper
 from auvplan.parallel import map_items
 
 RESAMPLERS = ("systematic", "stratified", "residual", "multinomial")
@@ -33,10 +34,10 @@ def normalise_log_weights(log_w: np.ndarray, axis: int = -1) -> np.ndarray:
     return shifted / shifted.sum(axis=axis, keepdims=True)
 
 
-def log_likelihood(HX: np.ndarray, y: np.ndarray, R: np.ndarray, taper: np.ndarray | None = None) -> np.ndarray:
-    """Gaussian log-likelihood of each member, ``(N,)``; with ``taper`` ``(n, p)``, per point ``(n, N)``."""
+def log_likelihood(HX: np.ndarray, y: np.ndarray, R: np.ndarray, taper=None) -> np.ndarray:
+    """Gaussian log-likelihood of each member, ``(N,)``; with ``taper`` ``(m, p)`` (dense or sparse), per point ``(m, N)``."""
     terms = -0.5 * (y[None, :] - HX) ** 2 / R[None, :]  # [N, p]
-    return terms.sum(axis=1) if taper is None else taper @ terms.T
+    return terms.sum(axis=1) if taper is None else np.asarray(taper @ terms.T)
 
 
 def ess(weights: np.ndarray, axis: int = -1) -> np.ndarray:
@@ -94,24 +95,24 @@ def pf_analysis(X, HX, y, R, rng, resampling: str = "systematic", jitter_factor:
     return Xa, float(ess(weights))
 
 
-def lpf_analysis(X, HX, y, R, taper, rng, jitter_factor: float = 0.0, client=None, block: int = 4096):
+def lpf_analysis(X, HX, y, R, taper: Taper, rng, jitter_factor: float = 0.0, client=None, block: int = 4096):
     """Localised PF (Penny & Miyoshi 2016); returns ``(Xa, ess)`` with ``ess`` ``(n,)`` per point.
 
-    Only points some observation reaches (``taper > 0``) are touched; each draws its particles by
-    systematic resampling of its own weights with one uniform shared by all points. The points
-    are analysed in blocks of ``block``, on the workers of a ``distributed`` ``client`` if given;
-    the random numbers are drawn here first, so the result does not depend on where blocks run.
+    Only the points of ``taper`` are touched; each draws its particles by systematic resampling
+    of its own weights with one uniform shared by all points. The points are analysed in blocks
+    of ``block``, on the workers of a ``distributed`` ``client`` if given; the random numbers are
+    drawn here first, so the result does not depend on where blocks run.
     """
     N, n = X.shape
     Xa, local_ess = X.copy(), np.full(n, float(N))
-    reached = np.flatnonzero(taper.max(axis=1, initial=0.0) > 0)
+    reached = taper.points
     if reached.size == 0:
         return Xa, local_ess
     positions = (rng.random() + np.arange(N)) / N
     noise = rng.normal(size=(N, reached.size)) if jitter_factor > 0 else np.zeros((N, reached.size))
     starts = range(0, reached.size, block)
     points = [reached[s : s + block] for s in starts]
-    items = [(X[:, p], taper[p], noise[:, s : s + block]) for s, p in zip(starts, points)]
+    items = [(X[:, p], taper.weights[s : s + block], noise[:, s : s + block]) for s, p in zip(starts, points)]
     for p, (analysed, effective) in zip(points, map_items(client, _lpf_block, items, HX, y, R, positions, jitter_factor)):
         Xa[:, p], local_ess[p] = analysed, effective
     return Xa, local_ess
@@ -119,12 +120,12 @@ def lpf_analysis(X, HX, y, R, taper, rng, jitter_factor: float = 0.0, client=Non
 
 def _lpf_block(item, HX, y, R, positions, jitter_factor):
     """Local weights, shared-draw resampling and jitter of one block of points: ``(Xa (N, m), ess (m,))``."""
-    X, taper, noise = item
+    X, taper, noise = item  # [N, m], sparse [m, p], [N, m]
     weights = normalise_log_weights(log_likelihood(HX, y, R, taper), axis=-1)  # [m, N]
     cumulative = np.cumsum(weights, axis=-1)
     cumulative[:, -1] = 1.0
     chosen = (cumulative[:, None, :] <= positions[None, :, None]).sum(axis=-1)  # [m, N]: searchsorted, per point
     Xa = np.take_along_axis(X, chosen.T, axis=0)
     if jitter_factor > 0:
-        Xa = Xa + noise * (jitter_factor * (X.std(axis=0, ddof=1) * taper.max(axis=1, initial=0.0)))
+        Xa = Xa + noise * (jitter_factor * (X.std(axis=0, ddof=1) * taper.max(axis=1).toarray().ravel()))
     return Xa, ess(weights)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -11,9 +11,8 @@ import xarray as xr
 
 from auvplan import io
 from auvplan.contracts import validate_paths
-from auvplan.da.cycle import METHODS, CycleResult, Observations, Settings, layer_rmse, run_window, score
+from auvplan.da.cycle import CycleResult, Observations, Settings, layer_rmse, run_window, score
 from auvplan.da.observe import sample
-from auvplan.da.particle import RESAMPLERS
 from auvplan.da.perturb import perturbed_members
 from auvplan.errors import ConfigError, InputError
 from auvplan.ocean import ingest
@@ -136,7 +135,7 @@ def run(
     ``client`` runs the local analyses and the propagation on its workers. Neither changes the result.
     """
     settings = settings or Settings()
-    _check(settings)
+    check_settings(settings, "assimilate options")
     output = Path(output)
     io.check_writable(output, overwrite)
     rng = np.random.default_rng(seed)
@@ -145,29 +144,23 @@ def run(
     scored = []
     for path in [Path(obs_path), *map(Path, compare)]:
         window_rng = np.random.default_rng(seed)  # every path set meets the same random numbers
-        obs, meta = load_observations(path, truth, settings.obs_error, window_rng)
+        obs, meta = load_observations(path, truth, settings.filter.obs_error, window_rng)
         result = run_window(prior, obs, settings, window_rng, on_frame, client=client)
         scores = (score(result.prior_mean, truth.values), score(result.mean, truth.values)) if truth is not None else (None, None)
         scored.append(Scored(path, result, obs, *scores, meta))
     dataset = analysis_dataset(prior, scored[0], truth, settings)
     inputs = {"prior": Path(prior_path), "obs": Path(obs_path)} | ({"truth": Path(truth_path)} if truth_path else {})
-    dataset.attrs.update(io.provenance("assimilate", asdict(settings) | {"members": prior.sizes["member"], "seed": seed, "chunks": chunks}, inputs))
+    dataset.attrs.update(io.provenance("assimilate", settings.options() | {"members": prior.sizes["member"], "seed": seed, "chunks": chunks}, inputs))
     dataset.attrs["compare"] = json.dumps([s.summary() for s in scored])
     io.write_netcdf(dataset, output, {name: {"dtype": "float32", "zlib": True, "complevel": 1} for name in ("temp_mean", "temp_spread", "temp_prior_mean")})
     return scored
 
 
-def _check(settings: Settings) -> None:
-    if settings.method not in METHODS:
-        raise ConfigError(f"--method must be one of {', '.join(METHODS)}, got '{settings.method}'")
-    for key in ("obs_error", "localization_km", "localization_m", "inflation"):
-        value = getattr(settings, key)
-        if not (np.isfinite(value) and value > 0):
-            raise ConfigError(f"--{key.replace('_', '-')} must be a positive number, got {value}")
-    if not (np.isfinite(settings.jitter) and settings.jitter >= 0):
-        raise ConfigError(f"--jitter must be a non-negative number, got {settings.jitter}")
-    if settings.resampling not in RESAMPLERS:
-        raise ConfigError(f"--resampling must be one of {', '.join(RESAMPLERS)}, got '{settings.resampling}'")
+def check_settings(settings: Settings, source: str) -> None:
+    """A :class:`ConfigError` with the first of the settings' problems, prefixed by ``source``."""
+    problems = settings.problems()
+    if problems:
+        raise ConfigError(f"{source}: {problems[0]}")
 
 
 def analysis_dataset(prior: xr.Dataset, scored: Scored, truth: xr.DataArray | None, settings: Settings) -> xr.Dataset:
@@ -186,7 +179,7 @@ def analysis_dataset(prior: xr.Dataset, scored: Scored, truth: xr.DataArray | No
         "obs_prior_mean": (("obs",), result.obs_background, {"units": "degC", "long_name": "background mean at the observation"}),
         "obs_analysis_mean": (("obs",), result.obs_analysis, {"units": "degC", "long_name": "analysis mean at the observation"}),
     }
-    attrs = {"auvplan_format": "analysis/1", "method": settings.method, "members": prior.sizes["member"], "n_obs": int(obs.value.size)}
+    attrs = {"auvplan_format": "analysis/1", "method": settings.options()["method"], "members": prior.sizes["member"], "n_obs": int(obs.value.size)}
     if truth is not None:
         data["rmse_prior"] = (("time", "depth"), layer_rmse(result.prior_mean, truth.values), {"units": "degC"})
         data["rmse_analysis"] = (("time", "depth"), layer_rmse(result.mean, truth.values), {"units": "degC"})

@@ -31,7 +31,7 @@ from auvplan.errors import ConfigError, InputError
 from auvplan.ocean.field import build_field
 from auvplan.planners import rollout
 from auvplan.plot.figures import cycle_rmse
-from auvplan.steps.assimilate import load_prior, truth_on
+from auvplan.steps.assimilate import check_settings, load_prior, truth_on
 from auvplan.steps.plan import make_planner
 
 FRAMES = 21
@@ -49,6 +49,7 @@ def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, cycles: int, checkp
         settings: Settings | None = None, members: int | None = None, seed: int = 0, overwrite: bool = False) -> list[CycleRow]:
     """Run the loop for the chosen planner and for random paths; write cycles.csv and cycles.png."""
     settings = settings or Settings()
+    check_settings(settings, "cycle options")
     if (checkpoint is None) == (planner is None):
         raise ConfigError("give exactly one of --checkpoint and --planner")
     if cycles < 1:
@@ -89,7 +90,7 @@ def _loop(prior, truth, scenario: Scenario, strategy: str, checkpoint, settings:
         env = FleetEnv(field, scenario, n_envs=1, seed=seed + k)
         learned = strategy == "learned"
         track = rollout(env, make_planner(None if learned else strategy, checkpoint if learned else None, env, seed + k)).track
-        obs = _observe(window_truth, field, track, settings.obs_error, rng)
+        obs = _observe(window_truth, field, track, settings.filter.obs_error, rng)
         analysis = run_window(members, obs, settings, rng, initial_increment=increment)
         increment = analysis.final_increment
         rows.append(CycleRow(k, strategy, score(forecast.mean, window_truth.values), score(analysis.mean, window_truth.values)))

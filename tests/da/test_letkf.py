@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from auvplan.da.letkf import letkf_analysis
-from auvplan.da.localize import gaspari_cohn, ocean_taper
+from auvplan.da.localize import Taper, gaspari_cohn, ocean_taper
 from auvplan.da.lorenz96 import twin
 from tests.da.test_particle import CORRELATED, H, MEAN, R, Y, kalman
 
@@ -10,7 +10,7 @@ from tests.da.test_particle import CORRELATED, H, MEAN, R, Y, kalman
 def test_letkf_without_localisation_is_the_kalman_update_of_its_ensemble():
     rng = np.random.default_rng(0)
     X = rng.multivariate_normal(MEAN, CORRELATED, 500)
-    Xa = letkf_analysis(X, X @ H.T, Y, R, np.ones((3, 2)))
+    Xa = letkf_analysis(X, X @ H.T, Y, R, Taper.from_dense(np.ones((3, 2))))
     sample_mean, sample_cov = X.mean(axis=0), np.cov(X.T)
     mean, cov = kalman(sample_mean, sample_cov, H, Y, R)
     np.testing.assert_allclose(Xa.mean(axis=0), mean, atol=1e-10)  # exact for the sample statistics
@@ -23,17 +23,18 @@ def test_letkf_without_localisation_is_the_kalman_update_of_its_ensemble():
 def test_letkf_tends_to_the_prior_and_leaves_unreached_points():
     rng = np.random.default_rng(1)
     X = rng.multivariate_normal(MEAN, CORRELATED, 50)
-    Xa = letkf_analysis(X, X @ H.T, Y, np.full(2, 1e9), np.ones((3, 2)))
+    Xa = letkf_analysis(X, X @ H.T, Y, np.full(2, 1e9), Taper.from_dense(np.ones((3, 2))))
     np.testing.assert_allclose(Xa, X, atol=1e-6)
     taper = np.array([[1.0, 1.0], [0.0, 0.0], [1.0, 1.0]])
-    np.testing.assert_array_equal(letkf_analysis(X, X @ H.T, Y, R, taper)[:, 1], X[:, 1])
+    np.testing.assert_array_equal(letkf_analysis(X, X @ H.T, Y, R, Taper.from_dense(taper))[:, 1], X[:, 1])
 
 
 def test_gaspari_cohn():
     np.testing.assert_allclose(gaspari_cohn(np.array([0.0, 50.0, 100.0, 150.0]), 100.0), [1.0, 0.2083333, 0.0, 0.0], atol=1e-6)
-    taper = ocean_taper(np.array([112.0, 112.0]), np.array([15.0, 15.0]), np.array([0.0, 500.0]),
-                        np.array([112.0]), np.array([15.0]), np.array([0.0]), 50.0, 100.0)
-    np.testing.assert_allclose(taper[:, 0], [1.0, 0.0])
+    water = np.ones((2, 1, 1), bool)  # one column, at 0 and 500 m
+    taper = ocean_taper(np.array([112.0]), np.array([15.0]), np.array([0.0, 500.0]), water, np.array([112.0]), np.array([15.0]), np.array([0.0]), 50.0, 100.0)
+    np.testing.assert_array_equal(taper.points, [0])
+    np.testing.assert_allclose(taper.weights.toarray(), [[1.0]])
 
 
 @pytest.mark.slow

@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from auvplan.da.localize import Taper
 from auvplan.da.particle import RESAMPLERS, ess, jitter, log_likelihood, lpf_analysis, normalise_log_weights, pf_analysis, resample
 
 
@@ -72,7 +73,7 @@ def test_no_observations_keep_every_particle():
     empty = np.zeros((30, 0))
     weights = normalise_log_weights(log_likelihood(empty, np.zeros(0), np.zeros(0)))
     assert ess(weights) == pytest.approx(30.0)
-    Xa, local = lpf_analysis(X, empty, np.zeros(0), np.zeros(0), np.zeros((5, 0)), rng)
+    Xa, local = lpf_analysis(X, empty, np.zeros(0), np.zeros(0), Taper.from_dense(np.zeros((5, 0))), rng)
     np.testing.assert_array_equal(Xa, X)
     np.testing.assert_array_equal(local, 30.0)
 
@@ -82,7 +83,7 @@ def test_lpf_matches_per_point_kalman_with_a_diagonal_prior():
     variances = np.array([1.0, 2.0, 0.5])
     X = MEAN + rng.normal(size=(40_000, 3)) * np.sqrt(variances)
     taper = np.array([[1.0, 0.0], [0.0, 0.0], [0.0, 1.0]])  # each observation reaches its own point only
-    Xa, local = lpf_analysis(X, X @ H.T, Y, R, taper, rng)
+    Xa, local = lpf_analysis(X, X @ H.T, Y, R, Taper.from_dense(taper), rng)
     for point, o in ((0, 0), (2, 1)):
         mean, cov = kalman(MEAN[[point]], np.diag(variances[[point]]), np.eye(1), Y[[o]], R[[o]])
         assert Xa[:, point].mean() == pytest.approx(mean[0], abs=0.03)
@@ -99,6 +100,6 @@ def test_analysis_tends_to_the_prior_as_the_obs_error_grows(method):
     if method == "pf":
         Xa, effective = pf_analysis(X, X @ H.T, Y, huge, rng)
     else:
-        Xa, effective = lpf_analysis(X, X @ H.T, Y, huge, np.ones((3, 2)), rng)
+        Xa, effective = lpf_analysis(X, X @ H.T, Y, huge, Taper.from_dense(np.ones((3, 2))), rng)
     np.testing.assert_allclose(Xa.mean(axis=0), X.mean(axis=0), atol=1e-6)
     assert np.min(effective) > 4999

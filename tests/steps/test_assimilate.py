@@ -9,6 +9,7 @@ from typer.testing import CliRunner
 
 from auvplan.cli import app
 from auvplan.da.cycle import Settings
+from auvplan.da.methods import LocalParticleFilter, ParticleFilter, make_filter
 from auvplan.errors import ConfigError, InputError
 from auvplan.steps import assimilate, plan
 
@@ -30,7 +31,7 @@ def fleets(scs_files, tmp_path_factory):
 
 @pytest.mark.parametrize("method", ["lpf", "letkf"])
 def test_the_analysis_beats_the_prior(tmp_path, scs_files, fleets, method):
-    scored = assimilate.run(scs_files["ensemble"], fleets[5], tmp_path / "a.nc", scs_files["truth"], Settings(method=method))
+    scored = assimilate.run(scs_files["ensemble"], fleets[5], tmp_path / "a.nc", scs_files["truth"], Settings(make_filter(method)))
     result = scored[0]
     assert result.score_analysis < result.score_prior
     analysis = xr.open_dataset(tmp_path / "a.nc")
@@ -43,7 +44,7 @@ def test_the_analysis_beats_the_prior(tmp_path, scs_files, fleets, method):
 
 
 def test_more_auvs_do_better(tmp_path, scs_files, fleets):
-    scored = assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", scs_files["truth"], Settings(method="letkf"),
+    scored = assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", scs_files["truth"], Settings(make_filter("letkf")),
                             compare=[fleets[5], fleets[7]])
     scores = [s.score_analysis for s in scored]
     assert scores[0] > scores[1] > scores[2]
@@ -61,7 +62,7 @@ def test_same_seed_same_file_and_propagation_matters(tmp_path, scs_files, fleets
 
 
 def test_a_single_forecast_is_perturbed_into_members(tmp_path, scs_files, fleets):
-    scored = assimilate.run(scs_files["forecast"], fleets[5], tmp_path / "a.nc", scs_files["truth"], Settings(method="letkf"), members=12)
+    scored = assimilate.run(scs_files["forecast"], fleets[5], tmp_path / "a.nc", scs_files["truth"], Settings(make_filter("letkf")), members=12)
     analysis = xr.open_dataset(tmp_path / "a.nc")
     assert analysis.attrs["members"] == 12 and scored[0].score_analysis < scored[0].score_prior
 
@@ -82,13 +83,13 @@ def test_bad_inputs(tmp_path, scs_files, fleets):
         assimilate.run(scs_files["ensemble"], scs_files["truth"], tmp_path / "a.nc")
     with pytest.raises(InputError, match="has 8 members"):
         assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", members=50)
-    with pytest.raises(ConfigError, match="--method"):
-        assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", settings=Settings(method="enkf"))
+    with pytest.raises(ConfigError, match="unknown filter 'enkf' \\(known: lpf, pf, letkf\\)"):
+        make_filter("enkf")
     result = CliRunner().invoke(app, ["assimilate", "--prior", str(tmp_path / "none.nc"), "--obs", str(fleets[3]), "-o", str(tmp_path / "a.nc")])
     assert result.exit_code == 2 and "no such file" in result.output
     assert not (tmp_path / "a.nc").exists()
     # samples are taken from the truth with noise when the paths carry no temp_obs
-    scored = assimilate.run(scs_files["ensemble"], bare, tmp_path / "b.nc", scs_files["truth"], Settings(method="letkf"))
+    scored = assimilate.run(scs_files["ensemble"], bare, tmp_path / "b.nc", scs_files["truth"], Settings(make_filter("letkf")))
     assert scored[0].observations.value.size == 3 * 21
     assert scored[0].meta == {"planner": "random", "scenario": "fleet7", "n_auv": 3, "seed": 2, "currents": True, "obstacles": 0}
 
@@ -132,14 +133,15 @@ def test_truth_on_another_grid_and_too_few_members(tmp_path, scs_files, fleets):
         assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", other)
     with pytest.raises(ConfigError, match="at least 2"):
         assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", members=1)
-    for bad in (Settings(obs_error=float("nan")), Settings(obs_error=0.0), Settings(resampling="lottery")):
-        with pytest.raises(ConfigError):
-            assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", settings=bad)
+    for bad, key in ((LocalParticleFilter(obs_error=float("nan")), "obs_error"), (LocalParticleFilter(obs_error=0.0), "obs_error"),
+                     (ParticleFilter(resampling="lottery"), "resampling")):
+        with pytest.raises(ConfigError, match=f"^assimilate options: {key}: "):
+            assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", settings=Settings(bad))
 
 
 @pytest.mark.parametrize("method", ["lpf", "letkf"])
 def test_dask_prior_on_a_cluster_gives_the_in_memory_analysis(tmp_path, scs_files, fleets, method, dask_client):
-    settings = Settings(method=method)
+    settings = Settings(make_filter(method))
     here = assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", scs_files["truth"], settings)[0]
     there = assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "b.nc", scs_files["truth"], settings,
                            chunks={"member": 3, "lat": 16}, client=dask_client)[0]

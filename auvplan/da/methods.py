@@ -1,0 +1,132 @@
+"""The filters, found by name in one table: :data:`FILTERS`.
+
+Each filter is a frozen dataclass of its own parameters with ``problems()`` (what is wrong with
+them, one message per problem starting with the key) and ``analyse()``. ``run_window``, the
+``assimilate`` and ``cycle`` steps, the CLI's ``--method`` and the Lorenz-96 twin all look
+filters up here, so a new filter is one class and one entry (docs/assimilation.md).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from auvplan.da.letkf import letkf_analysis
+from auvplan.da.localize import Taper
+from auvplan.da.particle import RESAMPLERS, lpf_analysis, pf_analysis
+from auvplan.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class Filter:
+    """What every filter has: the observation error standard deviation ``obs_error`` (°C)."""
+
+    obs_error: float = 0.1
+    #: localised filters set this: ``analyse`` then receives the taper of :meth:`radii`
+    localised: ClassVar[bool] = False
+
+    def problems(self) -> list[str]:
+        """One message per invalid parameter, each starting with its key."""
+        return _positive(self, "obs_error")
+
+    def radii(self) -> tuple[float, float] | None:
+        """Horizontal (km) and vertical (m) localisation radii, or None for a global filter."""
+        return None
+
+    def variances(self, p: int) -> np.ndarray:
+        """``(p,)`` observation error variances."""
+        return np.full(p, self.obs_error**2)
+
+    def analyse(self, X: np.ndarray, HX: np.ndarray, y: np.ndarray, taper: Taper | None, rng: np.random.Generator,
+                client=None) -> tuple[np.ndarray, float]:
+        """Analysis ``(N, n)`` of the background ``X`` ``(N, n)`` given the members at the observations ``HX`` ``(N, p)``
+        and the values ``y`` ``(p,)``, and its effective sample size. ``taper``: the localisation (localised filters)."""
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class ParticleFilter(Filter):
+    """Bootstrap SIR over the whole state: ``jitter`` (prior spreads of noise), ``resampling`` scheme."""
+
+    jitter: float = 0.1
+    resampling: str = "systematic"
+
+    def problems(self) -> list[str]:
+        wrong = [] if self.resampling in RESAMPLERS else [f"resampling: must be one of {', '.join(RESAMPLERS)}, got '{self.resampling}'"]
+        return super().problems() + _non_negative(self, "jitter") + wrong
+
+    def analyse(self, X, HX, y, taper, rng, client=None):
+        return pf_analysis(X, HX, y, self.variances(y.size), rng, self.resampling, self.jitter)
+
+
+@dataclass(frozen=True)
+class LocalFilter(Filter):
+    """A filter localised by Gaspari–Cohn tapers reaching zero at ``localization_km`` and ``localization_m``."""
+
+    localization_km: float = 50.0
+    localization_m: float = 100.0
+    localised: ClassVar[bool] = True
+
+    def problems(self) -> list[str]:
+        return super().problems() + _positive(self, "localization_km") + _positive(self, "localization_m")
+
+    def radii(self) -> tuple[float, float]:
+        return self.localization_km, self.localization_m
+
+
+@dataclass(frozen=True)
+class LocalParticleFilter(LocalFilter):
+    """Localised PF (Penny & Miyoshi 2016) with ``jitter`` (local prior spreads); ESS: mean over the reached points."""
+
+    jitter: float = 0.1
+
+    def problems(self) -> list[str]:
+        return super().problems() + _non_negative(self, "jitter")
+
+    def analyse(self, X, HX, y, taper, rng, client=None):
+        analysis, local = lpf_analysis(X, HX, y, self.variances(y.size), taper, rng, self.jitter, client)
+        return analysis, float(local[taper.points].mean()) if taper.points.size else float(X.shape[0])
+
+
+@dataclass(frozen=True)
+class Letkf(LocalFilter):
+    """LETKF (Hunt et al. 2007), R-localised, with multiplicative ``inflation``; ESS: N."""
+
+    inflation: float = 1.0
+
+    def problems(self) -> list[str]:
+        low = [] if np.isfinite(self.inflation) and self.inflation >= 1 else [f"inflation: must be >= 1, got {self.inflation}"]
+        return super().problems() + low
+
+    def analyse(self, X, HX, y, taper, rng, client=None):
+        return letkf_analysis(X, HX, y, self.variances(y.size), taper, self.inflation, client), float(X.shape[0])
+
+
+FILTERS: dict[str, type[Filter]] = {"lpf": LocalParticleFilter, "pf": ParticleFilter, "letkf": Letkf}
+
+
+def name_of(method: Filter) -> str:
+    """The table's name of a filter."""
+    return next(name for name, cls in FILTERS.items() if type(method) is cls)
+
+
+def make_filter(name: str, **options) -> Filter:
+    """The filter called ``name`` with those of ``options`` it has (the CLI passes every filter option)."""
+    if name not in FILTERS:
+        raise ConfigError(f"method: unknown filter '{name}' (known: {', '.join(FILTERS)})")
+    cls = FILTERS[name]
+    keys = {f.name for f in dataclasses.fields(cls)}
+    return cls(**{key: value for key, value in options.items() if key in keys})
+
+
+def _positive(config, key: str) -> list[str]:
+    value = getattr(config, key)
+    return [] if np.isfinite(value) and value > 0 else [f"{key}: must be a positive number, got {value}"]
+
+
+def _non_negative(config, key: str) -> list[str]:
+    value = getattr(config, key)
+    return [] if np.isfinite(value) and value >= 0 else [f"{key}: must be a non-negative number, got {value}"]
