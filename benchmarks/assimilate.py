@@ -1,64 +1,146 @@
-"""Benchmark of issue #6: assimilation speed at paper size, and the Lorenz-96 twin experiment.
+"""Benchmark of issues #6 and #14: assimilation at paper size, today's code against the reference, and Lorenz-96.
 
 Paper size: 64 members on 32 × 51 × 51 (0.1°), 21 frames, 5 AUVs on random paths sampling the
-truth, with propagation. The prior is the synthetic forecast perturbed into 64 members, each
-advanced with the forecast's currents. Prints the time per analysis step of each method and the
-whole window for lpf (target ≤ 20 s on the 2-core CPU). Then the Lorenz-96 analysis RMSE of
-each filter at N = 10, 20, 40 (1000 cycles after 200 of spin-up; DAPPER's LETKF at N = 10: ~0.2).
+truth, with propagation: ``auvplan synth --resolution 0.1 --members 64``, ``prep``, ``plan
+--planner random`` (or ``--data DIR`` holding ensemble.nc, truth.nc and paths.nc from them).
 
-    .venv/bin/python -m benchmarks.assimilate
+The reference is the code of commit :data:`REFERENCE` (before issue #14), extracted with ``git
+archive`` into a temporary folder; each measurement runs in a child process with either tree
+first on ``PYTHONPATH``, the reference and the current code alternately on the same files.
+Printed: for each filter the seconds of the window (``run_window``, propagation included) and of
+reading the ensemble, old and new, the ratio, and how far the analyses differ; then the whole
+``auvplan assimilate --method lpf --members 64`` command, old and new, and the difference of
+the two analysis.nc files; then the Lorenz-96 analysis RMSE of each filter at N = 10, 20, 40
+(1000 cycles after 200 of spin-up; DAPPER's LETKF at N = 10: ~0.2).
+
+    .venv/bin/python -m benchmarks.assimilate [--data DIR] [--skip-lorenz]
 """
 
 from __future__ import annotations
 
+import argparse
+import io
+import json
+import os
+import subprocess
+import sys
+import tarfile
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import xarray as xr
 
-from auvplan.da.cycle import METHODS, Settings, run_window, score
 from auvplan.da.lorenz96 import twin
-from auvplan.da.perturb import perturbed_members
-from auvplan.ocean.field import build_field
-from auvplan.ocean.frames import frame_times
-from auvplan.ocean.synth import SynthConfig, simulate
-from auvplan.steps import assimilate, plan
+from auvplan.da.methods import FILTERS
 
-SCENARIO = Path(__file__).parents[1] / "examples" / "scenarios" / "table4.yaml"
+ROOT = Path(__file__).parents[1]
+REFERENCE = "7386923"  # "lpf and letkf: name each block's points once", the last commit before issue #14
+SCENARIO = ROOT / "examples" / "scenarios" / "table4.yaml"
+
+# runs in a child process against whichever auvplan is first on the path; the old API had Settings(method=…)
+WINDOW = """
+import json, sys, time
+import numpy as np
+from auvplan.da import cycle
+from auvplan.steps import assimilate
+data, method, out = sys.argv[1], sys.argv[2], sys.argv[3]
+start = time.perf_counter()
+prior = assimilate.load_prior(data + "/ensemble.nc", 64, np.random.default_rng(0))
+read = time.perf_counter() - start
+obs, _ = assimilate.load_observations(data + "/paths.nc", None, 0.1, np.random.default_rng(0))
+try:
+    from auvplan.da.methods import make_filter
+    settings = cycle.Settings(make_filter(method))
+except ImportError:
+    settings = cycle.Settings(method=method)
+start = time.perf_counter()
+result = cycle.run_window(prior, obs, settings, np.random.default_rng(0))
+window = time.perf_counter() - start
+np.savez(out, mean=result.mean, spread=result.spread, ess=result.ess)
+print(json.dumps({"read": read, "window": window}))
+"""
 
 
-def paper_case(folder: Path):
-    ocean = simulate(SynthConfig(resolution=0.1, members=1))
-    temp = ocean.forecast.temp
-    field = build_field(temp, frame_times(temp.time.values[0], 21, pd.Timedelta("6h")), (ocean.currents.u, ocean.currents.v))
-    field.to_netcdf(folder / "field.nc")
-    ocean.truth.to_netcdf(folder / "truth.nc")
-    plan.run(folder / "field.nc", SCENARIO, folder / "paths.nc", planner="random", truth=folder / "truth.nc", seed=0)
-    members = perturbed_members(field.temp, 64, np.random.default_rng(0))
-    prior = xr.Dataset({"temp": members, "u": field.u.expand_dims(member=64), "v": field.v.expand_dims(member=64)})
-    truth = assimilate.truth_on(prior, folder / "truth.nc")
-    obs, _ = assimilate.load_observations(folder / "paths.nc", truth, 0.1, np.random.default_rng(0))
-    return prior, truth, obs
+def reference_tree(folder: Path) -> Path:
+    """The ``auvplan`` package of :data:`REFERENCE`, extracted under ``folder``."""
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", REFERENCE, "auvplan"], check=True, capture_output=True).stdout
+    with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+        tar.extractall(folder, filter="data")
+    return folder
+
+
+def child(tree: Path, *args: str) -> subprocess.CompletedProcess:
+    """``python args`` with ``tree`` first on the path."""
+    env = os.environ | {"PYTHONPATH": str(tree)}
+    return subprocess.run([sys.executable, *args], check=True, capture_output=True, text=True, env=env)
+
+
+def paper_case(folder: Path) -> Path:
+    """The paper-size synthetic ocean, field and random paths of 5 AUVs in ``folder``."""
+    cli = ("-c", "from auvplan.cli import main; main()")
+    child(ROOT, *cli, "synth", str(folder), "--resolution", "0.1", "--members", "64", "--seed", "0")
+    child(ROOT, *cli, "prep", str(folder / "forecast.nc"), "--currents", str(folder / "currents.nc"), "-o", str(folder / "field.nc"))
+    child(ROOT, *cli, "plan", "--field", str(folder / "field.nc"), "--scenario", str(SCENARIO), "--planner", "random",
+          "--truth", str(folder / "truth.nc"), "-o", str(folder / "paths.nc"))
+    return folder
+
+
+def differ(a: np.ndarray, b: np.ndarray) -> str:
+    """Largest absolute difference (NaN where both are NaN counts as equal)."""
+    if np.array_equal(a, b, equal_nan=True):
+        return "identical"
+    return f"max |Δ| {np.nanmax(np.abs(a - b)):.2e}"
+
+
+def bench_filters(data: Path, trees: dict, folder: Path) -> None:
+    print(f"filters (run_window, propagation included) on {data}: old = commit {REFERENCE}, new = this tree")
+    for method in FILTERS:
+        runs = {}
+        for name, tree in trees.items():
+            out = folder / f"{name}-{method}.npz"
+            runs[name] = json.loads(child(tree, "-c", WINDOW, str(data), method, str(out)).stdout.strip().splitlines()[-1])
+            runs[name]["result"] = np.load(out)
+        old, new = runs["old"], runs["new"]
+        agreement = ", ".join(f"{key} {differ(old['result'][key], new['result'][key])}" for key in ("mean", "spread", "ess"))
+        print(f"  {method:5s}: window old {old['window']:6.2f} s, new {new['window']:6.2f} s, {old['window'] / new['window']:5.1f}× · "
+              f"read old {old['read']:5.2f} s, new {new['read']:5.2f} s · {agreement}")
+
+
+def bench_command(data: Path, trees: dict, folder: Path) -> None:
+    print("whole command: auvplan assimilate --method lpf --members 64 (with --truth), wall time of the process")
+    seconds = {}
+    for name, tree in trees.items():
+        args = ["assimilate", "--prior", str(data / "ensemble.nc"), "--obs", str(data / "paths.nc"), "--truth", str(data / "truth.nc"),
+                "--method", "lpf", "--members", "64", "-o", str(folder / f"{name}.nc"), "--overwrite"]
+        start = time.perf_counter()
+        child(tree, "-c", "from auvplan.cli import main; main()", *args)
+        seconds[name] = time.perf_counter() - start
+    with xr.open_dataset(folder / "old.nc") as old, xr.open_dataset(folder / "new.nc") as new:
+        agreement = ", ".join(f"{key} {differ(old[key].values, new[key].values)}" for key in ("temp_mean", "temp_spread", "temp_prior_mean"))
+        scores = f"score {old.attrs['score_analysis_degC']:.5f} / {new.attrs['score_analysis_degC']:.5f} °C"
+    print(f"  old {seconds['old']:6.2f} s, new {seconds['new']:6.2f} s, {seconds['old'] / seconds['new']:5.1f}× · {agreement} · {scores}")
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", type=Path, help="folder with ensemble.nc, truth.nc and paths.nc (default: made here)")
+    parser.add_argument("--skip-lorenz", action="store_true")
+    args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        prior, truth, obs = paper_case(Path(tmp))
-    print(f"prior: {prior.sizes['member']} members × {prior.temp.shape[1:]} (time, depth, lat, lon); {obs.value.size} samples from 5 AUVs")
-    for method in METHODS:
-        start = time.perf_counter()
-        result = run_window(prior, obs, Settings(method=method), np.random.default_rng(0))
-        seconds = time.perf_counter() - start
-        print(f"{method:5s}: {seconds / 21:5.2f} s per analysis step (propagation included), window {seconds:6.1f} s"
-              f"{'  (target ≤ 20 s)' if method == 'lpf' else ''} · RMSE prior {score(result.prior_mean, truth.values):.4f} → "
-              f"analysis {score(result.mean, truth.values):.4f} °C")
-    print("Lorenz-96 (40 variables, F = 8, all observed, R = I), time-mean analysis RMSE:")
-    for method in ("letkf", "lpf", "pf"):
-        row = "  ".join(f"N={n}: {twin(method, n, cycles=1000, spinup=200):.3f}" for n in (10, 20, 40))
-        print(f"  {method:5s} {row}")
+        folder = Path(tmp)
+        data = args.data or paper_case(folder / "ocean")
+        trees = {"old": reference_tree(folder / "reference"), "new": ROOT}
+        with xr.open_dataset(data / "ensemble.nc") as ensemble, xr.open_dataset(data / "paths.nc") as paths:
+            print(f"prior: {dict(ensemble.temp.sizes)}; {int(paths['valid'].sum())} samples from {paths.sizes['auv']} AUVs")
+        bench_filters(data, trees, folder)
+        bench_command(data, trees, folder)
+    if not args.skip_lorenz:
+        print("Lorenz-96 (40 variables, F = 8, all observed, R = I), time-mean analysis RMSE:")
+        for method in ("letkf", "lpf", "pf"):
+            row = "  ".join(f"N={n}: {twin(method, n, cycles=1000, spinup=200):.3f}" for n in (10, 20, 40))
+            print(f"  {method:5s} {row}")
 
 
 if __name__ == "__main__":

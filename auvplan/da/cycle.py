@@ -101,9 +101,11 @@ def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np
                       np.full(obs.value.shape, np.nan), np.full(obs.value.shape, np.nan))
     increment = np.zeros((N, int(water.sum()))) if initial_increment is None else initial_increment
     frames = {name: Frames(prior[name].data) for name in ("temp", "u", "v") if name in prior}
+    cells = np.flatnonzero(water)
+    currents = Currents(frames, cells)
     for k in range(T):
-        prior_k = frames["temp"][k]  # [N, L, H, W]
-        background = prior_k[:, water] + increment  # [N, n]
+        prior_k = at_water(frames["temp"][k], cells).astype(np.float64)  # [N, n]
+        background = prior_k + increment
         chosen = np.flatnonzero(frame_of == k)
         analysis = background
         if chosen.size:
@@ -113,12 +115,12 @@ def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np
             out.obs_background[chosen] = hx.mean(axis=0)
             out.obs_analysis[chosen] = observe(analysis).mean(axis=0)
         _store(out, k, analysis, prior_k, water)
-        increment = analysis - prior_k[:, water]
+        increment = analysis - prior_k
         out.final_increment = increment
         if model is None:
             increment = np.zeros_like(increment)  # frames analysed independently
         elif k < T - 1 and np.any(increment):
-            increment = _advect(model, increment, water, frames, k, float((times[k + 1] - times[k]) / np.timedelta64(1, "s")), client)
+            increment = _advect(model, increment, currents, k, float((times[k + 1] - times[k]) / np.timedelta64(1, "s")), client)
         if on_frame is not None:
             on_frame(k)
     return out
@@ -163,39 +165,55 @@ def _analyse(method: Filter, background, hx, axes, water, obs: Observations, cho
 def _store(out: CycleResult, k: int, analysis: np.ndarray, prior_k: np.ndarray, water: np.ndarray) -> None:
     out.mean[k][water] = analysis.mean(axis=0)
     out.spread[k][water] = analysis.std(axis=0, ddof=1) if analysis.shape[0] > 1 else 0.0
-    out.prior_mean[k][water] = prior_k[:, water].mean(axis=0)
+    out.prior_mean[k][water] = prior_k.mean(axis=0)
 
 
-def _mean_currents(frames: dict, k: int, layers: np.ndarray, shape: tuple) -> tuple[np.ndarray, np.ndarray]:
-    """The members' currents of ``layers``, mean of frames k and k+1, finite float32 ``(N, len(layers), H, W)``
-    (zero without currents); ``shape`` is ``(N, L, H, W)``."""
-    if "u" not in frames or "v" not in frames:
-        zero = np.zeros((shape[0], layers.size) + shape[2:], np.float32)
-        return zero, zero
-    pair = [[np.nan_to_num(frames[name][j][:, layers].astype(np.float32)) for j in (k, k + 1)] for name in ("u", "v")]
-    return tuple(0.5 * (now + later) for now, later in pair)
+def at_water(frame: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """``(N, n)`` values of a frame ``(N, L, H, W)`` at the water cells (flat indices ``cells``)."""
+    return np.take(frame.reshape(frame.shape[0], -1), cells, axis=1)
 
 
-def _advect(model: TracerModel, increment: np.ndarray, water: np.ndarray, frames: dict, k: int, seconds: float, client=None) -> np.ndarray:
-    """Carry each member's increment from frame k to k+1 (``seconds`` later) with its currents (mean of
+class Currents:
+    """The members' currents at the water cells, ``(N, n)`` float32 (not finite → 0), frame by frame, each frame read once."""
+
+    def __init__(self, frames: dict, cells: np.ndarray):
+        self._frames, self._cells, self._cache = frames, cells, {}
+
+    def mean(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """``u``, ``v`` of the mean of frames ``k`` and ``k + 1`` (zero without currents)."""
+        if "u" not in self._frames or "v" not in self._frames:
+            zero = np.zeros((self._frames["temp"].values.shape[0], self._cells.size), np.float32)
+            return zero, zero
+        now, later = self._at(k), self._at(k + 1)
+        self._cache = {k + 1: later}
+        return tuple(0.5 * (a + b) for a, b in zip(now, later))
+
+    def _at(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        if k not in self._cache:
+            self._cache[k] = tuple(_finite32(at_water(self._frames[name][k], self._cells)) for name in ("u", "v"))
+        return self._cache[k]
+
+
+def _finite32(values: np.ndarray) -> np.ndarray:
+    out = values.astype(np.float32)
+    out[~np.isfinite(out)] = 0.0
+    return out
+
+
+def _advect(model: TracerModel, increment: np.ndarray, currents: Currents, k: int, seconds: float, client=None) -> np.ndarray:
+    """Carry each member's increment ``(N, n)`` from frame k to k+1 (``seconds`` later) with its currents (mean of
     the two frames); blocks of members run on the ``client``'s workers when one is given."""
-    field = np.full((increment.shape[0],) + water.shape, np.nan, np.float32)
-    field[:, water] = increment
-    # only layers some increment reaches (vertical localisation keeps them few); layers do not mix
-    layers = np.flatnonzero(np.any(np.nan_to_num(field) != 0, axis=(0, 2, 3)))
-    u, v = _mean_currents(frames, k, layers, field.shape)
-    blocks = np.array_split(np.arange(field.shape[0]), n_workers(client))
-    moved = np.zeros_like(field)
-    advected = map_items(client, _advect_members, [(field[b], u[b], v[b]) for b in blocks], model, seconds, layers)
-    for b, block in zip(blocks, advected):
-        moved[b[:, None], layers] = block
-    return np.where(water, moved, 0.0)[:, water]
+    u, v = currents.mean(k)
+    bounds = np.linspace(0, increment.shape[0], n_workers(client) + 1).astype(int)
+    blocks = [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+    moved = map_items(client, _advect_members, [(increment[b], u[b], v[b]) for b in blocks], model, seconds)
+    return np.concatenate(moved)
 
 
-def _advect_members(item, model: TracerModel, seconds: float, layers: np.ndarray) -> np.ndarray:
-    """One block of members' increments ``(n, L, H, W)`` advected: ``(n, len(layers), H, W)``."""
-    field, u, v = item
-    return model.advect_layers(field, u, v, seconds, layers)
+def _advect_members(item, model: TracerModel, seconds: float) -> np.ndarray:
+    """One block of members' increments ``(m, n)`` advected: ``(m, n)`` float32."""
+    values, u, v = item
+    return model.advect_water(values, u, v, seconds)
 
 
 def layer_rmse(mean: np.ndarray, truth: np.ndarray) -> np.ndarray:

@@ -85,6 +85,9 @@ class TracerModel:
         self.grid, self.kappa_h, self.max_dt = grid, kappa_h, max_dt
         self._interpolate = INTERPOLATIONS[interpolation]
         self._fill = self._nearest_water_index(grid.mask)
+        number = np.full(grid.mask.size, -1, np.intp)
+        number[grid.mask.ravel()] = np.arange(int(grid.mask.sum()))
+        self._source = number[self._fill]  # water number of each cell's filling cell, −1 where its layer is dry
         wet = grid.mask
         self._east = wet & np.roll(wet, -1, axis=2)
         self._east[..., -1] = False
@@ -106,21 +109,27 @@ class TracerModel:
 
     def advect(self, temp: np.ndarray, u: np.ndarray, v: np.ndarray, dt: float) -> np.ndarray:
         """Semi-Lagrangian advection by ``(u, v)`` (m s-1, same shape as ``temp``); float32 stays float32."""
-        return self.advect_layers(temp, u, v, dt, np.arange(temp.shape[-3]))
-
-    def advect_layers(self, temp: np.ndarray, u: np.ndarray, v: np.ndarray, dt: float, layers: np.ndarray) -> np.ndarray:
-        """:meth:`advect` of the chosen ``layers`` only (layers do not exchange water): ``(..., len(layers), ny, nx)``.
-
-        ``temp`` is the whole ``(..., nz, ny, nx)`` field; ``u``, ``v`` are for the chosen layers only.
-        """
         dtype = np.float32 if temp.dtype == np.float32 else np.float64
         lead = temp.shape[:-3]
-        flat = temp.reshape(lead + (-1,))
-        filled = np.nan_to_num(np.take(flat, self._fill[layers].ravel(), axis=-1).reshape(lead + (len(layers),) + temp.shape[-2:]))
+        filled = np.nan_to_num(np.take(temp.reshape(lead + (-1,)), self._fill.ravel(), axis=-1).reshape(temp.shape))
         di = np.nan_to_num(u).astype(dtype, copy=False) * (dt / self.grid.dx_m[:, None]).astype(dtype)
         dj = np.nan_to_num(v).astype(dtype, copy=False) * dtype(dt / self.grid.dy_m)
         j, i = self._j.astype(dtype, copy=False), self._i.astype(dtype, copy=False)
         return self._interpolate(filled, j - dj, i - di)
+
+    def advect_water(self, values: np.ndarray, u: np.ndarray, v: np.ndarray, dt: float) -> np.ndarray:
+        """Bilinear :meth:`advect` of fields given at the water cells only: ``values``, ``u``, ``v`` ``(N, n)``, the
+        ``n`` water cells in C order (land filled from the nearest water of its layer, as :meth:`advect` fills it);
+        float32 ``(N, n)``, equal to :meth:`advect` with ``interpolation="linear"`` at the water cells. Inputs must be finite.
+
+        Runs a compiled kernel (:mod:`auvplan.ocean.lookback`) over the water cells, every member at once.
+        """
+        from auvplan.ocean.lookback import bilinear_water
+
+        layer, row, col = (index.astype(np.intp) for index in np.nonzero(self.grid.mask))
+        scale_x = (dt / self.grid.dx_m).astype(np.float32)
+        as32 = lambda a: np.ascontiguousarray(a, dtype=np.float32)  # noqa: E731
+        return bilinear_water(as32(values), as32(u), as32(v), self._source, layer, row, col, scale_x, np.float32(dt / self.grid.dy_m))
 
     def diffuse(self, temp: np.ndarray, dt: float) -> np.ndarray:
         """Explicit diffusion over ``dt`` with no flux through land, sub-stepped to stay stable."""

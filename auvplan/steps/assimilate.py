@@ -73,13 +73,29 @@ def _read_prior(path: Path, members: int | None, rng: np.random.Generator, lazy:
     if members is not None and members > available:
         raise InputError(f"{path}: has {available} members, --members asks for {members}")
     chosen = range(members or available)
-    if not lazy:  # read each stored chunk once, not once per member slice
+    if not lazy:  # read each stored chunk once, then lay every member out as member 0 is
         ds = ds[list(names.values())].isel({member_dim: slice(0, len(chosen))}).load()
+        return xr.Dataset({kind: _members_in_memory(ds, member_dim, name, path) for kind, name in names.items()})
     out = {}
     for kind, name in names.items():
         stack = [ingest.canonical(ds.isel({member_dim: j}), name, path) for j in chosen]
         out[kind] = xr.concat(stack, dim="member").assign_coords(member=np.arange(len(stack)))
     return xr.Dataset(out)
+
+
+def _members_in_memory(ds: xr.Dataset, member_dim: str, name: str, path: Path) -> xr.DataArray:
+    """Variable ``name`` of every member of the loaded ``ds`` as ``(member, time, depth, lat, lon)``, in the file's
+    float type: :func:`ingest.canonical` (checks, ascending axes) lays out member 0's cell numbers, and one gather
+    applies that layout to all members — no float64 copy per member."""
+    raw = ds[name].transpose(member_dim, ...)
+    first = raw.isel({member_dim: 0}, drop=True)
+    numbered = ds.drop_vars(member_dim, errors="ignore").assign({name: first.copy(data=np.arange(first.size, dtype=np.float64).reshape(first.shape))})
+    layout = ingest.canonical(numbered, name, path)
+    index, values = layout.values.astype(np.intp).ravel(), raw.values.reshape(raw.shape[0], -1)
+    if not np.array_equal(index, np.arange(index.size)):  # (a file already in the canonical layout needs no copy)
+        values = np.take(values, index, axis=1)
+    return xr.DataArray(values.reshape(raw.shape[:1] + layout.shape), dims=("member", *layout.dims),
+                        coords={"member": np.arange(raw.shape[0]), **layout.coords})
 
 
 def paths_meta(paths: xr.Dataset) -> dict:

@@ -96,14 +96,14 @@ def test_bilinear_is_exact_on_linear_fields_and_matches_the_cubic_limits():
         TracerModel(open_grid(), interpolation="spline")
 
 
-def test_advecting_chosen_layers_equals_advecting_all():
+def test_advecting_the_water_cells_equals_advecting_the_grid():
     grid = open_grid(nz=4, ny=12, nx=14)
     mask = grid.mask.copy()
     mask[:, 3:5, 4:7] = False
+    mask[2] = False  # a dry layer
     model = TracerModel(OceanGrid(grid.lon, grid.lat, grid.depth, mask), interpolation="linear")
     rng = np.random.default_rng(3)
-    field = np.where(mask, rng.normal(size=(2,) + mask.shape), np.nan)
-    u, v = rng.normal(0, 0.4, field.shape), rng.normal(0, 0.4, field.shape)
+    field = np.where(mask, rng.normal(size=(2,) + mask.shape), np.nan).astype(np.float32)
+    u, v = (rng.normal(0, 0.4, field.shape).astype(np.float32) for _ in range(2))
     everything = model.advect(field, u, v, 3600.0)
-    chosen = np.array([1, 3])
-    np.testing.assert_allclose(model.advect_layers(field, u[:, chosen], v[:, chosen], 3600.0, chosen), everything[:, chosen])
+    np.testing.assert_array_equal(model.advect_water(field[:, mask], u[:, mask], v[:, mask], 3600.0), everything[:, mask])
