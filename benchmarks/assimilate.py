@@ -8,9 +8,11 @@ The reference is the code of commit :data:`REFERENCE` (before issue #14), extrac
 archive`` into a temporary folder; each measurement runs in a child process with either tree
 first on ``PYTHONPATH``, the reference and the current code alternately on the same files.
 Printed: for each filter the seconds of the window (``run_window``, propagation included) and of
-reading the ensemble, old and new, the ratio, and how far the analyses differ; then the whole
-``auvplan assimilate --method lpf --members 64`` command, old and new, and the difference of
-the two analysis.nc files; then the Lorenz-96 analysis RMSE of each filter at N = 10, 20, 40
+reading the ensemble, old and new, wall and CPU (on a shared machine the CPU seconds are the
+steadier figure), the ratios, and how far the analyses differ; then the whole ``auvplan
+assimilate --method lpf --members 64`` command, old and new, and the difference of the two
+analysis.nc files. The new code's compiled kernels (numba) are cached on disk by the first run
+of a fresh install; run the benchmark twice to leave that compilation out; then the Lorenz-96 analysis RMSE of each filter at N = 10, 20, 40
 (1000 cycles after 200 of spin-up; DAPPER's LETKF at N = 10: ~0.2).
 
     .venv/bin/python -m benchmarks.assimilate [--data DIR] [--skip-lorenz]
@@ -22,6 +24,7 @@ import argparse
 import io
 import json
 import os
+import resource
 import subprocess
 import sys
 import tarfile
@@ -46,20 +49,20 @@ import numpy as np
 from auvplan.da import cycle
 from auvplan.steps import assimilate
 data, method, out = sys.argv[1], sys.argv[2], sys.argv[3]
-start = time.perf_counter()
+start, cpu = time.perf_counter(), time.process_time()
 prior = assimilate.load_prior(data + "/ensemble.nc", 64, np.random.default_rng(0))
-read = time.perf_counter() - start
+read, read_cpu = time.perf_counter() - start, time.process_time() - cpu
 obs, _ = assimilate.load_observations(data + "/paths.nc", None, 0.1, np.random.default_rng(0))
 try:
     from auvplan.da.methods import make_filter
     settings = cycle.Settings(make_filter(method))
 except ImportError:
     settings = cycle.Settings(method=method)
-start = time.perf_counter()
+start, cpu = time.perf_counter(), time.process_time()
 result = cycle.run_window(prior, obs, settings, np.random.default_rng(0))
-window = time.perf_counter() - start
+window, window_cpu = time.perf_counter() - start, time.process_time() - cpu
 np.savez(out, mean=result.mean, spread=result.spread, ess=result.ess)
-print(json.dumps({"read": read, "window": window}))
+print(json.dumps({"read": read, "read_cpu": read_cpu, "window": window, "window_cpu": window_cpu}))
 """
 
 
@@ -94,6 +97,13 @@ def differ(a: np.ndarray, b: np.ndarray) -> str:
     return f"max |Δ| {np.nanmax(np.abs(a - b)):.2e}"
 
 
+def ratio(old: dict, new: dict, key: str) -> str:
+    """``old → new s (ratio×)`` of wall seconds ``key`` and of CPU seconds ``key_cpu``."""
+    cpu = key + "_cpu"
+    return (f"wall {old[key]:6.2f} → {new[key]:5.2f} s ({old[key] / new[key]:4.1f}×), "
+            f"CPU {old[cpu]:6.2f} → {new[cpu]:5.2f} s ({old[cpu] / new[cpu]:4.1f}×)")
+
+
 def bench_filters(data: Path, trees: dict, folder: Path) -> None:
     print(f"filters (run_window, propagation included) on {data}: old = commit {REFERENCE}, new = this tree")
     for method in FILTERS:
@@ -104,23 +114,24 @@ def bench_filters(data: Path, trees: dict, folder: Path) -> None:
             runs[name]["result"] = np.load(out)
         old, new = runs["old"], runs["new"]
         agreement = ", ".join(f"{key} {differ(old['result'][key], new['result'][key])}" for key in ("mean", "spread", "ess"))
-        print(f"  {method:5s}: window old {old['window']:6.2f} s, new {new['window']:6.2f} s, {old['window'] / new['window']:5.1f}× · "
-              f"read old {old['read']:5.2f} s, new {new['read']:5.2f} s · {agreement}")
+        print(f"  {method:5s} window: {ratio(old, new, 'window')} · {agreement}")
+        print(f"        read of the ensemble: {ratio(old, new, 'read')}")
 
 
 def bench_command(data: Path, trees: dict, folder: Path) -> None:
-    print("whole command: auvplan assimilate --method lpf --members 64 (with --truth), wall time of the process")
-    seconds = {}
+    print("whole command: auvplan assimilate --method lpf --members 64 (with --truth), wall and CPU time of the process")
+    runs = {}
     for name, tree in trees.items():
         args = ["assimilate", "--prior", str(data / "ensemble.nc"), "--obs", str(data / "paths.nc"), "--truth", str(data / "truth.nc"),
                 "--method", "lpf", "--members", "64", "-o", str(folder / f"{name}.nc"), "--overwrite"]
-        start = time.perf_counter()
+        before, start = resource.getrusage(resource.RUSAGE_CHILDREN), time.perf_counter()
         child(tree, "-c", "from auvplan.cli import main; main()", *args)
-        seconds[name] = time.perf_counter() - start
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        runs[name] = {"command": time.perf_counter() - start, "command_cpu": after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime}
     with xr.open_dataset(folder / "old.nc") as old, xr.open_dataset(folder / "new.nc") as new:
         agreement = ", ".join(f"{key} {differ(old[key].values, new[key].values)}" for key in ("temp_mean", "temp_spread", "temp_prior_mean"))
         scores = f"score {old.attrs['score_analysis_degC']:.5f} / {new.attrs['score_analysis_degC']:.5f} °C"
-    print(f"  old {seconds['old']:6.2f} s, new {seconds['new']:6.2f} s, {seconds['old'] / seconds['new']:5.1f}× · {agreement} · {scores}")
+    print(f"  {ratio(runs['old'], runs['new'], 'command')} · {agreement} · {scores}")
 
 
 def main() -> None:

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import xarray as xr
 
+from auvplan.da.kernels import background_at, frame_moments
 from auvplan.da.localize import ocean_taper
 from auvplan.da.methods import Filter, LocalParticleFilter, name_of
 from auvplan.da.observe import WaterSampler
@@ -99,13 +100,13 @@ def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np
     frame_of = obs.frames(times)
     out = CycleResult(*(np.full((T,) + water.shape, np.nan) for _ in range(3)), np.full(T, float(N)), frame_of,
                       np.full(obs.value.shape, np.nan), np.full(obs.value.shape, np.nan))
-    increment = np.zeros((N, int(water.sum()))) if initial_increment is None else initial_increment
-    frames = {name: Frames(prior[name].data) for name in ("temp", "u", "v") if name in prior}
     cells = np.flatnonzero(water)
-    currents = Currents(frames, cells)
+    increment = np.zeros((N, cells.size), np.float32) if initial_increment is None else initial_increment
+    frames = {name: Frames(prior[name].data) for name in ("temp", "u", "v") if name in prior}
+    active = initial_increment is not None  # is any increment non-zero yet?
     for k in range(T):
-        prior_k = at_water(frames["temp"][k], cells).astype(np.float64)  # [N, n]
-        background = prior_k + increment
+        prior_k = frames["temp"][k].reshape(N, -1)  # [N, L·H·W]: a view of the in-memory prior
+        background = background_at(prior_k, cells, increment)  # [N, n]
         chosen = np.flatnonzero(frame_of == k)
         analysis = background
         if chosen.size:
@@ -114,13 +115,14 @@ def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np
             analysis, out.ess[k] = _analyse(settings.filter, background, hx, axes, water, obs, chosen, rng, client)
             out.obs_background[chosen] = hx.mean(axis=0)
             out.obs_analysis[chosen] = observe(analysis).mean(axis=0)
-        _store(out, k, analysis, prior_k, water)
-        increment = analysis - prior_k
-        out.final_increment = increment
-        if model is None:
+            active = True
+        increment = _store(out, k, analysis, prior_k, cells, water)
+        if k == T - 1:
+            out.final_increment = analysis - prior_k[:, cells]
+        elif model is None:
             increment = np.zeros_like(increment)  # frames analysed independently
-        elif k < T - 1 and np.any(increment):
-            increment = _advect(model, increment, currents, k, float((times[k + 1] - times[k]) / np.timedelta64(1, "s")), client)
+        elif active:
+            increment = _advect(model, increment, frames, k, float((times[k + 1] - times[k]) / np.timedelta64(1, "s")), client)
         if on_frame is not None:
             on_frame(k)
     return out
@@ -133,7 +135,8 @@ def no_observations() -> Observations:
 
 
 def _check_inside(obs: Observations, temp: xr.DataArray) -> None:
-    """Observations must lie in the prior's domain (half a cell of slack) and window (half a frame)."""
+    """Observations must lie in the prior's domain (half a cell of slack) and window (half a frame; any time for a
+    prior of one frame)."""
     from auvplan.errors import InputError
 
     if obs.value.size == 0:
@@ -147,7 +150,9 @@ def _check_inside(obs: Observations, temp: xr.DataArray) -> None:
     if (obs.depth < 0).any() or (obs.depth > temp.depth.values[-1]).any():
         raise InputError(f"samples lie outside the prior's depth range 0..{temp.depth.values[-1]:.0f} m")
     times = temp.time.values
-    half_frame = (times[1] - times[0]) / 2 if times.size > 1 else np.timedelta64(0, "s")
+    if times.size == 1:
+        return  # a snapshot ensemble: every sample is analysed at its one time
+    half_frame = (times[1] - times[0]) / 2
     late = (obs.time < times[0] - half_frame) | (obs.time > times[-1] + half_frame)
     if late.any():
         raise InputError(f"{late.sum()} samples lie outside the prior's window {times[0]} … {times[-1]}")
@@ -162,58 +167,30 @@ def _analyse(method: Filter, background, hx, axes, water, obs: Observations, cho
     return method.analyse(background, hx, obs.value[chosen], taper, rng, client)
 
 
-def _store(out: CycleResult, k: int, analysis: np.ndarray, prior_k: np.ndarray, water: np.ndarray) -> None:
-    out.mean[k][water] = analysis.mean(axis=0)
-    out.spread[k][water] = analysis.std(axis=0, ddof=1) if analysis.shape[0] > 1 else 0.0
-    out.prior_mean[k][water] = prior_k.mean(axis=0)
+def _store(out: CycleResult, k: int, analysis: np.ndarray, prior_k: np.ndarray, cells: np.ndarray, water: np.ndarray) -> np.ndarray:
+    """Store the mean and spread (ddof 1) of the analysis and the mean of the prior ``(N, L·H·W)`` at frame ``k``'s water
+    ``cells``; return the increment ``analysis − prior`` as float32 ``(N, n)``."""
+    out.mean[k][water], out.spread[k][water], out.prior_mean[k][water], increment = frame_moments(np.ascontiguousarray(analysis), prior_k, cells)
+    return increment
 
 
-def at_water(frame: np.ndarray, cells: np.ndarray) -> np.ndarray:
-    """``(N, n)`` values of a frame ``(N, L, H, W)`` at the water cells (flat indices ``cells``)."""
-    return np.take(frame.reshape(frame.shape[0], -1), cells, axis=1)
-
-
-class Currents:
-    """The members' currents at the water cells, ``(N, n)`` float32 (not finite → 0), frame by frame, each frame read once."""
-
-    def __init__(self, frames: dict, cells: np.ndarray):
-        self._frames, self._cells, self._cache = frames, cells, {}
-
-    def mean(self, k: int) -> tuple[np.ndarray, np.ndarray]:
-        """``u``, ``v`` of the mean of frames ``k`` and ``k + 1`` (zero without currents)."""
-        if "u" not in self._frames or "v" not in self._frames:
-            zero = np.zeros((self._frames["temp"].values.shape[0], self._cells.size), np.float32)
-            return zero, zero
-        now, later = self._at(k), self._at(k + 1)
-        self._cache = {k + 1: later}
-        return tuple(0.5 * (a + b) for a, b in zip(now, later))
-
-    def _at(self, k: int) -> tuple[np.ndarray, np.ndarray]:
-        if k not in self._cache:
-            self._cache[k] = tuple(_finite32(at_water(self._frames[name][k], self._cells)) for name in ("u", "v"))
-        return self._cache[k]
-
-
-def _finite32(values: np.ndarray) -> np.ndarray:
-    out = values.astype(np.float32)
-    out[~np.isfinite(out)] = 0.0
-    return out
-
-
-def _advect(model: TracerModel, increment: np.ndarray, currents: Currents, k: int, seconds: float, client=None) -> np.ndarray:
+def _advect(model: TracerModel, increment: np.ndarray, frames: dict, k: int, seconds: float, client=None) -> np.ndarray:
     """Carry each member's increment ``(N, n)`` from frame k to k+1 (``seconds`` later) with its currents (mean of
-    the two frames); blocks of members run on the ``client``'s workers when one is given."""
-    u, v = currents.mean(k)
+    the two frames; none without ``u``, ``v``); blocks of members run on the ``client``'s workers when one is given."""
+    if "u" in frames and "v" in frames:
+        currents = [frames[name][j] for name in ("u", "v") for j in (k, k + 1)]
+    else:
+        currents = [np.zeros((increment.shape[0], *model.grid.mask.shape), np.float32)] * 4
     bounds = np.linspace(0, increment.shape[0], n_workers(client) + 1).astype(int)
     blocks = [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
-    moved = map_items(client, _advect_members, [(increment[b], u[b], v[b]) for b in blocks], model, seconds)
-    return np.concatenate(moved)
+    items = [(increment[b], *(c[b] for c in currents)) for b in blocks]
+    return np.concatenate(map_items(client, _advect_members, items, model, seconds))
 
 
 def _advect_members(item, model: TracerModel, seconds: float) -> np.ndarray:
-    """One block of members' increments ``(m, n)`` advected: ``(m, n)`` float32."""
-    values, u, v = item
-    return model.advect_water(values, u, v, seconds)
+    """One block of members' increments ``(m, n)`` advected by their currents: ``(m, n)`` float32."""
+    values, u_now, u_later, v_now, v_later = item
+    return model.advect_water(values, (u_now, u_later), (v_now, v_later), seconds)
 
 
 def layer_rmse(mean: np.ndarray, truth: np.ndarray) -> np.ndarray:

@@ -209,9 +209,9 @@ def _axis_role(ds: xr.Dataset, dim: str) -> str | None:
     return None
 
 
-def canonical(ds: xr.Dataset, name: str, path: Path) -> xr.DataArray:
+def canonical(ds: xr.Dataset, name: str, path: Path, min_frames: int = 2) -> xr.DataArray:
     """Return variable ``name`` as float64 ``(time, depth, lat, lon)`` on ascending coordinates
-    (dask-backed, unloaded, when the dataset is).
+    (dask-backed, unloaded, when the dataset is); ``min_frames``: the fewest time frames accepted.
 
     Raises
     ------
@@ -227,8 +227,8 @@ def canonical(ds: xr.Dataset, name: str, path: Path) -> xr.DataArray:
             raise InputError(f"{path}: '{name}' has a single time frame; at least 2 frames are needed")
         raise InputError(f"{path}: '{name}' has no time dimension")
     time_dim = next(dim for dim, role in roles.items() if role == "time")
-    if da.sizes[time_dim] < 2:
-        raise InputError(f"{path}: '{name}' has a single time frame; at least 2 frames are needed")
+    if da.sizes[time_dim] < min_frames:
+        raise InputError(f"{path}: '{name}' has a single time frame; at least {min_frames} frames are needed")
     if "depth" not in roles.values():
         raise InputError(f"{path}: '{name}' has no depth dimension (a 3-D field is needed)")
     extra = [d for d, r in roles.items() if r is None or list(roles.values()).count(r) > 1]

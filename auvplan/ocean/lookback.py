@@ -17,13 +17,22 @@ def _at(values, m, s):  # pragma: no cover - compiled
     return values[m, s] if s >= 0 else np.float32(0.0)
 
 
-@numba.njit(parallel=True, nogil=True, cache=True)
-def bilinear_water(values, u, v, source, layer, row, col, scale_x, scale_y):  # pragma: no cover - compiled
-    """Look back along ``(u, v)`` from each water cell and interpolate the water ``values`` bilinearly.
+@numba.njit(inline="always", cache=True)
+def _current(now, later, m, k, j, i):  # pragma: no cover - compiled
+    """Mean of two frames' velocity at a cell, float32, not-finite values taken as 0."""
+    a, b = np.float32(now[m, k, j, i]), np.float32(later[m, k, j, i])
+    a = a if np.isfinite(a) else np.float32(0.0)
+    b = b if np.isfinite(b) else np.float32(0.0)
+    return np.float32(0.5) * (a + b)
 
-    ``values``, ``u``, ``v``: ``(N, n)`` float32 (state, m s-1, at the ``n`` water cells);
-    ``source`` ``(L, H, W)``: the water number of each cell's nearest water cell of its layer (−1: none);
-    ``layer``, ``row``, ``col`` ``(n,)``: the cells; ``scale_x`` ``(H,)`` and ``scale_y``: seconds / cell size.
+
+@numba.njit(parallel=True, nogil=True, cache=True)
+def bilinear_water(values, u_now, u_later, v_now, v_later, source, layer, row, col, scale_x, scale_y):  # pragma: no cover - compiled
+    """Look back along the mean of two frames' currents from each water cell and interpolate the water ``values``.
+
+    ``values``: ``(N, n)`` float32 at the ``n`` water cells; ``u_now`` … ``v_later``: ``(N, L, H, W)`` m s-1 of the
+    two frames; ``source`` ``(L, H, W)``: the water number of each cell's nearest water cell of its layer (−1: none);
+    ``layer``, ``row``, ``col`` ``(n,)``: the water cells; ``scale_x`` ``(H,)`` and ``scale_y``: seconds / cell size.
     """
     N, n = values.shape
     ny, nx = source.shape[1], source.shape[2]
@@ -33,8 +42,8 @@ def bilinear_water(values, u, v, source, layer, row, col, scale_x, scale_y):  # 
     for m in numba.prange(N):
         for c in range(n):
             k, j, i = layer[c], row[c], col[c]
-            y = min(max(np.float32(j) - v[m, c] * scale_y, zero), top_y)
-            x = min(max(np.float32(i) - u[m, c] * scale_x[j], zero), top_x)
+            y = min(max(np.float32(j) - _current(v_now, v_later, m, k, j, i) * scale_y, zero), top_y)
+            x = min(max(np.float32(i) - _current(u_now, u_later, m, k, j, i) * scale_x[j], zero), top_x)
             j0, i0 = min(int(y), ny - 2), min(int(x), nx - 2)
             fy, fx = y - np.float32(j0), x - np.float32(i0)
             a, b = _at(values, m, source[k, j0, i0]), _at(values, m, source[k, j0, i0 + 1])

@@ -117,19 +117,20 @@ class TracerModel:
         j, i = self._j.astype(dtype, copy=False), self._i.astype(dtype, copy=False)
         return self._interpolate(filled, j - dj, i - di)
 
-    def advect_water(self, values: np.ndarray, u: np.ndarray, v: np.ndarray, dt: float) -> np.ndarray:
-        """Bilinear :meth:`advect` of fields given at the water cells only: ``values``, ``u``, ``v`` ``(N, n)``, the
-        ``n`` water cells in C order (land filled from the nearest water of its layer, as :meth:`advect` fills it);
-        float32 ``(N, n)``, equal to :meth:`advect` with ``interpolation="linear"`` at the water cells. Inputs must be finite.
+    def advect_water(self, values: np.ndarray, u: tuple[np.ndarray, np.ndarray], v: tuple[np.ndarray, np.ndarray], dt: float) -> np.ndarray:
+        """Bilinear look-back of fields given at the water cells only, along the mean of two frames' currents.
 
-        Runs a compiled kernel (:mod:`auvplan.ocean.lookback`) over the water cells, every member at once.
+        ``values`` ``(N, n)``: the ``n`` water cells in C order (land filled from the nearest water of its layer, as
+        :meth:`advect` fills it); ``u``, ``v``: the currents ``(N, L, H, W)`` (m s-1) of the two frames, their mean
+        taken in float32 with non-finite values as 0. Returns float32 ``(N, n)``, equal to :meth:`advect` with
+        ``interpolation="linear"`` by that mean at the water cells. Runs a compiled kernel (:mod:`auvplan.ocean.lookback`).
         """
         from auvplan.ocean.lookback import bilinear_water
 
         layer, row, col = (index.astype(np.intp) for index in np.nonzero(self.grid.mask))
         scale_x = (dt / self.grid.dx_m).astype(np.float32)
-        as32 = lambda a: np.ascontiguousarray(a, dtype=np.float32)  # noqa: E731
-        return bilinear_water(as32(values), as32(u), as32(v), self._source, layer, row, col, scale_x, np.float32(dt / self.grid.dy_m))
+        values = np.ascontiguousarray(values, dtype=np.float32)  # (no copy when given float32)
+        return bilinear_water(values, *u, *v, self._source, layer, row, col, scale_x, np.float32(dt / self.grid.dy_m))
 
     def diffuse(self, temp: np.ndarray, dt: float) -> np.ndarray:
         """Explicit diffusion over ``dt`` with no flux through land, sub-stepped to stay stable."""

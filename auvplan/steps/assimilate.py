@@ -61,11 +61,11 @@ def _read_prior(path: Path, members: int | None, rng: np.random.Generator, lazy:
     if members is not None and members < 2:
         raise ConfigError(f"--members must be at least 2, got {members}")
     if member_dim is None:
-        temp = ingest.decode_temperature(ingest.canonical(ds, names["temp"], path), -10.0, path)
+        temp = ingest.decode_temperature(ingest.canonical(ds, names["temp"], path, min_frames=1), -10.0, path)
         out = {"temp": perturbed_members(temp, members or 32, rng)}
         for kind in ("u", "v"):  # one forecast's currents drive every member
             if kind in names:
-                out[kind] = ingest.canonical(ds, names[kind], path).expand_dims(member=out["temp"].sizes["member"])
+                out[kind] = ingest.canonical(ds, names[kind], path, min_frames=1).expand_dims(member=out["temp"].sizes["member"])
         return xr.Dataset(out)
     available = ds.sizes[member_dim]
     if available < 2:
@@ -78,7 +78,7 @@ def _read_prior(path: Path, members: int | None, rng: np.random.Generator, lazy:
         return xr.Dataset({kind: _members_in_memory(ds, member_dim, name, path) for kind, name in names.items()})
     out = {}
     for kind, name in names.items():
-        stack = [ingest.canonical(ds.isel({member_dim: j}), name, path) for j in chosen]
+        stack = [ingest.canonical(ds.isel({member_dim: j}), name, path, min_frames=1) for j in chosen]
         out[kind] = xr.concat(stack, dim="member").assign_coords(member=np.arange(len(stack)))
     return xr.Dataset(out)
 
@@ -90,7 +90,7 @@ def _members_in_memory(ds: xr.Dataset, member_dim: str, name: str, path: Path) -
     raw = ds[name].transpose(member_dim, ...)
     first = raw.isel({member_dim: 0}, drop=True)
     numbered = ds.drop_vars(member_dim, errors="ignore").assign({name: first.copy(data=np.arange(first.size, dtype=np.float64).reshape(first.shape))})
-    layout = ingest.canonical(numbered, name, path)
+    layout = ingest.canonical(numbered, name, path, min_frames=1)
     index, values = layout.values.astype(np.intp).ravel(), raw.values.reshape(raw.shape[0], -1)
     if not np.array_equal(index, np.arange(index.size)):  # (a file already in the canonical layout needs no copy)
         values = np.take(values, index, axis=1)
@@ -168,7 +168,9 @@ def run(
     inputs = {"prior": Path(prior_path), "obs": Path(obs_path)} | ({"truth": Path(truth_path)} if truth_path else {})
     dataset.attrs.update(io.provenance("assimilate", settings.options() | {"members": prior.sizes["member"], "seed": seed, "chunks": chunks}, inputs))
     dataset.attrs["compare"] = json.dumps([s.summary() for s in scored])
-    io.write_netcdf(dataset, output, {name: {"dtype": "float32", "zlib": True, "complevel": 1} for name in ("temp_mean", "temp_spread", "temp_prior_mean")})
+    # float32, one chunk per frame, uncompressed: written at memory speed, read a frame at a time
+    frame = (1,) + dataset.temp_mean.shape[1:]
+    io.write_netcdf(dataset, output, {name: {"dtype": "float32", "chunksizes": frame} for name in ("temp_mean", "temp_spread", "temp_prior_mean")})
     return scored
 
 

@@ -104,6 +104,7 @@ def test_advecting_the_water_cells_equals_advecting_the_grid():
     model = TracerModel(OceanGrid(grid.lon, grid.lat, grid.depth, mask), interpolation="linear")
     rng = np.random.default_rng(3)
     field = np.where(mask, rng.normal(size=(2,) + mask.shape), np.nan).astype(np.float32)
-    u, v = (rng.normal(0, 0.4, field.shape).astype(np.float32) for _ in range(2))
-    everything = model.advect(field, u, v, 3600.0)
-    np.testing.assert_array_equal(model.advect_water(field[:, mask], u[:, mask], v[:, mask], 3600.0), everything[:, mask])
+    (u, u_later), (v, v_later) = ([rng.normal(0, 0.4, field.shape).astype(np.float32) for _ in range(2)] for _ in range(2))
+    u[0, 0, 0, 0] = np.nan  # not finite: no current
+    everything = model.advect(field, 0.5 * (np.nan_to_num(u) + u_later), 0.5 * (v + v_later), 3600.0)
+    np.testing.assert_array_equal(model.advect_water(field[:, mask], (u, u_later), (v, v_later), 3600.0), everything[:, mask])
