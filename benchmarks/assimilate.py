@@ -46,6 +46,7 @@ SCENARIO = ROOT / "examples" / "scenarios" / "table4.yaml"
 WINDOW = """
 import json, sys, time
 import numpy as np
+import auvplan
 from auvplan.da import cycle
 from auvplan.steps import assimilate
 data, method, out = sys.argv[1], sys.argv[2], sys.argv[3]
@@ -62,7 +63,7 @@ start, cpu = time.perf_counter(), time.process_time()
 result = cycle.run_window(prior, obs, settings, np.random.default_rng(0))
 window, window_cpu = time.perf_counter() - start, time.process_time() - cpu
 np.savez(out, mean=result.mean, spread=result.spread, ess=result.ess)
-print(json.dumps({"read": read, "read_cpu": read_cpu, "window": window, "window_cpu": window_cpu}))
+print(json.dumps({"read": read, "read_cpu": read_cpu, "window": window, "window_cpu": window_cpu, "package": auvplan.__file__}))
 """
 
 
@@ -75,9 +76,9 @@ def reference_tree(folder: Path) -> Path:
 
 
 def child(tree: Path, *args: str) -> subprocess.CompletedProcess:
-    """``python args`` with ``tree`` first on the path."""
+    """``python args`` in ``tree`` with ``tree`` first on the path (``python -c`` puts the working folder first)."""
     env = os.environ | {"PYTHONPATH": str(tree)}
-    return subprocess.run([sys.executable, *args], check=True, capture_output=True, text=True, env=env)
+    return subprocess.run([sys.executable, *args], check=True, capture_output=True, text=True, env=env, cwd=tree)
 
 
 def paper_case(folder: Path) -> Path:
@@ -113,6 +114,7 @@ def bench_filters(data: Path, trees: dict, folder: Path) -> None:
             runs[name] = json.loads(child(tree, "-c", WINDOW, str(data), method, str(out)).stdout.strip().splitlines()[-1])
             runs[name]["result"] = np.load(out)
         old, new = runs["old"], runs["new"]
+        assert old["package"] != new["package"], "both runs imported the same auvplan"
         agreement = ", ".join(f"{key} {differ(old['result'][key], new['result'][key])}" for key in ("mean", "spread", "ess"))
         print(f"  {method:5s} window: {ratio(old, new, 'window')} · {agreement}")
         print(f"        read of the ensemble: {ratio(old, new, 'read')}")

@@ -4,7 +4,8 @@ The grid: 32 layers (the synthetic ocean's depths) × 228 × 228 cells of 0.1° 
 32 × 51 × 51), a shelf of land in one corner; ``--members`` random members. The observations: a
 fleet of 20 gliders, each diving 0–200 m in a saw-tooth over 6 h at 0.3 m s-1, 50 samples each,
 all in one frame. For each count of observations (250, then 1,000) it prints the time of the
-neighbour search (the sparse taper), of each filter's analysis and of one propagation step,
+neighbour search (the sparse taper), of each localised filter's analysis (lpf, letkf), and once
+the time of one propagation step,
 the points the observations reach, the taper's memory, the peak memory (tracemalloc) above the
 ensemble, and what a dense points × observations taper would have needed.
 
@@ -74,21 +75,27 @@ def main() -> None:
     print(f"grid {water.shape} ({water.size / (32 * 51 * 51):.1f}× the paper's cells), {n:,} water cells, {args.members} members "
           f"(ensemble {X.nbytes / MiB:.0f} MiB)")
     model = TracerModel(OceanGrid(axes[2], axes[1], axes[0], water), kappa_h=0.0, max_dt=21600.0, interpolation="linear")
-    u, v = (rng.normal(0, 0.3, X.shape).astype(np.float32) for _ in range(2))
-    model.advect_water(X[:1, :10], u[:1, :10], v[:1, :10], 21600.0)  # compile (or load) the kernel first
-    _, seconds, peak = measure(model.advect_water, X - 20, u, v, 21600.0)
-    print(f"propagation of every member's increment, one step: {seconds:.2f} s, peak {peak:.0f} MiB")
+    u, v = (rng.normal(0, 0.3, (args.members, *water.shape)).astype(np.float32) for _ in range(2))
+    increment = (X - 20).astype(np.float32)
+    for call in ("first (kernel compiled or loaded)", "second"):
+        _, seconds, peak = measure(model.advect_water, increment, (u, u), (v, v), 21600.0)
+        print(f"propagation of every member's increment, one step, {call} call: {seconds:.2f} s, peak {peak:.0f} MiB")
+    del u, v, increment
     for n_obs in (250, 1000):
         depth, lat, lon = gliders(axes, n_obs, rng)
         HX = WaterSampler(axes, water, depth, lat, lon)(X)
-        y = HX.mean(axis=0) + rng.normal(0, 0.3, n_obs)
+        wet = np.isfinite(HX).all(axis=0)  # samples below the shelf's seabed have no water around them
+        depth, lat, lon, HX = depth[wet], lat[wet], lon[wet], HX[:, wet]
+        y = HX.mean(axis=0) + rng.normal(0, 0.3, HX.shape[1])
         taper, seconds, peak = measure(ocean_taper, axes[2], axes[1], axes[0], water, lon, lat, depth, 50.0, 100.0)
         sparse_mib = (taper.weights.data.nbytes + taper.weights.indices.nbytes + taper.weights.indptr.nbytes + taper.points.nbytes) / MiB
-        print(f"{n_obs} observations (20 gliders): neighbour search {seconds:.2f} s, peak {peak:.0f} MiB · {taper.points.size:,} points reached "
-              f"({taper.weights.nnz:,} pairs, {sparse_mib:.1f} MiB; a dense taper: {n * n_obs * 8 / 2**30:.1f} GiB)")
+        print(f"{HX.shape[1]} observations (20 gliders): neighbour search {seconds:.2f} s, peak {peak:.0f} MiB · {taper.points.size:,} points reached "
+              f"({taper.weights.nnz:,} pairs, {sparse_mib:.1f} MiB; a dense taper: {n * HX.shape[1] * 8 / 2**30:.1f} GiB)")
         for name, cls in FILTERS.items():
             chosen = cls()
-            (_, effective), seconds, peak = measure(chosen.analyse, X, HX, y, taper if chosen.localised else None, np.random.default_rng(0))
+            if not chosen.localised:
+                continue  # the global pf does not localise
+            (_, effective), seconds, peak = measure(chosen.analyse, X, HX, y, taper, np.random.default_rng(0))
             print(f"  {name:5s}: analysis {seconds:6.2f} s, peak {peak:6.0f} MiB above the ensemble (ESS {effective:.1f})")
 
 

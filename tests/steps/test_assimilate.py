@@ -158,3 +158,15 @@ def test_the_cli_runs_on_a_local_cluster(tmp_path, scs_files, fleets):
     bad = CliRunner().invoke(app, ["assimilate", "--prior", str(scs_files["ensemble"]), "--obs", str(fleets[3]), "-o", str(tmp_path / "c.nc"),
                                    "--chunks", "time=1"])
     assert bad.exit_code == 2 and "'time' cannot be chunked" in bad.output and len(bad.output.strip().splitlines()) == 1
+
+
+def test_a_single_frame_ensemble_assimilates_every_sample_at_its_time(tmp_path, scs_files, fleets):
+    snapshot = tmp_path / "snapshot.nc"
+    xr.open_dataset(scs_files["ensemble"]).isel(time=[4]).to_netcdf(snapshot)
+    scored = assimilate.run(snapshot, fleets[5], tmp_path / "a.nc", scs_files["truth"], Settings(make_filter("letkf"), propagation=False))
+    analysis = xr.open_dataset(tmp_path / "a.nc")
+    assert analysis.sizes["time"] == 1 and analysis.obs_value.size == 5 * 21
+    misfit = lambda name: np.nanmean(np.abs(analysis[name] - analysis.obs_value))  # noqa: E731
+    assert misfit("obs_analysis_mean") < misfit("obs_prior_mean")
+    carried = assimilate.run(snapshot, fleets[5], tmp_path / "b.nc", scs_files["truth"], Settings(make_filter("letkf")))
+    np.testing.assert_array_equal(carried[0].result.mean, scored[0].result.mean)  # one frame: nothing to carry
