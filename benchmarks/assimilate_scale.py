@@ -89,7 +89,8 @@ def main() -> None:
         y = HX.mean(axis=0) + rng.normal(0, 0.3, HX.shape[1])
         taper, seconds, peak = measure(ocean_taper, axes[2], axes[1], axes[0], water, lon, lat, depth, 50.0, 100.0)
         sparse_mib = (taper.weights.data.nbytes + taper.weights.indices.nbytes + taper.weights.indptr.nbytes + taper.points.nbytes) / MiB
-        print(f"{HX.shape[1]} observations (20 gliders): neighbour search {seconds:.2f} s, peak {peak:.0f} MiB · {taper.points.size:,} points reached "
+        print(f"{HX.shape[1]} observations (20 gliders): neighbour search {seconds:.2f} s, peak {peak:.0f} MiB · "
+              f"{taper.points.size:,} points reached "
               f"({taper.weights.nnz:,} pairs, {sparse_mib:.1f} MiB; a dense taper: {n * HX.shape[1] * 8 / 2**30:.1f} GiB)")
         for name, cls in FILTERS.items():
             chosen = cls()

@@ -95,7 +95,8 @@ def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np
     axes = tuple(temp[d].values for d in ("depth", "lat", "lon"))
     water = compute(np.isfinite(temp.data).all(axis=(0, 1)))
     # increments are smooth on the localisation scale: bilinear look-back, one step per frame
-    model = TracerModel(OceanGrid(axes[2], axes[1], axes[0], water), kappa_h=0.0, max_dt=21600.0, interpolation="linear") if settings.propagation else None
+    grid = OceanGrid(axes[2], axes[1], axes[0], water)
+    model = TracerModel(grid, kappa_h=0.0, max_dt=21600.0, interpolation="linear") if settings.propagation else None
     _check_inside(obs, temp)
     frame_of = obs.frames(times)
     out = CycleResult(*(np.full((T,) + water.shape, np.nan) for _ in range(3)), np.full(T, float(N)), frame_of,

@@ -74,7 +74,8 @@ class Taper:
         return np.where(inside, self.weights.indices[at], 0), np.where(inside, self.weights.data[at], 0.0)
 
 
-def ocean_taper(lon, lat, depth, water: np.ndarray, obs_lon, obs_lat, obs_depth, radius_km: float, radius_m: float) -> Taper:
+def ocean_taper(lon, lat, depth, water: np.ndarray, obs_lon, obs_lat, obs_depth, radius_km: float, radius_m: float,
+                block: int = 256) -> Taper:
     """Gaspari–Cohn in horizontal distance times Gaspari–Cohn in depth, between the water cells of a grid and ``p``
     observations.
 
@@ -88,34 +89,50 @@ def ocean_taper(lon, lat, depth, water: np.ndarray, obs_lon, obs_lat, obs_depth,
         ``(p,)`` observation positions.
     radius_km, radius_m
         Distances at which the taper reaches zero.
+    block
+        Observations whose windows are searched together (memory: ``block`` × the largest window).
     """
     number = np.full(water.shape, -1, np.intp)
     number[water] = np.arange(int(water.sum()))
+    obs_lon, obs_lat, obs_depth = (np.asarray(a, float).ravel() for a in (obs_lon, obs_lat, obs_depth))
     dlat = radius_km / KM_PER_DEG
+    rows = _windows(lat, obs_lat - dlat, obs_lat + dlat)
+    layers = _windows(depth, obs_depth - radius_m, obs_depth + radius_m)
+    # the east–west distance uses the cosine of the mean latitude, smallest at the row window's poleward edge
+    edge = np.abs(lat[np.clip(np.stack([rows[0], rows[1] - 1]), 0, lat.size - 1)]).max(axis=0)
+    dlon = radius_km / (KM_PER_DEG * np.maximum(np.cos(np.deg2rad(0.5 * (edge + np.abs(obs_lat)))), 1e-6))
+    columns = _windows(lon, obs_lon - dlon, obs_lon + dlon)
     pieces = []
-    for o in range(np.size(obs_lon)):
-        rows = _window(lat, obs_lat[o] - dlat, obs_lat[o] + dlat)
-        layers = _window(depth, obs_depth[o] - radius_m, obs_depth[o] + radius_m)
-        if rows.size == 0 or layers.size == 0:
-            continue
-        # the east–west distance uses the cosine of the mean latitude, smallest at the window's far edge
-        coldest = np.cos(np.deg2rad(0.5 * (np.abs(lat[rows]).max() + abs(obs_lat[o]))))
-        dlon = radius_km / (KM_PER_DEG * max(coldest, 1e-6))
-        columns = _window(lon, obs_lon[o] - dlon, obs_lon[o] + dlon)
-        z, y, x = np.meshgrid(layers, rows, columns, indexing="ij")
-        index = number[z, y, x].ravel()
+    for start in range(0, obs_lon.size, block):
+        chosen = slice(start, start + block)
+        z, y, x, inside = _boxes(*(tuple(w[chosen] for w in window) for window in (layers, rows, columns)))
+        index = np.where(inside, number[z, y, x], -1)
         wet = index >= 0
-        east = (lon[x.ravel()[wet]] - obs_lon[o]) * KM_PER_DEG * np.cos(np.deg2rad(0.5 * (lat[y.ravel()[wet]] + obs_lat[o])))
-        north = (lat[y.ravel()[wet]] - obs_lat[o]) * KM_PER_DEG
-        weight = gaspari_cohn(np.hypot(east, north), radius_km) * gaspari_cohn(depth[z.ravel()[wet]] - obs_depth[o], radius_m)
+        o, z, y, x = (np.broadcast_to(a, index.shape)[wet] for a in (np.arange(start, start + index.shape[0])[:, None, None, None], z, y, x))
+        east = (lon[x] - obs_lon[o]) * KM_PER_DEG * np.cos(np.deg2rad(0.5 * (lat[y] + obs_lat[o])))
+        north = (lat[y] - obs_lat[o]) * KM_PER_DEG
+        weight = gaspari_cohn(np.hypot(east, north), radius_km) * gaspari_cohn(depth[z] - obs_depth[o], radius_m)
         keep = weight > 0
-        pieces.append((index[wet][keep], np.full(keep.sum(), o), weight[keep]))
+        pieces.append((index[wet][keep], o[keep], weight[keep]))
     if not pieces:
-        return Taper(np.zeros(0, np.intp), sparse.csr_array((0, np.size(obs_lon))))
+        return Taper(np.zeros(0, np.intp), sparse.csr_array((0, obs_lon.size)))
     point, obs, weight = (np.concatenate(parts) for parts in zip(*pieces))
-    return Taper.from_pairs(point, obs, weight, np.size(obs_lon))
+    return Taper.from_pairs(point, obs, weight, obs_lon.size)
 
 
-def _window(axis: np.ndarray, low: float, high: float) -> np.ndarray:
-    """Indices of the ascending ``axis`` values in ``[low, high]``."""
-    return np.arange(np.searchsorted(axis, low, side="left"), np.searchsorted(axis, high, side="right"))
+def _windows(axis: np.ndarray, low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """First and one-past-last index of the ascending ``axis`` values in ``[low, high]``, per window."""
+    return np.searchsorted(axis, low, side="left"), np.searchsorted(axis, high, side="right")
+
+
+def _boxes(layers, rows, columns):
+    """Index arrays ``(b, nz, ny, nx)`` of ``b`` windows padded to the largest, clipped to the grid, and which are inside."""
+    out, inside = [], True
+    for axis, (first, stop) in enumerate((layers, rows, columns)):
+        size = int((stop - first).max(initial=0))
+        index = first[:, None] + np.arange(size)[None, :]  # [b, size]
+        shape = [index.shape[0], 1, 1, 1]
+        shape[axis + 1] = size
+        inside = inside & (index < stop[:, None]).reshape(shape)
+        out.append(np.minimum(index, max(int(stop.max(initial=1)) - 1, 0)).reshape(shape))
+    return np.broadcast_arrays(*out, inside)
