@@ -20,17 +20,17 @@ def letkf_analysis(X: np.ndarray, HX: np.ndarray, y: np.ndarray, R: np.ndarray, 
                    client=None, block: int = 4096) -> np.ndarray:
     """Analysis ensemble ``(N, n)`` from ``X`` ``(N, n)``, ``HX`` ``(N, p)``, ``y`` ``(p,)``, ``R`` ``(p,)`` and the sparse ``taper``.
 
-    The points observations reach are analysed in blocks of ``block``, each with only its own
-    observations (padded to the block's most, with weight 0), on the workers of a ``distributed``
-    ``client`` if given.
+    The points observations reach are analysed in blocks of ``block`` points with as many local
+    observations, each point with only its own (padded to the block's most, with weight 0), on the
+    workers of a ``distributed`` ``client`` if given.
     """
     N = X.shape[0]
     x_mean, y_mean = X.mean(axis=0), HX.mean(axis=0)
     Yp, innovation = HX - y_mean, y - y_mean  # [N, p], [p]
     Xa = X.copy()
-    starts = range(0, taper.points.size, block)
-    points = [taper.points[s : s + block] for s in starts]
-    items = [(X[:, p] - x_mean[p], x_mean[p], *taper.rows(s, s + p.size)) for s, p in zip(starts, points)]
+    rows = taper.blocks(block)
+    points = [taper.points[r] for r in rows]
+    items = [(X[:, p] - x_mean[p], x_mean[p], *taper.rows(r)) for r, p in zip(rows, points)]
     for p, analysed in zip(points, map_items(client, _letkf_block, items, Yp, innovation, R, (N - 1) / inflation)):
         Xa[:, p] = analysed
     return Xa

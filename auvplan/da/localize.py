@@ -62,16 +62,19 @@ class Taper:
         """``(m,)`` the largest weight of each reached point."""
         return self.weights.max(axis=1).toarray().ravel() if self.points.size else np.zeros(0)
 
-    def rows(self, start: int, stop: int) -> tuple[np.ndarray, np.ndarray]:
-        """Rows ``start:stop`` padded to their most observations: indices and weights ``(stop − start, k)``
-        (padding: observation 0 with weight 0)."""
-        indptr = self.weights.indptr[start : stop + 1]
-        counts = np.diff(indptr)
-        k = int(counts.max(initial=0))
-        slot = np.arange(k)
+    def rows(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The given rows padded to their most observations: indices and weights ``(len(rows), k)`` (padding:
+        observation 0 with weight 0)."""
+        first, counts = self.weights.indptr[rows], np.diff(self.weights.indptr)[rows]
+        slot = np.arange(int(counts.max(initial=0)))
         inside = slot[None, :] < counts[:, None]
-        at = np.where(inside, indptr[:-1, None] + slot[None, :], 0)
+        at = np.where(inside, first[:, None] + slot[None, :], 0)
         return np.where(inside, self.weights.indices[at], 0), np.where(inside, self.weights.data[at], 0.0)
+
+    def blocks(self, size: int) -> list[np.ndarray]:
+        """Rows in blocks of ``size``, rows with as many observations together (so that padding stays small)."""
+        order = np.argsort(np.diff(self.weights.indptr), kind="stable")
+        return [order[s : s + size] for s in range(0, order.size, size)]
 
 
 def ocean_taper(lon, lat, depth, water: np.ndarray, obs_lon, obs_lat, obs_depth, radius_km: float, radius_m: float,

@@ -29,7 +29,8 @@ def test_the_neighbour_search_finds_every_pair_the_dense_taper_has():
 def test_padded_rows_of_a_taper():
     taper = Taper.from_dense(np.array([[0.5, 0.0, 0.2], [0.0, 0.0, 0.0], [0.0, 1.0, 0.0]]))
     np.testing.assert_array_equal(taper.points, [0, 2])
-    index, weight = taper.rows(0, 2)
+    index, weight = taper.rows(np.array([0, 1]))
     np.testing.assert_array_equal(index, [[0, 2], [1, 0]])
     np.testing.assert_array_equal(weight, [[0.5, 0.2], [1.0, 0.0]])
+    assert [list(rows) for rows in taper.blocks(1)] == [[1], [0]]  # fewest observations first
     np.testing.assert_array_equal(taper.maximum(), [0.5, 1.0])
