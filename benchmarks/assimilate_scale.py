@@ -23,7 +23,7 @@ import numpy as np
 from auvplan.da.localize import ocean_taper
 from auvplan.da.methods import FILTERS
 from auvplan.da.observe import WaterSampler
-from auvplan.env.grid import KM_PER_DEG
+from auvplan.geo import KM_PER_DEG
 from auvplan.ocean.model import OceanGrid, TracerModel
 from auvplan.ocean.synth import layer_depths
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import sparse
 
-from auvplan.env.grid import KM_PER_DEG
+from auvplan.geo import KM_PER_DEG
 
 
 def gaspari_cohn(distance: np.ndarray, radius: float) -> np.ndarray:

@@ -10,6 +10,7 @@ import numpy as np
 import xarray as xr
 
 from auvplan import io
+from auvplan.config import validated
 from auvplan.contracts import validate_paths
 from auvplan.da.cycle import CycleResult, Observations, Settings, layer_rmse, run_window, score
 from auvplan.da.observe import sample
@@ -141,7 +142,7 @@ def truth_on(prior: xr.Dataset, path: Path) -> xr.DataArray:
 
 
 def run(
-    prior_path: Path, obs_path: Path, output: Path, truth_path: Path | None = None, settings: Settings | None = None,
+    prior_path: Path, obs_path: Path, output: Path, *, truth_path: Path | None = None, settings: Settings | None = None,
     members: int | None = None, seed: int = 0, compare: list[Path] | tuple = (), overwrite: bool = False, on_frame=None,
     chunks: dict | None = None, client=None,
 ) -> list[Scored]:
@@ -151,7 +152,7 @@ def run(
     ``client`` runs the local analyses and the propagation on its workers. Neither changes the result.
     """
     settings = settings or Settings()
-    check_settings(settings, "assimilate options")
+    validated(settings, "assimilate options")
     output = Path(output)
     io.check_writable(output, overwrite)
     rng = np.random.default_rng(seed)
@@ -172,13 +173,6 @@ def run(
     frame = (1,) + dataset.temp_mean.shape[1:]
     io.write_netcdf(dataset, output, {name: {"dtype": "float32", "chunksizes": frame} for name in ("temp_mean", "temp_spread", "temp_prior_mean")})
     return scored
-
-
-def check_settings(settings: Settings, source: str) -> None:
-    """A :class:`ConfigError` with the first of the settings' problems, prefixed by ``source``."""
-    problems = settings.problems()
-    if problems:
-        raise ConfigError(f"{source}: {problems[0]}")
 
 
 def analysis_dataset(prior: xr.Dataset, scored: Scored, truth: xr.DataArray | None, settings: Settings) -> xr.Dataset:
