@@ -49,3 +49,18 @@ def frame_moments(analysis, frame, cells):  # pragma: no cover - compiled
             for c in block:
                 spread[c] = np.sqrt(spread[c] / (N - 1))
     return mean, spread, prior_mean, increment
+
+
+@numba.njit(nogil=True, cache=True)
+def shared_draw(cumulative, positions):  # pragma: no cover - compiled
+    """Per point, the particle each of the sorted ``positions`` ``(N,)`` falls to in its ``cumulative`` weights
+    ``(m, N)``: ``(m, N)`` counts of cumulative weights ≤ the position (``searchsorted(…, side="right")`` per row)."""
+    m, N = cumulative.shape
+    out = np.empty((m, N), np.intp)
+    for i in range(m):
+        count = 0
+        for j in range(N):
+            while count < N and cumulative[i, count] <= positions[j]:
+                count += 1
+            out[i, j] = count
+    return out

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from auvplan.da.kernels import shared_draw
 from auvplan.da.localize import Taper
 from auvplan.parallel import map_items
 
@@ -124,7 +125,7 @@ def _lpf_block(item, HX, y, R, positions, jitter_factor):
     weights = normalise_log_weights(log_likelihood(HX, y, R, taper), axis=-1)  # [m, N]
     cumulative = np.cumsum(weights, axis=-1)
     cumulative[:, -1] = 1.0
-    chosen = (cumulative[:, None, :] <= positions[None, :, None]).sum(axis=-1)  # [m, N]: searchsorted, per point
+    chosen = shared_draw(cumulative, positions)  # [m, N]: searchsorted, per point
     Xa = np.take_along_axis(X, chosen.T, axis=0)
     if jitter_factor > 0:
         Xa = Xa + noise * (jitter_factor * (X.std(axis=0, ddof=1) * taper.max(axis=1).toarray().ravel()))
