@@ -160,6 +160,17 @@ def options_checked(config: T) -> T:
     return validated(config, "command line", flags=flags)
 
 
+def filter_settings(method: str, propagation: bool = True, **options):
+    """The window settings of filter ``method`` (a name in :data:`auvplan.da.methods.FILTERS`) with its options."""
+    from auvplan.da.cycle import Settings
+    from auvplan.da.methods import FILTERS, make_filter
+    from auvplan.errors import ConfigError
+
+    if method not in FILTERS:
+        raise ConfigError(f"--method: unknown filter '{method}' (known: {', '.join(FILTERS)})")
+    return Settings(options_checked(make_filter(method, **options)), propagation)
+
+
 @contextlib.contextmanager
 def stage_progress(total: int | None, what: str):
     """A rich progress bar over ``total`` named stages; yields the callback that advances it."""
@@ -420,7 +431,7 @@ def assimilate(
     obs: Annotated[Path, typer.Option(help="paths.nc from auvplan plan (or any file of that format).")],
     output: Annotated[Path, typer.Option("--output", "-o", help="analysis.nc to write.")],
     truth: Annotated[Path | None, typer.Option(help="Nature run: samples without temp_obs are taken from it, and the analysis is scored.")] = None,
-    method: Annotated[str, typer.Option(help="lpf (localised PF), pf (bootstrap SIR) or letkf.")] = "lpf",
+    method: Annotated[str, typer.Option(help="Filter: lpf (localised PF), pf (bootstrap SIR) or letkf (auvplan.da.methods.FILTERS).")] = "lpf",
     members: Annotated[int | None, typer.Option(help="Members to use (default: all; 32 when perturbing a forecast).")] = None,
     obs_error: Annotated[float, typer.Option(help="Observation error standard deviation, °C.")] = 0.1,
     localization_km: Annotated[float, typer.Option(help="Horizontal localisation radius (taper reaches 0), km.")] = 50.0,
@@ -440,12 +451,11 @@ def assimilate(
     overwrite: Annotated[bool, typer.Option(help="Replace OUTPUT if it exists.")] = False,
 ) -> None:
     """Assimilate AUV samples into a prior ensemble and score the analysis against the truth."""
-    from auvplan.da.cycle import Settings
     from auvplan.parallel import cluster
     from auvplan.steps import assimilate as step
 
-    settings = Settings(method=method, obs_error=obs_error, localization_km=localization_km, localization_m=localization_m,
-                        jitter=jitter, inflation=inflation, resampling=resampling, propagation=propagation)
+    settings = filter_settings(method, propagation, obs_error=obs_error, localization_km=localization_km, localization_m=localization_m,
+                               jitter=jitter, inflation=inflation, resampling=resampling)
     blocks = _chunks(chunks, step.CHUNK_DIMS, scheduler, workers)
     sets = 1 + len(compare or [])
     # threads: the blocks are numpy work that releases the GIL, and threads need no copies of the ensemble
@@ -505,17 +515,17 @@ def cycle(
     cycles: Annotated[int, typer.Option(help="Number of 120 h windows.")] = 2,
     checkpoint: Annotated[Path | None, typer.Option(help="checkpoint.pt: plan with the learned policy.")] = None,
     planner: Annotated[str | None, typer.Option(help="Or a baseline: random, lawnmower or greedy.")] = None,
-    method: Annotated[str, typer.Option(help="lpf, pf or letkf.")] = "lpf",
+    method: Annotated[str, typer.Option(help="Filter: lpf, pf or letkf (auvplan.da.methods.FILTERS).")] = "lpf",
     members: Annotated[int | None, typer.Option(help="Ensemble members to use.")] = None,
     seed: Annotated[int, typer.Option(min=0, help="Seed of planners, noise and filters.")] = 0,
     overwrite: Annotated[bool, typer.Option(help="Replace an existing cycles.csv.")] = False,
 ) -> None:
     """The closed loop: plan on the forecast, sample the truth, assimilate, re-forecast, re-plan — K times."""
-    from auvplan.da.cycle import Settings
     from auvplan.steps import cycle as step
 
+    settings = filter_settings(method)
     with console.status(f"cycling {cycles} windows…"):
-        rows = step.run(ocean, scenario, output, cycles=cycles, checkpoint=checkpoint, planner=planner, settings=Settings(method=method),
+        rows = step.run(ocean, scenario, output, cycles=cycles, checkpoint=checkpoint, planner=planner, settings=settings,
                         members=members, seed=seed, overwrite=overwrite)
     table = Table(title="RMSE against the truth per cycle (°C)", title_justify="left")
     for column in ("cycle", "strategy", "forecast", "analysis"):

@@ -3,17 +3,17 @@
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
 from auvplan import io
+from auvplan.config import validated
 from auvplan.contracts import TEMP_RANGE, check_range_option, check_temperature_range, validate_paths
-from auvplan.da.cycle import METHODS, CycleResult, Observations, Settings, layer_rmse, run_window, score
+from auvplan.da.cycle import CycleResult, Observations, Settings, layer_rmse, run_window, score
 from auvplan.da.observe import sample
-from auvplan.da.particle import RESAMPLERS
 from auvplan.da.perturb import perturbed_members
 from auvplan.errors import ConfigError, InputError
 from auvplan.ocean import ingest
@@ -62,11 +62,11 @@ def _read_prior(path: Path, members: int | None, rng: np.random.Generator, lazy:
     if members is not None and members < 2:
         raise ConfigError(f"--members must be at least 2, got {members}")
     if member_dim is None:
-        temp = ingest.decode_temperature(ingest.canonical(ds, names["temp"], path), -10.0, path)
+        temp = ingest.decode_temperature(ingest.canonical(ds, names["temp"], path, min_frames=1), -10.0, path)
         out = {"temp": perturbed_members(temp, members or 32, rng)}
         for kind in ("u", "v"):  # one forecast's currents drive every member
             if kind in names:
-                out[kind] = ingest.canonical(ds, names[kind], path).expand_dims(member=out["temp"].sizes["member"])
+                out[kind] = ingest.canonical(ds, names[kind], path, min_frames=1).expand_dims(member=out["temp"].sizes["member"])
         return xr.Dataset(out)
     available = ds.sizes[member_dim]
     if available < 2:
@@ -74,13 +74,29 @@ def _read_prior(path: Path, members: int | None, rng: np.random.Generator, lazy:
     if members is not None and members > available:
         raise InputError(f"{path}: has {available} members, --members asks for {members}")
     chosen = range(members or available)
-    if not lazy:  # read each stored chunk once, not once per member slice
+    if not lazy:  # read each stored chunk once, then lay every member out as member 0 is
         ds = ds[list(names.values())].isel({member_dim: slice(0, len(chosen))}).load()
+        return xr.Dataset({kind: _members_in_memory(ds, member_dim, name, path) for kind, name in names.items()})
     out = {}
     for kind, name in names.items():
-        stack = [ingest.canonical(ds.isel({member_dim: j}), name, path) for j in chosen]
+        stack = [ingest.canonical(ds.isel({member_dim: j}), name, path, min_frames=1) for j in chosen]
         out[kind] = xr.concat(stack, dim="member").assign_coords(member=np.arange(len(stack)))
     return xr.Dataset(out)
+
+
+def _members_in_memory(ds: xr.Dataset, member_dim: str, name: str, path: Path) -> xr.DataArray:
+    """Variable ``name`` of every member of the loaded ``ds`` as ``(member, time, depth, lat, lon)``, in the file's
+    float type: :func:`ingest.canonical` (checks, ascending axes) lays out member 0's cell numbers, and one gather
+    applies that layout to all members — no float64 copy per member."""
+    raw = ds[name].transpose(member_dim, ...)
+    first = raw.isel({member_dim: 0}, drop=True)
+    numbered = ds.drop_vars(member_dim, errors="ignore").assign({name: first.copy(data=np.arange(first.size, dtype=np.float64).reshape(first.shape))})
+    layout = ingest.canonical(numbered, name, path, min_frames=1)
+    index, values = layout.values.astype(np.intp).ravel(), raw.values.reshape(raw.shape[0], -1)
+    if not np.array_equal(index, np.arange(index.size)):  # (a file already in the canonical layout needs no copy)
+        values = np.take(values, index, axis=1)
+    return xr.DataArray(values.reshape(raw.shape[:1] + layout.shape), dims=("member", *layout.dims),
+                        coords={"member": np.arange(raw.shape[0]), **layout.coords})
 
 
 def paths_meta(paths: xr.Dataset) -> dict:
@@ -148,7 +164,7 @@ def run(
     Observations outside ``temp_range`` (°C) are refused. ``output`` may be none of the inputs.
     """
     settings = settings or Settings()
-    _check(settings)
+    validated(settings, "assimilate options")
     check_range_option(temp_range)
     output = Path(output)
     inputs = {"prior": Path(prior_path), "obs": Path(obs_path), "truth": truth_path} | {f"compare[{i}]": Path(p) for i, p in enumerate(compare)}
@@ -164,32 +180,19 @@ def _assimilate(prior_path, obs_path, output: Path, truth_path, settings: Settin
     scored = []
     for path in [Path(obs_path), *map(Path, compare)]:
         window_rng = np.random.default_rng(seed)  # every path set meets the same random numbers
-        obs, meta = load_observations(path, truth, settings.obs_error, window_rng, temp_range)
+        obs, meta = load_observations(path, truth, settings.filter.obs_error, window_rng, temp_range)
         obs = replace(obs, lon=ingest.wrap_longitude(obs.lon, prior.lon.values))  # the prior's convention (−180…180 or 0–360)
         result = run_window(prior, obs, settings, window_rng, on_frame, client=client)
         scores = (score(result.prior_mean, truth.values), score(result.mean, truth.values)) if truth is not None else (None, None)
         scored.append(Scored(path, result, obs, *scores, meta))
     dataset = analysis_dataset(prior, scored[0], truth, settings)
     inputs = {"prior": Path(prior_path), "obs": Path(obs_path)} | ({"truth": Path(truth_path)} if truth_path else {})
-    dataset.attrs.update(io.provenance("assimilate", asdict(settings) | {"members": prior.sizes["member"], "seed": seed, "chunks": chunks}, inputs))
+    dataset.attrs.update(io.provenance("assimilate", settings.options() | {"members": prior.sizes["member"], "seed": seed, "chunks": chunks}, inputs))
     dataset.attrs["compare"] = json.dumps([s.summary() for s in scored])
-    io.write_netcdf(
-        dataset, output, {name: {"dtype": "float32", "zlib": True, "complevel": 1} for name in ("temp_mean", "temp_spread", "temp_prior_mean")}
-    )
+    # float32, one chunk per frame, uncompressed: written at memory speed, read a frame at a time
+    frame = (1,) + dataset.temp_mean.shape[1:]
+    io.write_netcdf(dataset, output, {name: {"dtype": "float32", "chunksizes": frame} for name in ("temp_mean", "temp_spread", "temp_prior_mean")})
     return scored
-
-
-def _check(settings: Settings) -> None:
-    if settings.method not in METHODS:
-        raise ConfigError(f"--method must be one of {', '.join(METHODS)}, got '{settings.method}'")
-    for key in ("obs_error", "localization_km", "localization_m", "inflation"):
-        value = getattr(settings, key)
-        if not (np.isfinite(value) and value > 0):
-            raise ConfigError(f"--{key.replace('_', '-')} must be a positive number, got {value}")
-    if not (np.isfinite(settings.jitter) and settings.jitter >= 0):
-        raise ConfigError(f"--jitter must be a non-negative number, got {settings.jitter}")
-    if settings.resampling not in RESAMPLERS:
-        raise ConfigError(f"--resampling must be one of {', '.join(RESAMPLERS)}, got '{settings.resampling}'")
 
 
 def analysis_dataset(prior: xr.Dataset, scored: Scored, truth: xr.DataArray | None, settings: Settings) -> xr.Dataset:
@@ -208,7 +211,7 @@ def analysis_dataset(prior: xr.Dataset, scored: Scored, truth: xr.DataArray | No
         "obs_prior_mean": (("obs",), result.obs_background, {"units": "degC", "long_name": "background mean at the observation"}),
         "obs_analysis_mean": (("obs",), result.obs_analysis, {"units": "degC", "long_name": "analysis mean at the observation"}),
     }
-    attrs = {"auvplan_format": "analysis/1", "method": settings.method, "members": prior.sizes["member"], "n_obs": int(obs.value.size)}
+    attrs = {"auvplan_format": "analysis/1", "method": settings.options()["method"], "members": prior.sizes["member"], "n_obs": int(obs.value.size)}
     if truth is not None:
         data["rmse_prior"] = (("time", "depth"), layer_rmse(result.prior_mean, truth.values), {"units": "degC"})
         data["rmse_analysis"] = (("time", "depth"), layer_rmse(result.mean, truth.values), {"units": "degC"})

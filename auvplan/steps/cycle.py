@@ -24,6 +24,7 @@ import numpy as np
 import xarray as xr
 
 from auvplan import io
+from auvplan.config import validated
 from auvplan.da.cycle import Observations, Settings, no_observations, run_window, score
 from auvplan.da.observe import sample
 from auvplan.env import FleetEnv, Scenario
@@ -31,7 +32,6 @@ from auvplan.errors import ConfigError, InputError, OutputError
 from auvplan.ocean.field import build_field
 from auvplan.planners import rollout
 from auvplan.plot.figures import cycle_rmse
-from auvplan.steps.assimilate import _check as check_settings
 from auvplan.steps.assimilate import load_prior, truth_on
 from auvplan.steps.plan import make_planner
 
@@ -53,7 +53,7 @@ def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, che
     Every input is checked before the output folder is made, so a refused run leaves nothing.
     """
     settings = settings or Settings()
-    check_settings(settings)
+    validated(settings, "cycle options")
     if (checkpoint is None) == (planner is None):
         raise ConfigError("give exactly one of --checkpoint and --planner")
     if cycles < 1:
@@ -102,7 +102,7 @@ def _loop(prior, truth, scenario: Scenario, strategy: str, checkpoint, settings:
         env = FleetEnv(field, scenario, n_envs=1, seed=seed + k)
         learned = strategy == "learned"
         track = rollout(env, make_planner(None if learned else strategy, checkpoint if learned else None, env, seed + k)).track
-        obs = _observe(window_truth, field, track, settings.obs_error, rng)
+        obs = _observe(window_truth, field, track, settings.filter.obs_error, rng)
         analysis = run_window(members, obs, settings, rng, initial_increment=increment)
         increment = analysis.final_increment
         rows.append(CycleRow(k, strategy, score(forecast.mean, window_truth.values), score(analysis.mean, window_truth.values)))
