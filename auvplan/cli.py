@@ -137,6 +137,7 @@ def prep(
     forecast: Annotated[list[Path], typer.Argument(help="3-D temperature forecast (NetCDF, CF or POM/CMEMS/HYCOM names); several files that split the time axis are combined.")],
     output: Annotated[Path, typer.Option("--output", "-o", help="field.nc to write.")],
     currents: Annotated[Optional[list[Path]], typer.Option(help="Currents file (any regular grid; repeat for several); default: velocities in FORECAST if any.")] = None,
+    ensemble: Annotated[Optional[Path], typer.Option(help="Prior ensemble (member dim) on the forecast's grid and frames: adds the tables of the info reward.")] = None,
     frames: Annotated[int, typer.Option(help="Number of output frames.")] = 21,
     interval: Annotated[str, typer.Option(help="Time between output frames (e.g. 6h, 90min).")] = "6h",
     time_method: Annotated[str, typer.Option(help="Time interpolation: linear or cubic.")] = "linear",
@@ -154,7 +155,7 @@ def prep(
     options = step.PrepOptions(frames=frames, interval=interval, time_method=time_method, land_value=_land_value(land_value))
     blocks = _chunks(chunks, step.CHUNK_DIMS, scheduler, workers)
     with cluster(scheduler, workers, worker_memory), console.status(f"preparing {forecast[0].name}{' …' * (len(forecast) > 1)}…"):
-        field = step.run(forecast, output, currents, options, overwrite=overwrite, chunks=blocks)
+        field = step.run(forecast, output, currents, options, overwrite=overwrite, chunks=blocks, ensemble=ensemble)
     console.print(field_summary(field, output), highlight=False, soft_wrap=True)
 
 
@@ -263,7 +264,7 @@ def plan(
     scenario: Annotated[Path, typer.Option(help="Scenario YAML.")],
     output: Annotated[Path, typer.Option("--output", "-o", help="paths.nc to write (plus PATHS.metrics.json).")],
     checkpoint: Annotated[Optional[Path], typer.Option(help="checkpoint.pt from auvplan train (the learned planner).")] = None,
-    planner: Annotated[Optional[str], typer.Option(help="A baseline instead: random, lawnmower or greedy.")] = None,
+    planner: Annotated[Optional[str], typer.Option(help="A baseline instead: random, lawnmower, greedy or info-greedy (needs a field prepped with --ensemble).")] = None,
     truth: Annotated[Optional[Path], typer.Option(help="Nature run to sample temp_obs from; default: the forecast field.")] = None,
     obs_error: Annotated[float, typer.Option(help="Standard deviation of the observation noise, °C.")] = 0.1,
     seed: Annotated[int, typer.Option(help="Seed of the planner and the observation noise.")] = 0,
@@ -374,7 +375,7 @@ def cycle(
     output: Annotated[Path, typer.Option("--output", "-o", help="Folder: cycles.csv and cycles.png.")],
     cycles: Annotated[int, typer.Option(help="Number of 120 h windows.")] = 2,
     checkpoint: Annotated[Optional[Path], typer.Option(help="checkpoint.pt: plan with the learned policy.")] = None,
-    planner: Annotated[Optional[str], typer.Option(help="Or a baseline: random, lawnmower or greedy.")] = None,
+    planner: Annotated[Optional[str], typer.Option(help="Or a baseline: random, lawnmower, greedy or info-greedy.")] = None,
     method: Annotated[str, typer.Option(help="lpf, pf or letkf.")] = "lpf",
     members: Annotated[Optional[int], typer.Option(help="Ensemble members to use.")] = None,
     seed: Annotated[int, typer.Option(help="Seed of planners, noise and filters.")] = 0,

@@ -26,6 +26,9 @@ FIELD_VARIABLES = {
     "dtemp_rg_references": ("quantile",),
 }
 FIELD_CURRENTS = {"u": ("time", "depth", "lat", "lon"), "v": ("time", "depth", "lat", "lon")}
+# written by ``prep --ensemble``, read by the info reward (auvplan.env.info)
+FIELD_INFO = {"info_anomaly": ("time", "depth", "lat", "lon", "mode"), "info_gain": ("time", "depth", "lat", "lon")}
+INFO_ATTRIBUTES = ("localization_km", "localization_m", "obs_error", "members")
 
 SYNTH_FILES = ("forecast.nc", "currents.nc", "truth.nc", "ensemble.nc")
 
@@ -41,6 +44,12 @@ def field_problems(ds: xr.Dataset) -> list[str]:
     expected = dict(FIELD_VARIABLES)
     if "u" in ds or "v" in ds:
         expected.update(FIELD_CURRENTS)
+    if any(name in ds for name in FIELD_INFO):
+        expected.update(FIELD_INFO)
+        if "info_gain" in ds:
+            problems += [f"variable 'info_gain' lacks attribute '{a}'" for a in INFO_ATTRIBUTES if a not in ds["info_gain"].attrs]
+        if "mode" in ds.dims and ds.sizes["mode"] < 1:
+            problems.append("dimension 'mode' is empty")
     for name, dims in expected.items():
         if name not in ds:
             problems.append(f"variable '{name}' is missing")
@@ -52,6 +61,11 @@ def field_problems(ds: xr.Dataset) -> list[str]:
     if {"time", "gtime"} <= set(ds.sizes) and ds.sizes["gtime"] != ds.sizes["time"] - 1:
         problems.append(f"gtime has {ds.sizes['gtime']} frames, expected time - 1 = {ds.sizes['time'] - 1}")
     return problems
+
+
+def has_info(ds: xr.Dataset) -> bool:
+    """Whether a field.nc carries the ensemble tables of the info reward."""
+    return all(name in ds for name in FIELD_INFO)
 
 
 def _validated(ds: xr.Dataset, problems: list[str], path: str | Path, what: str) -> xr.Dataset:

@@ -6,7 +6,8 @@ One episode over the default 21 frames (Δt = 6 h)::
               │ move │ move │           │
               sample sample sample ... sample     21 samples, 20 moves, done after the 20th
     reward           r_1    r_2   ...    r_20      r_grad from dtemp_rg[k-1], the change over
-                                                   the step that ends at frame k
+                                                   the step that ends at frame k; r_info of the
+                                                   sample at frame k given all earlier ones
 
 All environments run in lock-step (same frame). The global field is held once, in
 ``global_frames`` ``(T, C_g, L, H, W)`` with channels RankGauss temperature, RankGauss
@@ -21,9 +22,10 @@ import copy
 import numpy as np
 import xarray as xr
 
-from auvplan.contracts import validate_field
+from auvplan.contracts import has_info, validate_field
 from auvplan.env import kinematics, rewards
 from auvplan.env.grid import FieldGrid, trilinear
+from auvplan.env.info import InfoTables, SampleMemory
 from auvplan.env.obstacles import ObstacleField
 from auvplan.env.scenario import Scenario
 from auvplan.errors import ConfigError
@@ -69,6 +71,13 @@ class FleetEnv:
         self._patch_offsets = _patch_offsets(self._padded.shape[2:])
         self._grad_score = np.nan_to_num(field["dtemp_rg"].values.astype(np.float64), nan=0.0)
         self._currents = _currents_kmh(field) if scenario.currents else None
+        self.weights = scenario.rewards.sampling_weights()
+        self._info_tables = InfoTables.from_field(field) if has_info(field) else None
+        if self.weights["info"] > 0 and self._info_tables is None:
+            raise ConfigError(f"{scenario.source}: rewards.sampling: '{scenario.rewards.sampling}' needs the ensemble tables in the field "
+                              f"({field.encoding.get('source', 'field')} has no info_gain): prep it with --ensemble ENSEMBLE.nc")
+        self.info_scale = scenario.rewards.info_scale or (10.0 / max(self._info_tables.reference(water), 1e-12) if self._info_tables else 0.0)
+        self.memory = self._new_memory()
         self.starts = self._checked_starts()
         self.rng = np.random.default_rng(seed)
         self.t = 0
@@ -92,6 +101,12 @@ class FleetEnv:
                 raise ConfigError(f"{label}: inside an obstacle")
         return starts
 
+    def _new_memory(self) -> SampleMemory | None:
+        """The samples of the episode (every sample, the starts included), when the field has ensemble tables."""
+        if self._info_tables is None:
+            return None
+        return SampleMemory(self._info_tables, self.grid, self.n_envs, (self.steps + 1) * self.n_auv)
+
     def resized(self, n_envs: int) -> FleetEnv:
         """The same fleet and field with another number of environments (static data shared, not copied)."""
         other = copy.copy(self)
@@ -100,6 +115,7 @@ class FleetEnv:
         other.heading = np.zeros((other.n_envs, self.n_auv))
         other.pitch = np.zeros((other.n_envs, self.n_auv))
         other.rng = np.random.default_rng(self.rng.integers(2**63))
+        other.memory = other._new_memory()
         other.t = 0
         return other
 
@@ -123,6 +139,9 @@ class FleetEnv:
             self.pos = np.where(clear[..., None], moved, self.pos)
         self.heading = np.full((self.n_envs, self.n_auv), np.deg2rad(self.scenario.fleet.heading_deg))
         self.pitch = np.full((self.n_envs, self.n_auv), np.deg2rad(self.scenario.fleet.pitch_deg))
+        if self.memory is not None:
+            self.memory.clear()
+            self.sample_info(self.pos, 0, score=False)
         return self.observe()
 
     @property
@@ -145,7 +164,9 @@ class FleetEnv:
         current, collided, out_of_range = move["current"], move["collided"], move["out_of_range"]
         self.t += 1
         parts = self.reward_parts(self.pos, self.heading, self.t, current, collided, out_of_range)
-        reward = rewards.total(parts["r_grad"], parts["r_collab"], parts["r_cur"], parts["r_obst"], parts["r_range"])
+        parts["r_info"] = self.sample_info(self.pos, self.t)
+        sample = rewards.sampling(parts["r_grad"], parts["r_info"], self.weights)
+        reward = rewards.total(sample, parts["r_collab"], parts["r_cur"], parts["r_obst"], parts["r_range"])
         distance = np.where(move["moved"], np.linalg.norm(move["move_km"], axis=-1), 0.0)
         info = self._info(parts, collided, out_of_range, distance, reward)
         return self.observe(), reward, self.t >= self.steps, info
@@ -171,21 +192,60 @@ class FleetEnv:
             "move_km": move_km, "collided": collided, "out_of_range": out_of_range, "moved": moved,
         }
 
-    def candidate_rewards(self) -> np.ndarray:
-        """``(n_envs, n_auv, 81)``: each AUV's immediate reward for every action, the others staying put."""
+    def candidate_rewards(self, sampling: dict[str, float] | None = None, sequential: bool = False, bonus: np.ndarray | None = None) -> np.ndarray:
+        """``(n_envs, n_auv, 81)``: each AUV's immediate reward for every action, the others staying put.
+
+        ``sampling`` overrides the scenario's weights of ``r_grad`` and ``r_info``. With
+        ``sequential``, AUV i's ``r_info`` is conditioned on the best actions of AUVs 0..i−1
+        (the fleet's samples of this step shared, as in :meth:`step`); the memory is left as it was.
+        ``bonus`` ``(T, L, H, W)`` (reward units, e.g. a planner's look-ahead) is added at each
+        candidate's arrival cell and frame.
+        """
+        weights = sampling or self.weights
         actions = np.broadcast_to(np.arange(kinematics.N_ACTIONS), (self.n_envs, self.n_auv, kinematics.N_ACTIONS))
         move = self.transition(self.pos[:, :, None, :], self.heading[..., None], actions, self.t)
         cfg, new = self.scenario.rewards, move["pos"]  # [E, A, 81, 3]
         distance = self.grid.km_between(new[..., None, :], self.pos[:, None, None, :, :])  # [E, A, 81, A]
         others = ~np.eye(self.n_auv, dtype=bool)[:, None, :]  # [A, 1, A]
-        parts = (
-            rewards.r_grad(trilinear(self._grad_score, self.t, new)),
-            rewards.r_collab(distance, cfg.d_min_km, cfg.k_collab, cfg.penalty, others),
-            rewards.r_cur(move["heading"], *move["current"]) if self._currents is not None else 0.0,
-            np.where(move["collided"], cfg.penalty, 0.0),
-            np.where(move["out_of_range"], cfg.penalty, 0.0),
-        )
-        return rewards.total(*parts)
+        r_cur = rewards.r_cur(move["heading"], *move["current"]) if self._currents is not None else 0.0
+        rest = rewards.r_collab(distance, cfg.d_min_km, cfg.k_collab, cfg.penalty, others) + np.where(move["collided"] | move["out_of_range"], cfg.penalty, 0.0)
+        r_grad = rewards.r_grad(trilinear(self._grad_score, self.t, new))
+        if bonus is not None:
+            rest = rest + bonus[(self.t + 1, *self.grid.nearest_cell(new))]
+        if weights["info"] == 0:
+            return rewards.total(rewards.sampling(r_grad, 0.0, weights), rest, r_cur, 0.0, 0.0)
+        if self.memory is None:
+            raise ConfigError(f"{self.scenario.source}: the info reward needs a field prepped with --ensemble ENSEMBLE.nc")
+        where, anomaly, index = self.memory.locate(new.reshape(self.n_envs, -1, 3), self.t + 1)
+        if not sequential:
+            r_info = (self.memory.reward(where, anomaly, index) * self.info_scale).reshape(r_grad.shape)
+            return rewards.total(rewards.sampling(r_grad, r_info, weights), rest, r_cur, 0.0, 0.0)
+        out, mark, span = np.empty(r_grad.shape), self.memory.count, kinematics.N_ACTIONS
+        envs = np.arange(self.n_envs)
+        for i in range(self.n_auv):
+            own = slice(i * span, (i + 1) * span)
+            r_info = self.memory.reward(where[:, own], anomaly[:, own], tuple(x[:, own] for x in index)) * self.info_scale
+            out[:, i] = rewards.total(rewards.sampling(r_grad[:, i], r_info, weights), rest[:, i], r_cur[:, i] if np.ndim(r_cur) else r_cur, 0.0, 0.0)
+            best = i * span + out[:, i].argmax(axis=-1)
+            self.memory.add(where[envs, best], anomaly[envs, best])
+        self.memory.count = mark
+        return out
+
+    def sample_info(self, pos: np.ndarray, frame: int, score: bool = True) -> np.ndarray:
+        """Record the fleet's samples at ``pos`` ``(n_envs, n_auv, 3)`` and ``frame``, AUV by AUV; return their
+        ``r_info`` in reward units (``(n_envs, n_auv)``; zeros when not ``score``d or without ensemble tables).
+
+        AUV i's reward is conditioned on every earlier sample and on AUVs 0..i−1 of this frame.
+        """
+        out = np.zeros(pos.shape[:2])
+        if self.memory is None:
+            return out
+        for i in range(pos.shape[1]):
+            where, anomaly, index = self.memory.locate(pos[:, i : i + 1], frame)
+            if score:
+                out[:, i] = self.memory.reward(where, anomaly, index)[:, 0] * self.info_scale
+            self.memory.add(where[:, 0], anomaly[:, 0])
+        return out
 
     def _km_to_index(self, move_km: np.ndarray, pos: np.ndarray) -> np.ndarray:
         scale = np.stack([self.grid.dx_km(pos[..., 1]), np.full(pos.shape[:-1], self.grid.dy_km), np.full(pos.shape[:-1], self.grid.layer_km)], axis=-1)

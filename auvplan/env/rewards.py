@@ -1,4 +1,4 @@
-"""The paper's rewards, Eq. 9–14, vectorised over environments and AUVs."""
+"""The paper's rewards, Eq. 9–14, vectorised over environments and AUVs; ``r_info`` is in :mod:`auvplan.env.info`."""
 
 from __future__ import annotations
 
@@ -36,6 +36,11 @@ def r_cur(heading: np.ndarray, u: np.ndarray, v: np.ndarray, eps: float = 1e-9) 
     return np.where(speed > eps, cosine, 0.0)
 
 
-def total(grad, collab, cur, obst, out_of_range) -> np.ndarray:
-    """Eq. 9: ``r = (1 + r_cur) · r_grad + r_collab + r_obst + r_range``."""
-    return (1.0 + cur) * grad + collab + obst + out_of_range
+def sampling(r_grad: np.ndarray, r_info: np.ndarray, weights: dict[str, float]) -> np.ndarray:
+    """The sampling term of Eq. 9: the scenario's weighted mix of ``r_grad`` and ``r_info`` (reward units)."""
+    return weights["gradient"] * r_grad + weights["info"] * r_info
+
+
+def total(sample, collab, cur, obst, out_of_range) -> np.ndarray:
+    """Eq. 9: ``r = (1 + r_cur) · r_sample + r_collab + r_obst + r_range``; the paper's ``r_sample`` is ``r_grad``."""
+    return (1.0 + cur) * sample + collab + obst + out_of_range

@@ -51,11 +51,35 @@ class Rewards:
         ``r_collab = (k / n) · Σ_j d_ij`` with distances in km otherwise.
     penalty
         Value of ``r_collab`` below d_min, ``r_obst`` on collision, ``r_range`` out of range.
+    sampling
+        The sampling term of Eq. 9: ``gradient`` (the paper's Eq. 10, ``r_grad``), ``info``
+        (``r_info``, the ensemble's error-variance reduction; needs a field prepped with
+        ``--ensemble``) or a weighted mix such as ``0.5 gradient + 0.5 info``.
+    info_scale
+        Reward per °C² of ``r_info``; default: 10 divided by the field's 99th percentile of the
+        first-sample gain, so that ``r_info`` spans about the range of ``r_grad``.
     """
 
     d_min_km: float = 10.0
     k_collab: float = 0.01
     penalty: float = -10.0
+    sampling: str = "gradient"
+    info_scale: float | None = None
+
+    def sampling_weights(self) -> dict[str, float]:
+        """``{"gradient": w, "info": w}`` of :attr:`sampling`; raises ValueError for a malformed one."""
+        weights = {"gradient": 0.0, "info": 0.0}
+        for term in self.sampling.split("+"):
+            words = term.split()
+            if len(words) == 1 and words[0] in weights:
+                weights[words[0]] += 1.0
+            elif len(words) == 2 and words[1] in weights:
+                weights[words[1]] += float(words[0])
+            else:
+                raise ValueError(f"'{term.strip()}' is not 'gradient', 'info' or 'WEIGHT gradient|info'")
+        if not any(weights.values()) or any(w < 0 for w in weights.values()):
+            raise ValueError("weights must be non-negative and not all zero")
+        return weights
 
 
 @dataclass(frozen=True)
@@ -179,6 +203,12 @@ class Scenario:
         for key, value in (("start_jitter_km", self.start_jitter_km), ("rewards.d_min_km", self.rewards.d_min_km)):
             if value < 0:
                 yield f"{key}: must not be negative, got {value}"
+        try:
+            self.rewards.sampling_weights()
+        except ValueError as err:
+            yield f"rewards.sampling: '{self.rewards.sampling}': {err}"
+        if self.rewards.info_scale is not None and not self.rewards.info_scale > 0:
+            yield f"rewards.info_scale: must be positive, got {self.rewards.info_scale}"
         for i, sphere in enumerate(self.obstacles.spheres):
             if sphere.radius_km <= 0:
                 yield f"obstacles.spheres[{i}].radius_km: must be positive, got {sphere.radius_km}"

@@ -11,7 +11,7 @@ import numpy as np
 from auvplan.env import FleetEnv
 
 # per-step info keys kept in a rollout (each (n_auv,) per step)
-TRACKED = ("lon", "lat", "depth", "layer", "heading", "r_grad", "r_collab", "r_cur", "r_obst", "r_range",
+TRACKED = ("lon", "lat", "depth", "layer", "heading", "r_grad", "r_info", "r_collab", "r_cur", "r_obst", "r_range",
            "collided", "out_of_range", "distance_km", "ground_speed_kmh")
 
 

@@ -31,7 +31,7 @@ from auvplan.planners.metrics import path_metrics
 from auvplan.steps.scenario import load_field
 
 FORMATS = ("nc", "csv", "geojson")
-REWARD_PARTS = ("r_grad", "r_collab", "r_cur", "r_obst", "r_range")
+REWARD_PARTS = ("r_grad", "r_info", "r_collab", "r_cur", "r_obst", "r_range")
 
 
 @dataclass

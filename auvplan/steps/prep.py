@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import logging
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -11,9 +11,10 @@ import pandas as pd
 import xarray as xr
 
 from auvplan import io
-from auvplan.errors import ConfigError, OutputError
+from auvplan.errors import ConfigError, InputError, OutputError
 from auvplan.ocean import ingest
-from auvplan.ocean.field import build_field
+from auvplan.env.info import InfoSettings
+from auvplan.ocean.field import build_field, info_variables
 from auvplan.ocean.frames import frame_times, parse_interval
 
 log = logging.getLogger(__name__)
@@ -35,6 +36,8 @@ class PrepOptions:
         Sentinel marking land and seabed in the temperature (the paper: −10); None for none.
     n_quantiles
         Size of the RankGauss quantile tables.
+    info
+        Box half-widths, observation error and EOF count of the info reward's tables (with ``ensemble``).
     """
 
     frames: int = 21
@@ -42,6 +45,7 @@ class PrepOptions:
     time_method: str = "linear"
     land_value: float | None = -10.0
     n_quantiles: int = 1000
+    info: InfoSettings = field(default_factory=InfoSettings)
 
 
 # Uncompressed: field.nc is an intermediate read whole by every later step, and zlib would
@@ -54,7 +58,7 @@ CHUNK_DIMS = ("depth", "lat", "lon")  # time stays whole: interpolation and grad
 
 def run(
     forecast: Path | list[Path], output: Path, currents: Path | list[Path] | None = None, options: PrepOptions | None = None,
-    overwrite: bool = False, chunks: dict | None = None,
+    overwrite: bool = False, chunks: dict | None = None, ensemble: Path | None = None,
 ) -> xr.Dataset:
     """Read the forecast (and currents), build the field, write ``output`` atomically; return it.
 
@@ -62,7 +66,8 @@ def run(
     ``currents`` is None but the forecast itself holds velocities, those are used. With
     ``chunks`` (e.g. ``{"lat": 64, "lon": 64}``) every array is dask-backed and computed block by
     block while the file is written, on the active dask scheduler; the numbers are those of the
-    in-memory run.
+    in-memory run. With ``ensemble`` (members on the forecast's grid, over the field's frames)
+    the tables of the info reward are added (built in memory; not with ``chunks``).
     """
     options = options or PrepOptions()
     forecasts, flows = _paths(forecast), _paths(currents)
@@ -76,6 +81,10 @@ def run(
     if options.land_value is not None and not np.isfinite(options.land_value):
         raise ConfigError(f"--land-value must be a finite number or 'none', got {options.land_value}")
     lazy = chunks is not None
+    if ensemble is not None and lazy:
+        raise ConfigError("--ensemble builds its tables in memory: give it without --chunks, --scheduler or --workers")
+    if ensemble is not None and Path(ensemble).resolve() == output.resolve():
+        raise OutputError(f"{output}: is also an input; write the field to another file")
     # read in frames of the blocks asked for; interpolation then merges each block's frames
     reading = None if chunks is None else {"time": 1} | {d: c for d, c in chunks.items() if c != "auto"}
     forecast_ds = ingest.open_many(forecasts, reading)
@@ -92,12 +101,24 @@ def run(
         flow = None if flow is None else tuple(c.chunk({"time": 1}) for c in flow)
     times = frame_times(temp.time.values[0], options.frames, interval)
     field = build_field(temp, times, flow, options.time_method, options.n_quantiles, (str(forecasts[0]), str((flows or forecasts)[0])))
-    inputs = _roles("forecast", forecasts) | _roles("currents", flows)
+    if ensemble is not None:
+        field = field.assign(info_variables(_ensemble_temperature(Path(ensemble)), field, options.info, str(ensemble)))
+    inputs = _roles("forecast", forecasts) | _roles("currents", flows) | ({"ensemble": Path(ensemble)} if ensemble is not None else {})
     field.attrs.update(io.provenance("prep", asdict(options) | {"chunks": chunks}, inputs))
     field.attrs["frame_interval"] = str(interval)
     encoding = {name: ENCODING for name, var in field.data_vars.items() if var.dtype.kind == "f"}
     io.write_netcdf(field, output, encoding)
     return xr.open_dataset(output) if lazy else field
+
+
+def _ensemble_temperature(path: Path) -> xr.DataArray:
+    """The members' temperature ``(member, time, depth, lat, lon)`` of an ensemble file (a member dimension is required)."""
+    from auvplan.steps.assimilate import MEMBER_DIMS, load_prior
+
+    dims = ingest.open_dataset(path).dims
+    if not any(d in dims for d in MEMBER_DIMS):
+        raise InputError(f"{path}: has no member dimension ({', '.join(MEMBER_DIMS)}); --ensemble needs the members themselves")
+    return load_prior(path, None, np.random.default_rng(0)).temp
 
 
 def _paths(given: Path | list[Path] | None) -> list[Path]:

@@ -1,0 +1,204 @@
+"""The value-of-information sampling reward ``r_info``: the drop in the prior ensemble's error
+variance that a sample brings on top of the samples the fleet has already taken.
+
+The approximation (see docs/environment.md, "r_info"):
+
+* **Localisation: a boxcar of the filter's radii.** A sample at cell ``c`` informs the cells
+  ``g`` with ``|Δnorth|, |Δeast| ≤ radius_km`` and ``|Δdepth| ≤ radius_m``, fully. The
+  particle filter (and the LETKF) localise by tapering each observation's log-likelihood
+  (R-localisation: error ``R / ρ``); with the prior variance ``σ²`` far above ``R`` (here
+  ``σ² / R`` is 10–400) a tapered observation still informs a point almost fully wherever
+  ``ρ > R / σ²``, i.e. over nearly the whole support of the taper. A Schur-tapered Kalman
+  reduction (``ρ² P²``) promises ~10× less than the filter delivers and makes samples 25 km
+  apart look independent (docs/results.md, "Value of information").
+* **First sample: exact.** ``gain[k, c] = Σ_{t ≥ k} Σ_{g ∈ box(c)} P_{gt,ck}² / (P_{ck,ck} + R)``,
+  the Kalman reduction of the summed error variance (°C²) over the frames from the arrival on
+  (the filter carries increments forward, never back), from the ensemble's cross-time
+  covariances; precomputed in ``auvplan prep --ensemble`` for every cell and frame.
+* **Later samples: discounted by what the earlier ones already told about the sample point.**
+  ``r = gain · φ(v) / φ(σ²)`` with ``φ(v) = v² / (v + R)`` and ``v`` the exact posterior variance
+  at the sample point given the (up to :data:`MAX_LOCAL`) earlier samples in its box, computed
+  in sample space (an ``m × m`` Gram of their ensemble anomalies, all frames). It assumes the
+  earlier samples shrink the covariances between the point and its box by the same factor as
+  the point's own variance: exact for a repeat at the same point and frame, and for samples
+  farther apart than the box.
+
+Ensemble anomalies are kept on the leading ``modes`` EOFs of the ensemble (``a · a`` is the
+ensemble variance explained by them), ``(T, L, H, W, K)`` float32, held once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from auvplan.env.grid import KM_PER_DEG
+
+MAX_LOCAL = 16  # earlier samples a reward conditions on (the nearest in its box)
+REFERENCE_QUANTILE = 0.99  # r_info = 10 at this quantile of the first-sample gain over water (default scale)
+
+
+@dataclass(frozen=True)
+class InfoSettings:
+    """How ``prep --ensemble`` builds the reward's tables.
+
+    Attributes
+    ----------
+    localization_km, localization_m
+        Half-widths of the box a sample informs (the filter's radii: km horizontally, m in depth).
+    obs_error
+        Observation error standard deviation R^½, °C.
+    modes
+        Leading ensemble EOFs kept (at most members − 1).
+    """
+
+    localization_km: float = 50.0
+    localization_m: float = 100.0
+    obs_error: float = 0.1
+    modes: int = 16
+
+
+def reduced_anomalies(members: np.ndarray, modes: int) -> np.ndarray:
+    """``(T, L, H, W, K)`` float32 anomalies of ``members`` ``(N, T, L, H, W)`` (land NaN → 0) on
+    their ``K = min(modes, N − 1)`` leading EOFs, scaled so that ``a · a`` is the ensemble variance
+    they explain (°C²) and ``a_i · a_j`` the ensemble covariance of two points (any frames)."""
+    n = members.shape[0]
+    X = np.nan_to_num(members.reshape(n, -1).astype(np.float64), nan=0.0)
+    X = (X - X.mean(axis=0)) / np.sqrt(n - 1)
+    values, vectors = np.linalg.eigh(X @ X.T)  # N × N: the ensemble-space Gram
+    k = min(int(modes), n - 1)
+    top = np.argsort(values)[::-1][:k]
+    coefficients = vectors[:, top]  # [N, K]: X^T coefficients are the EOFs times their singular values
+    return np.ascontiguousarray((X.T @ coefficients).astype(np.float32).reshape(members.shape[1:] + (k,)))
+
+
+def box_sum(values: np.ndarray, lon: np.ndarray, lat: np.ndarray, depth: np.ndarray, radius_km: float, radius_m: float) -> np.ndarray:
+    """Sum of ``values`` ``(L, H, W, ...)`` over every cell's box (``|Δdepth| ≤ radius_m``,
+    ``|Δnorth|, |Δeast| ≤ radius_km``, east–west cells measured at the centre cell's latitude)."""
+    out = _window_sum(values, 0, *_depth_window(depth, radius_m))
+    dy_km = float(np.diff(lat).mean()) * KM_PER_DEG if lat.size > 1 else np.inf
+    half = int(np.floor(radius_km / dy_km + 1e-9))
+    rows = np.arange(lat.size)
+    out = _window_sum(out, 1, np.maximum(rows - half, 0), np.minimum(rows + half, lat.size - 1))
+    dx_km = (float(np.diff(lon).mean()) if lon.size > 1 else np.inf) * KM_PER_DEG * np.cos(np.deg2rad(lat))
+    cols = np.arange(lon.size)
+    for y, width in enumerate(np.floor(radius_km / dx_km + 1e-9).astype(int)):
+        out[:, y] = _window_sum(out[:, y], 1, np.maximum(cols - width, 0), np.minimum(cols + width, lon.size - 1))
+    return out
+
+
+def _depth_window(depth: np.ndarray, radius_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """First and last layer within ``radius_m`` of each layer."""
+    near = np.abs(depth[:, None] - depth[None, :]) <= radius_m + 1e-9
+    return near.argmax(axis=1), depth.size - 1 - near[:, ::-1].argmax(axis=1)
+
+
+def _window_sum(values: np.ndarray, axis: int, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """``out[i] = Σ_{j = lo[i]}^{hi[i]} values[j]`` along ``axis``."""
+    moved = np.moveaxis(values, axis, 0)
+    cumulative = np.concatenate([np.zeros((1,) + moved.shape[1:], moved.dtype), np.cumsum(moved, axis=0)])
+    return np.moveaxis(cumulative[hi + 1] - cumulative[lo], 0, axis)
+
+
+def first_sample_gain(anomaly: np.ndarray, lon, lat, depth, settings: InfoSettings) -> np.ndarray:
+    """``(T, L, H, W)`` °C²: the Kalman reduction of the error variance summed over the frames from
+    ``k`` on and the box around the cell, of one sample at each cell and frame ``k`` (module docstring)."""
+    T, K = anomaly.shape[0], anomaly.shape[-1]
+    gain = np.zeros(anomaly.shape[:-1])
+    later = np.zeros(anomaly.shape[1:-1] + (K, K), np.float64)  # Σ_{t ≥ k} a_t a_tᵀ per cell
+    R = settings.obs_error**2
+    for k in range(T - 1, -1, -1):
+        a = anomaly[k].astype(np.float64)
+        later += a[..., :, None] * a[..., None, :]
+        boxed = box_sum(later, lon, lat, depth, settings.localization_km, settings.localization_m)
+        gain[k] = np.einsum("...i,...ij,...j->...", a, boxed, a) / (np.einsum("...i,...i->...", a, a) + R)
+    return gain
+
+
+def future_box_error(error2: np.ndarray, lon, lat, depth, settings: InfoSettings) -> np.ndarray:
+    """``(T, L, H, W)``: a squared-error map ``(T, L, H, W)`` summed over each cell's box and the frames
+    from ``k`` on — what a sample there could at most correct (the benchmark's oracle)."""
+    later = np.cumsum(np.nan_to_num(error2)[::-1], axis=0)[::-1]
+    return np.stack([box_sum(frame, lon, lat, depth, settings.localization_km, settings.localization_m) for frame in later])
+
+
+@dataclass
+class InfoTables:
+    """What the environment needs: ``anomaly`` ``(T, L, H, W, K)``, ``gain`` ``(T, L, H, W)`` (°C²),
+    the box half-widths and the observation error variance ``R`` (°C²)."""
+
+    anomaly: np.ndarray
+    gain: np.ndarray
+    radius_km: float
+    radius_m: float
+    R: float
+
+    @classmethod
+    def from_field(cls, field) -> InfoTables:
+        attrs = field["info_gain"].attrs
+        return cls(np.ascontiguousarray(field["info_anomaly"].values, dtype=np.float32), np.nan_to_num(field["info_gain"].values.astype(np.float64)),
+                   float(attrs["localization_km"]), float(attrs["localization_m"]), float(attrs["obs_error"]) ** 2)
+
+    def reference(self, water: np.ndarray) -> float:
+        """The gain at :data:`REFERENCE_QUANTILE` over the water cells of all frames (°C²)."""
+        values = self.gain[:, water]
+        return float(np.quantile(values, REFERENCE_QUANTILE)) if values.size else 1.0
+
+
+class SampleMemory:
+    """The samples each environment's fleet has taken this episode, and the reward of a new one.
+
+    A sample's place is ``(east km at the equator, north km, depth m, cos lat)`` of its cell; east–west
+    distances are measured at the new sample's latitude, as in :func:`box_sum`.
+    """
+
+    def __init__(self, tables: InfoTables, grid, n_envs: int, capacity: int):
+        self.tables, self.grid = tables, grid
+        self.where = np.zeros((n_envs, capacity, 4))
+        self.anomaly = np.zeros((n_envs, capacity, tables.anomaly.shape[-1]), np.float32)
+        self.count = 0
+
+    def clear(self) -> None:
+        self.count = 0
+
+    def locate(self, pos: np.ndarray, frame) -> tuple[np.ndarray, np.ndarray, tuple]:
+        """Places ``(..., 4)``, anomalies ``(..., K)`` and table index of index positions ``pos`` at ``frame``."""
+        iz, iy, ix = self.grid.nearest_cell(pos)
+        where = np.stack([ix * self.grid.dlon * KM_PER_DEG, iy * self.grid.dy_km, self.grid.depth[iz], np.cos(np.deg2rad(self.grid.lat[iy]))], axis=-1)
+        index = (np.broadcast_to(frame, iz.shape), iz, iy, ix)
+        return where, self.tables.anomaly[index], index
+
+    def add(self, where: np.ndarray, anomaly: np.ndarray) -> None:
+        """Append one sample per environment (``(n_envs, 4)``, ``(n_envs, K)``)."""
+        self.where[:, self.count], self.anomaly[:, self.count] = where, anomaly
+        self.count += 1
+
+    def posterior_variance(self, where: np.ndarray, anomaly: np.ndarray) -> np.ndarray:
+        """Variance at new sample points ``(n_envs, B, ·)`` given the earlier samples in their boxes: ``(n_envs, B)``."""
+        prior = np.einsum("ebk,ebk->eb", anomaly, anomaly, dtype=np.float64)
+        if self.count == 0:
+            return prior
+        t = self.tables
+        d = np.abs(where[:, :, None, :3] - self.where[:, None, : self.count, :3])  # [E, B, M, 3]
+        reach = np.maximum(np.maximum(d[..., 0] * where[:, :, None, 3], d[..., 1]) / t.radius_km, d[..., 2] / max(t.radius_m, 1e-9))
+        reach = np.where(reach <= 1.0 + 1e-9, reach, np.inf)
+        m = min(MAX_LOCAL, self.count)
+        nearest = np.argpartition(reach, m - 1, axis=-1)[..., :m] if self.count > m else np.broadcast_to(np.arange(m), reach.shape[:2] + (m,))
+        inside = np.isfinite(np.take_along_axis(reach, nearest, axis=-1))  # [E, B, m]
+        if not inside.any():
+            return prior
+        local = np.take_along_axis(self.anomaly[:, None], nearest[..., None], axis=2).astype(np.float64) * inside[..., None]  # [E, B, m, K]
+        p = np.einsum("ebmk,ebk->ebm", local, anomaly)
+        gram = local @ np.swapaxes(local, -1, -2) + np.where(inside, t.R, 1.0)[..., None] * np.eye(m)
+        explained = np.einsum("ebm,ebm->eb", p, np.linalg.solve(gram, p[..., None])[..., 0])
+        return np.maximum(prior - explained, 0.0)
+
+    def reward(self, where: np.ndarray, anomaly: np.ndarray, index: tuple) -> np.ndarray:
+        """``r_info`` (°C²) of new samples ``(n_envs, B, ·)`` given the memory: ``gain · φ(v) / φ(σ²)``."""
+        prior = np.einsum("ebk,ebk->eb", anomaly, anomaly, dtype=np.float64)
+        v = self.posterior_variance(where, anomaly)
+        R = self.tables.R
+        with np.errstate(invalid="ignore", divide="ignore"):
+            shrink = np.where(prior > 0, (v**2 / (v + R)) / (prior**2 / (prior + R)), 0.0)
+        return self.tables.gain[index] * shrink
