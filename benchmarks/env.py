@@ -1,19 +1,21 @@
 """Benchmark of issue #3: environment agent-steps per second, vectorised against a per-agent loop.
 
-A paper-size field (32 layers × 51 × 51 at 0.1°, 21 frames, currents) from the synthetic
-ocean, the scenario-3 obstacles with five AUVs, random actions. The vectorised run steps 256
-environments at once; the reference steps one environment with a Python loop over the AUVs,
-calling the same library functions on one AUV at a time. Both are checked to give the same
-rewards before timing.
+A paper-size field (32 layers × 51 × 51 at 0.1°, 21 frames, currents, the ensemble tables of
+``r_info`` from 16 members) from the synthetic ocean, the scenario-3 obstacles with five AUVs,
+random actions. The vectorised run steps 256 environments at once, with the paper's sampling
+reward (``gradient``) and with ``sampling: info`` (issue #13); the reference steps one
+environment with a Python loop over the AUVs, calling the same library functions on one AUV
+at a time. Both are checked to give the same rewards (gradient) before timing.
 
     .venv/bin/python benchmarks/env.py
 
-Targets: ≥ 200,000 agent-steps/s and ≥ 20× the reference.
+Targets: ≥ 200,000 agent-steps/s (gradient), ≥ 100,000 (info), ≥ 20× the reference.
 """
 
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +23,7 @@ import pandas as pd
 
 from auvplan.env import FleetEnv, Scenario
 from auvplan.env import kinematics
-from auvplan.ocean.field import build_field
+from auvplan.ocean.field import build_field, info_variables
 from auvplan.ocean.frames import frame_times
 from auvplan.ocean.synth import SynthConfig, simulate
 
@@ -30,9 +32,14 @@ N_ENVS = 256
 
 
 def paper_field():
-    ocean = simulate(SynthConfig(resolution=0.1, members=1))
+    ocean = simulate(SynthConfig(resolution=0.1, members=16))
     temp = ocean.forecast.temp
-    return build_field(temp, frame_times(temp.time.values[0], 21, pd.Timedelta("6h")), (ocean.currents.u, ocean.currents.v))
+    field = build_field(temp, frame_times(temp.time.values[0], 21, pd.Timedelta("6h")), (ocean.currents.u, ocean.currents.v))
+    tic = time.perf_counter()
+    field = field.assign(info_variables(ocean.ensemble.temp, field))
+    print(f"ensemble tables (16 members, {field.sizes['mode']} modes): {time.perf_counter() - tic:.1f} s, "
+          f"{(field.info_anomaly.nbytes + field.info_gain.nbytes) / 2**20:.0f} MiB")
+    return field
 
 
 def reference_step(env: FleetEnv, actions: np.ndarray) -> np.ndarray:
@@ -85,12 +92,12 @@ def main() -> None:
     steps = 20
     actions = rng.integers(0, kinematics.N_ACTIONS, (steps, N_ENVS, scenario.n_auv))
 
-    single = FleetEnv(field, scenario, n_envs=1)
+    single = FleetEnv(field.drop_vars(["info_anomaly", "info_gain"]), scenario, n_envs=1)
     _, check_vec = run_vectorised(single, actions[:, :1])
     _, check_ref = run_reference(single, actions[:, :1])
     np.testing.assert_allclose(check_ref, check_vec[:, 0], err_msg="reference and vectorised env disagree")
 
-    env = FleetEnv(field, scenario, n_envs=N_ENVS)
+    env = FleetEnv(field.drop_vars(["info_anomaly", "info_gain"]), scenario, n_envs=N_ENVS)
     print(f"field {field.temp_rg.shape[1:]} (layers, lat, lon), {field.sizes['time']} frames; "
           f"field held once for all envs: {env._padded.nbytes / 2**20:.1f} MiB (global_frames is a view of it, "
           f"shares memory: {np.shares_memory(env.global_frames, env._padded)}); per-env state: "
@@ -98,9 +105,14 @@ def main() -> None:
     run_vectorised(env, actions[:2])  # warm-up
     seconds, _ = min((run_vectorised(env, actions) for _ in range(3)), key=lambda r: r[0])
     vectorised = steps * N_ENVS * scenario.n_auv / seconds
+    info_env = FleetEnv(field, replace(scenario, rewards=replace(scenario.rewards, sampling="info")), n_envs=N_ENVS)
+    run_vectorised(info_env, actions[:2])
+    info_seconds, _ = min((run_vectorised(info_env, actions) for _ in range(3)), key=lambda r: r[0])
+    info = steps * N_ENVS * scenario.n_auv / info_seconds
     ref_seconds, _ = min((run_reference(single, actions[:, :1]) for _ in range(3)), key=lambda r: r[0])
     reference = steps * scenario.n_auv / ref_seconds
-    print(f"vectorised: {N_ENVS} envs × {scenario.n_auv} AUVs: {vectorised:,.0f} agent-steps/s  (target ≥ 200,000)")
+    print(f"vectorised: {N_ENVS} envs × {scenario.n_auv} AUVs: gradient {vectorised:,.0f} agent-steps/s  (target ≥ 200,000), "
+          f"info {info:,.0f} agent-steps/s  (target ≥ 100,000)")
     print(f"reference : 1 env, per-AUV Python loop: {reference:,.0f} agent-steps/s")
     print(f"speed-up  : {vectorised / reference:.1f}×  (target ≥ 20×)")
 

@@ -78,6 +78,7 @@ class FleetEnv:
                               f"({field.encoding.get('source', 'field')} has no info_gain): prep it with --ensemble ENSEMBLE.nc")
         self.info_scale = scenario.rewards.info_scale or (10.0 / max(self._info_tables.reference(water), 1e-12) if self._info_tables else 0.0)
         self.memory = self._new_memory()
+        self.score_info = self.weights["info"] > 0  # r_info in step's info; a planner may ask for it
         self.starts = self._checked_starts()
         self.rng = np.random.default_rng(seed)
         self.t = 0
@@ -164,7 +165,7 @@ class FleetEnv:
         current, collided, out_of_range = move["current"], move["collided"], move["out_of_range"]
         self.t += 1
         parts = self.reward_parts(self.pos, self.heading, self.t, current, collided, out_of_range)
-        parts["r_info"] = self.sample_info(self.pos, self.t)
+        parts["r_info"] = self.sample_info(self.pos, self.t, score=self.score_info)
         sample = rewards.sampling(parts["r_grad"], parts["r_info"], self.weights)
         reward = rewards.total(sample, parts["r_collab"], parts["r_cur"], parts["r_obst"], parts["r_range"])
         distance = np.where(move["moved"], np.linalg.norm(move["move_km"], axis=-1), 0.0)

@@ -1,5 +1,7 @@
 """Myopic planning: each AUV takes the action with the best immediate reward (Eq. 9), the others
-staying where they are — the baseline a learned policy must beat to show it plans ahead."""
+staying where they are — the baseline a learned policy must beat to show it plans ahead. When
+the scenario's sampling term includes ``r_info``, the AUVs choose in turn (each one's value of
+information conditioned on the samples the AUVs before it chose)."""
 
 from __future__ import annotations
 
@@ -20,4 +22,4 @@ class GreedyPlanner:
         return None
 
     def act(self, env: FleetEnv, obs: dict[str, np.ndarray]) -> np.ndarray:
-        return env.candidate_rewards().argmax(axis=-1)
+        return env.candidate_rewards(sequential=env.weights["info"] > 0).argmax(axis=-1)

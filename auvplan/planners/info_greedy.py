@@ -37,6 +37,7 @@ class InfoGreedyPlanner:
             from auvplan.errors import ConfigError
 
             raise ConfigError("--planner info-greedy needs a field prepped with --ensemble ENSEMBLE.nc")
+        env.score_info = True  # report r_info in the paths even when the scenario samples the gradient
         self.bonus = LOOKAHEAD * env.info_scale * ndimage.maximum_filter(env.memory.tables.gain, size=REACH, mode="nearest")
 
     def act(self, env: FleetEnv, obs: dict[str, np.ndarray]) -> np.ndarray:

@@ -90,7 +90,7 @@ def paths_meta(paths: xr.Dataset) -> dict:
     return {
         "planner": paths.attrs.get("planner", "unknown"), "scenario": paths.attrs.get("scenario", "unknown"),
         "n_auv": int(paths.sizes["auv"]), "seed": int(paths.attrs.get("run_seed", 0)), "currents": bool(scenario.get("currents", False)),
-        "obstacles": sum(len(v) for v in obstacles.values()),
+        "obstacles": sum(len(v) for v in obstacles.values()), "reward": paths.attrs.get("reward", "gradient"),
     }
 
 

@@ -28,7 +28,8 @@ from auvplan.da.cycle import Observations, Settings, no_observations, run_window
 from auvplan.da.observe import sample
 from auvplan.env import FleetEnv, Scenario
 from auvplan.errors import ConfigError, InputError
-from auvplan.ocean.field import build_field
+from auvplan.env.info import InfoSettings
+from auvplan.ocean.field import build_field, info_variables
 from auvplan.planners import rollout
 from auvplan.plot.figures import cycle_rmse
 from auvplan.steps.assimilate import load_prior, truth_on
@@ -85,7 +86,8 @@ def _loop(prior, truth, scenario: Scenario, strategy: str, checkpoint, settings:
     for k in range(cycles):
         members, window_truth = _window(prior, k), _window(truth, k)
         forecast = run_window(members, no_observations(), settings, rng, initial_increment=increment)
-        field = _field(forecast.mean, members)
+        needs_info = scenario.rewards.sampling_weights()["info"] > 0 or strategy == "info-greedy"
+        field = _field(forecast.mean, members, settings if needs_info else None)
         env = FleetEnv(field, scenario, n_envs=1, seed=seed + k)
         learned = strategy == "learned"
         track = rollout(env, make_planner(None if learned else strategy, checkpoint if learned else None, env, seed + k)).track
@@ -107,12 +109,18 @@ def _free(prior, truth, cycles: int) -> list[CycleRow]:
     return rows
 
 
-def _field(mean: np.ndarray, members: xr.Dataset) -> xr.Dataset:
-    """field.nc of a window's forecast: its ensemble mean temperature and mean currents."""
+def _field(mean: np.ndarray, members: xr.Dataset, info: Settings | None = None) -> xr.Dataset:
+    """field.nc of a window's forecast: its ensemble mean temperature and mean currents; with the
+    filter's ``info`` settings also the tables of ``r_info`` from the window's members (their
+    spread as in the prior run: the correction carried in from the last window is not in it)."""
     coords = {d: members[d].values for d in ("time", "depth", "lat", "lon")}
     temp = xr.DataArray(mean, dims=("time", "depth", "lat", "lon"), coords=coords)
     currents = tuple(members[name].mean("member") for name in ("u", "v")) if "u" in members else None
-    return build_field(temp, coords["time"], currents)
+    field = build_field(temp, coords["time"], currents)
+    if info is None:
+        return field
+    tables = InfoSettings(localization_km=info.localization_km, localization_m=info.localization_m, obs_error=info.obs_error)
+    return field.assign(info_variables(members.temp, field, tables))
 
 
 def _observe(truth: xr.DataArray, field: xr.Dataset, track: dict, obs_error: float, rng) -> Observations:

@@ -73,10 +73,18 @@ def run(
     paths.attrs.update(
         planner=getattr(chosen, "agent", chosen.name), scenario=scenario.name, obs_source="truth" if truth else "forecast field",
         scenario_json=json.dumps(plain(asdict(scenario))), run_seed=int(getattr(chosen, "payload", {}).get("seed", seed)),
+        reward=_sampling_of(chosen, scenario),
     )
     validate_paths(paths, output)
     metrics = path_metrics(result, env.dt_h)
     return PlanResult(paths, metrics, _write(paths, metrics, targets))
+
+
+def _sampling_of(planner, scenario: Scenario) -> str:
+    """The sampling term a planner optimises: a learned one's training scenario's, ``info`` for info-greedy, else the scenario's."""
+    if hasattr(planner, "payload"):
+        return str(planner.payload.get("scenario", {}).get("rewards", {}).get("sampling", "gradient"))
+    return "info" if planner.name == "info-greedy" else scenario.rewards.sampling
 
 
 def _truth_covering(field: xr.Dataset, path: Path) -> xr.DataArray:

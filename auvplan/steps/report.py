@@ -26,7 +26,7 @@ from auvplan.planners.metrics import METRICS
 from auvplan.plot import figures
 
 AGENTS = ("GE-D3QN", "LE-D3QN", "RE-D3QN", "D3QN")
-PLANNER_ORDER = AGENTS + ("greedy", "lawnmower", "random")
+PLANNER_ORDER = AGENTS + ("info-greedy", "greedy", "lawnmower", "random")
 # the paper's Table 3 (no currents, 5 AUVs): RMSE of the three best strategies, °C
 PAPER_TABLE3 = {"GE-D3QN": (0.4718, 0.4697, 0.4659), "LE-D3QN": (0.4851, 0.4883, 0.4792), "RE-D3QN": (0.5043, 0.5067, 0.4983),
                 "D3QN": (0.5341, 0.5409, 0.5315), "random": (0.5793, 0.5835, 0.5864)}
@@ -98,14 +98,26 @@ def collect(folders: list[Path]) -> Collection:
             if kind == "paths/1":
                 metrics_file = nc.with_suffix(".metrics.json")
                 fleet = json.loads(metrics_file.read_text())["metrics"]["fleet"] if metrics_file.exists() else {}
-                found.paths.append((nc, meta, fleet))
+                found.paths.append((nc, meta | {"planner": labelled(meta)}, fleet))
             elif kind == "analysis/1" and "compare" in attrs:
-                found.scores += [entry | {"analysis": nc.name} for entry in json.loads(attrs["compare"]) if entry.get("score") is not None]
+                found.scores += [entry | {"analysis": nc.name, "planner": labelled(entry)} for entry in json.loads(attrs["compare"])
+                                 if entry.get("score") is not None]
             elif kind == "field/1" and found.field is None:
                 found.field = nc
     if not (found.runs or found.paths or found.scores):
         raise InputError(f"{', '.join(map(str, folders))}: no training runs, paths or analyses found")
     return found
+
+
+def labelled(meta: dict) -> str:
+    """A learned planner's name with the sampling reward it was trained on, e.g. ``GE-D3QN (info)``."""
+    planner = meta.get("planner", "unknown")
+    return f"{planner} ({meta.get('reward') or 'gradient'})" if planner in AGENTS else planner
+
+
+def base_name(planner: str) -> str:
+    """The agent or baseline a label names (without the reward)."""
+    return planner.split(" (")[0]
 
 
 def table3(scores: list[dict]) -> str:
@@ -122,12 +134,12 @@ def table3(scores: list[dict]) -> str:
                  "| planner | ours: mean ± 95% CI (n) | ours: best 3 of N | vs random (mean) | paper: best 3 | paper vs random |",
                  "|---|---|---|---|---|---|"]
         paper_random = np.mean(PAPER_TABLE3["random"])
-        for planner in [p for p in PLANNER_ORDER if p in by_planner]:
+        for planner in sorted(by_planner, key=_rank):
             values = np.sort(by_planner[planner])
             mean, half = mean_ci(values)
             best = ", ".join(f"{v:.4f}" for v in values[:3])
             versus = "—" if planner == "random" or np.isnan(random_mean) else f"{100 * (1 - mean / random_mean):+.1f} %"
-            paper = PAPER_TABLE3.get(planner)
+            paper = PAPER_TABLE3.get(planner if planner == "random" else planner.removesuffix(" (gradient)"))
             paper_text = ", ".join(f"{v:.4f}" for v in paper) if paper else "—"
             paper_versus = "—" if not paper or planner == "random" else f"{100 * (1 - np.mean(paper) / paper_random):+.1f} %"
             lines.append(f"| {planner} | {_fmt(mean, half)} ({values.size}) | {best} | {versus} | {paper_text} | {paper_versus} |")
@@ -156,7 +168,7 @@ def table7(scores: list[dict]) -> str:
     """RMSE by environment × fleet size (learned planners) and random, mean ± CI, beside the paper's Table 7."""
     cells = defaultdict(list)
     for s in scores:
-        column = "random" if s["planner"] == "random" else (s["n_auv"] if s["planner"] in AGENTS else None)
+        column = "random" if s["planner"] == "random" else (s["n_auv"] if base_name(s["planner"]) in AGENTS else None)
         if column is not None:
             cells[(environment(s), column)].append(s["score"])
     if not cells:
@@ -210,7 +222,7 @@ def make_figures(found: Collection, out: Path) -> list[Path]:
 
 def _rank(planner: str) -> int:
     """Position of a planner in the tables (learned agents first, random last; unknown at the end)."""
-    return PLANNER_ORDER.index(planner) if planner in PLANNER_ORDER else len(PLANNER_ORDER)
+    return PLANNER_ORDER.index(base_name(planner)) if base_name(planner) in PLANNER_ORDER else len(PLANNER_ORDER)
 
 
 def _slug(text: str) -> str:

@@ -8,7 +8,7 @@ from typer.testing import CliRunner
 from auvplan.cli import app
 from auvplan.env import FleetEnv, Scenario
 from auvplan.errors import ConfigError
-from auvplan.ocean.field import build_field
+from auvplan.ocean.field import build_field, info_variables
 from auvplan.ocean.frames import frame_times
 
 EXAMPLES = Path(__file__).parents[2] / "examples" / "scenarios"
@@ -17,11 +17,12 @@ ALL = sorted(EXAMPLES.glob("*.yaml"))
 
 @pytest.fixture(scope="module")
 def scs_field(scs_ocean):
-    """field.nc of the default synthetic ocean (1/6°, 32 layers), built in memory."""
+    """field.nc of the default synthetic ocean (1/6°, 32 layers) with the 8-member ensemble's tables, built in memory."""
     _, ocean = scs_ocean
     temp = ocean.forecast.temp
     currents = tuple(ocean.currents[name] for name in ("u", "v"))
-    return build_field(temp, frame_times(temp.time.values[0], 21, pd.Timedelta("6h")), currents)
+    field = build_field(temp, frame_times(temp.time.values[0], 21, pd.Timedelta("6h")), currents)
+    return field.assign(info_variables(ocean.ensemble.temp, field))
 
 
 def test_the_paper_scenarios_ship():

@@ -130,3 +130,33 @@ def test_the_cli_runs_on_a_running_scheduler(tiny_field, tiny_ocean_dir, tmp_pat
     assert result.exit_code == 0, result.output
     assert json.loads(xr.open_dataset(out).attrs["auvplan_options"])["chunks"] == {"depth": "auto", "lat": "auto", "lon": "auto"}
     np.testing.assert_array_equal(xr.open_dataset(out).dtemp_rg.values, field.dtemp_rg.values)
+
+
+def test_ensemble_adds_the_info_tables(tiny_ocean_dir, tmp_path):
+    field = prep.run(tiny_ocean_dir / "forecast.nc", tmp_path / "field.nc", tiny_ocean_dir / "currents.nc", ensemble=tiny_ocean_dir / "ensemble.nc")
+    validate_field(xr.open_dataset(tmp_path / "field.nc"), "field.nc")
+    assert field.sizes["mode"] == TINY.members - 1 and field["info_gain"].attrs["members"] == TINY.members
+    water = field["mask"].values.astype(bool)
+    assert np.all(field["info_gain"].values[:, water] >= 0) and np.nanmax(field["info_gain"].values) > 0
+    assert np.isnan(field["info_gain"].values[:, ~water]).all()
+
+
+@pytest.mark.parametrize("damage, message", [
+    (lambda e: e.isel(member=slice(0, 1)), "at least 2"),
+    (lambda e: e.assign_coords(lon=e.lon + 0.25), "lon grid"),
+    (lambda e: e.isel(time=slice(0, 12)), "has no frame at"),
+    (lambda e: e.isel(member=0, drop=True), "no member dimension"),
+])
+def test_a_bad_ensemble_is_one_line_exit_2_and_nothing_written(tiny_ocean_dir, tmp_path, damage, message):
+    from typer.testing import CliRunner
+
+    from auvplan.cli import app
+
+    bad = tmp_path / "ensemble.nc"
+    with xr.open_dataset(tiny_ocean_dir / "ensemble.nc") as ensemble:
+        damage(ensemble.load()).to_netcdf(bad)
+    out = tmp_path / "field.nc"
+    result = CliRunner().invoke(app, ["prep", str(tiny_ocean_dir / "forecast.nc"), "--currents", str(tiny_ocean_dir / "currents.nc"),
+                                      "--ensemble", str(bad), "-o", str(out)])
+    assert result.exit_code == 2 and message in result.output and len(result.output.strip().splitlines()) == 1, result.output
+    assert not out.exists()

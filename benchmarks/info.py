@@ -1,0 +1,127 @@
+"""Benchmark of issue #13: analysis RMSE of planners that target the gradient, the value of
+information (``r_info``) and the truth, on several synthetic oceans.
+
+For each seed: ``auvplan synth DIR/oceanS --seed S``; ``auvplan prep … --ensemble`` → field.nc;
+Table 4's fleet planned by random (3 seeds), lawnmower, greedy (gradient), info-greedy and
+the oracle (benchmark only: sequential greedy on the drop of the prior mean's squared error
+against the truth that a Kalman update of the sample would bring over its box and the frames
+from its arrival on, discounted for earlier samples as ``r_info``), plus learned checkpoints given as
+``--checkpoint LABEL=PATTERN`` (``{seed}`` in the pattern is the ocean's seed); every path set
+assimilated with the lpf (32 members) and scored. Prints mean ± 95 % CI over the oceans, the
+improvement over random and each planner's share of the oracle's improvement.
+
+    PYTHONPATH=. .venv/bin/python -m benchmarks.info --work bench-info --seeds 0 1 2 \\
+        --checkpoint "GE-D3QN info=runs/info-{seed}/checkpoint.pt"
+
+Targets: info-greedy ≥ 12 % better than random and better than greedy; GE-D3QN trained with
+``sampling: info`` better than info-greedy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from auvplan.env.info import InfoSettings, first_sample_gain
+from auvplan.ocean.synth import SynthConfig
+from auvplan.steps import assimilate, plan, prep, synth
+from auvplan.steps.report import mean_ci
+
+SCENARIO = Path(__file__).parents[1] / "examples" / "scenarios" / "table4.yaml"
+RANDOM_SEEDS = (0, 1, 2)
+BASELINES = ("lawnmower", "greedy", "info-greedy")
+
+
+def ocean(work: Path, seed: int) -> Path:
+    """The synthetic ocean of ``seed`` and its field.nc (with ensemble tables), made once."""
+    folder = work / f"ocean{seed}"
+    if not (folder / "ensemble.nc").exists():
+        synth.run(folder, SynthConfig(seed=seed), overwrite=True)
+    if not (folder / "field.nc").exists():
+        prep.run(folder / "forecast.nc", folder / "field.nc", folder / "currents.nc", ensemble=folder / "ensemble.nc", overwrite=True)
+    return folder
+
+
+def oracle_field(folder: Path) -> Path:
+    """field.nc whose ``info_gain`` is the drop of the prior mean's true squared error a first sample brings."""
+    target = folder / "field-oracle.nc"
+    if target.exists():
+        return target
+    field = xr.open_dataset(folder / "field.nc").load()
+    members = xr.open_dataset(folder / "ensemble.nc").temp.sel(time=field.time.values)
+    truth = xr.open_dataset(folder / "truth.nc").temp.sel(time=field.time.values)
+    error = (members.mean("member") - truth).transpose("time", "depth", "lat", "lon").values
+    attrs = field["info_gain"].attrs
+    settings = InfoSettings(attrs["localization_km"], attrs["localization_m"], attrs["obs_error"])
+    gain = first_sample_gain(field["info_anomaly"].values, field.lon.values, field.lat.values, field.depth.values, settings, error)
+    field["info_gain"] = (field["info_gain"].dims, np.where(field["mask"].values.astype(bool), gain, np.nan).astype(np.float32), attrs)
+    field.to_netcdf(target)
+    return target
+
+
+def path_sets(folder: Path, seed: int, checkpoints: dict[str, str]) -> dict[str, list[Path]]:
+    """Plan every strategy on one ocean: ``{label: [paths.nc, …]}``."""
+    out_dir = folder / "paths"
+    out_dir.mkdir(exist_ok=True)
+    field, truth = folder / "field.nc", folder / "truth.nc"
+    jobs = [(f"random-{s}", "random", None, field, s) for s in RANDOM_SEEDS] + [(name, name, None, field, 0) for name in BASELINES]
+    jobs.append(("oracle", "info-greedy", None, oracle_field(folder), 0))
+    jobs += [(label, None, Path(pattern.format(seed=seed)), field, 0) for label, pattern in checkpoints.items()]
+    sets: dict[str, list[Path]] = {}
+    for label, planner, checkpoint, field_path, s in jobs:
+        if checkpoint is not None and not checkpoint.exists():
+            print(f"  {label}: {checkpoint} missing, skipped")
+            continue
+        target = out_dir / f"{label.replace(' ', '_')}.nc"
+        plan.run(field_path, SCENARIO, target, checkpoint, planner, truth, seed=s, overwrite=True)
+        sets.setdefault(label.split("-")[0] if label.startswith("random-") else label, []).append(target)
+    return sets
+
+
+def scores(folder: Path, sets: dict[str, list[Path]]) -> dict[str, float]:
+    """Analysis RMSE (lpf, 32 members) of each label: the mean over its path sets."""
+    paths = [p for group in sets.values() for p in group]
+    scored = assimilate.run(folder / "ensemble.nc", paths[0], folder / "analysis.nc", folder / "truth.nc", members=32,
+                            compare=paths[1:], overwrite=True)
+    by_path = {item.paths: item.score_analysis for item in scored}
+    return {label: float(np.mean([by_path[p] for p in group])) for label, group in sets.items()}
+
+
+def table(results: dict[int, dict[str, float]]) -> str:
+    """Markdown: RMSE mean ± 95 % CI over the oceans, gain over random, share of the oracle's gain."""
+    labels = list(next(iter(results.values())))
+    lines = ["| planner | RMSE °C, mean ± 95 % CI | per ocean | vs random | share of the oracle's gain |", "|---|---|---|---|---|"]
+    for label in labels:
+        values = [r[label] for r in results.values() if label in r]
+        gains = [100 * (1 - r[label] / r["random"]) for r in results.values() if label in r]
+        shares = [(r["random"] - r[label]) / (r["random"] - r["oracle"]) for r in results.values() if label in r]
+        mean, half = mean_ci(values)
+        gain, gain_half = mean_ci(gains)
+        share, share_half = mean_ci(shares)
+        lines.append(f"| {label} | {mean:.4f} ± {half:.4f} | {', '.join(f'{v:.4f}' for v in values)} | {gain:+.1f} ± {gain_half:.1f} % "
+                     f"| {100 * share:.0f} ± {100 * share_half:.0f} % |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--work", type=Path, default=Path("bench-info"))
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--checkpoint", action="append", default=[], help="LABEL=PATTERN, {seed} replaced by the ocean's seed")
+    args = parser.parse_args()
+    checkpoints = dict(item.split("=", 1) for item in args.checkpoint)
+    results = {}
+    for seed in args.seeds:
+        folder = ocean(args.work, seed)
+        results[seed] = scores(folder, path_sets(folder, seed, checkpoints))
+        print(f"ocean {seed}: " + ", ".join(f"{k} {v:.4f}" for k, v in results[seed].items()), flush=True)
+    (args.work / "results.json").write_text(json.dumps(results, indent=1))
+    print(table(results))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,139 @@
+"""r_info: the first sample is the exact Kalman reduction; repeats and distant samples behave as promised."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from auvplan.env import FleetEnv
+from auvplan.env.grid import FieldGrid
+from auvplan.env.info import InfoSettings, InfoTables, SampleMemory, box_sum, first_sample_gain, reduced_anomalies
+from auvplan.errors import ConfigError
+from auvplan.ocean.field import info_variables
+from tests.env.conftest import make_field, scenario
+
+T, L, H, W, N = 3, 3, 4, 5, 6
+LON, LAT, DEPTH = 112.0 + 0.1 * np.arange(W), 17.0 + 0.1 * np.arange(H), np.array([0.0, 10.0, 50.0])
+R = 0.1**2
+
+
+@pytest.fixture
+def members() -> np.ndarray:
+    """Six members of a correlated Gaussian field ``(N, T, L, H, W)``."""
+    rng = np.random.default_rng(0)
+    base = rng.normal(size=(N, 1, L, H, W)) + 0.5 * rng.normal(size=(N, T, L, H, W))
+    return 20.0 + base.cumsum(axis=3)
+
+
+def exact_reduction(members, k, cell, box) -> float:
+    """Kalman reduction of the error variance summed over frames ≥ k and the cells of ``box`` (a boolean (L, H, W))."""
+    X = members.reshape(N, -1)
+    P = np.cov(X, rowvar=False)
+    flat = np.ravel_multi_index((k, *cell), (T, L, H, W))
+    target = np.zeros((T, L, H, W), bool)
+    target[k:] = box
+    return float(np.sum(P[target.ravel(), flat] ** 2) / (P[flat, flat] + R))
+
+
+def memory_for(anomaly, radius_km=1e4, radius_m=1e4, gain=None) -> SampleMemory:
+    field = xr.Dataset(coords={"lon": LON, "lat": LAT, "depth": DEPTH})
+    gain = first_sample_gain(anomaly, LON, LAT, DEPTH, InfoSettings(radius_km, radius_m)) if gain is None else gain
+    return SampleMemory(InfoTables(anomaly, gain, radius_km, radius_m, R), FieldGrid.from_field(field), 1, 8)
+
+
+def test_anomalies_keep_the_ensemble_covariance(members):
+    a = reduced_anomalies(members, N - 1).reshape(-1, N - 1)
+    np.testing.assert_allclose(a @ a.T, np.cov(members.reshape(N, -1), rowvar=False), rtol=1e-4, atol=1e-4)
+
+
+def test_first_sample_reward_is_the_exact_kalman_reduction(members):
+    """Linear-Gaussian prior (the ensemble's covariance), one observation of error R: everything in the box and frames ≥ k."""
+    anomaly = reduced_anomalies(members, N - 1)
+    gain = first_sample_gain(anomaly, LON, LAT, DEPTH, InfoSettings(1e4, 1e4))
+    for k, cell in ((0, (1, 2, 3)), (1, (0, 0, 0)), (2, (2, 3, 4))):
+        assert gain[k][cell] == pytest.approx(exact_reduction(members, k, cell, np.ones((L, H, W), bool)), rel=1e-4)
+    memory = memory_for(anomaly)
+    where, a, index = memory.locate(np.array([[[3.0, 2.0, 1.0]]]), 1)  # x, y, z = lon 3, lat 2, layer 1
+    assert memory.reward(where, a, index)[0, 0] == pytest.approx(exact_reduction(members, 1, (1, 2, 3), np.ones((L, H, W), bool)), rel=1e-4)
+
+
+def test_the_box_is_the_localisation(members):
+    """Radii of one cell (~11 km) and 10 m: the box is the cell's neighbours; beyond it nothing is informed."""
+    anomaly = reduced_anomalies(members, N - 1)
+    gain = first_sample_gain(anomaly, LON, LAT, DEPTH, InfoSettings(12.0, 10.0))
+    box = np.zeros((L, H, W), bool)
+    box[0:2, 1:4, 2:5] = True  # layers 0 m and 10 m; lat 1..3, lon 2..4 around (1, 2, 3)
+    assert gain[0][1, 2, 3] == pytest.approx(exact_reduction(members, 0, (1, 2, 3), box), rel=1e-4)
+    ones = box_sum(np.ones((L, H, W)), LON, LAT, DEPTH, 12.0, 10.0)
+    assert ones[1, 2, 3] == box.sum() and ones[2, 0, 0] == 1 * 2 * 2  # 50 m is alone; a corner has 2 × 2 columns
+
+
+def test_repeat_sample_earns_at_most_R_over_sigma2_plus_R(members):
+    anomaly = reduced_anomalies(members, N - 1)
+    memory = memory_for(anomaly)
+    where, a, index = memory.locate(np.array([[[1.0, 1.0, 0.0]]]), 0)
+    first = memory.reward(where, a, index)[0, 0]
+    memory.add(where[:, 0], a[:, 0])
+    second = memory.reward(where, a, index)[0, 0]
+    sigma2 = float(a[0, 0] @ a[0, 0])
+    assert 0 < second <= R / (sigma2 + R) * first
+    assert second == pytest.approx(R / (2 * sigma2 + R) * first, rel=1e-3)  # the exact Kalman ratio of a repeat
+
+
+def test_samples_beyond_the_radius_add_up(members):
+    anomaly = reduced_anomalies(members, N - 1)
+    memory = memory_for(anomaly, radius_km=15.0, radius_m=1e4)  # one cell (~11 km) reaches, three do not
+    here = memory.locate(np.array([[[0.0, 0.0, 0.0]]]), 0)
+    there = memory.locate(np.array([[[3.0, 3.0, 0.0]]]), 0)
+    alone = [memory.reward(*s)[0, 0] for s in (here, there)]
+    memory.add(here[0][:, 0], here[1][:, 0])
+    assert memory.reward(*there)[0, 0] == pytest.approx(alone[1], rel=1e-9)
+    near = memory.locate(np.array([[[1.0, 0.0, 0.0]]]), 0)
+    assert memory.reward(*near)[0, 0] < memory_for(anomaly, 15.0, 1e4).reward(*near)[0, 0]  # within the radius: shared
+
+
+def info_field(n_members: int = 6) -> xr.Dataset:
+    field = make_field()
+    rng = np.random.default_rng(1)
+    shape = (n_members,) + field.temp.shape
+    noise = rng.normal(size=shape).cumsum(axis=3)
+    members = xr.DataArray(25.0 + noise, dims=("member",) + field.temp.dims, coords={d: field[d] for d in field.temp.dims})
+    return field.assign(info_variables(members, field, InfoSettings()))
+
+
+def test_fleet_shares_the_value_of_one_place():
+    field = info_field()
+    env = FleetEnv(field, scenario([[113.0, 18.0, 3], [113.0, 18.0, 3]], rewards={"sampling": "info"}), n_envs=2)
+    env.reset()
+    _, reward, _, info = env.step(np.full((2, 2), 40))
+    assert np.all(info["r_info"][:, 0] > 0)
+    assert np.all(info["r_info"][:, 1] < 0.2 * info["r_info"][:, 0])  # the second AUV samples the same water
+    np.testing.assert_allclose(reward, (1 + info["r_cur"]) * info["r_info"] + info["r_collab"] + info["r_obst"] + info["r_range"])
+
+
+def test_mixed_sampling_weights_both_terms():
+    field = info_field()
+    env = FleetEnv(field, scenario([[113.0, 18.0, 3]], rewards={"sampling": "0.25 gradient + 2 info"}), n_envs=1)
+    env.reset()
+    _, reward, _, info = env.step(np.full((1, 1), 40))
+    np.testing.assert_allclose(reward, (1 + info["r_cur"]) * (0.25 * info["r_grad"] + 2 * info["r_info"]) + info["r_collab"])
+
+
+def test_info_sampling_needs_ensemble_tables():
+    with pytest.raises(ConfigError, match="rewards.sampling: 'info' needs the ensemble tables"):
+        FleetEnv(make_field(), scenario([[113.0, 18.0, 3]], rewards={"sampling": "info"}))
+
+
+def test_info_variables_reject_a_bad_ensemble():
+    from auvplan.errors import InputError
+
+    field = make_field()
+    members = xr.DataArray(np.zeros((1,) + field.temp.shape), dims=("member",) + field.temp.dims, coords={d: field[d] for d in field.temp.dims})
+    with pytest.raises(InputError, match="at least 2"):
+        info_variables(members, field)
+    two = xr.concat([members, members], "member")
+    with pytest.raises(InputError, match="lon grid"):
+        info_variables(two.assign_coords(lon=two.lon + 0.05), field)
+    with pytest.raises(InputError, match="no frame at 11"):
+        info_variables(two.isel(time=slice(0, 10)), field)
