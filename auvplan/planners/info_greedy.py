@@ -1,8 +1,11 @@
 """Sequential greedy targeting on the value of information: each AUV in turn takes the action
 whose sample reduces the prior ensemble's error variance most (``r_info``) given every sample
 taken so far and those the AUVs before it chose this step — the classic targeting baseline
-(Bishop et al. 2001; greedy mutual information, Krause et al. 2008). Penalties, currents and
-the cooperation term of Eq. 9 count as in the scenario, with ``r_info`` as the sampling term.
+(Bishop et al. 2001; greedy mutual information, Krause et al. 2008). The penalties and currents
+of Eq. 9 count as in the scenario, with ``r_info`` as the sampling term; of ``r_collab`` only
+its penalty below ``d_min_km``: ``r_info`` already shares the value of one place between AUVs,
+and the distance reward (which counts a layer as a cell's km) would send AUVs that see no
+information nearby diving away from the others.
 Needs a field prepped with ``--ensemble``.
 
 A one-step greedy sees no value in a move that only brings it closer to informative water
@@ -41,4 +44,4 @@ class InfoGreedyPlanner:
         self.bonus = LOOKAHEAD * env.info_scale * ndimage.maximum_filter(env.memory.tables.gain, size=REACH, mode="nearest")
 
     def act(self, env: FleetEnv, obs: dict[str, np.ndarray]) -> np.ndarray:
-        return env.candidate_rewards(INFO_ONLY, sequential=True, bonus=self.bonus).argmax(axis=-1)
+        return env.candidate_rewards(INFO_ONLY, sequential=True, bonus=self.bonus, spread=False).argmax(axis=-1)

@@ -36,3 +36,14 @@ def test_adapter_matches_the_fleet_env():
     reference.reset()
     expected = [reference.step(np.full((1, 2), STRAIGHT_ON))[1][0] for _ in range(20)]
     np.testing.assert_allclose(rewards, expected)
+
+
+def test_adapter_with_the_info_reward():
+    from tests.env.test_info import info_field
+
+    env = ParallelFleetEnv(info_field(), scenario([[112.5, 18.0, 5], [112.5, 18.0, 5]], rewards={"sampling": "info"}), seed=0)
+    parallel_api_test(env, num_cycles=5)
+    env.reset(seed=0)
+    _, reward, _, _, infos = env.step({agent: STRAIGHT_ON for agent in env.agents})
+    assert infos["auv_0"]["r_info"] > 0 and infos["auv_1"]["r_info"] < infos["auv_0"]["r_info"]  # same water: shared
+    assert reward["auv_0"] == pytest.approx(infos["auv_0"]["r_info"] + infos["auv_0"]["r_collab"])
