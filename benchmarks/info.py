@@ -28,8 +28,8 @@ import xarray as xr
 
 from auvplan.env.info import InfoSettings, first_sample_gain
 from auvplan.ocean.synth import SynthConfig
+from auvplan.stats import mean_ci
 from auvplan.steps import assimilate, plan, prep, synth
-from auvplan.steps.report import mean_ci
 
 SCENARIO = Path(__file__).parents[1] / "examples" / "scenarios" / "table4.yaml"
 RANDOM_SEEDS = (0, 1, 2)
@@ -42,7 +42,7 @@ def ocean(work: Path, seed: int) -> Path:
     if not (folder / "ensemble.nc").exists():
         synth.run(folder, SynthConfig(seed=seed), overwrite=True)
     if not (folder / "field.nc").exists():
-        prep.run(folder / "forecast.nc", folder / "field.nc", folder / "currents.nc", ensemble=folder / "ensemble.nc", overwrite=True)
+        prep.run(folder / "forecast.nc", folder / "field.nc", currents=folder / "currents.nc", ensemble=folder / "ensemble.nc", overwrite=True)
     return folder
 
 
@@ -77,7 +77,7 @@ def path_sets(folder: Path, seed: int, checkpoints: dict[str, str]) -> dict[str,
             print(f"  {label}: {checkpoint} missing, skipped")
             continue
         target = out_dir / f"{label.replace(' ', '_')}.nc"
-        plan.run(field_path, SCENARIO, target, checkpoint, planner, truth, seed=s, overwrite=True)
+        plan.run(field_path, SCENARIO, target, checkpoint=checkpoint, planner=planner, truth=truth, seed=s, overwrite=True)
         sets.setdefault(label.split("-")[0] if label.startswith("random-") else label, []).append(target)
     return sets
 
@@ -85,7 +85,7 @@ def path_sets(folder: Path, seed: int, checkpoints: dict[str, str]) -> dict[str,
 def scores(folder: Path, sets: dict[str, list[Path]]) -> dict[str, float]:
     """Analysis RMSE (lpf, 32 members) of each label: the mean over its path sets."""
     paths = [p for group in sets.values() for p in group]
-    scored = assimilate.run(folder / "ensemble.nc", paths[0], folder / "analysis.nc", folder / "truth.nc", members=32,
+    scored = assimilate.run(folder / "ensemble.nc", paths[0], folder / "analysis.nc", truth_path=folder / "truth.nc", members=32,
                             compare=paths[1:], overwrite=True)
     by_path = {item.paths: item.score_analysis for item in scored}
     return {label: float(np.mean([by_path[p] for p in group])) for label, group in sets.items()}

@@ -211,7 +211,8 @@ class FleetEnv:
         distance = self.grid.km_between(new[..., None, :], self.pos[:, None, None, :, :])  # [E, A, 81, A]
         others = ~np.eye(self.n_auv, dtype=bool)[:, None, :]  # [A, 1, A]
         r_cur = rewards.r_cur(move["heading"], *move["current"]) if self._currents is not None else 0.0
-        rest = rewards.r_collab(distance, cfg.d_min_km, cfg.k_collab if spread else 0.0, cfg.penalty, others) + np.where(move["collided"] | move["out_of_range"], cfg.penalty, 0.0)
+        blocked = np.where(move["collided"] | move["out_of_range"], cfg.penalty, 0.0)
+        rest = rewards.r_collab(distance, cfg.d_min_km, cfg.k_collab if spread else 0.0, cfg.penalty, others) + blocked
         r_grad = rewards.r_grad(trilinear(self._grad_score, self.t, new))
         if bonus is not None:
             rest = rest + bonus[(self.t + 1, *self.grid.nearest_cell(new))]
@@ -228,7 +229,8 @@ class FleetEnv:
         for i in range(self.n_auv):
             own = slice(i * span, (i + 1) * span)
             r_info = self.memory.reward(where[:, own], anomaly[:, own], tuple(x[:, own] for x in index)) * self.info_scale
-            out[:, i] = rewards.total(rewards.sampling(r_grad[:, i], r_info, weights), rest[:, i], r_cur[:, i] if np.ndim(r_cur) else r_cur, 0.0, 0.0)
+            cur = r_cur[:, i] if np.ndim(r_cur) else r_cur
+            out[:, i] = rewards.total(rewards.sampling(r_grad[:, i], r_info, weights), rest[:, i], cur, 0.0, 0.0)
             best = i * span + out[:, i].argmax(axis=-1)
             self.memory.add(where[envs, best], anomaly[envs, best])
         self.memory.count = mark
@@ -251,7 +253,9 @@ class FleetEnv:
         return out
 
     def _km_to_index(self, move_km: np.ndarray, pos: np.ndarray) -> np.ndarray:
-        scale = np.stack([self.grid.dx_km(pos[..., 1]), np.full(pos.shape[:-1], self.grid.dy_km), np.full(pos.shape[:-1], self.grid.layer_km)], axis=-1)
+        scale = np.stack(
+            [self.grid.dx_km(pos[..., 1]), np.full(pos.shape[:-1], self.grid.dy_km), np.full(pos.shape[:-1], self.grid.layer_km)], axis=-1
+        )
         return move_km / scale
 
     def _current_at(self, pos: np.ndarray, frame: int) -> tuple[np.ndarray, np.ndarray]:

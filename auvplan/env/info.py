@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from auvplan.env.grid import KM_PER_DEG
+from auvplan.geo import KM_PER_DEG
 
 MAX_LOCAL = 16  # earlier samples a reward conditions on (the nearest in its box)
 REFERENCE_QUANTILE = 0.99  # r_info = 10 at this quantile of the first-sample gain over water (default scale)
@@ -144,8 +144,9 @@ class InfoTables:
     @classmethod
     def from_field(cls, field) -> InfoTables:
         attrs = field["info_gain"].attrs
-        return cls(np.ascontiguousarray(field["info_anomaly"].values, dtype=np.float32), np.nan_to_num(field["info_gain"].values.astype(np.float64)),
-                   float(attrs["localization_km"]), float(attrs["localization_m"]), float(attrs["obs_error"]) ** 2)
+        anomaly = np.ascontiguousarray(field["info_anomaly"].values, dtype=np.float32)
+        gain = np.nan_to_num(field["info_gain"].values.astype(np.float64))
+        return cls(anomaly, gain, float(attrs["localization_km"]), float(attrs["localization_m"]), float(attrs["obs_error"]) ** 2)
 
     def reference(self, water: np.ndarray) -> float:
         """The gain at :data:`REFERENCE_QUANTILE` over the water cells of all frames (°C²)."""
@@ -172,7 +173,8 @@ class SampleMemory:
     def locate(self, pos: np.ndarray, frame) -> tuple[np.ndarray, np.ndarray, tuple]:
         """Places ``(..., 4)``, anomalies ``(..., K)`` and table index of index positions ``pos`` at ``frame``."""
         iz, iy, ix = self.grid.nearest_cell(pos)
-        where = np.stack([ix * self.grid.dlon * KM_PER_DEG, iy * self.grid.dy_km, self.grid.depth[iz], np.cos(np.deg2rad(self.grid.lat[iy]))], axis=-1)
+        coslat = np.cos(np.deg2rad(self.grid.lat[iy]))
+        where = np.stack([ix * self.grid.dlon * KM_PER_DEG, iy * self.grid.dy_km, self.grid.depth[iz], coslat], axis=-1)
         index = (np.broadcast_to(frame, iz.shape), iz, iy, ix)
         return where, self.tables.anomaly[index], index
 

@@ -11,7 +11,6 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from auvplan.config import from_dict, load_yaml
-from auvplan.errors import ConfigError
 
 Point = tuple[float, float, float]
 Bounds = tuple[float, float]
@@ -65,6 +64,17 @@ class Rewards:
     penalty: float = -10.0
     sampling: str = "gradient"
     info_scale: float | None = None
+
+    def problems(self) -> list[str]:
+        """The sampling mix and the info scale, checked (messages start with their key; see :mod:`auvplan.config`)."""
+        found = []
+        try:
+            self.sampling_weights()
+        except ValueError as err:
+            found.append(f"sampling: '{self.sampling}': {err}")
+        if self.info_scale is not None and not self.info_scale > 0:
+            found.append(f"info_scale: must be positive, got {self.info_scale}")
+        return found
 
     def sampling_weights(self) -> dict[str, float]:
         """``{"gradient": w, "info": w}`` of :attr:`sampling`; raises ValueError for a malformed one."""
@@ -172,22 +182,18 @@ class Scenario:
     @classmethod
     def from_yaml(cls, path: str | Path) -> Scenario:
         """Load and check a scenario file; every problem names the file and the key."""
-        scenario = from_dict(cls, load_yaml(path), str(path))
-        return replace(scenario, source=str(path)).checked()
+        return replace(from_dict(cls, load_yaml(path), str(path)), source=str(path))
 
     @classmethod
     def from_mapping(cls, data: dict, source: str = "<scenario>") -> Scenario:
         """Build and check a scenario from plain data (as read from YAML)."""
-        return replace(from_dict(cls, data, source), source=source).checked()
+        return replace(from_dict(cls, data, source), source=source)
 
-    def checked(self) -> Scenario:
-        """Return self, or raise a :class:`ConfigError` for the first value out of its range."""
-        problems = list(self._problems())
-        if problems:
-            raise ConfigError(f"{self.source}: {problems[0]}")
-        return self
+    def problems(self) -> list[str]:
+        """Every value out of its range, each message starting with its key (see :mod:`auvplan.config`)."""
+        return list(self._range_problems())
 
-    def _problems(self):
+    def _range_problems(self):
         if not self.fleet.starts:
             yield "fleet.starts: at least one AUV is needed"
         for i, (lon, lat, layer) in enumerate(self.fleet.starts):
@@ -203,12 +209,7 @@ class Scenario:
         for key, value in (("start_jitter_km", self.start_jitter_km), ("rewards.d_min_km", self.rewards.d_min_km)):
             if value < 0:
                 yield f"{key}: must not be negative, got {value}"
-        try:
-            self.rewards.sampling_weights()
-        except ValueError as err:
-            yield f"rewards.sampling: '{self.rewards.sampling}': {err}"
-        if self.rewards.info_scale is not None and not self.rewards.info_scale > 0:
-            yield f"rewards.info_scale: must be positive, got {self.rewards.info_scale}"
+        yield from (f"rewards.{problem}" for problem in self.rewards.problems())
         for i, sphere in enumerate(self.obstacles.spheres):
             if sphere.radius_km <= 0:
                 yield f"obstacles.spheres[{i}].radius_km: must be positive, got {sphere.radius_km}"

@@ -16,7 +16,6 @@ look-ahead: :data:`LOOKAHEAD` × the best first-sample gain within about three m
 from __future__ import annotations
 
 import numpy as np
-
 from scipy import ndimage
 
 from auvplan.env import FleetEnv

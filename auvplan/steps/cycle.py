@@ -27,8 +27,8 @@ from auvplan import io
 from auvplan.da.cycle import Observations, Settings, no_observations, run_window, score
 from auvplan.da.observe import sample
 from auvplan.env import FleetEnv, Scenario
-from auvplan.errors import ConfigError, InputError
 from auvplan.env.info import InfoSettings
+from auvplan.errors import ConfigError, InputError
 from auvplan.ocean.field import build_field, info_variables
 from auvplan.planners import rollout
 from auvplan.plot.figures import cycle_rmse
@@ -46,7 +46,7 @@ class CycleRow:
     rmse_analysis: float
 
 
-def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, cycles: int, checkpoint: Path | None = None, planner: str | None = None,
+def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, checkpoint: Path | None = None, planner: str | None = None,
         settings: Settings | None = None, members: int | None = None, seed: int = 0, overwrite: bool = False) -> list[CycleRow]:
     """Run the loop for the chosen planner and for random paths; write cycles.csv and cycles.png."""
     settings = settings or Settings()
@@ -96,7 +96,9 @@ def _loop(prior, truth, scenario: Scenario, strategy: str, checkpoint, settings:
         increment = analysis.final_increment
         rows.append(CycleRow(k, strategy, score(forecast.mean, window_truth.values), score(analysis.mean, window_truth.values)))
         last = np.stack([track["lon"][:, -1], track["lat"][:, -1], track["layer"][:, -1]], axis=-1)
-        scenario = replace(scenario, fleet=replace(scenario.fleet, starts=tuple(map(tuple, last.tolist())), heading_deg=float(np.mean(track["heading"][:, -1]))))
+        scenario = replace(
+            scenario, fleet=replace(scenario.fleet, starts=tuple(map(tuple, last.tolist())), heading_deg=float(np.mean(track["heading"][:, -1])))
+        )
     return rows
 
 
