@@ -63,8 +63,8 @@ def oracle_field(folder: Path) -> Path:
     return target
 
 
-def path_sets(folder: Path, seed: int, checkpoints: dict[str, str]) -> dict[str, list[Path]]:
-    """Plan every strategy on one ocean: ``{label: [paths.nc, …]}``."""
+def path_sets(folder: Path, seed: int, checkpoints: dict[str, str], done: set[str]) -> dict[str, list[Path]]:
+    """Plan every strategy on one ocean not in ``done``: ``{label: [paths.nc, …]}``."""
     out_dir = folder / "paths"
     out_dir.mkdir(exist_ok=True)
     field, truth = folder / "field.nc", folder / "truth.nc"
@@ -73,6 +73,8 @@ def path_sets(folder: Path, seed: int, checkpoints: dict[str, str]) -> dict[str,
     jobs += [(label, None, Path(pattern.format(seed=seed)), field, 0) for label, pattern in checkpoints.items()]
     sets: dict[str, list[Path]] = {}
     for label, planner, checkpoint, field_path, s in jobs:
+        if label.split("-")[0] in done or label in done:
+            continue
         if checkpoint is not None and not checkpoint.exists():
             print(f"  {label}: {checkpoint} missing, skipped")
             continue
@@ -85,15 +87,17 @@ def path_sets(folder: Path, seed: int, checkpoints: dict[str, str]) -> dict[str,
 def scores(folder: Path, sets: dict[str, list[Path]]) -> dict[str, float]:
     """Analysis RMSE (lpf, 32 members) of each label: the mean over its path sets."""
     paths = [p for group in sets.values() for p in group]
+    if not paths:
+        return {}
     scored = assimilate.run(folder / "ensemble.nc", paths[0], folder / "analysis.nc", truth_path=folder / "truth.nc", members=32,
                             compare=paths[1:], overwrite=True)
     by_path = {item.paths: item.score_analysis for item in scored}
     return {label: float(np.mean([by_path[p] for p in group])) for label, group in sets.items()}
 
 
-def table(results: dict[int, dict[str, float]]) -> str:
+def table(results: dict[str, dict[str, float]]) -> str:
     """Markdown: RMSE mean ± 95 % CI over the oceans, gain over random, share of the oracle's gain."""
-    labels = list(next(iter(results.values())))
+    labels = list(dict.fromkeys(label for r in results.values() for label in r))
     lines = ["| planner | RMSE °C, mean ± 95 % CI | per ocean | vs random | share of the oracle's gain |", "|---|---|---|---|---|"]
     for label in labels:
         values = [r[label] for r in results.values() if label in r]
@@ -114,12 +118,13 @@ def main() -> None:
     parser.add_argument("--checkpoint", action="append", default=[], help="LABEL=PATTERN, {seed} replaced by the ocean's seed")
     args = parser.parse_args()
     checkpoints = dict(item.split("=", 1) for item in args.checkpoint)
-    results = {}
-    for seed in args.seeds:
-        folder = ocean(args.work, seed)
-        results[seed] = scores(folder, path_sets(folder, seed, checkpoints))
-        print(f"ocean {seed}: " + ", ".join(f"{k} {v:.4f}" for k, v in results[seed].items()), flush=True)
-    (args.work / "results.json").write_text(json.dumps(results, indent=1))
+    for seed in args.seeds:  # each ocean's scores are kept in WORK/results-S.json; a rerun adds what is missing
+        folder, stored = ocean(args.work, seed), args.work / f"results-{seed}.json"
+        known = json.loads(stored.read_text()) if stored.exists() else {}
+        known |= scores(folder, path_sets(folder, seed, checkpoints, set(known)))
+        stored.write_text(json.dumps(known, indent=1))
+        print(f"ocean {seed}: " + ", ".join(f"{k} {v:.4f}" for k, v in known.items()), flush=True)
+    results = {path.stem: json.loads(path.read_text()) for path in sorted(args.work.glob("results-*.json"))}
     print(table(results))
 
 

@@ -193,16 +193,12 @@ class FleetEnv:
             "move_km": move_km, "collided": collided, "out_of_range": out_of_range, "moved": moved,
         }
 
-    def candidate_rewards(self, sampling: dict[str, float] | None = None, sequential: bool = False, bonus: np.ndarray | None = None,
-                          spread: bool = True) -> np.ndarray:
+    def candidate_rewards(self, sampling: dict[str, float] | None = None, sequential: bool = False) -> np.ndarray:
         """``(n_envs, n_auv, 81)``: each AUV's immediate reward for every action, the others staying put.
 
         ``sampling`` overrides the scenario's weights of ``r_grad`` and ``r_info``. With
         ``sequential``, AUV i's ``r_info`` is conditioned on the best actions of AUVs 0..i−1
         (the fleet's samples of this step shared, as in :meth:`step`); the memory is left as it was.
-        ``bonus`` ``(T, L, H, W)`` (reward units, e.g. a planner's look-ahead) is added at each
-        candidate's arrival cell and frame. Without ``spread`` the cooperation term keeps only its
-        penalty below ``d_min_km`` (not its reward for distance, which counts layers as km).
         """
         weights = sampling or self.weights
         actions = np.broadcast_to(np.arange(kinematics.N_ACTIONS), (self.n_envs, self.n_auv, kinematics.N_ACTIONS))
@@ -212,10 +208,8 @@ class FleetEnv:
         others = ~np.eye(self.n_auv, dtype=bool)[:, None, :]  # [A, 1, A]
         r_cur = rewards.r_cur(move["heading"], *move["current"]) if self._currents is not None else 0.0
         blocked = np.where(move["collided"] | move["out_of_range"], cfg.penalty, 0.0)
-        rest = rewards.r_collab(distance, cfg.d_min_km, cfg.k_collab if spread else 0.0, cfg.penalty, others) + blocked
+        rest = rewards.r_collab(distance, cfg.d_min_km, cfg.k_collab, cfg.penalty, others) + blocked
         r_grad = rewards.r_grad(trilinear(self._grad_score, self.t, new))
-        if bonus is not None:
-            rest = rest + bonus[(self.t + 1, *self.grid.nearest_cell(new))]
         if weights["info"] == 0:
             return rewards.total(rewards.sampling(r_grad, 0.0, weights), rest, r_cur, 0.0, 0.0)
         if self.memory is None:

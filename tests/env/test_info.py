@@ -94,7 +94,11 @@ def test_samples_beyond_the_radius_add_up(members):
 
 
 def info_field(n_members: int = 6) -> xr.Dataset:
-    field = make_field()
+    return with_ensemble(make_field(), n_members)
+
+
+def with_ensemble(field: xr.Dataset, n_members: int = 6) -> xr.Dataset:
+    """``field`` with the info tables of a random, spatially correlated ensemble around it."""
     rng = np.random.default_rng(1)
     shape = (n_members,) + field.temp.shape
     noise = rng.normal(size=shape).cumsum(axis=3)

@@ -2,9 +2,10 @@ import numpy as np
 import pytest
 
 from auvplan.env import FleetEnv
-from auvplan.planners import BASELINES, GreedyPlanner, LawnmowerPlanner, RandomPlanner, Rollout, rollout
+from auvplan.planners import BASELINES, GreedyPlanner, InfoGreedyPlanner, LawnmowerPlanner, RandomPlanner, Rollout, rollout
 from auvplan.planners.metrics import path_metrics
 from tests.env.conftest import N_LAYER, make_field, scenario
+from tests.env.test_info import with_ensemble
 
 OBSTACLES = {"spheres": [{"centre": [113.5, 18.0, 5], "radius_km": 12.0}],
              "cuboids": [{"lon": [112.9, 113.0], "lat": [17.4, 17.8], "layers": [1, 10]}],
@@ -28,7 +29,7 @@ def fleet(**overrides):
 
 @pytest.mark.parametrize("name", sorted(BASELINES))
 def test_planners_respect_kinematics_and_never_enter_obstacles(name):
-    env = FleetEnv(island_field(), fleet())
+    env = FleetEnv(with_ensemble(island_field()), fleet())
     result = rollout(env, BASELINES[name](seed=1))
     track = result.track
     assert track["lon"].shape == (3, 21) and (track["action"][:, 1:] >= 0).all()
@@ -61,6 +62,30 @@ def test_greedy_takes_the_best_immediate_reward():
     assert rewards[action] == rewards.max()
     _, reward, _, _ = env.step(np.array([[action]]))
     assert reward[0, 0] == pytest.approx(rewards.max())  # with one AUV, the preview is exact
+
+
+def test_info_greedy_takes_the_best_sample_in_turn():
+    env = FleetEnv(with_ensemble(island_field()), scenario([[113.0, 18.0, 5], [113.0, 18.0, 5]], currents=False))
+    env.reset()
+    planner = InfoGreedyPlanner()
+    planner.reset(env)
+    actions = planner.act(env, env.observe())[0]
+    assert actions[0] != actions[1]  # the second AUV does not take the water the first one samples
+    before = env.memory.count
+    alone = env.candidate_rewards({"gradient": 0.0, "info": 1.0})[0]
+    assert env.memory.count == before  # previews leave the memory as it was
+    _, _, _, info = env.step(actions[None])
+    # AUV 0 is conditioned on the past only: its preview is its reward
+    assert info["r_info"][0, 0] + info["r_collab"][0, 0] == pytest.approx(alone[0, actions[0]])
+
+
+def test_info_greedy_needs_the_ensemble_tables():
+    from auvplan.errors import ConfigError
+
+    env = FleetEnv(island_field(), fleet())
+    env.reset()
+    with pytest.raises(ConfigError, match="--ensemble"):
+        InfoGreedyPlanner().reset(env)
 
 
 def test_lawnmower_covers_the_region():
