@@ -3,9 +3,8 @@ information (``r_info``) and the truth, on several synthetic oceans.
 
 For each seed: ``auvplan synth DIR/oceanS --seed S``; ``auvplan prep … --ensemble`` → field.nc;
 Table 4's fleet planned by random (3 seeds), lawnmower, greedy (gradient), info-greedy and
-the oracle (benchmark only: sequential greedy on the drop of the prior mean's squared error
-against the truth that a Kalman update of the sample would bring over its box and the frames
-from its arrival on, discounted for earlier samples as ``r_info``), plus learned checkpoints given as
+the oracle (benchmark only: sequential greedy on the squared error of the prior mean against
+the truth at the arrival point and frame, discounted for earlier samples as ``r_info``), plus learned checkpoints given as
 ``--checkpoint LABEL=PATTERN`` (``{seed}`` in the pattern is the ocean's seed); every path set
 assimilated with the lpf (32 members) and scored. Prints mean ± 95 % CI over the oceans, the
 improvement over random and each planner's share of the oracle's improvement.
@@ -26,7 +25,6 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from auvplan.env.info import InfoSettings, first_sample_gain
 from auvplan.ocean.synth import SynthConfig
 from auvplan.stats import mean_ci
 from auvplan.steps import assimilate, plan, prep, synth
@@ -47,18 +45,16 @@ def ocean(work: Path, seed: int) -> Path:
 
 
 def oracle_field(folder: Path) -> Path:
-    """field.nc whose ``info_gain`` is the drop of the prior mean's true squared error a first sample brings."""
+    """field.nc whose ``info_gain`` is the prior mean's squared error against the truth (°C²)."""
     target = folder / "field-oracle.nc"
     if target.exists():
         return target
     field = xr.open_dataset(folder / "field.nc").load()
     members = xr.open_dataset(folder / "ensemble.nc").temp.sel(time=field.time.values)
     truth = xr.open_dataset(folder / "truth.nc").temp.sel(time=field.time.values)
-    error = (members.mean("member") - truth).transpose("time", "depth", "lat", "lon").values
+    error2 = ((members.mean("member") - truth) ** 2).transpose("time", "depth", "lat", "lon").values
     attrs = field["info_gain"].attrs
-    settings = InfoSettings(attrs["localization_km"], attrs["localization_m"], attrs["obs_error"])
-    gain = first_sample_gain(field["info_anomaly"].values, field.lon.values, field.lat.values, field.depth.values, settings, error)
-    field["info_gain"] = (field["info_gain"].dims, np.where(field["mask"].values.astype(bool), gain, np.nan).astype(np.float32), attrs)
+    field["info_gain"] = (field["info_gain"].dims, np.where(field["mask"].values.astype(bool), error2, np.nan).astype(np.float32), attrs)
     field.to_netcdf(target)
     return target
 

@@ -101,32 +101,18 @@ def _window_sum(values: np.ndarray, axis: int, lo: np.ndarray, hi: np.ndarray) -
     return np.moveaxis(cumulative[hi + 1] - cumulative[lo], 0, axis)
 
 
-def first_sample_gain(anomaly: np.ndarray, lon, lat, depth, settings: InfoSettings, error: np.ndarray | None = None) -> np.ndarray:
+def first_sample_gain(anomaly: np.ndarray, lon, lat, depth, settings: InfoSettings) -> np.ndarray:
     """``(T, L, H, W)`` °C²: the Kalman reduction of the error variance summed over the frames from
-    ``k`` on and the box around the cell, of one sample at each cell and frame ``k`` (module docstring).
-
-    With ``error`` (the prior mean minus the truth, ``(T, L, H, W)``, °C): instead the drop of the
-    prior mean's *squared error* over the same points that the same Kalman update of a sample
-    of the truth brings, ``Σ e_g² − (e_g − K_g e_c)²`` — what a truth-aware oracle maximises.
-    """
+    ``k`` on and the box around the cell, of one sample at each cell and frame ``k`` (module docstring)."""
     T, K = anomaly.shape[0], anomaly.shape[-1]
     gain = np.zeros(anomaly.shape[:-1])
     later = np.zeros(anomaly.shape[1:-1] + (K, K), np.float64)  # Σ_{t ≥ k} a_t a_tᵀ per cell
-    later_error = np.zeros(anomaly.shape[1:], np.float64)  # Σ_{t ≥ k} a_t e_t per cell
     R = settings.obs_error**2
-    radii = (settings.localization_km, settings.localization_m)
     for k in range(T - 1, -1, -1):
         a = anomaly[k].astype(np.float64)
         later += a[..., :, None] * a[..., None, :]
-        denominator = np.einsum("...i,...i->...", a, a) + R
-        explained = np.einsum("...i,...ij,...j->...", a, box_sum(later, lon, lat, depth, *radii), a) / denominator
-        if error is None:
-            gain[k] = explained
-            continue
-        e = np.nan_to_num(error[k])
-        later_error += a * e[..., None]
-        cross = np.einsum("...i,...i->...", a, box_sum(later_error, lon, lat, depth, *radii)) / denominator
-        gain[k] = 2 * e * cross - e**2 * explained / denominator
+        boxed = box_sum(later, lon, lat, depth, settings.localization_km, settings.localization_m)
+        gain[k] = np.einsum("...i,...ij,...j->...", a, boxed, a) / (np.einsum("...i,...i->...", a, a) + R)
     return gain
 
 
