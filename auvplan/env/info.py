@@ -17,7 +17,7 @@ The approximation (see docs/environment.md, "r_info"):
   covariances; precomputed in ``auvplan prep --ensemble`` for every cell and frame.
 * **Later samples: discounted by what the earlier ones already told about the sample point.**
   ``r = gain · φ(v) / φ(σ²)`` with ``φ(v) = v² / (v + R)`` and ``v`` the exact posterior variance
-  at the sample point given the (up to :data:`MAX_LOCAL`) earlier samples in its box, computed
+  at the sample point given the (up to :data:`MAX_LOCAL`, the nearest) earlier samples in its box, computed
   in sample space (an ``m × m`` Gram of their ensemble anomalies, all frames). It assumes the
   earlier samples shrink the covariances between the point and its box by the same factor as
   the point's own variance: exact for a repeat at the same point and frame, and for samples
@@ -35,7 +35,7 @@ import numpy as np
 
 from auvplan.geo import KM_PER_DEG
 
-MAX_LOCAL = 16  # earlier samples a reward conditions on (the nearest in its box)
+MAX_LOCAL = 8  # earlier samples a reward conditions on (the nearest in its box)
 REFERENCE_QUANTILE = 0.99  # r_info = 10 at this quantile of the first-sample gain over water (default scale)
 
 
@@ -143,13 +143,14 @@ class InfoTables:
 class SampleMemory:
     """The samples each environment's fleet has taken this episode, and the reward of a new one.
 
-    A sample's place is ``(east km at the equator, north km, depth m, cos lat)`` of its cell; east–west
-    distances are measured at the new sample's latitude, as in :func:`box_sum`.
+    A sample's place is ``(east km at the equator, north km, depth m, cos lat)`` of its cell, the first
+    three in units of the box's half-widths; east–west distances are measured at the new sample's
+    latitude, as in :func:`box_sum`.
     """
 
     def __init__(self, tables: InfoTables, grid, n_envs: int, capacity: int):
         self.tables, self.grid = tables, grid
-        self.where = np.zeros((n_envs, capacity, 4))
+        self.where = np.zeros((n_envs, capacity, 4), np.float32)
         self.anomaly = np.zeros((n_envs, capacity, tables.anomaly.shape[-1]), np.float32)
         self.count = 0
 
@@ -159,8 +160,9 @@ class SampleMemory:
     def locate(self, pos: np.ndarray, frame) -> tuple[np.ndarray, np.ndarray, tuple]:
         """Places ``(..., 4)``, anomalies ``(..., K)`` and table index of index positions ``pos`` at ``frame``."""
         iz, iy, ix = self.grid.nearest_cell(pos)
-        coslat = np.cos(np.deg2rad(self.grid.lat[iy]))
-        where = np.stack([ix * self.grid.dlon * KM_PER_DEG, iy * self.grid.dy_km, self.grid.depth[iz], coslat], axis=-1)
+        t, coslat = self.tables, np.cos(np.deg2rad(self.grid.lat[iy]))
+        km = (ix * self.grid.dlon * KM_PER_DEG / t.radius_km, iy * self.grid.dy_km / t.radius_km, self.grid.depth[iz] / max(t.radius_m, 1e-9))
+        where = np.stack([*km, coslat], axis=-1).astype(np.float32)
         index = (np.broadcast_to(frame, iz.shape), iz, iy, ix)
         return where, self.tables.anomaly[index], index
 
@@ -171,27 +173,29 @@ class SampleMemory:
 
     def posterior_variance(self, where: np.ndarray, anomaly: np.ndarray) -> np.ndarray:
         """Variance at new sample points ``(n_envs, B, ·)`` given the earlier samples in their boxes: ``(n_envs, B)``."""
-        prior = np.einsum("ebk,ebk->eb", anomaly, anomaly, dtype=np.float64)
+        prior = np.einsum("ebk,ebk->eb", anomaly, anomaly)
         if self.count == 0:
-            return prior
+            return prior.astype(np.float64)
         t = self.tables
-        d = np.abs(where[:, :, None, :3] - self.where[:, None, : self.count, :3])  # [E, B, M, 3]
-        reach = np.maximum(np.maximum(d[..., 0] * where[:, :, None, 3], d[..., 1]) / t.radius_km, d[..., 2] / max(t.radius_m, 1e-9))
-        reach = np.where(reach <= 1.0 + 1e-9, reach, np.inf)
+        past = self.where[:, None, : self.count]  # [E, 1, M, 4], in box half-widths
+        reach = np.abs(where[:, :, None, 0] - past[..., 0]) * where[:, :, None, 3]  # east–west at the new sample's latitude
+        np.maximum(reach, np.abs(where[:, :, None, 1] - past[..., 1]), out=reach)
+        np.maximum(reach, np.abs(where[:, :, None, 2] - past[..., 2]), out=reach)  # [E, B, M]
+        reach[reach > 1.0 + 1e-6] = np.inf
         m = min(MAX_LOCAL, self.count)
         nearest = np.argpartition(reach, m - 1, axis=-1)[..., :m] if self.count > m else np.broadcast_to(np.arange(m), reach.shape[:2] + (m,))
         inside = np.isfinite(np.take_along_axis(reach, nearest, axis=-1))  # [E, B, m]
         if not inside.any():
-            return prior
-        local = np.take_along_axis(self.anomaly[:, None], nearest[..., None], axis=2).astype(np.float64) * inside[..., None]  # [E, B, m, K]
+            return prior.astype(np.float64)
+        local = self.anomaly[np.arange(self.anomaly.shape[0])[:, None, None], nearest] * inside[..., None]  # [E, B, m, K]
         p = np.einsum("ebmk,ebk->ebm", local, anomaly)
-        gram = local @ np.swapaxes(local, -1, -2) + np.where(inside, t.R, 1.0)[..., None] * np.eye(m)
+        gram = local @ np.swapaxes(local, -1, -2) + np.where(inside, t.R, 1.0)[..., None] * np.eye(m, dtype=np.float32)
         explained = np.einsum("ebm,ebm->eb", p, np.linalg.solve(gram, p[..., None])[..., 0])
-        return np.maximum(prior - explained, 0.0)
+        return np.maximum(prior - explained, 0.0).astype(np.float64)
 
     def reward(self, where: np.ndarray, anomaly: np.ndarray, index: tuple) -> np.ndarray:
         """``r_info`` (°C²) of new samples ``(n_envs, B, ·)`` given the memory: ``gain · φ(v) / φ(σ²)``."""
-        prior = np.einsum("ebk,ebk->eb", anomaly, anomaly, dtype=np.float64)
+        prior = np.einsum("ebk,ebk->eb", anomaly, anomaly).astype(np.float64)
         v = self.posterior_variance(where, anomaly)
         R = self.tables.R
         with np.errstate(invalid="ignore", divide="ignore"):

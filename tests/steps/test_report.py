@@ -1,0 +1,15 @@
+from auvplan.steps.report import _rank, base_name, labelled, table3
+
+
+def test_learned_planners_are_labelled_with_their_reward():
+    assert labelled({"planner": "GE-D3QN", "reward": "info"}) == "GE-D3QN (info)"
+    assert labelled({"planner": "GE-D3QN"}) == "GE-D3QN (gradient)"  # paths from before the reward was recorded
+    assert labelled({"planner": "info-greedy", "reward": "info"}) == "info-greedy"
+    assert base_name("GE-D3QN (info)") == "GE-D3QN" and _rank("GE-D3QN (info)") == _rank("GE-D3QN") < _rank("info-greedy")
+
+
+def test_table3_keeps_the_paper_column_for_gradient_agents_only():
+    scores = [{"scenario": "s", "n_auv": 5, "planner": p, "score": v, "seed": 0}
+              for p, v in (("GE-D3QN (gradient)", 0.45), ("GE-D3QN (info)", 0.44), ("random", 0.48))]
+    rows = {line.split(" | ")[0].strip("| "): line for line in table3(scores).splitlines() if line.startswith("| ")}
+    assert "0.4718" in rows["GE-D3QN (gradient)"] and "0.4718" not in rows["GE-D3QN (info)"]
