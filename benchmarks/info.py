@@ -92,18 +92,26 @@ def scores(folder: Path, sets: dict[str, list[Path]]) -> dict[str, float]:
 
 
 def table(results: dict[str, dict[str, float]]) -> str:
-    """Markdown: RMSE mean ± 95 % CI over the oceans, gain over random, share of the oracle's gain."""
+    """Markdown: RMSE mean ± 95 % CI over the oceans, gain over random, share of the oracle's gain.
+
+    The share ``(random − planner) / (random − oracle)`` is given per ocean, and averaged over the
+    oceans where the oracle beats random (elsewhere it is undefined: "n/a").
+    """
     labels = list(dict.fromkeys(label for r in results.values() for label in r))
-    lines = ["| planner | RMSE °C, mean ± 95 % CI | per ocean | vs random | share of the oracle's gain |", "|---|---|---|---|---|"]
+    header = ("| planner | RMSE °C, mean ± 95 % CI | per ocean | vs random, per ocean | vs random, mean ± 95 % CI "
+              "| share of the oracle's gain, per ocean (mean) |")
+    lines = [header, "|---|---|---|---|---|---|"]
     for label in labels:
-        values = [r[label] for r in results.values() if label in r]
-        gains = [100 * (1 - r[label] / r["random"]) for r in results.values() if label in r]
-        shares = [(r["random"] - r[label]) / (r["random"] - r["oracle"]) for r in results.values() if label in r]
-        mean, half = mean_ci(values)
+        rows = [r for r in results.values() if label in r]
+        gains = [100 * (1 - r[label] / r["random"]) for r in rows]
+        shares = [(r["random"] - r[label]) / (r["random"] - r["oracle"]) if r["oracle"] < r["random"] else None for r in rows]
+        defined = [x for x in shares if x is not None]
+        mean, half = mean_ci([r[label] for r in rows])
         gain, gain_half = mean_ci(gains)
-        share, share_half = mean_ci(shares)
-        lines.append(f"| {label} | {mean:.4f} ± {half:.4f} | {', '.join(f'{v:.4f}' for v in values)} | {gain:+.1f} ± {gain_half:.1f} % "
-                     f"| {100 * share:.0f} ± {100 * share_half:.0f} % |")
+        per_share = ", ".join("n/a" if x is None else f"{100 * x:.0f} %" for x in shares)
+        per_ocean, per_gain = ", ".join(f"{r[label]:.4f}" for r in rows), ", ".join(f"{g:+.1f} %" for g in gains)
+        lines.append(f"| {label} | {mean:.4f} ± {half:.4f} | {per_ocean} | {per_gain} | {gain:+.1f} ± {gain_half:.1f} % "
+                     f"| {per_share} ({100 * np.mean(defined):.0f} %) |")
     return "\n".join(lines)
 
 
