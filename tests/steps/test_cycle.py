@@ -45,3 +45,10 @@ def test_the_ocean_must_cover_the_cycles(two_windows):
     folder, scenario = two_windows
     with pytest.raises(InputError, match="--cycles 3 needs 61"):
         cycle.run(folder / "ocean", scenario, folder / "out3", cycles=3, planner="random")
+
+
+def test_info_greedy_cycles_on_each_window_s_ensemble(two_windows):
+    folder, scenario = two_windows
+    rows = cycle.run(folder / "ocean", scenario, folder / "out-info", cycles=2, planner="info-greedy")
+    assert [(r.cycle, r.strategy) for r in rows][:2] == [(0, "info-greedy"), (1, "info-greedy")]
+    assert rows[0].rmse_analysis < rows[0].rmse_forecast  # the tables came from the window's members and the fleet sampled
