@@ -74,9 +74,11 @@ def test_info_greedy_takes_the_best_sample_in_turn():
     before = env.memory.count
     alone = env.candidate_rewards({"gradient": 0.0, "info": 1.0})[0]
     assert env.memory.count == before  # previews leave the memory as it was
+    assert actions[0] == alone[0].argmax()  # AUV 0 is conditioned on the past only, as in the simultaneous preview
+    arrival = env.transition(env.pos[:, :1], env.heading[:, :1], actions[None, :1], env.t)["pos"]
+    expected = env.memory.reward(*env.memory.locate(arrival, 1))[0, 0] * env.info_scale
     _, _, _, info = env.step(actions[None])
-    # AUV 0 is conditioned on the past only: its preview is its reward
-    assert info["r_info"][0, 0] + info["r_collab"][0, 0] == pytest.approx(alone[0, actions[0]])
+    assert info["r_info"][0, 0] == pytest.approx(expected) and expected > 0
 
 
 def test_info_greedy_needs_the_ensemble_tables():
