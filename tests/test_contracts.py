@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 import xarray as xr
 
-from auvplan.contracts import FIELD_CURRENTS, FIELD_VARIABLES, field_problems, paths_problems, validate_field, validate_paths
+from auvplan.contracts import FIELD_CURRENTS, FIELD_VARIABLES, field_problems, has_info, paths_problems, validate_field, validate_paths
 from auvplan.errors import InputError
 from tests.env.conftest import N_TIME, make_field
 
@@ -67,6 +67,17 @@ def test_validate_field_names_the_file_and_joins_every_problem(field):
     with pytest.raises(InputError) as raised:
         validate_field(broken, "runs/field.nc")
     assert str(raised.value) == f"runs/field.nc: not a valid field.nc ({'; '.join(problems)})"
+
+
+def test_the_info_tables_come_in_pairs_with_their_attributes():
+    from tests.env.test_info import info_field
+
+    full = info_field()
+    assert field_problems(full) == [] and has_info(full) and not has_info(make_field())
+    assert field_problems(full.drop_vars("info_anomaly")) == ["variable 'info_anomaly' is missing"]
+    bare = full.copy()
+    bare["info_gain"].attrs = {}
+    assert "variable 'info_gain' lacks attribute 'localization_km'" in field_problems(bare)
 
 
 def make_paths(n_auv: int = 2, n_step: int = 3) -> xr.Dataset:
