@@ -250,6 +250,9 @@ def prep(
     currents: Annotated[
         list[Path] | None, typer.Option(help="Currents file (any regular grid; repeat for several); default: velocities in FORECAST if any.")
     ] = None,
+    ensemble: Annotated[
+        Path | None, typer.Option(help="Prior ensemble (member dim) on the forecast's grid and frames: adds the tables of the info reward.")
+    ] = None,
     frames: Annotated[int, typer.Option(help="Number of output frames.")] = 21,
     interval: Annotated[str, typer.Option(help="Time between output frames (e.g. 6h, 90min).")] = "6h",
     time_method: Annotated[str, typer.Option(help="Time interpolation: linear or cubic.")] = "linear",
@@ -269,7 +272,7 @@ def prep(
                                                temp_range=_temp_range(temp_range)))
     blocks = _chunks(chunks, step.CHUNK_DIMS, scheduler, workers)
     with cluster(scheduler, workers, worker_memory), console.status(f"preparing {forecast[0].name}{' …' * (len(forecast) > 1)}…"):
-        field = step.run(forecast, output, currents=currents, options=options, overwrite=overwrite, chunks=blocks)
+        field = step.run(forecast, output, currents=currents, options=options, overwrite=overwrite, chunks=blocks, ensemble=ensemble)
     console.print(field_summary(field, output), highlight=False, soft_wrap=True)
 
 
@@ -391,7 +394,9 @@ def plan(
     scenario: Annotated[Path, typer.Option(help="Scenario YAML.")],
     output: Annotated[Path, typer.Option("--output", "-o", help="paths.nc to write (plus PATHS.metrics.json).")],
     checkpoint: Annotated[Path | None, typer.Option(help="checkpoint.pt from auvplan train (the learned planner).")] = None,
-    planner: Annotated[str | None, typer.Option(help="A baseline instead: random, lawnmower or greedy.")] = None,
+    planner: Annotated[
+        str | None, typer.Option(help="A baseline instead: random, lawnmower, greedy or info-greedy (needs a field prepped with --ensemble).")
+    ] = None,
     truth: Annotated[Path | None, typer.Option(help="Nature run to sample temp_obs from; default: the forecast field.")] = None,
     obs_error: Annotated[float, typer.Option(help="Standard deviation of the observation noise, °C.")] = 0.1,
     seed: Annotated[int, typer.Option(min=0, help="Seed of the planner and the observation noise.")] = 0,
@@ -514,7 +519,7 @@ def cycle(
     output: Annotated[Path, typer.Option("--output", "-o", help="Folder: cycles.csv and cycles.png.")],
     cycles: Annotated[int, typer.Option(help="Number of 120 h windows.")] = 2,
     checkpoint: Annotated[Path | None, typer.Option(help="checkpoint.pt: plan with the learned policy.")] = None,
-    planner: Annotated[str | None, typer.Option(help="Or a baseline: random, lawnmower or greedy.")] = None,
+    planner: Annotated[str | None, typer.Option(help="Or a baseline: random, lawnmower, greedy or info-greedy.")] = None,
     method: Annotated[str, typer.Option(help="Filter: lpf, pf or letkf (auvplan.da.methods.FILTERS).")] = "lpf",
     members: Annotated[int | None, typer.Option(help="Ensemble members to use.")] = None,
     seed: Annotated[int, typer.Option(min=0, help="Seed of planners, noise and filters.")] = 0,

@@ -294,9 +294,10 @@ def wrap_longitude(lon, reference) -> np.ndarray:
     """Longitudes ``lon`` (degrees) shifted by whole turns into the 360° centred on the ``reference``
     longitudes (a grid), so that positions and grids given in −180…180 and 0–360 compare
     consistently; NaN stays NaN."""
-    ref = np.asarray(reference, float)
+    ref, lon = np.asarray(reference, float), np.asarray(lon, float)
     start = 0.5 * (np.nanmin(ref) + np.nanmax(ref)) - 180.0
-    return start + np.mod(np.asarray(lon, float) - start, 360.0)
+    inside = (lon >= start) & (lon < start + 360.0)  # left exactly as they are: no rounding from the shift
+    return np.where(inside | np.isnan(lon), lon, start + np.mod(lon - start, 360.0))
 
 
 def align_longitudes(da: xr.DataArray, reference) -> xr.DataArray:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import logging
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -13,9 +13,10 @@ import xarray as xr
 from auvplan import io
 from auvplan.config import validated
 from auvplan.contracts import TEMP_RANGE, check_temperature_range, range_problem
-from auvplan.errors import ConfigError
+from auvplan.env.info import InfoSettings
+from auvplan.errors import ConfigError, InputError
 from auvplan.ocean import ingest
-from auvplan.ocean.field import build_field
+from auvplan.ocean.field import build_field, info_variables
 from auvplan.ocean.frames import TIME_METHODS, frame_times, parse_interval
 
 log = logging.getLogger(__name__)
@@ -39,6 +40,8 @@ class PrepOptions:
         Size of the RankGauss quantile tables.
     temp_range
         Plausible temperatures, °C (lowest, highest); a forecast with values outside is refused.
+    info
+        Box half-widths, observation error and EOF count of the info reward's tables (with ``ensemble``).
     """
 
     frames: int = 21
@@ -47,6 +50,7 @@ class PrepOptions:
     land_value: float | None = -10.0
     n_quantiles: int = 1000
     temp_range: tuple[float, float] = TEMP_RANGE
+    info: InfoSettings = field(default_factory=InfoSettings)
 
     def problems(self) -> list[str]:
         """Values out of range, each message starting with its key (see :mod:`auvplan.config`)."""
@@ -79,7 +83,7 @@ CHUNK_DIMS = ("depth", "lat", "lon")  # time stays whole: interpolation and grad
 
 def run(
     forecast: Path | list[Path], output: Path, *, currents: Path | list[Path] | None = None, options: PrepOptions | None = None,
-    overwrite: bool = False, chunks: dict | None = None,
+    overwrite: bool = False, chunks: dict | None = None, ensemble: Path | None = None,
 ) -> xr.Dataset:
     """Read the forecast (and currents), build the field, write ``output`` atomically; return it.
 
@@ -87,16 +91,21 @@ def run(
     ``currents`` is None but the forecast itself holds velocities, those are used. With
     ``chunks`` (e.g. ``{"lat": 64, "lon": 64}``) every array is dask-backed and computed block by
     block while the file is written, on the active dask scheduler; the numbers are those of the
-    in-memory run.
+    in-memory run. With ``ensemble`` (members on the forecast's grid, over the field's frames)
+    the tables of the info reward are added (built in memory; not with ``chunks``).
     """
     options = validated(options or PrepOptions(), "prep options")
     forecasts, flows = _paths(forecast), _paths(currents)
     output = Path(output)
-    with io.claim([output], _roles("forecast", forecasts) | _roles("currents", flows), overwrite):
-        return _prep(forecasts, flows, output, options, chunks)
+    if ensemble is not None and chunks is not None:
+        raise ConfigError("--ensemble builds its tables in memory: give it without --chunks, --scheduler or --workers")
+    inputs = _roles("forecast", forecasts) | _roles("currents", flows) | {"ensemble": None if ensemble is None else Path(ensemble)}
+    with io.claim([output], inputs, overwrite):
+        return _prep(forecasts, flows, output, options, chunks, ensemble)
 
 
-def _prep(forecasts: list[Path], flows: list[Path], output: Path, options: PrepOptions, chunks: dict | None) -> xr.Dataset:
+def _prep(forecasts: list[Path], flows: list[Path], output: Path, options: PrepOptions, chunks: dict | None,
+          ensemble: Path | None) -> xr.Dataset:
     interval = parse_interval(options.interval)
     lazy = chunks is not None
     # read in frames of the blocks asked for; interpolation then merges each block's frames
@@ -119,12 +128,24 @@ def _prep(forecasts: list[Path], flows: list[Path], output: Path, options: PrepO
         flow = None if flow is None else tuple(c.chunk({"time": 1}) for c in flow)
     times = frame_times(temp.time.values[0], options.frames, interval)
     field = build_field(temp, times, flow, options.time_method, options.n_quantiles, (str(forecasts[0]), str((flows or forecasts)[0])))
-    inputs = _roles("forecast", forecasts) | _roles("currents", flows)
+    if ensemble is not None:
+        field = field.assign(info_variables(_ensemble_temperature(Path(ensemble)), field, options.info, str(ensemble)))
+    inputs = _roles("forecast", forecasts) | _roles("currents", flows) | ({"ensemble": Path(ensemble)} if ensemble is not None else {})
     field.attrs.update(io.provenance("prep", asdict(options) | {"chunks": chunks}, inputs))
     field.attrs["frame_interval"] = str(interval)
     encoding = {name: ENCODING for name, var in field.data_vars.items() if var.dtype.kind == "f"}
     io.write_netcdf(field, output, encoding)
     return xr.open_dataset(output) if lazy else field
+
+
+def _ensemble_temperature(path: Path) -> xr.DataArray:
+    """The members' temperature ``(member, time, depth, lat, lon)`` of an ensemble file (a member dimension is required)."""
+    from auvplan.steps.assimilate import MEMBER_DIMS, load_prior
+
+    dims = ingest.open_dataset(path).dims
+    if not any(d in dims for d in MEMBER_DIMS):
+        raise InputError(f"{path}: has no member dimension ({', '.join(MEMBER_DIMS)}); --ensemble needs the members themselves")
+    return load_prior(path, None, np.random.default_rng(0)).temp
 
 
 def _paths(given: Path | list[Path] | None) -> list[Path]:
