@@ -2,8 +2,9 @@
 
 Variables are found by CF ``standard_name`` first, then by the common names of POM, CMEMS and
 HYCOM output. Packed integers and ``_FillValue`` are decoded by xarray; on top of that this
-module decodes the land sentinel (the paper's −10), descending latitude, 0–360 longitude,
-depth given positive up, and temperature in kelvin. Every failure is an :class:`InputError`
+module decodes the land sentinel (the paper's −10), descending latitude, 0–360 longitude
+(to −180…180, unless that would split a region crossing 180°, which stays 0–360 and
+contiguous), depth given positive up, and temperature in kelvin. Every failure is an :class:`InputError`
 naming the file and the variable.
 """
 
@@ -17,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from auvplan.errors import InputError
+from auvplan.errors import InputError, first_line
 from auvplan.parallel import compute
 
 log = logging.getLogger(__name__)
@@ -100,7 +101,7 @@ def open_many(paths: list[Path], chunks: dict | None = None) -> xr.Dataset:
     except InputError:
         raise
     except Exception as err:
-        raise InputError(f"{paths[0]} … {paths[-1].name}: cannot combine the {len(paths)} files along time ({err})") from err
+        raise InputError(f"{paths[0]} … {paths[-1].name}: cannot combine the {len(paths)} files along time ({first_line(err)})") from err
 
 
 @contextlib.contextmanager
@@ -154,7 +155,7 @@ def decode_time(ds: xr.Dataset, path: Path) -> xr.Dataset:
     try:
         return xr.decode_cf(ds, decode_times=True, mask_and_scale=False)
     except Exception as err:
-        raise InputError(f"{path}: time cannot be decoded ({err})") from err
+        raise InputError(f"{path}: time cannot be decoded ({first_line(err)})") from err
 
 
 def _is_time_variable(name: str, var: xr.Variable) -> bool:
@@ -209,9 +210,9 @@ def _axis_role(ds: xr.Dataset, dim: str) -> str | None:
     return None
 
 
-def canonical(ds: xr.Dataset, name: str, path: Path) -> xr.DataArray:
+def canonical(ds: xr.Dataset, name: str, path: Path, min_frames: int = 2) -> xr.DataArray:
     """Return variable ``name`` as float64 ``(time, depth, lat, lon)`` on ascending coordinates
-    (dask-backed, unloaded, when the dataset is).
+    (dask-backed, unloaded, when the dataset is); ``min_frames``: the fewest time frames accepted.
 
     Raises
     ------
@@ -227,8 +228,8 @@ def canonical(ds: xr.Dataset, name: str, path: Path) -> xr.DataArray:
             raise InputError(f"{path}: '{name}' has a single time frame; at least 2 frames are needed")
         raise InputError(f"{path}: '{name}' has no time dimension")
     time_dim = next(dim for dim, role in roles.items() if role == "time")
-    if da.sizes[time_dim] < 2:
-        raise InputError(f"{path}: '{name}' has a single time frame; at least 2 frames are needed")
+    if da.sizes[time_dim] < min_frames:
+        raise InputError(f"{path}: '{name}' has a single time frame; at least {min_frames} frames are needed")
     if "depth" not in roles.values():
         raise InputError(f"{path}: '{name}' has no depth dimension (a 3-D field is needed)")
     extra = [d for d, r in roles.items() if r is None or list(roles.values()).count(r) > 1]
@@ -270,12 +271,43 @@ def _coordinate(ds: xr.Dataset, dim: str, role: str, name: str, path: Path) -> n
     if steps.size and not (np.all(steps > 0) or np.all(steps < 0)):
         raise InputError(f"{path}: coordinate '{dim}' is not strictly monotonic")
     if role == "lon":
-        values = np.where(values > 180.0, values - 360.0, values)
-        if np.unique(values).size != values.size:
-            raise InputError(f"{path}: longitude '{dim}' repeats after wrapping 0..360 to -180..180")
+        values = _longitudes(values, dim, path)
     if role == "depth" and (ds[dim].attrs.get("positive") == "up" or np.all(values <= 0) and np.any(values < 0)):
         values = -values
     return values
+
+
+def _longitudes(values: np.ndarray, dim: str, path: Path) -> np.ndarray:
+    """0–360 longitudes as −180…180, unless wrapping would split the region: a grid crossing 180°
+    (e.g. 178…183) keeps its 0–360 values, so that it stays one contiguous ascending axis."""
+    if not np.any(values > 180.0):
+        return values
+    wrapped = np.where(values > 180.0, values - 360.0, values)
+    if np.unique(wrapped).size != wrapped.size:
+        raise InputError(f"{path}: longitude '{dim}' repeats after wrapping 0..360 to -180..180")
+    if values.size > 1 and np.max(np.diff(np.sort(wrapped))) > 1.5 * np.max(np.abs(np.diff(values))):
+        return values  # wrapping would open a gap inside the region
+    return wrapped
+
+
+def wrap_longitude(lon, reference) -> np.ndarray:
+    """Longitudes ``lon`` (degrees) shifted by whole turns into the 360° centred on the ``reference``
+    longitudes (a grid), so that positions and grids given in −180…180 and 0–360 compare
+    consistently; NaN stays NaN."""
+    ref, lon = np.asarray(reference, float), np.asarray(lon, float)
+    start = 0.5 * (np.nanmin(ref) + np.nanmax(ref)) - 180.0
+    inside = (lon >= start) & (lon < start + 360.0)  # left exactly as they are: no rounding from the shift
+    return np.where(inside | np.isnan(lon), lon, start + np.mod(lon - start, 360.0))
+
+
+def align_longitudes(da: xr.DataArray, reference) -> xr.DataArray:
+    """``da`` (with a ``lon`` axis) in the longitude convention of the ``reference`` grid, ascending
+    (a column repeated after wrapping, as 180° and −180° of a global grid, is kept once)."""
+    lon = wrap_longitude(da.lon.values, reference)
+    if np.allclose(lon, da.lon.values):
+        return da
+    _, first = np.unique(lon, return_index=True)
+    return da.assign_coords(lon=lon).isel(lon=np.sort(first)).sortby("lon")
 
 
 def decode_temperature(temp: xr.DataArray, land_value: float | None, path: Path) -> xr.DataArray:

@@ -29,7 +29,7 @@ def planner_colour(label: str, default: str | None = None) -> str | None:
 
 
 def _save(fig, path: Path) -> Path:
-    fig.savefig(path, dpi=120, bbox_inches="tight")
+    fig.savefig(path, dpi=120, bbox_inches="tight", format="png")  # PNG also when written to a temporary name
     plt.close(fig)
     return path
 

@@ -3,17 +3,17 @@
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
 from auvplan import io
-from auvplan.contracts import validate_paths
-from auvplan.da.cycle import METHODS, CycleResult, Observations, Settings, layer_rmse, run_window, score
+from auvplan.config import validated
+from auvplan.contracts import TEMP_RANGE, check_range_option, check_temperature_range, validate_paths
+from auvplan.da.cycle import CycleResult, Observations, Settings, layer_rmse, run_window, score
 from auvplan.da.observe import sample
-from auvplan.da.particle import RESAMPLERS
 from auvplan.da.perturb import perturbed_members
 from auvplan.errors import ConfigError, InputError
 from auvplan.ocean import ingest
@@ -62,11 +62,11 @@ def _read_prior(path: Path, members: int | None, rng: np.random.Generator, lazy:
     if members is not None and members < 2:
         raise ConfigError(f"--members must be at least 2, got {members}")
     if member_dim is None:
-        temp = ingest.decode_temperature(ingest.canonical(ds, names["temp"], path), -10.0, path)
+        temp = ingest.decode_temperature(ingest.canonical(ds, names["temp"], path, min_frames=1), -10.0, path)
         out = {"temp": perturbed_members(temp, members or 32, rng)}
         for kind in ("u", "v"):  # one forecast's currents drive every member
             if kind in names:
-                out[kind] = ingest.canonical(ds, names[kind], path).expand_dims(member=out["temp"].sizes["member"])
+                out[kind] = ingest.canonical(ds, names[kind], path, min_frames=1).expand_dims(member=out["temp"].sizes["member"])
         return xr.Dataset(out)
     available = ds.sizes[member_dim]
     if available < 2:
@@ -74,13 +74,29 @@ def _read_prior(path: Path, members: int | None, rng: np.random.Generator, lazy:
     if members is not None and members > available:
         raise InputError(f"{path}: has {available} members, --members asks for {members}")
     chosen = range(members or available)
-    if not lazy:  # read each stored chunk once, not once per member slice
+    if not lazy:  # read each stored chunk once, then lay every member out as member 0 is
         ds = ds[list(names.values())].isel({member_dim: slice(0, len(chosen))}).load()
+        return xr.Dataset({kind: _members_in_memory(ds, member_dim, name, path) for kind, name in names.items()})
     out = {}
     for kind, name in names.items():
-        stack = [ingest.canonical(ds.isel({member_dim: j}), name, path) for j in chosen]
+        stack = [ingest.canonical(ds.isel({member_dim: j}), name, path, min_frames=1) for j in chosen]
         out[kind] = xr.concat(stack, dim="member").assign_coords(member=np.arange(len(stack)))
     return xr.Dataset(out)
+
+
+def _members_in_memory(ds: xr.Dataset, member_dim: str, name: str, path: Path) -> xr.DataArray:
+    """Variable ``name`` of every member of the loaded ``ds`` as ``(member, time, depth, lat, lon)``, in the file's
+    float type: :func:`ingest.canonical` (checks, ascending axes) lays out member 0's cell numbers, and one gather
+    applies that layout to all members — no float64 copy per member."""
+    raw = ds[name].transpose(member_dim, ...)
+    first = raw.isel({member_dim: 0}, drop=True)
+    numbered = ds.drop_vars(member_dim, errors="ignore").assign({name: first.copy(data=np.arange(first.size, dtype=np.float64).reshape(first.shape))})
+    layout = ingest.canonical(numbered, name, path, min_frames=1)
+    index, values = layout.values.astype(np.intp).ravel(), raw.values.reshape(raw.shape[0], -1)
+    if not np.array_equal(index, np.arange(index.size)):  # (a file already in the canonical layout needs no copy)
+        values = np.take(values, index, axis=1)
+    return xr.DataArray(values.reshape(raw.shape[:1] + layout.shape), dims=("member", *layout.dims),
+                        coords={"member": np.arange(raw.shape[0]), **layout.coords})
 
 
 def paths_meta(paths: xr.Dataset) -> dict:
@@ -90,17 +106,28 @@ def paths_meta(paths: xr.Dataset) -> dict:
     return {
         "planner": paths.attrs.get("planner", "unknown"), "scenario": paths.attrs.get("scenario", "unknown"),
         "n_auv": int(paths.sizes["auv"]), "seed": int(paths.attrs.get("run_seed", 0)), "currents": bool(scenario.get("currents", False)),
-        "obstacles": sum(len(v) for v in obstacles.values()),
+        "obstacles": sum(len(v) for v in obstacles.values()), "reward": paths.attrs.get("reward", "gradient"),
     }
 
 
-def load_observations(path: Path, truth: xr.DataArray | None, obs_error: float, rng: np.random.Generator) -> tuple[Observations, dict]:
-    """The valid samples of a paths file (values: its ``temp_obs``, else the truth plus noise) and its meta."""
+def load_observations(path: Path, truth: xr.DataArray | None, obs_error: float, rng: np.random.Generator,
+                      temp_range: tuple[float, float] = TEMP_RANGE) -> tuple[Observations, dict]:
+    """The valid samples of a paths file (values: its ``temp_obs``, else the truth plus noise) and its meta.
+
+    A valid sample without a finite position is refused (comparisons with NaN are false, so it
+    would pass every domain check), as is a ``temp_obs`` outside ``temp_range`` (°C). A NaN
+    ``temp_obs`` is a sample that was not taken and is skipped.
+    """
     paths = validate_paths(ingest.open_dataset(path), path)
     valid = paths["valid"].values.astype(bool) if "valid" in paths else np.ones(paths.lon.shape, bool)
     coords = {name: paths[name].values[valid] for name in ("time", "depth", "lat", "lon")}
+    unplaced = ~np.isfinite(coords["depth"]) | ~np.isfinite(coords["lat"]) | ~np.isfinite(coords["lon"]) | np.isnat(coords["time"])
+    if unplaced.any():
+        raise InputError(f"{path}: {int(unplaced.sum())} valid samples have no finite position (NaN lon, lat, depth or time); "
+                         "set their 'valid' to 0 or remove them")
     if "temp_obs" in paths:
         value = paths["temp_obs"].values[valid]
+        check_temperature_range(value, temp_range, f"{path}: temp_obs", "--temp-range")
     elif truth is not None:
         value = sample(truth, coords["time"], coords["depth"], coords["lat"], coords["lon"]) + rng.normal(0.0, obs_error, valid.sum())
     else:
@@ -114,7 +141,7 @@ def load_observations(path: Path, truth: xr.DataArray | None, obs_error: float, 
 def truth_on(prior: xr.Dataset, path: Path) -> xr.DataArray:
     """The truth's temperature at the prior's frames; its grid must be the prior's (an OSSE's truth
     and ensemble share a grid, and scoring across grids would mix interpolation error into the RMSE)."""
-    truth = ingest.load_temperature(ingest.open_dataset(path), path, land_value=None)
+    truth = ingest.align_longitudes(ingest.load_temperature(ingest.open_dataset(path), path, land_value=None), prior.lon.values)
     for d in ("depth", "lat", "lon"):
         if truth[d].size != prior[d].size or not np.allclose(truth[d].values, prior[d].values):
             raise InputError(f"{path}: the truth's {d} grid ({truth[d].size} values) differs from the prior's ({prior[d].size}); "
@@ -128,48 +155,44 @@ def truth_on(prior: xr.Dataset, path: Path) -> xr.DataArray:
 def run(
     prior_path: Path, obs_path: Path, output: Path, *, truth_path: Path | None = None, settings: Settings | None = None,
     members: int | None = None, seed: int = 0, compare: list[Path] | tuple = (), overwrite: bool = False, on_frame=None,
-    chunks: dict | None = None, client=None,
+    chunks: dict | None = None, client=None, temp_range: tuple[float, float] = TEMP_RANGE,
 ) -> list[Scored]:
     """Assimilate ``obs_path`` (and each ``compare`` path set) into the prior; write ``output``.
 
     ``chunks`` reads the prior lazily in dask blocks (see :func:`load_prior`); a ``distributed``
     ``client`` runs the local analyses and the propagation on its workers. Neither changes the result.
+    Observations outside ``temp_range`` (°C) are refused. ``output`` may be none of the inputs.
     """
     settings = settings or Settings()
-    _check(settings)
+    validated(settings, "assimilate options")
+    check_range_option(temp_range)
     output = Path(output)
-    io.check_writable(output, overwrite)
+    inputs = {"prior": Path(prior_path), "obs": Path(obs_path), "truth": truth_path} | {f"compare[{i}]": Path(p) for i, p in enumerate(compare)}
+    with io.claim([output], inputs, overwrite):
+        return _assimilate(prior_path, obs_path, output, truth_path, settings, members, seed, compare, on_frame, chunks, client, temp_range)
+
+
+def _assimilate(prior_path, obs_path, output: Path, truth_path, settings: Settings, members, seed, compare, on_frame, chunks, client,
+                temp_range) -> list[Scored]:
     rng = np.random.default_rng(seed)
     prior = load_prior(prior_path, members, rng, chunks)
     truth = truth_on(prior, truth_path) if truth_path is not None else None
     scored = []
     for path in [Path(obs_path), *map(Path, compare)]:
         window_rng = np.random.default_rng(seed)  # every path set meets the same random numbers
-        obs, meta = load_observations(path, truth, settings.obs_error, window_rng)
+        obs, meta = load_observations(path, truth, settings.filter.obs_error, window_rng, temp_range)
+        obs = replace(obs, lon=ingest.wrap_longitude(obs.lon, prior.lon.values))  # the prior's convention (−180…180 or 0–360)
         result = run_window(prior, obs, settings, window_rng, on_frame, client=client)
         scores = (score(result.prior_mean, truth.values), score(result.mean, truth.values)) if truth is not None else (None, None)
         scored.append(Scored(path, result, obs, *scores, meta))
     dataset = analysis_dataset(prior, scored[0], truth, settings)
     inputs = {"prior": Path(prior_path), "obs": Path(obs_path)} | ({"truth": Path(truth_path)} if truth_path else {})
-    dataset.attrs.update(io.provenance("assimilate", asdict(settings) | {"members": prior.sizes["member"], "seed": seed, "chunks": chunks}, inputs))
+    dataset.attrs.update(io.provenance("assimilate", settings.options() | {"members": prior.sizes["member"], "seed": seed, "chunks": chunks}, inputs))
     dataset.attrs["compare"] = json.dumps([s.summary() for s in scored])
-    io.write_netcdf(
-        dataset, output, {name: {"dtype": "float32", "zlib": True, "complevel": 1} for name in ("temp_mean", "temp_spread", "temp_prior_mean")}
-    )
+    # float32, one chunk per frame, uncompressed: written at memory speed, read a frame at a time
+    frame = (1,) + dataset.temp_mean.shape[1:]
+    io.write_netcdf(dataset, output, {name: {"dtype": "float32", "chunksizes": frame} for name in ("temp_mean", "temp_spread", "temp_prior_mean")})
     return scored
-
-
-def _check(settings: Settings) -> None:
-    if settings.method not in METHODS:
-        raise ConfigError(f"--method must be one of {', '.join(METHODS)}, got '{settings.method}'")
-    for key in ("obs_error", "localization_km", "localization_m", "inflation"):
-        value = getattr(settings, key)
-        if not (np.isfinite(value) and value > 0):
-            raise ConfigError(f"--{key.replace('_', '-')} must be a positive number, got {value}")
-    if not (np.isfinite(settings.jitter) and settings.jitter >= 0):
-        raise ConfigError(f"--jitter must be a non-negative number, got {settings.jitter}")
-    if settings.resampling not in RESAMPLERS:
-        raise ConfigError(f"--resampling must be one of {', '.join(RESAMPLERS)}, got '{settings.resampling}'")
 
 
 def analysis_dataset(prior: xr.Dataset, scored: Scored, truth: xr.DataArray | None, settings: Settings) -> xr.Dataset:
@@ -188,7 +211,7 @@ def analysis_dataset(prior: xr.Dataset, scored: Scored, truth: xr.DataArray | No
         "obs_prior_mean": (("obs",), result.obs_background, {"units": "degC", "long_name": "background mean at the observation"}),
         "obs_analysis_mean": (("obs",), result.obs_analysis, {"units": "degC", "long_name": "analysis mean at the observation"}),
     }
-    attrs = {"auvplan_format": "analysis/1", "method": settings.method, "members": prior.sizes["member"], "n_obs": int(obs.value.size)}
+    attrs = {"auvplan_format": "analysis/1", "method": settings.options()["method"], "members": prior.sizes["member"], "n_obs": int(obs.value.size)}
     if truth is not None:
         data["rmse_prior"] = (("time", "depth"), layer_rmse(result.prior_mean, truth.values), {"units": "degC"})
         data["rmse_analysis"] = (("time", "depth"), layer_rmse(result.mean, truth.values), {"units": "degC"})

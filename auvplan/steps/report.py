@@ -12,6 +12,9 @@ from __future__ import annotations
 
 import csv
 import json
+import os
+import re
+import tempfile
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,12 +24,12 @@ import xarray as xr
 
 from auvplan import __version__, io
 from auvplan.agents.cores import paper_names
-from auvplan.errors import InputError
+from auvplan.errors import InputError, OutputError
 from auvplan.planners.metrics import METRICS
 from auvplan.plot import figures
 from auvplan.stats import mean_ci
 
-BASELINES = ("greedy", "lawnmower", "random")
+BASELINES = ("info-greedy", "greedy", "lawnmower", "random")
 
 
 def planner_order() -> tuple[str, ...]:
@@ -92,14 +95,26 @@ def collect(folders: list[Path]) -> Collection:
             if kind == "paths/1":
                 metrics_file = nc.with_suffix(".metrics.json")
                 fleet = json.loads(metrics_file.read_text())["metrics"]["fleet"] if metrics_file.exists() else {}
-                found.paths.append((nc, meta, fleet))
+                found.paths.append((nc, meta | {"planner": labelled(meta)}, fleet))
             elif kind == "analysis/1" and "compare" in attrs:
-                found.scores += [entry | {"analysis": nc.name} for entry in json.loads(attrs["compare"]) if entry.get("score") is not None]
+                found.scores += [entry | {"analysis": nc.name, "planner": labelled(entry)} for entry in json.loads(attrs["compare"])
+                                 if entry.get("score") is not None]
             elif kind == "field/1" and found.field is None:
                 found.field = nc
     if not (found.runs or found.paths or found.scores):
         raise InputError(f"{', '.join(map(str, folders))}: no training runs, paths or analyses found")
     return found
+
+
+def labelled(meta: dict) -> str:
+    """A learned planner's name with the sampling reward it was trained on, e.g. ``GE-D3QN (info)``."""
+    planner = meta.get("planner", "unknown")
+    return f"{planner} ({meta.get('reward') or 'gradient'})" if planner in paper_names() else planner
+
+
+def base_name(planner: str) -> str:
+    """The agent or baseline a label names (without the reward)."""
+    return planner.split(" (")[0]
 
 
 def table3(scores: list[dict]) -> str:
@@ -116,12 +131,12 @@ def table3(scores: list[dict]) -> str:
                  "| planner | ours: mean ± 95% CI (n) | ours: best 3 of N | vs random (mean) | paper: best 3 | paper vs random |",
                  "|---|---|---|---|---|---|"]
         paper_random = np.mean(PAPER_TABLE3["random"])
-        for planner in [p for p in planner_order() if p in by_planner]:
+        for planner in sorted(by_planner, key=_rank):
             values = np.sort(by_planner[planner])
             mean, half = mean_ci(values)
             best = ", ".join(f"{v:.4f}" for v in values[:3])
             versus = "—" if planner == "random" or np.isnan(random_mean) else f"{100 * (1 - mean / random_mean):+.1f} %"
-            paper = PAPER_TABLE3.get(planner)
+            paper = PAPER_TABLE3.get(planner if planner == "random" else planner.removesuffix(" (gradient)"))
             paper_text = ", ".join(f"{v:.4f}" for v in paper) if paper else "—"
             paper_versus = "—" if not paper or planner == "random" else f"{100 * (1 - np.mean(paper) / paper_random):+.1f} %"
             lines.append(f"| {planner} | {_fmt(mean, half)} ({values.size}) | {best} | {versus} | {paper_text} | {paper_versus} |")
@@ -150,7 +165,7 @@ def table7(scores: list[dict]) -> str:
     """RMSE by environment × fleet size (learned planners) and random, mean ± CI, beside the paper's Table 7."""
     cells = defaultdict(list)
     for s in scores:
-        column = "random" if s["planner"] == "random" else (s["n_auv"] if s["planner"] in paper_names() else None)
+        column = "random" if s["planner"] == "random" else (s["n_auv"] if base_name(s["planner"]) in paper_names() else None)
         if column is not None:
             cells[(environment(s), column)].append(s["score"])
     if not cells:
@@ -205,19 +220,50 @@ def make_figures(found: Collection, out: Path) -> list[Path]:
 def _rank(planner: str) -> int:
     """Position of a planner in the tables (learned agents first, random last; unknown at the end)."""
     order = planner_order()
-    return order.index(planner) if planner in order else len(order)
+    return order.index(base_name(planner)) if base_name(planner) in order else len(order)
 
 
 def _slug(text: str) -> str:
     return "".join(c if c.isalnum() else "-" for c in text).strip("-").lower()
 
 
-def run(folders: list[Path], out: Path) -> Path:
-    """Collect, draw, tabulate; return the path of report.md."""
+def run(folders: list[Path], out: Path, *, overwrite: bool = False) -> Path:
+    """Collect, draw, tabulate; return the path of report.md.
+
+    An existing report is replaced only with ``overwrite``; the figures of the earlier report
+    that this one does not draw are then removed (other files in the folder are left alone).
+    Figures are drawn in a temporary folder inside ``out`` and moved in only when all are drawn.
+    """
     found = collect(folders)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    made = make_figures(found, out)
+    report = out / "report.md"
+    io.refuse_inputs([report], {f"folders[{i}]": Path(f) for i, f in enumerate(folders)})
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"{out}: exists and is not a folder; the report folder must be a folder")
+    if report.exists() and not overwrite:
+        raise OutputError(f"{report}: already exists; pass --overwrite to replace the report")
+    with io.output_folder(out, "report folder"):
+        earlier = _figures_of(report)
+        with tempfile.TemporaryDirectory(prefix=".report.", dir=out) as tmp:
+            made = make_figures(found, Path(tmp))
+            text = _markdown(found, made)
+            for figure in made:
+                os.replace(figure, out / figure.name)
+        io.write_text(report, text)
+        for stale in earlier - {figure.name for figure in made}:
+            (out / stale).unlink(missing_ok=True)
+    return report
+
+
+def _figures_of(report: Path) -> set[str]:
+    """Names of the PNG figures a report.md links (plain names in its folder only)."""
+    if not report.is_file():
+        return set()
+    names = re.findall(r"!\[[^\]]*\]\(([^)/\\]+\.png)\)", report.read_text(errors="replace"))
+    return {name for name in names if not name.startswith(".")}
+
+
+def _markdown(found: Collection, made: list[Path]) -> str:
     seeds = sorted({r["seed"] for r in found.runs})
     sections = [
         "# auvplan report", "",
@@ -230,4 +276,4 @@ def run(folders: list[Path], out: Path) -> Path:
         "## Figures", "",
     ]
     sections += [f"![{figure.stem}]({figure.name})" for figure in made]
-    return io.write_text(out / "report.md", "\n".join(sections) + "\n")
+    return "\n".join(sections) + "\n"

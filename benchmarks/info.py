@@ -1,0 +1,136 @@
+"""Benchmark of issue #13: analysis RMSE of planners that target the gradient, the value of
+information (``r_info``) and the truth, on several synthetic oceans.
+
+For each seed: ``auvplan synth DIR/oceanS --seed S``; ``auvplan prep … --ensemble`` → field.nc;
+Table 4's fleet planned by random (3 seeds), lawnmower, greedy (gradient), info-greedy and
+the oracle (benchmark only: sequential greedy on the squared error of the prior mean against
+the truth at the arrival point and frame, discounted for earlier samples as ``r_info``), plus learned checkpoints given as
+``--checkpoint LABEL=PATTERN`` (``{seed}`` in the pattern is the ocean's seed); every path set
+assimilated with the lpf (32 members) and scored. Prints mean ± 95 % CI over the oceans, the
+improvement over random and each planner's share of the oracle's improvement.
+
+    PYTHONPATH=. .venv/bin/python -m benchmarks.info --work bench-info --seeds 0 1 2 \\
+        --checkpoint "GE-D3QN info=runs/info-{seed}/checkpoint.pt"
+
+Targets: info-greedy ≥ 12 % better than random and better than greedy; GE-D3QN trained with
+``sampling: info`` better than info-greedy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from auvplan.ocean.synth import SynthConfig
+from auvplan.stats import mean_ci
+from auvplan.steps import assimilate, plan, prep, synth
+
+SCENARIO = Path(__file__).parents[1] / "examples" / "scenarios" / "table4.yaml"
+RANDOM_SEEDS = (0, 1, 2)
+BASELINES = ("lawnmower", "greedy", "info-greedy")
+
+
+def ocean(work: Path, seed: int) -> Path:
+    """The synthetic ocean of ``seed`` and its field.nc (with ensemble tables), made once."""
+    folder = work / f"ocean{seed}"
+    if not (folder / "ensemble.nc").exists():
+        synth.run(folder, SynthConfig(seed=seed), overwrite=True)
+    if not (folder / "field.nc").exists():
+        prep.run(folder / "forecast.nc", folder / "field.nc", currents=folder / "currents.nc", ensemble=folder / "ensemble.nc", overwrite=True)
+    return folder
+
+
+def oracle_field(folder: Path) -> Path:
+    """field.nc whose ``info_gain`` is the prior mean's squared error against the truth (°C²)."""
+    target = folder / "field-oracle.nc"
+    if target.exists():
+        return target
+    field = xr.open_dataset(folder / "field.nc").load()
+    members = xr.open_dataset(folder / "ensemble.nc").temp.sel(time=field.time.values)
+    truth = xr.open_dataset(folder / "truth.nc").temp.sel(time=field.time.values)
+    error2 = ((members.mean("member") - truth) ** 2).transpose("time", "depth", "lat", "lon").values
+    attrs = field["info_gain"].attrs
+    field["info_gain"] = (field["info_gain"].dims, np.where(field["mask"].values.astype(bool), error2, np.nan).astype(np.float32), attrs)
+    field.to_netcdf(target)
+    return target
+
+
+def path_sets(folder: Path, seed: int, checkpoints: dict[str, str], done: set[str]) -> dict[str, list[Path]]:
+    """Plan every strategy on one ocean not in ``done``: ``{label: [paths.nc, …]}``."""
+    out_dir = folder / "paths"
+    out_dir.mkdir(exist_ok=True)
+    field, truth = folder / "field.nc", folder / "truth.nc"
+    jobs = [(f"random-{s}", "random", None, field, s) for s in RANDOM_SEEDS] + [(name, name, None, field, 0) for name in BASELINES]
+    jobs.append(("oracle", "info-greedy", None, oracle_field(folder), 0))
+    jobs += [(label, None, Path(pattern.format(seed=seed)), field, 0) for label, pattern in checkpoints.items()]
+    sets: dict[str, list[Path]] = {}
+    for label, planner, checkpoint, field_path, s in jobs:
+        if label.split("-")[0] in done or label in done:
+            continue
+        if checkpoint is not None and not checkpoint.exists():
+            print(f"  {label}: {checkpoint} missing, skipped")
+            continue
+        target = out_dir / f"{label.replace(' ', '_')}.nc"
+        plan.run(field_path, SCENARIO, target, checkpoint=checkpoint, planner=planner, truth=truth, seed=s, overwrite=True)
+        sets.setdefault(label.split("-")[0] if label.startswith("random-") else label, []).append(target)
+    return sets
+
+
+def scores(folder: Path, sets: dict[str, list[Path]]) -> dict[str, float]:
+    """Analysis RMSE (lpf, 32 members) of each label: the mean over its path sets."""
+    paths = [p for group in sets.values() for p in group]
+    if not paths:
+        return {}
+    scored = assimilate.run(folder / "ensemble.nc", paths[0], folder / "analysis.nc", truth_path=folder / "truth.nc", members=32,
+                            compare=paths[1:], overwrite=True)
+    by_path = {item.paths: item.score_analysis for item in scored}
+    return {label: float(np.mean([by_path[p] for p in group])) for label, group in sets.items()}
+
+
+def table(results: dict[str, dict[str, float]]) -> str:
+    """Markdown: RMSE mean ± 95 % CI over the oceans, gain over random, share of the oracle's gain.
+
+    The share ``(random − planner) / (random − oracle)`` is given per ocean, and averaged over the
+    oceans where the oracle beats random (elsewhere it is undefined: "n/a").
+    """
+    labels = list(dict.fromkeys(label for r in results.values() for label in r))
+    header = ("| planner | RMSE °C, mean ± 95 % CI | per ocean | vs random, per ocean | vs random, mean ± 95 % CI "
+              "| share of the oracle's gain, per ocean (mean) |")
+    lines = [header, "|---|---|---|---|---|---|"]
+    for label in labels:
+        rows = [r for r in results.values() if label in r]
+        gains = [100 * (1 - r[label] / r["random"]) for r in rows]
+        shares = [(r["random"] - r[label]) / (r["random"] - r["oracle"]) if r["oracle"] < r["random"] else None for r in rows]
+        defined = [x for x in shares if x is not None]
+        mean, half = mean_ci([r[label] for r in rows])
+        gain, gain_half = mean_ci(gains)
+        per_share = ", ".join("n/a" if x is None else f"{100 * x:.0f} %" for x in shares)
+        per_ocean, per_gain = ", ".join(f"{r[label]:.4f}" for r in rows), ", ".join(f"{g:+.1f} %" for g in gains)
+        lines.append(f"| {label} | {mean:.4f} ± {half:.4f} | {per_ocean} | {per_gain} | {gain:+.1f} ± {gain_half:.1f} % "
+                     f"| {per_share} ({100 * np.mean(defined):.0f} %) |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--work", type=Path, default=Path("bench-info"))
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--checkpoint", action="append", default=[], help="LABEL=PATTERN, {seed} replaced by the ocean's seed")
+    args = parser.parse_args()
+    checkpoints = dict(item.split("=", 1) for item in args.checkpoint)
+    for seed in args.seeds:  # each ocean's scores are kept in WORK/results-S.json; a rerun adds what is missing
+        folder, stored = ocean(args.work, seed), args.work / f"results-{seed}.json"
+        known = json.loads(stored.read_text()) if stored.exists() else {}
+        known |= scores(folder, path_sets(folder, seed, checkpoints, set(known)))
+        stored.write_text(json.dumps(known, indent=1))
+        print(f"ocean {seed}: " + ", ".join(f"{k} {v:.4f}" for k, v in known.items()), flush=True)
+    results = {path.stem: json.loads(path.read_text()) for path in sorted(args.work.glob("results-*.json"))}
+    print(table(results))
+
+
+if __name__ == "__main__":
+    main()
