@@ -309,13 +309,14 @@ def _land_value(text: str) -> float | None:
 def train(
     field: Annotated[Path, typer.Option(help="field.nc from auvplan prep.")],
     scenario: Annotated[Path, typer.Option(help="Scenario YAML.")],
-    output: Annotated[Path, typer.Option("--output", "-o", help="Run folder: checkpoint.pt, train_log.csv, config.yaml.")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="Run folder: checkpoint.pt, best.pt, train_log.csv, config.yaml.")],
     config: Annotated[Path | None, typer.Option(help="Training YAML (examples/train/); default: the paper's Table 1.")] = None,
     agent: Annotated[str | None, typer.Option(help="Core: gru (GE-D3QN), lstm (LE-D3QN), rnn (RE-D3QN) or none (D3QN).")] = None,
     episodes: Annotated[int | None, typer.Option(help="Total episodes of the run (also when resuming).")] = None,
     seed: Annotated[int | None, typer.Option(min=0, help="Seed of every generator of the run (default 0; with --resume, the run's own).")] = None,
     device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
     resume: Annotated[bool, typer.Option(help="Continue the run in OUTPUT from its last checkpoint.")] = False,
+    max_minutes: Annotated[float | None, typer.Option(help="Stop after this many minutes of training (the config's max_minutes).")] = None,
 ) -> None:
     """Train GE-D3QN or a baseline on a field and scenario; Ctrl-C saves a checkpoint."""
     import math
@@ -338,8 +339,10 @@ def train(
             )
 
         result = step.run(field, scenario, output, config_path=config, agent=agent, episodes=episodes, seed=seed, device=device,
-                          resume=resume, on_round=on_round)
-    console.print(f"{result.episodes} episodes; checkpoint {result.checkpoint}, log {result.run_dir / step.LOG}", highlight=False, soft_wrap=True)
+                          resume=resume, on_round=on_round, max_minutes=max_minutes)
+    best = f"; best policy {result.best} (ε = 0 fleet reward {result.best_eval:.1f})" if result.best else ""
+    console.print(f"{result.episodes} episodes, {result.gradient_steps} gradient steps; checkpoint {result.checkpoint}{best}, "
+                  f"log {result.run_dir / step.LOG}", highlight=False, soft_wrap=True)
     if result.stopped_by is not None:
         err_console.print(f"stopped by signal {result.stopped_by}: checkpoint saved; continue with --resume", highlight=False)
         raise typer.Exit(128 + result.stopped_by)
@@ -393,7 +396,8 @@ def plan(
     field: Annotated[Path, typer.Option(help="field.nc from auvplan prep.")],
     scenario: Annotated[Path, typer.Option(help="Scenario YAML.")],
     output: Annotated[Path, typer.Option("--output", "-o", help="paths.nc to write (plus PATHS.metrics.json).")],
-    checkpoint: Annotated[Path | None, typer.Option(help="checkpoint.pt from auvplan train (the learned planner).")] = None,
+    checkpoint: Annotated[Path | None, typer.Option(help="The learned planner: a run folder of auvplan train (its best.pt, else "
+                                                         "checkpoint.pt) or a .pt file.")] = None,
     planner: Annotated[
         str | None, typer.Option(help="A baseline instead: random, lawnmower, greedy or info-greedy (needs a field prepped with --ensemble).")
     ] = None,

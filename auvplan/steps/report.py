@@ -23,13 +23,19 @@ import numpy as np
 import xarray as xr
 
 from auvplan import __version__, io
+from auvplan.agents.cores import paper_names
 from auvplan.errors import InputError, OutputError
+from auvplan.planners import BASELINES as PLANNERS
 from auvplan.planners.metrics import METRICS
 from auvplan.plot import figures
 from auvplan.stats import mean_ci
 
-AGENTS = ("GE-D3QN", "LE-D3QN", "RE-D3QN", "D3QN")
-PLANNER_ORDER = AGENTS + ("info-greedy", "greedy", "lawnmower", "random")
+BASELINE_ORDER = ("info-greedy", "greedy", "lawnmower", "random")
+
+
+def planner_order() -> tuple[str, ...]:
+    """Learned agents in the order of the core table, then the baselines (any planner of the planners table included)."""
+    return paper_names() + BASELINE_ORDER + tuple(p for p in PLANNERS if p not in BASELINE_ORDER)
 # the paper's Table 3 (no currents, 5 AUVs): RMSE of the three best strategies, °C
 PAPER_TABLE3 = {"GE-D3QN": (0.4718, 0.4697, 0.4659), "LE-D3QN": (0.4851, 0.4883, 0.4792), "RE-D3QN": (0.5043, 0.5067, 0.4983),
                 "D3QN": (0.5341, 0.5409, 0.5315), "random": (0.5793, 0.5835, 0.5864)}
@@ -104,7 +110,7 @@ def collect(folders: list[Path]) -> Collection:
 def labelled(meta: dict) -> str:
     """A learned planner's name with the sampling reward it was trained on, e.g. ``GE-D3QN (info)``."""
     planner = meta.get("planner", "unknown")
-    return f"{planner} ({meta.get('reward') or 'gradient'})" if planner in AGENTS else planner
+    return f"{planner} ({meta.get('reward') or 'gradient'})" if planner in paper_names() else planner
 
 
 def base_name(planner: str) -> str:
@@ -160,7 +166,7 @@ def table7(scores: list[dict]) -> str:
     """RMSE by environment × fleet size (learned planners) and random, mean ± CI, beside the paper's Table 7."""
     cells = defaultdict(list)
     for s in scores:
-        column = "random" if s["planner"] == "random" else (s["n_auv"] if base_name(s["planner"]) in AGENTS else None)
+        column = "random" if s["planner"] == "random" else (s["n_auv"] if base_name(s["planner"]) in paper_names() else None)
         if column is not None:
             cells[(environment(s), column)].append(s["score"])
     if not cells:
@@ -214,7 +220,8 @@ def make_figures(found: Collection, out: Path) -> list[Path]:
 
 def _rank(planner: str) -> int:
     """Position of a planner in the tables (learned agents first, random last; unknown at the end)."""
-    return PLANNER_ORDER.index(base_name(planner)) if base_name(planner) in PLANNER_ORDER else len(PLANNER_ORDER)
+    order, name = planner_order(), base_name(planner)
+    return order.index(name) if name in order else len(order)
 
 
 def _slug(text: str) -> str:

@@ -1,4 +1,5 @@
-"""``auvplan train``: field + scenario (+ config) → RUN_DIR/checkpoint.pt, train_log.csv, config.yaml.
+"""``auvplan train``: field + scenario (+ config) → RUN_DIR/checkpoint.pt, train_log.csv, config.yaml
+(and best.pt, the best policy of the ε = 0 evaluations, when the config asks for evaluations).
 
 Checkpoints are written atomically every ``checkpoint_every`` episodes, at the end, and when
 SIGINT or SIGTERM arrives (the round in progress finishes first). ``resume`` continues from
@@ -11,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import json
+import math
 import signal
 from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, fields
@@ -20,14 +22,15 @@ import yaml
 
 from auvplan import io
 from auvplan.agents import checkpoint
-from auvplan.agents.config import AGENT_NAMES, TrainConfig, load_train_config, train_config_from_dict
+from auvplan.agents.config import TrainConfig, load_train_config, train_config_from_dict
+from auvplan.agents.cores import paper_name
 from auvplan.agents.trainer import EpisodeLog, Trainer, resolve_device
 from auvplan.config import plain
 from auvplan.env import FleetEnv, Scenario
 from auvplan.errors import ConfigError, InputError, OutputError
 from auvplan.steps.scenario import load_field
 
-CHECKPOINT, LOG, CONFIG, RUN = "checkpoint.pt", "train_log.csv", "config.yaml", "run.json"
+CHECKPOINT, BEST, LOG, CONFIG, RUN = "checkpoint.pt", "best.pt", "train_log.csv", "config.yaml", "run.json"
 LOG_COLUMNS = [f.name for f in fields(EpisodeLog)]
 
 
@@ -39,6 +42,9 @@ class TrainResult:
     episodes: int
     checkpoint: Path
     stopped_by: int | None  # the signal that stopped the run early, or None
+    gradient_steps: int = 0
+    best: Path | None = None  # best.pt, when evaluations ran
+    best_eval: float = -math.inf  # its evaluation's mean fleet reward (−inf without evaluations)
 
 
 def run(
@@ -53,6 +59,7 @@ def run(
     device: str = "auto",
     resume: bool = False,
     on_round: Callable[[Trainer, list[EpisodeLog]], None] | None = None,
+    max_minutes: float | None = None,
 ) -> TrainResult:
     """Train (or continue training) one agent; see the module docstring.
 
@@ -60,44 +67,55 @@ def run(
     refused). The run folder is locked while the run goes on: a second run in it is refused.
     """
     run_dir = Path(run_dir)
-    outputs = [run_dir / name for name in (CHECKPOINT, LOG, CONFIG, RUN)]
+    outputs = [run_dir / name for name in (CHECKPOINT, BEST, LOG, CONFIG, RUN)]
     io.refuse_inputs(outputs, {"field": Path(field_path), "scenario": Path(scenario_path), "config": config_path and Path(config_path)})
     with io.output_folder(run_dir, "run folder"):  # locked: one run at a time in a folder
-        return _run(field_path, scenario_path, run_dir, config_path, agent, episodes, seed, device, resume, on_round)
+        return _run(field_path, scenario_path, run_dir, config_path, agent, episodes, seed, device, resume, on_round, max_minutes)
 
 
-def _run(field_path, scenario_path, run_dir: Path, config_path, agent, episodes, seed, device, resume, on_round) -> TrainResult:
+def _run(field_path, scenario_path, run_dir: Path, config_path, agent, episodes, seed, device, resume, on_round, max_minutes) -> TrainResult:
     field = load_field(field_path)
     scenario = Scenario.from_yaml(scenario_path)
     field_hash = io.sha256(field_path)
     payload = _resumable(run_dir, resume, field_hash, scenario, agent, seed)
     if payload is not None:
-        config, seed = train_config_from_dict(payload["config"]).with_overrides(episodes=episodes), int(payload["seed"])
+        config, seed = train_config_from_dict(payload["config"]).with_overrides(episodes=episodes, max_minutes=max_minutes), int(payload["seed"])
     else:
-        config, seed = load_train_config(config_path).with_overrides(agent, episodes), seed or 0
+        config, seed = load_train_config(config_path).with_overrides(agent, episodes, max_minutes), seed or 0
     trainer = Trainer(FleetEnv(field, scenario, n_envs=config.n_envs), config, seed, resolve_device(device))
     if payload is not None:
         checkpoint.check_compatible(payload, run_dir / CHECKPOINT, trainer.env.global_frames.shape[1:], scenario.n_auv)
         trainer.load_state_dict(payload["trainer"])
     else:
         _write_config(run_dir / CONFIG, config)
-        io.write_text(run_dir / RUN, json.dumps({"agent": AGENT_NAMES[config.network.core], "core": config.network.core,
+        io.write_text(run_dir / RUN, json.dumps({"agent": paper_name(config.network.core), "core": config.network.core,
                                                   "seed": seed, "scenario": scenario.name, "field_sha256": field_hash}))
     meta = {"config": plain(asdict(config)), "scenario": plain(asdict(scenario)), "seed": seed, "field_sha256": field_hash,
             "field_shape": list(trainer.env.global_frames.shape[1:]), "n_auv": scenario.n_auv,
-            "agent": AGENT_NAMES[config.network.core], "versions": io.package_versions()}
+            "agent": paper_name(config.network.core), "versions": io.package_versions()}
     log = _TrainLog(run_dir / LOG, keep=trainer.episodes)
-    stopped = _loop(trainer, config, log, lambda: _save(run_dir, trainer, meta), on_round)
-    return TrainResult(run_dir, trainer.episodes, run_dir / CHECKPOINT, stopped)
+    stopped = _loop(trainer, config, log, lambda: _save(run_dir / CHECKPOINT, trainer, meta),
+                    lambda: _save(run_dir / BEST, trainer, meta, weights_only=True), on_round)
+    best = run_dir / BEST if (run_dir / BEST).exists() else None
+    return TrainResult(run_dir, trainer.episodes, run_dir / CHECKPOINT, stopped, trainer.updates, best, trainer.best_eval)
 
 
-def _loop(trainer: Trainer, config: TrainConfig, log: _TrainLog, save: Callable[[], None], on_round) -> int | None:
-    """Rounds until the episode total is reached or a signal arrives; checkpoints on the way."""
+def _loop(trainer: Trainer, config: TrainConfig, log: _TrainLog, save: Callable[[], None], save_best: Callable[[], None],
+          on_round) -> int | None:
+    """Rounds until the episode total or ``max_minutes`` is reached or a signal arrives; checkpoints on the way,
+    best.pt whenever an evaluation beats the best so far."""
+    limit_s = math.inf if config.max_minutes is None else config.max_minutes * 60.0
     with _stop_signals() as stop:
-        while trainer.episodes < config.episodes and stop.signum is None:
+        while trainer.episodes < config.episodes and trainer.wall_time < limit_s and stop.signum is None:
             before = trainer.episodes
-            rows = trainer.train_round(min(config.n_envs, config.episodes - trainer.episodes))
+            n = min(config.n_envs, config.episodes - trainer.episodes)
+            last = trainer.episodes + n >= config.episodes
+            evaluate = config.eval_every is not None and (last or (trainer.episodes + n) // config.eval_every > before // config.eval_every)
+            rows = trainer.train_round(n, evaluate=evaluate)
             log.append(rows)
+            if evaluate and rows[-1].eval_reward > trainer.best_eval:
+                trainer.best_eval = rows[-1].eval_reward
+                save_best()
             if trainer.episodes // config.checkpoint_every > before // config.checkpoint_every:
                 save()
             if on_round is not None:
@@ -127,8 +145,13 @@ def _resumable(run_dir: Path, resume: bool, field_hash: str, scenario: Scenario,
     return payload
 
 
-def _save(run_dir: Path, trainer: Trainer, meta: dict) -> None:
-    checkpoint.save(run_dir / CHECKPOINT, {**meta, "model_kwargs": trainer.online.kwargs, "trainer": trainer.state_dict()})
+def _save(path: Path, trainer: Trainer, meta: dict, weights_only: bool = False) -> None:
+    """checkpoint.pt (everything to resume) or, ``weights_only``, a policy: the online weights, episode and score."""
+    if weights_only:
+        state = {"online": trainer.online.state_dict(), "episode": trainer.episodes, "eval_reward": trainer.best_eval}
+    else:
+        state = trainer.state_dict()
+    checkpoint.save(path, {**meta, "model_kwargs": trainer.online.kwargs, "trainer": state})
 
 
 def _write_config(path: Path, config: TrainConfig) -> None:

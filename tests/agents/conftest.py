@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from auvplan.agents.config import NetworkConfig, TrainConfig
+from auvplan.config import validated
 from auvplan.env import FleetEnv
 from tests.env.conftest import make_field, scenario
 
@@ -29,7 +30,7 @@ def tiny_config(core: str = "gru", **overrides) -> TrainConfig:
         epsilon_decay=0.9, epsilon_final=0.02, batch_size=16, learning_starts=16, target_update_every=10,
         checkpoint_every=8, replay_capacity=20_000,
     )
-    return TrainConfig(**{**base, **overrides}).checked()
+    return validated(TrainConfig(**{**base, **overrides}), "test")
 
 
 TINY_SCENARIO = {"starts": [[113.4, 17.6, 5], [113.4, 18.4, 5]], "fleet": {"heading_deg": 90.0}}
