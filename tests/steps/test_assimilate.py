@@ -120,7 +120,8 @@ def test_bad_inputs(tmp_path, scs_files, fleets):
     # samples are taken from the truth with noise when the paths carry no temp_obs
     scored = assimilate.run(scs_files["ensemble"], bare, tmp_path / "b.nc", truth_path=scs_files["truth"], settings=Settings(method="letkf"))
     assert scored[0].observations.value.size == 3 * 21
-    assert scored[0].meta == {"planner": "random", "scenario": "fleet7", "n_auv": 3, "seed": 2, "currents": True, "obstacles": 0}
+    expected = {"planner": "random", "scenario": "fleet7", "n_auv": 3, "seed": 2, "currents": True, "obstacles": 0, "reward": "gradient"}
+    assert scored[0].meta == expected
 
 
 def test_no_propagation_analyses_frames_independently(tmp_path, scs_files, fleets):
