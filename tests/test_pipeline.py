@@ -70,8 +70,8 @@ def test_the_report_has_every_figure_and_table(pipeline):
     report = (root / "report" / "report.md").read_text()
     for heading in ("Table 3", "Table 5", "Table 7"):
         assert heading in report
-    assert "| tiny | GE-D3QN (n=2) |" in report  # two seeds, one row, mean ± CI
-    assert "| GE-D3QN | " in report and " ± " in report
+    assert "| tiny | GE-D3QN (gradient) (n=2) |" in report  # two seeds, one row, mean ± CI; learned planners carry their reward
+    assert "| GE-D3QN (gradient) | " in report and " ± " in report
     assert "0.4718, 0.4697, 0.4659" in report  # the paper's numbers beside ours
     analysis = json.loads(__import__("xarray").open_dataset(root / "analysis.nc").attrs["compare"])
     assert [entry["planner"] for entry in analysis] == ["random", "GE-D3QN", "GE-D3QN", "random"]
