@@ -16,19 +16,18 @@ for one). Without propagation each frame is analysed from its prior alone.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import dataclasses
+from dataclasses import dataclass, field
 
 import numpy as np
 import xarray as xr
 
-from auvplan.da.letkf import letkf_analysis
+from auvplan.da.kernels import background_at, frame_moments
 from auvplan.da.localize import ocean_taper
-from auvplan.da.observe import sample
-from auvplan.da.particle import lpf_analysis, pf_analysis
+from auvplan.da.methods import Filter, LocalParticleFilter, name_of
+from auvplan.da.observe import WaterSampler
 from auvplan.ocean.model import OceanGrid, TracerModel
 from auvplan.parallel import Frames, compute, map_items, n_workers
-
-METHODS = ("lpf", "pf", "letkf")
 
 
 @dataclass(frozen=True)
@@ -50,17 +49,19 @@ class Observations:
 
 @dataclass(frozen=True)
 class Settings:
-    """Filter settings: method, observation error (°C), localisation radii (km, m), ``jitter`` (prior
-    spreads, particle filters), ``inflation`` (LETKF), ``resampling`` (pf), ``propagation``."""
+    """The window's settings: the ``filter`` (one of :data:`auvplan.da.methods.FILTERS`, with its parameters) and
+    ``propagation`` (carry each frame's increment to the next with the tracer model)."""
 
-    method: str = "lpf"
-    obs_error: float = 0.1
-    localization_km: float = 50.0
-    localization_m: float = 100.0
-    jitter: float = 0.1
-    inflation: float = 1.0
-    resampling: str = "systematic"
+    filter: Filter = field(default_factory=LocalParticleFilter)
     propagation: bool = True
+
+    def problems(self) -> list[str]:
+        """The filter's problems (see :meth:`Filter.problems`)."""
+        return self.filter.problems()
+
+    def options(self) -> dict:
+        """Flat ``{"method": name, **filter parameters, "propagation": …}``, as provenance records them."""
+        return {"method": name_of(self.filter), **dataclasses.asdict(self.filter), "propagation": self.propagation}
 
 
 @dataclass
@@ -91,34 +92,38 @@ def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np
     prior = prior.transpose("member", "time", "depth", "lat", "lon")
     temp = prior.temp
     times, N, T = temp.time.values, temp.sizes["member"], temp.sizes["time"]
+    axes = tuple(temp[d].values for d in ("depth", "lat", "lon"))
     water = compute(np.isfinite(temp.data).all(axis=(0, 1)))
-    points = np.meshgrid(temp.depth.values, temp.lat.values, temp.lon.values, indexing="ij")
-    where = tuple(axis[water] for axis in points[::-1])  # lon, lat, depth of the water cells
     # increments are smooth on the localisation scale: bilinear look-back, one step per frame
-    grid = OceanGrid(temp.lon.values, temp.lat.values, temp.depth.values, water)
+    grid = OceanGrid(axes[2], axes[1], axes[0], water)
     model = TracerModel(grid, kappa_h=0.0, max_dt=21600.0, interpolation="linear") if settings.propagation else None
     _check_inside(obs, temp)
     frame_of = obs.frames(times)
     out = CycleResult(*(np.full((T,) + water.shape, np.nan) for _ in range(3)), np.full(T, float(N)), frame_of,
                       np.full(obs.value.shape, np.nan), np.full(obs.value.shape, np.nan))
-    increment = np.zeros((N, int(water.sum()))) if initial_increment is None else initial_increment
+    cells = np.flatnonzero(water)
+    increment = np.zeros((N, cells.size), np.float32) if initial_increment is None else initial_increment
     frames = {name: Frames(prior[name].data) for name in ("temp", "u", "v") if name in prior}
+    active = initial_increment is not None  # is any increment non-zero yet?
     for k in range(T):
-        prior_k = frames["temp"][k]  # [N, L, H, W]
-        background = prior_k[:, water] + increment  # [N, n]
+        prior_k = frames["temp"][k].reshape(N, -1)  # [N, L·H·W]: a view of the in-memory prior
+        background = background_at(prior_k, cells, increment)  # [N, n]
         chosen = np.flatnonzero(frame_of == k)
         analysis = background
         if chosen.size:
-            analysis, out.ess[k], hx = _analyse(background, water, temp, k, obs, chosen, settings, where, rng, client)
+            observe = WaterSampler(axes, water, obs.depth[chosen], obs.lat[chosen], obs.lon[chosen])
+            hx = observe(background)
+            analysis, out.ess[k] = _analyse(settings.filter, background, hx, axes, water, obs, chosen, rng, client)
             out.obs_background[chosen] = hx.mean(axis=0)
-            out.obs_analysis[chosen] = _observe(analysis, water, temp, k, obs, chosen).mean(axis=0)
-        _store(out, k, analysis, prior_k, water)
-        increment = analysis - prior_k[:, water]
-        out.final_increment = increment
-        if model is None:
+            out.obs_analysis[chosen] = observe(analysis).mean(axis=0)
+            active = True
+        increment = _store(out, k, analysis, prior_k, cells, water)
+        if k == T - 1:
+            out.final_increment = analysis - prior_k[:, cells]
+        elif model is None:
             increment = np.zeros_like(increment)  # frames analysed independently
-        elif k < T - 1 and np.any(increment):
-            increment = _advect(model, increment, water, frames, k, float((times[k + 1] - times[k]) / np.timedelta64(1, "s")), client)
+        elif active:
+            increment = _advect(model, increment, frames, k, float((times[k + 1] - times[k]) / np.timedelta64(1, "s")), client)
         if on_frame is not None:
             on_frame(k)
     return out
@@ -131,7 +136,8 @@ def no_observations() -> Observations:
 
 
 def _check_inside(obs: Observations, temp: xr.DataArray) -> None:
-    """Observations must lie in the prior's domain (half a cell of slack) and window (half a frame)."""
+    """Observations must lie in the prior's domain (half a cell of slack) and window (half a frame; any time for a
+    prior of one frame)."""
     from auvplan.errors import InputError
 
     if obs.value.size == 0:
@@ -145,72 +151,47 @@ def _check_inside(obs: Observations, temp: xr.DataArray) -> None:
     if (obs.depth < 0).any() or (obs.depth > temp.depth.values[-1]).any():
         raise InputError(f"samples lie outside the prior's depth range 0..{temp.depth.values[-1]:.0f} m")
     times = temp.time.values
-    half_frame = (times[1] - times[0]) / 2 if times.size > 1 else np.timedelta64(0, "s")
+    if times.size == 1:
+        return  # a snapshot ensemble: every sample is analysed at its one time
+    half_frame = (times[1] - times[0]) / 2
     late = (obs.time < times[0] - half_frame) | (obs.time > times[-1] + half_frame)
     if late.any():
         raise InputError(f"{late.sum()} samples lie outside the prior's window {times[0]} … {times[-1]}")
 
 
-def _observe(X: np.ndarray, water: np.ndarray, temp: xr.DataArray, k: int, obs: Observations, chosen: np.ndarray) -> np.ndarray:
-    """Members at the chosen observations: ``(N, p)``."""
-    full = np.full((X.shape[0], 1) + water.shape, np.nan)
-    full[:, 0][:, water] = X
-    frame = xr.DataArray(full, dims=temp.dims, coords={**{d: temp[d] for d in ("depth", "lat", "lon")}, "time": temp.time.values[k : k + 1]})
-    return sample(frame, np.full(chosen.size, temp.time.values[k]), obs.depth[chosen], obs.lat[chosen], obs.lon[chosen])
+def _analyse(method: Filter, background, hx, axes, water, obs: Observations, chosen, rng, client=None) -> tuple[np.ndarray, float]:
+    """One analysis step: the analysis ``(N, n)`` and its ESS; localised filters get the taper of their radii."""
+    taper = None
+    if method.localised:
+        depth, lat, lon = axes
+        taper = ocean_taper(lon, lat, depth, water, obs.lon[chosen], obs.lat[chosen], obs.depth[chosen], *method.radii())
+    return method.analyse(background, hx, obs.value[chosen], taper, rng, client)
 
 
-def _analyse(background, water, temp, k, obs, chosen, settings: Settings, where, rng, client=None):
-    """One analysis step; returns (analysis ``(N, n)``, ESS, background in observation space)."""
-    hx = _observe(background, water, temp, k, obs, chosen)
-    y, R = obs.value[chosen], np.full(chosen.size, settings.obs_error**2)
-    if settings.method == "pf":
-        analysis, effective = pf_analysis(background, hx, y, R, rng, settings.resampling, settings.jitter)
-        return analysis, effective, hx
-    lon_w, lat_w, depth_w = where
-    taper = ocean_taper(lon_w, lat_w, depth_w, obs.lon[chosen], obs.lat[chosen], obs.depth[chosen], settings.localization_km, settings.localization_m)
-    if settings.method == "lpf":
-        analysis, local = lpf_analysis(background, hx, y, R, taper, rng, settings.jitter, client)
-        reached = taper.max(axis=1) > 0
-        return analysis, float(local[reached].mean()) if reached.any() else float(background.shape[0]), hx
-    return letkf_analysis(background, hx, y, R, taper, settings.inflation, client), float(background.shape[0]), hx
+def _store(out: CycleResult, k: int, analysis: np.ndarray, prior_k: np.ndarray, cells: np.ndarray, water: np.ndarray) -> np.ndarray:
+    """Store the mean and spread (ddof 1) of the analysis and the mean of the prior ``(N, L·H·W)`` at frame ``k``'s water
+    ``cells``; return the increment ``analysis − prior`` as float32 ``(N, n)``."""
+    out.mean[k][water], out.spread[k][water], out.prior_mean[k][water], increment = frame_moments(np.ascontiguousarray(analysis), prior_k, cells)
+    return increment
 
 
-def _store(out: CycleResult, k: int, analysis: np.ndarray, prior_k: np.ndarray, water: np.ndarray) -> None:
-    out.mean[k][water] = analysis.mean(axis=0)
-    out.spread[k][water] = analysis.std(axis=0, ddof=1) if analysis.shape[0] > 1 else 0.0
-    out.prior_mean[k][water] = prior_k[:, water].mean(axis=0)
+def _advect(model: TracerModel, increment: np.ndarray, frames: dict, k: int, seconds: float, client=None) -> np.ndarray:
+    """Carry each member's increment ``(N, n)`` from frame k to k+1 (``seconds`` later) with its currents (mean of
+    the two frames; none without ``u``, ``v``); blocks of members run on the ``client``'s workers when one is given."""
+    if "u" in frames and "v" in frames:
+        currents = [frames[name][j] for name in ("u", "v") for j in (k, k + 1)]
+    else:
+        currents = [np.zeros((increment.shape[0], *model.grid.mask.shape), np.float32)] * 4
+    bounds = np.linspace(0, increment.shape[0], n_workers(client) + 1).astype(int)
+    blocks = [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+    items = [(increment[b], *(c[b] for c in currents)) for b in blocks]
+    return np.concatenate(map_items(client, _advect_members, items, model, seconds))
 
 
-def _mean_currents(frames: dict, k: int, layers: np.ndarray, shape: tuple) -> tuple[np.ndarray, np.ndarray]:
-    """The members' currents of ``layers``, mean of frames k and k+1, finite float32 ``(N, len(layers), H, W)``
-    (zero without currents); ``shape`` is ``(N, L, H, W)``."""
-    if "u" not in frames or "v" not in frames:
-        zero = np.zeros((shape[0], layers.size) + shape[2:], np.float32)
-        return zero, zero
-    pair = [[np.nan_to_num(frames[name][j][:, layers].astype(np.float32)) for j in (k, k + 1)] for name in ("u", "v")]
-    return tuple(0.5 * (now + later) for now, later in pair)
-
-
-def _advect(model: TracerModel, increment: np.ndarray, water: np.ndarray, frames: dict, k: int, seconds: float, client=None) -> np.ndarray:
-    """Carry each member's increment from frame k to k+1 (``seconds`` later) with its currents (mean of
-    the two frames); blocks of members run on the ``client``'s workers when one is given."""
-    field = np.full((increment.shape[0],) + water.shape, np.nan, np.float32)
-    field[:, water] = increment
-    # only layers some increment reaches (vertical localisation keeps them few); layers do not mix
-    layers = np.flatnonzero(np.any(np.nan_to_num(field) != 0, axis=(0, 2, 3)))
-    u, v = _mean_currents(frames, k, layers, field.shape)
-    blocks = np.array_split(np.arange(field.shape[0]), n_workers(client))
-    moved = np.zeros_like(field)
-    advected = map_items(client, _advect_members, [(field[b], u[b], v[b]) for b in blocks], model, seconds, layers)
-    for b, block in zip(blocks, advected):
-        moved[b[:, None], layers] = block
-    return np.where(water, moved, 0.0)[:, water]
-
-
-def _advect_members(item, model: TracerModel, seconds: float, layers: np.ndarray) -> np.ndarray:
-    """One block of members' increments ``(n, L, H, W)`` advected: ``(n, len(layers), H, W)``."""
-    field, u, v = item
-    return model.advect_layers(field, u, v, seconds, layers)
+def _advect_members(item, model: TracerModel, seconds: float) -> np.ndarray:
+    """One block of members' increments ``(m, n)`` advected by their currents: ``(m, n)`` float32."""
+    values, u_now, u_later, v_now, v_later = item
+    return model.advect_water(values, (u_now, u_later), (v_now, v_later), seconds)
 
 
 def layer_rmse(mean: np.ndarray, truth: np.ndarray) -> np.ndarray:

@@ -12,8 +12,9 @@ import xarray as xr
 
 from auvplan import io
 from auvplan.config import validated
+from auvplan.contracts import TEMP_RANGE, check_temperature_range, range_problem
 from auvplan.env.info import InfoSettings
-from auvplan.errors import ConfigError, InputError, OutputError
+from auvplan.errors import ConfigError, InputError
 from auvplan.ocean import ingest
 from auvplan.ocean.field import build_field, info_variables
 from auvplan.ocean.frames import TIME_METHODS, frame_times, parse_interval
@@ -37,6 +38,8 @@ class PrepOptions:
         Sentinel marking land and seabed in the temperature (the paper: −10); None for none.
     n_quantiles
         Size of the RankGauss quantile tables.
+    temp_range
+        Plausible temperatures, °C (lowest, highest); a forecast with values outside is refused.
     info
         Box half-widths, observation error and EOF count of the info reward's tables (with ``ensemble``).
     """
@@ -46,6 +49,7 @@ class PrepOptions:
     time_method: str = "linear"
     land_value: float | None = -10.0
     n_quantiles: int = 1000
+    temp_range: tuple[float, float] = TEMP_RANGE
     info: InfoSettings = field(default_factory=InfoSettings)
 
     def problems(self) -> list[str]:
@@ -64,6 +68,8 @@ class PrepOptions:
             found.append(f"land_value: must be a finite number or none, got {self.land_value}")
         if self.n_quantiles < 2:
             found.append(f"n_quantiles: must be at least 2, got {self.n_quantiles}")
+        if (problem := range_problem(self.temp_range)) is not None:
+            found.append(f"temp_range: {problem}")
         return found
 
 
@@ -91,20 +97,23 @@ def run(
     options = validated(options or PrepOptions(), "prep options")
     forecasts, flows = _paths(forecast), _paths(currents)
     output = Path(output)
-    io.check_writable(output, overwrite)
-    for source in forecasts + flows:
-        if output.resolve() == source.resolve():
-            raise OutputError(f"{output}: is also an input; write the field to another file")
+    if ensemble is not None and chunks is not None:
+        raise ConfigError("--ensemble builds its tables in memory: give it without --chunks, --scheduler or --workers")
+    inputs = _roles("forecast", forecasts) | _roles("currents", flows) | {"ensemble": None if ensemble is None else Path(ensemble)}
+    with io.claim([output], inputs, overwrite):
+        return _prep(forecasts, flows, output, options, chunks, ensemble)
+
+
+def _prep(forecasts: list[Path], flows: list[Path], output: Path, options: PrepOptions, chunks: dict | None,
+          ensemble: Path | None) -> xr.Dataset:
     interval = parse_interval(options.interval)
     lazy = chunks is not None
-    if ensemble is not None and lazy:
-        raise ConfigError("--ensemble builds its tables in memory: give it without --chunks, --scheduler or --workers")
-    if ensemble is not None and Path(ensemble).resolve() == output.resolve():
-        raise OutputError(f"{output}: is also an input; write the field to another file")
     # read in frames of the blocks asked for; interpolation then merges each block's frames
     reading = None if chunks is None else {"time": 1} | {d: c for d, c in chunks.items() if c != "auto"}
     forecast_ds = ingest.open_many(forecasts, reading)
     temp = ingest.load_temperature(forecast_ds, forecasts[0], options.land_value)
+    name = ingest.find_variable(forecast_ds, "temp", forecasts[0])
+    check_temperature_range(temp.data, options.temp_range, f"{forecasts[0]}: '{name}'", "--temp-range")
     _warn_coarse_frames(temp, interval, forecasts[0])
     if flows:
         flow = ingest.load_currents(ingest.open_many(flows, None if chunks is None else {"time": 1}), flows[0])
@@ -112,6 +121,8 @@ def run(
         flow = ingest.load_currents(forecast_ds, forecasts[0], required=False)
         if flow is not None:
             log.info("%s: using the velocities found in the forecast file", forecasts[0])
+    if flow is not None:  # currents in the temperature's longitude convention (−180…180 or 0–360)
+        flow = tuple(ingest.align_longitudes(c, temp.lon.values) for c in flow)
     if lazy:
         temp = temp.chunk({"time": -1, **{d: chunks.get(d, -1) for d in CHUNK_DIMS}})
         flow = None if flow is None else tuple(c.chunk({"time": 1}) for c in flow)
