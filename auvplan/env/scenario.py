@@ -7,6 +7,7 @@ counter-clockwise from east (0 = east, 90 = north); pitch is degrees, positive =
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -165,8 +166,8 @@ class Scenario:
             if not (-180 <= lon <= 360 and -90 <= lat <= 90 and layer >= 1):
                 yield f"fleet.starts[{i}]: {[lon, lat, layer]} is not [lon, lat, 1-based layer]"
         for key, value in (("fleet.speed_kmh", self.fleet.speed_kmh), ("step_hours", self.step_hours)):
-            if value <= 0:
-                yield f"{key}: must be positive, got {value}"
+            if not 0 < value < math.inf:  # False for NaN too
+                yield f"{key}: must be positive and finite, got {value}"
         if self.steps is not None and self.steps < 1:
             yield f"steps: must be at least 1, got {self.steps}"
         if self.vertical_cell_km is not None and self.vertical_cell_km <= 0:
