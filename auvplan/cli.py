@@ -31,6 +31,7 @@ from typer.core import TyperGroup
 
 from auvplan import __version__
 from auvplan.errors import AuvplanError
+from auvplan.summaries import assimilation_table, field_summary, field_table, metrics_table
 
 try:  # typer ≥ 0.20 parses with its own copy of click
     from typer._click import exceptions as click_errors
@@ -73,7 +74,7 @@ app = typer.Typer(
     name="auvplan",
     help="Adaptive observation planning for AUV fleets in the ocean observe–assimilate cycle.",
     no_args_is_help=True,
-    add_completion=False,
+    add_completion=True,
     pretty_exceptions_enable=False,
 )
 console = Console()
@@ -81,6 +82,7 @@ err_console = Console(stderr=True)
 
 
 def _debug() -> bool:
+    """Tracebacks instead of one-line errors: ``--debug`` or ``AUVPLAN_DEBUG=1``."""
     return os.environ.get("AUVPLAN_DEBUG", "") not in ("", "0")
 
 
@@ -164,18 +166,24 @@ def filter_settings(method: str, propagation: bool = True, **options):
     """The window settings of filter ``method`` (a name in :data:`auvplan.da.methods.FILTERS`) with its options."""
     from auvplan.da.cycle import Settings
     from auvplan.da.methods import FILTERS, make_filter
+
+    check_choice("--method", "filter", method, FILTERS)
+    return Settings(options_checked(make_filter(method, **options)), propagation)
+
+
+def check_choice(flag: str, what: str, value: str | None, known) -> None:
+    """A :class:`ConfigError` naming ``flag`` when ``value`` (unless None) is not one of the names in ``known``."""
     from auvplan.errors import ConfigError
 
-    if method not in FILTERS:
-        raise ConfigError(f"--method: unknown filter '{method}' (known: {', '.join(FILTERS)})")
-    return Settings(options_checked(make_filter(method, **options)), propagation)
+    if value is not None and value not in known:
+        raise ConfigError(f"{flag}: unknown {what} '{value}' (known: {', '.join(known)})")
 
 
 @contextlib.contextmanager
 def stage_progress(total: int | None, what: str):
     """A rich progress bar over ``total`` named stages; yields the callback that advances it."""
     columns = (SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    with Progress(*columns, console=err_console, transient=True) as progress:
+    with Progress(*columns, console=err_console, transient=True, disable=console.quiet) as progress:
         task = progress.add_task(what, total=total)
         yield lambda stage: progress.update(task, advance=1, description=f"{what}: {stage}")
 
@@ -190,10 +198,17 @@ def _version(value: bool) -> None:
 def main_callback(
     version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version and exit.")] = False,
     verbose: Annotated[bool, typer.Option("--verbose", "-v", help="Also print informational messages.")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Print errors only: no summaries, tables or warnings.")] = False,
+    debug: Annotated[bool, typer.Option("--debug", help="Show the traceback of an error (as AUVPLAN_DEBUG=1 does).")] = False,
 ) -> None:
     """auvplan: decide where a fleet of AUVs should sample so that a forecast improves most."""
+    if verbose and quiet:
+        raise typer.BadParameter("give at most one of --verbose and --quiet")
+    if debug:
+        os.environ["AUVPLAN_DEBUG"] = "1"
+    console.quiet = quiet
     logging.basicConfig(
-        level=logging.INFO if verbose else logging.WARNING,
+        level=logging.ERROR if quiet else logging.INFO if verbose else logging.WARNING,
         format="%(message)s",
         handlers=[RichHandler(console=err_console, show_time=False, show_path=False, markup=False)],
         force=True,
@@ -232,7 +247,7 @@ def synth(
     console.print(table)
 
 
-ChunksOption = Annotated[str | None, typer.Option(help="Work on dask blocks of this size, e.g. lat=64,lon=64 (or auto); needs auvplan[dask].")]
+ChunksOption = Annotated[str | None, typer.Option(help="Work on dask blocks of this size, e.g. lat=64,lon=64 (or auto); needs auvplan\\[dask].")]
 SchedulerOption = Annotated[str | None, typer.Option(help="Address of a dask.distributed scheduler to run the blocks on.")]
 WorkersOption = Annotated[int | None, typer.Option(help="Run the blocks on a local dask cluster of this many worker processes.")]
 TempRangeOption = Annotated[str, typer.Option(help="Plausible temperatures LO,HI (°C); values outside are refused as a decoding error.")]
@@ -324,7 +339,7 @@ def train(
     from auvplan.steps import train as step
 
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn())
-    with Progress(*columns, console=err_console, transient=True) as progress:  # transient: a refused run prints one line
+    with Progress(*columns, console=err_console, transient=True, disable=console.quiet) as progress:  # transient: a refused run prints one line
         task = progress.add_task("training", total=None)
 
         def on_round(trainer, rows):
@@ -361,7 +376,7 @@ def sweep(
     from auvplan.steps import sweep as step
 
     columns = (SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    with Progress(*columns, console=err_console, transient=True) as progress:
+    with Progress(*columns, console=err_console, transient=True, disable=console.quiet) as progress:
         task = progress.add_task("sweep", total=None)
 
         def on_run(status, finished, total):
@@ -409,28 +424,15 @@ def plan(
     overwrite: Annotated[bool, typer.Option(help="Replace existing outputs.")] = False,
 ) -> None:
     """Roll a learned policy or a baseline planner out into AUV paths with the paper's path metrics."""
+    from auvplan.planners import BASELINES
     from auvplan.steps import plan as step
 
+    check_choice("--planner", "planner", planner, BASELINES)
     formats = ("nc",) if format == "nc" else ("nc", format)
     result = step.run(field, scenario, output, checkpoint=checkpoint, planner=planner, truth=truth, obs_error=obs_error, seed=seed,
                       formats=formats, overwrite=overwrite, device=device)
     console.print(metrics_table(result.metrics, f"{result.paths.attrs['planner']} on {result.paths.attrs['scenario']}"))
     console.print("wrote " + ", ".join(str(p) for p in result.written), highlight=False, soft_wrap=True)
-
-
-def metrics_table(metrics: dict[str, dict[str, float]], title: str) -> Table:
-    """The paper's Table 5 layout for one planner: a row per AUV and one for the fleet."""
-    from auvplan.planners.metrics import METRICS
-
-    headers = ("reward", "length (km)", "speed (km/h)", "time (h)", "reward / h", "compute (s)")
-    table = Table(title=title, title_justify="left")
-    table.add_column("")
-    for header in headers:
-        table.add_column(header, justify="right")
-    for name, row in metrics.items():
-        style = "bold" if name == "fleet" else None
-        table.add_row(name, *(f"{row[key]:.2f}" if key != "computation_time_s" else f"{row[key]:.3f}" for key in METRICS), style=style)
-    return table
 
 
 @app.command()
@@ -460,12 +462,13 @@ def assimilate(
     overwrite: Annotated[bool, typer.Option(help="Replace OUTPUT if it exists.")] = False,
 ) -> None:
     """Assimilate AUV samples into a prior ensemble and score the analysis against the truth."""
+    from auvplan.loaders import CHUNK_DIMS
     from auvplan.parallel import cluster
     from auvplan.steps import assimilate as step
 
     settings = filter_settings(method, propagation, obs_error=obs_error, localization_km=localization_km, localization_m=localization_m,
                                jitter=jitter, inflation=inflation, resampling=resampling)
-    blocks = _chunks(chunks, step.CHUNK_DIMS, scheduler, workers)
+    blocks = _chunks(chunks, CHUNK_DIMS, scheduler, workers)
     sets = 1 + len(compare or [])
     # threads: the blocks are numpy work that releases the GIL, and threads need no copies of the ensemble
     with cluster(scheduler, workers, processes=False) as client, \
@@ -475,29 +478,6 @@ def assimilate(
                           temp_range=_temp_range(temp_range))
     console.print(assimilation_table(scored, method))
     console.print(f"wrote {output}", highlight=False)
-
-
-def assimilation_table(scored, method: str) -> Table:
-    """Prior against analysis RMSE per path set, with the improvement over the first set (Table 3 layout)."""
-    table = Table(title=f"RMSE against the truth ({method}; per layer over all analysis steps, averaged over layers)", title_justify="left")
-    for column in ("observations", "samples", "prior (°C)", "analysis (°C)", "vs prior", "vs first"):
-        table.add_column(column, justify="right" if column != "observations" else "left")
-    first = scored[0].score_analysis
-    for item in scored:
-        if item.score_analysis is None:
-            table.add_row(item.paths.name, str(item.observations.value.size), "—", "—", "—", "—")
-            continue
-        versus_prior = 100 * (1 - item.score_analysis / item.score_prior)
-        versus_first = "—" if item is scored[0] else f"{100 * (1 - item.score_analysis / first):+.1f} %"
-        table.add_row(
-            item.paths.name,
-            str(item.observations.value.size),
-            f"{item.score_prior:.4f}",
-            f"{item.score_analysis:.4f}",
-            f"{versus_prior:+.1f} %",
-            versus_first,
-        )
-    return table
 
 
 @app.command()
@@ -530,7 +510,10 @@ def cycle(
     overwrite: Annotated[bool, typer.Option(help="Replace an existing cycles.csv.")] = False,
 ) -> None:
     """The closed loop: plan on the forecast, sample the truth, assimilate, re-forecast, re-plan — K times."""
+    from auvplan.planners import BASELINES
     from auvplan.steps import cycle as step
+
+    check_choice("--planner", "planner", planner, BASELINES)
 
     settings = filter_settings(method)
     with console.status(f"cycling {cycles} windows…"):
@@ -579,41 +562,6 @@ def info(path: Annotated[Path, typer.Argument(help="A NetCDF file written by auv
     from auvplan.ocean.ingest import open_dataset
 
     console.print(field_table(open_dataset(path), path))
-
-
-def field_table(ds, path: Path) -> Table:
-    """A rich table of a dataset's gridded variables: dims, units, min, mean, max over finite values."""
-    import numpy as np
-
-    title = f"{path}  ·  " + "  ".join(f"{d}={n}" for d, n in ds.sizes.items())
-    tables = [str(name) for name, var in ds.data_vars.items() if var.dims == ("quantile",)]
-    caption = f"plus {len(tables)} RankGauss tables of {ds.sizes['quantile']} quantiles" if tables else None
-    table = Table(title=title, title_justify="left", caption=caption, caption_justify="left")
-    table.add_column("variable", no_wrap=True)
-    table.add_column("dims", no_wrap=True)
-    table.add_column("units")
-    for column in ("min", "mean", "max", "finite"):
-        table.add_column(column, justify="right")
-    for name, var in ds.data_vars.items():
-        if name in tables:
-            continue
-        values = np.asarray(var.values, dtype=float) if var.dtype.kind in "fiu" else np.array([np.nan])
-        finite = values[np.isfinite(values)]
-        stats = [f"{f(finite):.3g}" for f in (np.min, np.mean, np.max)] if finite.size else ["", "", ""]
-        share = f"{100 * finite.size / values.size:.0f}%" if values.size else "empty"
-        table.add_row(str(name), ",".join(map(str, var.dims)), str(var.attrs.get("units", "")), *stats, share)
-    return table
-
-
-def field_summary(field, path: Path) -> str:
-    """One line on a freshly written field.nc."""
-    sizes = field.sizes
-    water = float(field["mask"].mean()) * 100
-    flow = "with currents" if "u" in field else "no currents"
-    return (
-        f"wrote {path}: {sizes['time']} frames × {sizes['depth']} layers × {sizes['lat']} lat × {sizes['lon']} lon, "
-        f"{water:.0f}% water, {flow}  (details: auvplan info {path})"
-    )
 
 
 def main() -> None:

@@ -43,17 +43,21 @@ REFERENCE = "7386923"  # "lpf and letkf: name each block's points once", the las
 SCENARIO = ROOT / "examples" / "scenarios" / "table4.yaml"
 
 # runs in a child process against whichever auvplan is first on the path; the old API had Settings(method=…)
+# and its loaders in steps.assimilate
 WINDOW = """
 import json, sys, time
 import numpy as np
 import auvplan
 from auvplan.da import cycle
-from auvplan.steps import assimilate
+try:
+    from auvplan import loaders
+except ImportError:  # before the loaders left the assimilate step
+    from auvplan.steps import assimilate as loaders
 data, method, out = sys.argv[1], sys.argv[2], sys.argv[3]
 start, cpu = time.perf_counter(), time.process_time()
-prior = assimilate.load_prior(data + "/ensemble.nc", 64, np.random.default_rng(0))
+prior = loaders.load_prior(data + "/ensemble.nc", 64, np.random.default_rng(0))
 read, read_cpu = time.perf_counter() - start, time.process_time() - cpu
-obs, _ = assimilate.load_observations(data + "/paths.nc", None, 0.1, np.random.default_rng(0))
+obs, _ = loaders.load_observations(data + "/paths.nc", None, 0.1, np.random.default_rng(0))
 try:
     from auvplan.da.methods import make_filter
     settings = cycle.Settings(make_filter(method))

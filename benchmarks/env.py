@@ -22,7 +22,8 @@ import numpy as np
 import pandas as pd
 
 from auvplan.env import FleetEnv, Scenario, kinematics
-from auvplan.ocean.field import build_field, info_variables
+from auvplan.env.info import info_variables
+from auvplan.ocean.field import build_field
 from auvplan.ocean.frames import frame_times
 from auvplan.ocean.synth import SynthConfig, simulate
 

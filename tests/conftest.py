@@ -13,6 +13,7 @@ from auvplan.ocean.synth import SynthConfig, simulate
 from auvplan.steps import synth as synth_step
 
 DATA = Path(__file__).parent / "data"
+EXAMPLES = Path(__file__).parents[1] / "examples" / "scenarios"  # the scenario YAMLs that ship
 TINY = SynthConfig(seed=3, resolution=0.5, layers=8, members=3)
 
 

@@ -70,7 +70,7 @@ def test_validate_field_names_the_file_and_joins_every_problem(field):
 
 
 def test_the_info_tables_come_in_pairs_with_their_attributes():
-    from tests.env.test_info import info_field
+    from tests.env.conftest import info_field
 
     full = info_field()
     assert field_problems(full) == [] and has_info(full) and not has_info(make_field())

@@ -134,35 +134,3 @@ def _annotate_coords(ds: xr.Dataset) -> xr.Dataset:
     ds["time"].attrs = {"standard_name": "time", "axis": "T"}
     ds["gtime"].attrs = {"long_name": "end of the step each gradient frame spans"}
     return ds
-
-
-def info_variables(members: xr.DataArray, field: xr.Dataset, settings=None, path: str = "ensemble") -> dict:
-    """``info_anomaly`` and ``info_gain`` for ``r_info`` (auvplan.env.info) from an ensemble
-    ``(member, time, depth, lat, lon)`` in °C on the field's grid and frames (checked here)."""
-    from auvplan.env.info import InfoSettings, first_sample_gain, reduced_anomalies
-
-    settings = settings or InfoSettings()
-    members = members.transpose("member", "time", "depth", "lat", "lon")
-    if members.sizes["member"] < 2:
-        raise InputError(f"{path}: has {members.sizes['member']} member; the info reward needs an ensemble of at least 2")
-    for d in ("depth", "lat", "lon"):
-        if members[d].size != field[d].size or not np.allclose(members[d].values, field[d].values, atol=1e-6):
-            raise InputError(f"{path}: the ensemble's {d} grid ({members[d].size} values) differs from the forecast's ({field[d].size}); "
-                             "give an ensemble on the forecast's grid")
-    missing = np.setdiff1d(field.time.values, members.time.values)
-    if missing.size:
-        raise InputError(f"{path}: the ensemble ({members.time.values[0]} … {members.time.values[-1]}) has no frame at {missing.size} of the "
-                         f"field's {field.sizes['time']} frames (first: {missing[0]}); give an ensemble over the field's window and interval")
-    values = np.asarray(members.sel(time=field.time.values).values, np.float64)
-    values = np.where(field["mask"].values.astype(bool), values, np.nan)
-    anomaly = reduced_anomalies(values, settings.modes)
-    gain = first_sample_gain(anomaly, field.lon.values, field.lat.values, field.depth.values, settings)
-    gain = np.where(field["mask"].values.astype(bool), gain, np.nan)
-    attrs = {"units": "degC2", "long_name": "error-variance reduction of a first sample (r_info before conditioning)",
-             "localization_km": settings.localization_km, "localization_m": settings.localization_m,
-             "obs_error": settings.obs_error, "members": members.sizes["member"]}
-    return {
-        "info_anomaly": (("time", "depth", "lat", "lon", "mode"), anomaly,
-                         {"units": "degC", "long_name": "ensemble anomalies on the leading EOFs, divided by sqrt(members - 1)"}),
-        "info_gain": (("time", "depth", "lat", "lon"), gain.astype(np.float32), attrs),
-    }

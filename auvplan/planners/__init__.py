@@ -6,6 +6,9 @@ value of information, ``r_info``) and ``learned`` (a trained checkpoint). Any pl
 any scenario.
 """
 
+from pathlib import Path
+
+from auvplan.errors import ConfigError
 from auvplan.planners.base import Planner, Rollout, rollout
 from auvplan.planners.greedy import GreedyPlanner
 from auvplan.planners.info_greedy import InfoGreedyPlanner
@@ -14,4 +17,19 @@ from auvplan.planners.random import RandomPlanner
 
 BASELINES = {"random": RandomPlanner, "lawnmower": LawnmowerPlanner, "greedy": GreedyPlanner, "info-greedy": InfoGreedyPlanner}
 
-__all__ = ["BASELINES", "GreedyPlanner", "InfoGreedyPlanner", "LawnmowerPlanner", "Planner", "RandomPlanner", "Rollout", "rollout"]
+
+
+def make_planner(name: str | None, checkpoint: Path | None, env, seed: int, device: str = "cpu") -> Planner:
+    """The learned planner of ``checkpoint`` (a run folder or a ``.pt`` file), else the baseline called ``name``."""
+    if checkpoint is not None:
+        from auvplan.agents.trainer import resolve_device  # imports torch only when needed
+        from auvplan.planners.learned import LearnedPlanner
+
+        return LearnedPlanner(checkpoint, env, resolve_device(device))
+    if name not in BASELINES:
+        raise ConfigError(f"planner: unknown planner '{name}' (known: {', '.join(BASELINES)})")
+    return BASELINES[name](seed=seed)
+
+
+__all__ = ["BASELINES", "GreedyPlanner", "InfoGreedyPlanner", "LawnmowerPlanner", "Planner", "RandomPlanner", "Rollout", "make_planner",
+           "rollout"]

@@ -11,14 +11,10 @@ import xarray as xr
 
 from auvplan import io
 from auvplan.config import validated
-from auvplan.contracts import TEMP_RANGE, check_range_option, check_temperature_range, validate_paths
+from auvplan.contracts import TEMP_RANGE, check_range_option
 from auvplan.da.cycle import CycleResult, Observations, Settings, layer_rmse, run_window, score
-from auvplan.da.observe import sample
-from auvplan.da.perturb import perturbed_members
-from auvplan.errors import ConfigError, InputError
+from auvplan.loaders import load_observations, load_prior, truth_on
 from auvplan.ocean import ingest
-
-MEMBER_DIMS = ("member", "ensemble", "realization", "number", "ens")
 
 
 @dataclass
@@ -34,122 +30,6 @@ class Scored:
 
     def summary(self) -> dict:
         return {"paths": self.paths.name, "score_prior": self.score_prior, "score": self.score_analysis, **self.meta}
-
-
-CHUNK_DIMS = ("member", "depth", "lat", "lon")  # time: the file's chunks, read in order by the filter
-
-
-def load_prior(path: Path, members: int | None, rng: np.random.Generator, chunks: dict | None = None) -> xr.Dataset:
-    """``temp`` (and ``u``, ``v`` if present) as ``(member, time, depth, lat, lon)``; a file without a
-    member dimension is one forecast, perturbed into ``members`` (default 32) members.
-
-    With ``chunks`` (dims of :data:`CHUNK_DIMS`) the variables are dask arrays of those blocks and
-    of the file's own time chunks, read when the filter reaches them (a file stored in time
-    chunks of one frame streams frame by frame).
-    """
-    prior = _read_prior(path, members, rng, lazy=chunks is not None)
-    return prior if chunks is None else prior.chunk({d: chunks.get(d, -1) for d in CHUNK_DIMS})
-
-
-def _read_prior(path: Path, members: int | None, rng: np.random.Generator, lazy: bool) -> xr.Dataset:
-    ds = ingest.open_dataset(path, {} if lazy else None)
-    member_dim = next((d for d in MEMBER_DIMS if d in ds.dims), None)
-    names = {"temp": ingest.find_variable(ds, "temp", path)}
-    for kind in ("u", "v"):
-        name = ingest.find_variable(ds, kind, path, required=False)
-        if name is not None:
-            names[kind] = name
-    if members is not None and members < 2:
-        raise ConfigError(f"--members must be at least 2, got {members}")
-    if member_dim is None:
-        temp = ingest.decode_temperature(ingest.canonical(ds, names["temp"], path, min_frames=1), -10.0, path)
-        out = {"temp": perturbed_members(temp, members or 32, rng)}
-        for kind in ("u", "v"):  # one forecast's currents drive every member
-            if kind in names:
-                out[kind] = ingest.canonical(ds, names[kind], path, min_frames=1).expand_dims(member=out["temp"].sizes["member"])
-        return xr.Dataset(out)
-    available = ds.sizes[member_dim]
-    if available < 2:
-        raise InputError(f"{path}: has {available} member; an ensemble needs at least 2")
-    if members is not None and members > available:
-        raise InputError(f"{path}: has {available} members, --members asks for {members}")
-    chosen = range(members or available)
-    if not lazy:  # read each stored chunk once, then lay every member out as member 0 is
-        ds = ds[list(names.values())].isel({member_dim: slice(0, len(chosen))}).load()
-        return xr.Dataset({kind: _members_in_memory(ds, member_dim, name, path) for kind, name in names.items()})
-    out = {}
-    for kind, name in names.items():
-        stack = [ingest.canonical(ds.isel({member_dim: j}), name, path, min_frames=1) for j in chosen]
-        out[kind] = xr.concat(stack, dim="member").assign_coords(member=np.arange(len(stack)))
-    return xr.Dataset(out)
-
-
-def _members_in_memory(ds: xr.Dataset, member_dim: str, name: str, path: Path) -> xr.DataArray:
-    """Variable ``name`` of every member of the loaded ``ds`` as ``(member, time, depth, lat, lon)``, in the file's
-    float type: :func:`ingest.canonical` (checks, ascending axes) lays out member 0's cell numbers, and one gather
-    applies that layout to all members — no float64 copy per member."""
-    raw = ds[name].transpose(member_dim, ...)
-    first = raw.isel({member_dim: 0}, drop=True)
-    numbered = ds.drop_vars(member_dim, errors="ignore").assign({name: first.copy(data=np.arange(first.size, dtype=np.float64).reshape(first.shape))})
-    layout = ingest.canonical(numbered, name, path, min_frames=1)
-    index, values = layout.values.astype(np.intp).ravel(), raw.values.reshape(raw.shape[0], -1)
-    if not np.array_equal(index, np.arange(index.size)):  # (a file already in the canonical layout needs no copy)
-        values = np.take(values, index, axis=1)
-    return xr.DataArray(values.reshape(raw.shape[:1] + layout.shape), dims=("member", *layout.dims),
-                        coords={"member": np.arange(raw.shape[0]), **layout.coords})
-
-
-def paths_meta(paths: xr.Dataset) -> dict:
-    """Planner, scenario, fleet size, seed, currents and obstacles of a paths file (what reports group by)."""
-    scenario = json.loads(paths.attrs.get("scenario_json", "{}"))
-    obstacles = scenario.get("obstacles", {})
-    return {
-        "planner": paths.attrs.get("planner", "unknown"), "scenario": paths.attrs.get("scenario", "unknown"),
-        "n_auv": int(paths.sizes["auv"]), "seed": int(paths.attrs.get("run_seed", 0)), "currents": bool(scenario.get("currents", False)),
-        "obstacles": sum(len(v) for v in obstacles.values()), "reward": paths.attrs.get("reward", "gradient"),
-    }
-
-
-def load_observations(path: Path, truth: xr.DataArray | None, obs_error: float, rng: np.random.Generator,
-                      temp_range: tuple[float, float] = TEMP_RANGE) -> tuple[Observations, dict]:
-    """The valid samples of a paths file (values: its ``temp_obs``, else the truth plus noise) and its meta.
-
-    A valid sample without a finite position is refused (comparisons with NaN are false, so it
-    would pass every domain check), as is a ``temp_obs`` outside ``temp_range`` (°C). A NaN
-    ``temp_obs`` is a sample that was not taken and is skipped.
-    """
-    paths = validate_paths(ingest.open_dataset(path), path)
-    valid = paths["valid"].values.astype(bool) if "valid" in paths else np.ones(paths.lon.shape, bool)
-    coords = {name: paths[name].values[valid] for name in ("time", "depth", "lat", "lon")}
-    unplaced = ~np.isfinite(coords["depth"]) | ~np.isfinite(coords["lat"]) | ~np.isfinite(coords["lon"]) | np.isnat(coords["time"])
-    if unplaced.any():
-        raise InputError(f"{path}: {int(unplaced.sum())} valid samples have no finite position (NaN lon, lat, depth or time); "
-                         "set their 'valid' to 0 or remove them")
-    if "temp_obs" in paths:
-        value = paths["temp_obs"].values[valid]
-        check_temperature_range(value, temp_range, f"{path}: temp_obs", "--temp-range")
-    elif truth is not None:
-        value = sample(truth, coords["time"], coords["depth"], coords["lat"], coords["lon"]) + rng.normal(0.0, obs_error, valid.sum())
-    else:
-        raise InputError(f"{path}: has no temp_obs; give --truth to sample the observations from")
-    keep = np.isfinite(value)
-    if not keep.any():
-        raise InputError(f"{path}: no valid sample to assimilate")
-    return Observations(**{k: v[keep] for k, v in coords.items()}, value=value[keep]), paths_meta(paths)
-
-
-def truth_on(prior: xr.Dataset, path: Path) -> xr.DataArray:
-    """The truth's temperature at the prior's frames; its grid must be the prior's (an OSSE's truth
-    and ensemble share a grid, and scoring across grids would mix interpolation error into the RMSE)."""
-    truth = ingest.align_longitudes(ingest.load_temperature(ingest.open_dataset(path), path, land_value=None), prior.lon.values)
-    for d in ("depth", "lat", "lon"):
-        if truth[d].size != prior[d].size or not np.allclose(truth[d].values, prior[d].values):
-            raise InputError(f"{path}: the truth's {d} grid ({truth[d].size} values) differs from the prior's ({prior[d].size}); "
-                             "regrid one onto the other first")
-    missing = np.setdiff1d(prior.time.values, truth.time.values)
-    if missing.size:
-        raise InputError(f"{path}: the truth has no frame at {missing.size} of the prior's times (first: {missing[0]})")
-    return truth.sel(time=prior.time.values)
 
 
 def run(

@@ -28,13 +28,12 @@ from auvplan.config import validated
 from auvplan.da.cycle import Observations, Settings, no_observations, run_window, score
 from auvplan.da.observe import sample
 from auvplan.env import FleetEnv, Scenario
-from auvplan.env.info import InfoSettings
+from auvplan.env.info import InfoSettings, info_variables
 from auvplan.errors import ConfigError, InputError, OutputError
-from auvplan.ocean.field import build_field, info_variables
-from auvplan.planners import rollout
+from auvplan.loaders import load_prior, truth_on
+from auvplan.ocean.field import build_field
+from auvplan.planners import make_planner, rollout
 from auvplan.plot.figures import cycle_rmse
-from auvplan.steps.assimilate import load_prior, truth_on
-from auvplan.steps.plan import make_planner
 
 FRAMES = 21
 

@@ -25,10 +25,10 @@ from auvplan.contracts import PATHS_FORMAT, validate_paths
 from auvplan.da.observe import sample
 from auvplan.env import FleetEnv, Scenario
 from auvplan.errors import ConfigError, InputError
+from auvplan.loaders import load_field
 from auvplan.ocean.ingest import align_longitudes, load_temperature, open_dataset
-from auvplan.planners import BASELINES, Rollout, rollout
+from auvplan.planners import Rollout, make_planner, rollout
 from auvplan.planners.metrics import path_metrics
-from auvplan.steps.scenario import load_field
 
 FORMATS = ("nc", "csv", "geojson")
 REWARD_PARTS = ("r_grad", "r_info", "r_collab", "r_cur", "r_obst", "r_range")
@@ -104,18 +104,6 @@ def _truth_covering(field: xr.Dataset, path: Path) -> xr.DataArray:
         raise InputError(f"{path}: the truth ({truth.time.values[0]} … {truth.time.values[-1]}) does not cover the field's frames "
                          f"({field.time.values[0]} … {field.time.values[-1]})")
     return truth
-
-
-def make_planner(name: str | None, checkpoint: Path | None, env: FleetEnv, seed: int, device: str = "cpu"):
-    """The learned planner of ``checkpoint``, else the baseline called ``name``."""
-    if checkpoint is not None:
-        from auvplan.agents.trainer import resolve_device  # imports torch only when needed
-        from auvplan.planners.learned import LearnedPlanner
-
-        return LearnedPlanner(checkpoint, env, resolve_device(device))
-    if name not in BASELINES:
-        raise ConfigError(f"--planner must be one of {', '.join(BASELINES)}, got '{name}'")
-    return BASELINES[name](seed=seed)
 
 
 def _targets(output: Path, formats: tuple[str, ...]) -> list[Path]:

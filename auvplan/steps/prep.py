@@ -13,10 +13,10 @@ import xarray as xr
 from auvplan import io
 from auvplan.config import validated
 from auvplan.contracts import TEMP_RANGE, check_temperature_range, range_problem
-from auvplan.env.info import InfoSettings
+from auvplan.env.info import InfoSettings, info_variables
 from auvplan.errors import ConfigError, InputError
 from auvplan.ocean import ingest
-from auvplan.ocean.field import build_field, info_variables
+from auvplan.ocean.field import build_field
 from auvplan.ocean.frames import TIME_METHODS, frame_times, parse_interval
 
 log = logging.getLogger(__name__)
@@ -140,7 +140,7 @@ def _prep(forecasts: list[Path], flows: list[Path], output: Path, options: PrepO
 
 def _ensemble_temperature(path: Path) -> xr.DataArray:
     """The members' temperature ``(member, time, depth, lat, lon)`` of an ensemble file (a member dimension is required)."""
-    from auvplan.steps.assimilate import MEMBER_DIMS, load_prior
+    from auvplan.loaders import MEMBER_DIMS, load_prior
 
     dims = ingest.open_dataset(path).dims
     if not any(d in dims for d in MEMBER_DIMS):

@@ -25,6 +25,7 @@ import xarray as xr
 from auvplan import __version__, io
 from auvplan.agents.cores import paper_names
 from auvplan.errors import InputError, OutputError
+from auvplan.loaders import paths_meta
 from auvplan.planners import BASELINES as PLANNERS
 from auvplan.planners.metrics import METRICS
 from auvplan.plot import figures
@@ -72,7 +73,6 @@ class Collection:
 
 def collect(folders: list[Path]) -> Collection:
     """Scan ``folders`` (or single files, e.g. a field.nc) for runs, paths, analyses and a field."""
-    from auvplan.steps.assimilate import paths_meta
 
     found = Collection()
     for folder in map(Path, folders):

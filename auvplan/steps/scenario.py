@@ -4,17 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import xarray as xr
-
-from auvplan.contracts import validate_field
 from auvplan.env import FleetEnv, Scenario
-from auvplan.ocean.ingest import open_dataset
-
-
-def load_field(path: str | Path) -> xr.Dataset:
-    """Open and validate a field.nc (its layout, then the values of its water cells), loaded into memory."""
-    ds = validate_field(open_dataset(path), path).load()
-    return validate_field(ds, path, values=True)
+from auvplan.loaders import load_field
 
 
 def run(scenario_path: Path, field_path: Path | None = None) -> tuple[Scenario, FleetEnv | None]:

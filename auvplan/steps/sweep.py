@@ -1,6 +1,6 @@
 """``auvplan sweep CONFIG.yaml -o OUT_DIR``: a grid of (scenario, agent, seed) training runs.
 
-Every run is one :func:`auvplan.steps.train.run` call writing its own RUN_DIR,
+Every run is one :func:`auvplan.agents.runs.run` call (what ``auvplan train`` does) writing its own RUN_DIR,
 ``OUT_DIR/<scenario stem>/runs/<agent>-s<seed>/`` (the Makefile's naming), so
 ``auvplan report OUT_DIR`` reads the result. Runs go in parallel as Ray tasks (a local Ray, or a
 cluster's with ``address``), or one after another in this process (``local``).
@@ -26,14 +26,14 @@ from pathlib import Path
 
 from auvplan import io
 from auvplan.agents import checkpoint
+from auvplan.agents import runs as train
 from auvplan.agents.config import load_train_config
 from auvplan.agents.cores import CORES
 from auvplan.agents.trainer import torch_threads
 from auvplan.config import from_dict, load_yaml, plain
 from auvplan.env import FleetEnv, Scenario
 from auvplan.errors import AuvplanError, ConfigError, InputError, OutputError
-from auvplan.steps import train
-from auvplan.steps.scenario import load_field
+from auvplan.loaders import load_field
 
 SWEEP_FILE = "sweep.json"
 FORMAT = "auvplan-sweep/1"

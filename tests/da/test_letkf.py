@@ -4,7 +4,7 @@ import pytest
 from auvplan.da.letkf import letkf_analysis
 from auvplan.da.localize import Taper, gaspari_cohn, ocean_taper
 from auvplan.da.lorenz96 import twin
-from tests.da.test_particle import CORRELATED, MEAN, H, R, Y, kalman
+from tests.da.conftest import CORRELATED, MEAN, H, R, Y, kalman
 
 
 def test_letkf_without_localisation_is_the_kalman_update_of_its_ensemble():

@@ -3,6 +3,7 @@ import pytest
 
 from auvplan.da.localize import Taper
 from auvplan.da.particle import RESAMPLERS, ess, jitter, log_likelihood, lpf_analysis, normalise_log_weights, pf_analysis, resample
+from tests.da.conftest import CORRELATED, MEAN, H, R, Y, kalman
 
 
 def test_log_weights_do_not_underflow():
@@ -42,19 +43,6 @@ def test_jitter_scales_per_variable():
     X = np.zeros((50_000, 2))
     noisy = jitter(X, np.array([0.1, 2.0]), rng)
     np.testing.assert_allclose(noisy.std(axis=0), [0.1, 2.0], rtol=0.02)
-
-
-def kalman(mean, cov, H, y, R):
-    """Exact Kalman update."""
-    S = H @ cov @ H.T + np.diag(R)
-    K = cov @ H.T @ np.linalg.inv(S)
-    return mean + K @ (y - H @ mean), (np.eye(mean.size) - K @ H) @ cov
-
-
-CORRELATED = np.array([[1.0, 0.6, 0.3], [0.6, 1.0, 0.5], [0.3, 0.5, 1.5]])
-MEAN = np.array([1.0, -0.5, 2.0])
-H = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # observe variables 0 and 2
-Y, R = np.array([1.8, 1.2]), np.array([0.5, 0.8])
 
 
 def test_global_pf_matches_the_kalman_filter():

@@ -9,6 +9,7 @@ import xarray as xr
 
 from auvplan.contracts import FIELD_FORMAT
 from auvplan.env import Scenario
+from auvplan.env.info import InfoSettings, info_variables
 
 N_TIME, N_LAYER, N_LAT, N_LON = 21, 10, 20, 30
 LON0, LAT0, STEP = 112.0, 17.0, 0.1
@@ -50,3 +51,16 @@ def scenario(starts, **overrides) -> Scenario:
 @pytest.fixture
 def field() -> xr.Dataset:
     return make_field()
+
+
+def info_field(n_members: int = 6) -> xr.Dataset:
+    return with_ensemble(make_field(), n_members)
+
+
+def with_ensemble(field: xr.Dataset, n_members: int = 6) -> xr.Dataset:
+    """``field`` with the info tables of a random, spatially correlated ensemble around it."""
+    rng = np.random.default_rng(1)
+    shape = (n_members,) + field.temp.shape
+    noise = rng.normal(size=shape).cumsum(axis=3)
+    members = xr.DataArray(25.0 + noise, dims=("member",) + field.temp.dims, coords={d: field[d] for d in field.temp.dims})
+    return field.assign(info_variables(members, field, InfoSettings()))

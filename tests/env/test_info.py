@@ -8,10 +8,9 @@ import xarray as xr
 
 from auvplan.env import FleetEnv
 from auvplan.env.grid import FieldGrid
-from auvplan.env.info import InfoSettings, InfoTables, SampleMemory, box_sum, first_sample_gain, reduced_anomalies
+from auvplan.env.info import InfoSettings, InfoTables, SampleMemory, box_sum, first_sample_gain, info_variables, reduced_anomalies
 from auvplan.errors import ConfigError
-from auvplan.ocean.field import info_variables
-from tests.env.conftest import make_field, scenario
+from tests.env.conftest import info_field, make_field, scenario
 
 T, L, H, W, N = 3, 3, 4, 5, 6
 LON, LAT, DEPTH = 112.0 + 0.1 * np.arange(W), 17.0 + 0.1 * np.arange(H), np.array([0.0, 10.0, 50.0])
@@ -91,19 +90,6 @@ def test_samples_beyond_the_radius_add_up(members):
     assert memory.reward(*there)[0, 0] == pytest.approx(alone[1], rel=1e-9)
     near = memory.locate(np.array([[[1.0, 0.0, 0.0]]]), 0)
     assert memory.reward(*near)[0, 0] < memory_for(anomaly, 15.0, 1e4).reward(*near)[0, 0]  # within the radius: shared
-
-
-def info_field(n_members: int = 6) -> xr.Dataset:
-    return with_ensemble(make_field(), n_members)
-
-
-def with_ensemble(field: xr.Dataset, n_members: int = 6) -> xr.Dataset:
-    """``field`` with the info tables of a random, spatially correlated ensemble around it."""
-    rng = np.random.default_rng(1)
-    shape = (n_members,) + field.temp.shape
-    noise = rng.normal(size=shape).cumsum(axis=3)
-    members = xr.DataArray(25.0 + noise, dims=("member",) + field.temp.dims, coords={d: field[d] for d in field.temp.dims})
-    return field.assign(info_variables(members, field, InfoSettings()))
 
 
 def test_fleet_shares_the_value_of_one_place():

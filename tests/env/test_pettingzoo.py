@@ -39,7 +39,7 @@ def test_adapter_matches_the_fleet_env():
 
 
 def test_adapter_with_the_info_reward():
-    from tests.env.test_info import info_field
+    from tests.env.conftest import info_field
 
     env = ParallelFleetEnv(info_field(), scenario([[112.5, 18.0, 5], [112.5, 18.0, 5]], rewards={"sampling": "info"}), seed=0)
     parallel_api_test(env, num_cycles=5)

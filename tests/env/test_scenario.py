@@ -1,5 +1,3 @@
-from pathlib import Path
-
 import numpy as np
 import pandas as pd
 import pytest
@@ -7,11 +5,12 @@ from typer.testing import CliRunner
 
 from auvplan.cli import app
 from auvplan.env import FleetEnv, Scenario
+from auvplan.env.info import info_variables
 from auvplan.errors import ConfigError
-from auvplan.ocean.field import build_field, info_variables
+from auvplan.ocean.field import build_field
 from auvplan.ocean.frames import frame_times
+from tests.conftest import EXAMPLES
 
-EXAMPLES = Path(__file__).parents[2] / "examples" / "scenarios"
 ALL = sorted(EXAMPLES.glob("*.yaml"))
 
 

@@ -4,7 +4,7 @@ import pytest
 from auvplan.env import Scenario
 from auvplan.ocean.field import build_field
 from auvplan.ocean.frames import frame_times
-from tests.env.test_scenario import EXAMPLES
+from tests.conftest import EXAMPLES
 
 
 @pytest.fixture(scope="session")

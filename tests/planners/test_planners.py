@@ -4,8 +4,7 @@ import pytest
 from auvplan.env import FleetEnv
 from auvplan.planners import BASELINES, GreedyPlanner, InfoGreedyPlanner, LawnmowerPlanner, RandomPlanner, Rollout, rollout
 from auvplan.planners.metrics import path_metrics
-from tests.env.conftest import N_LAYER, make_field, scenario
-from tests.env.test_info import with_ensemble
+from tests.env.conftest import N_LAYER, make_field, scenario, with_ensemble
 
 OBSTACLES = {"spheres": [{"centre": [113.5, 18.0, 5], "radius_km": 12.0}],
              "cuboids": [{"lon": [112.9, 113.0], "lat": [17.4, 17.8], "layers": [1, 10]}],

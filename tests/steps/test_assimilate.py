@@ -1,19 +1,18 @@
 """auvplan assimilate on the synthetic ocean: the analysis beats the prior, more AUVs do better."""
 
-from pathlib import Path
 
 import numpy as np
 import pytest
 import xarray as xr
 from typer.testing import CliRunner
 
+from auvplan import loaders
 from auvplan.cli import app
 from auvplan.da.cycle import Settings
 from auvplan.da.methods import LocalParticleFilter, ParticleFilter, make_filter
 from auvplan.errors import ConfigError, InputError
 from auvplan.steps import assimilate, plan
-
-EXAMPLES = Path(__file__).parents[2] / "examples" / "scenarios"
+from tests.conftest import EXAMPLES
 
 
 @pytest.fixture(scope="module")
@@ -129,8 +128,8 @@ def test_bad_inputs(tmp_path, scs_files, fleets):
 
 def test_no_propagation_analyses_frames_independently(tmp_path, scs_files, fleets):
     rng = np.random.default_rng(0)
-    prior = assimilate.load_prior(scs_files["ensemble"], None, rng)
-    obs, _ = assimilate.load_observations(fleets[3], None, 0.1, rng)
+    prior = loaders.load_prior(scs_files["ensemble"], None, rng)
+    obs, _ = loaders.load_observations(fleets[3], None, 0.1, rng)
     first = obs.frames(prior.time.values) == 0
     only_first = type(obs)(*(getattr(obs, f)[first] for f in ("time", "depth", "lat", "lon", "value")))
     from auvplan.da.cycle import run_window

@@ -11,6 +11,7 @@ import torch
 import yaml
 from typer.testing import CliRunner
 
+from auvplan.agents import runs
 from auvplan.agents.trainer import torch_threads
 from auvplan.cli import app
 from auvplan.config import plain
@@ -146,7 +147,7 @@ def test_failed_runs_do_not_stop_the_others_and_exit_2(inputs, tmp_path, monkeyp
             raise ZeroDivisionError("a bug")
         return train.TrainResult(run_dir, episodes, run_dir / train.CHECKPOINT, None)
 
-    monkeypatch.setattr(train, "run", fake_train)
+    monkeypatch.setattr(runs, "run", fake_train)  # what every sweep run calls
     (tmp_path / "tiny/runs/gru-s3").mkdir(parents=True)
     (tmp_path / "tiny/runs/gru-s3" / train.CHECKPOINT).write_bytes(b"not a checkpoint")
     (tmp_path / "tiny/runs/gru-s4").mkdir(parents=True)
@@ -155,10 +156,10 @@ def test_failed_runs_do_not_stop_the_others_and_exit_2(inputs, tmp_path, monkeyp
     outcome = CliRunner().invoke(app, ["sweep", str(config), "-o", str(tmp_path), "--local"])
     assert outcome.exit_code == 2, outcome.output
     assert "4 of 6 runs failed" in outcome.output and "Traceback" not in outcome.output
-    runs = json.loads((tmp_path / sweep.SWEEP_FILE).read_text())["runs"]
-    assert [r["status"] for r in runs] == ["done", "failed", "failed", "failed", "failed", "done"]
-    assert "something the user can fix" in runs[1]["error"] and runs[2]["error"] == "internal error: ZeroDivisionError: a bug"
-    assert "not a readable checkpoint" in runs[3]["error"] and "notes.txt" in runs[4]["error"]
+    statuses = json.loads((tmp_path / sweep.SWEEP_FILE).read_text())["runs"]
+    assert [r["status"] for r in statuses] == ["done", "failed", "failed", "failed", "failed", "done"]
+    assert "something the user can fix" in statuses[1]["error"] and statuses[2]["error"] == "internal error: ZeroDivisionError: a bug"
+    assert "not a readable checkpoint" in statuses[3]["error"] and "notes.txt" in statuses[4]["error"]
     assert (tmp_path / "tiny/runs/gru-s3" / train.CHECKPOINT).read_bytes() == b"not a checkpoint"
 
 

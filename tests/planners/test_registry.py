@@ -1,0 +1,53 @@
+"""Adding a planner is one class and one line in :data:`auvplan.planners.BASELINES`: the CLI, plan and cycle find it there."""
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from auvplan import planners
+from auvplan.cli import app
+from auvplan.env import FleetEnv
+from auvplan.errors import ConfigError
+from auvplan.planners import make_planner, rollout
+from tests.env.conftest import make_field, scenario
+
+
+class StraightPlanner:
+    """A toy planner: every AUV keeps its heading and depth (action 40: no pitch, no turn)."""
+
+    name = "straight"
+
+    def __init__(self, seed: int | None = None):
+        self.seed = seed
+
+    def reset(self, env: FleetEnv) -> None:
+        return None
+
+    def act(self, env: FleetEnv, obs: dict[str, np.ndarray]) -> np.ndarray:
+        return np.full((env.n_envs, env.n_auv), 40)
+
+
+@pytest.fixture
+def registered(monkeypatch):
+    monkeypatch.setitem(planners.BASELINES, "straight", StraightPlanner)
+
+
+def test_a_registered_planner_is_made_by_name_and_rolls_out(registered):
+    env = FleetEnv(make_field(), scenario([[113.0, 18.0, 3], [113.5, 18.5, 4]]))
+    chosen = make_planner("straight", None, env, seed=3)
+    assert isinstance(chosen, StraightPlanner) and chosen.seed == 3
+    track = rollout(env, chosen).track
+    assert (track["action"][:, 1:] == 40).all()
+
+
+def test_an_unregistered_planner_is_refused_naming_the_known_ones():
+    with pytest.raises(ConfigError, match=r"planner: unknown planner 'straight' \(known: random, lawnmower, greedy, info-greedy\)"):
+        make_planner("straight", None, None, seed=0)
+
+
+def test_the_command_line_offers_what_the_table_holds(registered, tmp_path):
+    result = CliRunner().invoke(app, ["plan", "--field", str(tmp_path / "missing.nc"), "--scenario", "s.yaml", "--planner", "straight",
+                                      "-o", str(tmp_path / "p.nc")])
+    assert result.exit_code == 2 and "unknown planner" not in result.output  # accepted by name; refused only for the missing field
+    refused = CliRunner().invoke(app, ["plan", "--field", "f.nc", "--scenario", "s.yaml", "--planner", "bogus", "-o", str(tmp_path / "q.nc")])
+    assert refused.exit_code == 2 and "--planner: unknown planner 'bogus'" in refused.output and "straight" in refused.output
