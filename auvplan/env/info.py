@@ -60,6 +60,12 @@ class InfoSettings:
     obs_error: float = 0.1
     modes: int = 16
 
+    def problems(self) -> list[str]:
+        """Values out of range, each message starting with its key (see :mod:`auvplan.config`)."""
+        found = [f"{key}: must be a positive number, got {getattr(self, key)}" for key in ("localization_km", "localization_m", "obs_error")
+                 if not (np.isfinite(getattr(self, key)) and getattr(self, key) > 0)]
+        return found + ([] if self.modes >= 1 else [f"modes: must be at least 1, got {self.modes}"])
+
 
 def reduced_anomalies(members: np.ndarray, modes: int) -> np.ndarray:
     """``(T, L, H, W, K)`` float32 anomalies of ``members`` ``(N, T, L, H, W)`` (land NaN → 0) on

@@ -70,6 +70,7 @@ class PrepOptions:
             found.append(f"n_quantiles: must be at least 2, got {self.n_quantiles}")
         if (problem := range_problem(self.temp_range)) is not None:
             found.append(f"temp_range: {problem}")
+        found += [f"info.{problem}" for problem in self.info.problems()]
         return found
 
 

@@ -127,3 +127,13 @@ def test_info_variables_reject_a_bad_ensemble():
         info_variables(two.assign_coords(lon=two.lon + 0.05), field)
     with pytest.raises(InputError, match="no frame at 11"):
         info_variables(two.isel(time=slice(0, 10)), field)
+
+
+def test_info_settings_follow_the_validation_convention():
+    from auvplan.config import validated
+    from auvplan.steps.prep import PrepOptions
+
+    assert InfoSettings().problems() == []
+    assert InfoSettings(obs_error=0.0, modes=0).problems() == ["obs_error: must be a positive number, got 0.0", "modes: must be at least 1, got 0"]
+    with pytest.raises(ConfigError, match=r"^prep options: info.localization_km: must be a positive number, got nan$"):
+        validated(PrepOptions(info=InfoSettings(localization_km=float("nan"))), "prep options")
