@@ -25,16 +25,18 @@ import xarray as xr
 from auvplan import __version__, io
 from auvplan.agents.cores import paper_names
 from auvplan.errors import InputError, OutputError
+from auvplan.loaders import paths_meta
+from auvplan.planners import BASELINES as PLANNERS
 from auvplan.planners.metrics import METRICS
 from auvplan.plot import figures
 from auvplan.stats import mean_ci
 
-BASELINES = ("info-greedy", "greedy", "lawnmower", "random")
+BASELINE_ORDER = ("info-greedy", "greedy", "lawnmower", "random")
 
 
 def planner_order() -> tuple[str, ...]:
-    """Learned agents in the order of the core table (those registered since included), then the baselines."""
-    return paper_names() + BASELINES
+    """Learned agents in the order of the core table, then the baselines (any planner of the planners table included)."""
+    return paper_names() + BASELINE_ORDER + tuple(p for p in PLANNERS if p not in BASELINE_ORDER)
 # the paper's Table 3 (no currents, 5 AUVs): RMSE of the three best strategies, °C
 PAPER_TABLE3 = {"GE-D3QN": (0.4718, 0.4697, 0.4659), "LE-D3QN": (0.4851, 0.4883, 0.4792), "RE-D3QN": (0.5043, 0.5067, 0.4983),
                 "D3QN": (0.5341, 0.5409, 0.5315), "random": (0.5793, 0.5835, 0.5864)}
@@ -71,7 +73,6 @@ class Collection:
 
 def collect(folders: list[Path]) -> Collection:
     """Scan ``folders`` (or single files, e.g. a field.nc) for runs, paths, analyses and a field."""
-    from auvplan.steps.assimilate import paths_meta
 
     found = Collection()
     for folder in map(Path, folders):
@@ -219,8 +220,8 @@ def make_figures(found: Collection, out: Path) -> list[Path]:
 
 def _rank(planner: str) -> int:
     """Position of a planner in the tables (learned agents first, random last; unknown at the end)."""
-    order = planner_order()
-    return order.index(base_name(planner)) if base_name(planner) in order else len(order)
+    order, name = planner_order(), base_name(planner)
+    return order.index(name) if name in order else len(order)
 
 
 def _slug(text: str) -> str:
