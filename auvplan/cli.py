@@ -81,9 +81,12 @@ console = Console()
 err_console = Console(stderr=True)
 
 
+_DEBUG_FLAG = {"on": False}  # --debug of the command being run (set by the callback for each invocation)
+
+
 def _debug() -> bool:
     """Tracebacks instead of one-line errors: ``--debug`` or ``AUVPLAN_DEBUG=1``."""
-    return os.environ.get("AUVPLAN_DEBUG", "") not in ("", "0")
+    return _DEBUG_FLAG["on"] or os.environ.get("AUVPLAN_DEBUG", "") not in ("", "0")
 
 
 class Terminated(KeyboardInterrupt):
@@ -204,8 +207,7 @@ def main_callback(
     """auvplan: decide where a fleet of AUVs should sample so that a forecast improves most."""
     if verbose and quiet:
         raise typer.BadParameter("give at most one of --verbose and --quiet")
-    if debug:
-        os.environ["AUVPLAN_DEBUG"] = "1"
+    _DEBUG_FLAG["on"] = debug
     console.quiet = quiet
     logging.basicConfig(
         level=logging.ERROR if quiet else logging.INFO if verbose else logging.WARNING,
