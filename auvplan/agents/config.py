@@ -8,7 +8,7 @@ from pathlib import Path
 from auvplan.agents.cores import CORES
 from auvplan.config import from_dict, load_yaml, validated
 
-PRECISIONS = ("float32", "bfloat16")
+PRECISIONS = ("float32", "bfloat16", "auto")
 FLAGS = {"network.core": "--agent", "episodes": "--episodes", "max_minutes": "--max-minutes"}  # keys the command line sets
 
 
@@ -95,7 +95,8 @@ class TrainConfig:
         Every ``eval_every`` episodes (and at the end), play ``eval_episodes`` at ε = 0 and log
         their mean fleet reward; the best policy so far is kept as best.pt. Null: no evaluation.
     precision
-        ``float32`` or ``bfloat16`` (autocast of the updates; refused where the device lacks it).
+        ``float32``, ``bfloat16`` (autocast of the updates; refused where the device lacks it) or ``auto``
+        (bfloat16 where the device runs it fast, else float32).
     max_minutes
         Stop after the round in which the run's training time passes this (null: no limit).
     """

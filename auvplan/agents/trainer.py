@@ -45,18 +45,24 @@ class EpisodeLog:
     eval_reward: float  # mean fleet reward of the ε = 0 evaluation after this episode's round, NaN when none ran
 
 
-def check_precision(precision: str, device: torch.device) -> None:
-    """Refuse ``bfloat16`` on a device without fast bfloat16 (a one-line :class:`ConfigError`)."""
+def bf16_supported(device: torch.device) -> bool:
+    """Whether ``device`` runs bfloat16 fast (AVX-512-BF16/AMX on a CPU, a bf16 GPU)."""
+    if device.type == "cuda":
+        return torch.cuda.is_bf16_supported()
+    return torch.backends.mkldnn.is_available() and torch.ops.mkldnn._is_mkldnn_bf16_supported()
+
+
+def resolve_precision(precision: str, device: torch.device) -> str:
+    """The precision the updates run in: ``auto`` is bfloat16 where the device runs it fast, else float32;
+    ``bfloat16`` on a device without it is refused (a one-line :class:`ConfigError`)."""
     from auvplan.errors import ConfigError
 
-    if precision != "bfloat16":
-        return
-    if device.type == "cuda":
-        ok = torch.cuda.is_bf16_supported()
-    else:
-        ok = torch.backends.mkldnn.is_available() and torch.ops.mkldnn._is_mkldnn_bf16_supported()
-    if not ok:
-        raise ConfigError(f"precision: bfloat16 is not supported on this {device.type.upper()} (no AVX-512-BF16/AMX or bf16 GPU); use float32")
+    if precision == "auto":
+        return "bfloat16" if bf16_supported(device) else "float32"
+    if precision == "bfloat16" and not bf16_supported(device):
+        raise ConfigError(f"precision: bfloat16 is not supported on this {device.type.upper()} (no AVX-512-BF16/AMX or bf16 GPU); "
+                          "use float32 or auto")
+    return precision
 
 
 def resolve_device(name: str) -> torch.device:
@@ -92,7 +98,7 @@ class Trainer:
 
     def __init__(self, env: FleetEnv, config: TrainConfig, seed: int = 0, device: torch.device | str = "cpu"):
         self.env, self.config, self.device = env, config, torch.device(device)
-        check_precision(config.precision, self.device)
+        self.precision = resolve_precision(config.precision, self.device)
         self.rng = np.random.default_rng(seed)
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(seed)
@@ -197,7 +203,7 @@ class Trainer:
     def update(self, batch: dict[str, torch.Tensor]) -> float:
         """One gradient step on a tensor batch (and the target update it triggers); the loss."""
         cfg = self.config
-        with torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=cfg.precision == "bfloat16"):
+        with torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=self.precision == "bfloat16"):
             if self._target_features is None or cfg.polyak_tau is not None:  # hard copies: encode the frames once per copy
                 with torch.no_grad():
                     self._target_features = self.target.encode_global(self.global_frames)

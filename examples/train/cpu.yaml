@@ -19,7 +19,7 @@ action_mask: true
 n_step: 3
 reward_scale: 0.1        # Q-values ~10× smaller: TD errors in the Huber loss's quadratic range
 eval_every: 8
-precision: bfloat16       # refused on a CPU without AVX-512-BF16 / AMX: use float32 there
+precision: auto           # bfloat16 where the CPU has AVX-512-BF16 / AMX (this one does), else float32
 max_minutes: 18
 network:
   core: gru

@@ -96,3 +96,18 @@ def test_masked_acting_never_picks_a_blocked_move():
     masks = np.unpackbits(sequences["masks"], axis=-1, count=N_ACTIONS).astype(bool)  # [N, T+1, A]
     taken = np.take_along_axis(masks[:, :-1], sequences["actions"][..., None].astype(int), axis=-1)
     assert taken.all() and not masks.all()  # some moves were blocked, none of them was taken
+
+
+def test_auto_precision_is_bfloat16_only_where_the_cpu_runs_it(monkeypatch):
+    import pytest
+    import torch
+
+    from auvplan.agents import trainer as module
+    from auvplan.errors import ConfigError
+
+    cpu = torch.device("cpu")
+    assert module.resolve_precision("auto", cpu) == ("bfloat16" if module.bf16_supported(cpu) else "float32")
+    monkeypatch.setattr(module, "bf16_supported", lambda device: False)
+    assert module.resolve_precision("auto", cpu) == "float32" and module.resolve_precision("float32", cpu) == "float32"
+    with pytest.raises(ConfigError, match="precision: bfloat16 is not supported on this CPU"):
+        module.resolve_precision("bfloat16", cpu)
