@@ -44,7 +44,7 @@ learning: $(STAMP)
 # --- demo: the whole pipeline on the built-in synthetic ocean (a few minutes on 2 cores) ----
 DEMO          := demo
 DEMO_SCENARIO := examples/scenarios/table4.yaml
-DEMO_MINUTES  ?= 6
+DEMO_EPISODES ?= 400
 DEMO_PLANNERS := random greedy lawnmower
 
 $(DEMO)/ocean/forecast.nc: $(STAMP)
@@ -53,11 +53,12 @@ $(DEMO)/ocean/forecast.nc: $(STAMP)
 $(DEMO)/field.nc: $(DEMO)/ocean/forecast.nc
 	$(AUVPLAN) prep $(DEMO)/ocean/forecast.nc --currents $(DEMO)/ocean/currents.nc -o $@ --overwrite
 
-# examples/train/cpu.yaml for DEMO_MINUTES of training; plan uses the run's best policy (best.pt)
+# examples/train/cpu.yaml for DEMO_EPISODES episodes (a count, not a time: the same seed gives the same run on any
+# machine); plan uses the run's best policy (best.pt)
 $(DEMO)/runs/gru/checkpoint.pt: $(DEMO)/field.nc $(DEMO_SCENARIO) examples/train/cpu.yaml
 	rm -rf $(DEMO)/runs/gru
 	$(AUVPLAN) train --field $< --scenario $(DEMO_SCENARIO) --config examples/train/cpu.yaml \
-	    --agent gru --max-minutes $(DEMO_MINUTES) --seed 0 --device cpu -o $(DEMO)/runs/gru
+	    --agent gru --episodes $(DEMO_EPISODES) --seed 0 --device cpu -o $(DEMO)/runs/gru
 
 $(DEMO)/paths/learned.nc: $(DEMO)/runs/gru/checkpoint.pt
 	mkdir -p $(DEMO)/paths
