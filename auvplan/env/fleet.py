@@ -78,7 +78,7 @@ class FleetEnv:
                               f"({field.encoding.get('source', 'field')} has no info_gain): prep it with --ensemble ENSEMBLE.nc")
         self.info_scale = scenario.rewards.info_scale or (10.0 / max(self._info_tables.reference(water), 1e-12) if self._info_tables else 0.0)
         self.memory = self._new_memory()
-        self.score_info = self.weights["info"] > 0  # r_info in step's info; a planner may ask for it
+        self.score_info = self.weights["info"] > 0  # r_info in step's info (and samples recorded); a planner may ask for it
         self.starts = self._checked_starts()
         self.rng = np.random.default_rng(seed)
         self.t = 0
@@ -165,7 +165,9 @@ class FleetEnv:
         current, collided, out_of_range = move["current"], move["collided"], move["out_of_range"]
         self.t += 1
         parts = self.reward_parts(self.pos, self.heading, self.t, current, collided, out_of_range)
-        parts["r_info"] = self.sample_info(self.pos, self.t, score=self.score_info)
+        # samples are recorded only when someone scores them (the info reward, or a planner that asked):
+        # a gradient run on a field with ensemble tables does not pay for the memory
+        parts["r_info"] = self.sample_info(self.pos, self.t) if self.score_info else np.zeros(self.pos.shape[:2])
         sample = rewards.sampling(parts["r_grad"], parts["r_info"], self.weights)
         reward = rewards.total(sample, parts["r_collab"], parts["r_cur"], parts["r_obst"], parts["r_range"])
         distance = np.where(move["moved"], np.linalg.norm(move["move_km"], axis=-1), 0.0)
