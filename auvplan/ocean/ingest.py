@@ -42,7 +42,7 @@ COMMON_NAMES = {
 _AXIS_NAMES = {
     "lon": ("lon", "longitude", "nav_lon", "x_lon"),
     "lat": ("lat", "latitude", "nav_lat", "y_lat"),
-    "depth": ("depth", "z", "lev", "level", "deptht", "depthu", "depthv", "zlev", "sigma"),
+    "depth": ("depth", "z", "lev", "level", "deptht", "depthu", "depthv", "zlev", "sigma"),  # sigma: found, then refused
     "time": ("time", "t", "time_counter", "ocean_time", "mt"),
 }
 _AXIS_STANDARD_NAMES = {
@@ -52,6 +52,10 @@ _AXIS_STANDARD_NAMES = {
     "time": ("time",),
 }
 _AXIS_LETTERS = {"lon": "X", "lat": "Y", "depth": "Z", "time": "T"}
+# CF parametric (terrain-following) vertical coordinates: levels that are not depths in metres
+PARAMETRIC_VERTICAL = ("ocean_sigma_coordinate", "ocean_s_coordinate", "ocean_s_coordinate_g1", "ocean_s_coordinate_g2",
+                       "ocean_sigma_z_coordinate", "ocean_double_sigma_coordinate")
+EVEN_SPACING = 0.01  # lon/lat steps may differ from their mean by this fraction (float rounding of a regular grid)
 _KELVIN_UNITS = ("k", "kelvin", "degk", "deg_k")
 
 
@@ -272,9 +276,35 @@ def _coordinate(ds: xr.Dataset, dim: str, role: str, name: str, path: Path) -> n
         raise InputError(f"{path}: coordinate '{dim}' is not strictly monotonic")
     if role == "lon":
         values = _longitudes(values, dim, path)
-    if role == "depth" and (ds[dim].attrs.get("positive") == "up" or np.all(values <= 0) and np.any(values < 0)):
-        values = -values
+    if role == "depth":
+        _refuse_parametric(ds[dim], dim, path)
+        if ds[dim].attrs.get("positive") == "up" or np.all(values <= 0) and np.any(values < 0):
+            values = -values
     return values
+
+
+def _refuse_parametric(coord: xr.DataArray, dim: str, path: Path) -> None:
+    """A sigma or s-coordinate axis (CF standard name, formula terms, or dimensionless levels in
+    −1…0 named sigma) is a fraction of the local water column, not metres: refuse it with advice."""
+    attrs = coord.attrs
+    named = attrs.get("standard_name") in PARAMETRIC_VERTICAL or "formula_terms" in attrs
+    unitless = str(attrs.get("units", "1")).strip().lower() in ("", "1", "none", "level", "layer")
+    fractions = coord.size > 0 and np.all(np.abs(coord.values) <= 1.0)
+    if named or (dim.lower() == "sigma" and unitless and fractions):
+        kind = attrs.get("standard_name", "sigma levels")
+        raise InputError(f"{path}: vertical coordinate '{dim}' is {kind}, a terrain-following fraction of the water column, "
+                         "not depth in metres; interpolate the file to z levels first (e.g. xroms or xgcm, or the model's own "
+                         "z-level output)")
+
+
+def check_even_spacing(da: xr.DataArray, path: str | Path) -> None:
+    """Refuse a ``lon`` or ``lat`` axis whose steps are not all equal (within :data:`EVEN_SPACING`):
+    the planning field converts kilometres to cells with one step per axis."""
+    for axis in ("lon", "lat"):
+        steps = np.diff(da[axis].values)
+        if steps.size > 1 and np.max(np.abs(steps - steps.mean())) > EVEN_SPACING * abs(steps.mean()):
+            raise InputError(f"{path}: {axis} is not evenly spaced (steps {steps.min():.4g}…{steps.max():.4g}°); "
+                             "regrid the file to a regular grid first (e.g. `cdo remapbil` or xESMF)")
 
 
 def _longitudes(values: np.ndarray, dim: str, path: Path) -> np.ndarray:
@@ -329,7 +359,9 @@ def load_temperature(ds: xr.Dataset, path: str | Path, land_value: float | None 
     """Temperature of an opened file as canonical ``(time, depth, lat, lon)`` in °C, land NaN."""
     path = Path(path)
     name = find_variable(ds, "temp", path)
-    return decode_temperature(canonical(ds, name, path), land_value, path)
+    temp = canonical(ds, name, path)
+    check_even_spacing(temp, path)
+    return decode_temperature(temp, land_value, path)
 
 
 def load_currents(ds: xr.Dataset, path: str | Path, required: bool = True) -> tuple[xr.DataArray, xr.DataArray] | None:

@@ -69,6 +69,45 @@ def test_depth_positive_up_is_flipped(tmp_path):
     np.testing.assert_allclose(temp.depth.values, [0.0, 10.0, 20.0])
 
 
+@pytest.mark.parametrize("name, attrs, values", [
+    ("sigma", {"standard_name": "ocean_sigma_coordinate", "formula_terms": "sigma: sigma eta: el depth: h"}, [-0.05, -0.5, -0.95]),
+    ("sigma", {"units": "1"}, [-0.05, -0.5, -0.95]),  # POM's sigma without CF attributes
+    ("s_rho", {"standard_name": "ocean_s_coordinate_g2"}, [-0.9, -0.5, -0.1]),
+])
+def test_terrain_following_levels_are_refused_with_advice(tmp_path, name, attrs, values):
+    path = pom_like(tmp_path / "pom.nc", np.full((2, 3, 4, 5), 25.0))
+    ds = xr.open_dataset(path).load().rename({"depth": name})
+    ds = ds.assign_coords({name: (name, np.array(values), attrs)})
+    if name == "s_rho":
+        ds[name].attrs["axis"] = "Z"
+    ds.to_netcdf(tmp_path / "sigma.nc")
+    with pytest.raises(InputError, match=f"vertical coordinate '{name}' is .*not depth in metres; interpolate the file to z levels"):
+        load(tmp_path / "sigma.nc")
+
+
+def test_depth_in_metres_named_sigma_elsewhere_still_loads(tmp_path):
+    path = pom_like(tmp_path / "pom.nc", np.full((2, 3, 4, 5), 25.0))
+    ds = xr.open_dataset(path).load().rename({"depth": "sigma"})
+    ds = ds.assign_coords(sigma=("sigma", [0.0, 10.0, 20.0], {"units": "m"}))  # metres: a depth, whatever its name
+    ds.to_netcdf(tmp_path / "z.nc")
+    np.testing.assert_allclose(load(tmp_path / "z.nc").depth.values, [0.0, 10.0, 20.0])
+
+
+def test_unevenly_spaced_grids_are_refused(tmp_path):
+    path = pom_like(tmp_path / "pom.nc", np.full((2, 3, 4, 5), 25.0))
+    ds = xr.open_dataset(path).load()
+    ds.assign_coords(lat=[15.0, 15.1, 15.3, 15.6]).to_netcdf(tmp_path / "uneven.nc")
+    with pytest.raises(InputError, match=r"lat is not evenly spaced \(steps 0.1…0.3°\); regrid"):
+        load(tmp_path / "uneven.nc")
+    jitter = ds.lon.values + np.array([0.0, 1e-6, -1e-6, 0.0, 1e-6])  # float rounding of a regular grid: accepted
+    assert load_ok(ds.assign_coords(lon=jitter), tmp_path / "rounded.nc")
+
+
+def load_ok(ds, path) -> bool:
+    ds.to_netcdf(path)
+    return load(path).sizes["lon"] == ds.sizes["lon"]
+
+
 def test_non_monotonic_coordinate_is_refused(tmp_path):
     path = pom_like(tmp_path / "bad.nc", np.ones((2, 2, 3, 2)))
     ds = xr.open_dataset(path).load()
