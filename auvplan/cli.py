@@ -168,18 +168,35 @@ def options_checked(config: T) -> T:
 def filter_settings(method: str, propagation: bool = True, **options):
     """The window settings of filter ``method`` (a name in :data:`auvplan.da.methods.FILTERS`) with its options."""
     from auvplan.da.cycle import Settings
-    from auvplan.da.methods import FILTERS, make_filter
+    from auvplan.da.methods import make_filter
 
-    check_choice("--method", "filter", method, FILTERS)
-    return Settings(options_checked(make_filter(method, **options)), propagation)
+    with keys_as_flags("method"):
+        chosen = make_filter(method, **options)
+    return Settings(options_checked(chosen), propagation)
 
 
-def check_choice(flag: str, what: str, value: str | None, known) -> None:
-    """A :class:`ConfigError` naming ``flag`` when ``value`` (unless None) is not one of the names in ``known``."""
+def known_planner(name: str | None) -> None:
+    """Refuse an unknown ``--planner`` (one of :data:`auvplan.planners.BASELINES`) before any file is read."""
+    from auvplan.planners import baseline
+
+    if name is not None:
+        with keys_as_flags("planner"):
+            baseline(name)
+
+
+@contextlib.contextmanager
+def keys_as_flags(*keys: str):
+    """A library :class:`ConfigError` about one of these config keys (``"planner: unknown …"``) names its
+    command-line flag instead (``"--planner: unknown …"``); the check itself stays in the library."""
     from auvplan.errors import ConfigError
 
-    if value is not None and value not in known:
-        raise ConfigError(f"{flag}: unknown {what} '{value}' (known: {', '.join(known)})")
+    try:
+        yield
+    except ConfigError as err:
+        key, sep, rest = str(err).partition(": ")
+        if not sep or key not in keys:
+            raise
+        raise ConfigError(f"--{key.replace('_', '-')}: {rest}") from err
 
 
 @contextlib.contextmanager
@@ -426,10 +443,9 @@ def plan(
     overwrite: Annotated[bool, typer.Option(help="Replace existing outputs.")] = False,
 ) -> None:
     """Roll a learned policy or a baseline planner out into AUV paths with the paper's path metrics."""
-    from auvplan.planners import BASELINES
     from auvplan.steps import plan as step
 
-    check_choice("--planner", "planner", planner, BASELINES)
+    known_planner(planner)
     formats = ("nc",) if format == "nc" else ("nc", format)
     result = step.run(field, scenario, output, checkpoint=checkpoint, planner=planner, truth=truth, obs_error=obs_error, seed=seed,
                       formats=formats, overwrite=overwrite, device=device)
@@ -512,10 +528,9 @@ def cycle(
     overwrite: Annotated[bool, typer.Option(help="Replace an existing cycles.csv.")] = False,
 ) -> None:
     """The closed loop: plan on the forecast, sample the truth, assimilate, re-forecast, re-plan — K times."""
-    from auvplan.planners import BASELINES
     from auvplan.steps import cycle as step
 
-    check_choice("--planner", "planner", planner, BASELINES)
+    known_planner(planner)
 
     settings = filter_settings(method)
     with console.status(f"cycling {cycles} windows…"):

@@ -26,10 +26,16 @@ def make_planner(name: str | None, checkpoint: Path | None, env, seed: int, devi
         from auvplan.planners.learned import LearnedPlanner
 
         return LearnedPlanner(checkpoint, env, resolve_device(device))
+    return baseline(name)(seed=seed)
+
+
+def baseline(name: str | None) -> type:
+    """The class of the baseline planner called ``name`` in :data:`BASELINES`, or a :class:`ConfigError`."""
     if name not in BASELINES:
         raise ConfigError(f"planner: unknown planner '{name}' (known: {', '.join(BASELINES)})")
-    return BASELINES[name](seed=seed)
+    return BASELINES[name]
 
 
-__all__ = ["BASELINES", "GreedyPlanner", "InfoGreedyPlanner", "LawnmowerPlanner", "Planner", "RandomPlanner", "Rollout", "make_planner",
+__all__ = ["BASELINES", "GreedyPlanner", "InfoGreedyPlanner", "LawnmowerPlanner", "Planner", "RandomPlanner", "Rollout", "baseline",
+           "make_planner",
            "rollout"]

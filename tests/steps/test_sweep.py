@@ -90,19 +90,16 @@ def test_ray_sweep_writes_a_run_dir_per_run_that_report_reads(ray_sweep, tmp_pat
     assert "4 training runs (seeds [0, 1])" in text and "rewards_" in text
 
 
+def direct_run(inputs, run_dir, *, agent: str, episodes: int, seed: int) -> None:
+    """``auvplan train`` on the sweep's inputs, with one torch thread like the sweep's cpus_per_run (results depend on it)."""
+    with torch_threads(1):
+        train.run(inputs / "field.nc", inputs / "tiny.yaml", run_dir, config_path=inputs / "train.yaml", agent=agent, episodes=episodes,
+                  seed=seed, device="cpu")
+
+
 def test_a_sweep_run_equals_a_direct_train_run(ray_sweep, inputs, tmp_path):
     out, _ = ray_sweep
-    with torch_threads(1):  # the sweep's cpus_per_run: torch results depend on the thread count
-        train.run(
-            inputs / "field.nc",
-            inputs / "tiny.yaml",
-            tmp_path / "direct",
-            config_path=inputs / "train.yaml",
-            agent="lstm",
-            episodes=EPISODES,
-            seed=1,
-            device="cpu",
-        )
+    direct_run(inputs, tmp_path / "direct", agent="lstm", episodes=EPISODES, seed=1)
     assert_same_run(out / "tiny/runs/lstm-s1", tmp_path / "direct")
 
 
@@ -119,17 +116,8 @@ def test_rerun_skips_finished_runs_and_leaves_them_alone(ray_sweep, inputs):
 
 def test_interrupted_runs_are_completed_locally_like_on_ray(ray_sweep, inputs, tmp_path):
     out, _ = ray_sweep
-    with torch_threads(1):  # gru-s0 stopped after 4 of 8 episodes; gru-s1 before its first checkpoint
-        train.run(
-            inputs / "field.nc",
-            inputs / "tiny.yaml",
-            tmp_path / "tiny/runs/gru-s0",
-            config_path=inputs / "train.yaml",
-            agent="gru",
-            episodes=4,
-            seed=0,
-            device="cpu",
-        )
+    direct_run(inputs, tmp_path / "tiny/runs/gru-s0", agent="gru", episodes=4, seed=0)  # stopped after 4 of 8 episodes
+    # gru-s1: stopped before its first checkpoint
     (tmp_path / "tiny/runs/gru-s1").mkdir(parents=True)
     (tmp_path / "tiny/runs/gru-s1" / train.CONFIG).write_text("episodes: 8\n")
     (tmp_path / "tiny/runs/gru-s1" / ".checkpoint.pt.x1y2.tmp").write_bytes(b"")  # left by a kill mid-write
