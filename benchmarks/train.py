@@ -4,7 +4,7 @@ today's float32 form against the fast forms, in the same run.
 - ``fp32 (old)``: float32, contiguous NCDHW tensors, the target network re-encoding the 21
   frames every update (the update before issue #12);
 - ``fp32 fast``: channels-last 3-D tensors, the target's frame encodings cached between target
-  copies (the same numbers, the layout and the work differ);
+  copies, fused Adam (the same numbers up to rounding, the layout and the work differ);
 - ``bf16 fast``: the same under bfloat16 autocast (``precision: bfloat16``; AMX / AVX-512-BF16
   on CPU), the loss and the optimiser in float32.
 
@@ -58,18 +58,19 @@ def seconds(fn, device) -> float:
 
 
 def old_update(trainer: Trainer, batch: dict):
-    """The float32 update as it was: contiguous tensors, the target encoding every frame each time."""
+    """The float32 update as it was: contiguous tensors, the target encoding every frame each time, Adam unfused."""
     online = trainer.online.to(memory_format=torch.contiguous_format)
+    optimizer = torch.optim.Adam(online.parameters(), lr=trainer.config.learning_rate, fused=False)
     target = trainer.target.to(memory_format=torch.contiguous_format)
     frames = trainer.global_frames.contiguous()
     cfg = trainer.config
 
     def update():
         loss = dqn.td_loss(online, target, batch, frames, cfg.gamma, cfg.loss)
-        trainer.optimizer.zero_grad(set_to_none=True)
+        optimizer.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(online.parameters(), cfg.grad_clip)
-        trainer.optimizer.step()
+        optimizer.step()
 
     return update
 
