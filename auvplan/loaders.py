@@ -2,7 +2,9 @@
 
 Every step that reads one of them goes through this module, so a file is checked the same way
 wherever it is read. It sits between the steps and the library (it uses the ocean decoders, the
-contracts and the filters' observation type) and never writes anything.
+contracts and the filters' observation type) and never writes anything. Each ``load_*`` (a path)
+opens the file and hands it to its ``*_from`` twin (an opened dataset, as the Python API gets it,
+and the ``path`` its messages name: a file name, or a role such as ``"prior"``), which does every check.
 """
 
 from __future__ import annotations
@@ -26,8 +28,13 @@ CHUNK_DIMS = ("member", "depth", "lat", "lon")  # of a prior; time: the file's c
 
 def load_field(path: str | Path) -> xr.Dataset:
     """Open and validate a field.nc (its layout, then the values of its water cells), loaded into memory."""
-    ds = validate_field(ingest.open_dataset(path), path).load()
-    return validate_field(ds, path, values=True)
+    return field_from(ingest.open_dataset(path), path)
+
+
+def field_from(ds: xr.Dataset, path: str | Path) -> xr.Dataset:
+    """A validated field (its layout, then the values of its water cells) in memory; ``ds`` itself is not loaded."""
+    loaded = validate_field(ds, path).compute()
+    return validate_field(loaded, path, values=True)
 
 
 def load_prior(path: Path, members: int | None, rng: np.random.Generator, chunks: dict | None = None) -> xr.Dataset:
@@ -38,12 +45,12 @@ def load_prior(path: Path, members: int | None, rng: np.random.Generator, chunks
     of the file's own time chunks, read when the filter reaches them (a file stored in time
     chunks of one frame streams frame by frame).
     """
-    prior = _read_prior(path, members, rng, lazy=chunks is not None)
+    prior = prior_from(ingest.open_dataset(path, None if chunks is None else {}), path, members, rng)
     return prior if chunks is None else prior.chunk({d: chunks.get(d, -1) for d in CHUNK_DIMS})
 
 
-def _read_prior(path: Path, members: int | None, rng: np.random.Generator, lazy: bool) -> xr.Dataset:
-    ds = ingest.open_dataset(path, {} if lazy else None)
+def prior_from(ds: xr.Dataset, path: str | Path, members: int | None, rng: np.random.Generator) -> xr.Dataset:
+    """:func:`load_prior` of an opened dataset: dask-backed (in its own blocks) when its temperature is, else in memory."""
     member_dim = next((d for d in MEMBER_DIMS if d in ds.dims), None)
     names = {"temp": ingest.find_variable(ds, "temp", path)}
     for kind in ("u", "v"):
@@ -65,7 +72,7 @@ def _read_prior(path: Path, members: int | None, rng: np.random.Generator, lazy:
     if members is not None and members > available:
         raise InputError(f"{path}: has {available} members, --members asks for {members}")
     chosen = range(members or available)
-    if not lazy:  # read each stored chunk once, then lay every member out as member 0 is
+    if ds[names["temp"]].chunks is None:  # read each stored chunk once, then lay every member out as member 0 is
         ds = ds[list(names.values())].isel({member_dim: slice(0, len(chosen))}).load()
         return xr.Dataset({kind: _members_in_memory(ds, member_dim, name, path) for kind, name in names.items()})
     out = {}
@@ -109,7 +116,13 @@ def load_observations(path: Path, truth: xr.DataArray | None, obs_error: float, 
     would pass every domain check), as is a ``temp_obs`` outside ``temp_range`` (°C). A NaN
     ``temp_obs`` is a sample that was not taken and is skipped.
     """
-    paths = validate_paths(ingest.open_dataset(path), path)
+    return observations_from(ingest.open_dataset(path), path, truth, obs_error, rng, temp_range)
+
+
+def observations_from(paths: xr.Dataset, path: str | Path, truth: xr.DataArray | None, obs_error: float, rng: np.random.Generator,
+                      temp_range: tuple[float, float] = TEMP_RANGE) -> tuple[Observations, dict]:
+    """:func:`load_observations` of an opened paths dataset (``path``: its source, named in messages)."""
+    paths = validate_paths(paths, path)
     valid = paths["valid"].values.astype(bool) if "valid" in paths else np.ones(paths.lon.shape, bool)
     coords = {name: paths[name].values[valid] for name in ("time", "depth", "lat", "lon")}
     unplaced = ~np.isfinite(coords["depth"]) | ~np.isfinite(coords["lat"]) | ~np.isfinite(coords["lon"]) | np.isnat(coords["time"])
@@ -132,7 +145,12 @@ def load_observations(path: Path, truth: xr.DataArray | None, obs_error: float, 
 def truth_on(prior: xr.Dataset, path: Path) -> xr.DataArray:
     """The truth's temperature at the prior's frames; its grid must be the prior's (an OSSE's truth
     and ensemble share a grid, and scoring across grids would mix interpolation error into the RMSE)."""
-    truth = ingest.align_longitudes(ingest.load_temperature(ingest.open_dataset(path), path, land_value=None), prior.lon.values)
+    return truth_from(prior, ingest.open_dataset(path), path)
+
+
+def truth_from(prior: xr.Dataset, ds: xr.Dataset, path: str | Path) -> xr.DataArray:
+    """:func:`truth_on` of an opened truth dataset (``path``: its source, named in messages)."""
+    truth = ingest.align_longitudes(ingest.load_temperature(ds, path, land_value=None), prior.lon.values)
     for d in ("depth", "lat", "lon"):
         if truth[d].size != prior[d].size or not np.allclose(truth[d].values, prior[d].values):
             raise InputError(f"{path}: the truth's {d} grid ({truth[d].size} values) differs from the prior's ({prior[d].size}); "

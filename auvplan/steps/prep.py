@@ -107,46 +107,70 @@ def run(
 
 def _prep(forecasts: list[Path], flows: list[Path], output: Path, options: PrepOptions, chunks: dict | None,
           ensemble: Path | None) -> xr.Dataset:
-    interval = parse_interval(options.interval)
     lazy = chunks is not None
     # read in frames of the blocks asked for; interpolation then merges each block's frames
     reading = None if chunks is None else {"time": 1} | {d: c for d, c in chunks.items() if c != "auto"}
     forecast_ds = ingest.open_many(forecasts, reading)
-    temp = ingest.load_temperature(forecast_ds, forecasts[0], options.land_value)
-    name = ingest.find_variable(forecast_ds, "temp", forecasts[0])
-    check_temperature_range(temp.data, options.temp_range, f"{forecasts[0]}: '{name}'", "--temp-range")
-    _warn_coarse_frames(temp, interval, forecasts[0])
-    if flows:
-        flow = ingest.load_currents(ingest.open_many(flows, None if chunks is None else {"time": 1}), flows[0])
-    else:
-        flow = ingest.load_currents(forecast_ds, forecasts[0], required=False)
-        if flow is not None:
-            log.info("%s: using the velocities found in the forecast file", forecasts[0])
-    if flow is not None:  # currents in the temperature's longitude convention (−180…180 or 0–360)
-        flow = tuple(ingest.align_longitudes(c, temp.lon.values) for c in flow)
-    if lazy:
-        temp = temp.chunk({"time": -1, **{d: chunks.get(d, -1) for d in CHUNK_DIMS}})
-        flow = None if flow is None else tuple(c.chunk({"time": 1}) for c in flow)
-    times = frame_times(temp.time.values[0], options.frames, interval)
-    field = build_field(temp, times, flow, options.time_method, options.n_quantiles, (str(forecasts[0]), str((flows or forecasts)[0])))
-    if ensemble is not None:
-        field = field.assign(info_variables(_ensemble_temperature(Path(ensemble)), field, options.info, str(ensemble)))
+    flow_ds = ingest.open_many(flows, None if chunks is None else {"time": 1}) if flows else None
+    ensemble_ds = None if ensemble is None else ingest.open_dataset(ensemble)
+    sources = (str(forecasts[0]), str((flows or forecasts)[0]), str(ensemble))
+    field = build(forecast_ds, flow_ds, ensemble_ds, options, chunks, sources)
     inputs = _roles("forecast", forecasts) | _roles("currents", flows) | ({"ensemble": Path(ensemble)} if ensemble is not None else {})
     field.attrs.update(io.provenance("prep", asdict(options) | {"chunks": chunks}, inputs))
-    field.attrs["frame_interval"] = str(interval)
     encoding = {name: ENCODING for name, var in field.data_vars.items() if var.dtype.kind == "f"}
     io.write_netcdf(field, output, encoding)
     return xr.open_dataset(output) if lazy else field
 
 
-def _ensemble_temperature(path: Path) -> xr.DataArray:
-    """The members' temperature ``(member, time, depth, lat, lon)`` of an ensemble file (a member dimension is required)."""
-    from auvplan.loaders import MEMBER_DIMS, load_prior
+def build(forecast: xr.Dataset, currents: xr.Dataset | None, ensemble: xr.Dataset | None, options: PrepOptions,
+          chunks: dict | None = None, sources: tuple[str, str, str] = ("forecast", "currents", "ensemble")) -> xr.Dataset:
+    """The field of opened datasets (the work of :func:`run`, without files).
 
-    dims = ingest.open_dataset(path).dims
-    if not any(d in dims for d in MEMBER_DIMS):
+    Parameters
+    ----------
+    forecast, currents, ensemble
+        Opened (CF-decoded) datasets: the temperature forecast, velocities on any regular grid
+        (None: those of the forecast, if any), the prior members for the info tables (or None).
+    options
+        Validated options.
+    chunks
+        None: in memory (dask-backed inputs are computed where a step needs them). A dict: dask
+        blocks of ``depth``/``lat``/``lon`` (time whole), or ``{}`` for the blocks the inputs
+        already have; every variable is then a dask array, computed when written.
+    sources
+        Names of the forecast, the currents and the ensemble in messages (file names, or roles).
+    """
+    interval = parse_interval(options.interval)
+    temp = ingest.load_temperature(forecast, sources[0], options.land_value)
+    name = ingest.find_variable(forecast, "temp", sources[0])
+    check_temperature_range(temp.data, options.temp_range, f"{sources[0]}: '{name}'", "--temp-range")
+    _warn_coarse_frames(temp, interval, sources[0])
+    if currents is not None:
+        flow = ingest.load_currents(currents, sources[1])
+    else:
+        flow = ingest.load_currents(forecast, sources[0], required=False)
+        if flow is not None:
+            log.info("%s: using the velocities found in the forecast file", sources[0])
+    if flow is not None:  # currents in the temperature's longitude convention (−180…180 or 0–360)
+        flow = tuple(ingest.align_longitudes(c, temp.lon.values) for c in flow)
+    if chunks is not None:
+        temp = temp.chunk({"time": -1, **({d: chunks.get(d, -1) for d in CHUNK_DIMS} if chunks else {})})
+        flow = None if flow is None else tuple(c.chunk({"time": 1}) for c in flow)
+    times = frame_times(temp.time.values[0], options.frames, interval)
+    field = build_field(temp, times, flow, options.time_method, options.n_quantiles, sources[:2])
+    if ensemble is not None:
+        field = field.assign(info_variables(ensemble_temperature(ensemble, sources[2]), field, options.info, sources[2]))
+    field.attrs["frame_interval"] = str(interval)
+    return field
+
+
+def ensemble_temperature(ensemble: xr.Dataset, path: str) -> xr.DataArray:
+    """The members' temperature ``(member, time, depth, lat, lon)`` of an ensemble (a member dimension is required), in memory."""
+    from auvplan.loaders import MEMBER_DIMS, prior_from
+
+    if not any(d in ensemble.dims for d in MEMBER_DIMS):
         raise InputError(f"{path}: has no member dimension ({', '.join(MEMBER_DIMS)}); --ensemble needs the members themselves")
-    return load_prior(path, None, np.random.default_rng(0)).temp
+    return prior_from(ensemble, path, None, np.random.default_rng(0)).temp.compute()
 
 
 def _paths(given: Path | list[Path] | None) -> list[Path]:
