@@ -27,7 +27,7 @@ from auvplan.env import FleetEnv, Scenario
 from auvplan.errors import ConfigError, InputError
 from auvplan.loaders import load_field
 from auvplan.ocean.ingest import align_longitudes, load_temperature, open_dataset
-from auvplan.planners import Rollout, make_planner, rollout
+from auvplan.planners import Planner, Rollout, make_planner, rollout
 from auvplan.planners.metrics import path_metrics
 
 FORMATS = ("nc", "csv", "geojson")
@@ -60,29 +60,46 @@ def run(
 
 def _plan(field_path, scenario_path, targets: list[Path], checkpoint, planner, truth, obs_error, seed, formats, device) -> PlanResult:
     output = targets[0]
+    check_options(planner, checkpoint, obs_error)
+    field = load_field(field_path)
+    scenario = Scenario.from_yaml(scenario_path)
+    truth_ds = open_dataset(truth) if truth is not None else None
+    paths, metrics, chosen = roll_out(field, scenario, planner, checkpoint, truth_ds, obs_error, seed, device, str(truth))
+    inputs = {"field": Path(field_path), "scenario": Path(scenario_path)} | ({"checkpoint": chosen.path} if checkpoint else {}) | (
+        {"truth": Path(truth)} if truth else {})
+    options = {"planner": chosen.name, "obs_error": obs_error, "seed": seed, "formats": list(formats)}
+    paths.attrs = io.provenance("plan", options, inputs) | paths.attrs
+    validate_paths(paths, output)
+    return PlanResult(paths, metrics, _write(paths, metrics, targets))
+
+
+def check_options(planner: str | None, checkpoint, obs_error: float) -> None:
+    """Refuse none or both of a baseline's name and a checkpoint, and a negative or non-finite observation error (°C)."""
     if (checkpoint is None) == (planner is None):
         raise ConfigError("give exactly one of --checkpoint and --planner")
     if not (np.isfinite(obs_error) and obs_error >= 0):
         raise ConfigError(f"--obs-error must be a non-negative number, got {obs_error}")
-    field = load_field(field_path)
-    scenario = Scenario.from_yaml(scenario_path)
+
+
+def roll_out(field: xr.Dataset, scenario: Scenario, planner: str | None, checkpoint, truth: xr.Dataset | None, obs_error: float, seed: int,
+             device: str = "cpu", truth_source: str = "truth") -> tuple[xr.Dataset, dict[str, dict[str, float]], Planner]:
+    """The paths of a planner on a loaded, validated field (the work of :func:`run`, without files; options
+    checked by :func:`check_options`).
+
+    Returns the paths dataset (without provenance), the Table-5 metrics and the planner that made
+    them; ``truth`` (an opened dataset, or None for the forecast field) gives ``temp_obs``.
+    """
     env = FleetEnv(field, scenario, n_envs=1, seed=seed)
     chosen = make_planner(planner, checkpoint, env, seed, device)
-    truth_temp = _truth_covering(field, truth) if truth is not None else None
+    truth_temp = _truth_covering(field, truth, truth_source) if truth is not None else None
     result = rollout(env, chosen)
     paths = paths_dataset(result, env, field, truth_temp if truth_temp is not None else field.temp, obs_error, np.random.default_rng(seed + 1))
-    inputs = {"field": Path(field_path), "scenario": Path(scenario_path)} | ({"checkpoint": chosen.path} if checkpoint else {}) | (
-        {"truth": Path(truth)} if truth else {})
-    options = {"planner": chosen.name, "obs_error": obs_error, "seed": seed, "formats": list(formats)}
-    paths.attrs.update(io.provenance("plan", options, inputs))
     paths.attrs.update(
-        planner=getattr(chosen, "agent", chosen.name), scenario=scenario.name, obs_source="truth" if truth else "forecast field",
+        planner=getattr(chosen, "agent", chosen.name), scenario=scenario.name, obs_source="forecast field" if truth is None else "truth",
         scenario_json=json.dumps(plain(asdict(scenario))), run_seed=int(getattr(chosen, "payload", {}).get("seed", seed)),
         reward=_sampling_of(chosen, scenario),
     )
-    validate_paths(paths, output)
-    metrics = path_metrics(result, env.dt_h)
-    return PlanResult(paths, metrics, _write(paths, metrics, targets))
+    return paths, path_metrics(result, env.dt_h), chosen
 
 
 def _sampling_of(planner, scenario: Scenario) -> str:
@@ -92,9 +109,9 @@ def _sampling_of(planner, scenario: Scenario) -> str:
     return "info" if planner.name == "info-greedy" else scenario.rewards.sampling
 
 
-def _truth_covering(field: xr.Dataset, path: Path) -> xr.DataArray:
+def _truth_covering(field: xr.Dataset, truth: xr.Dataset, path: str) -> xr.DataArray:
     """The truth's temperature; it must cover the field's region and window (samples are never extrapolated)."""
-    truth = align_longitudes(load_temperature(open_dataset(path), path, land_value=None), field.lon.values)
+    truth = align_longitudes(load_temperature(truth, path, land_value=None), field.lon.values)
     for d in ("lon", "lat"):
         half = 0.5 * float(np.diff(truth[d].values).mean()) if truth[d].size > 1 else 0.0
         if truth[d].values[0] - half > field[d].values[0] or truth[d].values[-1] + half < field[d].values[-1]:
