@@ -13,7 +13,7 @@ from auvplan import io
 from auvplan.config import validated
 from auvplan.contracts import TEMP_RANGE, check_range_option
 from auvplan.da.cycle import CycleResult, Observations, Settings, layer_rmse, run_window, score
-from auvplan.loaders import load_observations, load_prior, truth_on
+from auvplan.loaders import load_prior, observations_from, truth_on
 from auvplan.ocean import ingest
 
 
@@ -54,25 +54,43 @@ def run(
 
 def _assimilate(prior_path, obs_path, output: Path, truth_path, settings: Settings, members, seed, compare, on_frame, chunks, client,
                 temp_range) -> list[Scored]:
-    rng = np.random.default_rng(seed)
-    prior = load_prior(prior_path, members, rng, chunks)
+    prior = load_prior(prior_path, members, np.random.default_rng(seed), chunks)
     truth = truth_on(prior, truth_path) if truth_path is not None else None
-    scored = []
-    for path in [Path(obs_path), *map(Path, compare)]:
-        window_rng = np.random.default_rng(seed)  # every path set meets the same random numbers
-        obs, meta = load_observations(path, truth, settings.filter.obs_error, window_rng, temp_range)
-        obs = replace(obs, lon=ingest.wrap_longitude(obs.lon, prior.lon.values))  # the prior's convention (−180…180 or 0–360)
-        result = run_window(prior, obs, settings, window_rng, on_frame, client=client)
-        scores = (score(result.prior_mean, truth.values), score(result.mean, truth.values)) if truth is not None else (None, None)
-        scored.append(Scored(path, result, obs, *scores, meta))
-    dataset = analysis_dataset(prior, scored[0], truth, settings)
+    path_sets = [(str(path), ingest.open_dataset(path)) for path in [obs_path, *compare]]
+    dataset, scored = analyse(prior, truth, path_sets, settings, seed, on_frame, client, temp_range)
     inputs = {"prior": Path(prior_path), "obs": Path(obs_path)} | ({"truth": Path(truth_path)} if truth_path else {})
     dataset.attrs.update(io.provenance("assimilate", settings.options() | {"members": prior.sizes["member"], "seed": seed, "chunks": chunks}, inputs))
-    dataset.attrs["compare"] = json.dumps([s.summary() for s in scored])
     # float32, one chunk per frame, uncompressed: written at memory speed, read a frame at a time
     frame = (1,) + dataset.temp_mean.shape[1:]
     io.write_netcdf(dataset, output, {name: {"dtype": "float32", "chunksizes": frame} for name in ("temp_mean", "temp_spread", "temp_prior_mean")})
     return scored
+
+
+def analyse(prior: xr.Dataset, truth: xr.DataArray | None, path_sets: list[tuple[str, xr.Dataset]], settings: Settings, seed: int,
+            on_frame=None, client=None, temp_range: tuple[float, float] = TEMP_RANGE) -> tuple[xr.Dataset, list[Scored]]:
+    """Assimilate each path set into the prior and score it (the work of :func:`run`, without files).
+
+    Parameters
+    ----------
+    prior
+        ``temp(member, time, depth, lat, lon)`` (and ``u``, ``v``), as :func:`~auvplan.loaders.prior_from` gives it.
+    truth
+        The truth at the prior's frames (:func:`~auvplan.loaders.truth_from`), or None: no scores.
+    path_sets
+        (name in messages, opened paths dataset) of each path set; the analysis is the first's,
+        ``attrs["compare"]`` the scores of all.
+    """
+    scored = []
+    for source, paths in path_sets:
+        window_rng = np.random.default_rng(seed)  # every path set meets the same random numbers
+        obs, meta = observations_from(paths, source, truth, settings.filter.obs_error, window_rng, temp_range)
+        obs = replace(obs, lon=ingest.wrap_longitude(obs.lon, prior.lon.values))  # the prior's convention (−180…180 or 0–360)
+        result = run_window(prior, obs, settings, window_rng, on_frame, client=client)
+        scores = (score(result.prior_mean, truth.values), score(result.mean, truth.values)) if truth is not None else (None, None)
+        scored.append(Scored(Path(source), result, obs, *scores, meta))
+    dataset = analysis_dataset(prior, scored[0], truth, settings)
+    dataset.attrs["compare"] = json.dumps([s.summary() for s in scored])
+    return dataset, scored
 
 
 def analysis_dataset(prior: xr.Dataset, scored: Scored, truth: xr.DataArray | None, settings: Settings) -> xr.Dataset:
