@@ -87,17 +87,25 @@ def run(
 
 
 def _write(targets: list[Path], config: SynthConfig, on_stage) -> tuple[dict[Path, tuple[list[str], str]], float]:
-    ocean = simulate(config, on_stage)
-    rmse = forecast_rmse(ocean)
-    attrs = io.provenance("synth", asdict(config), {"bathymetry": bathymetry_path()}) | {"forecast_rmse_degC": rmse}
-    files = layouts(ocean)
+    files, rmse = simulated(config, on_stage)
     written = {}
     for target in targets:
         ds, encoding = files[target.name]
-        ds.attrs.update(attrs)
         io.write_netcdf(ds, target, encoding)
         if on_stage is not None:
             on_stage(f"wrote {target.name}")
         variables = [str(v) for v in ds.data_vars]
         written[target] = (variables, " × ".join(f"{d} {n}" for d, n in ds[variables[0]].sizes.items()))
     return written, rmse
+
+
+def simulated(config: SynthConfig, on_stage=None) -> tuple[dict[str, tuple[xr.Dataset, dict]], float]:
+    """The synthetic ocean in its file layouts with provenance (:func:`layouts`; the work of :func:`run`, without files)
+    and the forecast's layer-mean RMSE against the truth, °C."""
+    ocean = simulate(config, on_stage)
+    rmse = forecast_rmse(ocean)
+    attrs = io.provenance("synth", asdict(config), {"bathymetry": bathymetry_path()}) | {"forecast_rmse_degC": rmse}
+    files = layouts(ocean)
+    for ds, _ in files.values():
+        ds.attrs.update(attrs)
+    return files, rmse

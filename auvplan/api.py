@@ -1,0 +1,245 @@
+"""The Python API: the pipeline's steps on xarray datasets, in memory.
+
+Each function does what its command does (``auvplan synth``, ``prep``, ``plan``, ``assimilate``)
+with the same checks, the same errors (:mod:`auvplan.errors`, one line each) and the same numbers,
+but takes and returns :class:`xarray.Dataset` objects instead of files. A dataset may be lazy
+(dask-backed, e.g. ``xr.open_dataset(path, chunks={"time": 1})``, ``xr.open_zarr``, an OPeNDAP
+URL): it is read where a step needs its values, not before. Results carry the provenance
+attributes of the files (options, versions) without input hashes, since there are no input files.
+
+>>> import auvplan
+>>> ocean = auvplan.synth(resolution=0.5, layers=8, members=3)          # doctest: +SKIP
+>>> field = auvplan.prepare(ocean["forecast"], ocean["currents"])        # doctest: +SKIP
+>>> paths = auvplan.plan(field, "examples/scenarios/table4.yaml", planner="greedy", truth=ocean["truth"])  # doctest: +SKIP
+>>> analysis = auvplan.assimilate(ocean["ensemble"], paths, truth=ocean["truth"])  # doctest: +SKIP
+>>> analysis.attrs["improvement_percent"]                                # doctest: +SKIP
+
+Messages name a dataset by its file (``ds.encoding["source"]``) when it was opened from one, else
+by its role (``"forecast"``, ``"prior"``, …).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from auvplan import io
+from auvplan.config import from_dict, validated
+from auvplan.contracts import TEMP_RANGE, check_range_option
+from auvplan.da.cycle import Settings
+from auvplan.da.methods import make_filter
+from auvplan.env import Scenario
+from auvplan.errors import ConfigError, InputError
+from auvplan.loaders import field_from, prior_from, truth_from
+from auvplan.ocean import ingest
+from auvplan.ocean.synth import SynthConfig
+from auvplan.steps import assimilate as assimilate_step
+from auvplan.steps import plan as plan_step
+from auvplan.steps import prep as prep_step
+from auvplan.steps import synth as synth_step
+
+__all__ = ["assimilate", "plan", "prepare", "synth"]
+
+
+def synth(**options) -> dict[str, xr.Dataset]:
+    """The synthetic South China Sea of ``auvplan synth``, in memory.
+
+    Parameters
+    ----------
+    **options
+        Fields of :class:`~auvplan.ocean.synth.SynthConfig` (``seed``, ``resolution`` in degrees,
+        ``hours``, ``layers``, ``members``, …); unknown keys and bad values are a ConfigError.
+
+    Returns
+    -------
+    dict
+        ``"forecast"`` (POM-like: ``t``, land −10), ``"currents"``, ``"truth"``, ``"ensemble"``: the
+        datasets the files hold, as they are before writing (the files store truth, ensemble and
+        currents as float32 rounded to 0.001, so a field prepared from them differs by that rounding).
+    """
+    files, _ = synth_step.simulated(from_dict(SynthConfig, options, "synth"))
+    return {name.removesuffix(".nc"): ds for name, (ds, _) in files.items()}
+
+
+def prepare(forecast: xr.Dataset, currents: xr.Dataset | None = None, ensemble: xr.Dataset | None = None, **options) -> xr.Dataset:
+    """The planning field of ``auvplan prep`` (what field.nc holds).
+
+    Parameters
+    ----------
+    forecast
+        3-D temperature forecast ``(time, depth, lat, lon)`` in any of the layouts ``prep`` reads
+        (CF or POM/CMEMS/HYCOM names, packed, 0–360, descending latitude, …), with at least 2 frames.
+    currents
+        Eastward and northward velocity (m s-1) on any regular grid covering the forecast's
+        region and frames; None: the forecast's own velocities, if it has any.
+    ensemble
+        Prior members (a member dimension) on the forecast's grid, over the field's frames: adds
+        the info reward's tables. Built in memory, so not with a dask-backed forecast or currents.
+    **options
+        Fields of :class:`~auvplan.steps.prep.PrepOptions`: ``frames`` (21), ``interval`` ("6h"),
+        ``time_method`` ("linear" or "cubic"), ``land_value`` (−10.0, None for none), ``n_quantiles``,
+        ``temp_range`` ((−5, 45) °C), ``info`` (a mapping of :class:`~auvplan.env.info.InfoSettings`).
+
+    Returns
+    -------
+    xarray.Dataset
+        The field: ``temp``, ``temp_rg``, ``dtemp`` (``gtime``), ``dtemp_rg``, ``mask``, ``u``, ``v``
+        (with currents), the RankGauss tables and, with an ensemble, ``info_anomaly`` and
+        ``info_gain``; float64 (field.nc stores float32). When the forecast or the currents are
+        dask-backed, so is the field, in the forecast's spatial blocks (time whole): nothing is
+        computed but the water mask and the RankGauss tables until its values are asked for.
+    """
+    settings = from_dict(prep_step.PrepOptions, {k: _plain(v) for k, v in options.items()}, "prepare")
+    forecast, forecast_source = _opened(forecast, "forecast")
+    currents, currents_source = _opened(currents, "currents", optional=True)
+    ensemble, ensemble_source = _opened(ensemble, "ensemble", optional=True)
+    lazy = any(_is_dask(ds) for ds in (forecast, currents))
+    if ensemble is not None and lazy:
+        raise ConfigError("prepare: ensemble= builds its tables in memory: give it with an in-memory forecast and currents (.load() them)")
+    field = prep_step.build(forecast, currents, ensemble, settings, {} if lazy else None,
+                            (forecast_source, currents_source if currents is not None else forecast_source, ensemble_source))
+    field.attrs.update(io.provenance("prep", dataclasses.asdict(settings) | {"chunks": {} if lazy else None}, {}))
+    return field
+
+
+def plan(
+    field: xr.Dataset, scenario: Scenario | dict | str | os.PathLike, planner: str | None = None, checkpoint: str | os.PathLike | None = None,
+    truth: xr.Dataset | None = None, seed: int = 0, obs_error: float = 0.1, device: str = "cpu",
+) -> xr.Dataset:
+    """The AUV paths of ``auvplan plan`` (what paths.nc holds), with the path metrics in ``attrs["metrics_json"]``.
+
+    Parameters
+    ----------
+    field
+        A planning field (:func:`prepare`, or field.nc opened); read into memory.
+    scenario
+        A :class:`~auvplan.env.Scenario`, a mapping as in a scenario YAML, or the path of one.
+    planner, checkpoint
+        Exactly one: a baseline's name (random, lawnmower, greedy, info-greedy), or a learned
+        policy (a run folder of ``auvplan train`` or a ``.pt`` file).
+    truth
+        Nature run to sample ``temp_obs`` from (it must cover the field's region and frames);
+        None: the forecast field.
+    seed
+        Seed of the planner and of the observation noise.
+    obs_error
+        Standard deviation of the observation noise, °C.
+    device
+        Device of a learned planner: auto, cpu or cuda.
+
+    Returns
+    -------
+    xarray.Dataset
+        CF trajectories (see :mod:`auvplan.steps.plan`); ``attrs["metrics_json"]`` is the JSON of
+        the Table-5 metrics per AUV and for the fleet (PATHS.metrics.json's ``"metrics"``; paths.nc
+        itself leaves them out, since ``computation_time_s`` differs from run to run).
+    """
+    plan_step.check_options(planner, checkpoint, obs_error)
+    field = field_from(*_opened(field, "field"))
+    truth, truth_source = _opened(truth, "truth", optional=True)
+    paths, metrics, chosen = plan_step.roll_out(field, _scenario(scenario), planner, None if checkpoint is None else Path(checkpoint),
+                                                truth, obs_error, seed, device, truth_source)
+    options = {"planner": chosen.name, "obs_error": obs_error, "seed": seed}
+    paths.attrs = io.provenance("plan", options, {}) | paths.attrs | {"metrics_json": io.strict_json(metrics, indent=None)}
+    return paths
+
+
+def assimilate(
+    prior: xr.Dataset, paths: xr.Dataset, truth: xr.Dataset | None = None, method: str = "lpf", members: int | None = None, seed: int = 0,
+    propagation: bool = True, compare: Sequence[xr.Dataset] = (), temp_range: tuple[float, float] = TEMP_RANGE, client=None,
+    **filter_options,
+) -> xr.Dataset:
+    """The analysis of ``auvplan assimilate`` (what analysis.nc holds), scored in its attributes.
+
+    Parameters
+    ----------
+    prior
+        Prior ensemble ``temp`` (and ``u``, ``v``) with a member dimension, or a single forecast
+        (perturbed into ``members`` members, 32 by default). A dask-backed prior is read one time
+        chunk at a time, as ``--chunks`` reads a file.
+    paths
+        The samples: a paths dataset (:func:`plan`, or paths.nc opened).
+    truth
+        Nature run on the prior's grid with every prior frame: samples without ``temp_obs`` are
+        taken from it, and the analysis is scored.
+    method
+        Filter: ``lpf`` (localised particle filter), ``pf`` (bootstrap) or ``letkf``.
+    members
+        Members to use (default: all).
+    seed
+        Seed of resampling, jitter and observation noise.
+    propagation
+        Carry each frame's increment to the next with the tracer model.
+    compare
+        More path sets scored on the same prior and truth (``attrs["compare"]``).
+    temp_range
+        Plausible ``temp_obs``, °C; values outside are refused.
+    client
+        A ``dask.distributed`` client to run the local analyses and the propagation on.
+    **filter_options
+        Parameters of the filter (:data:`auvplan.da.methods.FILTERS`): ``obs_error`` (°C),
+        ``localization_km``, ``localization_m``, ``jitter``, ``resampling``, ``inflation``, as
+        that filter has them; others are a ConfigError.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``temp_mean``, ``temp_spread``, ``temp_prior_mean`` ``(time, depth, lat, lon)``, ``ess``, the
+        observation diagnostics and, with a truth, ``rmse_prior``/``rmse_analysis`` ``(time, depth)``
+        with the scores in ``attrs`` (``score_prior_degC``, ``score_analysis_degC``,
+        ``improvement_percent``); ``attrs["compare"]``: JSON of every path set's scores.
+    """
+    settings = validated(Settings(_filter(method, filter_options), propagation), "assimilate")
+    check_range_option(temp_range, "temp_range")
+    prior = prior_from(*_opened(prior, "prior"), members, np.random.default_rng(seed))
+    truth = None if truth is None else truth_from(prior, *_opened(truth, "truth")).compute()
+    named = [("paths", paths), *((f"compare[{i}]", ds) for i, ds in enumerate(compare))]
+    path_sets = [(source, ds) for ds, source in (_opened(ds, role) for role, ds in named)]
+    analysis, _ = assimilate_step.analyse(prior, truth, path_sets, settings, seed, client=client, temp_range=temp_range)
+    options = settings.options() | {"members": prior.sizes["member"], "seed": seed, "chunks": {} if _is_dask(prior) else None}
+    analysis.attrs.update(io.provenance("assimilate", options, {}))
+    return analysis
+
+
+def _opened(ds: xr.Dataset | None, role: str, optional: bool = False) -> tuple[xr.Dataset | None, str]:
+    """``ds`` with its CF times decoded, as the steps read a file (``ds`` itself is left as it is), and its name in messages."""
+    if ds is None and optional:
+        return None, role
+    if not isinstance(ds, xr.Dataset):
+        raise InputError(f"{role}: expected an xarray.Dataset, got {type(ds).__name__}")
+    source = str(ds.encoding.get("source", role))
+    return ingest.decode_time(ds.copy(), source), source
+
+
+def _is_dask(ds: xr.Dataset | None) -> bool:
+    return ds is not None and any(var.chunks is not None for var in ds.data_vars.values())
+
+
+def _scenario(scenario: Scenario | dict | str | os.PathLike) -> Scenario:
+    if isinstance(scenario, Scenario):
+        return validated(scenario, "scenario")
+    if isinstance(scenario, dict):
+        return Scenario.from_mapping(scenario, "scenario")
+    if isinstance(scenario, str | os.PathLike):
+        return Scenario.from_yaml(scenario)
+    raise ConfigError(f"scenario: expected a Scenario, a mapping or a YAML path, got {type(scenario).__name__}")
+
+
+def _filter(method: str, options: dict):
+    """Filter ``method`` with ``options``, each of which it must have (the CLI passes all and each filter takes its own)."""
+    chosen = make_filter(method, **options)
+    known = [f.name for f in dataclasses.fields(chosen)]
+    unknown = sorted(set(options) - set(known))
+    if unknown:
+        raise ConfigError(f"assimilate: {unknown[0]}: not a parameter of filter '{method}' (its parameters: {', '.join(known)})")
+    return chosen
+
+
+def _plain(value):
+    """A dataclass (e.g. an InfoSettings given as ``info=``) as the mapping a config file would hold."""
+    return dataclasses.asdict(value) if dataclasses.is_dataclass(value) else value
