@@ -92,7 +92,8 @@ def prepare(forecast: xr.Dataset, currents: xr.Dataset | None = None, ensemble: 
         (with currents), the RankGauss tables and, with an ensemble, ``info_anomaly`` and
         ``info_gain``; float64 (field.nc stores float32). When the forecast or the currents are
         dask-backed, so is the field, in the forecast's spatial blocks (time whole): nothing is
-        computed but the water mask and the RankGauss tables until its values are asked for.
+        computed but reductions (the range check, the water mask, the RankGauss tables) until its
+        values are asked for.
     """
     settings = from_dict(prep_step.PrepOptions, {k: _plain(v) for k, v in options.items()}, "prepare")
     forecast, forecast_source = _opened(forecast, "forecast")
