@@ -53,7 +53,7 @@ def opened(path, **chunks) -> xr.Dataset:
 
 def assert_same(api: xr.Dataset, written: xr.Dataset, api_only: tuple[str, ...] = ()) -> None:
     """``api`` holds what the file holds: variables, dims, values (in the file's type) and attributes, but the input
-    hashes and command-line options that only a file has, and ``api_only`` attributes."""
+    hashes, command-line options and history line (time, command) that only a file has, and ``api_only`` attributes."""
     assert set(api.variables) == set(written.variables)
     for name, var in written.variables.items():
         assert api[name].dims == var.dims, name
@@ -61,7 +61,7 @@ def assert_same(api: xr.Dataset, written: xr.Dataset, api_only: tuple[str, ...] 
         assert {k: v for k, v in api[name].attrs.items() if k != "coordinates"} == var.attrs, name  # (coordinates: decoded on reading)
 
     def common(attrs, drop):
-        return {k: v for k, v in attrs.items() if not k.startswith("input_") and k not in ("auvplan_options", *drop)}
+        return {k: v for k, v in attrs.items() if not k.startswith("input_") and k not in ("history", "auvplan_options", *drop)}
 
     assert common(api.attrs, api_only) == common(written.attrs, ())
     assert set(api_only) <= set(api.attrs)
