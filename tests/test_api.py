@@ -52,19 +52,26 @@ def opened(path, **chunks) -> xr.Dataset:
 
 
 def assert_same(api: xr.Dataset, written: xr.Dataset, api_only: tuple[str, ...] = ()) -> None:
-    """``api`` holds what the file holds: variables, dims, values (in the file's type) and attributes, but the input
-    hashes, command-line options and history line (time, command) that only a file has, and ``api_only`` attributes."""
+    """``api`` holds what the file holds: variables, dims, values (in the file's type) and attributes, but what
+    only a file has (:func:`file_attrs`) and the ``api_only`` attributes."""
     assert set(api.variables) == set(written.variables)
     for name, var in written.variables.items():
         assert api[name].dims == var.dims, name
         np.testing.assert_array_equal(np.asarray(api[name].values).astype(var.dtype), var.values, err_msg=name)
-        assert {k: v for k, v in api[name].attrs.items() if k != "coordinates"} == var.attrs, name  # (coordinates: decoded on reading)
-
-    def common(attrs, drop):
-        return {k: v for k, v in attrs.items() if not k.startswith("input_") and k not in ("history", "auvplan_options", *drop)}
-
-    assert common(api.attrs, api_only) == common(written.attrs, ())
+        assert_same_attrs({k: v for k, v in api[name].attrs.items() if k != "coordinates"}, var.attrs)  # (coordinates: decoded on reading)
+    assert_same_attrs(file_attrs(api.attrs, api_only), file_attrs(written.attrs))
     assert set(api_only) <= set(api.attrs)
+
+
+def file_attrs(attrs: dict, drop: tuple[str, ...] = ()) -> dict:
+    """``attrs`` without what only a file has: input hashes, command-line options, the history line (time, command)."""
+    return {k: v for k, v in attrs.items() if not k.startswith("input_") and k not in ("history", "auvplan_options", *drop)}
+
+
+def assert_same_attrs(a: dict, b: dict) -> None:
+    assert a.keys() == b.keys()
+    for key, value in a.items():  # (values may be arrays: flag_values)
+        np.testing.assert_array_equal(np.asarray(value), np.asarray(b[key]), err_msg=key)
 
 
 def test_import_auvplan_is_light():
@@ -81,7 +88,8 @@ def test_synth_is_what_the_files_hold(tiny_ocean_dir):
     ocean = auvplan.synth(**asdict(TINY))
     for name, ds in ocean.items():
         written = xr.open_dataset(tiny_ocean_dir / f"{name}.nc")
-        assert ds.attrs == {k: v for k, v in written.attrs.items()} and set(ds.data_vars) == set(written.data_vars), name
+        assert_same_attrs(file_attrs(ds.attrs), file_attrs(written.attrs))
+        assert set(ds.data_vars) == set(written.data_vars), name
         for var in ds.data_vars:  # the files round truth, ensemble and currents to 0.001
             np.testing.assert_allclose(written[var].values, ds[var].values, atol=1e-3, err_msg=f"{name}: {var}")
 
