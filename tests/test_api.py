@@ -47,8 +47,8 @@ def chain(tiny_ocean_dir, tmp_path_factory):
 
 
 def opened(path, **chunks) -> xr.Dataset:
-    """A file opened as a user would: in memory, or lazily in dask blocks of ``chunks``."""
-    return xr.open_dataset(path).chunk(chunks) if chunks else xr.open_dataset(path)
+    """A file opened as a user would: read into memory (and closed), or lazily in dask blocks of ``chunks``."""
+    return xr.open_dataset(path).chunk(chunks) if chunks else xr.load_dataset(path)
 
 
 def assert_same(api: xr.Dataset, written: xr.Dataset, api_only: tuple[str, ...] = ()) -> None:
@@ -87,7 +87,7 @@ def test_import_auvplan_is_light():
 def test_synth_is_what_the_files_hold(tiny_ocean_dir):
     ocean = auvplan.synth(**asdict(TINY))
     for name, ds in ocean.items():
-        written = xr.open_dataset(tiny_ocean_dir / f"{name}.nc")
+        written = xr.load_dataset(tiny_ocean_dir / f"{name}.nc")
         assert_same_attrs(file_attrs(ds.attrs), file_attrs(written.attrs))
         assert set(ds.data_vars) == set(written.data_vars), name
         for var in ds.data_vars:  # the files round truth, ensemble and currents to 0.001
@@ -96,7 +96,7 @@ def test_synth_is_what_the_files_hold(tiny_ocean_dir):
 
 def test_prepare_gives_field_nc(chain):
     field = auvplan.prepare(opened(chain["forecast"]), opened(chain["currents"]))
-    assert_same(field, xr.open_dataset(chain["field"]))
+    assert_same(field, xr.load_dataset(chain["field"]))
 
 
 def test_a_lazy_forecast_gives_a_lazy_field_of_the_same_values(chain):
@@ -112,7 +112,7 @@ def test_undecoded_times_are_decoded_and_the_input_is_left_as_it_is(tmp_path):
     field = auvplan.prepare(forecast)
     xr.testing.assert_identical(forecast, before)  # (its time's valid_min/valid_max are dropped on a copy)
     prep.run(DATA / "glorys_na_2012.nc", tmp_path / "field.nc")
-    assert_same(field, xr.open_dataset(tmp_path / "field.nc"))
+    assert_same(field, xr.load_dataset(tmp_path / "field.nc"))
 
 
 @pytest.mark.parametrize("planner", ["random", "learned"])
@@ -121,7 +121,7 @@ def test_plan_gives_paths_nc(chain, planner, given):
     scenario = {"path": chain["scenario"], "mapping": SCENARIO, "object": Scenario.from_yaml(chain["scenario"])}[given]
     how = {"planner": "random", "seed": 2} if planner == "random" else {"checkpoint": chain["run"]}
     paths = auvplan.plan(opened(chain["field"]), scenario, truth=opened(chain["truth"]), **how)
-    written = xr.open_dataset(chain[planner])
+    written = xr.load_dataset(chain[planner])
     if given == "mapping":  # the scenario's source (here "scenario") is part of its JSON
         paths.attrs["scenario_json"] = written.attrs["scenario_json"]
     assert_same(paths, written, api_only=("metrics_json",))
@@ -142,7 +142,7 @@ def test_a_lazy_field_and_truth_give_the_same_paths(chain):
 def test_assimilate_gives_analysis_nc(chain):
     analysis = auvplan.assimilate(opened(chain["ensemble"]), opened(chain["random"]), truth=opened(chain["truth"]),
                                   compare=[opened(chain["learned"])], seed=1)
-    written = xr.open_dataset(chain["analysis"])
+    written = xr.load_dataset(chain["analysis"])
     assert_same(analysis, written)
     assert [s["paths"] for s in json.loads(analysis.attrs["compare"])] == ["random.nc", "learned.nc"]
 
@@ -167,11 +167,11 @@ def test_the_chain_in_memory_improves_on_the_prior():
 def refusals(chain, tmp_path):
     """(the CLI step's call, the API's call) pairs that must fail alike."""
     bare = tmp_path / "bare.nc"
-    xr.open_dataset(chain["random"]).drop_vars("temp_obs").to_netcdf(bare)
+    xr.load_dataset(chain["random"]).drop_vars("temp_obs").to_netcdf(bare)
     late = tmp_path / "late.nc"
-    xr.open_dataset(chain["truth"]).assign_coords(time=lambda d: d.time + np.timedelta64(365, "D")).to_netcdf(late)
+    xr.load_dataset(chain["truth"]).assign_coords(time=lambda d: d.time + np.timedelta64(365, "D")).to_netcdf(late)
     salt = tmp_path / "salt.nc"
-    xr.open_dataset(chain["forecast"]).rename(t="salinity").to_netcdf(salt)
+    xr.load_dataset(chain["forecast"]).rename(t="salinity").to_netcdf(salt)
     out = tmp_path / "out.nc"
     return {
         "no temperature": (lambda: prep.run(salt, out), lambda: auvplan.prepare(opened(salt))),
