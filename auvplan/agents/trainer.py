@@ -161,7 +161,7 @@ class Trainer:
     def _play(self, env: FleetEnv, seed: int, choose, record: bool = False) -> tuple[np.ndarray, _Recorder | None]:
         """One episode of every environment of ``env``, ``choose(q, mask)`` giving flat actions: fleet rewards
         ``(n_envs,)`` and, with ``record``, the recorded sequences."""
-        obs = env.reset(seed=seed)
+        obs, _ = env.reset(seed=seed)
         record = _Recorder(env) if record else None
         features = self.online.encode_global(self.global_frames)  # [T, G]: weights are fixed during a round
         hidden = self.online.initial_hidden(env.n_envs * env.n_auv, self.device)
@@ -172,10 +172,11 @@ class Trainer:
         while not done:
             q, hidden = self.online.step(features, obs, hidden)
             actions = choose(q, mask).reshape(env.n_envs, env.n_auv)
-            obs, reward, done, _ = env.step(actions)
+            obs, reward, terminated, truncated, _ = env.step(actions)
+            done = bool((terminated | truncated).all())  # the environments run in lock-step: all end together
             mask = env.action_mask() if self.config.action_mask else None
             if record is not None:
-                record.step(actions, reward, done, mask)
+                record.step(actions, reward, terminated, mask)
             fleet += reward.sum(axis=1)
         return fleet, record
 
@@ -286,7 +287,7 @@ class _Recorder:
         self.frames, self.pos, self.heading, self.pitch = [env.t], [env.pos.copy()], [env.heading.copy()], [env.pitch.copy()]
         self.actions, self.rewards, self.dones, self.masks = [], [], [], []
 
-    def step(self, actions, reward, done, mask) -> None:
+    def step(self, actions, reward, terminated, mask) -> None:
         env = self.env
         self.masks.append(mask)
         self.frames.append(env.t)
@@ -295,7 +296,7 @@ class _Recorder:
         self.pitch.append(env.pitch.copy())
         self.actions.append(actions)
         self.rewards.append(reward)
-        self.dones.append(np.full(reward.shape, done))
+        self.dones.append(np.broadcast_to(terminated[:, None], reward.shape))
 
     def sequences(self) -> dict[str, np.ndarray]:
         """``(n_envs · n_auv, T[+1], …)`` arrays, one row per AUV episode."""

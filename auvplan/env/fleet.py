@@ -13,6 +13,12 @@ All environments run in lock-step (same frame). The global field is held once, i
 ``global_frames`` ``(T, C_g, L, H, W)`` with channels RankGauss temperature, RankGauss
 gradient of the coming step (zero at the last frame) and the water mask; an observation only
 carries the frame index into it.
+
+The interface follows Gymnasium's vector environments (``reset(seed=, options=) → (obs, info)``,
+``step(actions) → (obs, reward, terminated, truncated, info)``, ``single_observation_space`` /
+``observation_space`` and ``single_action_space`` / ``action_space``, ``num_envs``) without
+subclassing ``gymnasium.vector.VectorEnv``: every environment ends at the same step and none
+resets itself; :meth:`FleetEnv.step` after the end raises. docs/environment.md has the rest.
 """
 
 from __future__ import annotations
@@ -21,9 +27,10 @@ import copy
 
 import numpy as np
 import xarray as xr
+from gymnasium.vector.utils import batch_space
 
 from auvplan.contracts import has_info, validate_field
-from auvplan.env import kinematics, rewards
+from auvplan.env import kinematics, rewards, spaces
 from auvplan.env.grid import FieldGrid, trilinear
 from auvplan.env.info import InfoTables, SampleMemory
 from auvplan.env.obstacles import ObstacleField
@@ -50,6 +57,15 @@ class FleetEnv:
         Number of environments stepped together.
     seed
         Seed of the environment's own ``numpy.random.Generator`` (start jitter).
+
+    Attributes
+    ----------
+    single_observation_space, single_action_space
+        One environment's: ``Dict(frame=Discrete(steps + 1), local=Box(n_auv, 3, 5, 5, 5), self=Box(n_auv, 7))``
+        with the bounds of :mod:`auvplan.env.spaces`, and ``MultiDiscrete`` ``(n_auv,)`` of 81 actions.
+    observation_space, action_space
+        The same batched over the ``n_envs`` environments (``frame`` becomes ``MultiDiscrete`` ``(n_envs,)``,
+        the actions ``MultiDiscrete`` ``(n_envs, n_auv)``).
     """
 
     def __init__(self, field: xr.Dataset, scenario: Scenario, n_envs: int = 1, seed: int | None = None):
@@ -66,6 +82,9 @@ class FleetEnv:
             raise ConfigError(f"{scenario.source}: steps: {self.steps} moves need {self.steps + 1} frames, the field has {self.n_frames}")
         self._padded = _padded_frames(field, PAD)
         self.global_frames = self._padded[:, :, PAD:-PAD, PAD:-PAD, PAD:-PAD]  # a view: the field is held once
+        self.patch_shape = (len(GLOBAL_CHANNELS), PATCH, PATCH, PATCH)
+        L, H, W = self.grid.shape
+        self.extent = np.array([max(W - 1, 1), max(H - 1, 1), max(L - 1, 1)], float)  # x, y, z of the self state's [0, 1]
         _check_step(field, scenario)
         self._occupancy = np.pad(self.obstacles.static_occupancy, PAD, constant_values=True).ravel()
         self._patch_offsets = _patch_offsets(self._padded.shape[2:])
@@ -85,6 +104,18 @@ class FleetEnv:
         self.pos = np.zeros((self.n_envs, self.n_auv, 3))
         self.heading = np.zeros((self.n_envs, self.n_auv))
         self.pitch = np.zeros((self.n_envs, self.n_auv))
+        self.single_observation_space = spaces.observation_space(self)
+        self.single_action_space = spaces.joint_action_space((self.n_auv,))
+        self._batch_spaces()
+
+    @property
+    def num_envs(self) -> int:
+        """Gymnasium's name of :attr:`n_envs`."""
+        return self.n_envs
+
+    def _batch_spaces(self) -> None:
+        self.observation_space = batch_space(self.single_observation_space, self.n_envs)
+        self.action_space = spaces.joint_action_space((self.n_envs, self.n_auv))  # batch_space would make it a Box
 
     def _checked_starts(self) -> np.ndarray:
         """``(n_auv, 3)`` index starts; each must be in the region, in water and clear of obstacles."""
@@ -118,13 +149,15 @@ class FleetEnv:
         other.rng = np.random.default_rng(self.rng.integers(2**63))
         other.memory = other._new_memory()
         other.t = 0
+        other._batch_spaces()
         return other
 
     # -- episode ---------------------------------------------------------------------------
-    def reset(self, seed: int | None = None) -> dict[str, np.ndarray]:
-        """Put every AUV at its start (with jitter if configured) at frame 0; return the observation.
+    def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict[str, np.ndarray], dict]:
+        """Put every AUV at its start (with jitter if configured) at frame 0; return ``(obs, info)``.
 
-        A ``seed`` re-seeds the environment's generator first.
+        A ``seed`` re-seeds the environment's generator first. ``options`` is Gymnasium's argument:
+        no option is defined, and any given is ignored. ``info`` is empty.
         """
         if seed is not None:
             self.rng = np.random.default_rng(seed)
@@ -143,17 +176,19 @@ class FleetEnv:
         if self.memory is not None:
             self.memory.clear()
             self.sample_info(self.pos, 0, score=False)
-        return self.observe()
+        return self.observe(), {}
 
     @property
     def dt_h(self) -> float:
         return self.scenario.step_hours
 
     def step(self, actions: np.ndarray):
-        """Apply one action per AUV; return ``(obs, reward, done, info)``.
+        """Apply one action per AUV; return ``(obs, reward, terminated, truncated, info)``.
 
         ``actions`` is ``(n_envs, n_auv)`` ints in 0..80. ``reward`` is ``(n_envs, n_auv)``;
-        ``done`` a bool, True after the last move; ``info`` per-AUV arrays plus ``fleet_reward``.
+        ``terminated`` ``(n_envs,)`` bool, True after the last move (the mission's end: see
+        docs/environment.md, "Episode"); ``truncated`` ``(n_envs,)``, always False; ``info``
+        per-AUV ``(n_envs, n_auv)`` arrays plus ``fleet_reward`` ``(n_envs,)``.
         """
         if self.t >= self.steps:
             raise RuntimeError("episode is over: call reset()")
@@ -172,7 +207,8 @@ class FleetEnv:
         reward = rewards.total(sample, parts["r_collab"], parts["r_cur"], parts["r_obst"], parts["r_range"])
         distance = np.where(move["moved"], np.linalg.norm(move["move_km"], axis=-1), 0.0)
         info = self._info(parts, collided, out_of_range, distance, reward)
-        return self.observe(), reward, self.t >= self.steps, info
+        terminated = np.full(self.n_envs, self.t >= self.steps)
+        return self.observe(), reward, terminated, np.zeros(self.n_envs, bool), info
 
     def transition(self, pos: np.ndarray, heading: np.ndarray, actions: np.ndarray, frame: int) -> dict[str, np.ndarray]:
         """Where AUVs at ``pos`` ``(..., 3)`` with ``heading`` go under ``actions`` from ``frame``; no state changes.
@@ -196,9 +232,11 @@ class FleetEnv:
         }
 
     def action_mask(self) -> np.ndarray:
-        """``(n_envs, n_auv, 81)`` bool: True where an action neither hits an obstacle nor leaves the region.
+        """``(n_envs, n_auv, 81)`` bool, the valid actions of the coming step: False for a move that would be
+        blocked (land, seabed, a static or dynamic obstacle) or end outside the region, True for the others.
 
-        An AUV with no such action (boxed in) gets every action allowed, so a policy always has a choice.
+        An AUV with no valid move (boxed in) gets every action allowed, so a policy always has a choice.
+        A masked move is not refused by :meth:`step`: it leaves the AUV in place with the penalty.
         """
         actions = np.broadcast_to(np.arange(kinematics.N_ACTIONS), (self.n_envs, self.n_auv, kinematics.N_ACTIONS))
         move = self.transition(self.pos[:, :, None, :], self.heading[..., None], actions, self.t)
@@ -328,16 +366,14 @@ class FleetEnv:
                 frame * self.dt_h,
             ).reshape(index.shape)
         patches[..., 2, :] = occupied
-        patches = patches.reshape(pos.shape[:-1] + (3, PATCH, PATCH, PATCH))
+        patches = patches.reshape(pos.shape[:-1] + self.patch_shape)
         return patches
 
     def self_state(self, pos: np.ndarray, heading: np.ndarray, pitch: np.ndarray, frame) -> np.ndarray:
         """``(..., 7)`` float32: position normalised over the grid, cos/sin heading, pitch / 30°, progress."""
-        L, H, W = self.grid.shape
-        size = np.array([max(W - 1, 1), max(H - 1, 1), max(L - 1, 1)], float)
         progress = np.broadcast_to(np.asarray(frame, float) / self.steps, heading.shape)
         features = (np.cos(heading), np.sin(heading), pitch / np.deg2rad(30.0), progress)
-        return np.concatenate([pos / size] + [f[..., None] for f in features], axis=-1).astype(np.float32)
+        return np.concatenate([pos / self.extent] + [f[..., None] for f in features], axis=-1).astype(np.float32)
 
 
 def _check_step(field: xr.Dataset, scenario: Scenario) -> None:

@@ -43,7 +43,7 @@ class Rollout:
 
 def rollout(env: FleetEnv, planner: Planner) -> Rollout:
     """Run one episode of the first environment of ``env`` with ``planner``."""
-    obs = env.reset()
+    obs, _ = env.reset()
     first = {key: np.zeros(env.n_auv) for key in TRACKED}  # the start sample: no move, no reward parts
     geo = env.grid.to_geo(env.pos[0])
     first.update({key: geo[key] for key in ("lon", "lat", "depth", "layer")}, heading=np.rad2deg(env.heading[0]))
@@ -57,7 +57,8 @@ def rollout(env: FleetEnv, planner: Planner) -> Rollout:
         tic = time.perf_counter()
         chosen = planner.act(env, obs)
         compute += time.perf_counter() - tic
-        obs, reward, done, info = env.step(chosen)
+        obs, reward, terminated, truncated, info = env.step(chosen)
+        done = bool((terminated | truncated).all())
         rows.append({key: np.asarray(info[key])[0] for key in TRACKED})
         rewards.append(reward[0])
         actions.append(chosen[0])

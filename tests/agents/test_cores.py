@@ -33,7 +33,7 @@ def test_a_registered_core_builds_steps_and_appears_in_report_and_figures(monkey
     net = QNetwork(env.global_frames.shape[1:], 7, 81, {**asdict(TINY_NETWORK), "core": "toy"})
     assert isinstance(net.core, ToyCore)
     features = net.encode_global(torch.from_numpy(env.global_frames.copy()))
-    obs, hidden = env.reset(seed=0), net.initial_hidden(2 * env.n_auv)
+    (obs, _), hidden = env.reset(seed=0), net.initial_hidden(2 * env.n_auv)
     for _ in range(2):
         q, hidden = net.step(features, obs, hidden)
         obs, *_ = env.step(q.argmax(-1).numpy().reshape(2, env.n_auv))

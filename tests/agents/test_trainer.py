@@ -30,7 +30,7 @@ def test_replay_holds_positions_not_fields():
     assert batch["frames"].tolist()[0] == list(range(21))
     # the rebuilt first observation equals what the environment showed
     env = tiny_env(1)
-    obs = env.reset()
+    obs, _ = env.reset()
     torch.testing.assert_close(batch["local"][0, 0], torch.as_tensor(obs["local"][0, 0]))
 
 
@@ -65,7 +65,7 @@ def test_greedy_policy_beats_random_after_short_training():
 def evaluate(trainer, env, greedy: bool) -> float:
     """Mean fleet reward over 16 episodes, acting greedily with the trained network or at random."""
     rng = np.random.default_rng(123)
-    obs, total, done = env.reset(seed=0), np.zeros(env.n_envs), False
+    (obs, _), total, done = env.reset(seed=0), np.zeros(env.n_envs), False
     n = env.n_envs * env.n_auv
     features = trainer.online.encode_global(trainer.global_frames).detach()
     hidden = trainer.online.initial_hidden(n)
@@ -73,7 +73,8 @@ def evaluate(trainer, env, greedy: bool) -> float:
         with torch.no_grad():
             q, hidden = trainer.online.step(features, obs, hidden)
         actions = q.argmax(-1).numpy() if greedy else rng.integers(0, N_ACTIONS, n)
-        obs, reward, done, _ = env.step(actions.reshape(env.n_envs, env.n_auv))
+        obs, reward, terminated, _, _ = env.step(actions.reshape(env.n_envs, env.n_auv))
+        done = terminated.all()
         total += reward.sum(axis=1)
     return float(total.mean())
 

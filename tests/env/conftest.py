@@ -64,3 +64,13 @@ def with_ensemble(field: xr.Dataset, n_members: int = 6) -> xr.Dataset:
     noise = rng.normal(size=shape).cumsum(axis=3)
     members = xr.DataArray(25.0 + noise, dims=("member",) + field.temp.dims, coords={d: field[d] for d in field.temp.dims})
     return field.assign(info_variables(members, field, InfoSettings()))
+
+
+def varied_field(u: float | None = 0.2, seed: int = 0) -> xr.Dataset:
+    """:func:`make_field` with RankGauss temperature and gradient drawn from a standard normal, as RankGauss values are."""
+    field = make_field(u=u)
+    rng = np.random.default_rng(seed)
+    return field.assign(
+        temp_rg=field.temp_rg.where(field.temp_rg.isnull(), rng.standard_normal(field.temp_rg.shape)),
+        dtemp_rg=field.dtemp_rg.where(field.dtemp_rg.isnull(), rng.standard_normal(field.dtemp_rg.shape)),
+    )

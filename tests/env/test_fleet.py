@@ -17,17 +17,17 @@ def one_step(field, starts, actions, **overrides):
 
 
 def test_level_straight_move_covers_42_km(field):
-    env, _, reward, done, info = one_step(field, [[112.5, 18.0, 5]], [STRAIGHT_ON], fleet=EAST)
+    env, _, reward, terminated, truncated, info = one_step(field, [[112.5, 18.0, 5]], [STRAIGHT_ON], fleet=EAST)
     assert info["distance_km"][0, 0] == pytest.approx(42.0)
     assert info["ground_speed_kmh"][0, 0] == pytest.approx(7.0)
     assert info["lon"][0, 0] == pytest.approx(112.5 + 42.0 / (KM_PER_DEG * np.cos(np.deg2rad(18.0))))
     assert info["lat"][0, 0] == pytest.approx(18.0) and info["layer"][0, 0] == pytest.approx(5.0)
-    assert not done and not info["collided"].any()
+    assert not terminated.any() and not truncated.any() and not info["collided"].any()
 
 
 def test_current_adds_u_dt():
     field = make_field(u=0.5, v=-0.25)
-    _, _, _, _, info = one_step(field, [[112.5, 18.0, 5]], [STRAIGHT_ON], fleet=EAST, currents=True)
+    *_, info = one_step(field, [[112.5, 18.0, 5]], [STRAIGHT_ON], fleet=EAST, currents=True)
     east_km, north_km = 42.0 + 0.5 * 3.6 * 6, -0.25 * 3.6 * 6
     assert info["lat"][0, 0] == pytest.approx(18.0 + north_km / KM_PER_DEG)
     assert info["lon"][0, 0] == pytest.approx(112.5 + east_km / (KM_PER_DEG * np.cos(np.deg2rad(18.0))), abs=1e-3)
@@ -37,29 +37,29 @@ def test_current_adds_u_dt():
 
 def test_currents_off_ignores_the_field_currents():
     field = make_field(u=0.5)
-    _, _, _, _, info = one_step(field, [[112.5, 18.0, 5]], [STRAIGHT_ON], fleet=EAST)
+    *_, info = one_step(field, [[112.5, 18.0, 5]], [STRAIGHT_ON], fleet=EAST)
     assert info["distance_km"][0, 0] == pytest.approx(42.0) and info["r_cur"][0, 0] == 0.0
 
 
 def test_pitch_changes_the_layer(field):
-    _, _, _, _, info = one_step(field, [[112.5, 18.0, 3]], [action_index(30.0, 0.0)], fleet=EAST, vertical_cell_km=10.0)
+    *_, info = one_step(field, [[112.5, 18.0, 3]], [action_index(30.0, 0.0)], fleet=EAST, vertical_cell_km=10.0)
     assert info["layer"][0, 0] == pytest.approx(3.0 + 7 * 0.5 * 6 / 10.0)  # diving: deeper layer
     assert info["depth"][0, 0] == pytest.approx((2.0 + 2.1) * 10.0)
-    _, _, _, _, up = one_step(field, [[112.5, 18.0, 6]], [action_index(-15.0, 0.0)], fleet=EAST)
+    *_, up = one_step(field, [[112.5, 18.0, 6]], [action_index(-15.0, 0.0)], fleet=EAST)
     assert up["layer"][0, 0] == pytest.approx(6.0 - 7 * np.sin(np.deg2rad(15)) * 6 / (0.1 * KM_PER_DEG))
 
 
 def test_yaw_turns_relative_to_the_heading(field):
     env = FleetEnv(field, scenario([[113.0, 18.0, 5]], fleet={"heading_deg": 90.0}))
     env.reset()
-    _, _, _, info = env.step(np.array([[action_index(0.0, 30.0)]]))
-    _, _, _, info = env.step(np.array([[action_index(0.0, 30.0)]]))
+    *_, info = env.step(np.array([[action_index(0.0, 30.0)]]))
+    *_, info = env.step(np.array([[action_index(0.0, 30.0)]]))
     assert info["heading"][0, 0] == pytest.approx(150.0)
 
 
 def test_reward_is_equation_nine_with_gradient_at_arrival():
     field = make_field(grad_score=2.5, u=0.3)
-    _, _, reward, _, info = one_step(field, [[112.5, 18.0, 5], [113.5, 18.5, 5]], [STRAIGHT_ON] * 2, fleet=EAST, currents=True,
+    _, _, reward, *_, info = one_step(field, [[112.5, 18.0, 5], [113.5, 18.5, 5]], [STRAIGHT_ON] * 2, fleet=EAST, currents=True,
                                      rewards={"d_min_km": 5.0, "k_collab": 0.02})
     assert (info["r_grad"] == 8).all() and info["r_cur"] == pytest.approx(1.0)
     lon, lat = info["lon"][0], info["lat"][0]
@@ -70,11 +70,11 @@ def test_reward_is_equation_nine_with_gradient_at_arrival():
 
 
 def test_out_of_range_stays_put(field):
-    _, _, reward, _, info = one_step(field, [[114.8, 18.0, 5]], [STRAIGHT_ON], fleet=EAST)
+    _, _, reward, *_, info = one_step(field, [[114.8, 18.0, 5]], [STRAIGHT_ON], fleet=EAST)
     assert info["out_of_range"][0, 0] and info["r_range"][0, 0] == -10.0
     assert info["lon"][0, 0] == pytest.approx(114.8) and info["distance_km"][0, 0] == 0.0
     region = {"lon": [112.0, 112.7]}
-    _, _, _, _, info = one_step(field, [[112.5, 18.0, 5]], [STRAIGHT_ON], fleet=EAST, region=region)
+    *_, info = one_step(field, [[112.5, 18.0, 5]], [STRAIGHT_ON], fleet=EAST, region=region)
     assert info["out_of_range"][0, 0]
 
 
@@ -83,9 +83,9 @@ def test_seabed_and_land_block_the_move():
     mask[6:, :, 8:] = False  # seabed under the eastern part below layer 6
     mask[:, 15:, 20] = False  # a one-cell-wide island wall
     field = make_field(mask=mask)
-    _, _, _, _, info = one_step(field, [[112.5, 18.0, 8]], [STRAIGHT_ON], fleet=EAST)
+    *_, info = one_step(field, [[112.5, 18.0, 8]], [STRAIGHT_ON], fleet=EAST)
     assert info["collided"][0, 0] and info["r_obst"][0, 0] == -10.0 and info["lon"][0, 0] == pytest.approx(112.5)
-    _, _, _, _, info = one_step(field, [[113.8, 18.7, 3]], [STRAIGHT_ON], fleet=EAST)  # crosses the wall at 114.0
+    *_, info = one_step(field, [[113.8, 18.7, 3]], [STRAIGHT_ON], fleet=EAST)  # crosses the wall at 114.0
     assert info["collided"][0, 0]
 
 
@@ -99,9 +99,9 @@ OBSTACLES = [
 
 @pytest.mark.parametrize("obstacles", OBSTACLES, ids=["sphere", "cuboid", "thin-cuboid", "dynamic"])
 def test_each_obstacle_type_blocks_the_move(field, obstacles):
-    _, _, _, _, info = one_step(field, [[112.5, 18.0, 5]], [STRAIGHT_ON], fleet=EAST, obstacles=obstacles)
+    *_, info = one_step(field, [[112.5, 18.0, 5]], [STRAIGHT_ON], fleet=EAST, obstacles=obstacles)
     assert info["collided"][0, 0] and info["lon"][0, 0] == pytest.approx(112.5)
-    _, _, _, _, clear = one_step(field, [[112.5, 18.6, 5]], [STRAIGHT_ON], fleet=EAST, obstacles=obstacles)
+    *_, clear = one_step(field, [[112.5, 18.6, 5]], [STRAIGHT_ON], fleet=EAST, obstacles=obstacles)
     assert not clear["collided"][0, 0]
 
 
@@ -121,7 +121,7 @@ def test_local_patch_sees_obstacles_and_field():
     mask = np.ones((N_LAYER, 20, 30), bool)
     mask[:, :, 11:] = False  # land east of x = 10
     env = FleetEnv(make_field(grad_score=1.5, mask=mask), scenario([[113.0, 18.0, 1]]))
-    obs = env.reset()
+    obs, _ = env.reset()
     patch = obs["local"][0, 0]  # (channel, layer, lat, lon)
     assert patch.shape == (3, 5, 5, 5)
     assert (patch[2, :2] == 1).all()  # above the surface: outside the grid
@@ -134,11 +134,12 @@ def test_local_patch_sees_obstacles_and_field():
 def test_episode_has_twenty_moves(field):
     env = FleetEnv(field, scenario([[112.5, 18.0, 5]]))
     env.reset()
-    dones = [env.step(np.array([[STRAIGHT_ON]]))[2] for _ in range(20)]
-    assert dones == [False] * 19 + [True]
+    ends = [env.step(np.array([[STRAIGHT_ON]]))[2:4] for _ in range(20)]
+    assert [bool(terminated[0]) for terminated, _ in ends] == [False] * 19 + [True]
+    assert not any(truncated.any() for _, truncated in ends)  # the mission's end is terminal, not a time limit
     with pytest.raises(RuntimeError, match="reset"):
         env.step(np.array([[STRAIGHT_ON]]))
-    assert env.reset()["frame"][0] == 0
+    assert env.reset()[0]["frame"][0] == 0
 
 
 def test_vectorised_envs_equal_separate_envs(field):
@@ -158,9 +159,9 @@ def test_vectorised_envs_equal_separate_envs(field):
 
 def test_same_seed_same_starts(field):
     jittered = scenario([[113.0, 18.0, 5]] * 2, start_jitter_km=10.0)
-    first = FleetEnv(field, jittered, n_envs=3, seed=7).reset()["self"]
-    again = FleetEnv(field, jittered, n_envs=3, seed=7).reset()["self"]
-    other = FleetEnv(field, jittered, n_envs=3, seed=8).reset()["self"]
+    first = FleetEnv(field, jittered, n_envs=3, seed=7).reset()[0]["self"]
+    again = FleetEnv(field, jittered, n_envs=3, seed=7).reset()[0]["self"]
+    other = FleetEnv(field, jittered, n_envs=3, seed=8).reset()[0]["self"]
     np.testing.assert_array_equal(first, again)
     assert not np.allclose(first, other)
 

@@ -96,7 +96,7 @@ def test_fleet_shares_the_value_of_one_place():
     field = info_field()
     env = FleetEnv(field, scenario([[113.0, 18.0, 3], [113.0, 18.0, 3]], rewards={"sampling": "info"}), n_envs=2)
     env.reset()
-    _, reward, _, info = env.step(np.full((2, 2), 40))
+    _, reward, _, _, info = env.step(np.full((2, 2), 40))
     assert np.all(info["r_info"][:, 0] > 0)
     assert np.all(info["r_info"][:, 1] < 0.2 * info["r_info"][:, 0])  # the second AUV samples the same water
     np.testing.assert_allclose(reward, (1 + info["r_cur"]) * info["r_info"] + info["r_collab"] + info["r_obst"] + info["r_range"])
@@ -106,7 +106,7 @@ def test_mixed_sampling_weights_both_terms():
     field = info_field()
     env = FleetEnv(field, scenario([[113.0, 18.0, 3]], rewards={"sampling": "0.25 gradient + 2 info"}), n_envs=1)
     env.reset()
-    _, reward, _, info = env.step(np.full((1, 1), 40))
+    _, reward, _, _, info = env.step(np.full((1, 1), 40))
     np.testing.assert_allclose(reward, (1 + info["r_cur"]) * (0.25 * info["r_grad"] + 2 * info["r_info"]) + info["r_collab"])
 
 

@@ -42,7 +42,8 @@ def test_every_scenario_runs_on_the_synthetic_ocean(scs_field, path):
     rng = np.random.default_rng(0)
     done = False
     while not done:
-        _, reward, done, info = env.step(rng.integers(0, 81, (2, env.n_auv)))
+        _, reward, terminated, _, info = env.step(rng.integers(0, 81, (2, env.n_auv)))
+        done = terminated.all()
         assert np.isfinite(reward).all()
     assert env.obstacles.water[tuple(np.array(env.grid.nearest_cell(env.pos)).reshape(3, -1))].all()
 

@@ -59,7 +59,7 @@ def test_greedy_takes_the_best_immediate_reward():
     rewards = env.candidate_rewards()[0, 0]
     action = GreedyPlanner().act(env, env.observe())[0, 0]
     assert rewards[action] == rewards.max()
-    _, reward, _, _ = env.step(np.array([[action]]))
+    _, reward, *_ = env.step(np.array([[action]]))
     assert reward[0, 0] == pytest.approx(rewards.max())  # with one AUV, the preview is exact
 
 
@@ -76,7 +76,7 @@ def test_info_greedy_takes_the_best_sample_in_turn():
     assert actions[0] == alone[0].argmax()  # AUV 0 is conditioned on the past only, as in the simultaneous preview
     arrival = env.transition(env.pos[:, :1], env.heading[:, :1], actions[None, :1], env.t)["pos"]
     expected = env.memory.reward(*env.memory.locate(arrival, 1))[0, 0] * env.info_scale
-    _, _, _, info = env.step(actions[None])
+    *_, info = env.step(actions[None])
     assert info["r_info"][0, 0] == pytest.approx(expected) and expected > 0
 
 

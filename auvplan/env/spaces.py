@@ -1,0 +1,75 @@
+"""Gymnasium spaces of the fleet environment, bounded by what its observations can actually hold.
+
+Bounds are tight, not ±inf: the field channels (RankGauss temperature, RankGauss gradient, water
+mask) are bounded per channel by the field's own minimum and maximum (RankGauss values lie within
+about ±5.2), with 0 included wherever a patch can reach land or the border; occupancy is 0 or 1;
+the self features by their definitions (:meth:`~auvplan.env.fleet.FleetEnv.self_state`): position
+within the scenario's region, cos and sin of the heading in [−1, 1], pitch / 30° within ±1 (or the
+scenario's initial pitch, if steeper) and progress in [0, 1].
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+from gymnasium import spaces
+
+from auvplan.env.kinematics import N_ACTIONS
+
+if TYPE_CHECKING:
+    from auvplan.env.fleet import FleetEnv
+
+
+def channel_bounds(frames: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-channel minimum and maximum of ``frames`` ``(T, C, ...)``: two ``(C,)`` float32 arrays."""
+    axes = (0,) + tuple(range(2, frames.ndim))
+    return frames.min(axis=axes), frames.max(axis=axes)
+
+
+def _box(low: np.ndarray, high: np.ndarray, shape: tuple[int, ...]) -> spaces.Box:
+    """A float32 box of ``shape`` whose bounds broadcast from ``low`` and ``high`` (trailing dimensions)."""
+    low, high = (np.broadcast_to(np.asarray(b, np.float32), shape).copy() for b in (low, high))
+    return spaces.Box(low=low, high=high, dtype=np.float32)
+
+
+def global_space(env: FleetEnv) -> spaces.Box:
+    """``(3, L, H, W)``: one frame of ``env.global_frames``."""
+    low, high = channel_bounds(env.global_frames)
+    return _box(low[:, None, None, None], high[:, None, None, None], env.global_frames.shape[1:])
+
+
+def local_space(env: FleetEnv, lead: tuple[int, ...] = ()) -> spaces.Box:
+    """``lead + (3, 5, 5, 5)``: local patches; their border and land cells read 0, occupancy is 0 or 1."""
+    low, high = channel_bounds(env._padded)  # the padded field: includes the zero border a patch can reach
+    low[2], high[2] = 0.0, 1.0  # the patches' third channel is occupancy, not the water mask
+    return _box(low[:, None, None, None], high[:, None, None, None], lead + env.patch_shape)
+
+
+def self_bounds(env: FleetEnv) -> tuple[np.ndarray, np.ndarray]:
+    """``(7,)`` lower and upper bounds of :data:`~auvplan.env.fleet.SELF_FEATURES`, computed as the features are."""
+    pitch = max(1.0, abs(np.deg2rad(env.scenario.fleet.pitch_deg) / np.deg2rad(30.0)))
+    low = np.concatenate([env.obstacles.region_lo / env.extent, [-1.0, -1.0, -pitch, 0.0]])
+    high = np.concatenate([env.obstacles.region_hi / env.extent, [1.0, 1.0, pitch, 1.0]])
+    return low, high
+
+
+def self_space(env: FleetEnv, lead: tuple[int, ...] = ()) -> spaces.Box:
+    """``lead + (7,)``: the self features."""
+    low, high = self_bounds(env)
+    return _box(low, high, lead + low.shape)
+
+
+def observation_space(env: FleetEnv) -> spaces.Dict:
+    """One environment's observation: ``frame`` (``Discrete(steps + 1)``), ``local`` ``(n_auv, 3, 5, 5, 5)``,
+    ``self`` ``(n_auv, 7)``."""
+    return spaces.Dict({
+        "frame": spaces.Discrete(env.steps + 1),
+        "local": local_space(env, (env.n_auv,)),
+        "self": self_space(env, (env.n_auv,)),
+    })
+
+
+def joint_action_space(shape: tuple[int, ...]) -> spaces.MultiDiscrete:
+    """Actions in 0..80 of ``shape``: ``(n_auv,)`` for one environment, ``(n_envs, n_auv)`` for all."""
+    return spaces.MultiDiscrete(np.full(shape, N_ACTIONS))
