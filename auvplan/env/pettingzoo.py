@@ -1,8 +1,8 @@
 """A PettingZoo ``ParallelEnv`` over one :class:`~auvplan.env.fleet.FleetEnv` environment.
 
 Lets other multi-agent libraries drive the fleet: agents ``auv_0 … auv_{n-1}``, each with a
-``Discrete(81)`` action and, in PettingZoo's action-mask convention (that of its classic games,
-which TorchRL, Tianshou, RLlib and AgileRL read), the observation
+``Discrete(81)`` action and, in PettingZoo's action-mask convention (that of its classic games and
+its API test, which TorchRL's ``PettingZooWrapper`` and Mava's wrappers read), the observation
 ``{"observation": {"global", "local", "self"}, "action_mask"}``: ``global`` is the current frame of
 the global field (a view, not a copy), ``action_mask`` the agent's row of
 :meth:`~auvplan.env.fleet.FleetEnv.action_mask` as int8 (1 = the move is neither blocked nor
