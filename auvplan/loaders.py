@@ -19,6 +19,7 @@ from auvplan.da.observe import sample
 from auvplan.da.perturb import perturbed_members
 from auvplan.errors import ConfigError, InputError
 from auvplan.ocean import ingest
+from auvplan.ocean.parallel_read import read_members
 
 MEMBER_DIMS = ("member", "ensemble", "realization", "number", "ens")
 CHUNK_DIMS = ("member", "depth", "lat", "lon")  # of a prior; time: the file's chunks, read in order by the filter
@@ -65,8 +66,10 @@ def _read_prior(path: Path, members: int | None, rng: np.random.Generator, lazy:
     if members is not None and members > available:
         raise InputError(f"{path}: has {available} members, --members asks for {members}")
     chosen = range(members or available)
-    if not lazy:  # read each stored chunk once, then lay every member out as member 0 is
-        ds = ds[list(names.values())].isel({member_dim: slice(0, len(chosen))}).load()
+    if not lazy:  # read each stored chunk once (blocks of members in parallel), then lay every member out as member 0 is
+        ds = ds[list(names.values())].isel({member_dim: slice(0, len(chosen))})
+        values = read_members(path, ds, list(names.values()), member_dim)
+        ds = xr.Dataset({name: ds[name].transpose(member_dim, ...).copy(data=values[name]) for name in names.values()})
         return xr.Dataset({kind: _members_in_memory(ds, member_dim, name, path) for kind, name in names.items()})
     out = {}
     for kind, name in names.items():
