@@ -29,6 +29,7 @@ import pandas as pd
 import yaml
 
 from auvplan.da.cycle import Settings
+from auvplan.da.methods import make_filter
 from auvplan.stats import mean_ci
 from auvplan.steps import assimilate
 
@@ -89,7 +90,7 @@ def score_all(folder: Path, paths: dict[str, list[Path]]) -> dict[str, list[floa
     flat = [p for group in paths.values() for p in group]
     if not cache.exists():
         scored = assimilate.run(folder / "ensemble.nc", flat[0], folder / "analysis.nc", truth_path=folder / "truth.nc",
-                                settings=Settings(method="lpf"), members=32, compare=flat[1:], overwrite=True)
+                                settings=Settings(make_filter("lpf")), members=32, compare=flat[1:], overwrite=True)
         cache.write_text(json.dumps({str(s.paths): s.score_analysis for s in scored}))
     rmse = json.loads(cache.read_text())
     return {name: [rmse[str(p)] for p in group] for name, group in paths.items()}
