@@ -102,7 +102,8 @@ def prepare(forecast: xr.Dataset, currents: xr.Dataset | None = None, ensemble: 
     lazy = any(_is_dask(ds) for ds in (forecast, currents))
     if ensemble is not None and lazy:
         raise ConfigError("prepare: ensemble= builds its tables in memory: give it with an in-memory forecast and currents (.load() them)")
-    field = prep_step.build(forecast, currents, ensemble, settings, {} if lazy else None,
+    members = None if ensemble is None else prep_step.ensemble_temperature(ensemble, ensemble_source)
+    field = prep_step.build(forecast, currents, members, settings, {} if lazy else None,
                             (forecast_source, currents_source if currents is not None else forecast_source, ensemble_source))
     field.attrs.update(io.provenance("prep", dataclasses.asdict(settings) | {"chunks": {} if lazy else None}, {}))
     return field

@@ -21,6 +21,7 @@ from auvplan.da.observe import sample
 from auvplan.da.perturb import perturbed_members
 from auvplan.errors import ConfigError, InputError
 from auvplan.ocean import ingest
+from auvplan.ocean.parallel_read import read_members
 
 MEMBER_DIMS = ("member", "ensemble", "realization", "number", "ens")
 CHUNK_DIMS = ("member", "depth", "lat", "lon")  # of a prior; time: the file's chunks, read in order by the filter
@@ -45,12 +46,16 @@ def load_prior(path: Path, members: int | None, rng: np.random.Generator, chunks
     of the file's own time chunks, read when the filter reaches them (a file stored in time
     chunks of one frame streams frame by frame).
     """
-    prior = prior_from(ingest.open_dataset(path, None if chunks is None else {}), path, members, rng)
+    prior = prior_from(ingest.open_dataset(path, None if chunks is None else {}), path, members, rng, file=Path(path))
     return prior if chunks is None else prior.chunk({d: chunks.get(d, -1) for d in CHUNK_DIMS})
 
 
-def prior_from(ds: xr.Dataset, path: str | Path, members: int | None, rng: np.random.Generator) -> xr.Dataset:
-    """:func:`load_prior` of an opened dataset: dask-backed (in its own blocks) when its temperature is, else in memory."""
+def prior_from(ds: xr.Dataset, path: str | Path, members: int | None, rng: np.random.Generator, file: Path | None = None) -> xr.Dataset:
+    """:func:`load_prior` of an opened dataset: dask-backed (in its own blocks) when its temperature is, else in memory.
+
+    ``file``: the file ``ds`` was just opened from, whose members are then read in parallel processes
+    (:func:`~auvplan.ocean.parallel_read.read_members`); None: ``ds`` is read as it is (it may hold values no file has).
+    """
     member_dim = next((d for d in MEMBER_DIMS if d in ds.dims), None)
     names = {"temp": ingest.find_variable(ds, "temp", path)}
     for kind in ("u", "v"):
@@ -73,7 +78,12 @@ def prior_from(ds: xr.Dataset, path: str | Path, members: int | None, rng: np.ra
         raise InputError(f"{path}: has {available} members, --members asks for {members}")
     chosen = range(members or available)
     if ds[names["temp"]].chunks is None:  # read each stored chunk once, then lay every member out as member 0 is
-        ds = ds[list(names.values())].isel({member_dim: slice(0, len(chosen))}).load()
+        ds = ds[list(names.values())].isel({member_dim: slice(0, len(chosen))})
+        if file is None:
+            ds = ds.compute()
+        else:  # blocks of members in parallel
+            values = read_members(file, ds, list(names.values()), member_dim)
+            ds = xr.Dataset({name: ds[name].transpose(member_dim, ...).copy(data=values[name]) for name in names.values()})
         return xr.Dataset({kind: _members_in_memory(ds, member_dim, name, path) for kind, name in names.items()})
     out = {}
     for kind, name in names.items():

@@ -112,9 +112,9 @@ def _prep(forecasts: list[Path], flows: list[Path], output: Path, options: PrepO
     reading = None if chunks is None else {"time": 1} | {d: c for d, c in chunks.items() if c != "auto"}
     forecast_ds = ingest.open_many(forecasts, reading)
     flow_ds = ingest.open_many(flows, None if chunks is None else {"time": 1}) if flows else None
-    ensemble_ds = None if ensemble is None else ingest.open_dataset(ensemble)
+    members = None if ensemble is None else ensemble_temperature(ingest.open_dataset(ensemble), str(ensemble), Path(ensemble))
     sources = (str(forecasts[0]), str((flows or forecasts)[0]), str(ensemble))
-    field = build(forecast_ds, flow_ds, ensemble_ds, options, chunks, sources)
+    field = build(forecast_ds, flow_ds, members, options, chunks, sources)
     inputs = _roles("forecast", forecasts) | _roles("currents", flows) | ({"ensemble": Path(ensemble)} if ensemble is not None else {})
     field.attrs.update(io.provenance("prep", asdict(options) | {"chunks": chunks}, inputs))
     encoding = {name: ENCODING for name, var in field.data_vars.items() if var.dtype.kind == "f"}
@@ -122,15 +122,17 @@ def _prep(forecasts: list[Path], flows: list[Path], output: Path, options: PrepO
     return xr.open_dataset(output) if lazy else field
 
 
-def build(forecast: xr.Dataset, currents: xr.Dataset | None, ensemble: xr.Dataset | None, options: PrepOptions,
+def build(forecast: xr.Dataset, currents: xr.Dataset | None, members: xr.DataArray | None, options: PrepOptions,
           chunks: dict | None = None, sources: tuple[str, str, str] = ("forecast", "currents", "ensemble")) -> xr.Dataset:
     """The field of opened datasets (the work of :func:`run`, without files).
 
     Parameters
     ----------
-    forecast, currents, ensemble
+    forecast, currents
         Opened (CF-decoded) datasets: the temperature forecast, velocities on any regular grid
-        (None: those of the forecast, if any), the prior members for the info tables (or None).
+        (None: those of the forecast, if any).
+    members
+        The prior members' temperature for the info tables (:func:`ensemble_temperature`), or None.
     options
         Validated options.
     chunks
@@ -158,19 +160,20 @@ def build(forecast: xr.Dataset, currents: xr.Dataset | None, ensemble: xr.Datase
         flow = None if flow is None else tuple(c.chunk({"time": 1}) for c in flow)
     times = frame_times(temp.time.values[0], options.frames, interval)
     field = build_field(temp, times, flow, options.time_method, options.n_quantiles, sources[:2])
-    if ensemble is not None:
-        field = field.assign(info_variables(ensemble_temperature(ensemble, sources[2]), field, options.info, sources[2]))
+    if members is not None:
+        field = field.assign(info_variables(members, field, options.info, sources[2]))
     field.attrs["frame_interval"] = str(interval)
     return field
 
 
-def ensemble_temperature(ensemble: xr.Dataset, path: str) -> xr.DataArray:
-    """The members' temperature ``(member, time, depth, lat, lon)`` of an ensemble (a member dimension is required), in memory."""
+def ensemble_temperature(ensemble: xr.Dataset, path: str, file: Path | None = None) -> xr.DataArray:
+    """The members' temperature ``(member, time, depth, lat, lon)`` of an ensemble (a member dimension is required), in memory;
+    ``file``: as in :func:`~auvplan.loaders.prior_from`."""
     from auvplan.loaders import MEMBER_DIMS, prior_from
 
     if not any(d in ensemble.dims for d in MEMBER_DIMS):
         raise InputError(f"{path}: has no member dimension ({', '.join(MEMBER_DIMS)}); --ensemble needs the members themselves")
-    return prior_from(ensemble, path, None, np.random.default_rng(0)).temp.compute()
+    return prior_from(ensemble, path, None, np.random.default_rng(0), file).temp.compute()
 
 
 def _paths(given: Path | list[Path] | None) -> list[Path]:
