@@ -36,10 +36,12 @@ bench: $(STAMP)
 	$(BIN)/python -m benchmarks.scale
 
 # --- learning: learned vs greedy, lawnmower and random on two synthetic oceans (issue #12) ---
-# 2 oceans × 3 seeds of examples/train/cpu.yaml, LEARNING_MINUTES of training each, all 6 at a time (one thread each)
+# 2 oceans × 3 seeds of examples/train/cpu.yaml, LEARNING_MINUTES of training each, LEARNING_JOBS at a time
+# (one thread each: 2 on the 2-core reference CPU, ~1 h in all)
 LEARNING_MINUTES ?= 18
+LEARNING_JOBS ?= 2
 learning: $(STAMP)
-	$(BIN)/python -m benchmarks.learning --work learning --minutes $(LEARNING_MINUTES) --jobs 6
+	$(BIN)/python -m benchmarks.learning --work learning --minutes $(LEARNING_MINUTES) --jobs $(LEARNING_JOBS)
 
 # --- demo: the whole pipeline on the built-in synthetic ocean (a few minutes on 2 cores) ----
 DEMO          := demo

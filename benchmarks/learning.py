@@ -12,7 +12,7 @@ training time (training episodes smoothed, ε = 0 evaluations as dots), greedy's
 Runs train ``--jobs`` at a time, one torch thread each. Finished steps are kept, so an
 interrupted benchmark continues where it stopped.
 
-    .venv/bin/python -m benchmarks.learning [--work learning] [--minutes 18] [--seeds 0 1 2] [--oceans 0 1] [--jobs 6]
+    .venv/bin/python -m benchmarks.learning [--work learning] [--minutes 18] [--seeds 0 1 2] [--oceans 0 1] [--jobs 2]
 """
 
 from __future__ import annotations
@@ -151,7 +151,7 @@ def main() -> None:
     parser.add_argument("--minutes", type=float, default=18.0, help="training budget per run (max_minutes)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--oceans", type=int, nargs="+", default=[0, 1])
-    parser.add_argument("--jobs", type=int, default=6, help="training runs at a time")
+    parser.add_argument("--jobs", type=int, default=2, help="training runs at a time (one thread each)")
     args = parser.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
     config = args.work / "train.yaml"
