@@ -29,7 +29,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn
 from rich.table import Table
 from typer.core import TyperGroup
 
-from auvplan import __version__
+from auvplan import __version__, io
 from auvplan.errors import AuvplanError
 from auvplan.summaries import assimilation_table, field_summary, field_table, metrics_table
 
@@ -44,7 +44,8 @@ class _OneLineErrors(TyperGroup):
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
         try:
-            code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+            with io.command_line(sys.argv[1:] if args is None else args):  # for the history attribute of the outputs
+                code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
         except click_errors.NoArgsIsHelpError as err:  # `auvplan` alone: the help, as before
             if not standalone_mode:
                 raise

@@ -14,6 +14,7 @@ import xarray as xr
 from auvplan.errors import ConfigError, InputError, brief
 from auvplan.parallel import compute
 
+CONVENTIONS = "CF-1.8"  # of field.nc, paths.nc, analysis.nc and synth's files
 FIELD_FORMAT = "field/1"
 FIELD_VARIABLES = {
     "temp": ("time", "depth", "lat", "lon"),
@@ -39,7 +40,18 @@ SYNTH_FILES = ("forecast.nc", "currents.nc", "truth.nc", "ensemble.nc")
 # knows better widens the range with --temp-range.
 TEMP_RANGE = (-5.0, 45.0)
 
-PATHS_FORMAT = "paths/1"
+# CF attributes of the coordinates of every file auvplan writes (on a grid and along trajectories alike)
+CF_COORDINATES = {
+    "lon": {"standard_name": "longitude", "units": "degrees_east", "axis": "X"},
+    "lat": {"standard_name": "latitude", "units": "degrees_north", "axis": "Y"},
+    "depth": {"standard_name": "depth", "units": "m", "positive": "down", "axis": "Z"},
+    "time": {"standard_name": "time", "axis": "T"},
+}
+
+# paths/2: CF trajectories on dims (trajectory, obs); paths/1 (auvplan ≤ 0.1 before issue 15) had (auv, step)
+PATHS_FORMAT = "paths/2"
+PATHS_FORMATS = ("paths/1", PATHS_FORMAT)  # what readers accept
+PATHS_DIMS = ("trajectory", "obs")
 PATHS_COORDINATES = {"lon": "degrees_east", "lat": "degrees_north", "depth": "m"}
 
 
@@ -131,32 +143,42 @@ def validate_field(ds: xr.Dataset, path: str | Path, values: bool = False) -> xr
 
 
 def paths_problems(ds: xr.Dataset) -> list[str]:
-    """CF DSG trajectory checks of a paths.nc: featureType, cf_role, coordinates, units, dims."""
+    """CF DSG trajectory checks of a paths.nc (dims ``trajectory``, ``obs``): featureType, cf_role, coordinates, units, dims."""
     problems = []
     if ds.attrs.get("featureType") != "trajectory":
         problems.append(f"attribute featureType is {brief(ds.attrs.get('featureType'))}, expected 'trajectory'")
     roles = [name for name, var in ds.variables.items() if var.attrs.get("cf_role") == "trajectory_id"]
     if len(roles) != 1:
         problems.append(f"expected one variable with cf_role='trajectory_id', found {len(roles)}")
-    elif ds[roles[0]].dims != ("auv",):
-        problems.append(f"'{roles[0]}' has dims {ds[roles[0]].dims}, expected ('auv',)")
+    elif ds[roles[0]].dims != PATHS_DIMS[:1]:
+        problems.append(f"'{roles[0]}' has dims {ds[roles[0]].dims}, expected {PATHS_DIMS[:1]}")
     for name, units in PATHS_COORDINATES.items():
         if name not in ds:
             problems.append(f"coordinate '{name}' is missing")
         elif ds[name].attrs.get("units") != units:
             problems.append(f"'{name}' has units {brief(ds[name].attrs.get('units'))}, expected {units!r}")
-        elif ds[name].dims != ("auv", "step"):
-            problems.append(f"'{name}' has dims {ds[name].dims}, expected ('auv', 'step')")
+        elif ds[name].dims != PATHS_DIMS:
+            problems.append(f"'{name}' has dims {ds[name].dims}, expected {PATHS_DIMS}")
     if "depth" in ds and ds["depth"].attrs.get("positive") != "down":
         problems.append("'depth' must have positive='down'")
     if "time" not in ds or not np.issubdtype(ds["time"].dtype, np.datetime64):
         problems.append("'time' is missing or not a CF time")
     for name in ("time", "valid", "temp_obs"):
-        if name in ds and ds[name].dims != ("auv", "step"):
-            problems.append(f"'{name}' has dims {ds[name].dims}, expected ('auv', 'step')")
+        if name in ds and ds[name].dims != PATHS_DIMS:
+            problems.append(f"'{name}' has dims {ds[name].dims}, expected {PATHS_DIMS}")
     if "temp_obs" in ds and ds["temp_obs"].attrs.get("units") != "degC":
         problems.append("'temp_obs' must be in degC")
     return problems
+
+
+def paths_upgraded(ds: xr.Dataset) -> xr.Dataset:
+    """A paths file in the paths/2 layout: one of paths/1 (dims ``auv``, ``step``, written before
+    auvplan used CF's names) has its dims renamed to ``trajectory``, ``obs``; others are returned as they are."""
+    if "auv" in ds.dims:
+        ds = ds.swap_dims(auv="trajectory") if "trajectory" in ds.variables and ds["trajectory"].dims == ("auv",) else ds.rename(auv="trajectory")
+    if "step" in ds.dims:
+        ds = ds.rename(step="obs")
+    return ds
 
 
 def validate_paths(ds: xr.Dataset, path: str | Path) -> xr.Dataset:

@@ -1,5 +1,8 @@
 """Atomic writes, locks, the output guards, content hashes and provenance attributes shared by every step.
 
+NetCDF outputs carry a CF ``history`` line (:func:`provenance`) and are stored in CF-1.8's
+types (:func:`cf_encoding`).
+
 A step claims its outputs before any work (:func:`claim`): each must be writable, must not be
 one of the step's inputs (through symlinks, ``..`` or hard links) and must not be in use by
 another auvplan process (an ``flock`` lock, released when the process ends however it ends).
@@ -9,6 +12,7 @@ Folders of outputs are made by :func:`make_folder`; files are written atomically
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import errno
 import fcntl
 import hashlib
@@ -16,18 +20,25 @@ import json
 import math
 import os
 import platform
+import shlex
 import tempfile
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from datetime import UTC, datetime
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import xarray as xr
+import numpy as np
 
 from auvplan import __version__
 from auvplan.errors import OutputError, first_line
 
+if TYPE_CHECKING:  # the CLI imports this module at start: no xarray until a file is written
+    import xarray as xr
+
 _VERSIONED = ("numpy", "scipy", "xarray", "netCDF4", "pandas", "torch")
+# the arguments of the running `auvplan` command line, for the history attribute (None: called from Python)
+_COMMAND_LINE: contextvars.ContextVar[tuple[str, ...] | None] = contextvars.ContextVar("auvplan_command_line", default=None)
 
 
 def sha256(path: str | os.PathLike, chunk: int = 1 << 20) -> str:
@@ -50,8 +61,26 @@ def package_versions() -> dict[str, str]:
     return versions
 
 
+@contextlib.contextmanager
+def command_line(args: Sequence[str]) -> Iterator[None]:
+    """Record ``args`` (``sys.argv[1:]`` of ``auvplan``) as the command line of the outputs written in the block."""
+    token = _COMMAND_LINE.set(tuple(args))
+    try:
+        yield
+    finally:
+        _COMMAND_LINE.reset(token)
+
+
+def history(command: str) -> str:
+    """A CF ``history`` line: the UTC time and the command that wrote the file (its command line when run
+    from the ``auvplan`` CLI, e.g. ``2026-01-02T03:04:05Z: auvplan plan --field field.nc …``)."""
+    stamp = datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+    args = _COMMAND_LINE.get()
+    return f"{stamp}: {shlex.join(('auvplan', *args)) if args is not None else f'auvplan {command} (called from Python)'}"
+
+
 def provenance(command: str, options: Mapping[str, Any], inputs: Mapping[str, Path]) -> dict[str, str]:
-    """Attributes recording how an output was made: command, options, versions, input hashes.
+    """Attributes recording how an output was made: a CF ``history`` line, command, options, versions, input hashes.
 
     Parameters
     ----------
@@ -63,6 +92,7 @@ def provenance(command: str, options: Mapping[str, Any], inputs: Mapping[str, Pa
         Role → path of every input file; each is hashed with SHA-256.
     """
     attrs = {
+        "history": history(command),
         "auvplan_version": __version__,
         "auvplan_command": command,
         "auvplan_options": json.dumps(dict(options), default=str, sort_keys=True),
@@ -252,12 +282,29 @@ def _umask() -> int:
     return mask
 
 
+def cf_encoding(ds: xr.Dataset, encoding: Mapping[str, Mapping] | None = None) -> dict[str, dict]:
+    """The NetCDF encoding of ``ds`` in CF-1.8's storage types, under ``encoding`` (per variable; it wins):
+    times as float64 (CF-1.8 has no 64-bit integers), int64 variables as int32 where their values fit,
+    and coordinate variables (a dimension's own) without ``_FillValue``."""
+    out = {}
+    for name, var in ds.variables.items():
+        chosen = {}
+        if np.issubdtype(var.dtype, np.datetime64):
+            chosen["dtype"] = "float64"
+        elif var.dtype == np.int64 and (var.size == 0 or np.iinfo(np.int32).min <= int(var.min()) and int(var.max()) <= np.iinfo(np.int32).max):
+            chosen["dtype"] = "int32"
+        if name in ds.dims:
+            chosen["_FillValue"] = None
+        out[name] = chosen | dict((encoding or {}).get(name, {}))
+    return {name: value for name, value in out.items() if value}
+
+
 def write_netcdf(ds: xr.Dataset, path: Path, encoding: Mapping[str, Mapping] | None = None) -> Path:
-    """Write ``ds`` to ``path`` atomically (NetCDF-4) and return the path."""
+    """Write ``ds`` to ``path`` atomically (NetCDF-4, CF storage types: :func:`cf_encoding`) and return the path."""
     path = Path(path)
     try:
         with atomic_path(path) as tmp:
-            ds.to_netcdf(tmp, engine="netcdf4", encoding=dict(encoding or {}))
+            ds.to_netcdf(tmp, engine="netcdf4", encoding=cf_encoding(ds, encoding))
     except (OSError, RuntimeError) as err:  # netCDF4 reports a full disk or an HDF failure as RuntimeError
         raise OutputError(f"{path}: cannot write ({_reason(err)})") from err
     return path

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from auvplan.contracts import TEMP_RANGE, check_temperature_range, validate_field, validate_paths
+from auvplan.contracts import TEMP_RANGE, check_temperature_range, paths_upgraded, validate_field, validate_paths
 from auvplan.da.cycle import Observations
 from auvplan.da.observe import sample
 from auvplan.da.perturb import perturbed_members
@@ -90,13 +90,19 @@ def _members_in_memory(ds: xr.Dataset, member_dim: str, name: str, path: Path) -
                         coords={"member": np.arange(raw.shape[0]), **layout.coords})
 
 
+def open_paths(path: str | Path) -> xr.Dataset:
+    """Open and validate a paths file (lazily); one of paths/1 (dims ``auv``, ``step``) is read in the
+    paths/2 layout (``trajectory``, ``obs``: :func:`auvplan.contracts.paths_upgraded`)."""
+    return validate_paths(paths_upgraded(ingest.open_dataset(path)), path)
+
+
 def paths_meta(paths: xr.Dataset) -> dict:
     """Planner, scenario, fleet size, seed, currents and obstacles of a paths file (what reports group by)."""
     scenario = json.loads(paths.attrs.get("scenario_json", "{}"))
     obstacles = scenario.get("obstacles", {})
     return {
         "planner": paths.attrs.get("planner", "unknown"), "scenario": paths.attrs.get("scenario", "unknown"),
-        "n_auv": int(paths.sizes["auv"]), "seed": int(paths.attrs.get("run_seed", 0)), "currents": bool(scenario.get("currents", False)),
+        "n_auv": int(paths.sizes["trajectory"]), "seed": int(paths.attrs.get("run_seed", 0)), "currents": bool(scenario.get("currents", False)),
         "obstacles": sum(len(v) for v in obstacles.values()), "reward": paths.attrs.get("reward", "gradient"),
     }
 
@@ -109,7 +115,7 @@ def load_observations(path: Path, truth: xr.DataArray | None, obs_error: float, 
     would pass every domain check), as is a ``temp_obs`` outside ``temp_range`` (°C). A NaN
     ``temp_obs`` is a sample that was not taken and is skipped.
     """
-    paths = validate_paths(ingest.open_dataset(path), path)
+    paths = open_paths(path)
     valid = paths["valid"].values.astype(bool) if "valid" in paths else np.ones(paths.lon.shape, bool)
     coords = {name: paths[name].values[valid] for name in ("time", "depth", "lat", "lon")}
     unplaced = ~np.isfinite(coords["depth"]) | ~np.isfinite(coords["lat"]) | ~np.isfinite(coords["lon"]) | np.isnat(coords["time"])

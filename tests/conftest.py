@@ -53,6 +53,17 @@ def cmems_like(path: Path, n_time: int = 3, step_h: float = 12.0) -> Path:
     return path
 
 
+def paths_v1(paths: xr.Dataset) -> xr.Dataset:
+    """A paths/2 dataset in the layout auvplan wrote before CF's names (paths/1): dims ``auv``, ``step``, the
+    AUV names as the trajectory id, ``flag_values`` as a string, no bearing."""
+    names = paths["auv"].values if "auv" in paths.variables else np.array([f"auv_{i}" for i in range(paths.sizes["trajectory"])], dtype=object)
+    old = paths.drop_vars(["trajectory", "auv", "bearing"], errors="ignore").rename_dims(trajectory="auv", obs="step")
+    old = old.assign(trajectory=("auv", names, {"cf_role": "trajectory_id", "long_name": "AUV"}))
+    if "valid" in old:
+        old["valid"].attrs.update(flag_values="0 1", flag_meanings="no_sample sample")
+    return old.assign_attrs(auvplan_format="paths/1")
+
+
 @pytest.fixture
 def cmems_file(tmp_path) -> Path:
     return cmems_like(tmp_path / "cmems.nc")

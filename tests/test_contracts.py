@@ -82,11 +82,11 @@ def test_the_info_tables_come_in_pairs_with_their_attributes():
 
 def make_paths(n_auv: int = 2, n_step: int = 3) -> xr.Dataset:
     """A minimal valid paths dataset: CF DSG trajectories of ``n_auv`` AUVs sampled ``n_step`` times."""
-    dims = ("auv", "step")
+    dims = ("trajectory", "obs")
     times = pd.Timestamp("2021-07-01") + pd.to_timedelta(np.arange(n_step) * 6, unit="h")
     grid = np.ones((n_auv, n_step))
     data = {
-        "trajectory": (("auv",), np.array([f"auv_{i}" for i in range(n_auv)], dtype=object), {"cf_role": "trajectory_id"}),
+        "trajectory": (("trajectory",), np.arange(n_auv), {"cf_role": "trajectory_id"}),
         "time": (dims, np.broadcast_to(times.values, (n_auv, n_step))),
         "lon": (dims, 112.0 + 0.1 * grid, {"units": "degrees_east"}),
         "lat": (dims, 17.0 + 0.2 * grid, {"units": "degrees_north"}),
@@ -103,24 +103,24 @@ def _attrs(ds, name, **attrs):
 
 
 def _transposed(ds, name):
-    return ds.assign({name: ds[name].transpose("step", "auv")})
+    return ds.assign({name: ds[name].transpose("obs", "trajectory")})
 
 
 BROKEN_PATHS = {
     "no trajectory id": (lambda ds: ds.drop_vars("trajectory"), ["expected one variable with cf_role='trajectory_id', found 0"]),
     "two trajectory ids": (lambda ds: ds.assign(name=ds.trajectory.copy()), ["expected one variable with cf_role='trajectory_id', found 2"]),
-    "trajectory along steps": (lambda ds: ds.assign(trajectory=("step", ["a", "b", "c"], {"cf_role": "trajectory_id"})),
-                               ["'trajectory' has dims ('step',), expected ('auv',)"]),
+    "trajectory along obs": (lambda ds: ds.drop_vars("trajectory").assign(name=("obs", ["a", "b", "c"], {"cf_role": "trajectory_id"})),
+                             ["'name' has dims ('obs',), expected ('trajectory',)"]),
     "no lat": (lambda ds: ds.drop_vars("lat"), ["coordinate 'lat' is missing"]),
     "lon in degrees": (lambda ds: _attrs(ds, "lon", units="degrees"), ["'lon' has units 'degrees', expected 'degrees_east'"]),
-    "lat transposed": (lambda ds: _transposed(ds, "lat"), ["'lat' has dims ('step', 'auv'), expected ('auv', 'step')"]),
+    "lat transposed": (lambda ds: _transposed(ds, "lat"), ["'lat' has dims ('obs', 'trajectory'), expected ('trajectory', 'obs')"]),
     "depth up": (lambda ds: _attrs(ds, "depth", positive="up"), ["'depth' must have positive='down'"]),
-    "depth in km, no positive": (lambda ds: ds.assign(depth=(("auv", "step"), ds.depth.values / 1000, {"units": "km"})),
+    "depth in km, no positive": (lambda ds: ds.assign(depth=(("trajectory", "obs"), ds.depth.values / 1000, {"units": "km"})),
                                  ["'depth' has units 'km', expected 'm'", "'depth' must have positive='down'"]),
     "no time": (lambda ds: ds.drop_vars("time"), ["'time' is missing or not a CF time"]),
-    "time in hours": (lambda ds: ds.assign(time=(("auv", "step"), np.zeros((2, 3)))), ["'time' is missing or not a CF time"]),
-    "time transposed": (lambda ds: _transposed(ds, "time"), ["'time' has dims ('step', 'auv'), expected ('auv', 'step')"]),
-    "valid transposed": (lambda ds: _transposed(ds, "valid"), ["'valid' has dims ('step', 'auv'), expected ('auv', 'step')"]),
+    "time in hours": (lambda ds: ds.assign(time=(("trajectory", "obs"), np.zeros((2, 3)))), ["'time' is missing or not a CF time"]),
+    "time transposed": (lambda ds: _transposed(ds, "time"), ["'time' has dims ('obs', 'trajectory'), expected ('trajectory', 'obs')"]),
+    "valid transposed": (lambda ds: _transposed(ds, "valid"), ["'valid' has dims ('obs', 'trajectory'), expected ('trajectory', 'obs')"]),
     "temp_obs in kelvin": (lambda ds: _attrs(ds, "temp_obs", units="K"), ["'temp_obs' must be in degC"]),
 }
 

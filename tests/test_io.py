@@ -5,7 +5,9 @@ import json
 import os
 import platform
 
+import netCDF4
 import numpy as np
+import pandas as pd
 import pytest
 import xarray as xr
 
@@ -61,6 +63,28 @@ def test_provenance_names_every_input_and_its_hash(tmp_path):
 def test_provenance_without_inputs_has_no_input_attributes():
     attrs = io.provenance("synth", {}, {})
     assert not [key for key in attrs if key.startswith("input_")] and json.loads(attrs["auvplan_options"]) == {}
+
+
+def test_history_is_the_utc_time_and_the_command_line(monkeypatch):
+    line = io.history("plan")
+    stamp, _, command = line.partition(": ")
+    assert abs(pd.Timestamp(stamp) - pd.Timestamp.now(tz="UTC")) < pd.Timedelta("1min") and command == "auvplan plan (called from Python)"
+    with io.command_line(["plan", "--field", "my field.nc"]):
+        assert io.history("plan").endswith(": auvplan plan --field 'my field.nc'")  # quoted as a shell would need it
+        assert io.provenance("plan", {}, {})["history"].endswith("'my field.nc'")
+    assert io.history("plan").endswith("(called from Python)")  # only while the command runs
+
+
+def test_netcdf_outputs_use_cf_storage_types(tmp_path):
+    times = pd.date_range("2021-07-01", periods=3, freq="90min").values
+    ds = xr.Dataset({"n": ("x", np.array([1, 2], np.int64)), "big": ("x", np.array([0, 2**40])), "when": ("x", times[:2])},
+                    coords={"time": times, "x": [0.5, 1.5]})
+    io.write_netcdf(ds, tmp_path / "a.nc", {"n": {"dtype": "int16"}})
+    with netCDF4.Dataset(tmp_path / "a.nc") as raw:
+        assert raw["time"].dtype == raw["when"].dtype == np.float64  # CF-1.8 has no 64-bit integers
+        assert raw["n"].dtype == np.int16 and raw["big"].dtype == np.int64  # the caller's encoding wins; int64 that does not fit stays
+        assert "_FillValue" not in raw["x"].ncattrs() and "_FillValue" not in raw["time"].ncattrs()  # coordinate variables have none
+    xr.testing.assert_identical(xr.open_dataset(tmp_path / "a.nc"), ds)
 
 
 def test_check_writable_accepts_a_new_file_and_an_overwrite(tmp_path):

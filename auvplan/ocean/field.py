@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from auvplan.contracts import FIELD_FORMAT
+from auvplan.contracts import CF_COORDINATES, CONVENTIONS, FIELD_FORMAT
 from auvplan.errors import InputError
 from auvplan.ocean.frames import interpolate_time, time_gradient
 from auvplan.ocean.rankgauss import RankGauss
@@ -94,7 +94,8 @@ def build_field(
     data = {
         "temp": (frames.dims, frames.data, {"units": "degC", "long_name": "sea water temperature"}),
         "dtemp": (dtemp.dims, dtemp.data, dtemp.attrs),
-        "mask": (frames.dims[1:], mask.astype(np.int8), {"long_name": "water mask", "flag_values": "0 1", "flag_meanings": "land_or_seabed water"}),
+        "mask": (frames.dims[1:], mask.astype(np.int8),
+                 {"long_name": "water mask", "flag_values": np.array([0, 1], np.int8), "flag_meanings": "land_or_seabed water"}),
     }
     n_quantiles = min(n_quantiles, int(mask.sum()) * dtemp.sizes["gtime"])  # one `quantile` dim for both tables
     data.update(_rankgauss_variables("temp", frames, mask, n_quantiles, "temperature"))
@@ -103,7 +104,7 @@ def build_field(
         data.update(_current_variables(currents, temp, mask, times, time_method, paths[1]))
     grid = {"depth": temp.depth.values, "lat": temp.lat.values, "lon": temp.lon.values}
     ds = xr.Dataset(data, coords={"time": times, "gtime": times[1:], **grid})
-    ds.attrs["auvplan_format"] = FIELD_FORMAT
+    ds.attrs.update(Conventions=CONVENTIONS, title="planning field (auvplan prep)", auvplan_format=FIELD_FORMAT)
     return _annotate_coords(ds)
 
 
@@ -128,9 +129,7 @@ def _current_variables(currents, temp, mask, times, time_method, path) -> dict:
 
 
 def _annotate_coords(ds: xr.Dataset) -> xr.Dataset:
-    ds["lon"].attrs = {"units": "degrees_east", "standard_name": "longitude", "axis": "X"}
-    ds["lat"].attrs = {"units": "degrees_north", "standard_name": "latitude", "axis": "Y"}
-    ds["depth"].attrs = {"units": "m", "standard_name": "depth", "positive": "down", "axis": "Z"}
-    ds["time"].attrs = {"standard_name": "time", "axis": "T"}
-    ds["gtime"].attrs = {"long_name": "end of the step each gradient frame spans"}
+    for name, attrs in CF_COORDINATES.items():
+        ds[name].attrs = dict(attrs)
+    ds["gtime"].attrs = {"standard_name": "time", "long_name": "end of the step each gradient frame spans"}
     return ds

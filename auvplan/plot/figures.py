@@ -81,7 +81,7 @@ def paths_plan(field: xr.Dataset, paths: dict[str, xr.Dataset], scenario: dict, 
         land = field["mask"].isel(depth=0) == 0
         if land.any():
             ax.contourf(field.lon, field.lat, land, levels=[0.5, 1.5], colors=["#c8b88a"])
-        for auv in range(ds.sizes["auv"]):
+        for auv in range(ds.sizes["trajectory"]):
             ax.plot(ds.lon[auv], ds.lat[auv], "-", color="white", linewidth=1.6)
             ax.plot(ds.lon[auv], ds.lat[auv], ".", color="black", markersize=3)
             ax.plot(ds.lon[auv, 0], ds.lat[auv, 0], "o", color="white", markeredgecolor="black", markersize=6)
@@ -103,7 +103,7 @@ def paths_3d(paths: dict[str, xr.Dataset], path: Path) -> Path:
     fig = plt.figure(figsize=(4.5 * n, 4.5))
     for i, (label, ds) in enumerate(paths.items()):
         ax = fig.add_subplot(1, n, i + 1, projection="3d")
-        for auv in range(ds.sizes["auv"]):
+        for auv in range(ds.sizes["trajectory"]):
             ax.plot(ds.lon[auv], ds.lat[auv], -ds.depth[auv], "-o", markersize=2, linewidth=1.2)
         ax.set(title=label, xlabel="lon (°E)", ylabel="lat (°N)", zlabel="−depth (m)")
     return _save(fig, path)

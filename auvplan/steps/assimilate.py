@@ -11,7 +11,7 @@ import xarray as xr
 
 from auvplan import io
 from auvplan.config import validated
-from auvplan.contracts import TEMP_RANGE, check_range_option
+from auvplan.contracts import CF_COORDINATES, CONVENTIONS, TEMP_RANGE, check_range_option
 from auvplan.da.cycle import CycleResult, Observations, Settings, layer_rmse, run_window, score
 from auvplan.loaders import load_observations, load_prior, truth_on
 from auvplan.ocean import ingest
@@ -79,24 +79,26 @@ def analysis_dataset(prior: xr.Dataset, scored: Scored, truth: xr.DataArray | No
     """analysis.nc (see docs/formats.md)."""
     result, obs = scored.result, scored.observations
     cube = ("time", "depth", "lat", "lon")
-    coords = {d: prior[d].values for d in cube}
+    coords = {d: (d, prior[d].values, CF_COORDINATES[d]) for d in cube}
+    where = {name: {k: v for k, v in CF_COORDINATES[name].items() if k != "axis"} | {"long_name": f"{name} of the observation"}
+             for name in ("time", "lon", "lat", "depth")}
     data = {
         "temp_mean": (cube, result.mean, {"units": "degC", "long_name": "analysis ensemble mean"}),
         "temp_spread": (cube, result.spread, {"units": "degC", "long_name": "analysis ensemble standard deviation"}),
         "temp_prior_mean": (cube, result.prior_mean, {"units": "degC", "long_name": "prior ensemble mean (no observations)"}),
-        "ess": (("time",), result.ess, {"long_name": "effective sample size (lpf: mean over the points observations reach)"}),
-        "obs_time": (("obs",), obs.time), "obs_lon": (("obs",), obs.lon, {"units": "degrees_east"}),
-        "obs_lat": (("obs",), obs.lat, {"units": "degrees_north"}), "obs_depth": (("obs",), obs.depth, {"units": "m", "positive": "down"}),
-        "obs_value": (("obs",), obs.value, {"units": "degC"}),
+        "ess": (("time",), result.ess, {"units": "1", "long_name": "effective sample size (lpf: mean over the points observations reach)"}),
+        "obs_time": (("obs",), obs.time, where["time"]), "obs_lon": (("obs",), obs.lon, where["lon"]),
+        "obs_lat": (("obs",), obs.lat, where["lat"]), "obs_depth": (("obs",), obs.depth, where["depth"]),
+        "obs_value": (("obs",), obs.value, {"units": "degC", "long_name": "observed temperature"}),
         "obs_prior_mean": (("obs",), result.obs_background, {"units": "degC", "long_name": "background mean at the observation"}),
         "obs_analysis_mean": (("obs",), result.obs_analysis, {"units": "degC", "long_name": "analysis mean at the observation"}),
     }
-    attrs = {"auvplan_format": "analysis/1", "method": settings.options()["method"], "members": prior.sizes["member"], "n_obs": int(obs.value.size)}
+    attrs = {"Conventions": CONVENTIONS, "title": "ensemble analysis (auvplan assimilate)", "auvplan_format": "analysis/1",
+             "method": settings.options()["method"], "members": prior.sizes["member"], "n_obs": int(obs.value.size)}
     if truth is not None:
-        data["rmse_prior"] = (("time", "depth"), layer_rmse(result.prior_mean, truth.values), {"units": "degC"})
-        data["rmse_analysis"] = (("time", "depth"), layer_rmse(result.mean, truth.values), {"units": "degC"})
+        for name, mean in (("prior", result.prior_mean), ("analysis", result.mean)):
+            data[f"rmse_{name}"] = (("time", "depth"), layer_rmse(mean, truth.values),
+                                    {"units": "degC", "long_name": f"RMSE of the {name} mean against the truth, over the water of a frame and layer"})
         attrs |= {"score_prior_degC": scored.score_prior, "score_analysis_degC": scored.score_analysis,
                   "improvement_percent": 100 * (1 - scored.score_analysis / scored.score_prior)}
-    ds = xr.Dataset(data, coords=coords, attrs=attrs)
-    ds["depth"].attrs = {"units": "m", "positive": "down", "standard_name": "depth"}
-    return ds
+    return xr.Dataset(data, coords=coords, attrs=attrs)

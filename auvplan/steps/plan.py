@@ -2,11 +2,14 @@
 PATHS.metrics.json and, on request, waypoint CSV or GeoJSON.
 
 paths.nc follows CF Discrete Sampling Geometries (``featureType = "trajectory"``, the
-multidimensional array representation): dims ``auv`` (one trajectory per AUV) and ``step``
-(the 21 samples; step 0 is the start), a ``trajectory`` variable with
-``cf_role = "trajectory_id"``, ``time``, ``lon``, ``lat``, ``depth`` (positive down)
-coordinates. ``temp_obs`` is what the AUV measured: the truth (or, without one, the forecast
-field) at the sample's place and time plus Gaussian noise of ``obs_error``.
+multidimensional array representation): dims ``trajectory`` (one per AUV) and ``obs`` (the 21
+samples; obs 0 is the start), the AUV numbers ``trajectory`` (``cf_role = "trajectory_id"``)
+and names ``auv`` (``auv_0`` …), ``time``, ``lon``, ``lat``, ``depth`` (positive down) coordinates per sample. ``temp_obs`` is
+what the AUV measured: the truth (or, without one, the forecast field) at the sample's place
+and time plus Gaussian noise of ``obs_error``. ``heading`` is the mathematical angle of the
+environment (counter-clockwise from east), ``bearing`` the same direction as a compass bearing
+(clockwise from north, CF ``platform_orientation``: the way the AUV points, which currents make
+differ from its course over ground).
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ import xarray as xr
 
 from auvplan import io
 from auvplan.config import plain
-from auvplan.contracts import PATHS_FORMAT, validate_paths
+from auvplan.contracts import CF_COORDINATES, CONVENTIONS, PATHS_DIMS, PATHS_FORMAT, validate_paths
 from auvplan.da.observe import sample
 from auvplan.env import FleetEnv, Scenario
 from auvplan.errors import ConfigError, InputError
@@ -31,7 +34,11 @@ from auvplan.planners import Rollout, make_planner, rollout
 from auvplan.planners.metrics import path_metrics
 
 FORMATS = ("nc", "csv", "geojson")
-REWARD_PARTS = ("r_grad", "r_info", "r_collab", "r_cur", "r_obst", "r_range")
+REWARD_PARTS = {  # the terms of Eq. 9 (see auvplan/env/rewards.py, docs/environment.md)
+    "r_grad": "sampling reward of the temperature gradient (Eq. 10)", "r_info": "sampling reward of the ensemble's information",
+    "r_collab": "cooperation reward (Eq. 11)", "r_cur": "current-following reward (Eq. 12)", "r_obst": "obstacle penalty (Eq. 13)",
+    "r_range": "region penalty (Eq. 14)",
+}
 
 
 @dataclass
@@ -123,16 +130,11 @@ def paths_dataset(
     times = np.broadcast_to(field.time.values[result.frames][None], (n_auv, n_step))
     truth_values = sample(measured, times, track["depth"], track["lat"], track["lon"])
     temp_obs = truth_values + rng.normal(0.0, obs_error, truth_values.shape)
-    dims = ("auv", "step")
+    dims = PATHS_DIMS
     moved = np.arange(n_step) > 0
     data = {
-        "trajectory": (("auv",), np.array([f"auv_{i}" for i in range(n_auv)], dtype=object), {"cf_role": "trajectory_id", "long_name": "AUV"}),
         "layer": (dims, track["layer"], {"long_name": "layer (1-based, fractional)", "units": "1"}),
-        "valid": (
-            dims,
-            np.ones((n_auv, n_step), np.int8),
-            {"long_name": "sample is valid", "flag_values": "0 1", "flag_meanings": "no_sample sample"},
-        ),
+        "valid": (dims, np.ones((n_auv, n_step), np.int8), _flag("sample is valid", "no_sample sample")),
         "temp_obs": (
             dims,
             temp_obs,
@@ -145,23 +147,35 @@ def paths_dataset(
             },
         ),
         "heading": (dims, track["heading"], {"units": "degree", "long_name": "heading, counter-clockwise from east"}),
+        "bearing": (dims, compass_bearing(track["heading"]), {"units": "degree", "standard_name": "platform_orientation",
+                                                               "long_name": "heading as a compass bearing, clockwise from north"}),
         "action": (dims, track["action"].astype(np.int16), {"long_name": "action index (pitch_index * 9 + yaw_index); -1 before the first move"}),
         "reward": (dims, track["reward"], {"units": "1", "long_name": "reward of the move ending at this sample (Eq. 9)"}),
-        "distance_km": (dims, np.where(moved, track["distance_km"], np.nan), {"units": "km"}),
-        "ground_speed_kmh": (dims, np.where(moved, track["ground_speed_kmh"], np.nan), {"units": "km h-1"}),
-        "collided": (dims, track["collided"].astype(np.int8), {"long_name": "move blocked by land, seabed or an obstacle"}),
-        "out_of_range": (dims, track["out_of_range"].astype(np.int8), {"long_name": "move would have left the region"}),
+        "distance_km": (dims, np.where(moved, track["distance_km"], np.nan), {"units": "km", "long_name": "ground covered by the move ending here"}),
+        "ground_speed_kmh": (dims, np.where(moved, track["ground_speed_kmh"], np.nan),
+                             {"units": "km h-1", "long_name": "speed over ground of the move ending here"}),
+        "collided": (dims, track["collided"].astype(np.int8), _flag("move blocked by land, seabed or an obstacle", "moved blocked")),
+        "out_of_range": (dims, track["out_of_range"].astype(np.int8), _flag("move would have left the region", "moved blocked")),
     }
-    for part in REWARD_PARTS:
-        data[part] = (dims, np.where(moved, track[part], np.nan), {"units": "1"})
-    coords = {
-        "time": (dims, times, {"standard_name": "time", "long_name": "sample time"}),
-        "lon": (dims, track["lon"], {"standard_name": "longitude", "units": "degrees_east"}),
-        "lat": (dims, track["lat"], {"standard_name": "latitude", "units": "degrees_north"}),
-        "depth": (dims, track["depth"], {"standard_name": "depth", "units": "m", "positive": "down", "axis": "Z"}),
-    }
-    attrs = {"featureType": "trajectory", "Conventions": "CF-1.8", "auvplan_format": PATHS_FORMAT, "step_hours": env.dt_h}
+    for part, long_name in REWARD_PARTS.items():
+        data[part] = (dims, np.where(moved, track[part], np.nan), {"units": "1", "long_name": f"{long_name}, of the move ending here"})
+    coords = {"trajectory": (dims[:1], np.arange(n_auv, dtype=np.int32), {"cf_role": "trajectory_id", "long_name": "AUV number"}),
+              "auv": (dims[:1], np.array([f"auv_{i}" for i in range(n_auv)], dtype=object), {"standard_name": "platform_name", "long_name": "AUV"})}
+    coords |= {name: (dims, values, CF_COORDINATES[name] | extra) for name, values, extra in (
+        ("time", times, {"long_name": "sample time"}), ("lon", track["lon"], {}), ("lat", track["lat"], {}), ("depth", track["depth"], {}))}
+    attrs = {"featureType": "trajectory", "Conventions": CONVENTIONS, "title": "AUV sampling paths (auvplan plan)", "auvplan_format": PATHS_FORMAT,
+             "step_hours": env.dt_h}
     return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def _flag(long_name: str, meanings: str) -> dict:
+    """CF attributes of an int8 0/1 flag."""
+    return {"long_name": long_name, "flag_values": np.array([0, 1], np.int8), "flag_meanings": meanings}
+
+
+def compass_bearing(heading_deg: np.ndarray) -> np.ndarray:
+    """Degrees clockwise from north in [0, 360) of a heading in degrees counter-clockwise from east (the environment's angle)."""
+    return np.mod(90.0 - np.asarray(heading_deg, dtype=float), 360.0)
 
 
 def _write(paths: xr.Dataset, metrics: dict, targets: list[Path]) -> list[Path]:
@@ -174,10 +188,10 @@ def _write(paths: xr.Dataset, metrics: dict, targets: list[Path]) -> list[Path]:
 
 
 def waypoints_csv(paths: xr.Dataset) -> str:
-    """One row per sample: auv, step, ISO time, lon, lat, depth_m, layer, temp_obs."""
+    """One row per sample: auv, step (the obs index), ISO time, lon, lat, depth_m, layer, temp_obs."""
     frame = pd.DataFrame({
-        "auv": np.repeat(paths.trajectory.values, paths.sizes["step"]),
-        "step": np.tile(paths.step.values if "step" in paths.coords else np.arange(paths.sizes["step"]), paths.sizes["auv"]),
+        "auv": np.repeat(paths.auv.values, paths.sizes["obs"]),
+        "step": np.tile(np.arange(paths.sizes["obs"]), paths.sizes["trajectory"]),
         "time": pd.to_datetime(paths.time.values.ravel()).strftime("%Y-%m-%dT%H:%M:%SZ"),
         "lon": paths.lon.values.ravel().round(5), "lat": paths.lat.values.ravel().round(5),
         "depth_m": paths.depth.values.ravel().round(2), "layer": paths.layer.values.ravel().round(3),
@@ -189,7 +203,7 @@ def waypoints_csv(paths: xr.Dataset) -> str:
 def waypoints_geojson(paths: xr.Dataset) -> dict:
     """A FeatureCollection with one 3-D LineString per AUV (elevation = −depth, m)."""
     features = []
-    for i, name in enumerate(paths.trajectory.values):
+    for i, name in enumerate(paths.auv.values):
         coordinates = np.stack([paths.lon.values[i], paths.lat.values[i], -paths.depth.values[i]], axis=-1).round(5).tolist()
         times = pd.to_datetime(paths.time.values[i]).strftime("%Y-%m-%dT%H:%M:%SZ").tolist()
         features.append({"type": "Feature", "geometry": {"type": "LineString", "coordinates": coordinates},

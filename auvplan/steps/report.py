@@ -24,8 +24,9 @@ import xarray as xr
 
 from auvplan import __version__, io
 from auvplan.agents.cores import paper_names
+from auvplan.contracts import PATHS_FORMATS, paths_upgraded
 from auvplan.errors import InputError, OutputError
-from auvplan.loaders import paths_meta
+from auvplan.loaders import open_paths, paths_meta
 from auvplan.planners import BASELINES as PLANNERS
 from auvplan.planners.metrics import METRICS
 from auvplan.plot import figures
@@ -90,10 +91,10 @@ def collect(folders: list[Path]) -> Collection:
             try:
                 with xr.open_dataset(nc) as ds:
                     attrs, kind = dict(ds.attrs), ds.attrs.get("auvplan_format", ds.attrs.get("featureType"))
-                    meta = paths_meta(ds) if kind == "paths/1" else None
+                    meta = paths_meta(paths_upgraded(ds)) if kind in PATHS_FORMATS else None
             except (OSError, ValueError):
                 continue
-            if kind == "paths/1":
+            if kind in PATHS_FORMATS:
                 metrics_file = nc.with_suffix(".metrics.json")
                 fleet = json.loads(metrics_file.read_text())["metrics"]["fleet"] if metrics_file.exists() else {}
                 found.paths.append((nc, meta | {"planner": labelled(meta)}, fleet))
@@ -197,7 +198,7 @@ def make_figures(found: Collection, out: Path) -> list[Path]:
                     chosen[meta["planner"]] = (path, meta)
             if not chosen:
                 continue
-            datasets = {p: xr.open_dataset(chosen[p][0]).load() for p in sorted(chosen, key=_rank)}
+            datasets = {p: open_paths(chosen[p][0]).load() for p in sorted(chosen, key=_rank)}
             scenario_json = json.loads(next(iter(datasets.values())).attrs.get("scenario_json", "{}"))
             made.append(figures.paths_plan(field_ds, datasets, scenario_json, out / f"paths_{_slug(scenario)}.png"))
             made.append(figures.paths_3d(datasets, out / f"paths3d_{_slug(scenario)}.png"))

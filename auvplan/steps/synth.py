@@ -18,7 +18,7 @@ import xarray as xr
 
 from auvplan import io
 from auvplan.config import validated
-from auvplan.contracts import SYNTH_FILES
+from auvplan.contracts import CF_COORDINATES, CONVENTIONS, SYNTH_FILES
 from auvplan.ocean.synth import SynthConfig, SyntheticOcean, bathymetry_path, forecast_rmse, simulate
 
 LAND_SENTINEL = -10.0
@@ -31,16 +31,10 @@ _ATTRS = {
 
 
 def _coords_cf(ds: xr.Dataset) -> xr.Dataset:
-    for name, attrs in (
-        ("lon", {"units": "degrees_east", "standard_name": "longitude", "axis": "X"}),
-        ("lat", {"units": "degrees_north", "standard_name": "latitude", "axis": "Y"}),
-        ("latitude", {"units": "degrees_north", "standard_name": "latitude", "axis": "Y"}),
-        ("longitude", {"units": "degrees_east", "standard_name": "longitude", "axis": "X"}),
-        ("depth", {"units": "m", "standard_name": "depth", "positive": "down", "axis": "Z"}),
-        ("time", {"standard_name": "time", "axis": "T"}),
-    ):
-        if name in ds.coords:
-            ds[name].attrs = attrs
+    aliases = {"latitude": "lat", "longitude": "lon"}  # currents.nc's names
+    for name in ds.coords:
+        if (canonical := aliases.get(name, name)) in CF_COORDINATES:
+            ds[name].attrs = dict(CF_COORDINATES[canonical])
     return ds
 
 
@@ -61,7 +55,7 @@ def layouts(ocean: SyntheticOcean) -> dict[str, tuple[xr.Dataset, dict]]:
             if var in _ATTRS:
                 ds[var].attrs = _ATTRS[var]
         _coords_cf(ds)
-        ds.attrs["title"] = f"auvplan synthetic South China Sea: {name.removesuffix('.nc')}"
+        ds.attrs.update(Conventions=CONVENTIONS, title=f"auvplan synthetic South China Sea: {name.removesuffix('.nc')}")
     return out
 
 

@@ -43,7 +43,8 @@ def tracks(n_auv: int, n_step: int = 5, lon0: float = 112.5) -> xr.Dataset:
     shape, step = (n_auv, n_step), np.arange(n_step)
     lon = np.broadcast_to(lon0 + 0.1 * step, shape)
     lat = np.broadcast_to(17.5 + 0.3 * np.arange(n_auv)[:, None], shape)
-    return xr.Dataset({"lon": (("auv", "step"), lon), "lat": (("auv", "step"), lat), "depth": (("auv", "step"), np.broadcast_to(10.0 * step, shape))})
+    dims = ("trajectory", "obs")
+    return xr.Dataset({"lon": (dims, lon), "lat": (dims, lat), "depth": (dims, np.broadcast_to(10.0 * step, shape))})
 
 
 def test_reward_curves_smooth_each_planner_and_band_the_seeds(tmp_path, drawn):

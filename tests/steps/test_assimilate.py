@@ -12,7 +12,7 @@ from auvplan.da.cycle import Settings
 from auvplan.da.methods import LocalParticleFilter, ParticleFilter, make_filter
 from auvplan.errors import ConfigError, InputError
 from auvplan.steps import assimilate, plan
-from tests.conftest import EXAMPLES
+from tests.conftest import EXAMPLES, paths_v1
 
 
 @pytest.fixture(scope="module")
@@ -24,7 +24,7 @@ def fleets(scs_files, tmp_path_factory):
     files = {7: seven}
     for k in (3, 5):
         files[k] = folder / f"random{k}.nc"
-        xr.open_dataset(seven).isel(auv=slice(0, k)).to_netcdf(files[k])
+        xr.open_dataset(seven).isel(trajectory=slice(0, k)).to_netcdf(files[k])
     return files
 
 
@@ -124,6 +124,19 @@ def test_bad_inputs(tmp_path, scs_files, fleets):
     assert scored[0].observations.value.size == 3 * 21
     expected = {"planner": "random", "scenario": "fleet7", "n_auv": 3, "seed": 2, "currents": True, "obstacles": 0, "reward": "gradient"}
     assert scored[0].meta == expected
+
+
+def test_a_paths_file_of_the_old_layout_assimilates_as_the_new(tmp_path, scs_files, fleets):
+    old = tmp_path / "old.nc"
+    paths_v1(xr.open_dataset(fleets[3])).to_netcdf(old)
+    assert dict(xr.open_dataset(old).sizes) == {"auv": 3, "step": 21}
+    assert dict(loaders.open_paths(old).sizes) == {"trajectory": 3, "obs": 21}
+    letkf = Settings(make_filter("letkf"))
+    new_scored, old_scored = (assimilate.run(scs_files["ensemble"], p, tmp_path / f"{p.stem}-a.nc", truth_path=scs_files["truth"], settings=letkf)[0]
+                              for p in (fleets[3], old))
+    assert old_scored.meta == new_scored.meta and old_scored.meta["n_auv"] == 3
+    np.testing.assert_array_equal(old_scored.observations.value, new_scored.observations.value)
+    assert old_scored.score_analysis == new_scored.score_analysis
 
 
 def test_no_propagation_analyses_frames_independently(tmp_path, scs_files, fleets):

@@ -50,7 +50,8 @@ def test_every_planner_from_the_cli(tmp_path, inputs, how):
     assert "fleet" in result.output and "reward / h" in result.output
     paths = xr.open_dataset(out)
     assert not paths_problems(paths)
-    assert paths.sizes == {"auv": 2, "step": 21}
+    assert paths.sizes == {"trajectory": 2, "obs": 21}
+    assert f"auvplan plan --field {inputs['field']} --scenario" in paths.attrs["history"]  # the command line that wrote it
     metrics = json.loads(out.with_suffix(".metrics.json").read_text())
     assert set(metrics["metrics"]) == {"auv_0", "auv_1", "fleet"}
     assert paths.attrs["planner"] == ("GE-D3QN" if option == "--checkpoint" else value)
@@ -59,9 +60,13 @@ def test_every_planner_from_the_cli(tmp_path, inputs, how):
 def test_paths_round_trip_and_follow_cf(tmp_path, inputs):
     result = plan.run(inputs["field"], inputs["scenario"], tmp_path / "p.nc", planner="greedy", truth=inputs["truth"], obs_error=0.0)
     back = xr.open_dataset(tmp_path / "p.nc")
-    xr.testing.assert_allclose(back.drop_vars("trajectory"), result.paths.drop_vars("trajectory"))
-    assert list(back.trajectory.values) == ["auv_0", "auv_1"]
+    xr.testing.assert_allclose(back.drop_vars("auv"), result.paths.drop_vars("auv"))
+    assert list(back.trajectory.values) == [0, 1] and list(back.auv.values) == ["auv_0", "auv_1"]
     assert back.attrs["featureType"] == "trajectory" and back.trajectory.attrs["cf_role"] == "trajectory_id"
+    assert back.attrs["Conventions"] == "CF-1.8" and back.attrs["history"].endswith("auvplan plan (called from Python)")
+    assert back.valid.attrs["flag_values"].dtype == np.int8 and list(back.valid.attrs["flag_values"]) == [0, 1]
+    np.testing.assert_allclose(back.bearing, plan.compass_bearing(back.heading))
+    assert back.bearing.attrs["standard_name"] == "platform_orientation" and back.bearing.attrs["units"] == "degree"
     assert back.depth.attrs["positive"] == "down" and back.lon.attrs["units"] == "degrees_east"
     assert back.attrs["input_field_sha256"] and back.attrs["input_truth_sha256"] and back.attrs["obs_source"] == "truth"
     # without noise, temp_obs is the truth at the samples: the synthetic truth is the field's temp + 1
@@ -73,6 +78,11 @@ def test_paths_round_trip_and_follow_cf(tmp_path, inputs):
     assert paths_problems(broken) == ["attribute featureType is 'point', expected 'trajectory'"]
     with pytest.raises(InputError, match="featureType"):
         validate_paths(broken, "p.nc")
+
+
+def test_compass_bearings_turn_clockwise_from_north():
+    heading = np.array([0.0, 90.0, 180.0, 270.0, -45.0, 450.0])  # east, north, west, south, south-east, north (unwrapped)
+    np.testing.assert_allclose(plan.compass_bearing(heading), [90.0, 0.0, 270.0, 180.0, 135.0, 0.0])
 
 
 def test_observation_noise_and_the_forecast_fallback(tmp_path, inputs):

@@ -1,4 +1,6 @@
-from auvplan.steps.report import _rank, base_name, labelled, table3
+from auvplan.steps.report import _rank, base_name, collect, labelled, table3
+from tests.conftest import paths_v1
+from tests.test_contracts import make_paths
 
 
 def test_learned_planners_are_labelled_with_their_reward():
@@ -13,3 +15,11 @@ def test_table3_keeps_the_paper_column_for_gradient_agents_only():
               for p, v in (("GE-D3QN (gradient)", 0.45), ("GE-D3QN (info)", 0.44), ("random", 0.48))]
     rows = {line.split(" | ")[0].strip("| "): line for line in table3(scores).splitlines() if line.startswith("| ")}
     assert "0.4718" in rows["GE-D3QN (gradient)"] and "0.4718" not in rows["GE-D3QN (info)"]
+
+
+def test_paths_files_of_both_layouts_are_collected(tmp_path):
+    new = make_paths(n_auv=3).assign_attrs(auvplan_format="paths/2", planner="greedy", scenario="s")
+    new.to_netcdf(tmp_path / "new.nc")
+    paths_v1(new).to_netcdf(tmp_path / "old.nc")
+    found = collect([tmp_path])
+    assert sorted((p.name, meta["n_auv"], meta["planner"]) for p, meta, _ in found.paths) == [("new.nc", 3, "greedy"), ("old.nc", 3, "greedy")]
