@@ -35,6 +35,8 @@ def _coords_cf(ds: xr.Dataset) -> xr.Dataset:
     for name in ds.coords:
         if (canonical := aliases.get(name, name)) in CF_COORDINATES:
             ds[name].attrs = dict(CF_COORDINATES[canonical])
+    if "member" in ds.coords:
+        ds["member"].attrs = {"standard_name": "realization", "units": "1", "long_name": "ensemble member"}
     return ds
 
 

@@ -1,0 +1,91 @@
+"""The files the pipeline writes follow CF-1.8: IOOS compliance-checker finds no error in field.nc,
+paths.nc and analysis.nc (nor in synth's files), and trajan opens paths.nc as trajectories."""
+
+import functools
+import warnings
+
+import numpy as np
+import pandas as pd
+import pytest
+import xarray as xr
+import yaml
+
+from auvplan.contracts import SYNTH_FILES
+from auvplan.da.cycle import Settings
+from auvplan.da.methods import make_filter
+from auvplan.steps import assimilate, plan, prep
+
+checker = pytest.importorskip("compliance_checker.suite", reason="compliance-checker is in the test extra")
+
+CHECK = "cf:1.8"
+ERROR = 3  # compliance-checker's high priority: what its report lists under "Errors" (2: "Warnings", 1: suggestions)
+
+
+@pytest.fixture(scope="module")
+def outputs(tiny_ocean_dir, tmp_path_factory):
+    """field.nc, paths.nc and analysis.nc of the tiny synthetic ocean (3 AUVs on random paths, LETKF)."""
+    folder = tmp_path_factory.mktemp("cf")
+    scenario = folder / "fleet.yaml"
+    scenario.write_text(yaml.safe_dump({"name": "tiny", "currents": True,
+                                        "fleet": {"heading_deg": 180.0, "starts": [[116.5, 16.0, 3], [116.5, 17.0, 4], [116.5, 18.0, 3]]}}))
+    files = {name: folder / f"{name}.nc" for name in ("field", "paths", "analysis")}
+    prep.run(tiny_ocean_dir / "forecast.nc", files["field"], currents=tiny_ocean_dir / "currents.nc")
+    plan.run(files["field"], scenario, files["paths"], planner="random", truth=tiny_ocean_dir / "truth.nc")
+    assimilate.run(tiny_ocean_dir / "ensemble.nc", files["paths"], files["analysis"], truth_path=tiny_ocean_dir / "truth.nc",
+                   settings=Settings(make_filter("letkf")))
+    return files
+
+
+@functools.cache
+def _suite():
+    with warnings.catch_warnings():  # its deprecated IOOS SOS checkers warn when loaded
+        warnings.simplefilter("ignore", DeprecationWarning)
+        suite = checker.CheckSuite()
+        suite.load_all_available_checkers()
+    return suite
+
+
+def cf_findings(path, weight: int) -> list[str]:
+    """The messages of the CF-1.8 checks of ``weight`` that ``path`` fails; a check that crashes fails the test
+    (it would hide what it checks)."""
+    suite = _suite()
+    dataset = suite.load_dataset(str(path))
+    try:
+        results, crashed = suite.run_all(dataset, [CHECK], skip_checks=[])[CHECK]
+    finally:
+        dataset.close()
+    assert not crashed, f"{path.name}: checks raised {crashed}"
+    return [f"{result.name}: {message}" for result in results if result.weight == weight and result.value[0] < result.value[1]
+            for message in result.msgs]
+
+
+@pytest.mark.parametrize("name, command", [("field", "prep"), ("paths", "plan"), ("analysis", "assimilate")])
+def test_pipeline_outputs_have_no_cf_errors(outputs, name, command):
+    assert cf_findings(outputs[name], ERROR) == []
+    attrs = xr.open_dataset(outputs[name]).attrs
+    assert attrs["Conventions"] == "CF-1.8" and attrs["history"].endswith(f"auvplan {command} (called from Python)")
+
+
+@pytest.mark.parametrize("name", SYNTH_FILES)
+def test_synthetic_ocean_files_have_no_cf_errors(tiny_ocean_dir, name):
+    assert cf_findings(tiny_ocean_dir / name, ERROR) == []
+
+
+def test_the_checker_finds_what_the_old_layout_got_wrong(outputs, tmp_path):
+    """The checks above can fail: a string flag_values (as paths.nc had) and an int64 time are errors."""
+    broken = xr.open_dataset(outputs["paths"]).load()
+    broken["valid"].attrs["flag_values"] = "0 1"
+    broken.to_netcdf(tmp_path / "broken.nc", encoding={"time": {"dtype": "int64", "units": "hours since 2000-01-01"}})
+    findings = cf_findings(tmp_path / "broken.nc", ERROR)
+    assert any("flag_values" in f and "valid" in f for f in findings) and any("time" in f and "int64" in f for f in findings)
+
+
+def test_trajan_reads_paths_as_trajectories(outputs):
+    pytest.importorskip("trajan", reason="trajan is in the test extra")  # registers the ds.traj accessor
+    paths = xr.open_dataset(outputs["paths"])
+    traj = paths.traj
+    assert (traj.trajectory_dim, traj.obs_dim, traj.time_varname) == ("trajectory", "obs", "time")
+    assert traj.is_ragged() and dict(paths.sizes) == {"trajectory": 3, "obs": 21}  # trajan's name for a 2-D time
+    np.testing.assert_array_equal(traj.tx, paths.lon)
+    np.testing.assert_array_equal(traj.ty, paths.lat)
+    assert traj.timestep(average=np.nanmedian) == pd.Timedelta(hours=paths.attrs["step_hours"])
