@@ -150,7 +150,7 @@ def main() -> None:
         data = args.data or paper_case(folder / "ocean")
         trees = {"old": reference_tree(folder / "reference"), "new": ROOT}
         with xr.open_dataset(data / "ensemble.nc") as ensemble, xr.open_dataset(data / "paths.nc") as paths:
-            print(f"prior: {dict(ensemble.temp.sizes)}; {int(paths['valid'].sum())} samples from {paths.sizes['auv']} AUVs")
+            print(f"prior: {dict(ensemble.temp.sizes)}; {int(paths['valid'].sum())} samples from {paths.sizes['trajectory']} AUVs")
         bench_filters(data, trees, folder)
         bench_command(data, trees, folder)
     if not args.skip_lorenz:

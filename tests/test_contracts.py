@@ -10,8 +10,18 @@ import pandas as pd
 import pytest
 import xarray as xr
 
-from auvplan.contracts import FIELD_CURRENTS, FIELD_VARIABLES, field_problems, has_info, paths_problems, validate_field, validate_paths
+from auvplan.contracts import (
+    FIELD_CURRENTS,
+    FIELD_VARIABLES,
+    field_problems,
+    has_info,
+    paths_problems,
+    paths_upgraded,
+    validate_field,
+    validate_paths,
+)
 from auvplan.errors import InputError
+from tests.conftest import paths_v1
 from tests.env.conftest import N_TIME, make_field
 
 
@@ -157,3 +167,15 @@ def test_a_curvilinear_file_is_an_input_error_not_a_traceback():
     roms = xr.Dataset({"temp": (("time", "depth", "y", "x"), np.zeros((2, 3, 4, 5)))}, coords={"lat": (("y", "x"), lat), "lon": (("y", "x"), lon)})
     with pytest.raises(InputError, match="roms.nc: not a valid field.nc"):
         validate_field(roms, "roms.nc")
+
+
+def test_paths_of_the_old_layout_are_renamed_to_the_cf_names():
+    old = paths_v1(make_paths(n_auv=2, n_step=3))
+    assert set(old.dims) == {"auv", "step"} and paths_problems(old) == ["'trajectory' has dims ('auv',), expected ('trajectory',)"] + [
+        f"'{name}' has dims ('auv', 'step'), expected ('trajectory', 'obs')" for name in ("lon", "lat", "depth", "time", "valid", "temp_obs")]
+    upgraded = paths_upgraded(old)
+    assert paths_problems(upgraded) == [] and dict(upgraded.sizes) == {"trajectory": 2, "obs": 3}
+    assert list(upgraded.trajectory.values) == ["auv_0", "auv_1"]  # the old names stay the ids
+    np.testing.assert_array_equal(upgraded.lat, make_paths().lat)
+    foreign = old.drop_vars("trajectory").assign(id=("auv", [7, 8], {"cf_role": "trajectory_id"}))  # another id variable
+    assert paths_problems(paths_upgraded(foreign)) == [] and paths_upgraded(new := make_paths()) is new
