@@ -19,7 +19,7 @@ import sys
 import warnings
 from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, TypeVar
+from typing import Annotated, Literal, TypeVar
 
 import typer
 from rich.console import Console
@@ -29,7 +29,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn
 from rich.table import Table
 from typer.core import TyperGroup
 
-from auvplan import __version__, io
+from auvplan import __version__, choices, io
 from auvplan.errors import AuvplanError
 from auvplan.summaries import assimilation_table, field_summary, field_table, metrics_table
 
@@ -68,6 +68,15 @@ class _OneLineErrors(TyperGroup):
 
 
 T = TypeVar("T")
+
+# options with a fixed set of values: listed in --help, completed by the shell, an unknown one refused in one line
+Filter = Literal[choices.FILTERS]
+Planner = Literal[choices.PLANNERS]
+Core = Literal[choices.CORES]
+Device = Literal[choices.DEVICES]
+Resampler = Literal[choices.RESAMPLERS]
+TimeMethod = Literal[choices.TIME_METHODS]
+PathFormat = Literal[choices.PATH_FORMATS]
 
 
 app = typer.Typer(
@@ -171,33 +180,7 @@ def filter_settings(method: str, propagation: bool = True, **options):
     from auvplan.da.cycle import Settings
     from auvplan.da.methods import make_filter
 
-    with keys_as_flags("method"):
-        chosen = make_filter(method, **options)
-    return Settings(options_checked(chosen), propagation)
-
-
-def known_planner(name: str | None) -> None:
-    """Refuse an unknown ``--planner`` (one of :data:`auvplan.planners.BASELINES`) before any file is read."""
-    from auvplan.planners import baseline
-
-    if name is not None:
-        with keys_as_flags("planner"):
-            baseline(name)
-
-
-@contextlib.contextmanager
-def keys_as_flags(*keys: str):
-    """A library :class:`ConfigError` about one of these config keys (``"planner: unknown …"``) names its
-    command-line flag instead (``"--planner: unknown …"``); the check itself stays in the library."""
-    from auvplan.errors import ConfigError
-
-    try:
-        yield
-    except ConfigError as err:
-        key, sep, rest = str(err).partition(": ")
-        if not sep or key not in keys:
-            raise
-        raise ConfigError(f"--{key.replace('_', '-')}: {rest}") from err
+    return Settings(options_checked(make_filter(method, **options)), propagation)
 
 
 @contextlib.contextmanager
@@ -290,7 +273,7 @@ def prep(
     ] = None,
     frames: Annotated[int, typer.Option(help="Number of output frames.")] = 21,
     interval: Annotated[str, typer.Option(help="Time between output frames (e.g. 6h, 90min).")] = "6h",
-    time_method: Annotated[str, typer.Option(help="Time interpolation: linear or cubic.")] = "linear",
+    time_method: Annotated[TimeMethod, typer.Option(help="Time interpolation between the forecast's frames.")] = "linear",
     land_value: Annotated[str, typer.Option(help="Land/seabed sentinel in the temperature, or 'none'.")] = "-10",
     temp_range: TempRangeOption = "-5,45",
     chunks: ChunksOption = None,
@@ -346,10 +329,10 @@ def train(
     scenario: Annotated[Path, typer.Option(help="Scenario YAML.")],
     output: Annotated[Path, typer.Option("--output", "-o", help="Run folder: checkpoint.pt, best.pt, train_log.csv, config.yaml.")],
     config: Annotated[Path | None, typer.Option(help="Training YAML (examples/train/); default: the paper's Table 1.")] = None,
-    agent: Annotated[str | None, typer.Option(help="Core: gru (GE-D3QN), lstm (LE-D3QN), rnn (RE-D3QN) or none (D3QN).")] = None,
+    agent: Annotated[Core | None, typer.Option(help="Core: gru (GE-D3QN), lstm (LE-D3QN), rnn (RE-D3QN) or none (D3QN).")] = None,
     episodes: Annotated[int | None, typer.Option(help="Total episodes of the run (also when resuming).")] = None,
     seed: Annotated[int | None, typer.Option(min=0, help="Seed of every generator of the run (default 0; with --resume, the run's own).")] = None,
-    device: Annotated[str, typer.Option(help="auto, cpu or cuda.")] = "auto",
+    device: Annotated[Device, typer.Option(help="Where to train: auto (CUDA when available), cpu or cuda.")] = "auto",
     resume: Annotated[bool, typer.Option(help="Continue the run in OUTPUT from its last checkpoint.")] = False,
     max_minutes: Annotated[float | None, typer.Option(help="Stop after this many minutes of training (the config's max_minutes).")] = None,
 ) -> None:
@@ -433,20 +416,17 @@ def plan(
     output: Annotated[Path, typer.Option("--output", "-o", help="paths.nc to write (plus PATHS.metrics.json).")],
     checkpoint: Annotated[Path | None, typer.Option(help="The learned planner: a run folder of auvplan train (its best.pt, else "
                                                          "checkpoint.pt) or a .pt file.")] = None,
-    planner: Annotated[
-        str | None, typer.Option(help="A baseline instead: random, lawnmower, greedy or info-greedy (needs a field prepped with --ensemble).")
-    ] = None,
+    planner: Annotated[Planner | None, typer.Option(help="A baseline instead (info-greedy needs a field prepped with --ensemble).")] = None,
     truth: Annotated[Path | None, typer.Option(help="Nature run to sample temp_obs from; default: the forecast field.")] = None,
     obs_error: Annotated[float, typer.Option(help="Standard deviation of the observation noise, °C.")] = 0.1,
     seed: Annotated[int, typer.Option(min=0, help="Seed of the planner and the observation noise.")] = 0,
-    format: Annotated[str, typer.Option("--format", help="Also write waypoints: csv or geojson (nc is always written).")] = "nc",
-    device: Annotated[str, typer.Option(help="Device of a learned planner: auto, cpu or cuda.")] = "cpu",
+    format: Annotated[PathFormat, typer.Option("--format", help="Also write waypoints: csv or geojson (nc is always written).")] = "nc",
+    device: Annotated[Device, typer.Option(help="Device of a learned planner.")] = "cpu",
     overwrite: Annotated[bool, typer.Option(help="Replace existing outputs.")] = False,
 ) -> None:
     """Roll a learned policy or a baseline planner out into AUV paths with the paper's path metrics."""
     from auvplan.steps import plan as step
 
-    known_planner(planner)
     formats = ("nc",) if format == "nc" else ("nc", format)
     result = step.run(field, scenario, output, checkpoint=checkpoint, planner=planner, truth=truth, obs_error=obs_error, seed=seed,
                       formats=formats, overwrite=overwrite, device=device)
@@ -461,13 +441,13 @@ def assimilate(
     obs: Annotated[Path, typer.Option(help="paths.nc from auvplan plan (or any file of that format).")],
     output: Annotated[Path, typer.Option("--output", "-o", help="analysis.nc to write.")],
     truth: Annotated[Path | None, typer.Option(help="Nature run: samples without temp_obs are taken from it, and the analysis is scored.")] = None,
-    method: Annotated[str, typer.Option(help="Filter: lpf (localised PF), pf (bootstrap SIR) or letkf (auvplan.da.methods.FILTERS).")] = "lpf",
+    method: Annotated[Filter, typer.Option(help="Filter: lpf (localised PF), pf (bootstrap SIR) or letkf (auvplan.da.methods.FILTERS).")] = "lpf",
     members: Annotated[int | None, typer.Option(help="Members to use (default: all; 32 when perturbing a forecast).")] = None,
     obs_error: Annotated[float, typer.Option(help="Observation error standard deviation, °C.")] = 0.1,
     localization_km: Annotated[float, typer.Option(help="Horizontal localisation radius (taper reaches 0), km.")] = 50.0,
     localization_m: Annotated[float, typer.Option(help="Vertical localisation radius, m.")] = 100.0,
     propagation: Annotated[bool, typer.Option(help="Carry each analysis to the next frame with the tracer model.")] = True,
-    resampling: Annotated[str, typer.Option(help="pf: systematic, stratified, residual or multinomial.")] = "systematic",
+    resampling: Annotated[Resampler, typer.Option(help="pf: how particles are resampled.")] = "systematic",
     jitter: Annotated[float, typer.Option(help="pf/lpf: regularisation noise, in prior spreads.")] = 0.1,
     inflation: Annotated[float, typer.Option(help="letkf: multiplicative inflation.")] = 1.0,
     seed: Annotated[int, typer.Option(min=0, help="Seed of resampling, jitter and observation noise.")] = 0,
@@ -522,16 +502,14 @@ def cycle(
     output: Annotated[Path, typer.Option("--output", "-o", help="Folder: cycles.csv and cycles.png.")],
     cycles: Annotated[int, typer.Option(help="Number of 120 h windows.")] = 2,
     checkpoint: Annotated[Path | None, typer.Option(help="checkpoint.pt: plan with the learned policy.")] = None,
-    planner: Annotated[str | None, typer.Option(help="Or a baseline: random, lawnmower, greedy or info-greedy.")] = None,
-    method: Annotated[str, typer.Option(help="Filter: lpf, pf or letkf (auvplan.da.methods.FILTERS).")] = "lpf",
+    planner: Annotated[Planner | None, typer.Option(help="Or a baseline planner.")] = None,
+    method: Annotated[Filter, typer.Option(help="Filter (auvplan.da.methods.FILTERS).")] = "lpf",
     members: Annotated[int | None, typer.Option(help="Ensemble members to use.")] = None,
     seed: Annotated[int, typer.Option(min=0, help="Seed of planners, noise and filters.")] = 0,
     overwrite: Annotated[bool, typer.Option(help="Replace an existing cycles.csv.")] = False,
 ) -> None:
     """The closed loop: plan on the forecast, sample the truth, assimilate, re-forecast, re-plan — K times."""
     from auvplan.steps import cycle as step
-
-    known_planner(planner)
 
     settings = filter_settings(method)
     with console.status(f"cycling {cycles} windows…"):

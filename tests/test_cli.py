@@ -1,5 +1,7 @@
 """The command line as users meet it: help, version, and every bad input → one line, exit 2."""
 
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -8,7 +10,7 @@ import pytest
 import xarray as xr
 from typer.testing import CliRunner
 
-from auvplan import __version__
+from auvplan import __version__, choices
 from auvplan.cli import app
 from tests.conftest import DATA, cmems_like
 
@@ -177,6 +179,31 @@ def test_bad_options(tmp_path, option, message):
     before = set(tmp_path.iterdir())
     result = invoke("prep", forecast, "-o", tmp_path / "field.nc", *option)
     assert_clean_failure(result, message, tmp_path, before)
+
+
+CHOICES = [("assimilate", "--method", choices.FILTERS), ("assimilate", "--resampling", choices.RESAMPLERS), ("plan", "--planner", choices.PLANNERS),
+           ("plan", "--format", choices.PATH_FORMATS), ("plan", "--device", choices.DEVICES), ("train", "--agent", choices.CORES),
+           ("train", "--device", choices.DEVICES), ("cycle", "--planner", choices.PLANNERS), ("cycle", "--method", choices.FILTERS),
+           ("prep", "--time-method", choices.TIME_METHODS)]
+
+
+@pytest.mark.parametrize("command, option, names", CHOICES)
+def test_choices_are_listed_completed_and_refused_in_one_line(tmp_path, command, option, names):
+    helped = invoke(command, "--help", env={"COLUMNS": "300"})
+    assert f"<{'|'.join(names)}>" in helped.output
+    completed = runner.invoke(app, [], prog_name="auvplan", env={"_AUVPLAN_COMPLETE": "complete_bash", "COMP_WORDS": f"auvplan {command} {option} ",
+                                                                   "COMP_CWORD": "3"})
+    assert completed.output.split() == list(names)
+    before = set(tmp_path.iterdir())
+    refused = invoke(command, option, "surely-not-a-choice")
+    assert_clean_failure(refused, f"'surely-not-a-choice' is not one of {', '.join(map(repr, names))}", tmp_path, before)
+    assert option in refused.output
+
+
+def test_the_command_line_starts_without_the_heavy_tables():
+    loaded = subprocess.run([sys.executable, "-c", "import sys, auvplan.cli; print(sorted({'numba', 'torch', 'xarray'} & set(sys.modules)))"],
+                            capture_output=True, text=True, check=True)
+    assert loaded.stdout.strip() == "[]"
 
 
 def test_debug_variable_shows_the_traceback(tmp_path):

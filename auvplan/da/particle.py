@@ -22,11 +22,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from auvplan.choices import RESAMPLERS
 from auvplan.da.kernels import shared_draw
 from auvplan.da.localize import Taper
 from auvplan.parallel import map_items
-
-RESAMPLERS = ("systematic", "stratified", "residual", "multinomial")
 
 
 def normalise_log_weights(log_w: np.ndarray, axis: int = -1) -> np.ndarray:

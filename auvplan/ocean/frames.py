@@ -17,10 +17,9 @@ import pandas as pd
 import xarray as xr
 from scipy.interpolate import CubicSpline
 
+from auvplan.choices import TIME_METHODS
 from auvplan.errors import ConfigError, InputError
 from auvplan.parallel import map_whole
-
-TIME_METHODS = ("linear", "cubic")
 
 
 def frame_times(start: np.datetime64, n_frames: int, interval: pd.Timedelta) -> np.ndarray:

@@ -23,6 +23,7 @@ import pandas as pd
 import xarray as xr
 
 from auvplan import io
+from auvplan.choices import PATH_FORMATS
 from auvplan.config import plain
 from auvplan.contracts import CF_COORDINATES, CONVENTIONS, PATHS_DIMS, PATHS_FORMAT, validate_paths
 from auvplan.da.observe import sample
@@ -33,7 +34,6 @@ from auvplan.ocean.ingest import align_longitudes, load_temperature, open_datase
 from auvplan.planners import Rollout, make_planner, rollout
 from auvplan.planners.metrics import path_metrics
 
-FORMATS = ("nc", "csv", "geojson")
 REWARD_PARTS = {  # the terms of Eq. 9 (see auvplan/env/rewards.py, docs/environment.md)
     "r_grad": "sampling reward of the temperature gradient (Eq. 10)", "r_info": "sampling reward of the ensemble's information",
     "r_collab": "cooperation reward (Eq. 11)", "r_cur": "current-following reward (Eq. 12)", "r_obst": "obstacle penalty (Eq. 13)",
@@ -114,9 +114,9 @@ def _truth_covering(field: xr.Dataset, path: Path) -> xr.DataArray:
 
 
 def _targets(output: Path, formats: tuple[str, ...]) -> list[Path]:
-    unknown = sorted(set(formats) - set(FORMATS))
+    unknown = sorted(set(formats) - set(PATH_FORMATS))
     if unknown:
-        raise ConfigError(f"--format must be among {', '.join(FORMATS)}, got '{unknown[0]}'")
+        raise ConfigError(f"--format must be among {', '.join(PATH_FORMATS)}, got '{unknown[0]}'")
     extra = [output.with_suffix(f".{fmt}") for fmt in formats if fmt != "nc"]
     return [output, output.with_suffix(".metrics.json"), *extra]
 

@@ -30,6 +30,7 @@ from auvplan.agents import runs as train
 from auvplan.agents.config import load_train_config
 from auvplan.agents.cores import CORES
 from auvplan.agents.trainer import torch_threads
+from auvplan.choices import DEVICES
 from auvplan.config import from_dict, load_yaml, plain
 from auvplan.env import FleetEnv, Scenario
 from auvplan.errors import AuvplanError, ConfigError, InputError, OutputError
@@ -37,7 +38,6 @@ from auvplan.loaders import load_field
 
 SWEEP_FILE = "sweep.json"
 FORMAT = "auvplan-sweep/1"
-DEVICES = ("auto", "cpu", "cuda")
 # what a run folder holds before its first checkpoint: a run stopped that early starts afresh
 EARLY_FILES = {train.CONFIG, train.RUN, train.LOG}
 FINAL = ("done", "resumed", "skipped")

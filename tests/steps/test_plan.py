@@ -134,7 +134,7 @@ def test_bad_inputs_write_nothing(tmp_path, inputs):
     make_field(u=None).to_netcdf(no_currents)
     assert_refused(runner.invoke(app, ["plan", "--field", str(no_currents), "--scenario", str(currents), "-o", str(tmp_path / "out.nc"),
                                        "--planner", "random"]), "needs currents", tmp_path)
-    assert_refused(invoke(inputs, tmp_path / "out.nc", "--planner", "clever"), "--planner: unknown planner 'clever'", tmp_path)
+    assert_refused(invoke(inputs, tmp_path / "out.nc", "--planner", "clever"), "Invalid value for '--planner'", tmp_path)
     assert_refused(invoke(inputs, tmp_path / "out.nc"), "exactly one of --checkpoint and --planner", tmp_path)
 
 
