@@ -95,7 +95,7 @@ def test_observation_noise_and_the_forecast_fallback(tmp_path, inputs):
 def test_same_seed_same_file(tmp_path, inputs):
     for name in ("a.nc", "b.nc"):
         plan.run(inputs["field"], inputs["scenario"], tmp_path / name, planner="random", truth=inputs["truth"], seed=7)
-    a, b = xr.open_dataset(tmp_path / "a.nc"), xr.open_dataset(tmp_path / "b.nc")
+    a, b = (xr.open_dataset(tmp_path / name).assign_attrs(history=None) for name in ("a.nc", "b.nc"))  # history: the time of writing
     xr.testing.assert_identical(a, b)
 
 

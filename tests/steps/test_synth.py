@@ -40,7 +40,8 @@ def test_provenance_records_the_configuration(tiny_ocean_dir):
 def test_same_seed_same_files(tmp_path, tiny_ocean_dir):
     step.run(tmp_path, TINY)
     for name in ("forecast.nc", "truth.nc", "ensemble.nc", "currents.nc"):
-        xr.testing.assert_identical(xr.open_dataset(tmp_path / name), xr.open_dataset(tiny_ocean_dir / name))
+        again, first = (xr.open_dataset(folder / name).assign_attrs(history=None) for folder in (tmp_path, tiny_ocean_dir))  # history: when
+        xr.testing.assert_identical(again, first)
 
 
 def test_existing_files_are_kept_without_overwrite(tmp_path):
