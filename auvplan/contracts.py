@@ -48,7 +48,7 @@ CF_COORDINATES = {
     "time": {"standard_name": "time", "axis": "T"},
 }
 
-# paths/2: CF trajectories on dims (trajectory, obs); paths/1 (auvplan ≤ 0.1 before issue 15) had (auv, step)
+# paths/2: CF trajectories on dims (trajectory, obs); paths/1, written before auvplan used CF's names, had (auv, step)
 PATHS_FORMAT = "paths/2"
 PATHS_FORMATS = ("paths/1", PATHS_FORMAT)  # what readers accept
 PATHS_DIMS = ("trajectory", "obs")
