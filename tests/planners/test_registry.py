@@ -45,9 +45,11 @@ def test_an_unregistered_planner_is_refused_naming_the_known_ones():
         make_planner("straight", None, None, seed=0)
 
 
-def test_the_command_line_offers_what_the_table_holds(registered, tmp_path):
-    result = CliRunner().invoke(app, ["plan", "--field", str(tmp_path / "missing.nc"), "--scenario", "s.yaml", "--planner", "straight",
+def test_the_command_line_offers_the_tables_names_and_refuses_others(registered, tmp_path):
+    result = CliRunner().invoke(app, ["plan", "--field", str(tmp_path / "missing.nc"), "--scenario", "s.yaml", "--planner", "greedy",
                                       "-o", str(tmp_path / "p.nc")])
-    assert result.exit_code == 2 and "unknown planner" not in result.output  # accepted by name; refused only for the missing field
-    refused = CliRunner().invoke(app, ["plan", "--field", "f.nc", "--scenario", "s.yaml", "--planner", "bogus", "-o", str(tmp_path / "q.nc")])
-    assert refused.exit_code == 2 and "--planner: unknown planner 'bogus'" in refused.output and "straight" in refused.output
+    assert result.exit_code == 2 and "--planner" not in result.output  # accepted by name; refused only for the missing field
+    refused = CliRunner().invoke(app, ["plan", "--field", "f.nc", "--scenario", "s.yaml", "--planner", "straight", "-o", str(tmp_path / "q.nc")])
+    # the CLI's names are the built-in table's (tests/test_choices.py); one registered at run time is for the Python API
+    built_in = ", ".join(repr(name) for name in planners.BASELINES if name != "straight")
+    assert refused.exit_code == 2 and f"'straight' is not one of {built_in}." in refused.output
