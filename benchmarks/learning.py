@@ -12,7 +12,7 @@ training time (training episodes smoothed, ε = 0 evaluations as dots), greedy's
 Runs train ``--jobs`` at a time, one torch thread each. Finished steps are kept, so an
 interrupted benchmark continues where it stopped.
 
-    .venv/bin/python -m benchmarks.learning [--work learning] [--minutes 18] [--seeds 0 1 2] [--oceans 0 1] [--jobs 6]
+    .venv/bin/python -m benchmarks.learning [--work learning] [--minutes 18] [--seeds 0 1 2] [--oceans 0 1] [--jobs 2]
 """
 
 from __future__ import annotations
@@ -29,6 +29,7 @@ import pandas as pd
 import yaml
 
 from auvplan.da.cycle import Settings
+from auvplan.da.methods import make_filter
 from auvplan.stats import mean_ci
 from auvplan.steps import assimilate
 
@@ -89,7 +90,7 @@ def score_all(folder: Path, paths: dict[str, list[Path]]) -> dict[str, list[floa
     flat = [p for group in paths.values() for p in group]
     if not cache.exists():
         scored = assimilate.run(folder / "ensemble.nc", flat[0], folder / "analysis.nc", truth_path=folder / "truth.nc",
-                                settings=Settings(method="lpf"), members=32, compare=flat[1:], overwrite=True)
+                                settings=Settings(make_filter("lpf")), members=32, compare=flat[1:], overwrite=True)
         cache.write_text(json.dumps({str(s.paths): s.score_analysis for s in scored}))
     rmse = json.loads(cache.read_text())
     return {name: [rmse[str(p)] for p in group] for name, group in paths.items()}
@@ -150,7 +151,7 @@ def main() -> None:
     parser.add_argument("--minutes", type=float, default=18.0, help="training budget per run (max_minutes)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--oceans", type=int, nargs="+", default=[0, 1])
-    parser.add_argument("--jobs", type=int, default=6, help="training runs at a time")
+    parser.add_argument("--jobs", type=int, default=2, help="training runs at a time (one thread each)")
     args = parser.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
     config = args.work / "train.yaml"
