@@ -10,8 +10,18 @@ import pandas as pd
 import pytest
 import xarray as xr
 
-from auvplan.contracts import FIELD_CURRENTS, FIELD_VARIABLES, field_problems, has_info, paths_problems, validate_field, validate_paths
+from auvplan.contracts import (
+    FIELD_CURRENTS,
+    FIELD_VARIABLES,
+    field_problems,
+    has_info,
+    paths_problems,
+    paths_upgraded,
+    validate_field,
+    validate_paths,
+)
 from auvplan.errors import InputError
+from tests.conftest import paths_v1
 from tests.env.conftest import N_TIME, make_field
 
 
@@ -82,11 +92,11 @@ def test_the_info_tables_come_in_pairs_with_their_attributes():
 
 def make_paths(n_auv: int = 2, n_step: int = 3) -> xr.Dataset:
     """A minimal valid paths dataset: CF DSG trajectories of ``n_auv`` AUVs sampled ``n_step`` times."""
-    dims = ("auv", "step")
+    dims = ("trajectory", "obs")
     times = pd.Timestamp("2021-07-01") + pd.to_timedelta(np.arange(n_step) * 6, unit="h")
     grid = np.ones((n_auv, n_step))
     data = {
-        "trajectory": (("auv",), np.array([f"auv_{i}" for i in range(n_auv)], dtype=object), {"cf_role": "trajectory_id"}),
+        "trajectory": (("trajectory",), np.arange(n_auv), {"cf_role": "trajectory_id"}),
         "time": (dims, np.broadcast_to(times.values, (n_auv, n_step))),
         "lon": (dims, 112.0 + 0.1 * grid, {"units": "degrees_east"}),
         "lat": (dims, 17.0 + 0.2 * grid, {"units": "degrees_north"}),
@@ -103,24 +113,24 @@ def _attrs(ds, name, **attrs):
 
 
 def _transposed(ds, name):
-    return ds.assign({name: ds[name].transpose("step", "auv")})
+    return ds.assign({name: ds[name].transpose("obs", "trajectory")})
 
 
 BROKEN_PATHS = {
     "no trajectory id": (lambda ds: ds.drop_vars("trajectory"), ["expected one variable with cf_role='trajectory_id', found 0"]),
     "two trajectory ids": (lambda ds: ds.assign(name=ds.trajectory.copy()), ["expected one variable with cf_role='trajectory_id', found 2"]),
-    "trajectory along steps": (lambda ds: ds.assign(trajectory=("step", ["a", "b", "c"], {"cf_role": "trajectory_id"})),
-                               ["'trajectory' has dims ('step',), expected ('auv',)"]),
+    "trajectory along obs": (lambda ds: ds.drop_vars("trajectory").assign(name=("obs", ["a", "b", "c"], {"cf_role": "trajectory_id"})),
+                             ["'name' has dims ('obs',), expected ('trajectory',)"]),
     "no lat": (lambda ds: ds.drop_vars("lat"), ["coordinate 'lat' is missing"]),
     "lon in degrees": (lambda ds: _attrs(ds, "lon", units="degrees"), ["'lon' has units 'degrees', expected 'degrees_east'"]),
-    "lat transposed": (lambda ds: _transposed(ds, "lat"), ["'lat' has dims ('step', 'auv'), expected ('auv', 'step')"]),
+    "lat transposed": (lambda ds: _transposed(ds, "lat"), ["'lat' has dims ('obs', 'trajectory'), expected ('trajectory', 'obs')"]),
     "depth up": (lambda ds: _attrs(ds, "depth", positive="up"), ["'depth' must have positive='down'"]),
-    "depth in km, no positive": (lambda ds: ds.assign(depth=(("auv", "step"), ds.depth.values / 1000, {"units": "km"})),
+    "depth in km, no positive": (lambda ds: ds.assign(depth=(("trajectory", "obs"), ds.depth.values / 1000, {"units": "km"})),
                                  ["'depth' has units 'km', expected 'm'", "'depth' must have positive='down'"]),
     "no time": (lambda ds: ds.drop_vars("time"), ["'time' is missing or not a CF time"]),
-    "time in hours": (lambda ds: ds.assign(time=(("auv", "step"), np.zeros((2, 3)))), ["'time' is missing or not a CF time"]),
-    "time transposed": (lambda ds: _transposed(ds, "time"), ["'time' has dims ('step', 'auv'), expected ('auv', 'step')"]),
-    "valid transposed": (lambda ds: _transposed(ds, "valid"), ["'valid' has dims ('step', 'auv'), expected ('auv', 'step')"]),
+    "time in hours": (lambda ds: ds.assign(time=(("trajectory", "obs"), np.zeros((2, 3)))), ["'time' is missing or not a CF time"]),
+    "time transposed": (lambda ds: _transposed(ds, "time"), ["'time' has dims ('obs', 'trajectory'), expected ('trajectory', 'obs')"]),
+    "valid transposed": (lambda ds: _transposed(ds, "valid"), ["'valid' has dims ('obs', 'trajectory'), expected ('trajectory', 'obs')"]),
     "temp_obs in kelvin": (lambda ds: _attrs(ds, "temp_obs", units="K"), ["'temp_obs' must be in degC"]),
 }
 
@@ -157,3 +167,15 @@ def test_a_curvilinear_file_is_an_input_error_not_a_traceback():
     roms = xr.Dataset({"temp": (("time", "depth", "y", "x"), np.zeros((2, 3, 4, 5)))}, coords={"lat": (("y", "x"), lat), "lon": (("y", "x"), lon)})
     with pytest.raises(InputError, match="roms.nc: not a valid field.nc"):
         validate_field(roms, "roms.nc")
+
+
+def test_paths_of_the_old_layout_are_renamed_to_the_cf_names():
+    old = paths_v1(make_paths(n_auv=2, n_step=3))
+    assert set(old.dims) == {"auv", "step"} and paths_problems(old) == ["'trajectory' has dims ('auv',), expected ('trajectory',)"] + [
+        f"'{name}' has dims ('auv', 'step'), expected ('trajectory', 'obs')" for name in ("lon", "lat", "depth", "time", "valid", "temp_obs")]
+    upgraded = paths_upgraded(old)
+    assert paths_problems(upgraded) == [] and dict(upgraded.sizes) == {"trajectory": 2, "obs": 3}
+    assert list(upgraded.trajectory.values) == ["auv_0", "auv_1"]  # the old names stay the ids
+    np.testing.assert_array_equal(upgraded.lat, make_paths().lat)
+    foreign = old.drop_vars("trajectory").assign(id=("auv", [7, 8], {"cf_role": "trajectory_id"}))  # another id variable
+    assert paths_problems(paths_upgraded(foreign)) == [] and paths_upgraded(new := make_paths()) is new
