@@ -82,8 +82,7 @@ def prior_from(ds: xr.Dataset, path: str | Path, members: int | None, rng: np.ra
         if file is None:
             ds = ds.compute()
         else:  # blocks of members in parallel
-            values = read_members(file, ds, list(names.values()), member_dim)
-            ds = xr.Dataset({name: ds[name].transpose(member_dim, ...).copy(data=values[name]) for name in names.values()})
+            ds = xr.Dataset(read_members(file, ds, list(names.values()), member_dim))
         return xr.Dataset({kind: _members_in_memory(ds, member_dim, name, path) for kind, name in names.items()})
     out = {}
     for kind, name in names.items():

@@ -52,8 +52,8 @@ def _read_block(path: str, names: list[str], member_dim: str, start: int, stop: 
 
 
 def read_members(path: Path, ds: xr.Dataset, names: list[str], member_dim: str, workers: int | None = None,
-                 min_bytes: int = MIN_BYTES) -> dict[str, np.ndarray]:
-    """The decoded values of ``names`` in ``ds`` (opened lazily from ``path``) as ``{name: array}``, member axis first.
+                 min_bytes: int = MIN_BYTES) -> dict[str, xr.DataArray]:
+    """``names`` of ``ds`` (opened lazily from ``path``) decoded into memory as ``{name: DataArray}``, member axis first.
 
     ``ds`` fixes which members (its ``member_dim`` must be a leading slice ``0 … n`` of the file's)
     and gives the decoded dtypes. ``workers`` (default: the CPUs this process may use, at most 8)
@@ -69,7 +69,7 @@ def read_members(path: Path, ds: xr.Dataset, names: list[str], member_dim: str, 
     chunk = stored[ds[names[0]].dims.index(member_dim)] if stored else n_members
     blocks = member_blocks(n_members, chunk, workers)
     if len(blocks) < 2 or total < min_bytes or not encoding.get("zlib", False) and not encoding.get("compression"):
-        return {name: a.values for name, a in arrays.items()}
+        return {name: a.load() for name, a in arrays.items()}
     layout, offset = {}, 0
     for name, a in arrays.items():
         layout[name] = (offset, a.shape, a.dtype.str)
@@ -82,5 +82,5 @@ def read_members(path: Path, ds: xr.Dataset, names: list[str], member_dim: str, 
             for job in jobs:
                 job.result()
         # the mappings outlive the file's name: the memory is freed with the last array
-        return {name: np.asarray(np.memmap(scratch.name, dtype=dt, mode="r+", offset=off, shape=tuple(shape)))
+        return {name: arrays[name].copy(data=np.asarray(np.memmap(scratch.name, dtype=dt, mode="r+", offset=off, shape=tuple(shape))))
                 for name, (off, shape, dt) in layout.items()}
