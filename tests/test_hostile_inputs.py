@@ -76,12 +76,15 @@ def base(tiny_ocean_dir, tmp_path_factory) -> Path:
     return folder
 
 
+def fresh_copy(source: Path, folder: Path) -> Path:
+    """A copy of ``source`` at ``folder`` for one test (so the test can check that none of it changes)."""
+    shutil.copytree(source, folder)
+    return folder
+
+
 @pytest.fixture
 def work(base, tmp_path) -> Path:
-    """A fresh copy of the inputs for one test (so the test can check that none changes)."""
-    folder = tmp_path / "in"
-    shutil.copytree(base, folder)
-    return folder
+    return fresh_copy(base, tmp_path / "in")
 
 
 @pytest.fixture(scope="module")
@@ -97,9 +100,7 @@ def learned(tmp_path_factory) -> Path:
 
 @pytest.fixture
 def learned_work(learned, tmp_path) -> Path:
-    folder = tmp_path / "learned"
-    shutil.copytree(learned, folder)
-    return folder
+    return fresh_copy(learned, tmp_path / "learned")
 
 
 def plan_args(folder: Path, out: Path, *extra):
