@@ -9,13 +9,14 @@ archive`` into a temporary folder; each measurement runs in a child process with
 first on ``PYTHONPATH``, the reference and the current code alternately on the same files.
 Printed: for each filter the seconds of the window (``run_window``, propagation included) and of
 reading the ensemble, old and new, wall and CPU (on a shared machine the CPU seconds are the
-steadier figure), the ratios, and how far the analyses differ; then the whole ``auvplan
+steadier figure), the ratios, and how far the analyses differ (the pf's noise is drawn anew: its
+analyses are compared at jitter 0 and by their score against the truth); then the whole ``auvplan
 assimilate --method lpf --members 64`` command, old and new, and the difference of the two
 analysis.nc files. The new code's compiled kernels (numba) are cached on disk by the first run
 of a fresh install; run the benchmark twice to leave that compilation out; then the Lorenz-96 analysis RMSE of each filter at N = 10, 20, 40
 (1000 cycles after 200 of spin-up; DAPPER's LETKF at N = 10: ~0.2).
 
-    .venv/bin/python -m benchmarks.assimilate [--data DIR] [--skip-lorenz]
+    .venv/bin/python -m benchmarks.assimilate [--data DIR] [--methods lpf pf letkf] [--skip-command] [--skip-lorenz]
 """
 
 from __future__ import annotations
@@ -35,6 +36,8 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from auvplan.contracts import paths_upgraded
+from auvplan.da.cycle import score
 from auvplan.da.lorenz96 import twin
 from auvplan.da.methods import FILTERS
 
@@ -53,16 +56,16 @@ try:
     from auvplan import loaders
 except ImportError:  # before the loaders left the assimilate step
     from auvplan.steps import assimilate as loaders
-data, method, out = sys.argv[1], sys.argv[2], sys.argv[3]
+data, method, out, jitter = sys.argv[1], sys.argv[2], sys.argv[3], float(sys.argv[4])
 start, cpu = time.perf_counter(), time.process_time()
 prior = loaders.load_prior(data + "/ensemble.nc", 64, np.random.default_rng(0))
 read, read_cpu = time.perf_counter() - start, time.process_time() - cpu
 obs, _ = loaders.load_observations(data + "/paths.nc", None, 0.1, np.random.default_rng(0))
 try:
     from auvplan.da.methods import make_filter
-    settings = cycle.Settings(make_filter(method))
+    settings = cycle.Settings(make_filter(method, jitter=jitter))
 except ImportError:
-    settings = cycle.Settings(method=method)
+    settings = cycle.Settings(method=method, jitter=jitter)
 start, cpu = time.perf_counter(), time.process_time()
 result = cycle.run_window(prior, obs, settings, np.random.default_rng(0))
 window, window_cpu = time.perf_counter() - start, time.process_time() - cpu
@@ -109,19 +112,37 @@ def ratio(old: dict, new: dict, key: str) -> str:
             f"CPU {old[cpu]:6.2f} → {new[cpu]:5.2f} s ({old[cpu] / new[cpu]:4.1f}×)")
 
 
-def bench_filters(data: Path, trees: dict, folder: Path) -> None:
+def run_pair(data: Path, trees: dict, folder: Path, method: str, jitter: float) -> tuple[dict, dict]:
+    """The window of ``method`` run by the old and the new tree on the same files: their timings and results."""
+    runs = {}
+    for name, tree in trees.items():
+        out = folder / f"{name}-{method}.npz"
+        runs[name] = json.loads(child(tree, "-c", WINDOW, str(data), method, str(out), str(jitter)).stdout.strip().splitlines()[-1])
+        runs[name]["result"] = dict(np.load(out))
+    assert runs["old"]["package"] != runs["new"]["package"], "both runs imported the same auvplan"
+    return runs["old"], runs["new"]
+
+
+def agreement(old: dict, new: dict) -> str:
+    """How far the old and new means, spreads and ESS differ."""
+    return ", ".join(f"{key} {differ(old['result'][key], new['result'][key])}" for key in ("mean", "spread", "ess"))
+
+
+def bench_filters(data: Path, trees: dict, folder: Path, methods: list[str]) -> None:
+    """Each filter's window, old and new, at the default jitter of 0.1 prior spreads. The pf's noise is drawn
+    differently now (float32, one stream per 4 members): its analyses are compared at jitter 0, where the
+    two must be equal, and by their score against the truth at 0.1."""
     print(f"filters (run_window, propagation included) on {data}: old = commit {REFERENCE}, new = this tree")
-    for method in FILTERS:
-        runs = {}
-        for name, tree in trees.items():
-            out = folder / f"{name}-{method}.npz"
-            runs[name] = json.loads(child(tree, "-c", WINDOW, str(data), method, str(out)).stdout.strip().splitlines()[-1])
-            runs[name]["result"] = np.load(out)
-        old, new = runs["old"], runs["new"]
-        assert old["package"] != new["package"], "both runs imported the same auvplan"
-        agreement = ", ".join(f"{key} {differ(old['result'][key], new['result'][key])}" for key in ("mean", "spread", "ess"))
-        print(f"  {method:5s} window: {ratio(old, new, 'window')} · {agreement}")
+    with xr.open_dataset(data / "truth.nc") as truth:
+        true = truth.temp.transpose("time", "depth", "lat", "lon").values
+    for method in methods:
+        old, new = run_pair(data, trees, folder, method, 0.1)
+        print(f"  {method:5s} window: {ratio(old, new, 'window')} · {agreement(old, new)}")
         print(f"        read of the ensemble: {ratio(old, new, 'read')}")
+        if method == "pf":
+            scores = " / ".join(f"{score(run['result']['mean'], true):.5f}" for run in (old, new))
+            print(f"        score against the truth, old / new noise: {scores} °C")
+            print(f"        at jitter 0: {agreement(*run_pair(data, trees, folder, method, 0.0))}")
 
 
 def bench_command(data: Path, trees: dict, folder: Path) -> None:
@@ -144,15 +165,19 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", type=Path, help="folder with ensemble.nc, truth.nc and paths.nc (default: made here)")
     parser.add_argument("--skip-lorenz", action="store_true")
+    parser.add_argument("--methods", nargs="+", choices=list(FILTERS), default=list(FILTERS), help="filters to time")
+    parser.add_argument("--skip-command", action="store_true", help="do not time the whole command")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         data = args.data or paper_case(folder / "ocean")
         trees = {"old": reference_tree(folder / "reference"), "new": ROOT}
-        with xr.open_dataset(data / "ensemble.nc") as ensemble, xr.open_dataset(data / "paths.nc") as paths:
+        with xr.open_dataset(data / "ensemble.nc") as ensemble, xr.open_dataset(data / "paths.nc") as stored:
+            paths = paths_upgraded(stored)
             print(f"prior: {dict(ensemble.temp.sizes)}; {int(paths['valid'].sum())} samples from {paths.sizes['trajectory']} AUVs")
-        bench_filters(data, trees, folder)
-        bench_command(data, trees, folder)
+        bench_filters(data, trees, folder, args.methods)
+        if not args.skip_command:
+            bench_command(data, trees, folder)
     if not args.skip_lorenz:
         print("Lorenz-96 (40 variables, F = 8, all observed, R = I), time-mean analysis RMSE:")
         for method in ("letkf", "lpf", "pf"):

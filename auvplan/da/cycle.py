@@ -185,7 +185,8 @@ def _advect(model: TracerModel, increment: np.ndarray, frames: dict, k: int, sec
     bounds = np.linspace(0, increment.shape[0], n_workers(client) + 1).astype(int)
     blocks = [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
     items = [(increment[b], *(c[b] for c in currents)) for b in blocks]
-    return np.concatenate(map_items(client, _advect_members, items, model, seconds))
+    advected = map_items(client, _advect_members, items, model, seconds)
+    return advected[0] if len(advected) == 1 else np.concatenate(advected)
 
 
 def _advect_members(item, model: TracerModel, seconds: float) -> np.ndarray:

@@ -1,7 +1,7 @@
 """Particle-filter building blocks and the global and localised particle filters.
 
 Small pure functions, each tested alone: reweighting in log space, the effective sample size,
-four resampling schemes, regularisation jitter; then
+four resampling schemes, regularisation; then
 
 * :func:`pf_analysis` — the bootstrap particle filter (SIR) over the whole state;
 * :func:`lpf_analysis` — the localised particle filter of Penny & Miyoshi (2016): each grid
@@ -77,22 +77,30 @@ def resample(weights: np.ndarray, method: str, rng: np.random.Generator) -> np.n
     raise ValueError(f"resampling must be one of {', '.join(RESAMPLERS)}, got '{method}'")
 
 
-def jitter(X: np.ndarray, scale: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """Regularisation: ``X + N(0, scale²)`` per variable (``scale`` broadcastable to ``X``)."""
-    return X + rng.normal(size=X.shape) * scale
+def regularised(X: np.ndarray, chosen: np.ndarray, bandwidth: float, rng: np.random.Generator) -> np.ndarray:
+    """The members ``chosen`` ``(N,)`` of ``X`` ``(N, n)`` plus Gaussian noise of covariance ``bandwidth``² × the
+    sample covariance of ``X`` (the regularised PF of Musso, Oudjane & Le Gland 2001): ``X[chosen] + bandwidth ·
+    Z · A / √(N − 1)`` with ``Z`` ``(N, N)`` standard normal and ``A`` the anomalies of ``X``, as one ``(N × N) ·
+    (N × n)`` product. Each variable's noise has ``bandwidth`` × its prior spread, and the noise of a member lies in
+    the ensemble's span: it keeps the fields' spatial structure and needs ``N²`` random numbers, not ``N · n``."""
+    N = X.shape[0]
+    mix = rng.standard_normal((N, N)) * (bandwidth / np.sqrt(N - 1))
+    mix -= mix.mean(axis=1, keepdims=True)  # Z (I − 11ᵀ/N): the anomalies without forming them
+    mix[np.arange(N), chosen] += 1.0
+    return mix @ X
 
 
 def pf_analysis(X, HX, y, R, rng, resampling: str = "systematic", jitter_factor: float = 0.0):
     """Bootstrap SIR over the whole state: weights from all observations, whole members resampled.
 
-    Returns ``(Xa, ess)``; ``jitter_factor`` × the prior spread of each variable is added as noise.
+    Returns ``(Xa, ess)``; with ``jitter_factor`` > 0 the resampled members are :func:`regularised` with that
+    bandwidth (noise of ``jitter_factor`` × each variable's prior spread, correlated as the prior is).
     """
     weights = normalise_log_weights(log_likelihood(HX, y, R))
     chosen = resample(weights, resampling, rng)
-    Xa = X[chosen]
-    if jitter_factor > 0:
-        Xa = jitter(Xa, jitter_factor * X.std(axis=0, ddof=1), rng)
-    return Xa, float(ess(weights))
+    if jitter_factor == 0 or X.shape[0] < 2:
+        return X[chosen], float(ess(weights))
+    return regularised(X, chosen, jitter_factor, rng), float(ess(weights))
 
 
 def lpf_analysis(X, HX, y, R, taper: Taper, rng, jitter_factor: float = 0.0, client=None, block: int = 4096):

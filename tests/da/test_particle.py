@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from auvplan.da.localize import Taper
-from auvplan.da.particle import RESAMPLERS, ess, jitter, log_likelihood, lpf_analysis, normalise_log_weights, pf_analysis, resample
+from auvplan.da.particle import RESAMPLERS, ess, log_likelihood, lpf_analysis, normalise_log_weights, pf_analysis, regularised, resample
 from tests.da.conftest import CORRELATED, MEAN, H, R, Y, kalman
 
 
@@ -38,11 +38,27 @@ def test_residual_keeps_the_deterministic_copies():
         resample(weights, "lottery", np.random.default_rng(0))
 
 
-def test_jitter_scales_per_variable():
+def test_regularisation_noise_has_the_prior_covariance_times_the_bandwidth_squared():
     rng = np.random.default_rng(2)
-    X = np.zeros((50_000, 2))
-    noisy = jitter(X, np.array([0.1, 2.0]), rng)
-    np.testing.assert_allclose(noisy.std(axis=0), [0.1, 2.0], rtol=0.02)
+    X = rng.multivariate_normal([0.0, 1.0, 2.0], [[1.0, 0.8, 0.0], [0.8, 4.0, -1.0], [0.0, -1.0, 0.5]], 8)
+    chosen = np.array([0, 0, 0, 3, 3, 5, 6, 7])
+    noise = np.stack([regularised(X, chosen, 0.3, rng) - X[chosen] for _ in range(20_000)])  # [draw, N, n]
+    prior = np.cov(X.T)
+    for member in (0, 5):
+        np.testing.assert_allclose(np.cov(noise[:, member].T), 0.09 * prior, atol=0.03 * np.abs(prior).max())
+    np.testing.assert_allclose(noise.mean(axis=0), 0.0, atol=0.02)
+    assert abs(np.corrcoef(noise[:, 0, 0], noise[:, 1, 0])[0, 1]) < 0.03  # members' noises are independent
+
+
+def test_pf_jitter_is_the_chosen_members_plus_regularisation():
+    X = np.random.default_rng(2).normal(size=(50, 4)) * [0.1, 2.0, 1.0, 0.5]
+    no_obs = np.zeros((50, 0))
+    plain, _ = pf_analysis(X, no_obs, np.zeros(0), np.zeros(0), np.random.default_rng(0))
+    jittered, _ = pf_analysis(X, no_obs, np.zeros(0), np.zeros(0), np.random.default_rng(0), jitter_factor=0.5)
+    rng = np.random.default_rng(0)
+    chosen = resample(np.full(50, 0.02), "systematic", rng)
+    np.testing.assert_array_equal(plain, X[chosen])
+    np.testing.assert_allclose(jittered, regularised(X, chosen, 0.5, rng), rtol=0, atol=1e-15)
 
 
 def test_global_pf_matches_the_kalman_filter():

@@ -41,8 +41,9 @@ def test_render_mode_is_refused():
         JointFleetEnv(make_field(), scenario(STARTS), render_mode="human")
 
 
-def test_stable_baselines3_ppo_learns_through_the_wrapper():
+def test_stable_baselines3_ppo_learns_through_the_wrapper(tmp_path, monkeypatch):
     sb3 = pytest.importorskip("stable_baselines3")
+    monkeypatch.setenv("SB3_LOGDIR", str(tmp_path))  # SB3's logger makes a folder there (by default in /tmp)
     from stable_baselines3.common.evaluation import evaluate_policy
     from stable_baselines3.common.monitor import Monitor
 
