@@ -10,6 +10,7 @@ and the ``path`` its messages name: a file name, or a role such as ``"prior"``),
 from __future__ import annotations
 
 import json
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +26,7 @@ from auvplan.ocean.parallel_read import read_members
 
 MEMBER_DIMS = ("member", "ensemble", "realization", "number", "ens")
 CHUNK_DIMS = ("member", "depth", "lat", "lon")  # of a prior; time: the file's chunks, read in order by the filter
+log = logging.getLogger(__name__)
 
 
 def load_field(path: str | Path) -> xr.Dataset:
@@ -148,6 +150,9 @@ def observations_from(paths: xr.Dataset, path: str | Path, truth: xr.DataArray |
     if "temp_obs" in paths:
         value = paths["temp_obs"].values[valid]
         check_temperature_range(value, temp_range, f"{path}: temp_obs", "--temp-range")
+        if truth is not None and paths.attrs.get("obs_source") == "forecast field":
+            log.warning("%s: its temp_obs sampled the forecast field (planned without --truth), so the score against the truth "
+                        "measures the forecast's values, not observations of the truth; plan with --truth", path)
     elif truth is not None:
         value = sample(truth, coords["time"], coords["depth"], coords["lat"], coords["lon"]) + rng.normal(0.0, obs_error, valid.sum())
     else:

@@ -105,6 +105,17 @@ def test_the_cli_prints_the_comparison(tmp_path, scs_files, fleets):
     assert "random3.nc" in result.output and "random7.nc" in result.output and "vs first" in result.output
 
 
+def test_forecast_sampled_paths_scored_against_a_truth_are_warned_of(tmp_path, scs_files, caplog):
+    forecast_paths = tmp_path / "forecast-sampled.nc"
+    plan.run(scs_files["field"], EXAMPLES / "fleet3.yaml", forecast_paths, planner="random", seed=2)  # no truth: the forecast's values
+    with caplog.at_level("WARNING", logger="auvplan.loaders"):
+        assimilate.run(scs_files["ensemble"], forecast_paths, tmp_path / "a.nc", members=8, settings=Settings(make_filter("letkf")))
+        assert not caplog.records  # no truth: nothing is scored, nothing to warn of
+        assimilate.run(scs_files["ensemble"], forecast_paths, tmp_path / "b.nc", truth_path=scs_files["truth"], members=8,
+                       settings=Settings(make_filter("letkf")))
+    assert len(caplog.records) == 1 and "forecast-sampled.nc: its temp_obs sampled the forecast field" in caplog.text
+
+
 def test_bad_inputs(tmp_path, scs_files, fleets):
     bare = tmp_path / "bare.nc"
     xr.open_dataset(fleets[3]).drop_vars("temp_obs").to_netcdf(bare)
