@@ -93,7 +93,8 @@ def main() -> None:
         both.append(rho(rows))
         learned.append(rho(ours))
         print(f"| {name} | {len(rows)} | {both[-1]:+.2f} | {learned[-1]:+.2f} ({len(ours)}) |")
-    print(f"| mean | | {np.nanmean(both):+.2f} | {np.nanmean(learned):+.2f} |")
+    mean = lambda values: f"{np.nanmean(values):+.2f}" if np.isfinite(values).any() else "n/a"  # noqa: E731
+    print(f"| mean | | {mean(both)} | {mean(learned)} |")
     if args.parts:
         print("\n| analysis | path set | planner | reward | gradient | current bonus | cooperation | penalties | RMSE °C |")
         print("|---|---|---|---|---|---|---|---|---|")
