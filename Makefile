@@ -40,8 +40,13 @@ bench: $(STAMP)
 # (one thread each: 2 on the 2-core reference CPU, ~1 h in all)
 LEARNING_MINUTES ?= 18
 LEARNING_JOBS ?= 2
+# train on another scenario of the fleet, in a work folder of its own, e.g.
+#   make learning LEARNING_SCENARIO=examples/scenarios/table4-info.yaml LEARNING_WORK=learning-info
+LEARNING_SCENARIO ?= examples/scenarios/table4.yaml
+LEARNING_WORK ?= learning
 learning: $(STAMP)
-	$(BIN)/python -m benchmarks.learning --work learning --minutes $(LEARNING_MINUTES) --jobs $(LEARNING_JOBS)
+	$(BIN)/python -m benchmarks.learning --work $(LEARNING_WORK) --minutes $(LEARNING_MINUTES) --jobs $(LEARNING_JOBS) \
+	    --train-scenario $(LEARNING_SCENARIO)
 
 # --- demo: the whole pipeline on the built-in synthetic ocean (a few minutes on 2 cores) ----
 DEMO          := demo

@@ -6,13 +6,18 @@ each of ``--seeds`` under a budget of ``--minutes`` of training per run, plans w
 best policy, plans greedy, lawnmower and random paths (random: one set per seed), assimilates
 every path set (lpf, 32 members) and prints per ocean the fleet reward and the analysis RMSE of
 each planner, mean ± 95 % CI over seeds, and the learned planner's RMSE gain over random
-(paired by seed). Draws ``WORK/learning_curves.png``: fleet reward against episodes and against
+(paired by seed), then over all oceans (the mean of the oceans' gains and the CI of all the
+paired differences). ``--train-scenario`` trains on another scenario of the same fleet, e.g.
+``examples/scenarios/table4-info.yaml`` (the value-of-information reward of issue #13; the
+fields are prepped with ``--ensemble`` for it); every path set is still planned on Table 4's
+scenario, so fleet rewards stay Eq. 10's and comparable with greedy's. Draws ``WORK/learning_curves.png``: fleet reward against episodes and against
 training time (training episodes smoothed, ε = 0 evaluations as dots), greedy's reward as a line.
 
 Runs train ``--jobs`` at a time, one torch thread each. Finished steps are kept, so an
 interrupted benchmark continues where it stopped.
 
     .venv/bin/python -m benchmarks.learning [--work learning] [--minutes 18] [--seeds 0 1 2] [--oceans 0 1] [--jobs 2]
+        [--train-scenario examples/scenarios/table4-info.yaml]
 """
 
 from __future__ import annotations
@@ -48,7 +53,8 @@ def ocean(work: Path, seed: int) -> Path:
     folder = work / f"ocean{seed}"
     if not (folder / "field.nc").exists():
         sh("synth", folder, "--seed", seed, "--overwrite")
-        sh("prep", folder / "forecast.nc", "--currents", folder / "currents.nc", "-o", folder / "field.nc", "--overwrite")
+        sh("prep", folder / "forecast.nc", "--currents", folder / "currents.nc", "--ensemble", folder / "ensemble.nc",
+           "-o", folder / "field.nc", "--overwrite")
     return folder
 
 
@@ -60,7 +66,7 @@ def plan(folder: Path, name: str, *how) -> Path:
     return out
 
 
-def train_all(jobs: list[tuple[Path, int]], config: Path, parallel: int) -> None:
+def train_all(jobs: list[tuple[Path, int]], config: Path, scenario: Path, parallel: int) -> None:
     """Train every (ocean folder, seed) not trained yet, ``parallel`` at a time, one torch thread each."""
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     todo = [(f, s) for f, s in jobs if not (f / "runs" / f"gru-s{s}" / DONE).exists()]
@@ -70,7 +76,7 @@ def train_all(jobs: list[tuple[Path, int]], config: Path, parallel: int) -> None
             folder, seed = todo.pop(0)
             run_dir = folder / "runs" / f"gru-s{seed}"
             subprocess.run(["rm", "-rf", str(run_dir)], check=True)
-            running.append(subprocess.Popen([*AUVPLAN, "train", "--field", str(folder / "field.nc"), "--scenario", str(SCENARIO),
+            running.append(subprocess.Popen([*AUVPLAN, "train", "--field", str(folder / "field.nc"), "--scenario", str(scenario),
                                              "--config", str(config), "--seed", str(seed), "--device", "cpu", "-o", str(run_dir)],
                                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env))
         running[0].wait()
@@ -102,6 +108,7 @@ def cell(values) -> str:
 
 
 def report(oceans: dict[int, Path], seeds: list[int]) -> None:
+    gains = []
     for s, folder in oceans.items():
         paths = {"learned": [plan(folder, f"learned-s{k}", "--checkpoint", folder / "runs" / f"gru-s{k}") for k in seeds],
                  "greedy": [plan(folder, "greedy", "--planner", "greedy")], "lawnmower": [plan(folder, "lawnmower", "--planner", "lawnmower")],
@@ -112,13 +119,19 @@ def report(oceans: dict[int, Path], seeds: list[int]) -> None:
         for name, group in paths.items():
             print(f"{name:10s} {cell([fleet_reward(p) for p in group]):>16s} {cell(rmse[name]):>20s}")
         gain = 100 * (1 - np.array(rmse["learned"]) / np.array(rmse["random"]))
+        gains.append(gain)
         mean, half = mean_ci(gain)
         greedy = fleet_reward(paths["greedy"][0])
         print(f"learned vs random RMSE: {mean:+.1f} % ± {half:.1f} (paired by seed; > 0 is better) · "
               f"learned reward ≥ greedy in {sum(fleet_reward(p) >= greedy for p in paths['learned'])}/{len(seeds)} seeds")
+    mean, half = mean_ci(np.concatenate(gains))
+    print(f"\nall oceans: learned vs random RMSE {np.mean([g.mean() for g in gains]):+.1f} % (mean of the oceans' means); "
+          f"95 % CI of the {sum(g.size for g in gains)} paired differences {mean - half:+.1f} … {mean + half:+.1f} %")
 
 
-def curves(oceans: dict[int, Path], seeds: list[int], out: Path) -> Path:
+def curves(oceans: dict[int, Path], seeds: list[int], out: Path, trained_on: Path = SCENARIO) -> Path:
+    """The learning curves; greedy's Eq. 10 reward as a line when the runs were trained on Eq. 10 (``trained_on``
+    Table 4's scenario): another scenario's training rewards are in its own units."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -135,8 +148,9 @@ def curves(oceans: dict[int, Path], seeds: list[int], out: Path) -> Path:
                 ax.plot(log[x], smooth, color=colour, alpha=0.6, label=f"seed {k}: training (mean of 40)")
                 ax.plot(evals[x], evals.eval_reward, "o", color=colour, markersize=3, label=f"seed {k}: ε = 0 evaluation")
         for ax, xlabel in zip(row, ("episode", "training time (s)")):
-            ax.axhline(greedy, color="#ff7f0e", linestyle="--", label="greedy")
-            ax.set(xlabel=xlabel, ylabel="fleet reward", title=f"ocean seed {s}")
+            if trained_on.resolve() == SCENARIO.resolve():
+                ax.axhline(greedy, color="#ff7f0e", linestyle="--", label="greedy")
+            ax.set(xlabel=xlabel, ylabel=f"fleet reward ({trained_on.stem})", title=f"ocean seed {s}")
         row[1].legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     fig.savefig(out, dpi=110)
@@ -152,15 +166,16 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--oceans", type=int, nargs="+", default=[0, 1])
     parser.add_argument("--jobs", type=int, default=2, help="training runs at a time (one thread each)")
+    parser.add_argument("--train-scenario", type=Path, default=SCENARIO, help="scenario to train on (planning uses Table 4's)")
     args = parser.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
     config = args.work / "train.yaml"
     config.write_text(yaml.safe_dump({**yaml.safe_load(args.config.read_text()), "max_minutes": args.minutes}, sort_keys=False))
     oceans = {s: ocean(args.work, s) for s in args.oceans}
-    train_all([(folder, k) for folder in oceans.values() for k in args.seeds], config, args.jobs)
-    print(f"config {args.config} with max_minutes {args.minutes}; work folder {args.work}")
+    train_all([(folder, k) for folder in oceans.values() for k in args.seeds], config, args.train_scenario, args.jobs)
+    print(f"config {args.config} with max_minutes {args.minutes}, trained on {args.train_scenario.name}; work folder {args.work}")
     report(oceans, args.seeds)
-    print(f"\nlearning curves: {curves(oceans, args.seeds, args.work / 'learning_curves.png')}")
+    print(f"\nlearning curves: {curves(oceans, args.seeds, args.work / 'learning_curves.png', args.train_scenario)}")
 
 
 if __name__ == "__main__":
