@@ -41,7 +41,7 @@ from auvplan.steps import assimilate
 ROOT = Path(__file__).parents[1]
 SCENARIO = ROOT / "examples" / "scenarios" / "table4.yaml"
 AUVPLAN = [str(Path(sys.executable).parent / "auvplan")]  # the console script beside this interpreter
-DONE = "benchmark-done"  # marks a run folder whose training finished (checkpoint.pt appears before that)
+DONE = "benchmark-done"  # marks a run folder whose training finished, naming its scenario (checkpoint.pt appears first)
 
 
 def sh(*args, env: dict | None = None) -> None:
@@ -67,8 +67,15 @@ def plan(folder: Path, name: str, *how) -> Path:
 
 
 def train_all(jobs: list[tuple[Path, int]], config: Path, scenario: Path, parallel: int) -> None:
-    """Train every (ocean folder, seed) not trained yet, ``parallel`` at a time, one torch thread each."""
+    """Train every (ocean folder, seed) not trained yet, ``parallel`` at a time, one torch thread each; a run
+    finished on another scenario stops the benchmark (an empty marker, from before the scenario was recorded, is
+    Table 4's)."""
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    for folder, seed in jobs:
+        marker = folder / "runs" / f"gru-s{seed}" / DONE
+        if marker.exists() and (marker.read_text().strip() or SCENARIO.name) != scenario.name:
+            raise SystemExit(f"{marker.parent} was trained on {marker.read_text().strip() or SCENARIO.name}, not {scenario.name}: "
+                             "give another --work")
     todo = [(f, s) for f, s in jobs if not (f / "runs" / f"gru-s{s}" / DONE).exists()]
     running: list[subprocess.Popen] = []
     while todo or running:
@@ -82,7 +89,7 @@ def train_all(jobs: list[tuple[Path, int]], config: Path, scenario: Path, parall
         running[0].wait()
         if running[0].returncode:
             raise SystemExit(f"training failed: {running[0].args}")
-        (Path(running.pop(0).args[-1]) / DONE).touch()
+        (Path(running.pop(0).args[-1]) / DONE).write_text(scenario.name)
 
 
 def fleet_reward(paths: Path) -> float:
