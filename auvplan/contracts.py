@@ -53,6 +53,8 @@ PATHS_FORMAT = "paths/2"
 PATHS_FORMATS = ("paths/1", PATHS_FORMAT)  # what readers accept
 PATHS_DIMS = ("trajectory", "obs")
 PATHS_COORDINATES = {"lon": "degrees_east", "lat": "degrees_north", "depth": "m"}
+# a paths file's attribute obs_source when its temp_obs were sampled from the forecast field (plan without --truth)
+FORECAST_SOURCE = "forecast field"
 
 
 def field_problems(ds: xr.Dataset) -> list[str]:

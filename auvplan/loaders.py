@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from auvplan.contracts import TEMP_RANGE, check_temperature_range, paths_upgraded, validate_field, validate_paths
+from auvplan.contracts import FORECAST_SOURCE, TEMP_RANGE, check_temperature_range, paths_upgraded, validate_field, validate_paths
 from auvplan.da.cycle import Observations
 from auvplan.da.observe import sample
 from auvplan.da.perturb import perturbed_members
@@ -150,7 +150,7 @@ def observations_from(paths: xr.Dataset, path: str | Path, truth: xr.DataArray |
     if "temp_obs" in paths:
         value = paths["temp_obs"].values[valid]
         check_temperature_range(value, temp_range, f"{path}: temp_obs", "--temp-range")
-        if truth is not None and paths.attrs.get("obs_source") == "forecast field":
+        if truth is not None and paths.attrs.get("obs_source") == FORECAST_SOURCE:
             log.warning("%s: its temp_obs sampled the forecast field (planned without --truth), so the score against the truth "
                         "measures the forecast's values, not observations of the truth; plan with --truth", path)
     elif truth is not None:

@@ -130,8 +130,8 @@ def agreement(old: dict, new: dict) -> str:
 
 def bench_filters(data: Path, trees: dict, folder: Path, methods: list[str]) -> None:
     """Each filter's window, old and new, at the default jitter of 0.1 prior spreads. The pf's noise is drawn
-    differently now (float32, one stream per 4 members): its analyses are compared at jitter 0, where the
-    two must be equal, and by their score against the truth at 0.1."""
+    differently now (with the prior's covariance, from N × N random numbers): its analyses are compared at
+    jitter 0, where the two must be equal, and by their score against the truth at 0.1."""
     print(f"filters (run_window, propagation included) on {data}: old = commit {REFERENCE}, new = this tree")
     with xr.open_dataset(data / "truth.nc") as truth:
         true = truth.temp.transpose("time", "depth", "lat", "lon").values

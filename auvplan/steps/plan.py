@@ -25,7 +25,7 @@ import xarray as xr
 from auvplan import io
 from auvplan.choices import PATH_FORMATS
 from auvplan.config import plain
-from auvplan.contracts import CF_COORDINATES, CONVENTIONS, PATHS_DIMS, PATHS_FORMAT, validate_paths
+from auvplan.contracts import CF_COORDINATES, CONVENTIONS, FORECAST_SOURCE, PATHS_DIMS, PATHS_FORMAT, validate_paths
 from auvplan.da.observe import sample
 from auvplan.env import FleetEnv, Scenario
 from auvplan.errors import ConfigError, InputError
@@ -102,7 +102,7 @@ def roll_out(field: xr.Dataset, scenario: Scenario, planner: str | None, checkpo
     result = rollout(env, chosen)
     paths = paths_dataset(result, env, field, truth_temp if truth_temp is not None else field.temp, obs_error, np.random.default_rng(seed + 1))
     paths.attrs.update(
-        planner=getattr(chosen, "agent", chosen.name), scenario=scenario.name, obs_source="forecast field" if truth is None else "truth",
+        planner=getattr(chosen, "agent", chosen.name), scenario=scenario.name, obs_source=FORECAST_SOURCE if truth is None else "truth",
         scenario_json=json.dumps(plain(asdict(scenario))), run_seed=int(getattr(chosen, "payload", {}).get("seed", seed)),
         reward=_sampling_of(chosen, scenario),
     )
