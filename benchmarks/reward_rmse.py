@@ -62,14 +62,14 @@ def figure(sets: dict[str, list[dict]], out: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    points: dict[str, list[tuple[float, float]]] = {}  # planner: (fleet reward, % gain over its file's random paths)
+    for rows in sets.values():
+        random = [r["rmse"] for r in rows if r["planner"] == "random"]
+        for r in rows if random else []:
+            points.setdefault(r["planner"], []).append((r["reward"], 100 * (1 - r["rmse"] / np.mean(random))))
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
-    planners = sorted({r["planner"] for rows in sets.values() for r in rows})
-    colours = dict(zip(planners, plt.cm.tab10.colors))
-    for planner in planners:
-        points = [(r["reward"], 100 * (1 - r["rmse"] / np.mean([q["rmse"] for q in rows if q["planner"] == "random"])))
-                  for rows in sets.values() if any(q["planner"] == "random" for q in rows) for r in rows if r["planner"] == planner]
-        if points:
-            ax.scatter(*zip(*points), s=14, color=colours[planner], label=planner)
+    for planner, colour in zip(sorted(points), plt.cm.tab10.colors):
+        ax.scatter(*zip(*points[planner]), s=14, color=colour, label=planner)
     ax.axhline(0, color="grey", lw=0.8)
     ax.set_xlabel("fleet reward (Eq. 10)")
     ax.set_ylabel("analysis RMSE gain over random paths (%)")
