@@ -73,9 +73,9 @@ def train_all(jobs: list[tuple[Path, int]], config: Path, scenario: Path, parall
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     for folder, seed in jobs:
         marker = folder / "runs" / f"gru-s{seed}" / DONE
-        if marker.exists() and (marker.read_text().strip() or SCENARIO.name) != scenario.name:
-            raise SystemExit(f"{marker.parent} was trained on {marker.read_text().strip() or SCENARIO.name}, not {scenario.name}: "
-                             "give another --work")
+        trained_on = (marker.read_text().strip() or SCENARIO.name) if marker.exists() else scenario.name
+        if trained_on != scenario.name:
+            raise SystemExit(f"{marker.parent} was trained on {trained_on}, not {scenario.name}: give another --work")
     todo = [(f, s) for f, s in jobs if not (f / "runs" / f"gru-s{s}" / DONE).exists()]
     running: list[subprocess.Popen] = []
     while todo or running:
