@@ -28,16 +28,16 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from auvplan import io
-from auvplan.config import from_dict, validated
+from auvplan import files
 from auvplan.contracts import TEMP_RANGE, check_range_option
-from auvplan.da.cycle import Settings
 from auvplan.da.methods import make_filter
+from auvplan.da.window import Settings
 from auvplan.env import Scenario
 from auvplan.errors import ConfigError, InputError
 from auvplan.loaders import field_from, prior_from, truth_from
 from auvplan.ocean import ingest
 from auvplan.ocean.synth import SynthConfig
+from auvplan.schema import from_dict, validated
 from auvplan.steps import assimilate as assimilate_step
 from auvplan.steps import plan as plan_step
 from auvplan.steps import prep as prep_step
@@ -62,8 +62,8 @@ def synth(**options) -> dict[str, xr.Dataset]:
         datasets the files hold, as they are before writing (the files store truth, ensemble and
         currents as float32 rounded to 0.001, so a field prepared from them differs by that rounding).
     """
-    files, _ = synth_step.simulated(from_dict(SynthConfig, options, "synth"))
-    return {name.removesuffix(".nc"): ds for name, (ds, _) in files.items()}
+    layouts, _ = synth_step.simulated(from_dict(SynthConfig, options, "synth"))
+    return {name.removesuffix(".nc"): ds for name, (ds, _) in layouts.items()}
 
 
 def prepare(forecast: xr.Dataset, currents: xr.Dataset | None = None, ensemble: xr.Dataset | None = None, **options) -> xr.Dataset:
@@ -105,7 +105,7 @@ def prepare(forecast: xr.Dataset, currents: xr.Dataset | None = None, ensemble: 
     members = None if ensemble is None else prep_step.ensemble_temperature(ensemble, ensemble_source)
     field = prep_step.build(forecast, currents, members, settings, {} if lazy else None,
                             (forecast_source, currents_source if currents is not None else forecast_source, ensemble_source))
-    field.attrs.update(io.provenance("prep", dataclasses.asdict(settings) | {"chunks": {} if lazy else None}, {}))
+    field.attrs.update(files.provenance("prep", dataclasses.asdict(settings) | {"chunks": {} if lazy else None}, {}))
     return field
 
 
@@ -147,7 +147,7 @@ def plan(
     paths, metrics, chosen = plan_step.roll_out(field, _scenario(scenario), planner, None if checkpoint is None else Path(checkpoint),
                                                 truth, obs_error, seed, device, truth_source)
     options = {"planner": chosen.name, "obs_error": obs_error, "seed": seed}
-    paths.attrs = io.provenance("plan", options, {}) | paths.attrs | {"metrics_json": io.strict_json(metrics, indent=None)}
+    paths.attrs = files.provenance("plan", options, {}) | paths.attrs | {"metrics_json": files.strict_json(metrics, indent=None)}
     return paths
 
 
@@ -204,7 +204,7 @@ def assimilate(
     path_sets = [(source, ds) for ds, source in (_opened(ds, role) for role, ds in named)]
     analysis, _ = assimilate_step.analyse(prior, truth, path_sets, settings, seed, client=client, temp_range=temp_range)
     options = settings.options() | {"members": prior.sizes["member"], "seed": seed, "chunks": {} if _is_dask(prior) else None}
-    analysis.attrs.update(io.provenance("assimilate", options, {}))
+    analysis.attrs.update(files.provenance("assimilate", options, {}))
     return analysis
 
 

@@ -29,7 +29,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn
 from rich.table import Table
 from typer.core import TyperGroup
 
-from auvplan import __version__, choices, io
+from auvplan import __version__, choices, files
 from auvplan.errors import AuvplanError
 from auvplan.summaries import assimilation_table, field_summary, field_table, metrics_table
 
@@ -44,7 +44,7 @@ class _OneLineErrors(TyperGroup):
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
         try:
-            with io.command_line(sys.argv[1:] if args is None else args):  # for the history attribute of the outputs
+            with files.command_line(sys.argv[1:] if args is None else args):  # for the history attribute of the outputs
                 code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
         except click_errors.NoArgsIsHelpError as err:  # `auvplan` alone: the help, as before
             if not standalone_mode:
@@ -169,7 +169,7 @@ def handle_errors(command: Callable) -> Callable:
 
 def options_checked(config: T) -> T:
     """``config`` built from command-line options, validated; a problem names the option's flag."""
-    from auvplan.config import validated
+    from auvplan.schema import validated
 
     flags = {f.name: "--" + f.name.replace("_", "-") for f in dataclasses.fields(config)}
     return validated(config, "command line", flags=flags)
@@ -177,8 +177,8 @@ def options_checked(config: T) -> T:
 
 def filter_settings(method: str, propagation: bool = True, **options):
     """The window settings of filter ``method`` (a name in :data:`auvplan.da.methods.FILTERS`) with its options."""
-    from auvplan.da.cycle import Settings
     from auvplan.da.methods import make_filter
+    from auvplan.da.window import Settings
 
     return Settings(options_checked(make_filter(method, **options)), propagation)
 

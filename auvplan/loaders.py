@@ -17,9 +17,9 @@ import numpy as np
 import xarray as xr
 
 from auvplan.contracts import FORECAST_SOURCE, TEMP_RANGE, check_temperature_range, paths_upgraded, validate_field, validate_paths
-from auvplan.da.cycle import Observations
 from auvplan.da.observe import sample
 from auvplan.da.perturb import perturbed_members
+from auvplan.da.window import Observations
 from auvplan.errors import ConfigError, InputError
 from auvplan.ocean import ingest
 from auvplan.ocean.parallel_read import read_members

@@ -37,9 +37,9 @@ import numpy as np
 import xarray as xr
 
 from auvplan.contracts import paths_upgraded
-from auvplan.da.cycle import score
 from auvplan.da.lorenz96 import twin
 from auvplan.da.methods import FILTERS
+from auvplan.da.window import score
 
 ROOT = Path(__file__).parents[1]
 REFERENCE = "7386923"  # "lpf and letkf: name each block's points once", the last commit before issue #14
@@ -51,7 +51,10 @@ WINDOW = """
 import json, sys, time
 import numpy as np
 import auvplan
-from auvplan.da import cycle
+try:
+    from auvplan.da import window as cycle
+except ImportError:  # before da/cycle.py was renamed da/window.py
+    from auvplan.da import cycle
 try:
     from auvplan import loaders
 except ImportError:  # before the loaders left the assimilate step

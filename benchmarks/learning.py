@@ -33,8 +33,8 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from auvplan.da.cycle import Settings
 from auvplan.da.methods import make_filter
+from auvplan.da.window import Settings
 from auvplan.stats import mean_ci
 from auvplan.steps import assimilate
 

@@ -29,7 +29,7 @@ import pandas as pd
 import psutil
 import xarray as xr
 
-from auvplan.da.cycle import Settings, run_window
+from auvplan.da.window import Settings, run_window
 from auvplan.parallel import cluster
 from auvplan.steps import prep
 

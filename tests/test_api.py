@@ -13,9 +13,9 @@ from typer.testing import CliRunner
 
 import auvplan
 from auvplan.cli import app
-from auvplan.config import plain
 from auvplan.env import Scenario
 from auvplan.errors import ConfigError, InputError
+from auvplan.schema import plain
 from auvplan.steps import assimilate, plan, prep, train
 from tests.agents.conftest import tiny_config
 from tests.conftest import DATA, TINY

@@ -11,8 +11,8 @@ import xarray as xr
 import yaml
 
 from auvplan.contracts import SYNTH_FILES
-from auvplan.da.cycle import Settings
 from auvplan.da.methods import make_filter
+from auvplan.da.window import Settings
 from auvplan.steps import assimilate, plan, prep
 
 checker = pytest.importorskip("compliance_checker.suite", reason="compliance-checker is in the test extra")

@@ -25,9 +25,9 @@ import xarray as xr
 import yaml
 from typer.testing import CliRunner
 
-from auvplan import io
+from auvplan import files
 from auvplan.cli import app
-from auvplan.config import plain
+from auvplan.schema import plain
 from auvplan.steps import plan as plan_step
 from auvplan.steps import prep as prep_step
 from auvplan.steps import train as train_step
@@ -196,7 +196,7 @@ def test_a_second_train_in_a_busy_run_folder_is_refused(learned_work):
 
 def test_a_second_writer_of_one_output_file_is_refused(work):
     out = work / "paths2.nc"
-    with io.locked(out):
+    with files.locked(out):
         before = snapshot(work)
         refused(invoke(*plan_args(work, out)), work, before, "in use by another auvplan")
     assert invoke(*plan_args(work, out)).exit_code == 0  # released on exit
@@ -206,7 +206,7 @@ def test_a_second_writer_of_one_output_file_is_refused(work):
 def test_a_lock_of_a_killed_run_is_not_stale(work):
     """A lock held by a process that died (kill -9) is free again: flock locks die with their process."""
     out = work / "paths2.nc"
-    code = f"import time; from auvplan import io\nwith io.locked({str(out)!r}):\n    print('held', flush=True); time.sleep(60)"
+    code = f"import time; from auvplan import files\nwith files.locked({str(out)!r}):\n    print('held', flush=True); time.sleep(60)"
     holder = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, env=os.environ | {"PYTHONPATH": str(ROOT)}, stdout=subprocess.PIPE)
     assert holder.stdout.readline().strip() == b"held"
     holder.kill()
@@ -221,7 +221,7 @@ def test_a_second_sweep_in_a_busy_folder_is_refused(learned_work, tmp_path):
                                      "agents": ["gru"], "seeds": [0], "config": str(learned_work / "train.yaml")}))
     out = tmp_path / "out"
     out.mkdir()
-    with io.locked(out):
+    with files.locked(out):
         before = snapshot(tmp_path)
         refused(invoke("sweep", sweep, "-o", out, "--local"), tmp_path, before, "in use by another auvplan")
 

@@ -8,7 +8,7 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from auvplan.config import plain
+from auvplan.schema import plain
 from tests.agents.conftest import tiny_config
 
 runner = CliRunner()

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import torch
 
-from auvplan import io
+from auvplan import files
 from auvplan.agents.networks import QNetwork, build_network
 from auvplan.errors import InputError, OutputError, brief, first_line
 
@@ -22,7 +22,7 @@ def save(path: Path, payload: dict) -> Path:
     """Write ``payload`` (plus the format tag) atomically with ``torch.save``."""
     path = Path(path)
     try:
-        with io.atomic_path(path) as tmp:
+        with files.atomic_path(path) as tmp:
             torch.save({"format": FORMAT, **payload}, tmp)
     except (OSError, RuntimeError) as err:  # torch reports a full disk as RuntimeError
         raise OutputError(f"{path}: cannot write the checkpoint ({err.strerror or first_line(err)})") from err

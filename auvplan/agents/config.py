@@ -6,7 +6,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from auvplan.agents.cores import CORES
-from auvplan.config import from_dict, load_yaml, validated
+from auvplan.schema import from_dict, load_yaml, validated
 
 PRECISIONS = ("float32", "bfloat16", "auto")
 FLAGS = {"network.core": "--agent", "episodes": "--episodes", "max_minutes": "--max-minutes"}  # keys the command line sets

@@ -21,7 +21,7 @@ from torch import nn
 
 from auvplan.agents.config import NetworkConfig
 from auvplan.agents.cores import CORES
-from auvplan.config import from_dict, plain
+from auvplan.schema import from_dict, plain
 
 Hidden = torch.Tensor | tuple[torch.Tensor, torch.Tensor] | None
 

@@ -23,15 +23,15 @@ from pathlib import Path
 
 import yaml
 
-from auvplan import io
+from auvplan import files
 from auvplan.agents import checkpoint
 from auvplan.agents.config import TrainConfig, load_train_config, train_config_from_dict
 from auvplan.agents.cores import paper_name
 from auvplan.agents.trainer import EpisodeLog, Trainer, resolve_device
-from auvplan.config import plain
 from auvplan.env import FleetEnv, Scenario
 from auvplan.errors import ConfigError, InputError, OutputError
 from auvplan.loaders import load_field
+from auvplan.schema import plain
 
 CHECKPOINT, BEST, LOG, CONFIG, RUN = "checkpoint.pt", "best.pt", "train_log.csv", "config.yaml", "run.json"
 LOG_COLUMNS = [f.name for f in fields(EpisodeLog)]
@@ -71,15 +71,15 @@ def run(
     """
     run_dir = Path(run_dir)
     outputs = [run_dir / name for name in (CHECKPOINT, BEST, LOG, CONFIG, RUN)]
-    io.refuse_inputs(outputs, {"field": Path(field_path), "scenario": Path(scenario_path), "config": config_path and Path(config_path)})
-    with io.output_folder(run_dir, "run folder"):  # locked: one run at a time in a folder
+    files.refuse_inputs(outputs, {"field": Path(field_path), "scenario": Path(scenario_path), "config": config_path and Path(config_path)})
+    with files.output_folder(run_dir, "run folder"):  # locked: one run at a time in a folder
         return _run(field_path, scenario_path, run_dir, config_path, agent, episodes, seed, device, resume, on_round, max_minutes)
 
 
 def _run(field_path, scenario_path, run_dir: Path, config_path, agent, episodes, seed, device, resume, on_round, max_minutes) -> TrainResult:
     field = load_field(field_path)
     scenario = Scenario.from_yaml(scenario_path)
-    field_hash = io.sha256(field_path)
+    field_hash = files.sha256(field_path)
     payload = _resumable(run_dir, resume, field_hash, scenario, agent, seed)
     if payload is not None:
         config, seed = train_config_from_dict(payload["config"]).with_overrides(episodes=episodes, max_minutes=max_minutes), int(payload["seed"])
@@ -91,11 +91,11 @@ def _run(field_path, scenario_path, run_dir: Path, config_path, agent, episodes,
         trainer.load_state_dict(payload["trainer"])
     else:
         _write_config(run_dir / CONFIG, config)
-        io.write_text(run_dir / RUN, json.dumps({"agent": paper_name(config.network.core), "core": config.network.core,
+        files.write_text(run_dir / RUN, json.dumps({"agent": paper_name(config.network.core), "core": config.network.core,
                                                   "seed": seed, "scenario": scenario.name, "field_sha256": field_hash}))
     meta = {"config": plain(asdict(config)), "scenario": plain(asdict(scenario)), "seed": seed, "field_sha256": field_hash,
             "field_shape": list(trainer.env.global_frames.shape[1:]), "n_auv": scenario.n_auv,
-            "agent": paper_name(config.network.core), "versions": io.package_versions()}
+            "agent": paper_name(config.network.core), "versions": files.package_versions()}
     log = _TrainLog(run_dir / LOG, keep=trainer.episodes)
     stopped = _loop(trainer, config, log, lambda: _save(run_dir / CHECKPOINT, trainer, meta),
                     lambda: _save(run_dir / BEST, trainer, meta, weights_only=True), on_round)
@@ -159,7 +159,7 @@ def _save(path: Path, trainer: Trainer, meta: dict, weights_only: bool = False) 
 
 def _write_config(path: Path, config: TrainConfig) -> None:
     try:
-        with io.atomic_path(path) as tmp:
+        with files.atomic_path(path) as tmp:
             tmp.write_text(yaml.safe_dump(plain(asdict(config)), sort_keys=False))
     except OSError as err:
         raise OutputError(f"{path}: cannot write ({err.strerror})") from err
@@ -174,7 +174,7 @@ class _TrainLog:
         if keep and path.exists():
             with path.open(newline="") as handle:
                 rows = list(csv.DictReader(handle))[:keep]
-        with io.atomic_path(path) as tmp, tmp.open("w", newline="") as handle:
+        with files.atomic_path(path) as tmp, tmp.open("w", newline="") as handle:
             writer = csv.DictWriter(handle, LOG_COLUMNS)
             writer.writeheader()
             writer.writerows(rows)

@@ -61,7 +61,7 @@ class InfoSettings:
     modes: int = 16
 
     def problems(self) -> list[str]:
-        """Values out of range, each message starting with its key (see :mod:`auvplan.config`)."""
+        """Values out of range, each message starting with its key (see :mod:`auvplan.schema`)."""
         found = [f"{key}: must be a positive number, got {getattr(self, key)}" for key in ("localization_km", "localization_m", "obs_error")
                  if not (np.isfinite(getattr(self, key)) and getattr(self, key) > 0)]
         return found + ([] if self.modes >= 1 else [f"modes: must be at least 1, got {self.modes}"])

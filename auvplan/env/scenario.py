@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from auvplan.config import from_dict, load_yaml
+from auvplan.schema import from_dict, load_yaml
 
 Point = tuple[float, float, float]
 Bounds = tuple[float, float]
@@ -67,7 +67,7 @@ class Rewards:
     info_scale: float | None = None
 
     def problems(self) -> list[str]:
-        """The sampling mix and the info scale, checked (messages start with their key; see :mod:`auvplan.config`)."""
+        """The sampling mix and the info scale, checked (messages start with their key; see :mod:`auvplan.schema`)."""
         found = []
         try:
             self.sampling_weights()
@@ -191,7 +191,7 @@ class Scenario:
         return replace(from_dict(cls, data, source), source=source)
 
     def problems(self) -> list[str]:
-        """Every value out of its range, each message starting with its key (see :mod:`auvplan.config`)."""
+        """Every value out of its range, each message starting with its key (see :mod:`auvplan.schema`)."""
         return list(self._range_problems())
 
     def _range_problems(self):

@@ -115,7 +115,7 @@ class SynthConfig:
     kappa_h: float = 50.0
 
     def problems(self) -> list[str]:
-        """Values out of range, each message starting with its key (see :mod:`auvplan.config`)."""
+        """Values out of range, each message starting with its key (see :mod:`auvplan.schema`)."""
         checks = [
             ("resolution", 0.01 <= self.resolution <= 1.0, f"must be between 0.01 and 1 degree, got {self.resolution}"),
             ("layers", 2 <= self.layers <= 200, f"must be between 2 and 200, got {self.layers}"),

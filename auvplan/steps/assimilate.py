@@ -9,12 +9,12 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from auvplan import io
-from auvplan.config import validated
+from auvplan import files
 from auvplan.contracts import CF_COORDINATES, CONVENTIONS, TEMP_RANGE, check_range_option
-from auvplan.da.cycle import CycleResult, Observations, Settings, layer_rmse, run_window, score
+from auvplan.da.window import CycleResult, Observations, Settings, layer_rmse, run_window, score
 from auvplan.loaders import load_prior, observations_from, truth_on
 from auvplan.ocean import ingest
+from auvplan.schema import validated
 
 
 @dataclass
@@ -48,7 +48,7 @@ def run(
     check_range_option(temp_range)
     output = Path(output)
     inputs = {"prior": Path(prior_path), "obs": Path(obs_path), "truth": truth_path} | {f"compare[{i}]": Path(p) for i, p in enumerate(compare)}
-    with io.claim([output], inputs, overwrite):
+    with files.claim([output], inputs, overwrite):
         return _assimilate(prior_path, obs_path, output, truth_path, settings, members, seed, compare, on_frame, chunks, client, temp_range)
 
 
@@ -59,10 +59,11 @@ def _assimilate(prior_path, obs_path, output: Path, truth_path, settings: Settin
     path_sets = [(str(path), ingest.open_dataset(path)) for path in [obs_path, *compare]]
     dataset, scored = analyse(prior, truth, path_sets, settings, seed, on_frame, client, temp_range)
     inputs = {"prior": Path(prior_path), "obs": Path(obs_path)} | ({"truth": Path(truth_path)} if truth_path else {})
-    dataset.attrs.update(io.provenance("assimilate", settings.options() | {"members": prior.sizes["member"], "seed": seed, "chunks": chunks}, inputs))
+    options = settings.options() | {"members": prior.sizes["member"], "seed": seed, "chunks": chunks}
+    dataset.attrs.update(files.provenance("assimilate", options, inputs))
     # float32, one chunk per frame, uncompressed: written at memory speed, read a frame at a time
     frame = (1,) + dataset.temp_mean.shape[1:]
-    io.write_netcdf(dataset, output, {name: {"dtype": "float32", "chunksizes": frame} for name in ("temp_mean", "temp_spread", "temp_prior_mean")})
+    files.write_netcdf(dataset, output, {name: {"dtype": "float32", "chunksizes": frame} for name in ("temp_mean", "temp_spread", "temp_prior_mean")})
     return scored
 
 

@@ -23,10 +23,9 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from auvplan import io
-from auvplan.config import validated
-from auvplan.da.cycle import Observations, Settings, no_observations, run_window, score
+from auvplan import files
 from auvplan.da.observe import sample
+from auvplan.da.window import Observations, Settings, no_observations, run_window, score
 from auvplan.env import FleetEnv, Scenario
 from auvplan.env.info import InfoSettings, info_variables
 from auvplan.errors import ConfigError, InputError, OutputError
@@ -34,6 +33,7 @@ from auvplan.loaders import load_prior, truth_on
 from auvplan.ocean.field import build_field
 from auvplan.planners import make_planner, rollout
 from auvplan.plot.figures import cycle_rmse
+from auvplan.schema import validated
 
 FRAMES = 21
 
@@ -61,12 +61,12 @@ def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, che
     out_dir, ocean_dir = Path(out_dir), Path(ocean_dir)
     outputs = [out_dir / "cycles.csv", out_dir / "cycles.png"]
     inputs = {"ensemble": ocean_dir / "ensemble.nc", "truth": ocean_dir / "truth.nc", "scenario": Path(scenario_path), "checkpoint": checkpoint}
-    io.refuse_inputs(outputs, inputs)
+    files.refuse_inputs(outputs, inputs)
     if out_dir.exists() and not out_dir.is_dir():
         raise OutputError(f"{out_dir}: exists and is not a folder; the output folder must be a folder")
     if out_dir.is_dir():
         for output in outputs:
-            io.check_writable(output, overwrite)
+            files.check_writable(output, overwrite)
     scenario = Scenario.from_yaml(scenario_path)
     prior = load_prior(ocean_dir / "ensemble.nc", members, np.random.default_rng(seed))
     if prior.sizes["time"] < (FRAMES - 1) * cycles + 1:
@@ -77,13 +77,13 @@ def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, che
         from auvplan.agents.checkpoint import load  # imports torch only when needed
 
         load(checkpoint)  # a missing or damaged checkpoint is refused now, not after the folder is made
-    with io.output_folder(out_dir, lock=False), io.claim(outputs, inputs, overwrite):
+    with files.output_folder(out_dir, lock=False), files.claim(outputs, inputs, overwrite):
         rows = []
         for strategy in (planner or "learned", "random") if planner != "random" else ("random",):
             rows += _loop(prior, truth, scenario, strategy, checkpoint, settings, seed, cycles)
         rows += _free(prior, truth, cycles)
-        io.write_text(outputs[0], _csv(rows))
-        with io.atomic_path(outputs[1]) as tmp:
+        files.write_text(outputs[0], _csv(rows))
+        with files.atomic_path(outputs[1]) as tmp:
             cycle_rmse(rows, tmp)
     return rows
 

@@ -22,9 +22,8 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from auvplan import io
+from auvplan import files
 from auvplan.choices import PATH_FORMATS
-from auvplan.config import plain
 from auvplan.contracts import CF_COORDINATES, CONVENTIONS, FORECAST_SOURCE, PATHS_DIMS, PATHS_FORMAT, validate_paths
 from auvplan.da.observe import sample
 from auvplan.env import FleetEnv, Scenario
@@ -33,6 +32,7 @@ from auvplan.loaders import load_field
 from auvplan.ocean.ingest import align_longitudes, load_temperature, open_dataset
 from auvplan.planners import Planner, Rollout, make_planner, rollout
 from auvplan.planners.metrics import path_metrics
+from auvplan.schema import plain
 
 REWARD_PARTS = {  # the terms of Eq. 9 (see auvplan/env/rewards.py, docs/environment.md)
     "r_grad": "sampling reward of the temperature gradient (Eq. 10)", "r_info": "sampling reward of the ensemble's information",
@@ -61,7 +61,7 @@ def run(
         raise ConfigError(f"{output}: the paths file must end in .nc (waypoint files are written beside it)")
     targets = _targets(output, formats)
     inputs = {"field": Path(field_path), "scenario": Path(scenario_path), "checkpoint": checkpoint, "truth": truth}
-    with io.claim(targets, inputs, overwrite):
+    with files.claim(targets, inputs, overwrite):
         return _plan(field_path, scenario_path, targets, checkpoint, planner, truth, obs_error, seed, formats, device)
 
 
@@ -75,7 +75,7 @@ def _plan(field_path, scenario_path, targets: list[Path], checkpoint, planner, t
     inputs = {"field": Path(field_path), "scenario": Path(scenario_path)} | ({"checkpoint": chosen.path} if checkpoint else {}) | (
         {"truth": Path(truth)} if truth else {})
     options = {"planner": chosen.name, "obs_error": obs_error, "seed": seed, "formats": list(formats)}
-    paths.attrs = io.provenance("plan", options, inputs) | paths.attrs
+    paths.attrs = files.provenance("plan", options, inputs) | paths.attrs
     validate_paths(paths, output)
     return PlanResult(paths, metrics, _write(paths, metrics, targets))
 
@@ -197,10 +197,10 @@ def compass_bearing(heading_deg: np.ndarray) -> np.ndarray:
 
 def _write(paths: xr.Dataset, metrics: dict, targets: list[Path]) -> list[Path]:
     nc, metrics_path, *extra = targets
-    io.write_netcdf(paths, nc, {"time": {"units": "hours since 2000-01-01 00:00:00"}})
-    io.write_json(metrics_path, {"planner": paths.attrs["planner"], "metrics": metrics})  # NaN (no move) → null
+    files.write_netcdf(paths, nc, {"time": {"units": "hours since 2000-01-01 00:00:00"}})
+    files.write_json(metrics_path, {"planner": paths.attrs["planner"], "metrics": metrics})  # NaN (no move) → null
     for path in extra:
-        io.write_text(path, waypoints_csv(paths) if path.suffix == ".csv" else json.dumps(waypoints_geojson(paths), indent=1))
+        files.write_text(path, waypoints_csv(paths) if path.suffix == ".csv" else json.dumps(waypoints_geojson(paths), indent=1))
     return targets
 
 

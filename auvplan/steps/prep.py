@@ -10,14 +10,14 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from auvplan import io
-from auvplan.config import validated
+from auvplan import files
 from auvplan.contracts import TEMP_RANGE, check_temperature_range, range_problem
 from auvplan.env.info import InfoSettings, info_variables
 from auvplan.errors import ConfigError, InputError
 from auvplan.ocean import ingest
 from auvplan.ocean.field import build_field
 from auvplan.ocean.frames import TIME_METHODS, frame_times, parse_interval
+from auvplan.schema import validated
 
 log = logging.getLogger(__name__)
 
@@ -53,7 +53,7 @@ class PrepOptions:
     info: InfoSettings = field(default_factory=InfoSettings)
 
     def problems(self) -> list[str]:
-        """Values out of range, each message starting with its key (see :mod:`auvplan.config`)."""
+        """Values out of range, each message starting with its key (see :mod:`auvplan.schema`)."""
         found = []
         if self.frames < 2:
             found.append(f"frames: must be at least 2, got {self.frames}")
@@ -101,7 +101,7 @@ def run(
     if ensemble is not None and chunks is not None:
         raise ConfigError("--ensemble builds its tables in memory: give it without --chunks, --scheduler or --workers")
     inputs = _roles("forecast", forecasts) | _roles("currents", flows) | {"ensemble": None if ensemble is None else Path(ensemble)}
-    with io.claim([output], inputs, overwrite):
+    with files.claim([output], inputs, overwrite):
         return _prep(forecasts, flows, output, options, chunks, ensemble)
 
 
@@ -116,9 +116,9 @@ def _prep(forecasts: list[Path], flows: list[Path], output: Path, options: PrepO
     sources = (str(forecasts[0]), str((flows or forecasts)[0]), str(ensemble))
     field = build(forecast_ds, flow_ds, members, options, chunks, sources)
     inputs = _roles("forecast", forecasts) | _roles("currents", flows) | ({"ensemble": Path(ensemble)} if ensemble is not None else {})
-    field.attrs.update(io.provenance("prep", asdict(options) | {"chunks": chunks}, inputs))
+    field.attrs.update(files.provenance("prep", asdict(options) | {"chunks": chunks}, inputs))
     encoding = {name: ENCODING for name, var in field.data_vars.items() if var.dtype.kind == "f"}
-    io.write_netcdf(field, output, encoding)
+    files.write_netcdf(field, output, encoding)
     return xr.open_dataset(output) if lazy else field
 
 

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from auvplan import __version__, io
+from auvplan import __version__, files
 from auvplan.agents.cores import paper_names
 from auvplan.contracts import PATHS_FORMATS, paths_upgraded
 from auvplan.errors import InputError, OutputError
@@ -239,19 +239,19 @@ def run(folders: list[Path], out: Path, *, overwrite: bool = False) -> Path:
     found = collect(folders)
     out = Path(out)
     report = out / "report.md"
-    io.refuse_inputs([report], {f"folders[{i}]": Path(f) for i, f in enumerate(folders)})
+    files.refuse_inputs([report], {f"folders[{i}]": Path(f) for i, f in enumerate(folders)})
     if out.exists() and not out.is_dir():
         raise OutputError(f"{out}: exists and is not a folder; the report folder must be a folder")
     if report.exists() and not overwrite:
         raise OutputError(f"{report}: already exists; pass --overwrite to replace the report")
-    with io.output_folder(out, "report folder"):
+    with files.output_folder(out, "report folder"):
         earlier = _figures_of(report)
         with tempfile.TemporaryDirectory(prefix=".report.", dir=out) as tmp:
             made = make_figures(found, Path(tmp))
             text = _markdown(found, made)
             for figure in made:
                 os.replace(figure, out / figure.name)
-        io.write_text(report, text)
+        files.write_text(report, text)
         for stale in earlier - {figure.name for figure in made}:
             (out / stale).unlink(missing_ok=True)
     return report

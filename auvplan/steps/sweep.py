@@ -24,17 +24,17 @@ from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
-from auvplan import io
+from auvplan import files
 from auvplan.agents import checkpoint
 from auvplan.agents import runs as train
 from auvplan.agents.config import load_train_config
 from auvplan.agents.cores import CORES
 from auvplan.agents.trainer import torch_threads
 from auvplan.choices import DEVICES
-from auvplan.config import from_dict, load_yaml, plain
 from auvplan.env import FleetEnv, Scenario
 from auvplan.errors import AuvplanError, ConfigError, InputError, OutputError
 from auvplan.loaders import load_field
+from auvplan.schema import from_dict, load_yaml, plain
 
 SWEEP_FILE = "sweep.json"
 FORMAT = "auvplan-sweep/1"
@@ -264,9 +264,9 @@ def run(
     ray = None if local else import_ray()
     out_dir = Path(out_dir)
     inputs = {"sweep config": Path(config_path), "field": Path(config.field), "training config": config.config and Path(config.config)}
-    io.refuse_inputs([out_dir / SWEEP_FILE], inputs | {f"scenario {Path(s).stem}": Path(s) for s in config.scenarios})
-    io.make_folder(out_dir, "sweep folder")
-    with io.locked(out_dir):  # one sweep at a time in a folder
+    files.refuse_inputs([out_dir / SWEEP_FILE], inputs | {f"scenario {Path(s).stem}": Path(s) for s in config.scenarios})
+    files.make_folder(out_dir, "sweep folder")
+    with files.locked(out_dir):  # one sweep at a time in a folder
         grid = _grid(config, out_dir, local)
         executor = {"mode": "local" if local else "ray", "address": address}
         ledger = _Ledger(out_dir / SWEEP_FILE, config, Path(config_path), [status for status, _ in grid], executor, on_run)
@@ -349,7 +349,7 @@ def _progress(job: Job, field_hash: str) -> int | None:
 def _foreign(run_dir: Path) -> list[str]:
     """Names in a run folder without a checkpoint that a run stopped early would not leave there."""
     ours = EARLY_FILES | {train.CHECKPOINT}
-    leftover = tuple(f".{name}." for name in ours)  # io.atomic_path's temporary files of a killed run
+    leftover = tuple(f".{name}." for name in ours)  # files.atomic_path's temporary files of a killed run
     return sorted(p.name for p in run_dir.iterdir()
                   if p.name not in EARLY_FILES and not (p.name.startswith(leftover) and p.name.endswith(".tmp")))
 
@@ -439,11 +439,11 @@ class _Ledger:
     def __init__(self, path: Path, config: SweepConfig, source: Path, runs: list[RunStatus], executor: dict, on_run=None):
         self.path, self.runs, self.executor, self.on_run = path, runs, executor, on_run
         self.header = {"format": FORMAT, "source": str(source.resolve()), "config": plain(asdict(config)),
-                       "versions": io.package_versions()}
+                       "versions": files.package_versions()}
         named = {"field": config.field, **{f"scenario_{Path(s).stem}": s for s in config.scenarios}}
         if config.config is not None:
             named["config"] = config.config
-        self.inputs = {role: {"path": path, "sha256": io.sha256(path)} for role, path in named.items()}
+        self.inputs = {role: {"path": path, "sha256": files.sha256(path)} for role, path in named.items()}
         self.start, self.finished = time.perf_counter(), 0
 
     def finish(self, status: RunStatus) -> None:
@@ -458,4 +458,4 @@ class _Ledger:
         summary = {key: sum(r.status == key for r in self.runs) for key in ("pending", *FINAL, "stopped", "failed")}
         body = {**self.header, "executor": self.executor, "inputs": self.inputs, "summary": summary,
                 "wall_s": round(time.perf_counter() - self.start, 3), "runs": [asdict(r) for r in self.runs]}
-        io.write_json(self.path, body)
+        files.write_json(self.path, body)

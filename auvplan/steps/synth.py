@@ -16,10 +16,10 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from auvplan import io
-from auvplan.config import validated
+from auvplan import files
 from auvplan.contracts import CF_COORDINATES, CONVENTIONS, SYNTH_FILES
 from auvplan.ocean.synth import SynthConfig, SyntheticOcean, bathymetry_path, forecast_rmse, simulate
+from auvplan.schema import validated
 
 LAND_SENTINEL = -10.0
 _PACKED = {"zlib": True, "complevel": 1, "dtype": "float32", "least_significant_digit": 3}
@@ -78,16 +78,16 @@ def run(
     validated(config, "synth config")
     out_dir = Path(out_dir)
     targets = [out_dir / name for name in SYNTH_FILES]
-    with io.output_folder(out_dir, lock=False), io.claim(targets, overwrite=overwrite):
+    with files.output_folder(out_dir, lock=False), files.claim(targets, overwrite=overwrite):
         return _write(targets, config, on_stage)
 
 
 def _write(targets: list[Path], config: SynthConfig, on_stage) -> tuple[dict[Path, tuple[list[str], str]], float]:
-    files, rmse = simulated(config, on_stage)
+    datasets, rmse = simulated(config, on_stage)
     written = {}
     for target in targets:
-        ds, encoding = files[target.name]
-        io.write_netcdf(ds, target, encoding)
+        ds, encoding = datasets[target.name]
+        files.write_netcdf(ds, target, encoding)
         if on_stage is not None:
             on_stage(f"wrote {target.name}")
         variables = [str(v) for v in ds.data_vars]
@@ -100,8 +100,8 @@ def simulated(config: SynthConfig, on_stage=None) -> tuple[dict[str, tuple[xr.Da
     and the forecast's layer-mean RMSE against the truth, °C."""
     ocean = simulate(config, on_stage)
     rmse = forecast_rmse(ocean)
-    attrs = io.provenance("synth", asdict(config), {"bathymetry": bathymetry_path()}) | {"forecast_rmse_degC": rmse}
-    files = layouts(ocean)
-    for ds, _ in files.values():
+    attrs = files.provenance("synth", asdict(config), {"bathymetry": bathymetry_path()}) | {"forecast_rmse_degC": rmse}
+    datasets = layouts(ocean)
+    for ds, _ in datasets.values():
         ds.attrs.update(attrs)
-    return files, rmse
+    return datasets, rmse

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from auvplan.agents.config import NetworkConfig, TrainConfig
-from auvplan.config import validated
 from auvplan.env import FleetEnv
+from auvplan.schema import validated
 from tests.env.conftest import make_field, scenario
 
 TINY_NETWORK = NetworkConfig(

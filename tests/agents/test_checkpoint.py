@@ -13,8 +13,8 @@ import torch
 
 from auvplan.agents import checkpoint
 from auvplan.agents.networks import QNetwork
-from auvplan.config import plain
 from auvplan.errors import InputError, OutputError
+from auvplan.schema import plain
 from tests.agents.conftest import TINY_NETWORK
 
 GLOBAL_SHAPE = (3, 4, 6, 8)  # (channels, layers, lat, lon)

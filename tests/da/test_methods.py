@@ -9,8 +9,8 @@ import xarray as xr
 from typer.testing import CliRunner
 
 from auvplan.cli import app
-from auvplan.da.cycle import Observations, Settings, run_window
 from auvplan.da.methods import FILTERS, Filter, Letkf, LocalParticleFilter, ParticleFilter, make_filter, name_of
+from auvplan.da.window import Observations, Settings, run_window
 from auvplan.errors import ConfigError
 
 

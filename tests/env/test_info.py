@@ -130,7 +130,7 @@ def test_info_variables_reject_a_bad_ensemble():
 
 
 def test_info_settings_follow_the_validation_convention():
-    from auvplan.config import validated
+    from auvplan.schema import validated
     from auvplan.steps.prep import PrepOptions
 
     assert InfoSettings().problems() == []

@@ -5,10 +5,10 @@ import pytest
 from typer.testing import CliRunner
 
 from auvplan.cli import app
-from auvplan.config import validated
 from auvplan.errors import ConfigError
 from auvplan.ocean import synth
 from auvplan.ocean.synth import SynthConfig, simulate
+from auvplan.schema import validated
 from tests.conftest import TINY
 
 

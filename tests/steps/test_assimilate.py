@@ -8,8 +8,8 @@ from typer.testing import CliRunner
 
 from auvplan import loaders
 from auvplan.cli import app
-from auvplan.da.cycle import Settings
 from auvplan.da.methods import LocalParticleFilter, ParticleFilter, make_filter
+from auvplan.da.window import Settings
 from auvplan.errors import ConfigError, InputError
 from auvplan.steps import assimilate, plan
 from tests.conftest import EXAMPLES, paths_v1
@@ -156,7 +156,7 @@ def test_no_propagation_analyses_frames_independently(tmp_path, scs_files, fleet
     obs, _ = loaders.load_observations(fleets[3], None, 0.1, rng)
     first = obs.frames(prior.time.values) == 0
     only_first = type(obs)(*(getattr(obs, f)[first] for f in ("time", "depth", "lat", "lon", "value")))
-    from auvplan.da.cycle import run_window
+    from auvplan.da.window import run_window
 
     still = run_window(prior, only_first, Settings(propagation=False), np.random.default_rng(0))
     moved = run_window(prior, only_first, Settings(propagation=True), np.random.default_rng(0))

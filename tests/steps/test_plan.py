@@ -10,10 +10,10 @@ import yaml
 from typer.testing import CliRunner
 
 from auvplan.cli import app
-from auvplan.config import plain
 from auvplan.contracts import paths_problems, validate_paths
 from auvplan.da.observe import sample
 from auvplan.errors import InputError
+from auvplan.schema import plain
 from auvplan.steps import plan, train
 from tests.agents.conftest import TINY_SCENARIO, east_is_better_field, tiny_config
 from tests.env.conftest import make_field

@@ -6,7 +6,7 @@ import xarray as xr
 
 from auvplan.contracts import validate_field
 from auvplan.errors import InputError, OutputError
-from auvplan.io import sha256
+from auvplan.files import sha256
 from auvplan.steps import prep
 from auvplan.steps.prep import PrepOptions
 from tests.conftest import DATA, TINY

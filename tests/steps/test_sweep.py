@@ -14,8 +14,8 @@ from typer.testing import CliRunner
 from auvplan.agents import runs
 from auvplan.agents.trainer import torch_threads
 from auvplan.cli import app
-from auvplan.config import plain
 from auvplan.errors import ConfigError, InputError
+from auvplan.schema import plain
 from auvplan.steps import report, sweep, train
 from tests.agents.conftest import TINY_SCENARIO, east_is_better_field, tiny_config
 

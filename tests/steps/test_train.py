@@ -13,8 +13,8 @@ from typer.testing import CliRunner
 
 from auvplan.agents import checkpoint
 from auvplan.cli import app
-from auvplan.config import plain
 from auvplan.errors import ConfigError, InputError, OutputError
+from auvplan.schema import plain
 from auvplan.steps import train
 from tests.agents.conftest import TINY_SCENARIO, east_is_better_field, tiny_config
 

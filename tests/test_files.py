@@ -1,4 +1,4 @@
-"""auvplan.io: content hashes, provenance attributes, early write checks and atomic writes."""
+"""auvplan.files: content hashes, provenance attributes, early write checks and atomic writes."""
 
 import hashlib
 import json
@@ -11,10 +11,10 @@ import pandas as pd
 import pytest
 import xarray as xr
 
-from auvplan import __version__, io
+from auvplan import __version__, files
 from auvplan.errors import OutputError
 
-WRITERS = [lambda path: io.write_text(path, "x"), lambda path: io.write_netcdf(xr.Dataset({"a": ("x", [1.0])}), path)]
+WRITERS = [lambda path: files.write_text(path, "x"), lambda path: files.write_netcdf(xr.Dataset({"a": ("x", [1.0])}), path)]
 
 
 def test_sha256_is_the_hash_of_the_bytes_whatever_the_chunk(tmp_path):
@@ -22,27 +22,27 @@ def test_sha256_is_the_hash_of_the_bytes_whatever_the_chunk(tmp_path):
     path = tmp_path / "data.bin"
     path.write_bytes(data)
     expected = hashlib.sha256(data).hexdigest()
-    assert io.sha256(path) == expected
-    assert io.sha256(str(path), chunk=1000) == expected
+    assert files.sha256(path) == expected
+    assert files.sha256(str(path), chunk=1000) == expected
     path.write_bytes(data[:-1])
-    assert io.sha256(path) != expected
+    assert files.sha256(path) != expected
 
 
 def test_sha256_of_an_empty_file(tmp_path):
     (tmp_path / "empty").write_bytes(b"")
-    assert io.sha256(tmp_path / "empty") == "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855"
+    assert files.sha256(tmp_path / "empty") == "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855"
 
 
 def test_package_versions_name_python_auvplan_and_the_stack():
-    versions = io.package_versions()
+    versions = files.package_versions()
     assert versions["python"] == platform.python_version()
     assert versions["auvplan"] == __version__
     assert versions["numpy"] == np.__version__ and versions["xarray"] == xr.__version__
 
 
 def test_package_versions_skip_what_is_not_installed(monkeypatch):
-    monkeypatch.setattr(io, "_VERSIONED", ("numpy", "surely-not-an-installed-package"))
-    assert set(io.package_versions()) == {"python", "auvplan", "numpy"}
+    monkeypatch.setattr(files, "_VERSIONED", ("numpy", "surely-not-an-installed-package"))
+    assert set(files.package_versions()) == {"python", "auvplan", "numpy"}
 
 
 def test_provenance_names_every_input_and_its_hash(tmp_path):
@@ -50,36 +50,36 @@ def test_provenance_names_every_input_and_its_hash(tmp_path):
     inputs["truth"].parent.mkdir()
     inputs["field"].write_bytes(b"field bytes")
     inputs["truth"].write_bytes(b"truth bytes")
-    attrs = io.provenance("plan", {"seed": 3, "out": tmp_path / "p.nc"}, inputs)
+    attrs = files.provenance("plan", {"seed": 3, "out": tmp_path / "p.nc"}, inputs)
     assert attrs["auvplan_command"] == "plan" and attrs["auvplan_version"] == __version__
     assert attrs["input_field"] == "field.nc" and attrs["input_truth"] == "truth.nc"  # the name, not the full path
     assert attrs["input_field_sha256"] == hashlib.sha256(b"field bytes").hexdigest()
     assert attrs["input_truth_sha256"] == hashlib.sha256(b"truth bytes").hexdigest()
     assert json.loads(attrs["auvplan_options"]) == {"out": str(tmp_path / "p.nc"), "seed": 3}  # str() fallback for paths
-    assert json.loads(attrs["auvplan_versions"]) == io.package_versions()
+    assert json.loads(attrs["auvplan_versions"]) == files.package_versions()
     assert all(isinstance(value, str) for value in attrs.values())  # NetCDF attributes
 
 
 def test_provenance_without_inputs_has_no_input_attributes():
-    attrs = io.provenance("synth", {}, {})
+    attrs = files.provenance("synth", {}, {})
     assert not [key for key in attrs if key.startswith("input_")] and json.loads(attrs["auvplan_options"]) == {}
 
 
 def test_history_is_the_utc_time_and_the_command_line(monkeypatch):
-    line = io.history("plan")
+    line = files.history("plan")
     stamp, _, command = line.partition(": ")
     assert abs(pd.Timestamp(stamp) - pd.Timestamp.now(tz="UTC")) < pd.Timedelta("1min") and command == "auvplan plan (called from Python)"
-    with io.command_line(["plan", "--field", "my field.nc"]):
-        assert io.history("plan").endswith(": auvplan plan --field 'my field.nc'")  # quoted as a shell would need it
-        assert io.provenance("plan", {}, {})["history"].endswith("'my field.nc'")
-    assert io.history("plan").endswith("(called from Python)")  # only while the command runs
+    with files.command_line(["plan", "--field", "my field.nc"]):
+        assert files.history("plan").endswith(": auvplan plan --field 'my field.nc'")  # quoted as a shell would need it
+        assert files.provenance("plan", {}, {})["history"].endswith("'my field.nc'")
+    assert files.history("plan").endswith("(called from Python)")  # only while the command runs
 
 
 def test_netcdf_outputs_use_cf_storage_types(tmp_path):
     times = pd.date_range("2021-07-01", periods=3, freq="90min").values
     ds = xr.Dataset({"n": ("x", np.array([1, 2], np.int64)), "big": ("x", np.array([0, 2**40])), "when": ("x", times[:2])},
                     coords={"time": times, "x": [0.5, 1.5]})
-    io.write_netcdf(ds, tmp_path / "a.nc", {"n": {"dtype": "int16"}})
+    files.write_netcdf(ds, tmp_path / "a.nc", {"n": {"dtype": "int16"}})
     with netCDF4.Dataset(tmp_path / "a.nc") as raw:
         assert raw["time"].dtype == raw["when"].dtype == np.float64  # CF-1.8 has no 64-bit integers
         assert raw["n"].dtype == np.int16 and raw["big"].dtype == np.int64  # the caller's encoding wins; int64 that does not fit stays
@@ -88,26 +88,26 @@ def test_netcdf_outputs_use_cf_storage_types(tmp_path):
 
 
 def test_check_writable_accepts_a_new_file_and_an_overwrite(tmp_path):
-    io.check_writable(tmp_path / "new.nc", overwrite=False)
+    files.check_writable(tmp_path / "new.nc", overwrite=False)
     (tmp_path / "old.nc").write_text("x")
-    io.check_writable(tmp_path / "old.nc", overwrite=True)
+    files.check_writable(tmp_path / "old.nc", overwrite=True)
 
 
 def test_check_writable_refuses_an_existing_file_without_overwrite(tmp_path):
     (tmp_path / "old.nc").write_text("x")
     with pytest.raises(OutputError, match="already exists; pass --overwrite"):
-        io.check_writable(tmp_path / "old.nc", overwrite=False)
+        files.check_writable(tmp_path / "old.nc", overwrite=False)
 
 
 def test_check_writable_refuses_a_missing_folder(tmp_path):
     with pytest.raises(OutputError, match=r"folder .*missing does not exist"):
-        io.check_writable(tmp_path / "missing" / "out.nc", overwrite=True)
+        files.check_writable(tmp_path / "missing" / "out.nc", overwrite=True)
 
 
 @pytest.mark.parametrize("overwrite", [False, True])
 def test_check_writable_refuses_a_folder(tmp_path, overwrite):
     with pytest.raises(OutputError, match="is a folder, expected a file name"):
-        io.check_writable(tmp_path, overwrite=overwrite)
+        files.check_writable(tmp_path, overwrite=overwrite)
 
 
 def test_check_writable_refuses_an_unwritable_folder(tmp_path):
@@ -118,25 +118,25 @@ def test_check_writable_refuses_an_unwritable_folder(tmp_path):
         if os.access(locked, os.W_OK):
             pytest.skip("running as root: a read-only folder is still writable")
         with pytest.raises(OutputError, match="is not writable"):
-            io.check_writable(locked / "out.nc", overwrite=False)
+            files.check_writable(locked / "out.nc", overwrite=False)
     finally:
         locked.chmod(0o700)
 
 
 def test_check_writable_reports_what_os_access_refuses(tmp_path, monkeypatch):
     """The same refusal, also where the test runs as root (os.access says no)."""
-    monkeypatch.setattr(io.os, "access", lambda path, mode: False)
+    monkeypatch.setattr(files.os, "access", lambda path, mode: False)
     with pytest.raises(OutputError, match=f"folder {tmp_path} is not writable"):
-        io.check_writable(tmp_path / "out.nc", overwrite=False)
+        files.check_writable(tmp_path / "out.nc", overwrite=False)
 
 
 def test_atomic_path_renames_on_success_with_the_usual_mode(tmp_path):
     target = tmp_path / "out.txt"
-    with io.atomic_path(target) as tmp:
+    with files.atomic_path(target) as tmp:
         assert tmp.parent == tmp_path and tmp != target and not target.exists()
         tmp.write_text("done")
     assert target.read_text() == "done" and not tmp.exists()
-    assert target.stat().st_mode & 0o777 == 0o666 & ~io._umask()
+    assert target.stat().st_mode & 0o777 == 0o666 & ~files._umask()
     assert os.listdir(tmp_path) == ["out.txt"]
 
 
@@ -144,7 +144,7 @@ def test_atomic_path_leaves_nothing_and_keeps_the_old_file_on_an_exception(tmp_p
     target = tmp_path / "out.txt"
     target.write_text("old")
     with pytest.raises(RuntimeError, match="crash"):
-        with io.atomic_path(target) as tmp:
+        with files.atomic_path(target) as tmp:
             tmp.write_text("half written")
             raise RuntimeError("crash")
     assert target.read_text() == "old"
@@ -153,7 +153,7 @@ def test_atomic_path_leaves_nothing_and_keeps_the_old_file_on_an_exception(tmp_p
 
 def test_atomic_path_cleans_up_on_keyboard_interrupt(tmp_path):
     with pytest.raises(KeyboardInterrupt):
-        with io.atomic_path(tmp_path / "out.txt") as tmp:
+        with files.atomic_path(tmp_path / "out.txt") as tmp:
             tmp.write_text("partial")
             raise KeyboardInterrupt
     assert os.listdir(tmp_path) == []
@@ -161,14 +161,14 @@ def test_atomic_path_cleans_up_on_keyboard_interrupt(tmp_path):
 
 def test_write_text_replaces_atomically(tmp_path):
     target = tmp_path / "a.json"
-    assert io.write_text(target, "one") == target
-    io.write_text(str(target), "two")
+    assert files.write_text(target, "one") == target
+    files.write_text(str(target), "two")
     assert target.read_text() == "two" and os.listdir(tmp_path) == ["a.json"]
 
 
 def test_write_netcdf_round_trips_with_its_encoding(tmp_path):
     ds = xr.Dataset({"temp": (("lat", "lon"), np.arange(6.0).reshape(2, 3))}, coords={"lat": [17.0, 17.1], "lon": [112.0, 112.1, 112.2]})
-    target = io.write_netcdf(ds, tmp_path / "t.nc", {"temp": {"dtype": "float32"}})
+    target = files.write_netcdf(ds, tmp_path / "t.nc", {"temp": {"dtype": "float32"}})
     with xr.open_dataset(target) as back:
         assert back.temp.dtype == np.float32
         xr.testing.assert_allclose(back.load(), ds)
