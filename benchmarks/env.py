@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from auvplan.env import FleetEnv, Scenario, kinematics
+from auvplan.env import FleetEnv, Scenario, kinematics, rewards
 from auvplan.env.info import info_variables
 from auvplan.ocean.field import build_field
 from auvplan.ocean.frames import frame_times
@@ -62,27 +62,30 @@ def reference_step(env: FleetEnv, actions: np.ndarray) -> np.ndarray:
     env.pos[0] = np.array(new_pos)
     env.heading[0] = np.array(headings)
     env.t = t + 1
-    rewards = np.empty(env.n_auv)
+    reward = np.empty(env.n_auv)
+    pairwise = env.grid.km_between(env.pos[0][:, None, :], env.pos[0][None, :, :])
     for i in range(env.n_auv):
         hit, out = flags[i]
-        parts = env.reward_parts(env.pos[0], env.heading[0], env.t, tuple(np.full(env.n_auv, c[0]) for c in currents[i]), hit, out)
-        rewards[i] = (1 + parts["r_cur"][i]) * parts["r_grad"][i] + parts["r_collab"][i] + parts["r_obst"] + parts["r_range"]
+        move = {"pos": env.pos[0, i], "heading": env.heading[0, i], "current": tuple(c[0] for c in currents[i]),
+                "collided": hit, "out_of_range": out}
+        parts = rewards.parts(env.arrival(move, env.t, pairwise[i], ~np.eye(env.n_auv, dtype=bool)[i]), env.scenario.rewards)
+        reward[i] = rewards.combine(parts, env.term_weights, env.scenario.rewards.current_factor)
         env.local_patches(env.pos[0, i], env.t)
-    return rewards
+    return reward
 
 
 def run_vectorised(env: FleetEnv, actions: np.ndarray) -> tuple[float, np.ndarray]:
     env.reset()
     start = time.perf_counter()
-    rewards = [env.step(a)[1] for a in actions]
-    return time.perf_counter() - start, np.array(rewards)
+    reward = [env.step(a)[1] for a in actions]
+    return time.perf_counter() - start, np.array(reward)
 
 
 def run_reference(env: FleetEnv, actions: np.ndarray) -> tuple[float, np.ndarray]:
     env.reset()
     start = time.perf_counter()
-    rewards = [reference_step(env, a[0]) for a in actions]
-    return time.perf_counter() - start, np.array(rewards)
+    reward = [reference_step(env, a[0]) for a in actions]
+    return time.perf_counter() - start, np.array(reward)
 
 
 def main() -> None:

@@ -90,7 +90,8 @@ class FleetEnv:
         self._patch_offsets = _patch_offsets(self._padded.shape[2:])
         self._grad_score = np.nan_to_num(field["dtemp_rg"].values.astype(np.float64), nan=0.0)
         self._currents = _currents_kmh(field) if scenario.currents else None
-        self.weights = scenario.rewards.sampling_weights()
+        self.weights = scenario.rewards.sampling_weights()  # of the sampling terms, {"gradient": w, "info": w}
+        self.term_weights = rewards.weights(scenario.rewards)  # of every summed term of Eq. 9
         self._info_tables = InfoTables.from_field(field) if has_info(field) else None
         if self.weights["info"] > 0 and self._info_tables is None:
             raise ConfigError(f"{scenario.source}: rewards.sampling: '{scenario.rewards.sampling}' needs the ensemble tables in the field "
@@ -197,18 +198,25 @@ class FleetEnv:
             raise ValueError(f"actions must have shape {(self.n_envs, self.n_auv)}, got {actions.shape}")
         move = self.transition(self.pos, self.heading, actions, self.t)
         self.pos, self.heading, self.pitch = move["pos"], move["heading"], move["pitch"]
-        current, collided, out_of_range = move["current"], move["collided"], move["out_of_range"]
         self.t += 1
-        parts = self.reward_parts(self.pos, self.heading, self.t, current, collided, out_of_range)
         # samples are recorded only when someone scores them (the info reward, or a planner that asked):
         # a gradient run on a field with ensemble tables does not pay for the memory
-        parts["r_info"] = self.sample_info(self.pos, self.t) if self.score_info else np.zeros(self.pos.shape[:2])
-        sample = rewards.sampling(parts["r_grad"], parts["r_info"], self.weights)
-        reward = rewards.total(sample, parts["r_collab"], parts["r_cur"], parts["r_obst"], parts["r_range"])
+        r_info = self.sample_info(self.pos, self.t) if self.score_info else 0.0
+        pairwise = self.grid.km_between(self.pos[..., :, None, :], self.pos[..., None, :, :])
+        parts = rewards.parts(self.arrival(move, self.t, pairwise, None, r_info), self.scenario.rewards)
+        reward = rewards.combine(parts, self.term_weights, self.scenario.rewards.current_factor)
         distance = np.where(move["moved"], np.linalg.norm(move["move_km"], axis=-1), 0.0)
-        info = self._info(parts, collided, out_of_range, distance, reward)
+        info = self._info(parts, move["collided"], move["out_of_range"], distance, reward)
         terminated = np.full(self.n_envs, self.t >= self.steps)
         return self.observe(), reward, terminated, np.zeros(self.n_envs, bool), info
+
+    def arrival(self, move: dict[str, np.ndarray], frame: int, distance_km: np.ndarray, others, r_info=0.0) -> rewards.Arrival:
+        """The reward terms' view of a :meth:`transition` ``move`` arriving at ``frame`` (see :class:`rewards.Arrival`)."""
+        return rewards.Arrival(
+            pos=move["pos"], frame=frame, heading=move["heading"], current=move["current"] if self._currents is not None else None,
+            collided=move["collided"], out_of_range=move["out_of_range"], distance_km=distance_km, others=others,
+            gradient_score=self._grad_score, r_info=r_info,
+        )
 
     def transition(self, pos: np.ndarray, heading: np.ndarray, actions: np.ndarray, frame: int) -> dict[str, np.ndarray]:
         """Where AUVs at ``pos`` ``(..., 3)`` with ``heading`` go under ``actions`` from ``frame``; no state changes.
@@ -246,35 +254,34 @@ class FleetEnv:
     def candidate_rewards(self, sampling: dict[str, float] | None = None, sequential: bool = False) -> np.ndarray:
         """``(n_envs, n_auv, 81)``: each AUV's immediate reward for every action, the others staying put.
 
-        ``sampling`` overrides the scenario's weights of ``r_grad`` and ``r_info``. With
-        ``sequential``, AUV i's ``r_info`` is conditioned on the best actions of AUVs 0..i−1
+        ``sampling`` overrides the scenario's weights of the sampling terms (``{"gradient": w, "info": w}``).
+        With ``sequential``, AUV i's ``r_info`` is conditioned on the best actions of AUVs 0..i−1
         (the fleet's samples of this step shared, as in :meth:`step`); the memory is left as it was.
         """
-        weights = sampling or self.weights
+        weights = self.term_weights if sampling is None else rewards.weights(self.scenario.rewards, sampling)
         actions = np.broadcast_to(np.arange(kinematics.N_ACTIONS), (self.n_envs, self.n_auv, kinematics.N_ACTIONS))
         move = self.transition(self.pos[:, :, None, :], self.heading[..., None], actions, self.t)
-        cfg, new = self.scenario.rewards, move["pos"]  # [E, A, 81, 3]
+        new = move["pos"]  # [E, A, 81, 3]
         distance = self.grid.km_between(new[..., None, :], self.pos[:, None, None, :, :])  # [E, A, 81, A]
         others = ~np.eye(self.n_auv, dtype=bool)[:, None, :]  # [A, 1, A]
-        r_cur = rewards.r_cur(move["heading"], *move["current"]) if self._currents is not None else 0.0
-        blocked = np.where(move["collided"] | move["out_of_range"], cfg.penalty, 0.0)
-        rest = rewards.r_collab(distance, cfg.d_min_km, cfg.k_collab, cfg.penalty, others) + blocked
-        r_grad = rewards.r_grad(trilinear(self._grad_score, self.t, new))
-        if weights["info"] == 0:
-            return rewards.total(rewards.sampling(r_grad, 0.0, weights), rest, r_cur, 0.0, 0.0)
+        arrival = self.arrival(move, self.t + 1, distance, others)
+        current_factor = self.scenario.rewards.current_factor
+        if weights["r_info"] == 0:
+            return rewards.combine(rewards.parts(arrival, self.scenario.rewards), weights, current_factor)
         if self.memory is None:
             raise ConfigError(f"{self.scenario.source}: the info reward needs a field prepped with --ensemble ENSEMBLE.nc")
         where, anomaly, index = self.memory.locate(new.reshape(self.n_envs, -1, 3), self.t + 1)
         if not sequential:
-            r_info = (self.memory.reward(where, anomaly, index) * self.info_scale).reshape(r_grad.shape)
-            return rewards.total(rewards.sampling(r_grad, r_info, weights), rest, r_cur, 0.0, 0.0)
-        out, mark, span = np.empty(r_grad.shape), self.memory.count, kinematics.N_ACTIONS
+            arrival.r_info = (self.memory.reward(where, anomaly, index) * self.info_scale).reshape(new.shape[:-1])
+            return rewards.combine(rewards.parts(arrival, self.scenario.rewards), weights, current_factor)
+        parts = rewards.parts(arrival, self.scenario.rewards)
+        out, mark, span = np.empty(new.shape[:-1]), self.memory.count, kinematics.N_ACTIONS
         envs = np.arange(self.n_envs)
         for i in range(self.n_auv):
             own = slice(i * span, (i + 1) * span)
-            r_info = self.memory.reward(where[:, own], anomaly[:, own], tuple(x[:, own] for x in index)) * self.info_scale
-            cur = r_cur[:, i] if np.ndim(r_cur) else r_cur
-            out[:, i] = rewards.total(rewards.sampling(r_grad[:, i], r_info, weights), rest[:, i], cur, 0.0, 0.0)
+            mine = {name: np.broadcast_to(part, out.shape)[:, i] for name, part in parts.items()}
+            mine["r_info"] = self.memory.reward(where[:, own], anomaly[:, own], tuple(x[:, own] for x in index)) * self.info_scale
+            out[:, i] = rewards.combine(mine, weights, current_factor)
             best = i * span + out[:, i].argmax(axis=-1)
             self.memory.add(where[envs, best], anomaly[envs, best])
         self.memory.count = mark
@@ -309,19 +316,6 @@ class FleetEnv:
             return zero, zero
         u, v = self._currents
         return trilinear(u, frame, pos), trilinear(v, frame, pos)
-
-    def reward_parts(self, pos, heading, frame, current, collided, out_of_range) -> dict[str, np.ndarray]:
-        """Eq. 10–14 for AUVs at ``pos`` ``(..., n, 3)`` having arrived at ``frame``."""
-        cfg = self.scenario.rewards
-        score = trilinear(self._grad_score, frame - 1, pos)
-        pairwise = self.grid.km_between(pos[..., :, None, :], pos[..., None, :, :])
-        return {
-            "r_grad": rewards.r_grad(score),
-            "r_collab": rewards.r_collab(pairwise, cfg.d_min_km, cfg.k_collab, cfg.penalty),
-            "r_cur": rewards.r_cur(heading, *current) if self._currents is not None else np.zeros_like(score),
-            "r_obst": np.where(collided, cfg.penalty, 0.0),
-            "r_range": np.where(out_of_range, cfg.penalty, 0.0),
-        }
 
     def _info(self, parts, collided, out_of_range, distance, reward) -> dict[str, np.ndarray]:
         geo = self.grid.to_geo(self.pos)

@@ -1,13 +1,70 @@
-"""The paper's rewards, Eq. 9–14, vectorised over environments and AUVs; ``r_info`` is in :mod:`auvplan.env.info`."""
+"""The reward of Eq. 9 as a table of terms, each one function, summed in one place (:func:`combine`).
+
+Every term reads the same :class:`Arrival` — AUVs that have just moved, as arrays that
+broadcast over environments, AUVs and, for a planner's look-ahead, candidate actions — and
+the scenario's ``rewards:`` block (:class:`auvplan.env.scenario.Rewards`). :data:`TERMS` lists
+them; :func:`weights` reads their weights from the block; :func:`combine` sums them::
+
+    r = (1 + r_cur) · Σ_sampling w_k · r_k + Σ_other w_k · r_k        (Eq. 9)
+
+The sampling terms (``r_grad``, Eq. 10; ``r_info``, the ensemble's value of information, see
+:mod:`auvplan.env.info`) are weighted by the scenario's ``sampling:`` mix; ``r_cur`` (Eq. 12)
+is the factor on them, or 1 with ``current_factor: false``; cooperation and the penalties
+(Eq. 11, 13, 14) have weight 1. Adding a term: a function of ``(arrival, cfg)`` and one line
+of :data:`TERMS` (docs/architecture.md).
+"""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
+
 import numpy as np
+
+from auvplan.env.grid import trilinear
 
 # Eq. 10 on the RankGauss score g of the gradient magnitude:
 # g < −3 → −2; −3 ≤ g < −2 → −1; −2 ≤ g < −1 → 0; −1 ≤ g < 0 → 2; 0 ≤ g < 1 → 4; 1 ≤ g < 2 → 6; 2 ≤ g < 3 → 8; g ≥ 3 → 10
 GRAD_EDGES = np.array([-3.0, -2.0, -1.0, 0.0, 1.0, 2.0, 3.0])
 GRAD_VALUES = np.array([-2.0, -1.0, 0.0, 2.0, 4.0, 6.0, 8.0, 10.0])
+
+
+@dataclass
+class Arrival:
+    """AUVs that have just moved, as the reward terms see them; arrays broadcast over ``(...)``.
+
+    Attributes
+    ----------
+    pos
+        ``(..., 3)`` index positions (x, y, z) after the move (unchanged where it was blocked).
+    frame
+        The frame the AUVs arrive at (the move ran from ``frame - 1``).
+    heading
+        ``(...)`` headings after the move, rad counter-clockwise from east.
+    current
+        East and north current at departure, km/h, ``(...)`` each; None when the scenario has no currents.
+    collided, out_of_range
+        ``(...)`` bool: the move was blocked by land, seabed or an obstacle / would have left the region.
+    distance_km
+        ``(..., n)`` distances to the ``n`` AUVs of the fleet, km.
+    others
+        Broadcastable to ``distance_km``: True where the entry is another AUV (None: off the diagonal).
+    gradient_score
+        ``(T, L, H, W)`` RankGauss score of the gradient over each step (``dtemp_rg``, NaN as 0).
+    r_info
+        ``(...)`` value of information of the samples in reward units (0 where not scored).
+    """
+
+    pos: np.ndarray
+    frame: int
+    heading: np.ndarray
+    current: tuple[np.ndarray, np.ndarray] | None
+    collided: np.ndarray
+    out_of_range: np.ndarray
+    distance_km: np.ndarray
+    others: np.ndarray | None
+    gradient_score: np.ndarray
+    r_info: np.ndarray | float = 0.0
 
 
 def r_grad(score: np.ndarray) -> np.ndarray:
@@ -36,11 +93,82 @@ def r_cur(heading: np.ndarray, u: np.ndarray, v: np.ndarray, eps: float = 1e-9) 
     return np.where(speed > eps, cosine, 0.0)
 
 
-def sampling(r_grad: np.ndarray, r_info: np.ndarray, weights: dict[str, float]) -> np.ndarray:
-    """The sampling term of Eq. 9: the scenario's weighted mix of ``r_grad`` and ``r_info`` (reward units)."""
-    return weights["gradient"] * r_grad + weights["info"] * r_info
+# -- the terms: each a function of (arrival, the scenario's rewards block) → (...) reward ------
+def gradient(a: Arrival, cfg) -> np.ndarray:
+    """``r_grad`` (Eq. 10) of the gradient over the step that ended at the arrival."""
+    return r_grad(trilinear(a.gradient_score, a.frame - 1, a.pos))
 
 
-def total(sample, collab, cur, obst, out_of_range) -> np.ndarray:
-    """Eq. 9: ``r = (1 + r_cur) · r_sample + r_collab + r_obst + r_range``; the paper's ``r_sample`` is ``r_grad``."""
-    return (1.0 + cur) * sample + collab + obst + out_of_range
+def information(a: Arrival, cfg) -> np.ndarray:
+    """``r_info``: scored by the sample memory (:mod:`auvplan.env.info`) before the terms are read."""
+    return np.broadcast_to(a.r_info, a.heading.shape)
+
+
+def current(a: Arrival, cfg) -> np.ndarray:
+    """``r_cur`` (Eq. 12); 0 without currents."""
+    return r_cur(a.heading, *a.current) if a.current is not None else np.zeros(a.heading.shape)
+
+
+def cooperation(a: Arrival, cfg) -> np.ndarray:
+    """``r_collab`` (Eq. 11)."""
+    return r_collab(a.distance_km, cfg.d_min_km, cfg.k_collab, cfg.penalty, a.others)
+
+
+def obstacle(a: Arrival, cfg) -> np.ndarray:
+    """``r_obst`` (Eq. 13): the penalty on a blocked move."""
+    return np.where(a.collided, cfg.penalty, 0.0)
+
+
+def region(a: Arrival, cfg) -> np.ndarray:
+    """``r_range`` (Eq. 14): the penalty on a move that would leave the region."""
+    return np.where(a.out_of_range, cfg.penalty, 0.0)
+
+
+@dataclass(frozen=True)
+class Term:
+    """One line of :data:`TERMS`.
+
+    ``sampling`` names the term in the scenario's ``sampling:`` mix (its weight), None for a term of
+    weight 1; ``factor`` marks ``r_cur``, the factor ``(1 + r_cur)`` on the sampling terms.
+    """
+
+    function: Callable[[Arrival, object], np.ndarray]
+    description: str
+    sampling: str | None = None
+    factor: bool = False
+
+
+TERMS: dict[str, Term] = {
+    "r_grad": Term(gradient, "sampling reward of the temperature gradient (Eq. 10)", sampling="gradient"),
+    "r_info": Term(information, "sampling reward of the ensemble's information", sampling="info"),
+    "r_collab": Term(cooperation, "cooperation reward (Eq. 11)"),
+    "r_cur": Term(current, "current-following reward (Eq. 12)", factor=True),
+    "r_obst": Term(obstacle, "obstacle penalty (Eq. 13)"),
+    "r_range": Term(region, "region penalty (Eq. 14)"),
+}
+SAMPLING = {term.sampling: name for name, term in TERMS.items() if term.sampling}  # "gradient" → "r_grad", …
+FACTOR = next(name for name, term in TERMS.items() if term.factor)
+SUMMED = [name for name, term in TERMS.items() if not (term.sampling or term.factor)]
+
+
+def weights(cfg, sampling: dict[str, float] | None = None) -> dict[str, float]:
+    """Each summed term's weight: the ``sampling:`` mix (or ``sampling``, ``{"gradient": w, "info": w}``) for the sampling terms, 1 else."""
+    mix = cfg.sampling_weights() if sampling is None else sampling
+    return {name: mix.get(term.sampling, 0.0) if term.sampling else 1.0 for name, term in TERMS.items() if not term.factor}
+
+
+def parts(arrival: Arrival, cfg) -> dict[str, np.ndarray]:
+    """Every term of :data:`TERMS` of ``arrival`` (``(...)`` arrays, reward units)."""
+    return {name: term.function(arrival, cfg) for name, term in TERMS.items()}
+
+
+def combine(parts: dict[str, np.ndarray], weights: dict[str, float], current_factor: bool = True) -> np.ndarray:
+    """Eq. 9 of the terms: ``(1 + r_cur) · Σ_sampling w_k r_k + Σ_other w_k r_k`` (``current_factor``: the ``1 + r_cur``)."""
+    total = 0.0
+    for name in SAMPLING.values():
+        total = total + weights[name] * parts[name]
+    if current_factor:
+        total = (1.0 + parts[FACTOR]) * total
+    for name in SUMMED:
+        total = total + weights[name] * parts[name]
+    return total

@@ -58,6 +58,10 @@ class Rewards:
     info_scale
         Reward per °C² of ``r_info``; default: 10 divided by the field's 99th percentile of the
         first-sample gain, so that ``r_info`` spans about the range of ``r_grad``.
+    current_factor
+        Eq. 9's factor ``(1 + r_cur)`` on the sampling term (the paper's reward). ``false`` weighs
+        the sampling term on its own while the currents still carry the AUVs (``r_cur`` is then
+        recorded but not paid): the setting for planning on the value of information.
     """
 
     d_min_km: float = 10.0
@@ -65,6 +69,7 @@ class Rewards:
     penalty: float = -10.0
     sampling: str = "gradient"
     info_scale: float | None = None
+    current_factor: bool = True
 
     def problems(self) -> list[str]:
         """The sampling mix and the info scale, checked (messages start with their key; see :mod:`auvplan.schema`)."""

@@ -9,10 +9,10 @@ from typing import Protocol
 import numpy as np
 
 from auvplan.env import FleetEnv
+from auvplan.env.rewards import TERMS
 
 # per-step info keys kept in a rollout (each (n_auv,) per step)
-TRACKED = ("lon", "lat", "depth", "layer", "heading", "r_grad", "r_info", "r_collab", "r_cur", "r_obst", "r_range",
-           "collided", "out_of_range", "distance_km", "ground_speed_kmh")
+TRACKED = ("lon", "lat", "depth", "layer", "heading", *TERMS, "collided", "out_of_range", "distance_km", "ground_speed_kmh")
 
 
 class Planner(Protocol):

@@ -26,19 +26,13 @@ from auvplan import files
 from auvplan.choices import PATH_FORMATS
 from auvplan.contracts import CF_COORDINATES, CONVENTIONS, FORECAST_SOURCE, PATHS_DIMS, PATHS_FORMAT, validate_paths
 from auvplan.da.observe import sample
-from auvplan.env import FleetEnv, Scenario
+from auvplan.env import FleetEnv, Scenario, rewards
 from auvplan.errors import ConfigError, InputError
 from auvplan.loaders import load_field
 from auvplan.ocean.ingest import align_longitudes, load_temperature, open_dataset
 from auvplan.planners import Planner, Rollout, make_planner, rollout
 from auvplan.planners.metrics import path_metrics
 from auvplan.schema import plain
-
-REWARD_PARTS = {  # the terms of Eq. 9 (see auvplan/env/rewards.py, docs/environment.md)
-    "r_grad": "sampling reward of the temperature gradient (Eq. 10)", "r_info": "sampling reward of the ensemble's information",
-    "r_collab": "cooperation reward (Eq. 11)", "r_cur": "current-following reward (Eq. 12)", "r_obst": "obstacle penalty (Eq. 13)",
-    "r_range": "region penalty (Eq. 14)",
-}
 
 
 @dataclass
@@ -174,8 +168,8 @@ def paths_dataset(
         "collided": (dims, track["collided"].astype(np.int8), _flag("move blocked by land, seabed or an obstacle", "moved blocked")),
         "out_of_range": (dims, track["out_of_range"].astype(np.int8), _flag("move would have left the region", "moved blocked")),
     }
-    for part, long_name in REWARD_PARTS.items():
-        data[part] = (dims, np.where(moved, track[part], np.nan), {"units": "1", "long_name": f"{long_name}, of the move ending here"})
+    for part, term in rewards.TERMS.items():  # the terms of Eq. 9 (auvplan/env/rewards.py, docs/environment.md)
+        data[part] = (dims, np.where(moved, track[part], np.nan), {"units": "1", "long_name": f"{term.description}, of the move ending here"})
     coords = {"trajectory": (dims[:1], np.arange(n_auv, dtype=np.int32), {"cf_role": "trajectory_id", "long_name": "AUV number"}),
               "auv": (dims[:1], np.array([f"auv_{i}" for i in range(n_auv)], dtype=object), {"standard_name": "platform_name", "long_name": "AUV"})}
     coords |= {name: (dims, values, CF_COORDINATES[name] | extra) for name, values, extra in (

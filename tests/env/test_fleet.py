@@ -5,7 +5,7 @@ from auvplan.env import FleetEnv
 from auvplan.env.kinematics import STRAIGHT_ON, action_index
 from auvplan.errors import ConfigError
 from auvplan.geo import KM_PER_DEG
-from tests.env.conftest import N_LAYER, make_field, scenario
+from tests.env.conftest import N_LAYER, make_field, scenario, varied_field
 
 EAST = {"heading_deg": 0.0}
 
@@ -203,3 +203,30 @@ def test_action_mask_marks_moves_that_leave_the_region_or_hit_obstacles():
     env.pos[:] = [14, env.grid.shape[1] - 1, 4]  # on the north edge, heading north: moves ahead leave the region
     edge = env.action_mask()
     assert not edge.all() and edge.any()
+
+
+@pytest.mark.parametrize("current_factor", [True, False])
+def test_a_planners_preview_is_the_steps_reward_for_every_action(current_factor):
+    """candidate_rewards and step compose Eq. 9 from the same table: with one AUV the preview is exact,
+    for every action, blocked ones included (currents on, an obstacle, the region's edge near)."""
+    obstacles = {"spheres": [{"centre": [112.35, 17.5, 3], "radius_km": 8.0}]}
+    env = FleetEnv(varied_field(u=0.3), scenario([[112.2, 17.5, 3]], currents=True, rewards={"current_factor": current_factor, "k_collab": 0.05},
+                                                    obstacles=obstacles))
+    env.reset()
+    preview = env.candidate_rewards()[0, 0]
+    for action in range(81):
+        env.reset()
+        _, reward, *_ = env.step(np.array([[action]]))
+        assert reward[0, 0] == preview[action], action
+
+
+def test_without_the_current_factor_currents_still_carry_the_auv():
+    paid, plain = (FleetEnv(make_field(u=0.3), scenario([[112.5, 17.5, 3]], currents=True, fleet={"heading_deg": 30.0}, rewards={"current_factor": f})) for f in (True, False))
+    for env in (paid, plain):
+        env.reset()
+    action = np.array([[action_index(0, 0)]])
+    (_, r_paid, *_, info_paid), (_, r_plain, *_, info_plain) = paid.step(action), plain.step(action)
+    np.testing.assert_array_equal(paid.pos, plain.pos)  # same drift
+    assert info_plain["r_cur"][0, 0] == info_paid["r_cur"][0, 0] != 0  # recorded ...
+    assert r_plain[0, 0] == pytest.approx(info_plain["r_grad"][0, 0] + info_plain["r_collab"][0, 0])  # ... but not paid
+    assert r_paid[0, 0] == pytest.approx((1 + info_paid["r_cur"][0, 0]) * info_paid["r_grad"][0, 0] + info_paid["r_collab"][0, 0])

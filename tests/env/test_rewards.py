@@ -2,6 +2,8 @@ import numpy as np
 import pytest
 
 from auvplan.env import rewards
+from auvplan.env.scenario import Rewards
+from auvplan.planners.base import TRACKED
 
 
 @pytest.mark.parametrize(
@@ -29,5 +31,20 @@ def test_current_reward_is_the_cosine():
     np.testing.assert_allclose(rewards.r_cur(np.array([0.0]), np.array([0.0]), np.array([0.3])), [0.0], atol=1e-12)
 
 
-def test_equation_nine():
-    assert rewards.total(np.array(6.0), np.array(1.5), np.array(0.5), np.array(-10.0), np.array(0.0)) == pytest.approx(1.5 * 6 + 1.5 - 10)
+def test_equation_nine_sums_the_table_once():
+    parts = {"r_grad": np.array(6.0), "r_info": np.array(2.0), "r_collab": np.array(1.5), "r_cur": np.array(0.5),
+             "r_obst": np.array(-10.0), "r_range": np.array(0.0)}
+    weights = {"r_grad": 1.0, "r_info": 0.25, "r_collab": 1.0, "r_obst": 1.0, "r_range": 1.0}
+    assert rewards.combine(parts, weights) == pytest.approx(1.5 * (6 + 0.5) + 1.5 - 10)
+    assert rewards.combine(parts, weights, current_factor=False) == pytest.approx(6 + 0.5 + 1.5 - 10)
+
+
+def test_weights_follow_the_sampling_mix():
+    cfg = Rewards(sampling="0.3 gradient + 2 info")
+    assert rewards.weights(cfg) == {"r_grad": 0.3, "r_info": 2.0, "r_collab": 1.0, "r_obst": 1.0, "r_range": 1.0}
+    assert rewards.weights(cfg, {"gradient": 0.0, "info": 1.0})["r_grad"] == 0.0
+
+
+def test_every_term_is_a_column_of_the_paths():
+    assert set(rewards.TERMS) <= set(TRACKED)
+    assert list(rewards.SAMPLING) == ["gradient", "info"] and rewards.FACTOR == "r_cur"
