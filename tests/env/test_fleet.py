@@ -221,7 +221,8 @@ def test_a_planners_preview_is_the_steps_reward_for_every_action(current_factor)
 
 
 def test_without_the_current_factor_currents_still_carry_the_auv():
-    paid, plain = (FleetEnv(make_field(u=0.3), scenario([[112.5, 17.5, 3]], currents=True, fleet={"heading_deg": 30.0}, rewards={"current_factor": f})) for f in (True, False))
+    mission = {"currents": True, "fleet": {"heading_deg": 30.0}}
+    paid, plain = (FleetEnv(make_field(u=0.3), scenario([[112.5, 17.5, 3]], rewards={"current_factor": f}, **mission)) for f in (True, False))
     for env in (paid, plain):
         env.reset()
     action = np.array([[action_index(0, 0)]])
