@@ -23,7 +23,6 @@ from __future__ import annotations
 import dataclasses
 import os
 from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
 import xarray as xr
@@ -37,6 +36,7 @@ from auvplan.errors import ConfigError, InputError
 from auvplan.loaders import field_from, prior_from, truth_from
 from auvplan.ocean import ingest
 from auvplan.ocean.synth import SynthConfig
+from auvplan.planners import choose
 from auvplan.schema import from_dict, validated
 from auvplan.steps import assimilate as assimilate_step
 from auvplan.steps import plan as plan_step
@@ -141,12 +141,12 @@ def plan(
         the Table-5 metrics per AUV and for the fleet (PATHS.metrics.json's ``"metrics"``; paths.nc
         itself leaves them out, since ``computation_time_s`` differs from run to run).
     """
-    plan_step.check_options(planner, checkpoint, obs_error)
+    plan_step.check_obs_error(obs_error)
+    choice = choose(planner, checkpoint)
     field = field_from(*_opened(field, "field"))
     truth, truth_source = _opened(truth, "truth", optional=True)
-    paths, metrics, chosen = plan_step.roll_out(field, _scenario(scenario), planner, None if checkpoint is None else Path(checkpoint),
-                                                truth, obs_error, seed, device, truth_source)
-    options = {"planner": chosen.name, "obs_error": obs_error, "seed": seed}
+    paths, metrics = plan_step.roll_out(field, _scenario(scenario), choice, truth, obs_error, seed, device, truth_source)
+    options = {"planner": choice.name, "obs_error": obs_error, "seed": seed}
     paths.attrs = files.provenance("plan", options, {}) | paths.attrs | {"metrics_json": files.strict_json(metrics, indent=None)}
     return paths
 
@@ -196,7 +196,7 @@ def assimilate(
         with the scores in ``attrs`` (``score_prior_degC``, ``score_analysis_degC``,
         ``improvement_percent``); ``attrs["compare"]``: JSON of every path set's scores.
     """
-    settings = validated(Settings(_filter(method, filter_options), propagation), "assimilate")
+    settings = validated(Settings(make_filter(method, "assimilate", **filter_options), propagation), "assimilate")
     check_range_option(temp_range, "temp_range")
     prior = prior_from(*_opened(prior, "prior"), members, np.random.default_rng(seed))
     truth = None if truth is None else truth_from(prior, *_opened(truth, "truth")).compute()
@@ -230,16 +230,6 @@ def _scenario(scenario: Scenario | dict | str | os.PathLike) -> Scenario:
     if isinstance(scenario, str | os.PathLike):
         return Scenario.from_yaml(scenario)
     raise ConfigError(f"scenario: expected a Scenario, a mapping or a YAML path, got {type(scenario).__name__}")
-
-
-def _filter(method: str, options: dict):
-    """Filter ``method`` with ``options``, each of which it must have (the CLI passes all and each filter takes its own)."""
-    chosen = make_filter(method, **options)
-    known = [f.name for f in dataclasses.fields(chosen)]
-    unknown = sorted(set(options) - set(known))
-    if unknown:
-        raise ConfigError(f"assimilate: {unknown[0]}: not a parameter of filter '{method}' (its parameters: {', '.join(known)})")
-    return chosen
 
 
 def _plain(value):

@@ -1,16 +1,40 @@
-"""The names the command line offers for its options with a fixed set of values (listed in ``--help``,
-completed by the shell, refused by the parser when unknown).
+"""The registries' names and where their entries live, plus the fixed option values of the CLI.
 
-This module imports nothing, so the CLI starts without the tables the names come from (the filters
-pull numba, the cores torch). The registries keep their own keys; ``tests/test_choices.py`` checks
-that each tuple here is exactly their keys, in order. The tuples that are not registries live here
-alone and their modules import them.
+The CLI offers these names for its options (listed in ``--help``, completed by the shell, refused
+by the parser when unknown) without importing what they name: the filters pull numba, the cores
+torch. Each registry is one table here, name → ``"module:attribute"``; the registry module
+imports its entries from it (:func:`imported`): :data:`auvplan.planners.BASELINES`,
+:data:`auvplan.da.methods.FILTERS`, :data:`auvplan.agents.cores.CORES`. Adding a planner, a
+filter or a core is its class and one line here (docs/architecture.md). The tuples below are
+not registries; they live here alone and their modules import them.
 """
 
-FILTERS = ("lpf", "pf", "letkf")  # the keys of auvplan.da.methods.FILTERS
-PLANNERS = ("random", "lawnmower", "greedy", "info-greedy")  # the keys of auvplan.planners.BASELINES
-CORES = ("gru", "lstm", "rnn", "none")  # the keys of auvplan.agents.cores.CORES
+PLANNERS = {  # auvplan.planners.BASELINES: each class has name, sampling, reset(env), act(env, obs)
+    "random": "auvplan.planners.random:RandomPlanner",
+    "lawnmower": "auvplan.planners.lawnmower:LawnmowerPlanner",
+    "greedy": "auvplan.planners.greedy:GreedyPlanner",
+    "info-greedy": "auvplan.planners.info_greedy:InfoGreedyPlanner",
+}
+FILTERS = {  # auvplan.da.methods.FILTERS: frozen dataclasses of their options with problems() and analyse()
+    "lpf": "auvplan.da.methods:LocalParticleFilter",
+    "pf": "auvplan.da.methods:ParticleFilter",
+    "letkf": "auvplan.da.methods:Letkf",
+}
+CORES = {  # auvplan.agents.cores.CORES: name → (paper name, figure colour, builder(in_features, hidden))
+    "gru": ("GE-D3QN", "#d62728", "auvplan.agents.recurrent:GRUCore"),
+    "lstm": ("LE-D3QN", "#1f77b4", "auvplan.agents.recurrent:LSTMCore"),
+    "rnn": ("RE-D3QN", "#2ca02c", "auvplan.agents.recurrent:RNNCore"),
+    "none": ("D3QN", "#9467bd", "auvplan.agents.recurrent:DenseCore"),
+}
 DEVICES = ("auto", "cpu", "cuda")  # what auvplan.agents.trainer.resolve_device accepts
 RESAMPLERS = ("systematic", "stratified", "residual", "multinomial")  # auvplan.da.particle
 TIME_METHODS = ("linear", "cubic")  # auvplan.ocean.frames
 PATH_FORMATS = ("nc", "csv", "geojson")  # auvplan.steps.plan: paths.nc and the waypoint files
+
+
+def imported(path: str):
+    """The attribute that a ``"module:attribute"`` path names, its module imported (the registries' entries)."""
+    import importlib
+
+    module, _, attribute = path.partition(":")
+    return getattr(importlib.import_module(module), attribute)

@@ -70,9 +70,9 @@ class _OneLineErrors(TyperGroup):
 T = TypeVar("T")
 
 # options with a fixed set of values: listed in --help, completed by the shell, an unknown one refused in one line
-Filter = Literal[choices.FILTERS]
-Planner = Literal[choices.PLANNERS]
-Core = Literal[choices.CORES]
+Filter = Literal[tuple(choices.FILTERS)]
+Planner = Literal[tuple(choices.PLANNERS)]
+Core = Literal[tuple(choices.CORES)]
 Device = Literal[choices.DEVICES]
 Resampler = Literal[choices.RESAMPLERS]
 TimeMethod = Literal[choices.TIME_METHODS]
@@ -176,11 +176,13 @@ def options_checked(config: T) -> T:
 
 
 def filter_settings(method: str, propagation: bool = True, **options):
-    """The window settings of filter ``method`` (a name in :data:`auvplan.da.methods.FILTERS`) with its options."""
+    """The window settings of filter ``method`` (a name in :data:`auvplan.da.methods.FILTERS`) with the ``options`` given
+    (None: not given, the filter's default); a given option the filter does not have is refused, naming its flag."""
     from auvplan.da.methods import make_filter
     from auvplan.da.window import Settings
 
-    return Settings(options_checked(make_filter(method, **options)), propagation)
+    given = {key: value for key, value in options.items() if value is not None}
+    return Settings(options_checked(make_filter(method, f"--method {method}", **given)), propagation)
 
 
 @contextlib.contextmanager
@@ -444,12 +446,12 @@ def assimilate(
     method: Annotated[Filter, typer.Option(help="Filter: lpf (localised PF), pf (bootstrap SIR) or letkf (auvplan.da.methods.FILTERS).")] = "lpf",
     members: Annotated[int | None, typer.Option(help="Members to use (default: all; 32 when perturbing a forecast).")] = None,
     obs_error: Annotated[float, typer.Option(help="Observation error standard deviation, °C.")] = 0.1,
-    localization_km: Annotated[float, typer.Option(help="Horizontal localisation radius (taper reaches 0), km.")] = 50.0,
-    localization_m: Annotated[float, typer.Option(help="Vertical localisation radius, m.")] = 100.0,
+    localization_km: Annotated[float | None, typer.Option(help="lpf/letkf: horizontal localisation radius (taper 0), km [default: 50].")] = None,
+    localization_m: Annotated[float | None, typer.Option(help="lpf/letkf: vertical localisation radius, m [default: 100].")] = None,
     propagation: Annotated[bool, typer.Option(help="Carry each analysis to the next frame with the tracer model.")] = True,
-    resampling: Annotated[Resampler, typer.Option(help="pf: how particles are resampled.")] = "systematic",
-    jitter: Annotated[float, typer.Option(help="pf/lpf: regularisation noise, in prior spreads.")] = 0.1,
-    inflation: Annotated[float, typer.Option(help="letkf: multiplicative inflation.")] = 1.0,
+    resampling: Annotated[Resampler | None, typer.Option(help="pf: how particles are resampled [default: systematic].")] = None,
+    jitter: Annotated[float | None, typer.Option(help="pf/lpf: regularisation noise, in prior spreads [default: 0.1].")] = None,
+    inflation: Annotated[float | None, typer.Option(help="letkf: multiplicative inflation [default: 1].")] = None,
     seed: Annotated[int, typer.Option(min=0, help="Seed of resampling, jitter and observation noise.")] = 0,
     compare: Annotated[list[Path] | None, typer.Option(help="More path sets to score on the same prior and truth.")] = None,
     temp_range: TempRangeOption = "-5,45",

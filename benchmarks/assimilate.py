@@ -63,7 +63,12 @@ data, method, out, jitter = sys.argv[1], sys.argv[2], sys.argv[3], float(sys.arg
 start, cpu = time.perf_counter(), time.process_time()
 prior = loaders.load_prior(data + "/ensemble.nc", 64, np.random.default_rng(0))
 read, read_cpu = time.perf_counter() - start, time.process_time() - cpu
-obs, _ = loaders.load_observations(data + "/paths.nc", None, 0.1, np.random.default_rng(0))
+try:
+    from auvplan.da.observe import ObsModel
+    noise = ObsModel(0.1)
+except ImportError:  # before the observation model was one object
+    noise = 0.1
+obs, _ = loaders.load_observations(data + "/paths.nc", None, noise, np.random.default_rng(0))
 try:
     from auvplan.da.methods import make_filter
     settings = cycle.Settings(make_filter(method, jitter=jitter))

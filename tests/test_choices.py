@@ -1,16 +1,27 @@
 """auvplan.choices: the CLI's light name tables are exactly the registries' keys."""
 
+import subprocess
+import sys
+
 from auvplan import choices
 
 
-def test_the_names_are_the_registries_keys_in_order():
+def test_each_registry_is_its_table_of_names_in_order():
     from auvplan.agents.cores import CORES
     from auvplan.da.methods import FILTERS
     from auvplan.planners import BASELINES
 
-    assert choices.FILTERS == tuple(FILTERS)
-    assert choices.PLANNERS == tuple(BASELINES)
-    assert choices.CORES == tuple(CORES)
+    assert list(BASELINES) == list(choices.PLANNERS) and list(FILTERS) == list(choices.FILTERS) and list(CORES) == list(choices.CORES)
+    for registry, table in ((BASELINES, choices.PLANNERS), (FILTERS, choices.FILTERS)):
+        assert all(registry[name] is choices.imported(path) for name, path in table.items())
+    assert [(c.paper_name, c.colour, c.builder) for c in CORES.values()] == list(choices.CORES.values())
+    assert all(BASELINES[name].name == name for name in BASELINES)
+
+
+def test_the_names_are_known_without_importing_what_they_name():
+    code = "import sys, auvplan.choices as c; print(sorted(m for m in sys.modules if m.startswith(('numpy', 'auvplan'))), c.PLANNERS['random'])"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out == "['auvplan', 'auvplan.choices'] auvplan.planners.random:RandomPlanner\n"
 
 
 def test_the_other_tuples_are_the_ones_their_modules_check_against():

@@ -1,15 +1,17 @@
 """The table of recurrent cores: one line per agent (name → paper name, figure colour, builder).
 
 Torch-free, so the report and the figures read it without importing torch. Adding a core is
-one class (see :mod:`auvplan.agents.recurrent`) and one :func:`register` call; networks,
-config checks, ``auvplan sweep``, the report's tables and the figures all read this table.
+one class (see :mod:`auvplan.agents.recurrent`) and one line of :data:`auvplan.choices.CORES`
+(or, from the Python API, one :func:`register` call); networks, config checks, ``auvplan sweep``,
+the report's tables and the figures all read this table.
 """
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
+
+from auvplan import choices
 
 
 @dataclass(frozen=True)
@@ -36,10 +38,7 @@ class Core:
     builder: str | Callable
 
     def build(self, in_features: int, hidden: int):
-        builder = self.builder
-        if isinstance(builder, str):
-            module, _, attribute = builder.partition(":")
-            builder = getattr(importlib.import_module(module), attribute)
+        builder = choices.imported(self.builder) if isinstance(self.builder, str) else self.builder
         return builder(in_features, hidden)
 
 
@@ -61,7 +60,5 @@ def paper_name(core: str) -> str:
     return CORES[core].paper_name
 
 
-register(Core("gru", "GE-D3QN", "#d62728", "auvplan.agents.recurrent:GRUCore"))
-register(Core("lstm", "LE-D3QN", "#1f77b4", "auvplan.agents.recurrent:LSTMCore"))
-register(Core("rnn", "RE-D3QN", "#2ca02c", "auvplan.agents.recurrent:RNNCore"))
-register(Core("none", "D3QN", "#9467bd", "auvplan.agents.recurrent:DenseCore"))
+for _name, (_paper_name, _colour, _builder) in choices.CORES.items():
+    register(Core(_name, _paper_name, _colour, _builder))

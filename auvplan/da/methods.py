@@ -3,7 +3,8 @@
 Each filter is a frozen dataclass of its own parameters with ``problems()`` (what is wrong with
 them, one message per problem starting with the key) and ``analyse()``. ``run_window``, the
 ``assimilate`` and ``cycle`` steps, the CLI's ``--method`` and the Lorenz-96 twin all look
-filters up here, so a new filter is one class and one entry (docs/assimilation.md).
+filters up here, so a new filter is one class and one line of :data:`auvplan.choices.FILTERS`
+(docs/architecture.md).
 """
 
 from __future__ import annotations
@@ -14,8 +15,10 @@ from typing import ClassVar
 
 import numpy as np
 
+from auvplan import choices
 from auvplan.da.letkf import letkf_analysis
 from auvplan.da.localize import Taper
+from auvplan.da.observe import ObsModel
 from auvplan.da.particle import RESAMPLERS, lpf_analysis, pf_analysis
 from auvplan.errors import ConfigError
 
@@ -36,9 +39,14 @@ class Filter:
         """Horizontal (km) and vertical (m) localisation radii, or None for a global filter."""
         return None
 
+    @property
+    def obs_model(self) -> ObsModel:
+        """The observation model the filter assumes (its R); a twin experiment simulates samples with the same one."""
+        return ObsModel(self.obs_error)
+
     def variances(self, p: int) -> np.ndarray:
-        """``(p,)`` observation error variances."""
-        return np.full(p, self.obs_error**2)
+        """``(p,)`` observation error variances, °C²."""
+        return self.obs_model.variances(p)
 
     def analyse(self, X: np.ndarray, HX: np.ndarray, y: np.ndarray, taper: Taper | None, rng: np.random.Generator,
                 client=None) -> tuple[np.ndarray, float]:
@@ -105,7 +113,7 @@ class Letkf(LocalFilter):
         return letkf_analysis(X, HX, y, self.variances(y.size), taper, self.inflation, client), float(X.shape[0])
 
 
-FILTERS: dict[str, type[Filter]] = {"lpf": LocalParticleFilter, "pf": ParticleFilter, "letkf": Letkf}
+FILTERS: dict[str, type[Filter]] = {name: choices.imported(path) for name, path in choices.FILTERS.items()}
 
 
 def name_of(method: Filter) -> str:
@@ -113,13 +121,16 @@ def name_of(method: Filter) -> str:
     return next(name for name, cls in FILTERS.items() if type(method) is cls)
 
 
-def make_filter(name: str, **options) -> Filter:
-    """The filter called ``name`` with those of ``options`` it has (the CLI passes every filter option)."""
+def make_filter(name: str, where: str = "method", **options) -> Filter:
+    """The filter called ``name`` with ``options``; one it does not have is an error naming it (``where``: the context)."""
     if name not in FILTERS:
-        raise ConfigError(f"method: unknown filter '{name}' (known: {', '.join(FILTERS)})")
+        raise ConfigError(f"{where}: unknown filter '{name}' (known: {', '.join(FILTERS)})")
     cls = FILTERS[name]
-    keys = {f.name for f in dataclasses.fields(cls)}
-    return cls(**{key: value for key, value in options.items() if key in keys})
+    keys = [f.name for f in dataclasses.fields(cls)]
+    unknown = sorted(set(options) - set(keys))
+    if unknown:
+        raise ConfigError(f"{where}: {unknown[0]}: not a parameter of filter '{name}' (its parameters: {', '.join(keys)})")
+    return cls(**options)
 
 
 def _positive(config, key: str) -> list[str]:

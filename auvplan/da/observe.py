@@ -1,4 +1,7 @@
-"""The observation operator: a gridded field at scattered (time, depth, lat, lon) points.
+"""The observation model: the operator H (a gridded field at scattered (time, depth, lat, lon) points)
+and its noise, in one object, :class:`ObsModel`, that both the twin experiment's simulated
+samples (``plan``'s ``temp_obs``, ``assimilate`` of paths without them, ``cycle``) and the
+filters' R (:meth:`auvplan.da.methods.Filter.obs_model`) come from.
 
 Linear in time and trilinear in space (16 surrounding grid values), NaN-aware: weights are
 renormalised over the corners that are water, so a sample beside the coast or the seabed
@@ -8,8 +11,28 @@ nearest edge value; a point with no water corner at all is NaN.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import xarray as xr
+
+
+@dataclass(frozen=True)
+class ObsModel:
+    """H, the field sampled at points (:func:`sample`), with Gaussian noise of standard deviation ``error`` (°C): R = error² I."""
+
+    error: float = 0.1
+
+    def simulate(self, truth: xr.DataArray, time: np.ndarray, depth: np.ndarray, lat: np.ndarray, lon: np.ndarray,
+                 rng: np.random.Generator) -> np.ndarray:
+        """Observations of ``truth`` ``(time, depth, lat, lon)`` at points (arrays of one shape): H(truth) plus noise, °C
+        (NaN where the point has no water corner)."""
+        values = sample(truth, time, depth, lat, lon)
+        return values + rng.normal(0.0, self.error, values.shape)
+
+    def variances(self, p: int) -> np.ndarray:
+        """``(p,)`` the diagonal of R, °C²."""
+        return np.full(p, self.error**2)
 
 
 def _bracket(axis: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

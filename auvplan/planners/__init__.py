@@ -3,30 +3,78 @@
 ``random`` (the paper's random sampling), ``lawnmower`` (a boustrophedon survey), ``greedy``
 (myopic best immediate reward), ``info-greedy`` (sequential greedy on the ensemble's
 value of information, ``r_info``) and ``learned`` (a trained checkpoint). Any planner works with
-any scenario.
+any scenario. Each class declares what it needs: ``sampling``, the sampling term it optimises
+(``"info"`` needs a field with the ensemble tables; None: the scenario's own). :func:`choose`
+is the one factory that the plan and cycle steps and the Python API use.
 """
 
+from __future__ import annotations
+
+from dataclasses import dataclass, field
 from pathlib import Path
 
+from auvplan import choices
 from auvplan.errors import ConfigError
 from auvplan.planners.base import Planner, Rollout, rollout
-from auvplan.planners.greedy import GreedyPlanner
-from auvplan.planners.info_greedy import InfoGreedyPlanner
-from auvplan.planners.lawnmower import LawnmowerPlanner
-from auvplan.planners.random import RandomPlanner
 
-BASELINES = {"random": RandomPlanner, "lawnmower": LawnmowerPlanner, "greedy": GreedyPlanner, "info-greedy": InfoGreedyPlanner}
+BASELINES: dict[str, type] = {name: choices.imported(path) for name, path in choices.PLANNERS.items()}
 
 
+@dataclass(frozen=True)
+class Choice:
+    """A planner as a user chose it — a baseline by name or a learned policy's checkpoint — and what it needs.
 
-def make_planner(name: str | None, checkpoint: Path | None, env, seed: int, device: str = "cpu") -> Planner:
-    """The learned planner of ``checkpoint`` (a run folder or a ``.pt`` file), else the baseline called ``name``."""
-    if checkpoint is not None:
+    Attributes
+    ----------
+    name
+        The baseline's name in :data:`BASELINES`, or ``"learned"``.
+    label
+        What the outputs call it: the name, or a learned policy's agent (e.g. GE-D3QN).
+    checkpoint
+        The checkpoint file a learned policy is read from (a run folder resolved to its best.pt), else None.
+    sampling
+        The sampling term the planner optimises (``"info"``, ``"gradient"`` or a mix); None: the scenario's.
+    run_seed
+        A learned policy's training seed, else None.
+    """
+
+    name: str
+    label: str
+    checkpoint: Path | None = None
+    sampling: str | None = None
+    run_seed: int | None = None
+    options: dict = field(default_factory=dict)
+
+    def sampling_of(self, scenario) -> str:
+        """The sampling term optimised on ``scenario``."""
+        return self.sampling or scenario.rewards.sampling
+
+    def needs_ensemble(self, scenario) -> bool:
+        """Whether planning on ``scenario`` needs the ensemble tables of ``r_info`` in the field."""
+        return "info" in self.sampling_of(scenario)
+
+    def build(self, env, seed: int, device: str = "cpu") -> Planner:
+        """The planner for ``env`` (a :class:`~auvplan.env.FleetEnv`)."""
+        if self.checkpoint is None:
+            return BASELINES[self.name](seed=seed, **self.options)
         from auvplan.agents.trainer import resolve_device  # imports torch only when needed
         from auvplan.planners.learned import LearnedPlanner
 
-        return LearnedPlanner(checkpoint, env, resolve_device(device))
-    return baseline(name)(seed=seed)
+        return LearnedPlanner(self.checkpoint, env, resolve_device(device))
+
+
+def choose(planner: str | None, checkpoint: str | Path | None, **options) -> Choice:
+    """Exactly one of a baseline's name and a checkpoint (a run folder or a ``.pt`` file), checked now: an
+    unknown name or a missing or damaged checkpoint is refused before anything runs. ``options`` go to the baseline."""
+    if (checkpoint is None) == (planner is None):
+        raise ConfigError("give exactly one of --checkpoint and --planner")
+    if checkpoint is None:
+        cls = baseline(planner)
+        return Choice(planner, planner, sampling=getattr(cls, "sampling", None), options=options)
+    from auvplan.planners.learned import describe  # imports torch only when needed
+
+    path, agent, sampling, seed = describe(checkpoint)
+    return Choice("learned", agent, path, sampling, seed)
 
 
 def baseline(name: str | None) -> type:
@@ -36,6 +84,4 @@ def baseline(name: str | None) -> type:
     return BASELINES[name]
 
 
-__all__ = ["BASELINES", "GreedyPlanner", "InfoGreedyPlanner", "LawnmowerPlanner", "Planner", "RandomPlanner", "Rollout", "baseline",
-           "make_planner",
-           "rollout"]
+__all__ = ["BASELINES", "Choice", "Planner", "Rollout", "baseline", "choose", "rollout"]

@@ -14,6 +14,7 @@ class GreedyPlanner:
     """Best one-step reward for every AUV; ties go to the lowest action index."""
 
     name = "greedy"
+    sampling = None  # the sampling term it optimises (None: the scenario's)
 
     def __init__(self, seed: int | None = None):
         del seed  # deterministic

@@ -20,6 +20,7 @@ class InfoGreedyPlanner:
     """Sequential greedy on Eq. 9 with ``r_info``; ties go to the lowest action index."""
 
     name = "info-greedy"
+    sampling = "info"  # the sampling term it optimises (None: the scenario's)
 
     def __init__(self, seed: int | None = None):
         del seed  # deterministic

@@ -21,6 +21,7 @@ class LawnmowerPlanner:
     """Fixed survey lanes per AUV; see the module docstring."""
 
     name = "lawnmower"
+    sampling = None  # the sampling term it optimises (None: the scenario's)
 
     def __init__(self, seed: int | None = None):
         del seed  # deterministic

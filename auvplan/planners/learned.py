@@ -27,6 +27,14 @@ def resolve_checkpoint(path: str | Path) -> Path:
     return best if best.is_file() else path / "checkpoint.pt"
 
 
+def describe(path: str | Path) -> tuple[Path, str, str, int]:
+    """A checkpoint's file (a run folder resolved), agent, training sampling term and seed; a missing or damaged one is refused."""
+    path = resolve_checkpoint(path)
+    payload = checkpoint.load(path)
+    sampling = str(payload.get("scenario", {}).get("rewards", {}).get("sampling", "gradient"))
+    return path, str(payload.get("agent", "learned")), sampling, int(payload.get("seed", 0))
+
+
 class LearnedPlanner:
     """Greedy in the Q-values of a checkpoint's online network."""
 

@@ -12,6 +12,7 @@ class RandomPlanner:
     """Each AUV draws each action uniformly from the 81, from its own generator."""
 
     name = "random"
+    sampling = None  # the sampling term it optimises (None: the scenario's)
 
     def __init__(self, seed: int | None = None):
         self.rng = np.random.default_rng(seed)

@@ -84,7 +84,7 @@ def analyse(prior: xr.Dataset, truth: xr.DataArray | None, path_sets: list[tuple
     scored = []
     for source, paths in path_sets:
         window_rng = np.random.default_rng(seed)  # every path set meets the same random numbers
-        obs, meta = observations_from(paths, source, truth, settings.filter.obs_error, window_rng, temp_range)
+        obs, meta = observations_from(paths, source, truth, settings.filter.obs_model, window_rng, temp_range)
         obs = replace(obs, lon=ingest.wrap_longitude(obs.lon, prior.lon.values))  # the prior's convention (−180…180 or 0–360)
         result = run_window(prior, obs, settings, window_rng, on_frame, client=client)
         scores = (score(result.prior_mean, truth.values), score(result.mean, truth.values)) if truth is not None else (None, None)

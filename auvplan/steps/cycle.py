@@ -24,14 +24,14 @@ import numpy as np
 import xarray as xr
 
 from auvplan import files
-from auvplan.da.observe import sample
+from auvplan.da.observe import ObsModel
 from auvplan.da.window import Observations, Settings, no_observations, run_window, score
 from auvplan.env import FleetEnv, Scenario
 from auvplan.env.info import InfoSettings, info_variables
 from auvplan.errors import ConfigError, InputError, OutputError
 from auvplan.loaders import load_prior, truth_on
 from auvplan.ocean.field import build_field
-from auvplan.planners import make_planner, rollout
+from auvplan.planners import Choice, choose, rollout
 from auvplan.plot.figures import cycle_rmse
 from auvplan.schema import validated
 
@@ -54,8 +54,7 @@ def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, che
     """
     settings = settings or Settings()
     validated(settings, "cycle options")
-    if (checkpoint is None) == (planner is None):
-        raise ConfigError("give exactly one of --checkpoint and --planner")
+    choice = choose(planner, checkpoint)  # a missing or damaged checkpoint is refused now, not after the folder is made
     if cycles < 1:
         raise ConfigError(f"--cycles must be at least 1, got {cycles}")
     out_dir, ocean_dir = Path(out_dir), Path(ocean_dir)
@@ -73,14 +72,10 @@ def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, che
         raise InputError(f"{ocean_dir / 'ensemble.nc'}: {prior.sizes['time']} frames cover {(prior.sizes['time'] - 1) // (FRAMES - 1)} "
                          f"windows of 120 h; --cycles {cycles} needs {(FRAMES - 1) * cycles + 1} (make it with auvplan synth --hours {120 * cycles})")
     truth = truth_on(prior, ocean_dir / "truth.nc")
-    if checkpoint is not None:
-        from auvplan.agents.checkpoint import load  # imports torch only when needed
-
-        load(checkpoint)  # a missing or damaged checkpoint is refused now, not after the folder is made
     with files.output_folder(out_dir, lock=False), files.claim(outputs, inputs, overwrite):
         rows = []
-        for strategy in (planner or "learned", "random") if planner != "random" else ("random",):
-            rows += _loop(prior, truth, scenario, strategy, checkpoint, settings, seed, cycles)
+        for strategy in (choice, choose("random", None)) if choice.name != "random" else (choice,):
+            rows += _loop(prior, truth, scenario, strategy, settings, seed, cycles)
         rows += _free(prior, truth, cycles)
         files.write_text(outputs[0], _csv(rows))
         with files.atomic_path(outputs[1]) as tmp:
@@ -92,21 +87,19 @@ def _window(ds: xr.Dataset | xr.DataArray, k: int):
     return ds.isel(time=slice((FRAMES - 1) * k, (FRAMES - 1) * k + FRAMES))
 
 
-def _loop(prior, truth, scenario: Scenario, strategy: str, checkpoint, settings: Settings, seed: int, cycles: int) -> list[CycleRow]:
+def _loop(prior, truth, scenario: Scenario, strategy: Choice, settings: Settings, seed: int, cycles: int) -> list[CycleRow]:
     rng = np.random.default_rng(seed)
     increment, rows = None, []
     for k in range(cycles):
         members, window_truth = _window(prior, k), _window(truth, k)
         forecast = run_window(members, no_observations(), settings, rng, initial_increment=increment)
-        needs_info = scenario.rewards.sampling_weights()["info"] > 0 or strategy == "info-greedy"
-        field = _field(forecast.mean, members, settings if needs_info else None)
+        field = _field(forecast.mean, members, settings if strategy.needs_ensemble(scenario) else None)
         env = FleetEnv(field, scenario, n_envs=1, seed=seed + k)
-        learned = strategy == "learned"
-        track = rollout(env, make_planner(None if learned else strategy, checkpoint if learned else None, env, seed + k)).track
-        obs = _observe(window_truth, field, track, settings.filter.obs_error, rng)
+        track = rollout(env, strategy.build(env, seed + k)).track
+        obs = _observe(window_truth, field, track, settings.filter.obs_model, rng)
         analysis = run_window(members, obs, settings, rng, initial_increment=increment)
         increment = analysis.final_increment
-        rows.append(CycleRow(k, strategy, score(forecast.mean, window_truth.values), score(analysis.mean, window_truth.values)))
+        rows.append(CycleRow(k, strategy.name, score(forecast.mean, window_truth.values), score(analysis.mean, window_truth.values)))
         last = np.stack([track["lon"][:, -1], track["lat"][:, -1], track["layer"][:, -1]], axis=-1)
         scenario = replace(
             scenario, fleet=replace(scenario.fleet, starts=tuple(map(tuple, last.tolist())), heading_deg=float(np.mean(track["heading"][:, -1])))
@@ -140,9 +133,10 @@ def _field(mean: np.ndarray, members: xr.Dataset, info: Settings | None = None) 
     return field.assign(info_variables(members.temp, field, tables))
 
 
-def _observe(truth: xr.DataArray, field: xr.Dataset, track: dict, obs_error: float, rng) -> Observations:
+def _observe(truth: xr.DataArray, field: xr.Dataset, track: dict, model: ObsModel, rng) -> Observations:
+    """The samples of ``track`` simulated from ``truth`` with the filter's observation model (those with no water dropped)."""
     times = np.broadcast_to(field.time.values[None], track["lon"].shape)
-    values = sample(truth, times, track["depth"], track["lat"], track["lon"]) + rng.normal(0.0, obs_error, track["lon"].shape)
+    values = model.simulate(truth, times, track["depth"], track["lat"], track["lon"], rng)
     keep = np.isfinite(values).ravel()
     flat = lambda a: np.asarray(a).ravel()[keep]  # noqa: E731
     return Observations(flat(times), flat(track["depth"]), flat(track["lat"]), flat(track["lon"]), flat(values))

@@ -25,12 +25,12 @@ import xarray as xr
 from auvplan import files
 from auvplan.choices import PATH_FORMATS
 from auvplan.contracts import CF_COORDINATES, CONVENTIONS, FORECAST_SOURCE, PATHS_DIMS, PATHS_FORMAT, validate_paths
-from auvplan.da.observe import sample
+from auvplan.da.observe import ObsModel
 from auvplan.env import FleetEnv, Scenario, rewards
 from auvplan.errors import ConfigError, InputError
 from auvplan.loaders import load_field
 from auvplan.ocean.ingest import align_longitudes, load_temperature, open_dataset
-from auvplan.planners import Planner, Rollout, make_planner, rollout
+from auvplan.planners import Choice, Rollout, choose, rollout
 from auvplan.planners.metrics import path_metrics
 from auvplan.schema import plain
 
@@ -61,53 +61,43 @@ def run(
 
 def _plan(field_path, scenario_path, targets: list[Path], checkpoint, planner, truth, obs_error, seed, formats, device) -> PlanResult:
     output = targets[0]
-    check_options(planner, checkpoint, obs_error)
+    check_obs_error(obs_error)
+    choice = choose(planner, checkpoint)
     field = load_field(field_path)
     scenario = Scenario.from_yaml(scenario_path)
     truth_ds = open_dataset(truth) if truth is not None else None
-    paths, metrics, chosen = roll_out(field, scenario, planner, checkpoint, truth_ds, obs_error, seed, device, str(truth))
-    inputs = {"field": Path(field_path), "scenario": Path(scenario_path)} | ({"checkpoint": chosen.path} if checkpoint else {}) | (
+    paths, metrics = roll_out(field, scenario, choice, truth_ds, obs_error, seed, device, str(truth))
+    inputs = {"field": Path(field_path), "scenario": Path(scenario_path)} | ({"checkpoint": choice.checkpoint} if checkpoint else {}) | (
         {"truth": Path(truth)} if truth else {})
-    options = {"planner": chosen.name, "obs_error": obs_error, "seed": seed, "formats": list(formats)}
+    options = {"planner": choice.name, "obs_error": obs_error, "seed": seed, "formats": list(formats)}
     paths.attrs = files.provenance("plan", options, inputs) | paths.attrs
     validate_paths(paths, output)
     return PlanResult(paths, metrics, _write(paths, metrics, targets))
 
 
-def check_options(planner: str | None, checkpoint, obs_error: float) -> None:
-    """Refuse none or both of a baseline's name and a checkpoint, and a negative or non-finite observation error (°C)."""
-    if (checkpoint is None) == (planner is None):
-        raise ConfigError("give exactly one of --checkpoint and --planner")
+def check_obs_error(obs_error: float) -> None:
+    """Refuse a negative or non-finite observation error (°C)."""
     if not (np.isfinite(obs_error) and obs_error >= 0):
         raise ConfigError(f"--obs-error must be a non-negative number, got {obs_error}")
 
 
-def roll_out(field: xr.Dataset, scenario: Scenario, planner: str | None, checkpoint, truth: xr.Dataset | None, obs_error: float, seed: int,
-             device: str = "cpu", truth_source: str = "truth") -> tuple[xr.Dataset, dict[str, dict[str, float]], Planner]:
-    """The paths of a planner on a loaded, validated field (the work of :func:`run`, without files; options
-    checked by :func:`check_options`).
+def roll_out(field: xr.Dataset, scenario: Scenario, choice: Choice, truth: xr.Dataset | None, obs_error: float, seed: int,
+             device: str = "cpu", truth_source: str = "truth") -> tuple[xr.Dataset, dict[str, dict[str, float]]]:
+    """The paths of a chosen planner on a loaded, validated field (the work of :func:`run`, without files).
 
-    Returns the paths dataset (without provenance), the Table-5 metrics and the planner that made
-    them; ``truth`` (an opened dataset, or None for the forecast field) gives ``temp_obs``.
+    Returns the paths dataset (without provenance) and the Table-5 metrics; ``truth`` (an opened
+    dataset, or None for the forecast field) gives ``temp_obs``.
     """
     env = FleetEnv(field, scenario, n_envs=1, seed=seed)
-    chosen = make_planner(planner, checkpoint, env, seed, device)
     truth_temp = _truth_covering(field, truth, truth_source) if truth is not None else None
-    result = rollout(env, chosen)
+    result = rollout(env, choice.build(env, seed, device))
     paths = paths_dataset(result, env, field, truth_temp if truth_temp is not None else field.temp, obs_error, np.random.default_rng(seed + 1))
     paths.attrs.update(
-        planner=getattr(chosen, "agent", chosen.name), scenario=scenario.name, obs_source=FORECAST_SOURCE if truth is None else "truth",
-        scenario_json=json.dumps(plain(asdict(scenario))), run_seed=int(getattr(chosen, "payload", {}).get("seed", seed)),
-        reward=_sampling_of(chosen, scenario),
+        planner=choice.label, scenario=scenario.name, obs_source=FORECAST_SOURCE if truth is None else "truth",
+        scenario_json=json.dumps(plain(asdict(scenario))), run_seed=seed if choice.run_seed is None else choice.run_seed,
+        reward=choice.sampling_of(scenario),
     )
-    return paths, path_metrics(result, env.dt_h), chosen
-
-
-def _sampling_of(planner, scenario: Scenario) -> str:
-    """The sampling term a planner optimises: a learned one's training scenario's, ``info`` for info-greedy, else the scenario's."""
-    if hasattr(planner, "payload"):
-        return str(planner.payload.get("scenario", {}).get("rewards", {}).get("sampling", "gradient"))
-    return "info" if planner.name == "info-greedy" else scenario.rewards.sampling
+    return paths, path_metrics(result, env.dt_h)
 
 
 def _truth_covering(field: xr.Dataset, truth: xr.Dataset, path: str) -> xr.DataArray:
@@ -139,8 +129,7 @@ def paths_dataset(
     track = result.track
     n_auv, n_step = track["lon"].shape
     times = np.broadcast_to(field.time.values[result.frames][None], (n_auv, n_step))
-    truth_values = sample(measured, times, track["depth"], track["lat"], track["lon"])
-    temp_obs = truth_values + rng.normal(0.0, obs_error, truth_values.shape)
+    temp_obs = ObsModel(obs_error).simulate(measured, times, track["depth"], track["lat"], track["lon"], rng)
     dims = PATHS_DIMS
     moved = np.arange(n_step) > 0
     data = {

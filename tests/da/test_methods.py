@@ -29,11 +29,15 @@ def two_samples(prior):
     return Observations(times, np.array([0.0, 5.0]), np.array([15.2, 15.1]), np.array([112.2, 112.3]), np.array([21.0, 19.0]))
 
 
-def test_make_filter_takes_the_options_each_filter_has():
-    options = {"obs_error": 0.3, "localization_km": 20.0, "localization_m": 50.0, "jitter": 0.2, "inflation": 1.1, "resampling": "residual"}
-    assert make_filter("lpf", **options) == LocalParticleFilter(0.3, 20.0, 50.0, 0.2)
-    assert make_filter("letkf", **options) == Letkf(0.3, 20.0, 50.0, 1.1)
-    assert make_filter("pf", **options) == ParticleFilter(0.3, 0.2, "residual")
+def test_make_filter_takes_the_options_each_filter_has_and_refuses_the_others():
+    local = {"obs_error": 0.3, "localization_km": 20.0, "localization_m": 50.0}
+    assert make_filter("lpf", **local, jitter=0.2) == LocalParticleFilter(0.3, 20.0, 50.0, 0.2)
+    assert make_filter("letkf", **local, inflation=1.1) == Letkf(0.3, 20.0, 50.0, 1.1)
+    assert make_filter("pf", obs_error=0.3, jitter=0.2, resampling="residual") == ParticleFilter(0.3, 0.2, "residual")
+    with pytest.raises(ConfigError, match=r"^method: inflation: not a parameter of filter 'lpf' \(its parameters: obs_error, localiz"):
+        make_filter("lpf", inflation=2.0)
+    with pytest.raises(ConfigError, match=r"^--method pf: localization_km: not a parameter of filter 'pf'"):
+        make_filter("pf", "--method pf", localization_km=20.0)
     assert [name_of(make_filter(name)) for name in FILTERS] == list(FILTERS)
     assert Settings(make_filter("letkf")).options() == {"method": "letkf", "obs_error": 0.1, "localization_km": 50.0,
                                                         "localization_m": 100.0, "inflation": 1.0, "propagation": True}
@@ -62,6 +66,15 @@ def test_the_cli_refuses_an_unknown_method(tmp_path, command):
                                                   f"(see auvplan {command[0]} --help)"]
 
 
+@pytest.mark.parametrize("method, option", [("lpf", ["--inflation", "2"]), ("pf", ["--localization-km", "20"]), ("letkf", ["--jitter", "0.2"])])
+def test_the_cli_refuses_an_option_the_filter_does_not_use(tmp_path, method, option):
+    result = CliRunner().invoke(app, ["assimilate", "--prior", "p.nc", "--obs", "o.nc", "-o", str(tmp_path / "a.nc"), "--method", method, *option])
+    key = option[0].removeprefix("--").replace("-", "_")
+    assert result.exit_code == 2 and not (tmp_path / "a.nc").exists()
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: --method {method}: {key}: not a parameter of filter '{method}'"), lines
+
+
 @dataclass(frozen=True)
 class Nudge(Filter):
     """A toy filter: every member moves by ``shift`` wherever a frame has observations."""
@@ -77,7 +90,7 @@ class Nudge(Filter):
 
 def test_a_filter_registered_in_the_table_runs_through_the_window(monkeypatch):
     monkeypatch.setitem(FILTERS, "nudge", Nudge)
-    chosen = make_filter("nudge", shift=0.5, jitter=0.3)  # options it lacks are left out
+    chosen = make_filter("nudge", shift=0.5)
     assert chosen == Nudge(shift=0.5) and name_of(chosen) == "nudge"
     prior = tiny_prior()
     result = run_window(prior, two_samples(prior), Settings(chosen, propagation=False), np.random.default_rng(0))

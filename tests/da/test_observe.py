@@ -2,7 +2,8 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from auvplan.da.observe import sample
+from auvplan.da.methods import FILTERS, make_filter
+from auvplan.da.observe import ObsModel, sample
 
 
 def linear_field(nan_corner=False):
@@ -36,3 +37,16 @@ def test_leading_member_dimension():
     out = sample(field, field.time.values[:2], np.array([0.0, 10.0]), np.array([15.0, 16.0]), np.array([112.0, 114.0]))
     assert out.shape == (2, 2)
     np.testing.assert_allclose(out[1] - out[0], 1.0)
+
+
+def test_the_observation_model_is_the_operator_plus_its_noise_and_the_filters_r():
+    field = linear_field()
+    points = (np.array([field.time.values[0], field.time.values[1]]), np.array([5.0, 12.0]), np.array([15.2, 15.4]), np.array([112.1, 112.3]))
+    model = ObsModel(0.3)
+    simulated = model.simulate(field, *points, np.random.default_rng(7))
+    noise = np.random.default_rng(7).normal(0.0, 0.3, 2)
+    np.testing.assert_allclose(simulated, sample(field, *points) + noise, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(model.variances(3), [0.09, 0.09, 0.09])
+    for name in FILTERS:
+        assert make_filter(name, obs_error=0.3).obs_model == model  # the filter's R is the model a twin experiment simulates with
+    assert ObsModel(0.0).simulate(field, *points, np.random.default_rng(7)).tolist() == sample(field, *points).tolist()

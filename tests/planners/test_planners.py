@@ -2,8 +2,12 @@ import numpy as np
 import pytest
 
 from auvplan.env import FleetEnv
-from auvplan.planners import BASELINES, GreedyPlanner, InfoGreedyPlanner, LawnmowerPlanner, RandomPlanner, Rollout, rollout
+from auvplan.planners import BASELINES, Rollout, rollout
+from auvplan.planners.greedy import GreedyPlanner
+from auvplan.planners.info_greedy import InfoGreedyPlanner
+from auvplan.planners.lawnmower import LawnmowerPlanner
 from auvplan.planners.metrics import path_metrics
+from auvplan.planners.random import RandomPlanner
 from tests.env.conftest import N_LAYER, make_field, scenario, with_ensemble
 
 OBSTACLES = {"spheres": [{"centre": [113.5, 18.0, 5], "radius_km": 12.0}],

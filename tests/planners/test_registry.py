@@ -1,4 +1,5 @@
-"""Adding a planner is one class and one line in :data:`auvplan.planners.BASELINES`: the CLI, plan and cycle find it there."""
+"""Adding a planner is one class and one line of :data:`auvplan.choices.PLANNERS`: the CLI, plan, cycle and the API find it
+through :data:`auvplan.planners.BASELINES` and the one factory, :func:`auvplan.planners.choose`."""
 
 import numpy as np
 import pytest
@@ -8,7 +9,7 @@ from auvplan import planners
 from auvplan.cli import app
 from auvplan.env import FleetEnv
 from auvplan.errors import ConfigError
-from auvplan.planners import make_planner, rollout
+from auvplan.planners import choose, rollout
 from tests.env.conftest import make_field, scenario
 
 
@@ -16,6 +17,7 @@ class StraightPlanner:
     """A toy planner: every AUV keeps its heading and depth (action 40: no pitch, no turn)."""
 
     name = "straight"
+    sampling = "info"  # claims to optimise r_info, so it needs the ensemble tables
 
     def __init__(self, seed: int | None = None):
         self.seed = seed
@@ -34,7 +36,9 @@ def registered(monkeypatch):
 
 def test_a_registered_planner_is_made_by_name_and_rolls_out(registered):
     env = FleetEnv(make_field(), scenario([[113.0, 18.0, 3], [113.5, 18.5, 4]]))
-    chosen = make_planner("straight", None, env, seed=3)
+    choice = choose("straight", None)
+    assert choice.needs_ensemble(env.scenario) and choice.sampling_of(env.scenario) == "info"
+    chosen = choice.build(env, seed=3)
     assert isinstance(chosen, StraightPlanner) and chosen.seed == 3
     track = rollout(env, chosen).track
     assert (track["action"][:, 1:] == 40).all()
@@ -42,7 +46,7 @@ def test_a_registered_planner_is_made_by_name_and_rolls_out(registered):
 
 def test_an_unregistered_planner_is_refused_naming_the_known_ones():
     with pytest.raises(ConfigError, match=r"planner: unknown planner 'straight' \(known: random, lawnmower, greedy, info-greedy\)"):
-        make_planner("straight", None, None, seed=0)
+        choose("straight", None)
 
 
 def test_the_command_line_offers_the_tables_names_and_refuses_others(registered, tmp_path):
@@ -53,3 +57,16 @@ def test_the_command_line_offers_the_tables_names_and_refuses_others(registered,
     # the CLI's names are the built-in table's (tests/test_choices.py); one registered at run time is for the Python API
     built_in = ", ".join(repr(name) for name in planners.BASELINES if name != "straight")
     assert refused.exit_code == 2 and f"'straight' is not one of {built_in}." in refused.output
+
+
+@pytest.mark.parametrize("planner, checkpoint", [(None, None), ("greedy", "run/checkpoint.pt")])
+def test_exactly_one_of_a_name_and_a_checkpoint(planner, checkpoint):
+    with pytest.raises(ConfigError, match="^give exactly one of --checkpoint and --planner$"):
+        choose(planner, checkpoint)
+
+
+def test_a_planner_declares_what_it_needs():
+    gradient, info = scenario([[113.0, 18.0, 3]]), scenario([[113.0, 18.0, 3]], rewards={"sampling": "0.5 gradient + 0.5 info"})
+    assert not choose("greedy", None).needs_ensemble(gradient) and choose("greedy", None).needs_ensemble(info)
+    assert choose("info-greedy", None).needs_ensemble(gradient) and choose("info-greedy", None).sampling_of(gradient) == "info"
+    assert choose("random", None).sampling_of(info) == "0.5 gradient + 0.5 info"

@@ -9,6 +9,7 @@ from typer.testing import CliRunner
 from auvplan import loaders
 from auvplan.cli import app
 from auvplan.da.methods import LocalParticleFilter, ParticleFilter, make_filter
+from auvplan.da.observe import ObsModel
 from auvplan.da.window import Settings
 from auvplan.errors import ConfigError, InputError
 from auvplan.steps import assimilate, plan
@@ -153,7 +154,7 @@ def test_a_paths_file_of_the_old_layout_assimilates_as_the_new(tmp_path, scs_fil
 def test_no_propagation_analyses_frames_independently(tmp_path, scs_files, fleets):
     rng = np.random.default_rng(0)
     prior = loaders.load_prior(scs_files["ensemble"], None, rng)
-    obs, _ = loaders.load_observations(fleets[3], None, 0.1, rng)
+    obs, _ = loaders.load_observations(fleets[3], None, ObsModel(0.1), rng)
     first = obs.frames(prior.time.values) == 0
     only_first = type(obs)(*(getattr(obs, f)[first] for f in ("time", "depth", "lat", "lon", "value")))
     from auvplan.da.window import run_window
