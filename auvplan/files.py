@@ -28,12 +28,10 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 from auvplan import __version__
 from auvplan.errors import OutputError, first_line
 
-if TYPE_CHECKING:  # the CLI imports this module at start: no xarray until a file is written
+if TYPE_CHECKING:  # the CLI imports this module at start: no numpy or xarray until a file is written
     import xarray as xr
 
 _VERSIONED = ("numpy", "scipy", "xarray", "netCDF4", "pandas", "torch")
@@ -286,6 +284,8 @@ def cf_encoding(ds: xr.Dataset, encoding: Mapping[str, Mapping] | None = None) -
     """The NetCDF encoding of ``ds`` in CF-1.8's storage types, under ``encoding`` (per variable; it wins):
     times as float64 (CF-1.8 has no 64-bit integers), int64 variables as int32 where their values fit,
     and coordinate variables (a dimension's own) without ``_FillValue``."""
+    import numpy as np  # not at the top: the CLI imports this module at start
+
     out = {}
     for name, var in ds.variables.items():
         chosen = {}

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 from rich.table import Table
 
 
@@ -57,6 +56,8 @@ def field_table(ds, path: Path) -> Table:
     table.add_column("units")
     for column in ("min", "mean", "max", "finite"):
         table.add_column(column, justify="right")
+    import numpy as np  # not at the top: the CLI imports this module at start
+
     for name, var in ds.data_vars.items():
         if name in tables:
             continue

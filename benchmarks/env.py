@@ -102,8 +102,8 @@ def main() -> None:
 
     env = FleetEnv(field.drop_vars(["info_anomaly", "info_gain"]), scenario, n_envs=N_ENVS)
     print(f"field {field.temp_rg.shape[1:]} (layers, lat, lon), {field.sizes['time']} frames; "
-          f"field held once for all envs: {env._padded.nbytes / 2**20:.1f} MiB (global_frames is a view of it, "
-          f"shares memory: {np.shares_memory(env.global_frames, env._padded)}); per-env state: "
+          f"field held once for all envs: {env.observer.padded.nbytes / 2**20:.1f} MiB (global_frames is a view of it, "
+          f"shares memory: {np.shares_memory(env.global_frames, env.observer.padded)}); per-env state: "
           f"{(env.pos.nbytes + env.heading.nbytes + env.pitch.nbytes) // N_ENVS} B")
     run_vectorised(env, actions[:2])  # warm-up
     seconds, _ = min((run_vectorised(env, actions) for _ in range(3)), key=lambda r: r[0])

@@ -8,7 +8,7 @@ Target: ≤ 256 MiB for 1e6 transitions (storing the global field instead would 
 from __future__ import annotations
 
 from auvplan.agents.replay import SequenceReplay
-from auvplan.env.fleet import GLOBAL_CHANNELS
+from auvplan.env.observation import GLOBAL_CHANNELS
 
 CAPACITY, STEPS = 1_000_000, 20
 PAPER_GLOBAL = (len(GLOBAL_CHANNELS), 32, 51, 51)

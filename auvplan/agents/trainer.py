@@ -27,8 +27,9 @@ from auvplan.agents import dqn
 from auvplan.agents.config import TrainConfig
 from auvplan.agents.networks import QNetwork
 from auvplan.agents.replay import SequenceBatch, SequenceReplay
-from auvplan.env.fleet import SELF_FEATURES, FleetEnv
+from auvplan.env.fleet import FleetEnv
 from auvplan.env.kinematics import N_ACTIONS
+from auvplan.env.observation import SELF_FEATURES
 
 
 @dataclass

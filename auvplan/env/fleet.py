@@ -9,10 +9,10 @@ One episode over the default 21 frames (Δt = 6 h)::
                                                    the step that ends at frame k; r_info of the
                                                    sample at frame k given all earlier ones
 
-All environments run in lock-step (same frame). The global field is held once, in
-``global_frames`` ``(T, C_g, L, H, W)`` with channels RankGauss temperature, RankGauss
-gradient of the coming step (zero at the last frame) and the water mask; an observation only
-carries the frame index into it.
+All environments run in lock-step (same frame). What the AUVs observe is
+:class:`~auvplan.env.observation.Observer`'s (the global field held once, local patches, self
+state); the reward is :mod:`auvplan.env.rewards`' table of terms; this class holds the state and
+the kinematics that move it.
 
 The interface follows Gymnasium's vector environments (``reset(seed=, options=) → (obs, info)``,
 ``step(actions) → (obs, reward, terminated, truncated, info)``, ``single_observation_space`` /
@@ -33,14 +33,11 @@ from auvplan.contracts import has_info, validate_field
 from auvplan.env import kinematics, rewards, spaces
 from auvplan.env.grid import FieldGrid, trilinear
 from auvplan.env.info import InfoTables, SampleMemory
+from auvplan.env.observation import Observer
 from auvplan.env.obstacles import ObstacleField
 from auvplan.env.scenario import Scenario
 from auvplan.errors import ConfigError
 
-PATCH = 5
-PAD = PATCH // 2
-GLOBAL_CHANNELS = ("temp_rg", "dtemp_rg_next", "mask")
-SELF_FEATURES = ("x", "y", "z", "cos_heading", "sin_heading", "pitch", "time")
 KMH_PER_MS = 3.6
 
 
@@ -80,14 +77,10 @@ class FleetEnv:
         self.steps = scenario.steps or self.n_frames - 1
         if self.steps > self.n_frames - 1:
             raise ConfigError(f"{scenario.source}: steps: {self.steps} moves need {self.steps + 1} frames, the field has {self.n_frames}")
-        self._padded = _padded_frames(field, PAD)
-        self.global_frames = self._padded[:, :, PAD:-PAD, PAD:-PAD, PAD:-PAD]  # a view: the field is held once
-        self.patch_shape = (len(GLOBAL_CHANNELS), PATCH, PATCH, PATCH)
-        L, H, W = self.grid.shape
-        self.extent = np.array([max(W - 1, 1), max(H - 1, 1), max(L - 1, 1)], float)  # x, y, z of the self state's [0, 1]
         _check_step(field, scenario)
-        self._occupancy = np.pad(self.obstacles.static_occupancy, PAD, constant_values=True).ravel()
-        self._patch_offsets = _patch_offsets(self._padded.shape[2:])
+        self.observer = Observer(field, self.grid, self.obstacles, self.steps, scenario.step_hours)
+        self.global_frames = self.observer.global_frames  # the field, held once (a view)
+        self.local_patches, self.self_state = self.observer.local_patches, self.observer.self_state
         self._grad_score = np.nan_to_num(field["dtemp_rg"].values.astype(np.float64), nan=0.0)
         self._currents = _currents_kmh(field) if scenario.currents else None
         self.weights = scenario.rewards.sampling_weights()  # of the sampling terms, {"gradient": w, "info": w}
@@ -105,7 +98,7 @@ class FleetEnv:
         self.pos = np.zeros((self.n_envs, self.n_auv, 3))
         self.heading = np.zeros((self.n_envs, self.n_auv))
         self.pitch = np.zeros((self.n_envs, self.n_auv))
-        self.single_observation_space = spaces.observation_space(self)
+        self.single_observation_space = spaces.observation_space(self.observer, self.n_auv, scenario.fleet.pitch_deg)
         self.single_action_space = spaces.joint_action_space((self.n_auv,))
         self._batch_spaces()
 
@@ -317,6 +310,14 @@ class FleetEnv:
         u, v = self._currents
         return trilinear(u, frame, pos), trilinear(v, frame, pos)
 
+    def observe(self) -> dict[str, np.ndarray]:
+        """``frame`` (n_envs,), ``local`` (n_envs, n_auv, 3, 5, 5, 5), ``self`` (n_envs, n_auv, 7) (:class:`Observer`)."""
+        return {
+            "frame": np.full(self.n_envs, self.t, dtype=np.int64),
+            "local": self.local_patches(self.pos, self.t),
+            "self": self.self_state(self.pos, self.heading, self.pitch, self.t),
+        }
+
     def _info(self, parts, collided, out_of_range, distance, reward) -> dict[str, np.ndarray]:
         geo = self.grid.to_geo(self.pos)
         return {
@@ -331,45 +332,6 @@ class FleetEnv:
             "fleet_reward": reward.sum(axis=-1),
         }
 
-    # -- observation ----------------------------------------------------------------------
-    def observe(self) -> dict[str, np.ndarray]:
-        """``frame`` (n_envs,), ``local`` (n_envs, n_auv, 3, 5, 5, 5), ``self`` (n_envs, n_auv, 7)."""
-        return {
-            "frame": np.full(self.n_envs, self.t, dtype=np.int64),
-            "local": self.local_patches(self.pos, self.t),
-            "self": self.self_state(self.pos, self.heading, self.pitch, self.t),
-        }
-
-    def local_patches(self, pos: np.ndarray, frame: int) -> np.ndarray:
-        """Field, gradient and obstacle occupancy in the 5 × 5 × 5 cells (layer, lat, lon) around
-        each position ``(..., 3)`` at ``frame``: ``(..., 3, 5, 5, 5)`` float32."""
-        _, _, Hp, Wp = self._padded.shape[1:]
-        iz, iy, ix = self.grid.nearest_cell(pos)
-        index = (((iz + PAD) * Hp + iy + PAD) * Wp + ix + PAD)[..., None] + self._patch_offsets  # (..., 125)
-        planes = self._padded[frame].reshape(self._padded.shape[1], -1)
-        patches = np.empty(pos.shape[:-1] + (3, PATCH**3), np.float32)
-        patches[..., 0, :] = planes[0].take(index)
-        patches[..., 1, :] = planes[1].take(index)
-        occupied = self._occupancy.take(index)
-        if len(self.obstacles.dynamic_lo):
-            offsets = np.arange(PATCH) - PAD
-            occupied |= self.obstacles.in_dynamic_cells(
-                (iz[..., None] + offsets)[..., :, None, None],
-                (iy[..., None] + offsets)[..., None, :, None],
-                (ix[..., None] + offsets)[..., None, None, :],
-                frame * self.dt_h,
-            ).reshape(index.shape)
-        patches[..., 2, :] = occupied
-        patches = patches.reshape(pos.shape[:-1] + self.patch_shape)
-        return patches
-
-    def self_state(self, pos: np.ndarray, heading: np.ndarray, pitch: np.ndarray, frame) -> np.ndarray:
-        """``(..., 7)`` float32: position normalised over the grid, cos/sin heading, pitch / 30°, progress."""
-        progress = np.broadcast_to(np.asarray(frame, float) / self.steps, heading.shape)
-        features = (np.cos(heading), np.sin(heading), pitch / np.deg2rad(30.0), progress)
-        return np.concatenate([pos / self.extent] + [f[..., None] for f in features], axis=-1).astype(np.float32)
-
-
 def _check_step(field: xr.Dataset, scenario: Scenario) -> None:
     """The scenario's Δt must be the field's frame interval: one move per frame."""
     if field.sizes["time"] < 2:
@@ -378,27 +340,6 @@ def _check_step(field: xr.Dataset, scenario: Scenario) -> None:
     if abs(interval_h - scenario.step_hours) > 1e-6:
         raise ConfigError(f"{scenario.source}: step_hours: {scenario.step_hours} h, but the field's frames are {interval_h:g} h apart "
                           "(one move per frame: prep the field with that --interval, or change step_hours)")
-
-
-def _padded_frames(field: xr.Dataset, pad: int) -> np.ndarray:
-    """``(T, 3, L+2p, H+2p, W+2p)`` float32: RankGauss temperature, the coming step's RankGauss
-    gradient (zero at the last frame) and the water mask, with a border of ``pad`` zero cells."""
-    temp = np.nan_to_num(field["temp_rg"].values, nan=0.0)
-    grad = np.nan_to_num(field["dtemp_rg"].values, nan=0.0)
-    T, L, H, W = temp.shape
-    frames = np.zeros((T, len(GLOBAL_CHANNELS), L + 2 * pad, H + 2 * pad, W + 2 * pad), np.float32)
-    inner = (slice(pad, pad + L), slice(pad, pad + H), slice(pad, pad + W))
-    frames[(slice(None), 0) + inner] = temp
-    frames[(slice(0, T - 1), 1) + inner] = grad
-    frames[(slice(None), 2) + inner] = field["mask"].values
-    return frames
-
-
-def _patch_offsets(padded_shape: tuple[int, int, int]) -> np.ndarray:
-    """Flat-index offsets of the 5 × 5 × 5 cells around a cell of a padded ``(L, H, W)`` volume, (z, y, x) order."""
-    _, Hp, Wp = padded_shape
-    d = np.arange(PATCH) - PAD
-    return ((d[:, None, None] * Hp + d[None, :, None]) * Wp + d[None, None, :]).ravel()
 
 
 def _currents_kmh(field: xr.Dataset) -> tuple[np.ndarray, np.ndarray]:

@@ -57,12 +57,13 @@ class ParallelFleetEnv(ParallelEnv):
         self._obs: dict[str, np.ndarray] | None = None
 
     def _observation_space(self) -> spaces.Dict:
-        observation = spaces.Dict({"global": global_space(self.fleet), "local": local_space(self.fleet), "self": self_space(self.fleet)})
+        observer, pitch = self.fleet.observer, self.fleet.scenario.fleet.pitch_deg
+        observation = spaces.Dict({"global": global_space(observer), "local": local_space(observer), "self": self_space(observer, pitch)})
         return spaces.Dict({"observation": observation, "action_mask": spaces.Box(0, 1, (N_ACTIONS,), np.int8)})
 
     def _state_space(self) -> spaces.Box:
         """The bounds of :meth:`state`: the global frame's, then each AUV's self features'."""
-        frame, (low, high) = global_space(self.fleet), self_bounds(self.fleet)
+        frame, (low, high) = global_space(self.fleet.observer), self_bounds(self.fleet.observer, self.fleet.scenario.fleet.pitch_deg)
         n = self.fleet.n_auv
         return spaces.Box(np.concatenate([frame.low.ravel(), np.tile(low, n)]).astype(np.float32),
                           np.concatenate([frame.high.ravel(), np.tile(high, n)]).astype(np.float32), dtype=np.float32)
@@ -76,7 +77,7 @@ class ParallelFleetEnv(ParallelEnv):
     def state(self) -> np.ndarray:
         """The global state, ``(3 · L · H · W + 7 · n_auv,)`` float32: the current frame of ``global_frames``
         (channels temperature, gradient, water mask; C order over (channel, layer, lat, lon)), then the
-        self features of ``auv_0``, ``auv_1``, … (:data:`~auvplan.env.fleet.SELF_FEATURES`)."""
+        self features of ``auv_0``, ``auv_1``, … (:data:`~auvplan.env.observation.SELF_FEATURES`)."""
         if self._obs is None:
             raise RuntimeError("no state before reset()")
         frame = self.fleet.global_frames[self._obs["frame"][0]]
