@@ -6,13 +6,7 @@ is imported on first use, so that ``import auvplan`` and the command line start 
 
 from __future__ import annotations
 
-from importlib.metadata import PackageNotFoundError, version
 from typing import TYPE_CHECKING
-
-try:
-    __version__ = version("auvplan")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree without install
-    __version__ = "0.0.0+unknown"
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs; at run time see __getattr__
     from auvplan.api import assimilate, plan, prepare, synth
@@ -22,7 +16,12 @@ _API = frozenset(__all__) - {"__version__"}
 
 
 def __getattr__(name: str):
-    """The API functions, imported from :mod:`auvplan.api` when first asked for (PEP 562)."""
+    """The API functions, imported from :mod:`auvplan.api`, and ``__version__``, read from the package's metadata,
+    when first asked for (PEP 562)."""
+    if name == "__version__":
+        from auvplan.version import package_version
+
+        return package_version()
     if name in _API:
         from auvplan import api
 

@@ -12,7 +12,6 @@ Folders of outputs are made by :func:`make_folder`; files are written atomically
 from __future__ import annotations
 
 import contextlib
-import contextvars
 import errno
 import fcntl
 import hashlib
@@ -22,21 +21,19 @@ import os
 import platform
 import shlex
 import tempfile
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping
 from datetime import UTC, datetime
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from auvplan import __version__
+from auvplan import invocation
 from auvplan.errors import OutputError, first_line
+from auvplan.version import package_version
 
 if TYPE_CHECKING:  # the CLI imports this module at start: no numpy or xarray until a file is written
     import xarray as xr
 
 _VERSIONED = ("numpy", "scipy", "xarray", "netCDF4", "pandas", "torch")
-# the arguments of the running `auvplan` command line, for the history attribute (None: called from Python)
-_COMMAND_LINE: contextvars.ContextVar[tuple[str, ...] | None] = contextvars.ContextVar("auvplan_command_line", default=None)
 
 
 def sha256(path: str | os.PathLike, chunk: int = 1 << 20) -> str:
@@ -50,7 +47,9 @@ def sha256(path: str | os.PathLike, chunk: int = 1 << 20) -> str:
 
 def package_versions() -> dict[str, str]:
     """Versions of Python and the scientific stack, for provenance."""
-    versions = {"python": platform.python_version(), "auvplan": __version__}
+    from importlib.metadata import PackageNotFoundError, version  # not at the top: the CLI imports this module at start
+
+    versions = {"python": platform.python_version(), "auvplan": package_version()}
     for name in _VERSIONED:
         try:
             versions[name] = version(name)
@@ -59,21 +58,11 @@ def package_versions() -> dict[str, str]:
     return versions
 
 
-@contextlib.contextmanager
-def command_line(args: Sequence[str]) -> Iterator[None]:
-    """Record ``args`` (``sys.argv[1:]`` of ``auvplan``) as the command line of the outputs written in the block."""
-    token = _COMMAND_LINE.set(tuple(args))
-    try:
-        yield
-    finally:
-        _COMMAND_LINE.reset(token)
-
-
 def history(command: str) -> str:
     """A CF ``history`` line: the UTC time and the command that wrote the file (its command line when run
     from the ``auvplan`` CLI, e.g. ``2026-01-02T03:04:05Z: auvplan plan --field field.nc …``)."""
     stamp = datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
-    args = _COMMAND_LINE.get()
+    args = invocation.current()
     return f"{stamp}: {shlex.join(('auvplan', *args)) if args is not None else f'auvplan {command} (called from Python)'}"
 
 
@@ -91,7 +80,7 @@ def provenance(command: str, options: Mapping[str, Any], inputs: Mapping[str, Pa
     """
     attrs = {
         "history": history(command),
-        "auvplan_version": __version__,
+        "auvplan_version": package_version(),
         "auvplan_command": command,
         "auvplan_options": json.dumps(dict(options), default=str, sort_keys=True),
         "auvplan_versions": json.dumps(package_versions(), sort_keys=True),

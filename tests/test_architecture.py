@@ -30,12 +30,12 @@ def test_no_step_imports_another_step(path):
     assert not others, f"{path.name} imports {sorted(others)}"
 
 
-LIBRARY = [p for p in PACKAGE.rglob("*.py") if p.parent.name != "steps" and p.name not in ("cli.py", "__main__.py", "api.py")]
+LIBRARY = [p for p in PACKAGE.rglob("*.py") if p.parent.name not in ("steps", "cli") and p.name not in ("__main__.py", "api.py")]
 
 
 @pytest.mark.parametrize("path", LIBRARY, ids=lambda p: str(p.relative_to(PACKAGE)))
 def test_nothing_below_the_steps_imports_them(path):
-    upward = {name for name in imports(path) if name == "auvplan.steps" or name.startswith("auvplan.steps.") or name == "auvplan.cli"}
+    upward = {name for name in imports(path) if name.split(".")[:2] in (["auvplan", "steps"], ["auvplan", "cli"])}
     assert not upward, f"{path.relative_to(PACKAGE)} imports {sorted(upward)}"
 
 
@@ -43,3 +43,51 @@ def test_nothing_below_the_steps_imports_them(path):
 def test_ocean_and_da_never_import_torch_env_or_agents(path):
     upward = imports(path, "torch") | {n for n in imports(path) if n.startswith(("auvplan.env", "auvplan.agents", "auvplan.planners"))}
     assert not upward, f"{path.relative_to(PACKAGE)} imports {sorted(upward)}"
+
+
+def module_name(path: Path) -> str:
+    parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+MODULES = {module_name(p): p for p in PACKAGE.rglob("*.py")}
+
+
+def import_time_edges(path: Path) -> set[str]:
+    """The modules of the package that ``path`` imports when it is imported: top-level statements (under ``if``
+    and ``try`` too, ``TYPE_CHECKING`` blocks included), not imports inside functions; ``from pkg import sub``
+    counts as an import of the submodule."""
+    found = set()
+
+    def visit(body):
+        for node in body:
+            if isinstance(node, ast.If | ast.Try):
+                visit(node.body + node.orelse + [n for h in getattr(node, "handlers", []) for n in h.body])
+            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                found.update(f"{node.module}.{a.name}" if f"{node.module}.{a.name}" in MODULES else node.module for a in node.names)
+            elif isinstance(node, ast.Import):
+                found.update(a.name for a in node.names)
+
+    visit(ast.parse(path.read_text()).body)
+    return {name for name in found if name in MODULES}
+
+
+def test_no_circle_of_imports():
+    graph = {name: import_time_edges(path) - {name} for name, path in MODULES.items()}
+    state, path, circles = {}, [], []
+
+    def walk(node):
+        state[node] = "open"
+        path.append(node)
+        for nxt in sorted(graph[node]):
+            if state.get(nxt) == "open":
+                circles.append(" → ".join(path[path.index(nxt):] + [nxt]))
+            elif nxt not in state:
+                walk(nxt)
+        path.pop()
+        state[node] = "done"
+
+    for name in sorted(graph):
+        if name not in state:
+            walk(name)
+    assert not circles, circles

@@ -25,7 +25,7 @@ def test_help_lists_the_commands_that_exist():
     result = invoke("--help")
     assert result.exit_code == 0
     for command in ("synth", "prep", "train", "plan", "assimilate", "report", "cycle", "scenario", "info"):
-        assert f"│ {command} " in result.output
+        assert f"\n  {command} " in result.output
 
 
 def test_version():
@@ -201,9 +201,10 @@ def test_choices_are_listed_completed_and_refused_in_one_line(tmp_path, command,
 
 
 def test_the_command_line_starts_without_the_heavy_tables():
-    loaded = subprocess.run([sys.executable, "-c", "import sys, auvplan.cli; print(sorted({'numba', 'torch', 'xarray'} & set(sys.modules)))"],
-                            capture_output=True, text=True, check=True)
-    assert loaded.stdout.strip() == "[]"
+    heavy = "{'numba', 'numpy', 'torch', 'xarray', 'importlib.metadata', 'markdown_it', 'rich.progress', 'rich.traceback'}"
+    code = f"import sys, auvplan.cli\ntry:\n    auvplan.cli.main()\nexcept SystemExit:\n    print(sorted({heavy} & set(sys.modules)))"
+    loaded = subprocess.run([sys.executable, "-c", code, "--help"], capture_output=True, text=True, check=True)
+    assert loaded.stdout.strip().endswith("\n[]") and "Usage: auvplan" in loaded.stdout  # a help screen imports none of them
 
 
 def test_debug_variable_shows_the_traceback(tmp_path):

@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 import xarray as xr
 
-from auvplan import __version__, files
+from auvplan import __version__, files, invocation
 from auvplan.errors import OutputError
 
 WRITERS = [lambda path: files.write_text(path, "x"), lambda path: files.write_netcdf(xr.Dataset({"a": ("x", [1.0])}), path)]
@@ -69,7 +69,7 @@ def test_history_is_the_utc_time_and_the_command_line(monkeypatch):
     line = files.history("plan")
     stamp, _, command = line.partition(": ")
     assert abs(pd.Timestamp(stamp) - pd.Timestamp.now(tz="UTC")) < pd.Timedelta("1min") and command == "auvplan plan (called from Python)"
-    with files.command_line(["plan", "--field", "my field.nc"]):
+    with invocation.command_line(["plan", "--field", "my field.nc"]):
         assert files.history("plan").endswith(": auvplan plan --field 'my field.nc'")  # quoted as a shell would need it
         assert files.provenance("plan", {}, {})["history"].endswith("'my field.nc'")
     assert files.history("plan").endswith("(called from Python)")  # only while the command runs

@@ -146,9 +146,12 @@ TERMS: dict[str, Term] = {
     "r_obst": Term(obstacle, "obstacle penalty (Eq. 13)"),
     "r_range": Term(region, "region penalty (Eq. 14)"),
 }
-SAMPLING = {term.sampling: name for name, term in TERMS.items() if term.sampling}  # "gradient" → "r_grad", …
-FACTOR = next(name for name, term in TERMS.items() if term.factor)
-SUMMED = [name for name, term in TERMS.items() if not (term.sampling or term.factor)]
+FACTOR = "r_cur"  # the term of the factor (1 + r_cur) on the sampling terms
+
+
+def sampling_names() -> dict[str, str]:
+    """The sampling terms by their name in a scenario's ``sampling:`` mix: ``{"gradient": "r_grad", "info": "r_info", …}``."""
+    return {term.sampling: name for name, term in TERMS.items() if term.sampling}
 
 
 def weights(cfg, sampling: dict[str, float] | None = None) -> dict[str, float]:
@@ -165,10 +168,12 @@ def parts(arrival: Arrival, cfg) -> dict[str, np.ndarray]:
 def combine(parts: dict[str, np.ndarray], weights: dict[str, float], current_factor: bool = True) -> np.ndarray:
     """Eq. 9 of the terms: ``(1 + r_cur) · Σ_sampling w_k r_k + Σ_other w_k r_k`` (``current_factor``: the ``1 + r_cur``)."""
     total = 0.0
-    for name in SAMPLING.values():
-        total = total + weights[name] * parts[name]
+    for name, term in TERMS.items():
+        if term.sampling:
+            total = total + weights[name] * parts[name]
     if current_factor:
         total = (1.0 + parts[FACTOR]) * total
-    for name in SUMMED:
-        total = total + weights[name] * parts[name]
+    for name, term in TERMS.items():
+        if not (term.sampling or term.factor):
+            total = total + weights[name] * parts[name]
     return total

@@ -84,7 +84,9 @@ class Rewards:
 
     def sampling_weights(self) -> dict[str, float]:
         """``{"gradient": w, "info": w}`` of :attr:`sampling`; raises ValueError for a malformed one."""
-        weights = {"gradient": 0.0, "info": 0.0}
+        from auvplan.env.rewards import sampling_names
+
+        weights = dict.fromkeys(sampling_names(), 0.0)  # gradient, info, … (the sampling terms of auvplan.env.rewards.TERMS)
         for term in self.sampling.split("+"):
             words = term.split()
             if len(words) == 1 and words[0] in weights:
@@ -92,7 +94,8 @@ class Rewards:
             elif len(words) == 2 and words[1] in weights:
                 weights[words[1]] += float(words[0])
             else:
-                raise ValueError(f"'{term.strip()}' is not 'gradient', 'info' or 'WEIGHT gradient|info'")
+                names = "|".join(weights)
+                raise ValueError(f"'{term.strip()}' is not one of {names} or 'WEIGHT {names}'")
         if not any(weights.values()) or any(w < 0 for w in weights.values()):
             raise ValueError("weights must be non-negative and not all zero")
         return weights

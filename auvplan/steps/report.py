@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from auvplan import __version__, files
+from auvplan import files
 from auvplan.agents.cores import paper_names
 from auvplan.contracts import PATHS_FORMATS, paths_upgraded
 from auvplan.errors import InputError, OutputError
@@ -31,6 +31,7 @@ from auvplan.planners import BASELINES as PLANNERS
 from auvplan.planners.metrics import METRICS
 from auvplan.plot import figures
 from auvplan.stats import mean_ci
+from auvplan.version import package_version
 
 BASELINE_ORDER = ("info-greedy", "greedy", "lawnmower", "random")
 
@@ -269,7 +270,7 @@ def _markdown(found: Collection, made: list[Path]) -> str:
     seeds = sorted({r["seed"] for r in found.runs})
     sections = [
         "# auvplan report", "",
-        f"auvplan {__version__}; {len(found.runs)} training runs (seeds {seeds or '—'}), {len(found.paths)} path sets, "
+        f"auvplan {package_version()}; {len(found.runs)} training runs (seeds {seeds or '—'}), {len(found.paths)} path sets, "
         f"{len(found.scores)} scored analyses. Means carry a 95 % confidence interval over seeds (Student t; none for n = 1). "
         "'best 3 of N' is the paper's reading: the three lowest RMSEs of all our runs.", "",
         "## Table 3 — analysis RMSE by planner", "", table3(found.scores), "",

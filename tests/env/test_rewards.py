@@ -47,4 +47,4 @@ def test_weights_follow_the_sampling_mix():
 
 def test_every_term_is_a_column_of_the_paths():
     assert set(rewards.TERMS) <= set(TRACKED)
-    assert list(rewards.SAMPLING) == ["gradient", "info"] and rewards.FACTOR == "r_cur"
+    assert rewards.sampling_names() == {"gradient": "r_grad", "info": "r_info"} and rewards.TERMS[rewards.FACTOR].factor

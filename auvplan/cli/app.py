@@ -1,0 +1,224 @@
+"""The typer application: one-line errors and exit codes, signals, warnings, the global options and the entry point.
+
+Each command module of :mod:`auvplan.cli` registers its commands on :data:`app` and imports what
+a command needs inside it, so that ``auvplan --help`` loads typer and rich alone.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import os
+import signal
+import sys
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, TypeVar
+
+import typer
+from rich.console import Console
+from rich.markup import escape
+from typer.core import TyperGroup
+
+from auvplan import invocation
+from auvplan.errors import AuvplanError
+
+try:  # typer ≥ 0.20 parses with its own copy of click
+    from typer._click import exceptions as click_errors
+except ImportError:  # pragma: no cover - older typer on click itself
+    from click import exceptions as click_errors
+
+
+
+class _OneLineErrors(TyperGroup):
+    """Usage errors (missing or bad option, unknown command) as one line on stderr, exit code 2."""
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        try:
+            with invocation.command_line(sys.argv[1:] if args is None else args):  # for the history attribute of the outputs
+                code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        except click_errors.NoArgsIsHelpError as err:  # `auvplan` alone: the help, as before
+            if not standalone_mode:
+                raise
+            err.show()
+            sys.exit(err.exit_code)
+        except click_errors.ClickException as err:
+            if not standalone_mode:
+                raise
+            command = err.ctx.command_path if isinstance(err, click_errors.UsageError) and err.ctx is not None else "auvplan"
+            err_console.print(f"[bold red]error:[/] {escape(err.format_message())} (see {command} --help)", highlight=False, soft_wrap=True)
+            sys.exit(err.exit_code)
+        except typer.Abort:
+            if not standalone_mode:
+                raise
+            err_console.print("[bold red]aborted[/]")
+            sys.exit(1)
+        if standalone_mode:
+            sys.exit(code if isinstance(code, int) else 0)
+        return code
+
+
+T = TypeVar("T")
+
+
+app = typer.Typer(
+    cls=_OneLineErrors,
+    name="auvplan",
+    help="Adaptive observation planning for AUV fleets in the ocean observe–assimilate cycle.",
+    no_args_is_help=True,
+    add_completion=True,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # click's plain help: rich's help panels import markdown-it, a third of a help screen's time
+    context_settings={"max_content_width": 120},
+)
+console = Console()
+err_console = Console(stderr=True)
+
+
+_DEBUG_FLAG = {"on": False}  # --debug of the command being run (set by the callback for each invocation)
+
+
+def _debug() -> bool:
+    """Tracebacks instead of one-line errors: ``--debug`` or ``AUVPLAN_DEBUG=1``."""
+    return _DEBUG_FLAG["on"] or os.environ.get("AUVPLAN_DEBUG", "") not in ("", "0")
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like Ctrl-C's KeyboardInterrupt so that every cleanup (temporary files) runs."""
+
+    signum = signal.SIGTERM
+
+
+def _terminate(signum, _frame):
+    raise Terminated
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    """SIGTERM raises :class:`Terminated` while a command runs (main thread only)."""
+    try:
+        previous = signal.signal(signal.SIGTERM, _terminate)
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _log_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    import logging
+
+    logging.getLogger("auvplan.warnings").info("%s: %s (%s:%s)", category.__name__, str(message).strip().splitlines()[0], Path(filename).name, lineno)
+
+
+@contextlib.contextmanager
+def _quiet_library_warnings():
+    """Warnings from the libraries underneath become informational log lines (shown with ``-v``)."""
+    with warnings.catch_warnings():
+        warnings.showwarning = _log_warning
+        yield
+
+
+def handle_errors(command: Callable) -> Callable:
+    """Turn library errors into one line on stderr and exit code 2 (traceback with AUVPLAN_DEBUG=1);
+    SIGINT and SIGTERM into exit 128 + the signal number, after every temporary file is removed."""
+
+    @functools.wraps(command)
+    def wrapper(*args, **kwargs):
+        try:
+            with _sigterm_as_interrupt(), _quiet_library_warnings():
+                return command(*args, **kwargs)
+        except (typer.Exit, typer.Abort):
+            raise
+        except AuvplanError as err:
+            if _debug():
+                raise
+            err_console.print(f"[bold red]error:[/] {escape(str(err))}", highlight=False, soft_wrap=True)
+            raise typer.Exit(2) from None
+        except KeyboardInterrupt as err:
+            signum = getattr(err, "signum", signal.SIGINT)
+            err_console.print(f"[bold red]interrupted[/] ({signal.Signals(signum).name})")
+            raise typer.Exit(128 + signum) from None
+        except Exception as err:  # a bug, not a user error: still one line unless debugging
+            if _debug():
+                raise
+            err_console.print(
+                f"[bold red]internal error:[/] {type(err).__name__}: {escape(str(err))} (set AUVPLAN_DEBUG=1 for the traceback)",
+                highlight=False, soft_wrap=True,
+            )
+            raise typer.Exit(1) from None
+
+    return wrapper
+
+
+def options_checked(config: T) -> T:
+    """``config`` built from command-line options, validated; a problem names the option's flag."""
+    import dataclasses
+
+    from auvplan.schema import validated
+
+    flags = {f.name: "--" + f.name.replace("_", "-") for f in dataclasses.fields(config)}
+    return validated(config, "command line", flags=flags)
+
+
+def filter_settings(method: str, propagation: bool = True, **options):
+    """The window settings of filter ``method`` (a name in :data:`auvplan.da.methods.FILTERS`) with the ``options`` given
+    (None: not given, the filter's default); a given option the filter does not have is refused, naming its flag."""
+    from auvplan.da.methods import make_filter
+    from auvplan.da.window import Settings
+
+    given = {key: value for key, value in options.items() if value is not None}
+    return Settings(options_checked(make_filter(method, f"--method {method}", **given)), propagation)
+
+
+@contextlib.contextmanager
+def stage_progress(total: int | None, what: str):
+    """A rich progress bar over ``total`` named stages; yields the callback that advances it."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+    columns = (SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    with Progress(*columns, console=err_console, transient=True, disable=console.quiet) as progress:
+        task = progress.add_task(what, total=total)
+        yield lambda stage: progress.update(task, advance=1, description=f"{what}: {stage}")
+
+
+def _version(value: bool) -> None:
+    if value:
+        from auvplan.version import package_version
+
+        console.print(f"auvplan {package_version()}")
+        raise typer.Exit()
+
+
+@app.callback()
+def main_callback(
+    version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version and exit.")] = False,
+    verbose: Annotated[bool, typer.Option("--verbose", "-v", help="Also print informational messages.")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Print errors only: no summaries, tables or warnings.")] = False,
+    debug: Annotated[bool, typer.Option("--debug", help="Show the traceback of an error (as AUVPLAN_DEBUG=1 does).")] = False,
+) -> None:
+    """auvplan: decide where a fleet of AUVs should sample so that a forecast improves most."""
+    if verbose and quiet:
+        raise typer.BadParameter("give at most one of --verbose and --quiet")
+    _DEBUG_FLAG["on"] = debug
+    console.quiet = quiet
+    import logging
+
+    from rich.logging import RichHandler  # not at the top (nor logging): it pulls rich.traceback, which a help screen does not need
+
+    logging.basicConfig(
+        level=logging.ERROR if quiet else logging.INFO if verbose else logging.WARNING,
+        format="%(message)s",
+        handlers=[RichHandler(console=err_console, show_time=False, show_path=False, markup=False)],
+        force=True,
+    )
+
+
+
+def main() -> None:
+    """Entry point of the ``auvplan`` script and of ``python -m auvplan``."""
+    app(prog_name="auvplan")
+

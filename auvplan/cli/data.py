@@ -1,0 +1,96 @@
+"""``auvplan synth`` and ``auvplan prep``: the ocean and the planning field."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from auvplan.cli.app import app, console, handle_errors, options_checked, stage_progress
+from auvplan.cli.options import (
+    ChunksOption,
+    SchedulerOption,
+    TempRangeOption,
+    TimeMethod,
+    WorkerMemoryOption,
+    WorkersOption,
+    chunks_option,
+    land_value_option,
+    temp_range_option,
+)
+
+
+@app.command()
+@handle_errors
+def synth(
+    out_dir: Annotated[Path, typer.Argument(help="Folder for forecast.nc, currents.nc, truth.nc, ensemble.nc.")],
+    seed: Annotated[int, typer.Option(min=0, help="Seed of every random draw; same seed, same files.")] = 0,
+    resolution: Annotated[float, typer.Option(help="Grid spacing of forecast and truth, degrees.")] = 1 / 6,
+    hours: Annotated[float, typer.Option(help="Length of the window, h (120 per cycle of auvplan cycle).")] = 120.0,
+    layers: Annotated[int, typer.Option(help="Number of depth layers.")] = 32,
+    members: Annotated[int, typer.Option(help="Ensemble members in ensemble.nc.")] = 32,
+    overwrite: Annotated[bool, typer.Option(help="Replace existing files in OUT_DIR.")] = False,
+) -> None:
+    """Write a realistic synthetic South China Sea ocean (truth, forecast, ensemble, currents)."""
+    from auvplan.contracts import SYNTH_FILES
+    from auvplan.ocean.synth import STAGES, SynthConfig
+    from auvplan.steps import synth as step
+
+    config = options_checked(SynthConfig(seed=seed, resolution=resolution, layers=layers, members=members, hours=hours))
+    with stage_progress(len(STAGES) + len(SYNTH_FILES), "synthetic ocean") as on_stage:
+        written, rmse = step.run(out_dir, config, overwrite=overwrite, on_stage=on_stage)
+    from rich.table import Table
+
+    table = Table(
+        title=f"synthetic ocean in {out_dir}",
+        title_justify="left",
+        caption=f"forecast RMSE against the truth (layer mean): {rmse:.3f} °C",
+        caption_justify="left",
+    )
+    for column in ("file", "variables", "shape", "size"):
+        table.add_column(column)
+    for path, (variables, shape) in written.items():
+        table.add_row(path.name, ", ".join(variables), shape, f"{path.stat().st_size / 2**20:.1f} MiB")
+    console.print(table)
+
+
+
+@app.command()
+@handle_errors
+def prep(
+    forecast: Annotated[
+        list[Path],
+        typer.Argument(help="3-D temperature forecast (NetCDF, CF or POM/CMEMS/HYCOM names); several files that split the time axis are combined."),
+    ],
+    output: Annotated[Path, typer.Option("--output", "-o", help="field.nc to write.")],
+    currents: Annotated[
+        list[Path] | None, typer.Option(help="Currents file (any regular grid; repeat for several); default: velocities in FORECAST if any.")
+    ] = None,
+    ensemble: Annotated[
+        Path | None, typer.Option(help="Prior ensemble (member dim) on the forecast's grid and frames: adds the tables of the info reward.")
+    ] = None,
+    frames: Annotated[int, typer.Option(help="Number of output frames.")] = 21,
+    interval: Annotated[str, typer.Option(help="Time between output frames (e.g. 6h, 90min).")] = "6h",
+    time_method: Annotated[TimeMethod, typer.Option(help="Time interpolation between the forecast's frames.")] = "linear",
+    land_value: Annotated[str, typer.Option(help="Land/seabed sentinel in the temperature, or 'none'.")] = "-10",
+    temp_range: TempRangeOption = "-5,45",
+    chunks: ChunksOption = None,
+    scheduler: SchedulerOption = None,
+    workers: WorkersOption = None,
+    worker_memory: WorkerMemoryOption = None,
+    overwrite: Annotated[bool, typer.Option(help="Replace OUTPUT if it exists.")] = False,
+) -> None:
+    """Turn a forecast into the planning field: frames, RankGauss, gradients, regridded currents."""
+    from auvplan.parallel import cluster
+    from auvplan.steps import prep as step
+
+    options = options_checked(step.PrepOptions(frames=frames, interval=interval, time_method=time_method, land_value=land_value_option(land_value),
+                                               temp_range=temp_range_option(temp_range)))
+    blocks = chunks_option(chunks, step.CHUNK_DIMS, scheduler, workers)
+    with cluster(scheduler, workers, worker_memory), console.status(f"preparing {forecast[0].name}{' …' * (len(forecast) > 1)}…"):
+        field = step.run(forecast, output, currents=currents, options=options, overwrite=overwrite, chunks=blocks, ensemble=ensemble)
+    from auvplan.summaries import field_summary
+
+    console.print(field_summary(field, output), highlight=False, soft_wrap=True)
+

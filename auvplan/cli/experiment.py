@@ -1,0 +1,145 @@
+"""``auvplan plan``, ``assimilate``, ``report`` and ``cycle``: the observing experiment."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from auvplan.cli.app import app, console, filter_settings, handle_errors, stage_progress
+from auvplan.cli.options import (
+    ChunksOption,
+    Device,
+    Filter,
+    PathFormat,
+    Planner,
+    Resampler,
+    SchedulerOption,
+    TempRangeOption,
+    chunks_option,
+    temp_range_option,
+)
+
+
+@app.command()
+@handle_errors
+def plan(
+    field: Annotated[Path, typer.Option(help="field.nc from auvplan prep.")],
+    scenario: Annotated[Path, typer.Option(help="Scenario YAML.")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="paths.nc to write (plus PATHS.metrics.json).")],
+    checkpoint: Annotated[Path | None, typer.Option(help="The learned planner: a run folder of auvplan train (its best.pt, else "
+                                                         "checkpoint.pt) or a .pt file.")] = None,
+    planner: Annotated[Planner | None, typer.Option(help="A baseline instead (info-greedy needs a field prepped with --ensemble).")] = None,
+    truth: Annotated[Path | None, typer.Option(help="Nature run to sample temp_obs from; default: the forecast field.")] = None,
+    obs_error: Annotated[float, typer.Option(help="Standard deviation of the observation noise, °C.")] = 0.1,
+    seed: Annotated[int, typer.Option(min=0, help="Seed of the planner and the observation noise.")] = 0,
+    format: Annotated[PathFormat, typer.Option("--format", help="Also write waypoints: csv or geojson (nc is always written).")] = "nc",
+    device: Annotated[Device, typer.Option(help="Device of a learned planner.")] = "cpu",
+    overwrite: Annotated[bool, typer.Option(help="Replace existing outputs.")] = False,
+) -> None:
+    """Roll a learned policy or a baseline planner out into AUV paths with the paper's path metrics."""
+    from auvplan.steps import plan as step
+
+    formats = ("nc",) if format == "nc" else ("nc", format)
+    result = step.run(field, scenario, output, checkpoint=checkpoint, planner=planner, truth=truth, obs_error=obs_error, seed=seed,
+                      formats=formats, overwrite=overwrite, device=device)
+    from auvplan.summaries import metrics_table
+
+    console.print(metrics_table(result.metrics, f"{result.paths.attrs['planner']} on {result.paths.attrs['scenario']}"))
+    console.print("wrote " + ", ".join(str(p) for p in result.written), highlight=False, soft_wrap=True)
+
+
+@app.command()
+@handle_errors
+def assimilate(
+    prior: Annotated[Path, typer.Option(help="Prior ensemble (member dim) or a single forecast (perturbed into members).")],
+    obs: Annotated[Path, typer.Option(help="paths.nc from auvplan plan (or any file of that format).")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="analysis.nc to write.")],
+    truth: Annotated[Path | None, typer.Option(help="Nature run: samples without temp_obs are taken from it, and the analysis is scored.")] = None,
+    method: Annotated[Filter, typer.Option(help="Filter: lpf (localised PF), pf (bootstrap SIR) or letkf (auvplan.da.methods.FILTERS).")] = "lpf",
+    members: Annotated[int | None, typer.Option(help="Members to use (default: all; 32 when perturbing a forecast).")] = None,
+    obs_error: Annotated[float, typer.Option(help="Observation error standard deviation, °C.")] = 0.1,
+    localization_km: Annotated[float | None, typer.Option(help="lpf/letkf: horizontal localisation radius (taper 0), km [default: 50].")] = None,
+    localization_m: Annotated[float | None, typer.Option(help="lpf/letkf: vertical localisation radius, m [default: 100].")] = None,
+    propagation: Annotated[bool, typer.Option(help="Carry each analysis to the next frame with the tracer model.")] = True,
+    resampling: Annotated[Resampler | None, typer.Option(help="pf: how particles are resampled [default: systematic].")] = None,
+    jitter: Annotated[float | None, typer.Option(help="pf/lpf: regularisation noise, in prior spreads [default: 0.1].")] = None,
+    inflation: Annotated[float | None, typer.Option(help="letkf: multiplicative inflation [default: 1].")] = None,
+    seed: Annotated[int, typer.Option(min=0, help="Seed of resampling, jitter and observation noise.")] = 0,
+    compare: Annotated[list[Path] | None, typer.Option(help="More path sets to score on the same prior and truth.")] = None,
+    temp_range: TempRangeOption = "-5,45",
+    chunks: ChunksOption = None,
+    scheduler: SchedulerOption = None,
+    workers: Annotated[
+        int | None, typer.Option(help="Run the local analyses and the propagation on a local dask cluster of this many worker threads.")
+    ] = None,
+    overwrite: Annotated[bool, typer.Option(help="Replace OUTPUT if it exists.")] = False,
+) -> None:
+    """Assimilate AUV samples into a prior ensemble and score the analysis against the truth."""
+    from auvplan.loaders import CHUNK_DIMS
+    from auvplan.parallel import cluster
+    from auvplan.steps import assimilate as step
+
+    settings = filter_settings(method, propagation, obs_error=obs_error, localization_km=localization_km, localization_m=localization_m,
+                               jitter=jitter, inflation=inflation, resampling=resampling)
+    blocks = chunks_option(chunks, CHUNK_DIMS, scheduler, workers)
+    sets = 1 + len(compare or [])
+    # threads: the blocks are numpy work that releases the GIL, and threads need no copies of the ensemble
+    with cluster(scheduler, workers, processes=False) as client, \
+            stage_progress(None, f"assimilating {sets} path set{'s' * (sets > 1)} ({method})") as on_stage:
+        scored = step.run(prior, obs, output, truth_path=truth, settings=settings, members=members, seed=seed, compare=compare or [],
+                          overwrite=overwrite, on_frame=lambda k: on_stage(f"frame {k}"), chunks=blocks, client=client,
+                          temp_range=temp_range_option(temp_range))
+    from auvplan.summaries import assimilation_table
+
+    console.print(assimilation_table(scored, method))
+    console.print(f"wrote {output}", highlight=False)
+
+
+@app.command()
+@handle_errors
+def report(
+    folders: Annotated[list[Path], typer.Argument(help="Folders with training runs, paths files and analyses (searched recursively).")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="Report folder: report.md and PNG figures.")],
+    overwrite: Annotated[bool, typer.Option(help="Replace an existing report (and remove its figures this one does not draw).")] = False,
+) -> None:
+    """Figures and the paper's Tables 3, 5 and 7 (mean ± 95% CI over seeds, and best 3 of N)."""
+    from auvplan.steps import report as step
+
+    with console.status("drawing the report…"):
+        path = step.run(folders, output, overwrite=overwrite)
+    console.print(f"wrote {path} and its figures", highlight=False)
+
+
+@app.command()
+@handle_errors
+def cycle(
+    ocean: Annotated[Path, typer.Option(help="Folder from auvplan synth --hours 120·K: ensemble.nc (the forecast) and truth.nc.")],
+    scenario: Annotated[Path, typer.Option(help="Scenario YAML (the AUVs' first starts).")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="Folder: cycles.csv and cycles.png.")],
+    cycles: Annotated[int, typer.Option(help="Number of 120 h windows.")] = 2,
+    checkpoint: Annotated[Path | None, typer.Option(help="checkpoint.pt: plan with the learned policy.")] = None,
+    planner: Annotated[Planner | None, typer.Option(help="Or a baseline planner.")] = None,
+    method: Annotated[Filter, typer.Option(help="Filter (auvplan.da.methods.FILTERS).")] = "lpf",
+    members: Annotated[int | None, typer.Option(help="Ensemble members to use.")] = None,
+    seed: Annotated[int, typer.Option(min=0, help="Seed of planners, noise and filters.")] = 0,
+    overwrite: Annotated[bool, typer.Option(help="Replace an existing cycles.csv.")] = False,
+) -> None:
+    """The closed loop: plan on the forecast, sample the truth, assimilate, re-forecast, re-plan — K times."""
+    from auvplan.steps import cycle as step
+
+    settings = filter_settings(method)
+    with console.status(f"cycling {cycles} windows…"):
+        rows = step.run(ocean, scenario, output, cycles=cycles, checkpoint=checkpoint, planner=planner, settings=settings,
+                        members=members, seed=seed, overwrite=overwrite)
+    from rich.table import Table
+
+    table = Table(title="RMSE against the truth per cycle (°C)", title_justify="left")
+    for column in ("cycle", "strategy", "forecast", "analysis"):
+        table.add_column(column, justify="right" if column != "strategy" else "left")
+    for row in rows:
+        table.add_row(str(row.cycle + 1), row.strategy, f"{row.rmse_forecast:.4f}", f"{row.rmse_analysis:.4f}")
+    console.print(table)
+    console.print(f"wrote {output / 'cycles.csv'} and {output / 'cycles.png'}", highlight=False)
+

@@ -1,0 +1,53 @@
+"""Option types shared by the commands: the registries' names (:mod:`auvplan.choices`) and the parsers of text options."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+import typer
+
+from auvplan import choices
+
+# options with a fixed set of values: listed in --help, completed by the shell, an unknown one refused in one line
+Filter = Literal[tuple(choices.FILTERS)]
+Planner = Literal[tuple(choices.PLANNERS)]
+Core = Literal[tuple(choices.CORES)]
+Device = Literal[choices.DEVICES]
+Resampler = Literal[choices.RESAMPLERS]
+TimeMethod = Literal[choices.TIME_METHODS]
+PathFormat = Literal[choices.PATH_FORMATS]
+
+ChunksOption = Annotated[str | None, typer.Option(help="Work on dask blocks of this size, e.g. lat=64,lon=64 (or auto); needs auvplan[dask].")]
+SchedulerOption = Annotated[str | None, typer.Option(help="Address of a dask.distributed scheduler to run the blocks on.")]
+WorkersOption = Annotated[int | None, typer.Option(help="Run the blocks on a local dask cluster of this many worker processes.")]
+TempRangeOption = Annotated[str, typer.Option(help="Plausible temperatures LO,HI (°C); values outside are refused as a decoding error.")]
+WorkerMemoryOption = Annotated[str | None, typer.Option(help="Memory cap of each local worker, e.g. 2GB (default: share of the RAM).")]
+
+
+def chunks_option(text: str | None, dims: tuple[str, ...], scheduler: str | None, workers: int | None) -> dict | None:
+    """Parsed ``--chunks``; ``auto`` when only a cluster is given (a cluster runs blocks)."""
+    from auvplan.parallel import parse_chunks
+
+    return parse_chunks(text if text is not None or (scheduler is None and workers is None) else "auto", dims)
+
+
+def temp_range_option(text: str) -> tuple[float, float]:
+    from auvplan.errors import ConfigError
+
+    try:
+        low, high = (float(part) for part in text.split(","))
+    except ValueError:
+        raise ConfigError(f"--temp-range must be LO,HI in °C (e.g. -5,45), got '{text}'") from None
+    return low, high
+
+
+def land_value_option(text: str) -> float | None:
+    from auvplan.errors import ConfigError
+
+    if text.lower() == "none":
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        raise ConfigError(f"--land-value must be a number or 'none', got '{text}'") from None
+
