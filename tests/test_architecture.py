@@ -1,4 +1,4 @@
-"""The import rules of DESIGN.md, checked on the source: cli → steps → library → contracts/config/errors."""
+"""The import rules of docs/architecture.md, checked on the source: cli → steps → library → contracts/schema/errors."""
 
 import ast
 from pathlib import Path
