@@ -11,10 +11,12 @@ from auvplan.cli.app import app, console, filter_settings, handle_errors, stage_
 from auvplan.cli.options import (
     ChunksOption,
     Device,
+    FieldOption,
     Filter,
     PathFormat,
     Planner,
     Resampler,
+    ScenarioOption,
     SchedulerOption,
     TempRangeOption,
     chunks_option,
@@ -25,8 +27,8 @@ from auvplan.cli.options import (
 @app.command()
 @handle_errors
 def plan(
-    field: Annotated[Path, typer.Option(help="field.nc from auvplan prep.")],
-    scenario: Annotated[Path, typer.Option(help="Scenario YAML.")],
+    field: FieldOption,
+    scenario: ScenarioOption,
     output: Annotated[Path, typer.Option("--output", "-o", help="paths.nc to write (plus PATHS.metrics.json).")],
     checkpoint: Annotated[Path | None, typer.Option(help="The learned planner: a run folder of auvplan train (its best.pt, else "
                                                          "checkpoint.pt) or a .pt file.")] = None,

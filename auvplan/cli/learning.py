@@ -9,14 +9,14 @@ import typer
 from rich.markup import escape
 
 from auvplan.cli.app import app, console, err_console, handle_errors
-from auvplan.cli.options import Core, Device
+from auvplan.cli.options import Core, Device, FieldOption, ScenarioOption
 
 
 @app.command()
 @handle_errors
 def train(
-    field: Annotated[Path, typer.Option(help="field.nc from auvplan prep.")],
-    scenario: Annotated[Path, typer.Option(help="Scenario YAML.")],
+    field: FieldOption,
+    scenario: ScenarioOption,
     output: Annotated[Path, typer.Option("--output", "-o", help="Run folder: checkpoint.pt, best.pt, train_log.csv, config.yaml.")],
     config: Annotated[Path | None, typer.Option(help="Training YAML (examples/train/); default: the paper's Table 1.")] = None,
     agent: Annotated[Core | None, typer.Option(help="Core: gru (GE-D3QN), lstm (LE-D3QN), rnn (RE-D3QN) or none (D3QN).")] = None,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated, Literal
 
 import typer
@@ -17,6 +18,8 @@ Resampler = Literal[choices.RESAMPLERS]
 TimeMethod = Literal[choices.TIME_METHODS]
 PathFormat = Literal[choices.PATH_FORMATS]
 
+FieldOption = Annotated[Path, typer.Option(help="field.nc from auvplan prep.")]
+ScenarioOption = Annotated[Path, typer.Option(help="Scenario YAML.")]
 ChunksOption = Annotated[str | None, typer.Option(help="Work on dask blocks of this size, e.g. lat=64,lon=64 (or auto); needs auvplan[dask].")]
 SchedulerOption = Annotated[str | None, typer.Option(help="Address of a dask.distributed scheduler to run the blocks on.")]
 WorkersOption = Annotated[int | None, typer.Option(help="Run the blocks on a local dask cluster of this many worker processes.")]
