@@ -48,17 +48,22 @@ learning: $(STAMP)
 	$(BIN)/python -m benchmarks.learning --work $(LEARNING_WORK) --minutes $(LEARNING_MINUTES) --jobs $(LEARNING_JOBS) \
 	    --train-scenario $(LEARNING_SCENARIO)
 
-# --- demo: the whole pipeline on the built-in synthetic ocean (a few minutes on 2 cores) ----
-DEMO          := demo
-DEMO_SCENARIO := examples/scenarios/table4.yaml
-DEMO_EPISODES ?= 400
-DEMO_PLANNERS := random greedy lawnmower
+# --- demo: the whole pipeline on the built-in synthetic ocean (minutes on 2 cores) ----------
+# The learned planner is trained on the value of information (DEMO_SCENARIO: r_info, the sampling term paid on its own)
+# and compared on the analysis with the information planners (on DEMO_SCENARIO) and the paper's baselines (on
+# PAPER_SCENARIO: Eq. 10's gradient reward). The paper's setup is one variable away: make demo DEMO_SCENARIO=examples/scenarios/table4.yaml
+DEMO            := demo
+DEMO_SCENARIO   ?= examples/scenarios/table4-info.yaml
+PAPER_SCENARIO  := examples/scenarios/table4.yaml
+DEMO_EPISODES   ?= 400
+DEMO_PLANNERS   := random greedy lawnmower
+DEMO_INFO_PLANNERS := info-greedy
 
 $(DEMO)/ocean/forecast.nc: $(STAMP)
 	$(AUVPLAN) synth $(DEMO)/ocean --seed 0 --overwrite
 
 $(DEMO)/field.nc: $(DEMO)/ocean/forecast.nc
-	$(AUVPLAN) prep $(DEMO)/ocean/forecast.nc --currents $(DEMO)/ocean/currents.nc -o $@ --overwrite
+	$(AUVPLAN) prep $(DEMO)/ocean/forecast.nc --currents $(DEMO)/ocean/currents.nc --ensemble $(DEMO)/ocean/ensemble.nc -o $@ --overwrite
 
 # examples/train/cpu.yaml for DEMO_EPISODES episodes (a count, not a time: the same seed gives the same run on any
 # machine); plan uses the run's best policy (best.pt)
@@ -72,15 +77,20 @@ $(DEMO)/paths/learned.nc: $(DEMO)/runs/gru/checkpoint.pt
 	$(AUVPLAN) plan --field $(DEMO)/field.nc --scenario $(DEMO_SCENARIO) --checkpoint $(DEMO)/runs/gru \
 	    --truth $(DEMO)/ocean/truth.nc --format geojson -o $@ --overwrite
 
-$(DEMO)/paths/%.nc: $(DEMO)/field.nc
+$(DEMO_INFO_PLANNERS:%=$(DEMO)/paths/%.nc): $(DEMO)/paths/%.nc: $(DEMO)/field.nc
 	mkdir -p $(DEMO)/paths
 	$(AUVPLAN) plan --field $< --scenario $(DEMO_SCENARIO) --planner $* --truth $(DEMO)/ocean/truth.nc -o $@ --overwrite
 
-DEMO_PATHS := $(DEMO)/paths/learned.nc $(DEMO_PLANNERS:%=$(DEMO)/paths/%.nc)
+$(DEMO_PLANNERS:%=$(DEMO)/paths/%.nc): $(DEMO)/paths/%.nc: $(DEMO)/field.nc
+	mkdir -p $(DEMO)/paths
+	$(AUVPLAN) plan --field $< --scenario $(PAPER_SCENARIO) --planner $* --truth $(DEMO)/ocean/truth.nc -o $@ --overwrite
+
+DEMO_COMPARED := learned $(DEMO_INFO_PLANNERS) greedy lawnmower
+DEMO_PATHS := $(DEMO)/paths/random.nc $(DEMO_COMPARED:%=$(DEMO)/paths/%.nc)
 
 $(DEMO)/analysis.nc: $(DEMO_PATHS)
 	$(AUVPLAN) assimilate --prior $(DEMO)/ocean/ensemble.nc --truth $(DEMO)/ocean/truth.nc \
-	    --obs $(DEMO)/paths/random.nc $(foreach p,learned greedy lawnmower,--compare $(DEMO)/paths/$(p).nc) \
+	    --obs $(DEMO)/paths/random.nc $(foreach p,$(DEMO_COMPARED),--compare $(DEMO)/paths/$(p).nc) \
 	    -o $@ --overwrite
 
 $(DEMO)/report/report.md: $(DEMO)/analysis.nc

@@ -35,7 +35,7 @@ from auvplan.env.grid import FieldGrid, trilinear
 from auvplan.env.info import InfoTables, SampleMemory
 from auvplan.env.observation import Observer
 from auvplan.env.obstacles import ObstacleField
-from auvplan.env.scenario import Scenario
+from auvplan.env.scenario import Rewards, Scenario
 from auvplan.errors import ConfigError
 
 KMH_PER_MS = 3.6
@@ -244,30 +244,32 @@ class FleetEnv:
         allowed = move["moved"]
         return allowed | ~allowed.any(axis=-1, keepdims=True)
 
-    def candidate_rewards(self, sampling: dict[str, float] | None = None, sequential: bool = False) -> np.ndarray:
+    def candidate_rewards(self, sampling: dict[str, float] | None = None, sequential: bool = False, cfg: Rewards | None = None) -> np.ndarray:
         """``(n_envs, n_auv, 81)``: each AUV's immediate reward for every action, the others staying put.
 
-        ``sampling`` overrides the scenario's weights of the sampling terms (``{"gradient": w, "info": w}``).
+        ``cfg`` is the rewards block to score with (default: the scenario's; a planner may weigh the
+        terms its own way); ``sampling`` overrides its weights of the sampling terms (``{"gradient": w, "info": w}``).
         With ``sequential``, AUV i's ``r_info`` is conditioned on the best actions of AUVs 0..i−1
         (the fleet's samples of this step shared, as in :meth:`step`); the memory is left as it was.
         """
-        weights = self.term_weights if sampling is None else rewards.weights(self.scenario.rewards, sampling)
+        cfg = self.scenario.rewards if cfg is None else cfg
+        weights = self.term_weights if sampling is None and cfg is self.scenario.rewards else rewards.weights(cfg, sampling)
         actions = np.broadcast_to(np.arange(kinematics.N_ACTIONS), (self.n_envs, self.n_auv, kinematics.N_ACTIONS))
         move = self.transition(self.pos[:, :, None, :], self.heading[..., None], actions, self.t)
         new = move["pos"]  # [E, A, 81, 3]
         distance = self.grid.km_between(new[..., None, :], self.pos[:, None, None, :, :])  # [E, A, 81, A]
         others = ~np.eye(self.n_auv, dtype=bool)[:, None, :]  # [A, 1, A]
         arrival = self.arrival(move, self.t + 1, distance, others)
-        current_factor = self.scenario.rewards.current_factor
+        current_factor = cfg.current_factor
         if weights["r_info"] == 0:
-            return rewards.combine(rewards.parts(arrival, self.scenario.rewards), weights, current_factor)
+            return rewards.combine(rewards.parts(arrival, cfg), weights, current_factor)
         if self.memory is None:
             raise ConfigError(f"{self.scenario.source}: the info reward needs a field prepped with --ensemble ENSEMBLE.nc")
         where, anomaly, index = self.memory.locate(new.reshape(self.n_envs, -1, 3), self.t + 1)
         if not sequential:
             arrival.r_info = (self.memory.reward(where, anomaly, index) * self.info_scale).reshape(new.shape[:-1])
-            return rewards.combine(rewards.parts(arrival, self.scenario.rewards), weights, current_factor)
-        parts = rewards.parts(arrival, self.scenario.rewards)
+            return rewards.combine(rewards.parts(arrival, cfg), weights, current_factor)
+        parts = rewards.parts(arrival, cfg)
         out, mark, span = np.empty(new.shape[:-1]), self.memory.count, kinematics.N_ACTIONS
         envs = np.arange(self.n_envs)
         for i in range(self.n_auv):
