@@ -76,10 +76,11 @@ class CycleResult:
     obs_background: np.ndarray  # (p,) background mean at the observations
     obs_analysis: np.ndarray  # (p,)
     final_increment: np.ndarray | None = None  # (N, water cells): analysis − prior at the last frame
+    members: np.ndarray | None = None  # (T, N, water cells) float32, the analysis members (with keep_members)
 
 
 def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np.random.Generator, on_frame=None,
-               initial_increment: np.ndarray | None = None, client=None) -> CycleResult:
+               initial_increment: np.ndarray | None = None, client=None, keep_members: bool = False) -> CycleResult:
     """Assimilate ``obs`` into ``prior`` (``temp(member, time, depth, lat, lon)``, optional ``u``, ``v``).
 
     ``initial_increment`` ``(N, water cells)`` is a correction already carried into the first
@@ -87,7 +88,8 @@ def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np
     with no observations the result's ``mean`` is then the re-forecast from that correction.
     The prior may be dask-backed: it is read one frame at a time. With a ``distributed``
     ``client``, local analyses (blocks of points) and propagation (blocks of members) run on
-    its workers, with the same result.
+    its workers, with the same result. With ``keep_members`` the result also holds every frame's
+    analysis members (with no observations: the forecast members with the carried correction).
     """
     prior = prior.transpose("member", "time", "depth", "lat", "lon")
     temp = prior.temp
@@ -105,6 +107,8 @@ def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np
     increment = np.zeros((N, cells.size), np.float32) if initial_increment is None else initial_increment
     frames = {name: Frames(prior[name].data) for name in ("temp", "u", "v") if name in prior}
     active = initial_increment is not None  # is any increment non-zero yet?
+    if keep_members:
+        out.members = np.empty((T, N, cells.size), np.float32)
     for k in range(T):
         prior_k = frames["temp"][k].reshape(N, -1)  # [N, L·H·W]: a view of the in-memory prior
         background = background_at(prior_k, cells, increment)  # [N, n]
@@ -118,6 +122,8 @@ def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np
             out.obs_analysis[chosen] = observe(analysis).mean(axis=0)
             active = True
         increment = _store(out, k, analysis, prior_k, cells, water)
+        if keep_members:
+            out.members[k] = analysis
         if k == T - 1:
             out.final_increment = analysis - prior_k[:, cells]
         elif model is None:

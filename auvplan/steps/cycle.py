@@ -40,10 +40,14 @@ FRAMES = 21
 
 @dataclass
 class CycleRow:
+    """One window of one strategy: RMSE against the truth and ensemble spread (°C) before and after its samples."""
+
     cycle: int
     strategy: str
     rmse_forecast: float
     rmse_analysis: float
+    spread_forecast: float = float("nan")
+    spread_analysis: float = float("nan")
 
 
 def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, checkpoint: Path | None = None, planner: str | None = None,
@@ -92,14 +96,16 @@ def _loop(prior, truth, scenario: Scenario, strategy: Choice, settings: Settings
     increment, rows = None, []
     for k in range(cycles):
         members, window_truth = _window(prior, k), _window(truth, k)
-        forecast = run_window(members, no_observations(), settings, rng, initial_increment=increment)
-        field = _field(forecast.mean, members, settings if strategy.needs_ensemble(scenario) else None)
+        needs_info = strategy.needs_ensemble(scenario)
+        forecast = run_window(members, no_observations(), settings, rng, initial_increment=increment, keep_members=needs_info)
+        field = window_field(forecast, members, settings if needs_info else None)
         env = FleetEnv(field, scenario, n_envs=1, seed=seed + k)
         track = rollout(env, strategy.build(env, seed + k)).track
         obs = _observe(window_truth, field, track, settings.filter.obs_model, rng)
         analysis = run_window(members, obs, settings, rng, initial_increment=increment)
         increment = analysis.final_increment
-        rows.append(CycleRow(k, strategy.name, score(forecast.mean, window_truth.values), score(analysis.mean, window_truth.values)))
+        rows.append(CycleRow(k, strategy.name, score(forecast.mean, window_truth.values), score(analysis.mean, window_truth.values),
+                             spread(forecast.spread), spread(analysis.spread)))
         last = np.stack([track["lon"][:, -1], track["lat"][:, -1], track["layer"][:, -1]], axis=-1)
         scenario = replace(
             scenario, fleet=replace(scenario.fleet, starts=tuple(map(tuple, last.tolist())), heading_deg=float(np.mean(track["heading"][:, -1])))
@@ -107,21 +113,29 @@ def _loop(prior, truth, scenario: Scenario, strategy: Choice, settings: Settings
     return rows
 
 
+def spread(values: np.ndarray) -> float:
+    """The ensemble's spread over a window: the root of the mean variance over frames and water cells, °C
+    (beside the RMSE, the calibration check: a spread far below the RMSE is an ensemble that has collapsed)."""
+    return float(np.sqrt(np.nanmean(values.astype(np.float64) ** 2)))
+
+
 def _free(prior, truth, cycles: int) -> list[CycleRow]:
     """The ensemble without observations: its mean against the truth, window by window."""
     rows = []
     for k in range(cycles):
-        rmse = score(_window(prior, k).temp.mean("member").values, _window(truth, k).values)
-        rows.append(CycleRow(k, "no observations", rmse, rmse))
+        temp = _window(prior, k).temp
+        rmse, free_spread = score(temp.mean("member").values, _window(truth, k).values), spread(temp.std("member", ddof=1).values)
+        rows.append(CycleRow(k, "no observations", rmse, rmse, free_spread, free_spread))
     return rows
 
 
-def _field(mean: np.ndarray, members: xr.Dataset, info: Settings | None = None) -> xr.Dataset:
-    """field.nc of a window's forecast: its ensemble mean temperature and mean currents; with the
-    filter's ``info`` settings also the tables of ``r_info`` from the window's members (their
-    spread as in the prior run: the correction carried in from the last window is not in it)."""
+def window_field(forecast, members: xr.Dataset, info: Settings | None = None) -> xr.Dataset:
+    """field.nc of a window's forecast (a :func:`run_window` result without observations, carried from the last
+    window's analysis): its ensemble mean temperature and the members' mean currents; with the filter's ``info``
+    settings also the tables of ``r_info`` from the forecast members themselves (``keep_members``), so water the
+    fleet sampled in earlier windows, whose spread the analyses reduced, is worth less."""
     coords = {d: members[d].values for d in ("time", "depth", "lat", "lon")}
-    temp = xr.DataArray(mean, dims=("time", "depth", "lat", "lon"), coords=coords)
+    temp = xr.DataArray(forecast.mean, dims=("time", "depth", "lat", "lon"), coords=coords)
     currents = tuple(members[name].mean("member") for name in ("u", "v")) if "u" in members else None
     field = build_field(temp, coords["time"], currents)
     if info is None:
@@ -130,7 +144,16 @@ def _field(mean: np.ndarray, members: xr.Dataset, info: Settings | None = None) 
     default = InfoSettings()
     tables = InfoSettings(localization_km=getattr(chosen, "localization_km", default.localization_km),
                           localization_m=getattr(chosen, "localization_m", default.localization_m), obs_error=chosen.obs_error)
-    return field.assign(info_variables(members.temp, field, tables))
+    return field.assign(info_variables(_forecast_members(forecast, members), field, tables))
+
+
+def _forecast_members(forecast, members: xr.Dataset) -> xr.DataArray:
+    """The forecast's members ``(member, time, depth, lat, lon)`` on the grid, NaN on land."""
+    temp = members.temp.transpose("member", "time", "depth", "lat", "lon")
+    water = np.isfinite(temp.values).all(axis=(0, 1))
+    values = np.full(temp.shape, np.nan, np.float32)
+    values[:, :, water] = np.moveaxis(forecast.members, 0, 1)  # (N, T, cells)
+    return temp.copy(data=values)
 
 
 def _observe(truth: xr.DataArray, field: xr.Dataset, track: dict, model: ObsModel, rng) -> Observations:
@@ -145,6 +168,7 @@ def _observe(truth: xr.DataArray, field: xr.Dataset, track: dict, model: ObsMode
 def _csv(rows: list[CycleRow]) -> str:
     buffer = text_io.StringIO()
     writer = csv.writer(buffer)
-    writer.writerow(["cycle", "strategy", "rmse_forecast", "rmse_analysis"])
-    writer.writerows([r.cycle, r.strategy, f"{r.rmse_forecast:.5f}", f"{r.rmse_analysis:.5f}"] for r in rows)
+    writer.writerow(["cycle", "strategy", "rmse_forecast", "rmse_analysis", "spread_forecast", "spread_analysis"])
+    writer.writerows([r.cycle, r.strategy, *(f"{v:.5f}" for v in (r.rmse_forecast, r.rmse_analysis, r.spread_forecast, r.spread_analysis))]
+                     for r in rows)
     return buffer.getvalue()

@@ -2,12 +2,16 @@
 
 import csv
 
+import numpy as np
 import pytest
 import yaml
 from typer.testing import CliRunner
 
 from auvplan.cli import app
+from auvplan.da.observe import ObsModel
+from auvplan.da.window import Observations, Settings, no_observations, run_window
 from auvplan.errors import InputError
+from auvplan.loaders import load_prior, truth_on
 from auvplan.ocean.synth import SynthConfig
 from auvplan.steps import cycle
 from auvplan.steps import synth as synth_step
@@ -52,3 +56,27 @@ def test_info_greedy_cycles_on_each_window_s_ensemble(two_windows):
     rows = cycle.run(folder / "ocean", scenario, folder / "out-info", cycles=2, planner="info-greedy")
     assert [(r.cycle, r.strategy) for r in rows][:2] == [(0, "info-greedy"), (1, "info-greedy")]
     assert rows[0].rmse_analysis < rows[0].rmse_forecast  # the tables came from the window's members and the fleet sampled
+
+
+def test_water_sampled_in_one_window_is_worth_less_in_the_next(two_windows):
+    """Window 1's information tables come from its forecast members, which carry window 0's analysis: where the fleet
+    sampled at the end of window 0, the first sample of window 1 reduces less error variance than in the free ensemble."""
+    folder, _ = two_windows
+    prior = load_prior(folder / "ocean" / "ensemble.nc", None, np.random.default_rng(0))
+    truth = truth_on(prior, folder / "ocean" / "truth.nc")
+    settings = Settings()
+    first, second = cycle._window(prior, 0), cycle._window(prior, 1)
+    lon, lat = np.full(6, 114.5), np.linspace(16.0, 18.5, 6)  # a north-south line of samples in the last frame of window 0
+    when = np.full(6, first.time.values[-1])
+    depth = np.full(6, float(prior.depth.values[1]))
+    values = ObsModel(0.1).simulate(cycle._window(truth, 0), when, depth, lat, lon, np.random.default_rng(1))
+    analysis = run_window(first, Observations(when, depth, lat, lon, values), settings, np.random.default_rng(2))
+    carried = run_window(second, no_observations(), settings, np.random.default_rng(3), initial_increment=analysis.final_increment,
+                         keep_members=True)
+    free = run_window(second, no_observations(), settings, np.random.default_rng(3), keep_members=True)
+    gain = {name: cycle.window_field(result, second, settings).info_gain.isel(time=0, depth=1)
+            for name, result in (("carried", carried), ("free", free))}
+    near = {name: float(g.sel(lon=114.5, method="nearest").sel(lat=slice(16.0, 18.5)).mean()) for name, g in gain.items()}
+    far = {name: float(g.sel(lon=112.5, method="nearest").sel(lat=slice(16.0, 18.5)).mean()) for name, g in gain.items()}
+    assert near["carried"] < 0.8 * near["free"]  # the sampled water is worth less
+    assert far["carried"] == pytest.approx(far["free"], rel=0.1)  # water 200 km away is not
