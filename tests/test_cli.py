@@ -190,7 +190,7 @@ CHOICES = [("assimilate", "--method", choices.FILTERS), ("assimilate", "--resamp
 @pytest.mark.parametrize("command, option, names", CHOICES)
 def test_choices_are_listed_completed_and_refused_in_one_line(tmp_path, command, option, names):
     helped = invoke(command, "--help", env={"COLUMNS": "300"})
-    assert f"<{'|'.join(names)}>" in helped.output
+    assert f"<{'|'.join(names)}>" in helped.output or f"<list[{'|'.join(names)}]>" in helped.output  # a repeatable option: a list
     completed = runner.invoke(app, [], prog_name="auvplan", env={"_AUVPLAN_COMPLETE": "complete_bash", "COMP_WORDS": f"auvplan {command} {option} ",
                                                                    "COMP_CWORD": "3"})
     assert completed.output.split() == list(names)

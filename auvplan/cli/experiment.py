@@ -15,11 +15,13 @@ from auvplan.cli.options import (
     Filter,
     PathFormat,
     Planner,
+    PlannerName,
     Resampler,
     ScenarioOption,
     SchedulerOption,
     TempRangeOption,
     chunks_option,
+    seeds_option,
     temp_range_option,
 )
 
@@ -119,29 +121,35 @@ def report(
 def cycle(
     ocean: Annotated[Path, typer.Option(help="Folder from auvplan synth --hours 120·K: ensemble.nc (the forecast) and truth.nc.")],
     scenario: Annotated[Path, typer.Option(help="Scenario YAML (the AUVs' first starts).")],
-    output: Annotated[Path, typer.Option("--output", "-o", help="Folder: cycles.csv and cycles.png.")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="Folder: cycles.csv, cycles_summary.csv and cycles.png.")],
     cycles: Annotated[int, typer.Option(help="Number of 120 h windows.")] = 2,
-    checkpoint: Annotated[Path | None, typer.Option(help="checkpoint.pt: plan with the learned policy.")] = None,
-    planner: Annotated[Planner | None, typer.Option(help="Or a baseline planner.")] = None,
+    checkpoint: Annotated[list[Path] | None, typer.Option(help="A learned policy (run folder or .pt); repeat for several.")] = None,
+    planner: Annotated[list[PlannerName] | None, typer.Option(help="A baseline planner; repeat for several (random paths always run).")] = None,
     method: Annotated[Filter, typer.Option(help="Filter (auvplan.da.methods.FILTERS).")] = "lpf",
     members: Annotated[int | None, typer.Option(help="Ensemble members to use.")] = None,
-    seed: Annotated[int, typer.Option(min=0, help="Seed of planners, noise and filters.")] = 0,
-    overwrite: Annotated[bool, typer.Option(help="Replace an existing cycles.csv.")] = False,
+    seed: Annotated[int, typer.Option(min=0, help="Seed of planners, noise and filters (one run).")] = 0,
+    seeds: Annotated[str | None, typer.Option(help="Run every strategy once per seed, e.g. 0,1,2 (CIs over them); default: --seed.")] = None,
+    overwrite: Annotated[bool, typer.Option(help="Replace existing cycles files.")] = False,
 ) -> None:
     """The closed loop: plan on the forecast, sample the truth, assimilate, re-forecast, re-plan — K times."""
+    from rich.table import Table
+
     from auvplan.steps import cycle as step
 
     settings = filter_settings(method)
-    with console.status(f"cycling {cycles} windows…"):
-        rows = step.run(ocean, scenario, output, cycles=cycles, checkpoint=checkpoint, planner=planner, settings=settings,
-                        members=members, seed=seed, overwrite=overwrite)
-    from rich.table import Table
-
-    table = Table(title="RMSE against the truth per cycle (°C)", title_justify="left")
-    for column in ("cycle", "strategy", "forecast", "analysis"):
+    with stage_progress(None, f"cycling {cycles} windows") as on_loop:
+        rows = step.run(ocean, scenario, output, cycles=cycles, checkpoints=checkpoint or [], planners=[p.value for p in planner or []],
+                        settings=settings, members=members, seeds=seeds_option(seeds) if seeds is not None else [seed], overwrite=overwrite,
+                        on_loop=on_loop)
+    table = Table(title="analysis RMSE against the truth per window (°C, mean ± 95 % CI over seeds; gain over random paths, paired)",
+                  title_justify="left")
+    for column in ("window", "strategy", "seeds", "analysis RMSE", "gain over random"):
         table.add_column(column, justify="right" if column != "strategy" else "left")
-    for row in rows:
-        table.add_row(str(row.cycle + 1), row.strategy, f"{row.rmse_forecast:.4f}", f"{row.rmse_analysis:.4f}")
+    for row in step.summary(rows):
+        ci = "" if row["rmse_ci"] != row["rmse_ci"] else f" ± {row['rmse_ci']:.4f}"
+        gain = "—" if row["gain_over_random_percent"] != row["gain_over_random_percent"] else (
+            f"{row['gain_over_random_percent']:+.1f} %" + ("" if row["gain_ci"] != row["gain_ci"] else f" ± {row['gain_ci']:.1f}"))
+        table.add_row(str(row["cycle"] + 1), row["strategy"], str(row["seeds"]), f"{row['rmse_analysis']:.4f}{ci}", gain)
     console.print(table)
-    console.print(f"wrote {output / 'cycles.csv'} and {output / 'cycles.png'}", highlight=False)
+    console.print(f"wrote {', '.join(str(output / name) for name in step.OUTPUTS)}", highlight=False)
 

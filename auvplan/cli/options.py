@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import enum
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -12,6 +13,7 @@ from auvplan import choices
 # options with a fixed set of values: listed in --help, completed by the shell, an unknown one refused in one line
 Filter = Literal[tuple(choices.FILTERS)]
 Planner = Literal[tuple(choices.PLANNERS)]
+PlannerName = enum.Enum("PlannerName", {name: name for name in choices.PLANNERS}, type=str)  # for a repeatable --planner
 Core = Literal[tuple(choices.CORES)]
 Device = Literal[choices.DEVICES]
 Resampler = Literal[choices.RESAMPLERS]
@@ -54,3 +56,13 @@ def land_value_option(text: str) -> float | None:
     except ValueError:
         raise ConfigError(f"--land-value must be a number or 'none', got '{text}'") from None
 
+
+
+def seeds_option(text: str) -> list[int]:
+    """``--seeds 0,1,2`` as a list of ints."""
+    from auvplan.errors import ConfigError
+
+    try:
+        return [int(part) for part in text.split(",")]
+    except ValueError:
+        raise ConfigError(f"--seeds must be comma-separated integers (e.g. 0,1,2), got '{text}'") from None

@@ -155,17 +155,25 @@ def field_panels(field: xr.Dataset, path: Path, frame: int = 10, layer: int = 0)
 
 
 def cycle_rmse(rows, path: Path) -> Path:
-    """RMSE of forecast (open) and analysis (filled) per cycle and strategy."""
-    fig, ax = plt.subplots(figsize=(6, 4))
+    """Analysis RMSE per window and strategy: the mean over seeds with its 95 % CI as a band (rows of several
+    seeds), the forecast's mean dashed; the ensemble without observations in grey."""
+    fig, ax = plt.subplots(figsize=(6.5, 4))
     for strategy in dict.fromkeys(r.strategy for r in rows):
         mine = [r for r in rows if r.strategy == strategy]
-        cycles = [r.cycle + 1 for r in mine]
+        windows = sorted({r.cycle for r in mine})
         colour = planner_colour(strategy, "#333333" if strategy == "no observations" else "#d62728")
-        ax.plot(cycles, [r.rmse_analysis for r in mine], "-o", color=colour, label=f"{strategy}: analysis")
+        analysis = np.array([mean_ci([r.rmse_analysis for r in mine if r.cycle == k]) for k in windows])
+        x = np.array(windows) + 1
+        ax.plot(x, analysis[:, 0], "-o", color=colour, label=strategy if strategy == "no observations" else f"{strategy}: analysis")
+        if np.isfinite(analysis[:, 1]).any():
+            ax.fill_between(x, analysis[:, 0] - analysis[:, 1], analysis[:, 0] + analysis[:, 1], color=colour, alpha=0.15, linewidth=0)
         if strategy != "no observations":
-            ax.plot(cycles, [r.rmse_forecast for r in mine], "--o", color=colour, markerfacecolor="none", label=f"{strategy}: forecast")
-    ax.set(xlabel="cycle (120 h window)", ylabel="RMSE against the truth (°C)", title="Observe–assimilate cycle")
+            forecast = [np.mean([r.rmse_forecast for r in mine if r.cycle == k]) for k in windows]
+            ax.plot(x, forecast, "--", color=colour, alpha=0.6, linewidth=1)
+    ax.set(xlabel="window (120 h)", ylabel="RMSE against the truth (°C)",
+           title="Observe–assimilate cycle (dashed: each window's forecast; bands: 95 % CI over seeds)")
+    ax.title.set_fontsize(9)
     ax.set_xticks(sorted({r.cycle + 1 for r in rows}))
     ax.grid(alpha=0.3)
-    ax.legend(frameon=False, fontsize=8)
+    ax.legend(frameon=False, fontsize=7)
     return _save(fig, path)

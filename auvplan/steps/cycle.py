@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import csv
 import io as text_io
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -34,6 +35,7 @@ from auvplan.ocean.field import build_field
 from auvplan.planners import Choice, choose, rollout
 from auvplan.plot.figures import cycle_rmse
 from auvplan.schema import validated
+from auvplan.stats import mean_ci
 
 FRAMES = 21
 
@@ -48,22 +50,34 @@ class CycleRow:
     rmse_analysis: float
     spread_forecast: float = float("nan")
     spread_analysis: float = float("nan")
+    seed: int | None = None  # None: the ensemble without observations (no seed involved)
 
 
-def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, checkpoint: Path | None = None, planner: str | None = None,
-        settings: Settings | None = None, members: int | None = None, seed: int = 0, overwrite: bool = False) -> list[CycleRow]:
-    """Run the loop for the chosen planner and for random paths; write cycles.csv and cycles.png.
+OUTPUTS = ("cycles.csv", "cycles_summary.csv", "cycles.png")
 
-    Every input is checked before the output folder is made, so a refused run leaves nothing.
+
+def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, planners: Sequence[str] = (), checkpoints: Sequence[Path] = (),
+        settings: Settings | None = None, members: int | None = None, seeds: Sequence[int] = (0,), overwrite: bool = False,
+        on_loop=None) -> list[CycleRow]:
+    """Run the loop for each planner (baselines by name, learned policies by checkpoint) and for random paths, once per
+    seed, on the same truth; write cycles.csv (a row per window, strategy and seed), cycles_summary.csv (mean and 95 %
+    CI over the seeds, and the paired gain over random paths) and cycles.png.
+
+    Every input is checked before the output folder is made, so a refused run leaves nothing. ``on_loop(label)``
+    is called as each strategy's loop for a seed starts.
     """
     settings = settings or Settings()
     validated(settings, "cycle options")
-    choice = choose(planner, checkpoint)  # a missing or damaged checkpoint is refused now, not after the folder is made
+    strategies = strategies_of(planners, checkpoints)  # a missing or damaged checkpoint is refused now, not after the folder is made
     if cycles < 1:
         raise ConfigError(f"--cycles must be at least 1, got {cycles}")
+    seeds = [int(seed) for seed in seeds]
+    if not seeds or min(seeds) < 0 or len(set(seeds)) < len(seeds):
+        raise ConfigError(f"--seeds must be distinct non-negative integers, got {seeds}")
     out_dir, ocean_dir = Path(out_dir), Path(ocean_dir)
-    outputs = [out_dir / "cycles.csv", out_dir / "cycles.png"]
-    inputs = {"ensemble": ocean_dir / "ensemble.nc", "truth": ocean_dir / "truth.nc", "scenario": Path(scenario_path), "checkpoint": checkpoint}
+    outputs = [out_dir / name for name in OUTPUTS]
+    inputs = {"ensemble": ocean_dir / "ensemble.nc", "truth": ocean_dir / "truth.nc", "scenario": Path(scenario_path)} | {
+        f"checkpoint[{i}]": Path(c) for i, c in enumerate(checkpoints)}
     files.refuse_inputs(outputs, inputs)
     if out_dir.exists() and not out_dir.is_dir():
         raise OutputError(f"{out_dir}: exists and is not a folder; the output folder must be a folder")
@@ -71,27 +85,46 @@ def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, che
         for output in outputs:
             files.check_writable(output, overwrite)
     scenario = Scenario.from_yaml(scenario_path)
-    prior = load_prior(ocean_dir / "ensemble.nc", members, np.random.default_rng(seed))
+    prior = load_prior(ocean_dir / "ensemble.nc", members, np.random.default_rng(seeds[0]))
     if prior.sizes["time"] < (FRAMES - 1) * cycles + 1:
         raise InputError(f"{ocean_dir / 'ensemble.nc'}: {prior.sizes['time']} frames cover {(prior.sizes['time'] - 1) // (FRAMES - 1)} "
                          f"windows of 120 h; --cycles {cycles} needs {(FRAMES - 1) * cycles + 1} (make it with auvplan synth --hours {120 * cycles})")
     truth = truth_on(prior, ocean_dir / "truth.nc")
     with files.output_folder(out_dir, lock=False), files.claim(outputs, inputs, overwrite):
         rows = []
-        for strategy in (choice, choose("random", None)) if choice.name != "random" else (choice,):
-            rows += _loop(prior, truth, scenario, strategy, settings, seed, cycles)
+        for seed in seeds:
+            for name, strategy in strategies:
+                if on_loop is not None:
+                    on_loop(f"{name}, seed {seed}")
+                rows += _loop(prior, truth, scenario, name, strategy, settings, seed, cycles)
         rows += _free(prior, truth, cycles)
         files.write_text(outputs[0], _csv(rows))
-        with files.atomic_path(outputs[1]) as tmp:
+        files.write_text(outputs[1], _summary_csv(summary(rows)))
+        with files.atomic_path(outputs[2]) as tmp:
             cycle_rmse(rows, tmp)
     return rows
+
+
+def strategies_of(planners: Sequence[str], checkpoints: Sequence[Path]) -> list[tuple[str, Choice]]:
+    """The loop's strategies, named: random paths first (the reference), then each baseline and each checkpoint
+    (``learned``, or ``learned-<run folder>`` when there are several)."""
+    if not planners and not checkpoints:
+        raise ConfigError("give at least one --planner or --checkpoint")
+    named = [("random", choose("random", None))] + [(name, choose(name, None)) for name in planners if name != "random"]
+    for path in map(Path, checkpoints):
+        named.append(("learned" if len(checkpoints) == 1 else f"learned-{(path if path.is_dir() else path.parent).name}", choose(None, path)))
+    names = [name for name, _ in named]
+    twice = next((name for i, name in enumerate(names) if name in names[:i]), None)
+    if twice is not None:
+        raise ConfigError(f"--planner and --checkpoint: '{twice}' is given twice")
+    return named
 
 
 def _window(ds: xr.Dataset | xr.DataArray, k: int):
     return ds.isel(time=slice((FRAMES - 1) * k, (FRAMES - 1) * k + FRAMES))
 
 
-def _loop(prior, truth, scenario: Scenario, strategy: Choice, settings: Settings, seed: int, cycles: int) -> list[CycleRow]:
+def _loop(prior, truth, scenario: Scenario, name: str, strategy: Choice, settings: Settings, seed: int, cycles: int) -> list[CycleRow]:
     rng = np.random.default_rng(seed)
     increment, rows = None, []
     for k in range(cycles):
@@ -104,8 +137,8 @@ def _loop(prior, truth, scenario: Scenario, strategy: Choice, settings: Settings
         obs = _observe(window_truth, field, track, settings.filter.obs_model, rng)
         analysis = run_window(members, obs, settings, rng, initial_increment=increment)
         increment = analysis.final_increment
-        rows.append(CycleRow(k, strategy.name, score(forecast.mean, window_truth.values), score(analysis.mean, window_truth.values),
-                             spread(forecast.spread), spread(analysis.spread)))
+        rows.append(CycleRow(k, name, score(forecast.mean, window_truth.values), score(analysis.mean, window_truth.values),
+                             spread(forecast.spread), spread(analysis.spread), seed))
         last = np.stack([track["lon"][:, -1], track["lat"][:, -1], track["layer"][:, -1]], axis=-1)
         scenario = replace(
             scenario, fleet=replace(scenario.fleet, starts=tuple(map(tuple, last.tolist())), heading_deg=float(np.mean(track["heading"][:, -1])))
@@ -165,10 +198,34 @@ def _observe(truth: xr.DataArray, field: xr.Dataset, track: dict, model: ObsMode
     return Observations(flat(times), flat(track["depth"]), flat(track["lat"]), flat(track["lon"]), flat(values))
 
 
+def summary(rows: list[CycleRow]) -> list[dict]:
+    """Per strategy and window: the analysis RMSE's mean and 95 % CI half-width over the seeds, and the gain over
+    random paths of the same seed (%, mean and CI of the paired differences; NaN for the references)."""
+    random = {(r.cycle, r.seed): r.rmse_analysis for r in rows if r.strategy == "random"}
+    out = []
+    for strategy in dict.fromkeys(r.strategy for r in rows):
+        for cycle in sorted({r.cycle for r in rows if r.strategy == strategy}):
+            mine = [r for r in rows if r.strategy == strategy and r.cycle == cycle]
+            rmse, half = mean_ci([r.rmse_analysis for r in mine])
+            paired = [100 * (random[(cycle, r.seed)] - r.rmse_analysis) / random[(cycle, r.seed)] for r in mine if (cycle, r.seed) in random]
+            gain, gain_half = mean_ci(paired) if strategy not in ("random", "no observations") else (float("nan"), float("nan"))
+            out.append({"cycle": cycle, "strategy": strategy, "seeds": len(mine), "rmse_analysis": rmse, "rmse_ci": half,
+                        "gain_over_random_percent": gain, "gain_ci": gain_half})
+    return out
+
+
 def _csv(rows: list[CycleRow]) -> str:
     buffer = text_io.StringIO()
     writer = csv.writer(buffer)
-    writer.writerow(["cycle", "strategy", "rmse_forecast", "rmse_analysis", "spread_forecast", "spread_analysis"])
-    writer.writerows([r.cycle, r.strategy, *(f"{v:.5f}" for v in (r.rmse_forecast, r.rmse_analysis, r.spread_forecast, r.spread_analysis))]
-                     for r in rows)
+    writer.writerow(["cycle", "strategy", "seed", "rmse_forecast", "rmse_analysis", "spread_forecast", "spread_analysis"])
+    writer.writerows([r.cycle, r.strategy, "" if r.seed is None else r.seed,
+                      *(f"{v:.5f}" for v in (r.rmse_forecast, r.rmse_analysis, r.spread_forecast, r.spread_analysis))] for r in rows)
+    return buffer.getvalue()
+
+
+def _summary_csv(table: list[dict]) -> str:
+    buffer = text_io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=list(table[0]))
+    writer.writeheader()
+    writer.writerows({k: f"{v:.5f}" if isinstance(v, float) else v for k, v in row.items()} for row in table)
     return buffer.getvalue()

@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 from auvplan.cli import app
 from auvplan.da.observe import ObsModel
 from auvplan.da.window import Observations, Settings, no_observations, run_window
-from auvplan.errors import InputError
+from auvplan.errors import ConfigError, InputError
 from auvplan.loaders import load_prior, truth_on
 from auvplan.ocean.synth import SynthConfig
 from auvplan.steps import cycle
@@ -35,8 +35,10 @@ def test_two_cycles_from_the_cli(two_windows):
     assert result.exit_code == 0, result.output
     with open(folder / "out" / "cycles.csv") as handle:
         rows = list(csv.DictReader(handle))
-    assert [(r["cycle"], r["strategy"]) for r in rows] == [("0", "greedy"), ("1", "greedy"), ("0", "random"), ("1", "random"),
-                                                            ("0", "no observations"), ("1", "no observations")]
+    assert [(r["cycle"], r["strategy"], r["seed"]) for r in rows] == [("0", "random", "0"), ("1", "random", "0"), ("0", "greedy", "0"),
+                                                                       ("1", "greedy", "0"), ("0", "no observations", ""),
+                                                                       ("1", "no observations", "")]
+    assert all(float(r["spread_forecast"]) > 0 for r in rows)
     by = {(r["strategy"], r["cycle"]): (float(r["rmse_forecast"]), float(r["rmse_analysis"])) for r in rows}
     for strategy in ("greedy", "random"):
         assert by[(strategy, "0")][1] < by[(strategy, "0")][0]  # assimilating helps in the window
@@ -48,14 +50,40 @@ def test_two_cycles_from_the_cli(two_windows):
 def test_the_ocean_must_cover_the_cycles(two_windows):
     folder, scenario = two_windows
     with pytest.raises(InputError, match="--cycles 3 needs 61"):
-        cycle.run(folder / "ocean", scenario, folder / "out3", cycles=3, planner="random")
+        cycle.run(folder / "ocean", scenario, folder / "out3", cycles=3, planners=["random"])
 
 
 def test_info_greedy_cycles_on_each_window_s_ensemble(two_windows):
     folder, scenario = two_windows
-    rows = cycle.run(folder / "ocean", scenario, folder / "out-info", cycles=2, planner="info-greedy")
-    assert [(r.cycle, r.strategy) for r in rows][:2] == [(0, "info-greedy"), (1, "info-greedy")]
-    assert rows[0].rmse_analysis < rows[0].rmse_forecast  # the tables came from the window's members and the fleet sampled
+    rows = cycle.run(folder / "ocean", scenario, folder / "out-info", cycles=2, planners=["info-greedy"])
+    mine = [r for r in rows if r.strategy == "info-greedy"]
+    assert [(r.cycle, r.strategy) for r in mine] == [(0, "info-greedy"), (1, "info-greedy")]
+    assert mine[0].rmse_analysis < mine[0].rmse_forecast  # the tables came from the window's members and the fleet sampled
+
+
+def test_several_planners_and_seeds_share_the_truth_and_the_references(two_windows):
+    folder, scenario = two_windows
+    rows = cycle.run(folder / "ocean", scenario, folder / "out-many", cycles=2, planners=["lawnmower", "greedy"], seeds=[0, 1])
+    assert [(r.strategy, r.seed) for r in rows if r.cycle == 0] == [("random", 0), ("lawnmower", 0), ("greedy", 0), ("random", 1),
+                                                                    ("lawnmower", 1), ("greedy", 1), ("no observations", None)]
+    first = {r.seed: r.rmse_forecast for r in rows if r.cycle == 0 and r.seed is not None}
+    assert first[0] == first[1]  # window 0's forecast is the prior, whatever the seed
+    table = {(row["strategy"], row["cycle"]): row for row in cycle.summary(rows)}
+    lawn = [r for r in rows if r.strategy == "lawnmower" and r.cycle == 1]
+    rand = {r.seed: r.rmse_analysis for r in rows if r.strategy == "random" and r.cycle == 1}
+    expected = np.mean([100 * (rand[r.seed] - r.rmse_analysis) / rand[r.seed] for r in lawn])
+    assert table[("lawnmower", 1)]["gain_over_random_percent"] == pytest.approx(expected) and table[("lawnmower", 1)]["seeds"] == 2
+    assert np.isfinite(table[("greedy", 0)]["rmse_ci"]) and np.isnan(table[("random", 0)]["gain_over_random_percent"])
+    assert (folder / "out-many" / "cycles_summary.csv").read_text().startswith("cycle,strategy,seeds,rmse_analysis")
+
+
+@pytest.mark.parametrize("kwargs, message", [({"planners": []}, "at least one --planner"), ({"planners": ["greedy", "greedy"]}, "given twice"),
+                                             ({"planners": ["greedy"], "seeds": [0, 0]}, "distinct")])
+def test_bad_strategies_and_seeds_are_refused_before_anything_is_written(two_windows, kwargs, message):
+    folder, scenario = two_windows
+    with pytest.raises(ConfigError, match=message):
+        cycle.run(folder / "ocean", scenario, folder / "refused", cycles=1, **kwargs)
+    assert not (folder / "refused").exists()
 
 
 def test_water_sampled_in_one_window_is_worth_less_in_the_next(two_windows):
