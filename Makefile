@@ -6,7 +6,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 AUVPLAN := $(BIN)/auvplan
 
-.PHONY: install lint test demo bench learning clean scenario1 scenario2 scenario3 fleet-size
+.PHONY: install lint test demo cycle bench learning clean scenario1 scenario2 scenario3 fleet-size
 .DELETE_ON_ERROR:
 .SECONDARY:  # keep checkpoints and paths between pipeline steps
 
@@ -99,6 +99,25 @@ $(DEMO)/report/report.md: $(DEMO)/analysis.nc
 demo: $(DEMO)/report/report.md
 	@echo "report: $(DEMO)/report/report.md"
 
+# --- cycle: the observe–assimilate loop over CYCLE_WINDOWS windows of a fresh ocean (docs/cycle.md) -------------
+# every planner of CYCLE_PLANNERS and random paths, once per seed of CYCLE_SEEDS, on the same truth; lpf with 32 members
+CYCLE          := cycle
+CYCLE_WINDOWS  ?= 4
+CYCLE_SEEDS    ?= 0,1,2
+CYCLE_OCEAN    ?= 7
+CYCLE_PLANNERS ?= lawnmower info-greedy
+CYCLE_SCENARIO ?= examples/scenarios/table4-info.yaml
+
+$(CYCLE)/ocean/ensemble.nc: $(STAMP)
+	$(AUVPLAN) synth $(CYCLE)/ocean --seed $(CYCLE_OCEAN) --hours $$((120 * $(CYCLE_WINDOWS))) --overwrite
+
+$(CYCLE)/cycles.csv: $(CYCLE)/ocean/ensemble.nc $(CYCLE_SCENARIO)
+	$(AUVPLAN) cycle --ocean $(CYCLE)/ocean --scenario $(CYCLE_SCENARIO) --cycles $(CYCLE_WINDOWS) $(CYCLE_PLANNERS:%=--planner %) \
+	    --seeds $(CYCLE_SEEDS) --members 32 -o $(CYCLE) --overwrite
+
+cycle: $(CYCLE)/cycles.csv
+	@echo "cycle: $(CYCLE)/cycles_summary.csv, $(CYCLE)/cycles.png"
+
 # --- the paper's experiments (Sections 4.2-4.5) -------------------------------------------
 # All four agents x SEEDS, paper-size training (examples/train/paper.yaml): hours per agent and
 # seed on a CPU, minutes on a GPU. Override e.g.  make scenario1 SEEDS="0 1" EPISODES=300 \
@@ -152,4 +171,4 @@ scenario1 scenario2 scenario3 fleet-size: %: $(RESULTS)/%/report/report.md
 	@echo "report: $<"
 
 clean:
-	rm -rf $(DEMO)
+	rm -rf $(DEMO) $(CYCLE)
