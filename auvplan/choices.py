@@ -8,7 +8,7 @@ alone and their modules import them.
 """
 
 FILTERS = ("lpf", "pf", "letkf")  # the keys of auvplan.da.methods.FILTERS
-PLANNERS = ("random", "lawnmower", "greedy", "info-greedy")  # the keys of auvplan.planners.BASELINES
+PLANNERS = ("random", "lawnmower", "greedy", "info-greedy", "info-rollout")  # the keys of auvplan.planners.BASELINES
 CORES = ("gru", "lstm", "rnn", "none")  # the keys of auvplan.agents.cores.CORES
 DEVICES = ("auto", "cpu", "cuda")  # what auvplan.agents.trainer.resolve_device accepts
 RESAMPLERS = ("systematic", "stratified", "residual", "multinomial")  # auvplan.da.particle

@@ -422,6 +422,8 @@ def plan(
     seed: Annotated[int, typer.Option(min=0, help="Seed of the planner and the observation noise.")] = 0,
     format: Annotated[PathFormat, typer.Option("--format", help="Also write waypoints: csv or geojson (nc is always written).")] = "nc",
     device: Annotated[Device, typer.Option(help="Device of a learned planner.")] = "cpu",
+    horizon: Annotated[int | None, typer.Option(help="info-rollout: moves rolled out after the current one (default 4).")] = None,
+    candidates: Annotated[int | None, typer.Option(help="info-rollout: moves tried per AUV and step (default 4).")] = None,
     overwrite: Annotated[bool, typer.Option(help="Replace existing outputs.")] = False,
 ) -> None:
     """Roll a learned policy or a baseline planner out into AUV paths with the paper's path metrics."""
@@ -429,7 +431,8 @@ def plan(
 
     formats = ("nc",) if format == "nc" else ("nc", format)
     result = step.run(field, scenario, output, checkpoint=checkpoint, planner=planner, truth=truth, obs_error=obs_error, seed=seed,
-                      formats=formats, overwrite=overwrite, device=device)
+                      formats=formats, overwrite=overwrite, device=device,
+                      planner_options={k: v for k, v in {"horizon": horizon, "candidates": candidates}.items() if v is not None})
     console.print(metrics_table(result.metrics, f"{result.paths.attrs['planner']} on {result.paths.attrs['scenario']}"))
     console.print("wrote " + ", ".join(str(p) for p in result.written), highlight=False, soft_wrap=True)
 

@@ -12,10 +12,12 @@ from auvplan.errors import ConfigError
 from auvplan.planners.base import Planner, Rollout, rollout
 from auvplan.planners.greedy import GreedyPlanner
 from auvplan.planners.info_greedy import InfoGreedyPlanner
+from auvplan.planners.info_rollout import InfoRolloutPlanner
 from auvplan.planners.lawnmower import LawnmowerPlanner
 from auvplan.planners.random import RandomPlanner
 
-BASELINES = {"random": RandomPlanner, "lawnmower": LawnmowerPlanner, "greedy": GreedyPlanner, "info-greedy": InfoGreedyPlanner}
+BASELINES = {"random": RandomPlanner, "lawnmower": LawnmowerPlanner, "greedy": GreedyPlanner, "info-greedy": InfoGreedyPlanner,
+             "info-rollout": InfoRolloutPlanner}
 
 
 
@@ -36,6 +38,6 @@ def baseline(name: str | None) -> type:
     return BASELINES[name]
 
 
-__all__ = ["BASELINES", "GreedyPlanner", "InfoGreedyPlanner", "LawnmowerPlanner", "Planner", "RandomPlanner", "Rollout", "baseline",
-           "make_planner",
+__all__ = ["BASELINES", "GreedyPlanner", "InfoGreedyPlanner", "InfoRolloutPlanner", "LawnmowerPlanner", "Planner", "RandomPlanner", "Rollout",
+           "baseline", "make_planner",
            "rollout"]

@@ -14,6 +14,7 @@ differ from its course over ground).
 
 from __future__ import annotations
 
+import inspect
 import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -30,7 +31,7 @@ from auvplan.env import FleetEnv, Scenario
 from auvplan.errors import ConfigError, InputError
 from auvplan.loaders import load_field
 from auvplan.ocean.ingest import align_longitudes, load_temperature, open_dataset
-from auvplan.planners import Planner, Rollout, make_planner, rollout
+from auvplan.planners import Planner, Rollout, baseline, make_planner, rollout
 from auvplan.planners.metrics import path_metrics
 from auvplan.schema import plain
 
@@ -53,7 +54,7 @@ class PlanResult:
 def run(
     field_path: Path, scenario_path: Path, output: Path, *, checkpoint: Path | None = None, planner: str | None = None,
     truth: Path | None = None, obs_error: float = 0.1, seed: int = 0, formats: tuple[str, ...] = ("nc",),
-    overwrite: bool = False, device: str = "cpu",
+    overwrite: bool = False, device: str = "cpu", planner_options: dict | None = None,
 ) -> PlanResult:
     """Plan, sample and write; everything is checked before anything is written, and no output may be an input."""
     output = Path(output)
@@ -62,19 +63,20 @@ def run(
     targets = _targets(output, formats)
     inputs = {"field": Path(field_path), "scenario": Path(scenario_path), "checkpoint": checkpoint, "truth": truth}
     with files.claim(targets, inputs, overwrite):
-        return _plan(field_path, scenario_path, targets, checkpoint, planner, truth, obs_error, seed, formats, device)
+        return _plan(field_path, scenario_path, targets, checkpoint, planner, truth, obs_error, seed, formats, device, planner_options)
 
 
-def _plan(field_path, scenario_path, targets: list[Path], checkpoint, planner, truth, obs_error, seed, formats, device) -> PlanResult:
+def _plan(field_path, scenario_path, targets: list[Path], checkpoint, planner, truth, obs_error, seed, formats, device,
+          planner_options=None) -> PlanResult:
     output = targets[0]
     check_options(planner, checkpoint, obs_error)
     field = load_field(field_path)
     scenario = Scenario.from_yaml(scenario_path)
     truth_ds = open_dataset(truth) if truth is not None else None
-    paths, metrics, chosen = roll_out(field, scenario, planner, checkpoint, truth_ds, obs_error, seed, device, str(truth))
+    paths, metrics, chosen = roll_out(field, scenario, planner, checkpoint, truth_ds, obs_error, seed, device, str(truth), planner_options)
     inputs = {"field": Path(field_path), "scenario": Path(scenario_path)} | ({"checkpoint": chosen.path} if checkpoint else {}) | (
         {"truth": Path(truth)} if truth else {})
-    options = {"planner": chosen.name, "obs_error": obs_error, "seed": seed, "formats": list(formats)}
+    options = {"planner": chosen.name, "obs_error": obs_error, "seed": seed, "formats": list(formats)} | (planner_options or {})
     paths.attrs = files.provenance("plan", options, inputs) | paths.attrs
     validate_paths(paths, output)
     return PlanResult(paths, metrics, _write(paths, metrics, targets))
@@ -89,15 +91,17 @@ def check_options(planner: str | None, checkpoint, obs_error: float) -> None:
 
 
 def roll_out(field: xr.Dataset, scenario: Scenario, planner: str | None, checkpoint, truth: xr.Dataset | None, obs_error: float, seed: int,
-             device: str = "cpu", truth_source: str = "truth") -> tuple[xr.Dataset, dict[str, dict[str, float]], Planner]:
+             device: str = "cpu", truth_source: str = "truth", planner_options: dict | None = None,
+             ) -> tuple[xr.Dataset, dict[str, dict[str, float]], Planner]:
     """The paths of a planner on a loaded, validated field (the work of :func:`run`, without files; options
     checked by :func:`check_options`).
 
     Returns the paths dataset (without provenance), the Table-5 metrics and the planner that made
-    them; ``truth`` (an opened dataset, or None for the forecast field) gives ``temp_obs``.
+    them; ``truth`` (an opened dataset, or None for the forecast field) gives ``temp_obs``; ``planner_options``
+    (e.g. info-rollout's ``horizon``, ``candidates``) go to the baseline's constructor.
     """
     env = FleetEnv(field, scenario, n_envs=1, seed=seed)
-    chosen = make_planner(planner, checkpoint, env, seed, device)
+    chosen = make_planner(planner, checkpoint, env, seed, device) if not planner_options else baseline_with(planner, seed, planner_options)
     truth_temp = _truth_covering(field, truth, truth_source) if truth is not None else None
     result = rollout(env, chosen)
     paths = paths_dataset(result, env, field, truth_temp if truth_temp is not None else field.temp, obs_error, np.random.default_rng(seed + 1))
@@ -109,11 +113,20 @@ def roll_out(field: xr.Dataset, scenario: Scenario, planner: str | None, checkpo
     return paths, path_metrics(result, env.dt_h), chosen
 
 
+def baseline_with(name: str | None, seed: int, options: dict) -> Planner:
+    """The baseline ``name`` built with ``options``; a ConfigError if it takes none of them (e.g. ``--horizon`` with greedy)."""
+    cls = baseline(name) if name is not None else None
+    unknown = sorted(set(options) - set(inspect.signature(cls).parameters if cls else ()))
+    if unknown:
+        raise ConfigError(f"--{unknown[0]}: not an option of {'--checkpoint' if cls is None else '--planner ' + name}")
+    return cls(seed=seed, **options)
+
+
 def _sampling_of(planner, scenario: Scenario) -> str:
     """The sampling term a planner optimises: a learned one's training scenario's, ``info`` for info-greedy, else the scenario's."""
     if hasattr(planner, "payload"):
         return str(planner.payload.get("scenario", {}).get("rewards", {}).get("sampling", "gradient"))
-    return "info" if planner.name == "info-greedy" else scenario.rewards.sampling
+    return "info" if planner.name in ("info-greedy", "info-rollout") else scenario.rewards.sampling
 
 
 def _truth_covering(field: xr.Dataset, truth: xr.Dataset, path: str) -> xr.DataArray:

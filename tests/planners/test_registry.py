@@ -41,7 +41,7 @@ def test_a_registered_planner_is_made_by_name_and_rolls_out(registered):
 
 
 def test_an_unregistered_planner_is_refused_naming_the_known_ones():
-    with pytest.raises(ConfigError, match=r"planner: unknown planner 'straight' \(known: random, lawnmower, greedy, info-greedy\)"):
+    with pytest.raises(ConfigError, match=r"planner: unknown planner 'straight' \(known: random, lawnmower, greedy, info-greedy, info-rollout\)"):
         make_planner("straight", None, None, seed=0)
 
 

@@ -1,0 +1,181 @@
+"""Non-myopic planning without learning: a policy-improvement rollout on top of info-greedy
+(Bertsekas' multiagent rollout, with the fleet's information as the objective).
+
+At every step each AUV in turn (the AUVs before it keep the moves they just chose, those after
+it act as info-greedy) takes its ``candidates`` best moves by the info-greedy score, rolls the
+whole fleet forward with info-greedy from each of them on copies of the environment — the ``K``
+candidates as ``K`` environments stepped together (:meth:`FleetEnv.resized`), the memory of
+samples copied into them — over the current move and ``horizon`` more, and keeps the candidate
+whose rollout earns the most information (the sum of ``r_info`` over the AUVs and the rollout's
+moves). Info-greedy's own move is always the first candidate and wins ties, so with the
+horizon reaching the window's end the plan's information is at least info-greedy's; with a
+shorter horizon it is a truncated rollout (the usual approximation). Needs a field prepped with
+``--ensemble``.
+
+Cost: per step, ``n_auv`` rollouts of ``horizon + 1`` moves on ``K`` environments, so about
+``n_auv · K · (horizon + 1)`` info-greedy moves of the fleet per step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from auvplan.env import FleetEnv
+from auvplan.env.kinematics import N_ACTIONS
+from auvplan.errors import ConfigError
+from auvplan.planners.info_greedy import INFO_ONLY
+
+DEFAULT_HORIZON = 4  # moves looked ahead after the current one
+DEFAULT_CANDIDATES = 4  # moves tried per AUV and step
+NO_SAMPLING = {"gradient": 0.0, "info": 0.0}
+FREE = -1  # in a ``forced`` array: the AUV chooses by the info-greedy score
+
+
+class InfoRolloutPlanner:
+    """Policy-improvement rollout of info-greedy.
+
+    Parameters
+    ----------
+    seed
+        Unused (the planner is deterministic); accepted like every baseline's.
+    horizon
+        Moves rolled out after the current one (0 … the window's steps − 1); the rollout is cut at
+        the window's end.
+    candidates
+        Moves tried per AUV and step (1 … 81); 1 is info-greedy.
+    """
+
+    name = "info-rollout"
+
+    def __init__(self, seed: int | None = None, horizon: int = DEFAULT_HORIZON, candidates: int = DEFAULT_CANDIDATES):
+        del seed  # deterministic
+        self.horizon, self.candidates = _checked(horizon, "horizon", 0, None), _checked(candidates, "candidates", 1, N_ACTIONS)
+        self._copies: FleetEnv | None = None
+
+    def reset(self, env: FleetEnv) -> None:
+        if env.memory is None:
+            raise ConfigError("--planner info-rollout needs a field prepped with --ensemble ENSEMBLE.nc")
+        if self.horizon > env.steps - 1:
+            raise ConfigError(f"--horizon: {self.horizon} moves after the first go past the window's {env.steps} moves "
+                              f"(at most {env.steps - 1})")
+        env.score_info = True  # report r_info in the paths even when the scenario samples the gradient
+        self._copies = env.resized(env.n_envs * self.candidates)
+        self._copies.score_info = True
+
+    def act(self, env: FleetEnv, obs: dict[str, np.ndarray]) -> np.ndarray:
+        """``(n_envs, n_auv)`` actions: each AUV's best candidate by its rollout's information."""
+        E, A, K = env.n_envs, env.n_auv, self.candidates
+        moves = min(self.horizon, env.steps - env.t - 1) + 1  # the current move and the ones after it, within the window
+        chosen = np.full((E, A), FREE)
+        for i in range(A):
+            scores, _ = sequential_scores(env, chosen)
+            tried = np.argsort(-scores[:, i], axis=-1, kind="stable")[:, :K]  # [E, K]; tried[:, 0] is info-greedy's move
+            forced = np.repeat(chosen, K, axis=0)  # [E·K, A]: the AUVs before i as chosen, i a candidate, the others free
+            forced[:, i] = tried.ravel()
+            value = rollout_information(self._copies, env, forced, moves).reshape(E, K)
+            chosen[:, i] = tried[np.arange(E), _best(value)]
+        return chosen
+
+
+def _best(value: np.ndarray) -> np.ndarray:
+    """``(E,)`` index of the best of ``value`` ``(E, K)``; candidate 0 (the base policy's) unless another beats it beyond rounding."""
+    base = value[:, :1]
+    better = value > base + 1e-9 * np.maximum(np.abs(base), 1.0)
+    return np.where(better.any(axis=1), np.where(better, value, -np.inf).argmax(axis=1), 0)
+
+
+def _checked(value, key: str, low: int, high: int | None) -> int:
+    """``value`` as an int in ``low … high``, else a one-line ConfigError naming the option."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low or (high is not None and value > high):
+        span = f"{low} … {high}" if high is not None else f"≥ {low}"
+        raise ConfigError(f"--{key}: must be an integer {span}, got {value!r}")
+    return int(value)
+
+
+def sequential_scores(env: FleetEnv, forced: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Info-greedy's scores with some AUVs' moves imposed.
+
+    Parameters
+    ----------
+    env
+        The environment (any ``n_envs``); its memory is left as it was.
+    forced
+        ``(n_envs, n_auv)`` action indices, :data:`FREE` (−1) where the AUV chooses.
+
+    Returns
+    -------
+    scores, actions
+        ``(n_envs, n_auv, 81)`` each AUV's Eq. 9 reward with ``r_info`` as the sampling term (reward
+        units), its ``r_info`` conditioned on every earlier sample and on the moves of the AUVs before
+        it (imposed or chosen); and the ``(n_envs, n_auv)`` moves (imposed, else the best score,
+        ties to the lowest index). With nothing imposed this is ``env.candidate_rewards(INFO_ONLY,
+        sequential=True)``.
+    """
+    rest, coefficient = _score_parts(env)
+    E, A = forced.shape
+    new = env.transition(env.pos[:, :, None, :], env.heading[..., None], np.arange(N_ACTIONS), env.t)["pos"]
+    where, anomaly, index = env.memory.locate(new.reshape(E, -1, 3), env.t + 1)
+    scores, actions, mark, envs = np.empty(rest.shape), forced.copy(), env.memory.count, np.arange(E)
+    try:
+        for i in range(A):
+            own = slice(i * N_ACTIONS, (i + 1) * N_ACTIONS)
+            r_info = env.memory.reward(where[:, own], anomaly[:, own], tuple(x[:, own] for x in index)) * env.info_scale
+            scores[:, i] = rest[:, i] + coefficient[:, i] * r_info
+            actions[:, i] = np.where(forced[:, i] == FREE, scores[:, i].argmax(axis=-1), forced[:, i])
+            taken = i * N_ACTIONS + actions[:, i]
+            env.memory.add(where[envs, taken], anomaly[envs, taken])
+    finally:
+        env.memory.count = mark
+    return scores, actions
+
+
+def _score_parts(env: FleetEnv) -> tuple[np.ndarray, np.ndarray]:
+    """Info-greedy's score of every move as ``rest + coefficient · r_info``, each ``(n_envs, n_auv, 81)``.
+
+    The environment composes Eq. 9 from ``r_info``; it is affine in it (``(1 + r_cur) · r_info +
+    r_collab + penalties`` today), with parts that do not depend on the memory of samples. They are read
+    from two previews: without a sampling term (``rest``), and with ``r_info`` against an empty memory,
+    where it is the first-sample reward ``r0`` (cheap: no conditioning), so ``coefficient = (preview −
+    rest) / r0``. Where ``r0`` is 0 (no ensemble variance, no gain) every conditioned ``r_info`` is 0 too.
+    """
+    rest = env.candidate_rewards(NO_SAMPLING)
+    new = env.transition(env.pos[:, :, None, :], env.heading[..., None], np.arange(N_ACTIONS), env.t)["pos"]
+    mark = env.memory.count
+    try:
+        env.memory.count = 0
+        first = env.candidate_rewards(INFO_ONLY)
+        r0 = env.memory.reward(*env.memory.locate(new.reshape(env.n_envs, -1, 3), env.t + 1)).reshape(rest.shape) * env.info_scale
+    finally:
+        env.memory.count = mark
+    with np.errstate(invalid="ignore", divide="ignore"):
+        coefficient = np.where(r0 > 0, (first - rest) / r0, 0.0)
+    return rest, coefficient
+
+
+def load_state(copies: FleetEnv, env: FleetEnv, repeats: int) -> None:
+    """Put ``copies`` (``n_envs · repeats`` environments) in ``env``'s state, each environment ``repeats`` times:
+    positions, headings, pitches, frame and the memory of samples (its arrays up to ``count``)."""
+    for key in ("pos", "heading", "pitch"):
+        setattr(copies, key, np.repeat(getattr(env, key), repeats, axis=0))
+    copies.t, count = env.t, env.memory.count
+    copies.memory.where[:, :count] = np.repeat(env.memory.where[:, :count], repeats, axis=0)
+    copies.memory.anomaly[:, :count] = np.repeat(env.memory.anomaly[:, :count], repeats, axis=0)
+    copies.memory.count = count
+
+
+def rollout_information(copies: FleetEnv, env: FleetEnv, forced: np.ndarray, moves: int) -> np.ndarray:
+    """``(n_envs · K,)``: the fleet's ``r_info`` summed over ``moves`` moves from ``env``'s state (reward units).
+
+    The first move imposes ``forced`` ``(n_envs · K, n_auv)`` (:data:`FREE` AUVs choose by the
+    info-greedy score given the imposed ones before them); then every AUV follows info-greedy.
+    ``copies`` (``n_envs · K`` environments of ``env``'s fleet and field) is overwritten.
+    """
+    load_state(copies, env, forced.shape[0] // env.n_envs)
+    _, actions = sequential_scores(copies, forced)
+    total = np.zeros(forced.shape[0])
+    for move in range(moves):
+        if move:
+            actions = copies.candidate_rewards(INFO_ONLY, sequential=True).argmax(axis=-1)
+        *_, info = copies.step(actions)
+        total += info["r_info"].sum(axis=-1)
+    return total

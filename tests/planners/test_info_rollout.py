@@ -1,0 +1,108 @@
+"""info-rollout: the policy-improvement rollout of info-greedy (auvplan/planners/info_rollout.py)."""
+
+import numpy as np
+import pytest
+import xarray as xr
+from typer.testing import CliRunner
+
+from auvplan.cli import app
+from auvplan.env import FleetEnv
+from auvplan.errors import ConfigError
+from auvplan.planners import InfoGreedyPlanner, InfoRolloutPlanner, rollout
+from auvplan.planners.info_greedy import INFO_ONLY
+from auvplan.planners.info_rollout import FREE, sequential_scores
+from tests.env.conftest import make_field, scenario, with_ensemble
+
+STARTS = [[112.6, 17.4, 4], [112.6, 18.2, 5], [112.7, 18.6, 3]]
+
+
+def fleet(steps: int = 6, **overrides):
+    return scenario(STARTS, currents=True, steps=steps, **overrides)
+
+
+@pytest.fixture(scope="module")
+def info_field():
+    return with_ensemble(make_field(u=0.15, v=-0.05), n_members=8)
+
+
+def test_sequential_scores_with_nothing_imposed_are_info_greedys(info_field):
+    env = FleetEnv(info_field, fleet())
+    env.reset()
+    env.score_info = True
+    env.step(np.full((1, 3), 40))
+    before = env.memory.count
+    scores, actions = sequential_scores(env, np.full((1, 3), FREE))
+    expected = env.candidate_rewards(INFO_ONLY, sequential=True)
+    np.testing.assert_allclose(scores, expected, rtol=1e-12, atol=1e-12)
+    assert (actions == expected.argmax(axis=-1)).all() and env.memory.count == before
+
+
+def test_an_imposed_move_conditions_the_auvs_after_it(info_field):
+    env = FleetEnv(info_field, scenario([STARTS[0], STARTS[0], STARTS[2]], currents=True, steps=6))  # AUVs 0 and 1 side by side
+    env.reset()
+    free_scores, free = sequential_scores(env, np.full((1, 3), FREE))
+    m = free[0, 1]
+    scores, actions = sequential_scores(env, np.array([[m, FREE, FREE]]))  # AUV 0 takes the move AUV 1 would have taken
+    assert actions[0, 0] == m
+    np.testing.assert_array_equal(scores[0, 0], free_scores[0, 0])  # AUV 0 is conditioned on the past alone either way
+    rest = env.candidate_rewards({"gradient": 0.0, "info": 0.0})[0, 1, m]  # AUV 1's score without the information term
+    assert 0 <= scores[0, 1, m] - rest < free_scores[0, 1, m] - rest  # the same water sampled just before is worth less
+    assert actions[0, 1] == scores[0, 1].argmax()
+
+
+def test_full_horizon_rollout_earns_at_least_info_greedys_information(info_field):
+    env = FleetEnv(info_field, fleet(steps=5))
+    greedy = np.nansum(rollout(env, InfoGreedyPlanner()).track["r_info"])
+    improved = rollout(env, InfoRolloutPlanner(horizon=4, candidates=3))
+    assert improved.planner == "info-rollout"
+    assert np.nansum(improved.track["r_info"]) >= greedy * (1 - 1e-9)
+
+
+def test_one_candidate_is_info_greedy(info_field):
+    env = FleetEnv(info_field, fleet(steps=4))
+    greedy = rollout(env, InfoGreedyPlanner()).track["action"]
+    assert (rollout(env, InfoRolloutPlanner(horizon=2, candidates=1)).track["action"] == greedy).all()
+
+
+@pytest.mark.parametrize(("options", "message"), [
+    ({"candidates": 0}, r"--candidates: must be an integer 1 … 81, got 0"),
+    ({"candidates": 82}, r"--candidates: must be an integer 1 … 81, got 82"),
+    ({"horizon": -1}, r"--horizon: must be an integer ≥ 0, got -1"),
+    ({"horizon": 2.5}, r"--horizon: must be an integer ≥ 0, got 2.5"),
+])
+def test_bad_options_are_refused(options, message):
+    with pytest.raises(ConfigError, match=message):
+        InfoRolloutPlanner(**options)
+
+
+def test_a_horizon_past_the_window_is_refused(info_field):
+    env = FleetEnv(info_field, fleet(steps=4))
+    env.reset()
+    InfoRolloutPlanner(horizon=3).reset(env)  # the 3 moves after the first fill the window
+    with pytest.raises(ConfigError, match=r"--horizon: 4 moves after the first go past the window's 4 moves \(at most 3\)"):
+        InfoRolloutPlanner(horizon=4).reset(env)
+
+
+def test_needs_the_ensemble_tables():
+    env = FleetEnv(make_field(), fleet())
+    with pytest.raises(ConfigError, match="info-rollout needs a field prepped with --ensemble"):
+        InfoRolloutPlanner().reset(env)
+
+
+def test_runs_from_the_command_line_and_refuses_bad_options(tmp_path, info_field):
+    field, out = tmp_path / "field.nc", tmp_path / "paths.nc"
+    info_field.to_netcdf(field)
+    yaml = tmp_path / "fleet.yaml"
+    yaml.write_text("currents: true\nsteps: 4\nfleet:\n  starts: " + str(STARTS) + "\n")
+    base = ["plan", "--field", field, "--scenario", yaml, "--planner", "info-rollout", "-o", out]
+    bad = CliRunner().invoke(app, [str(a) for a in base + ["--candidates", "0"]])
+    assert bad.exit_code == 2 and "--candidates: must be an integer 1 … 81, got 0" in bad.output and not out.exists()
+    past = CliRunner().invoke(app, [str(a) for a in base + ["--horizon", "4"]])
+    assert past.exit_code == 2 and "go past the window" in past.output and not out.exists()
+    other = CliRunner().invoke(app, [str(a) for a in ["plan", "--field", field, "--scenario", yaml, "--planner", "greedy", "-o", out,
+                                                      "--horizon", "2"]])
+    assert other.exit_code == 2 and "--horizon: not an option of --planner greedy" in other.output and not out.exists()
+    result = CliRunner().invoke(app, [str(a) for a in base + ["--horizon", "2", "--candidates", "3"]])
+    assert result.exit_code == 0, result.output
+    with xr.open_dataset(out) as paths:
+        assert paths.attrs["planner"] == "info-rollout" and paths.sizes["obs"] == 5 and np.isfinite(paths.r_info[:, 1:]).all()
