@@ -6,7 +6,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 AUVPLAN := $(BIN)/auvplan
 
-.PHONY: install lint test demo bench learning clean scenario1 scenario2 scenario3 fleet-size
+.PHONY: install lint test demo bench learning suite clean scenario1 scenario2 scenario3 fleet-size
 .DELETE_ON_ERROR:
 .SECONDARY:  # keep checkpoints and paths between pipeline steps
 
@@ -47,6 +47,15 @@ LEARNING_WORK ?= learning
 learning: $(STAMP)
 	$(BIN)/python -m benchmarks.learning --work $(LEARNING_WORK) --minutes $(LEARNING_MINUTES) --jobs $(LEARNING_JOBS) \
 	    --train-scenario $(LEARNING_SCENARIO)
+
+# --- suite: every planner's analysis gain over random on unseen synthetic oceans (issue #22) ---
+# SUITE_OCEANS oceans of seeds 100, 101, … (3: the reduced form, a few minutes per ocean on 2 cores; 8: the full suite);
+# SUITE_ARGS adds options, e.g. SUITE_ARGS="--train-minutes 18" or --checkpoint "GE-D3QN=runs/ocean{seed}/gru"
+SUITE_OCEANS ?= 8
+SUITE_WORK ?= results-suite
+SUITE_ARGS ?=
+suite: $(STAMP)
+	OMP_NUM_THREADS=1 PYTHONPATH=. $(BIN)/python -m benchmarks.suite --work $(SUITE_WORK) --oceans $(SUITE_OCEANS) $(SUITE_ARGS)
 
 # --- demo: the whole pipeline on the built-in synthetic ocean (a few minutes on 2 cores) ----
 DEMO          := demo

@@ -1,0 +1,142 @@
+"""Fidelity of the information score (issue #22, item 1's measurement): does the score of a path set
+rank path sets the way the filter's analysis does?
+
+For each ocean (``auvplan synth DIR/oceanS --seed S``, prepped with ``--ensemble``; seeds 0, 1, 2 by
+default, the oceans the earlier benchmarks used, never the suite's 100 and up) and Table 4's fleet:
+``--random`` random path sets and the planned ones (lawnmower, greedy, info-greedy, info-rollout and
+the oracle of :mod:`benchmarks.oracle`). Each path set gets three scores, all from its samples in the
+order the fleet takes them (the starts, then each step AUV by AUV):
+
+* ``r_info``: the sum of the environment's ``r_info`` (°C², before ``info_scale``), replayed through
+  ``FleetEnv.sample_info`` — what info-greedy, info-rollout and the learner on ``sampling: info``
+  optimise (the starts condition the later samples but are not scored, as in an episode);
+* ``serial``: the exact expected variance reduction of the serial square-root update on the full
+  ensemble (:class:`benchmarks.oracle.SerialEnsemble`, Gaussian taper of the filter's radii,
+  R-localised), prior-only;
+* ``truth serial``: the drop of the mean's squared error against the truth in the same serial update
+  with the true values (what the oracle optimises; it needs the truth, so it is a reference only).
+
+and four realised outcomes, with the lpf and the letkf (32 members, propagation, 0.1 °C): the drop
+of the summed ensemble variance (prior − analysis spread², °C², over the water and the frames) and
+the analysis-RMSE gain over the prior (the paper's score, %). The table gives, per score and outcome,
+Spearman's rank correlation over the path sets of each ocean, as the mean over the oceans and per
+ocean.
+
+    PYTHONPATH=. .venv/bin/python -m benchmarks.info_fidelity --work results-suite --seeds 0 1 2 --random 12
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+from scipy.stats import spearmanr
+
+from auvplan import planners
+from auvplan.da.methods import make_filter
+from auvplan.da.window import Settings
+from auvplan.env import FleetEnv, Scenario
+from auvplan.steps import assimilate
+from benchmarks.oracle import SerialEnsemble, ensemble_and_truth, oracle_factory
+from benchmarks.suite import MEMBERS, SCENARIO, ocean, planned
+
+PLANNED = ("lawnmower", "greedy", "info-greedy", "info-rollout", "oracle")
+SCORES = ("r_info", "serial", "truth serial")
+OUTCOMES = ("lpf variance drop", "letkf variance drop", "lpf RMSE gain", "letkf RMSE gain")
+
+
+def samples(paths: Path, env: FleetEnv) -> tuple[np.ndarray, np.ndarray]:
+    """Index positions ``(steps + 1, n_auv, 3)`` and frames ``(steps + 1,)`` of a paths file (obs 0: the starts)."""
+    with xr.open_dataset(paths) as ds:
+        pos = env.grid.to_index(ds.lon.values, ds.lat.values, ds.layer.values)  # [A, S, 3]
+    return np.swapaxes(pos, 0, 1), np.arange(pos.shape[1])
+
+
+def r_info_sum(env: FleetEnv, pos: np.ndarray, frames: np.ndarray) -> float:
+    """The environment's ``r_info`` of the samples after the starts, each conditioned on the earlier ones, °C²."""
+    env.reset()  # records the starts (unscored)
+    total = sum(float(env.sample_info(pos[k][None], int(frames[k])).sum()) for k in range(1, len(frames)))
+    return total / env.info_scale
+
+
+def serial_scores(ensemble: SerialEnsemble, env: FleetEnv, pos: np.ndarray, frames: np.ndarray) -> tuple[float, float]:
+    """Summed expected variance drop and truth-aware squared-error drop of the samples in turn (°C²); updates ``ensemble``."""
+    variance = error = 0.0
+    for k, frame in enumerate(frames):
+        for cell in np.stack(env.grid.nearest_cell(pos[k]), axis=-1):
+            variance += float(ensemble.variance_drop(cell[None], int(frame))[0])
+            error += float(ensemble.error_drop(cell[None], int(frame))[0])
+            ensemble.assimilate(cell, int(frame))
+    return variance, error
+
+
+def realised(folder: Path, paths: list[Path], method: str) -> dict[Path, tuple[float, float]]:
+    """Per path set: the drop of the summed ensemble variance (°C²) and the RMSE gain over the prior (%), ``method``'s analysis."""
+    field = xr.open_dataset(folder / "field.nc")
+    prior, _ = ensemble_and_truth(folder, field, MEMBERS)
+    prior_variance = float(np.nansum(np.nanvar(prior, axis=0, ddof=1)))
+    out = folder / f"fidelity-{method}.nc"
+    scored = assimilate.run(folder / "ensemble.nc", paths[0], out, truth_path=folder / "truth.nc", members=MEMBERS, compare=paths[1:],
+                            settings=Settings(make_filter(method)), overwrite=True)
+    return {item.paths: (prior_variance - float(np.nansum(item.result.spread.astype(np.float64) ** 2)),
+                         100 * (1 - item.score_analysis / item.score_prior)) for item in scored}
+
+
+def ocean_rows(folder: Path, n_random: int) -> list[dict]:
+    """Every path set of one ocean with its scores and outcomes (kept in ``folder/fidelity.json``)."""
+    stored = folder / "fidelity.json"
+    if stored.exists():
+        return json.loads(stored.read_text())
+    field = xr.open_dataset(folder / "field.nc").load()
+    planners.BASELINES["oracle"] = oracle_factory(folder, field, MEMBERS)
+    try:
+        sets = {f"random-{s}": planned(folder, f"random-{s}", "random", seed=s)[0] for s in range(n_random)}
+        sets |= {name: planned(folder, name, name)[0] for name in PLANNED}
+    finally:
+        planners.BASELINES.pop("oracle", None)
+    env = FleetEnv(field, Scenario.from_yaml(SCENARIO))
+    prior, truth = ensemble_and_truth(folder, field, MEMBERS)
+    grid = (field.lon.values, field.lat.values, field.depth.values)
+    outcomes = {m: realised(folder, list(sets.values()), m) for m in ("lpf", "letkf")}
+    rows = []
+    for label, path in sets.items():
+        pos, frames = samples(path, env)
+        serial, truth_serial = serial_scores(SerialEnsemble(prior, *grid, truth=truth), env, pos, frames)
+        rows.append({"set": label, "r_info": r_info_sum(env, pos, frames), "serial": serial, "truth serial": truth_serial,
+                     "lpf variance drop": outcomes["lpf"][path][0], "letkf variance drop": outcomes["letkf"][path][0],
+                     "lpf RMSE gain": outcomes["lpf"][path][1], "letkf RMSE gain": outcomes["letkf"][path][1]})
+    stored.write_text(json.dumps(rows, indent=1))
+    return rows
+
+
+def table(per_ocean: dict[int, list[dict]]) -> str:
+    """Markdown: Spearman ρ of each score with each outcome over each ocean's path sets, mean over the oceans (per ocean)."""
+    lines = ["| score | " + " | ".join(OUTCOMES) + " |", "|---|" + "---|" * len(OUTCOMES)]
+    for score in SCORES:
+        cells = []
+        for outcome in OUTCOMES:
+            rho = [spearmanr([r[score] for r in rows], [r[outcome] for r in rows])[0] for rows in per_ocean.values()]
+            cells.append(f"{np.mean(rho):+.2f} ({', '.join(f'{x:+.2f}' for x in rho)})")
+        lines.append(f"| {score} | " + " | ".join(cells) + " |")
+    n = ", ".join(f"{len(rows)}" for rows in per_ocean.values())
+    return "\n".join(lines) + f"\n\nPath sets per ocean (seeds {', '.join(map(str, per_ocean))}): {n}."
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--work", type=Path, default=Path("results-suite"))
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--random", type=int, default=12, help="random path sets per ocean")
+    args = parser.parse_args(argv)
+    per_ocean = {}
+    for seed in args.seeds:
+        per_ocean[seed] = ocean_rows(ocean(args.work, seed), args.random)
+        print(f"ocean {seed}: {len(per_ocean[seed])} path sets", flush=True)
+    print(table(per_ocean))
+
+
+if __name__ == "__main__":
+    main()
