@@ -3,8 +3,8 @@ rank path sets the way the filter's analysis does?
 
 For each ocean (``auvplan synth DIR/oceanS --seed S``, prepped with ``--ensemble``; seeds 0, 1, 2 by
 default, the oceans the earlier benchmarks used, never the suite's 100 and up) and Table 4's fleet:
-``--random`` random path sets and the planned ones (lawnmower, greedy, info-greedy, info-rollout and
-the oracle of :mod:`benchmarks.oracle`). Each path set gets three scores, all from its samples in the
+``--random`` random path sets and the planned ones (lawnmower, greedy, info-greedy, info-rollout, and
+serial-greedy and the oracle of :mod:`benchmarks.oracle`). Each path set gets three scores, all from its samples in the
 order the fleet takes them (the starts, then each step AUV by AUV):
 
 * ``r_info``: the sum of the environment's ``r_info`` (°C², before ``info_scale``), replayed through
@@ -22,7 +22,7 @@ the analysis-RMSE gain over the prior (the paper's score, %). The table gives, p
 Spearman's rank correlation over the path sets of each ocean, as the mean over the oceans and per
 ocean.
 
-    PYTHONPATH=. .venv/bin/python -m benchmarks.info_fidelity --work results-suite --seeds 0 1 2 --random 12
+    PYTHONPATH=. .venv/bin/python -m benchmarks.info_fidelity --work results-fidelity --seeds 0 1 2 --random 12
 """
 
 from __future__ import annotations
@@ -41,9 +41,9 @@ from auvplan.da.window import Settings
 from auvplan.env import FleetEnv, Scenario
 from auvplan.steps import assimilate
 from benchmarks.oracle import SerialEnsemble, ensemble_and_truth, oracle_factory
-from benchmarks.suite import MEMBERS, SCENARIO, ocean, planned
+from benchmarks.suite import BENCHMARK_ONLY, MEMBERS, SCENARIO, ocean, planned
 
-PLANNED = ("lawnmower", "greedy", "info-greedy", "info-rollout", "oracle")
+PLANNED = ("lawnmower", "greedy", "info-greedy", "info-rollout", "serial-greedy", "oracle")
 SCORES = ("r_info", "serial", "truth serial")
 OUTCOMES = ("lpf variance drop", "letkf variance drop", "lpf RMSE gain", "letkf RMSE gain")
 
@@ -92,11 +92,13 @@ def ocean_rows(folder: Path, n_random: int) -> list[dict]:
         return json.loads(stored.read_text())
     field = xr.open_dataset(folder / "field.nc").load()
     planners.BASELINES["oracle"] = oracle_factory(folder, field, MEMBERS)
+    planners.BASELINES["serial-greedy"] = oracle_factory(folder, field, MEMBERS, truth=False)
     try:
         sets = {f"random-{s}": planned(folder, f"random-{s}", "random", seed=s)[0] for s in range(n_random)}
         sets |= {name: planned(folder, name, name)[0] for name in PLANNED}
     finally:
-        planners.BASELINES.pop("oracle", None)
+        for name in BENCHMARK_ONLY:
+            planners.BASELINES.pop(name, None)
     env = FleetEnv(field, Scenario.from_yaml(SCENARIO))
     prior, truth = ensemble_and_truth(folder, field, MEMBERS)
     grid = (field.lon.values, field.lat.values, field.depth.values)
@@ -127,7 +129,7 @@ def table(per_ocean: dict[int, list[dict]]) -> str:
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--work", type=Path, default=Path("results-suite"))
+    parser.add_argument("--work", type=Path, default=Path("results-fidelity"))
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--random", type=int, default=12, help="random path sets per ocean")
     args = parser.parse_args(argv)

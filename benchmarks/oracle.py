@@ -20,7 +20,7 @@ mean's squared error against the truth when the sample's true value is assimilat
 :class:`OraclePlanner`: each AUV in turn takes the move whose sample (the true value at the
 arrival cell) lowers the mean's squared error against the truth most, then the ensemble is
 updated with that sample's true innovation before the next AUV chooses; the starts are
-assimilated first.
+assimilated first. Without the truth the same planner is the prior-only serial greedy.
 """
 
 from __future__ import annotations
@@ -146,13 +146,17 @@ class SerialEnsemble:
 
 
 class OraclePlanner:
-    """Truth-aware sequential greedy on the serial ensemble update (the module docstring); one environment only."""
+    """Truth-aware sequential greedy on the serial ensemble update (the module docstring); one environment only.
 
-    name = "oracle"
+    Without a ``truth`` it is the prior-only serial greedy (``name = "serial-greedy"``): each move scored by
+    the expected variance drop (:meth:`SerialEnsemble.variance_drop`), the anomalies updated in turn —
+    the plain sequential greedy that issue #22 asks info-greedy to match.
+    """
 
-    def __init__(self, seed: int | None = None, *, members: np.ndarray, truth: np.ndarray, grid: tuple, radius_km: float = 50.0,
+    def __init__(self, seed: int | None = None, *, members: np.ndarray, truth: np.ndarray | None, grid: tuple, radius_km: float = 50.0,
                  radius_m: float = 100.0, obs_error: float = 0.1):
         del seed  # deterministic
+        self.name = "oracle" if truth is not None else "serial-greedy"
         self._args = (members, *grid)
         self._options = {"radius_km": radius_km, "radius_m": radius_m, "obs_error": obs_error, "truth": truth}
         self.state: SerialEnsemble | None = None
@@ -171,7 +175,8 @@ class OraclePlanner:
         for i in range(env.n_auv):
             cells = np.stack(env.grid.nearest_cell(arrival[i]), axis=-1)  # [81, 3]
             unique, back = np.unique(cells, axis=0, return_inverse=True)
-            drop = self.state.error_drop(unique, env.t + 1)[back.ravel()]
+            score = self.state.error_drop if self.state.error is not None else self.state.variance_drop
+            drop = score(unique, env.t + 1)[back.ravel()]
             chosen[0, i] = int(drop.argmax())
             self.state.assimilate(cells[chosen[0, i]], env.t + 1)
         return chosen
@@ -186,8 +191,9 @@ def ensemble_and_truth(folder: Path, field: xr.Dataset, members: int = 32) -> tu
     return prior, true
 
 
-def oracle_factory(folder: Path, field: xr.Dataset, members: int = 32, **options):
-    """A constructor ``(seed=) → OraclePlanner`` for ``auvplan.planners.BASELINES`` (registered at run time by the benchmarks)."""
+def oracle_factory(folder: Path, field: xr.Dataset, members: int = 32, truth: bool = True, **options):
+    """A constructor ``(seed=) → OraclePlanner`` for ``auvplan.planners.BASELINES`` (registered at run time by the benchmarks):
+    the oracle, or with ``truth=False`` the prior-only serial greedy."""
     prior, true = ensemble_and_truth(folder, field, members)
     grid = (field.lon.values, field.lat.values, field.depth.values)
-    return functools.partial(OraclePlanner, members=prior, truth=true, grid=grid, **options)
+    return functools.partial(OraclePlanner, members=prior, truth=true if truth else None, grid=grid, **options)

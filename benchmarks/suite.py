@@ -5,8 +5,9 @@ Oceans: ``auvplan synth DIR/oceanS --seed S`` for S = 100, 101, … (``--oceans`
 test or example uses a seed from 100 up), prepped with ``--ensemble``. Fleet: Table 4's
 (examples/scenarios/table4.yaml, currents). Per ocean: random paths with ``--random-seeds``
 seeds (their mean RMSE is the reference), then each planner of ``--planners`` (random, lawnmower,
-greedy, info-greedy, info-rollout, oracle — the benchmark-only truth-aware planner of
-:mod:`benchmarks.oracle`), learned checkpoints given as ``--checkpoint LABEL=PATTERN`` (``{seed}``
+greedy, info-greedy, info-rollout, and the benchmark-only planners of :mod:`benchmarks.oracle`:
+serial-greedy, the prior-only sequential greedy on the exact serial update of the full ensemble, and
+the oracle, its truth-aware version), learned checkpoints given as ``--checkpoint LABEL=PATTERN`` (``{seed}``
 is the ocean's seed) and, with ``--train-minutes M``, GE-D3QN trained on the ocean for M minutes
 (``examples/train/cpu.yaml``) on the information reward (table4-info.yaml) and on the gradient
 (table4.yaml). Every path set is sampled from the truth (noise 0.1 °C) and assimilated with the
@@ -48,7 +49,8 @@ ROOT = Path(__file__).parents[1]
 SCENARIO = ROOT / "examples" / "scenarios" / "table4.yaml"
 TRAINING = {"GE-D3QN (info)": ROOT / "examples" / "scenarios" / "table4-info.yaml", "GE-D3QN (gradient)": SCENARIO}
 FIRST_SEED = 100
-PLANNERS = ("random", "lawnmower", "greedy", "info-greedy", "info-rollout", "oracle")
+PLANNERS = ("random", "lawnmower", "greedy", "info-greedy", "info-rollout", "serial-greedy", "oracle")
+BENCHMARK_ONLY = ("serial-greedy", "oracle")  # benchmarks.oracle's planners, on the full ensemble (and the truth)
 MEMBERS = 32
 
 
@@ -90,6 +92,7 @@ def path_sets(folder: Path, seed: int, args) -> dict[str, list[tuple[Path, float
     """Every path set of one ocean: ``{label: [(paths.nc, plan seconds), …]}`` (random: one per seed)."""
     field = xr.open_dataset(folder / "field.nc").load()
     planners.BASELINES["oracle"] = oracle_factory(folder, field, MEMBERS)  # benchmark only: registered for this process
+    planners.BASELINES["serial-greedy"] = oracle_factory(folder, field, MEMBERS, truth=False)
     try:
         sets = {"random": [planned(folder, f"random-{s}", "random", seed=s) for s in range(args.random_seeds)]}
         rollout = {"horizon": args.horizon, "candidates": args.candidates}
@@ -98,7 +101,8 @@ def path_sets(folder: Path, seed: int, args) -> dict[str, list[tuple[Path, float
                 options = {k: v for k, v in rollout.items() if v is not None} if name == "info-rollout" else None
                 sets[name] = [planned(folder, name, name, options=options)]
     finally:
-        planners.BASELINES.pop("oracle", None)
+        for name in BENCHMARK_ONLY:
+            planners.BASELINES.pop(name, None)
     learned = {label: Path(pattern.format(seed=seed)) for label, pattern in args.checkpoint}
     if args.train_minutes:
         learned |= {label: trained(folder, label, args.train_minutes) for label in TRAINING}
