@@ -1,7 +1,8 @@
 """Benchmark-only planning with the full ensemble (and the truth): a serial square-root ensemble
 update, and the oracle planner built on it (issue #22). Not in the package's planner table.
 
-:class:`SerialEnsemble` holds the prior ensemble mean and anomalies ``(N, T, L, H, W)`` on the
+:class:`SerialEnsemble` (in :mod:`auvplan.planners.info_rollout`, whose ``score="serial"`` uses it on the
+field's EOF tables) holds the prior ensemble mean and anomalies ``(N, T, L, H, W)`` on the
 field's grid and frames and assimilates one sample at a time with the serial ensemble
 square-root filter (Whitaker & Hamill 2002) on the **full** ensemble (no EOF truncation). A sample at cell
 ``c`` and frame ``k`` informs the water cells within ``radius_km`` horizontally and ``radius_m``
@@ -33,116 +34,7 @@ import xarray as xr
 
 from auvplan.env import FleetEnv
 from auvplan.env.kinematics import N_ACTIONS
-from auvplan.geo import KM_PER_DEG
-
-GC_TO_GAUSSIAN = 2.0 * np.sqrt(10.0 / 3.0)  # Gaspari–Cohn of support radius r ≈ Gaussian of length scale r / this
-
-
-class SerialEnsemble:
-    """The ensemble mean ``(T, L, H, W)`` and anomalies ``(N, T, L, H, W)`` (÷ √(N − 1), float32), updated one sample at a time.
-
-    Parameters
-    ----------
-    members
-        ``(N, T, L, H, W)`` prior members, °C (NaN on land).
-    lon, lat, depth
-        The grid's axes (degrees, degrees, m).
-    radius_km, radius_m
-        Localisation radii (the filter's ``--localization-km`` / ``--localization-m``).
-    obs_error
-        Observation error standard deviation, °C.
-    truth
-        ``(T, L, H, W)`` nature run, °C, for :meth:`error_drop` and true innovations; None: prior-only.
-    """
-
-    def __init__(self, members: np.ndarray, lon, lat, depth, radius_km: float = 50.0, radius_m: float = 100.0, obs_error: float = 0.1,
-                 truth: np.ndarray | None = None):
-        members = np.asarray(members, np.float64)
-        self.water = np.isfinite(members).all(axis=(0, 1))  # (L, H, W)
-        members = np.nan_to_num(members, nan=0.0)
-        self.mean = members.mean(axis=0)
-        self.anomaly = ((members - self.mean) / np.sqrt(members.shape[0] - 1)).astype(np.float32)
-        self.error = None if truth is None else np.where(self.water, self.mean - np.nan_to_num(np.asarray(truth, np.float64)), 0.0)
-        self.lon, self.lat, self.depth = (np.asarray(a, float) for a in (lon, lat, depth))
-        self.radius_km, self.radius_m, self.R = float(radius_km), float(radius_m), float(obs_error) ** 2
-
-    def _box(self, cells: np.ndarray) -> tuple[slice, slice, slice]:
-        """Layers, rows and columns covering the localisation support of every cell ``(C, 3)`` (z, y, x)."""
-        dy = float(np.diff(self.lat).mean()) * KM_PER_DEG if self.lat.size > 1 else np.inf
-        dx = (float(np.diff(self.lon).mean()) if self.lon.size > 1 else np.inf) * KM_PER_DEG * np.cos(np.deg2rad(self.lat)).min()
-        near = np.abs(self.depth[:, None] - self.depth[cells[:, 0]][None, :]) <= self.radius_m
-        layers = np.flatnonzero(near.any(axis=1))
-        hy, hx = (int(min(np.floor(self.radius_km / d), n)) for d, n in ((dy, self.lat.size), (dx, self.lon.size)))
-        y0, y1 = max(cells[:, 1].min() - hy, 0), min(cells[:, 1].max() + hy + 1, self.lat.size)
-        x0, x1 = max(cells[:, 2].min() - hx, 0), min(cells[:, 2].max() + hx + 1, self.lon.size)
-        return slice(layers[0], layers[-1] + 1), slice(y0, y1), slice(x0, x1)
-
-    def _taper(self, cells: np.ndarray, box) -> np.ndarray:
-        """``(C, nz, ny, nx)``: the Gaussian taper between each cell and the box's water cells (0 beyond the radii)."""
-        z, y, x = (np.arange(s.start, s.stop) for s in box)
-        lat_c, lon_c, dep_c = self.lat[cells[:, 1]], self.lon[cells[:, 2]], self.depth[cells[:, 0]]
-        north = (self.lat[y][None, :] - lat_c[:, None]) * KM_PER_DEG  # [C, ny]
-        coslat = np.cos(np.deg2rad(0.5 * (self.lat[y][None, :] + lat_c[:, None])))
-        east = (self.lon[x][None, None, :] - lon_c[:, None, None]) * KM_PER_DEG * coslat[:, :, None]  # [C, ny, nx]
-        horizontal = np.hypot(east, north[:, :, None])
-        vertical = self.depth[z][None, :] - dep_c[:, None]  # [C, nz]
-        lh, lz = self.radius_km / GC_TO_GAUSSIAN, self.radius_m / GC_TO_GAUSSIAN
-        rho = np.exp(-0.5 * (horizontal / lh) ** 2)[:, None] * np.exp(-0.5 * (vertical / lz) ** 2)[:, :, None, None]
-        inside = (horizontal <= self.radius_km)[:, None] & (np.abs(vertical) <= self.radius_m)[:, :, None, None]
-        return np.where(inside & self.water[box][None], rho, 0.0)
-
-    def _gains(self, cells: np.ndarray, frame: int):
-        """Per cell ``(C, 3)`` at ``frame``: the box, its anomalies ``(N, F, S)``, the point anomalies ``(C, N)``, their
-        variance ``(C,)``, the covariances ``(C, F, S)`` and the R-localised gains ``(C, F, S)`` (F frames from ``frame`` on)."""
-        box = self._box(cells)
-        local = self.anomaly[(slice(None), slice(frame, None)) + box]
-        local = local.reshape(local.shape[:2] + (-1,)).astype(np.float64)
-        point = self.anomaly[:, frame, cells[:, 0], cells[:, 1], cells[:, 2]].T.astype(np.float64)  # [C, N]
-        var = np.einsum("cn,cn->c", point, point)
-        cov = np.einsum("cn,nfs->cfs", point, local)
-        rho = self._taper(cells, box).reshape(cells.shape[0], 1, -1)
-        gain = rho * cov / (rho * var[:, None, None] + self.R)  # = cov / (σ² + R / ρ), 0 where ρ = 0
-        return box, local, point, var, cov, gain, rho
-
-    def variance_drop(self, cells: np.ndarray, frame: int) -> np.ndarray:
-        """``(C,)`` °C²: the drop of the error variance summed over the water and the frames from ``frame`` on, of one
-        sample at each cell ``(C, 3)`` (z, y, x) alone, given the samples assimilated so far."""
-        _, _, _, _, cov, gain, _ = self._gains(np.asarray(cells, np.intp), frame)
-        return np.einsum("cfs,cfs->c", gain, cov)
-
-    def innovation(self, cells: np.ndarray, frame: int) -> np.ndarray:
-        """``(C,)``: truth − mean at the cells (the true innovation without observation noise), °C."""
-        cells = np.asarray(cells, np.intp)
-        return -self.error[frame, cells[:, 0], cells[:, 1], cells[:, 2]]
-
-    def error_drop(self, cells: np.ndarray, frame: int) -> np.ndarray:
-        """``(C,)`` °C²: the drop of the mean's squared error against the truth, summed over the water and the frames from
-        ``frame`` on, when the true value at each cell ``(C, 3)`` is assimilated alone."""
-        cells = np.asarray(cells, np.intp)
-        box, *_, gain, _ = self._gains(cells, frame)
-        error = self.error[(slice(frame, None),) + box].reshape(1, gain.shape[1], -1)
-        step = gain * self.innovation(cells, frame)[:, None, None]
-        return -np.einsum("cfs,cfs->c", step, 2.0 * error + step)
-
-    def assimilate(self, cell, frame: int, innovation: float | None = None) -> None:
-        """Update the mean (and the error) and the anomalies with one sample at ``cell`` (z, y, x) and ``frame``.
-
-        ``innovation`` (value − mean at the cell, °C) defaults to the true one; without a truth only the
-        anomalies change (the variance does not depend on the value).
-        """
-        cells = np.asarray(cell, np.intp).reshape(1, 3)
-        box, local, point, var, _, gain, rho = self._gains(cells, frame)
-        d = self.innovation(cells, frame)[0] if innovation is None and self.error is not None else innovation
-        r_local = self.R / np.maximum(rho, 1e-300)  # where ρ = 0 the gain is 0 and nothing changes
-        alpha = 1.0 / (1.0 + np.sqrt(r_local / (var[0] + r_local)))
-        target = (slice(None), slice(frame, None)) + box
-        shape = self.anomaly[target].shape
-        self.anomaly[target] = (local - (alpha * gain)[0][None] * point[0][:, None, None]).reshape(shape)
-        if d is not None:
-            step = (gain[0] * d).reshape(shape[1:])
-            self.mean[(slice(frame, None),) + box] += step
-            if self.error is not None:
-                self.error[(slice(frame, None),) + box] += step
+from auvplan.planners.info_rollout import SerialEnsemble
 
 
 class OraclePlanner:
