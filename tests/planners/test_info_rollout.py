@@ -106,3 +106,13 @@ def test_runs_from_the_command_line_and_refuses_bad_options(tmp_path, info_field
     assert result.exit_code == 0, result.output
     with xr.open_dataset(out) as paths:
         assert paths.attrs["planner"] == "info-rollout" and paths.sizes["obs"] == 5 and np.isfinite(paths.r_info[:, 1:]).all()
+
+
+def test_the_serial_score_plans_and_is_checked(info_field):
+    env = FleetEnv(info_field, fleet(steps=3))
+    result = rollout(env, InfoRolloutPlanner(horizon=1, candidates=2, score="serial"))
+    assert result.track["action"].shape == (3, 4) and (result.track["action"][:, 1:] >= 0).all()
+    with pytest.raises(ConfigError, match=r"score: must be one of info, serial, got 'exact'"):
+        InfoRolloutPlanner(score="exact")
+    with pytest.raises(ConfigError, match="score 'serial' plans one environment"):
+        InfoRolloutPlanner(horizon=1, score="serial").reset(env.resized(2))
