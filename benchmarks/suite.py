@@ -50,6 +50,7 @@ SCENARIO = ROOT / "examples" / "scenarios" / "table4.yaml"
 TRAINING = {"GE-D3QN (info)": ROOT / "examples" / "scenarios" / "table4-info.yaml", "GE-D3QN (gradient)": SCENARIO}
 FIRST_SEED = 100
 PLANNERS = ("random", "lawnmower", "greedy", "info-greedy", "info-rollout", "serial-greedy", "oracle")
+VARIANTS = {"info-rollout-serial": ("info-rollout", {"score": "serial"})}  # ablations, not run by default: planner, options
 BENCHMARK_ONLY = ("serial-greedy", "oracle")  # benchmarks.oracle's planners, on the full ensemble (and the truth)
 MEMBERS = 32
 
@@ -95,11 +96,12 @@ def path_sets(folder: Path, seed: int, args) -> dict[str, list[tuple[Path, float
     planners.BASELINES["serial-greedy"] = oracle_factory(folder, field, MEMBERS, truth=False)
     try:
         sets = {"random": [planned(folder, f"random-{s}", "random", seed=s) for s in range(args.random_seeds)]}
-        rollout = {"horizon": args.horizon, "candidates": args.candidates}
-        for name in args.planners:
+        rollout = {k: v for k, v in {"horizon": args.horizon, "candidates": args.candidates}.items() if v is not None}
+        for label in args.planners:
+            name, extra = VARIANTS.get(label, (label, {}))
             if name != "random":
-                options = {k: v for k, v in rollout.items() if v is not None} if name == "info-rollout" else None
-                sets[name] = [planned(folder, name, name, options=options)]
+                options = (rollout | extra) if name == "info-rollout" else None
+                sets[label] = [planned(folder, label, name, options=options or None)]
     finally:
         for name in BENCHMARK_ONLY:
             planners.BASELINES.pop(name, None)
@@ -145,10 +147,15 @@ def table(results: dict[int, dict[str, dict[str, float]]]) -> str:
         share = f"{100 * mean / np.nanmean(oracle):.0f} %" if oracle is not None and np.nanmean(oracle) > 0 else "n/a"
         beaten = f"{int(np.sum(oracle > g))} of {int(np.isfinite(g).sum())}" if oracle is not None and label != "oracle" else "—"
         seconds = [r[label]["seconds"] for r in results.values() if label in r]
-        lines.append(f"| {label} | {', '.join(f'{x:+.1f}' for x in g)} | {mean:+.1f} ± {half:.1f} % | "
-                     f"{'—' if np.isnan(diff[0]) else f'{diff[0]:+.1f} ± {diff[1]:.1f} %'} | {share} | {beaten} | "
+        lines.append(f"| {label} | {', '.join(f'{x:+.1f}' for x in g)} | {_pm(mean, half)} | {'—' if np.isnan(diff[0]) else _pm(*diff)} "
+                     f"| {share} | {beaten} | "
                      f"{np.mean(seconds):.1f} ({np.max(seconds):.1f}) |")
     return "\n".join(lines)
+
+
+def _pm(mean: float, half: float) -> str:
+    """``+m ± h %``; ``+m %`` where the CI is undefined (one ocean)."""
+    return f"{mean:+.1f} %" if np.isnan(half) else f"{mean:+.1f} ± {half:.1f} %"
 
 
 def write_csv(results: dict[int, dict[str, dict[str, float]]], path: Path) -> None:
@@ -192,7 +199,8 @@ def arguments(argv=None) -> argparse.Namespace:
     parser.add_argument("--work", type=Path, default=Path("results-suite"))
     parser.add_argument("--oceans", type=int, default=8, help="oceans of seeds 100, 101, … (reduced form: 3)")
     parser.add_argument("--random-seeds", type=int, default=3)
-    parser.add_argument("--planners", nargs="+", default=list(PLANNERS), choices=PLANNERS)
+    parser.add_argument("--planners", nargs="+", default=list(PLANNERS), choices=PLANNERS + tuple(VARIANTS),
+                        help="info-rollout-serial: info-rollout with score='serial' (an ablation)")
     parser.add_argument("--horizon", type=int, default=None, help="info-rollout's horizon (default: the planner's)")
     parser.add_argument("--candidates", type=int, default=None, help="info-rollout's candidates (default: the planner's)")
     parser.add_argument("--checkpoint", action="append", default=[], type=lambda s: tuple(s.split("=", 1)),
