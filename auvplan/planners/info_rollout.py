@@ -219,7 +219,6 @@ def rollout_information(copies: FleetEnv, env: FleetEnv, forced: np.ndarray, mov
     return total, samples
 
 
-
 class SerialEnsemble:
     """The ensemble mean ``(T, L, H, W)`` and anomalies ``(N, T, L, H, W)`` (÷ √(N − 1), float32), updated one sample at a time.
 
