@@ -34,7 +34,7 @@ import xarray as xr
 
 from auvplan.env import FleetEnv
 from auvplan.env.kinematics import N_ACTIONS
-from auvplan.planners.info_rollout import SerialEnsemble
+from auvplan.planners.info_rollout import SerialEnsemble, _best
 
 
 class OraclePlanner:
@@ -74,6 +74,75 @@ class OraclePlanner:
         return chosen
 
 
+class OracleRolloutPlanner(OraclePlanner):
+    """The oracle made non-myopic: a policy-improvement rollout of the greedy oracle on its own objective.
+
+    Each AUV in turn tries its ``candidates`` best moves by the oracle's score; from each, on a copy of
+    the serial ensemble, the AUVs after it take this step's greedy moves and the whole fleet then moves
+    greedily for ``horizon`` more steps (kinematics from :meth:`FleetEnv.transition`, cut at the window's
+    end); the candidate whose rollout drops the squared error (or, without a truth, the variance) most
+    is kept, the greedy move first and winning ties. Costs about ``candidates · (horizon + 1)`` times the
+    greedy oracle.
+    """
+
+    def __init__(self, seed: int | None = None, *, horizon: int = 2, candidates: int = 3, **options):
+        super().__init__(seed, **options)
+        self.name += "-rollout"
+        self.horizon, self.candidates = int(horizon), int(candidates)
+
+    def act(self, env: FleetEnv, obs: dict[str, np.ndarray]) -> np.ndarray:
+        """``(1, n_auv)``: each AUV's candidate with the best rollout, the ensemble updated in turn."""
+        A, t = env.n_auv, env.t
+        move = _moves(env, env.pos[0], env.heading[0], t)
+        chosen = np.zeros(A, int)
+        for i in range(A):
+            drops, cells = _drops(self.state, env, move["pos"][i], t + 1)
+            tried = np.argsort(-drops, kind="stable")[: self.candidates]
+            values = np.array([[self._value(env, move, chosen, i, int(a)) for a in tried]])
+            chosen[i] = tried[_best(values)[0]]
+            self.state.assimilate(cells[chosen[i]], t + 1)
+        return chosen[None]
+
+    def _value(self, env: FleetEnv, move: dict, chosen: np.ndarray, i: int, action: int) -> float:
+        """The summed drop of AUV ``i`` taking ``action`` and the greedy rollout after it (°C²), on a copy of the state."""
+        state, actions, t = self.state.copy(), chosen.copy(), env.t
+        drops, cells = _drops(state, env, move["pos"][i], t + 1)
+        total = float(drops[action])
+        state.assimilate(cells[action], t + 1)
+        actions[i] = action
+        total += _greedy(state, env, move, actions, range(i + 1, env.n_auv), t + 1)
+        for frame in range(t + 1, min(t + 1 + self.horizon, env.steps)):
+            pick = np.arange(env.n_auv)
+            move = _moves(env, move["pos"][pick, actions], move["heading"][pick, actions], frame)
+            total += _greedy(state, env, move, actions, range(env.n_auv), frame + 1)
+        return total
+
+
+def _moves(env: FleetEnv, pos: np.ndarray, heading: np.ndarray, frame: int) -> dict[str, np.ndarray]:
+    """Every move of AUVs at ``pos`` ``(A, 3)`` with ``heading`` ``(A,)`` from ``frame``: arrivals ``(A, 81, 3)``, headings ``(A, 81)``."""
+    move = env.transition(pos[None, :, None, :], heading[None, :, None], np.arange(N_ACTIONS), frame)
+    return {"pos": move["pos"][0], "heading": np.broadcast_to(move["heading"], (1, pos.shape[0], N_ACTIONS))[0]}
+
+
+def _drops(state: SerialEnsemble, env: FleetEnv, arrival: np.ndarray, frame: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(81,)`` the oracle's score (error drop with a truth, else variance drop, °C²) of arrivals ``(81, 3)`` and their cells."""
+    cells = np.stack(env.grid.nearest_cell(arrival), axis=-1)
+    unique, back = np.unique(cells, axis=0, return_inverse=True)
+    score = state.error_drop if state.error is not None else state.variance_drop
+    return score(unique, frame)[back.ravel()], cells
+
+
+def _greedy(state: SerialEnsemble, env: FleetEnv, move: dict, actions: np.ndarray, auvs, frame: int) -> float:
+    """The AUVs ``auvs`` in turn take their best move of ``move`` (``actions`` set in place); the summed drop, °C²."""
+    total = 0.0
+    for j in auvs:
+        drops, cells = _drops(state, env, move["pos"][j], frame)
+        actions[j] = int(drops.argmax())
+        total += float(drops[actions[j]])
+        state.assimilate(cells[actions[j]], frame)
+    return total
+
+
 def ensemble_and_truth(folder: Path, field: xr.Dataset, members: int = 32) -> tuple[np.ndarray, np.ndarray]:
     """The first ``members`` members ``(N, T, L, H, W)`` and the truth ``(T, L, H, W)`` of an ``auvplan synth`` folder on ``field``'s frames."""
     times = field.time.values
@@ -83,9 +152,10 @@ def ensemble_and_truth(folder: Path, field: xr.Dataset, members: int = 32) -> tu
     return prior, true
 
 
-def oracle_factory(folder: Path, field: xr.Dataset, members: int = 32, truth: bool = True, **options):
+def oracle_factory(folder: Path, field: xr.Dataset, members: int = 32, truth: bool = True, rollout: bool = False, **options):
     """A constructor ``(seed=) → OraclePlanner`` for ``auvplan.planners.BASELINES`` (registered at run time by the benchmarks):
-    the oracle, or with ``truth=False`` the prior-only serial greedy."""
+    the oracle, or with ``truth=False`` the prior-only serial greedy; with ``rollout`` their :class:`OracleRolloutPlanner`."""
     prior, true = ensemble_and_truth(folder, field, members)
     grid = (field.lon.values, field.lat.values, field.depth.values)
-    return functools.partial(OraclePlanner, members=prior, truth=true if truth else None, grid=grid, **options)
+    cls = OracleRolloutPlanner if rollout else OraclePlanner
+    return functools.partial(cls, members=prior, truth=true if truth else None, grid=grid, **options)

@@ -50,8 +50,8 @@ SCENARIO = ROOT / "examples" / "scenarios" / "table4.yaml"
 TRAINING = {"GE-D3QN (info)": ROOT / "examples" / "scenarios" / "table4-info.yaml", "GE-D3QN (gradient)": SCENARIO}
 FIRST_SEED = 100
 PLANNERS = ("random", "lawnmower", "greedy", "info-greedy", "info-rollout", "serial-greedy", "oracle")
-VARIANTS = {"info-rollout-serial": ("info-rollout", {"score": "serial"})}  # ablations, not run by default: planner, options
-BENCHMARK_ONLY = ("serial-greedy", "oracle")  # benchmarks.oracle's planners, on the full ensemble (and the truth)
+VARIANTS = {"info-rollout-serial": ("info-rollout", {"score": "serial"}), "oracle-rollout": ("oracle-rollout", {})}  # not run by default
+BENCHMARK_ONLY = ("serial-greedy", "oracle", "oracle-rollout")  # benchmarks.oracle's planners, on the full ensemble (and the truth)
 MEMBERS = 32
 
 
@@ -94,6 +94,8 @@ def path_sets(folder: Path, seed: int, args) -> dict[str, list[tuple[Path, float
     field = xr.open_dataset(folder / "field.nc").load()
     planners.BASELINES["oracle"] = oracle_factory(folder, field, MEMBERS)  # benchmark only: registered for this process
     planners.BASELINES["serial-greedy"] = oracle_factory(folder, field, MEMBERS, truth=False)
+    if "oracle-rollout" in args.planners:
+        planners.BASELINES["oracle-rollout"] = oracle_factory(folder, field, MEMBERS, rollout=True)
     try:
         sets = {"random": [planned(folder, f"random-{s}", "random", seed=s) for s in range(args.random_seeds)]}
         rollout = {k: v for k, v in {"horizon": args.horizon, "candidates": args.candidates}.items() if v is not None}
@@ -200,7 +202,7 @@ def arguments(argv=None) -> argparse.Namespace:
     parser.add_argument("--oceans", type=int, default=8, help="oceans of seeds 100, 101, … (reduced form: 3)")
     parser.add_argument("--random-seeds", type=int, default=3)
     parser.add_argument("--planners", nargs="+", default=list(PLANNERS), choices=PLANNERS + tuple(VARIANTS),
-                        help="info-rollout-serial: info-rollout with score='serial' (an ablation)")
+                        help="also: info-rollout-serial (info-rollout with score='serial'), oracle-rollout (the oracle's rollout)")
     parser.add_argument("--horizon", type=int, default=None, help="info-rollout's horizon (default: the planner's)")
     parser.add_argument("--candidates", type=int, default=None, help="info-rollout's candidates (default: the planner's)")
     parser.add_argument("--checkpoint", action="append", default=[], type=lambda s: tuple(s.split("=", 1)),

@@ -5,7 +5,7 @@ import numpy as np
 from auvplan.env import FleetEnv
 from auvplan.planners import rollout
 from auvplan.planners.info_rollout import SerialEnsemble
-from benchmarks.oracle import OraclePlanner
+from benchmarks.oracle import OraclePlanner, OracleRolloutPlanner
 from tests.env.conftest import make_field, scenario
 
 STARTS = [[112.6, 17.4, 4], [112.6, 18.2, 5]]
@@ -44,3 +44,16 @@ def test_the_oracle_and_the_serial_greedy_plan_whole_episodes():
     serial = rollout(env, OraclePlanner(members=members, truth=None, grid=grid))
     assert oracle.planner == "oracle" and serial.planner == "serial-greedy"
     assert oracle.track["lon"].shape == serial.track["lon"].shape == (2, 4)
+
+
+def test_the_oracle_rollout_does_at_least_as_well_as_the_oracle_on_its_own_objective():
+    field, members, truth = ensemble()
+    grid = (field.lon.values, field.lat.values, field.depth.values)
+    env = FleetEnv(field, scenario(STARTS, currents=True, steps=3))
+    greedy, improved = OraclePlanner(members=members, truth=truth, grid=grid), OracleRolloutPlanner(members=members, truth=truth, grid=grid,
+                                                                                                  horizon=2, candidates=3)
+    for planner in (greedy, improved):
+        result = rollout(env, planner)
+        assert result.planner == planner.name
+    # with the horizon to the window's end, the rollout's squared error is at most the greedy oracle's
+    assert np.sum(improved.state.error**2) <= np.sum(greedy.state.error**2) * (1 + 1e-9)
