@@ -38,6 +38,6 @@ def baseline(name: str | None) -> type:
     return BASELINES[name]
 
 
-__all__ = ["BASELINES", "GreedyPlanner", "InfoGreedyPlanner", "InfoRolloutPlanner", "LawnmowerPlanner", "Planner", "RandomPlanner", "Rollout",
-           "baseline", "make_planner",
+__all__ = ["BASELINES", "GreedyPlanner", "InfoGreedyPlanner", "LawnmowerPlanner", "Planner", "RandomPlanner", "Rollout", "baseline",
+           "make_planner", "InfoRolloutPlanner",
            "rollout"]
