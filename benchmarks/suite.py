@@ -7,7 +7,8 @@ test or example uses a seed from 100 up), prepped with ``--ensemble``. Fleet: Ta
 seeds (their mean RMSE is the reference), then each planner of ``--planners`` (random, lawnmower,
 greedy, info-greedy, info-rollout, and the benchmark-only planners of :mod:`benchmarks.oracle`:
 serial-greedy, the prior-only sequential greedy on the exact serial update of the full ensemble, and
-the oracle, its truth-aware version), learned checkpoints given as ``--checkpoint LABEL=PATTERN`` (``{seed}``
+the oracle, its truth-aware version; ``--planners … info-rollout-serial oracle-rollout`` adds info-rollout
+with ``score="serial"`` and the oracle's rollout, not run by default), learned checkpoints given as ``--checkpoint LABEL=PATTERN`` (``{seed}``
 is the ocean's seed) and, with ``--train-minutes M``, GE-D3QN trained on the ocean for M minutes
 (``examples/train/cpu.yaml``) on the information reward (table4-info.yaml) and on the gradient
 (table4.yaml). Every path set is sampled from the truth (noise 0.1 °C) and assimilated with the
