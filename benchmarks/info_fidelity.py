@@ -77,7 +77,8 @@ def realised(folder: Path, paths: list[Path], method: str) -> dict[Path, tuple[f
     """Per path set: the drop of the summed ensemble variance (°C²) and the RMSE gain over the prior (%), ``method``'s analysis."""
     field = xr.open_dataset(folder / "field.nc")
     prior, _ = ensemble_and_truth(folder, field, MEMBERS)
-    prior_variance = float(np.nansum(np.nanvar(prior, axis=0, ddof=1)))
+    water = np.isfinite(prior).all(axis=(0, 1))  # (L, H, W)
+    prior_variance = float(np.var(prior[:, :, water], axis=0, ddof=1).sum())
     out = folder / f"fidelity-{method}.nc"
     scored = assimilate.run(folder / "ensemble.nc", paths[0], out, truth_path=folder / "truth.nc", members=MEMBERS, compare=paths[1:],
                             settings=Settings(make_filter(method)), overwrite=True)
