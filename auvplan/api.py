@@ -111,7 +111,7 @@ def prepare(forecast: xr.Dataset, currents: xr.Dataset | None = None, ensemble: 
 
 def plan(
     field: xr.Dataset, scenario: Scenario | dict | str | os.PathLike, planner: str | None = None, checkpoint: str | os.PathLike | None = None,
-    truth: xr.Dataset | None = None, seed: int = 0, obs_error: float = 0.1, device: str = "cpu",
+    truth: xr.Dataset | None = None, seed: int = 0, obs_error: float = 0.1, device: str = "cpu", planner_options: dict | None = None,
 ) -> xr.Dataset:
     """The AUV paths of ``auvplan plan`` (what paths.nc holds), with the path metrics in ``attrs["metrics_json"]``.
 
@@ -133,6 +133,9 @@ def plan(
         Standard deviation of the observation noise, °C.
     device
         Device of a learned planner: auto, cpu or cuda.
+    planner_options
+        Options of the baseline's constructor, e.g. ``{"horizon": 4, "candidates": 4}`` for info-rollout;
+        one it does not take is a ConfigError.
 
     Returns
     -------
@@ -142,11 +145,11 @@ def plan(
         itself leaves them out, since ``computation_time_s`` differs from run to run).
     """
     plan_step.check_obs_error(obs_error)
-    choice = choose(planner, checkpoint)
+    choice = choose(planner, checkpoint, **(planner_options or {}))
     field = field_from(*_opened(field, "field"))
     truth, truth_source = _opened(truth, "truth", optional=True)
     paths, metrics = plan_step.roll_out(field, _scenario(scenario), choice, truth, obs_error, seed, device, truth_source)
-    options = {"planner": choice.name, "obs_error": obs_error, "seed": seed}
+    options = {"planner": choice.name, "obs_error": obs_error, "seed": seed} | (planner_options or {})
     paths.attrs = files.provenance("plan", options, {}) | paths.attrs | {"metrics_json": files.strict_json(metrics, indent=None)}
     return paths
 

@@ -14,6 +14,7 @@ PLANNERS = {  # auvplan.planners.BASELINES: each class has name, sampling, reset
     "lawnmower": "auvplan.planners.lawnmower:LawnmowerPlanner",
     "greedy": "auvplan.planners.greedy:GreedyPlanner",
     "info-greedy": "auvplan.planners.info_greedy:InfoGreedyPlanner",
+    "info-rollout": "auvplan.planners.info_rollout:InfoRolloutPlanner",
 }
 FILTERS = {  # auvplan.da.methods.FILTERS: frozen dataclasses of their options with problems() and analyse()
     "lpf": "auvplan.da.methods:LocalParticleFilter",

@@ -2,7 +2,8 @@
 
 ``random`` (the paper's random sampling), ``lawnmower`` (a boustrophedon survey), ``greedy``
 (myopic best immediate reward), ``info-greedy`` (sequential greedy on the ensemble's
-value of information, ``r_info``) and ``learned`` (a trained checkpoint). Any planner works with
+value of information, ``r_info``), ``info-rollout`` (a policy-improvement rollout of info-greedy)
+and ``learned`` (a trained checkpoint). Any planner works with
 any scenario. Each class declares what it needs: ``sampling``, the sampling term it optimises
 (``"info"`` needs a field with the ensemble tables; None: the scenario's own). :func:`choose`
 is the one factory that the plan and cycle steps and the Python API use.
@@ -10,6 +11,7 @@ is the one factory that the plan and cycle steps and the Python API use.
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -70,7 +72,12 @@ def choose(planner: str | None, checkpoint: str | Path | None, **options) -> Cho
         raise ConfigError("give exactly one of --checkpoint and --planner")
     if checkpoint is None:
         cls = baseline(planner)
+        unknown = sorted(set(options) - set(inspect.signature(cls).parameters))
+        if unknown:
+            raise ConfigError(f"--{unknown[0]}: not an option of --planner {planner}")
         return Choice(planner, planner, sampling=getattr(cls, "sampling", None), options=options)
+    if options:
+        raise ConfigError(f"--{sorted(options)[0]}: not an option of --checkpoint")
     from auvplan.planners.learned import describe  # imports torch only when needed
 
     path, agent, sampling, seed = describe(checkpoint)

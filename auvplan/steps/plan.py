@@ -47,7 +47,7 @@ class PlanResult:
 def run(
     field_path: Path, scenario_path: Path, output: Path, *, checkpoint: Path | None = None, planner: str | None = None,
     truth: Path | None = None, obs_error: float = 0.1, seed: int = 0, formats: tuple[str, ...] = ("nc",),
-    overwrite: bool = False, device: str = "cpu",
+    overwrite: bool = False, device: str = "cpu", planner_options: dict | None = None,
 ) -> PlanResult:
     """Plan, sample and write; everything is checked before anything is written, and no output may be an input."""
     output = Path(output)
@@ -56,20 +56,21 @@ def run(
     targets = _targets(output, formats)
     inputs = {"field": Path(field_path), "scenario": Path(scenario_path), "checkpoint": checkpoint, "truth": truth}
     with files.claim(targets, inputs, overwrite):
-        return _plan(field_path, scenario_path, targets, checkpoint, planner, truth, obs_error, seed, formats, device)
+        return _plan(field_path, scenario_path, targets, checkpoint, planner, truth, obs_error, seed, formats, device, planner_options or {})
 
 
-def _plan(field_path, scenario_path, targets: list[Path], checkpoint, planner, truth, obs_error, seed, formats, device) -> PlanResult:
+def _plan(field_path, scenario_path, targets: list[Path], checkpoint, planner, truth, obs_error, seed, formats, device,
+          planner_options: dict) -> PlanResult:
     output = targets[0]
     check_obs_error(obs_error)
-    choice = choose(planner, checkpoint)
+    choice = choose(planner, checkpoint, **planner_options)
     field = load_field(field_path)
     scenario = Scenario.from_yaml(scenario_path)
     truth_ds = open_dataset(truth) if truth is not None else None
     paths, metrics = roll_out(field, scenario, choice, truth_ds, obs_error, seed, device, str(truth))
     inputs = {"field": Path(field_path), "scenario": Path(scenario_path)} | ({"checkpoint": choice.checkpoint} if checkpoint else {}) | (
         {"truth": Path(truth)} if truth else {})
-    options = {"planner": choice.name, "obs_error": obs_error, "seed": seed, "formats": list(formats)}
+    options = {"planner": choice.name, "obs_error": obs_error, "seed": seed, "formats": list(formats)} | planner_options
     paths.attrs = files.provenance("plan", options, inputs) | paths.attrs
     validate_paths(paths, output)
     return PlanResult(paths, metrics, _write(paths, metrics, targets))
