@@ -132,6 +132,8 @@ def cycle(
     members: Annotated[int | None, typer.Option(help="Ensemble members to use.")] = None,
     seed: Annotated[int, typer.Option(min=0, help="Seed of planners, noise and filters (one run).")] = 0,
     seeds: Annotated[str | None, typer.Option(help="Run every strategy once per seed, e.g. 0,1,2 (CIs over them); default: --seed.")] = None,
+    plan_on: Annotated[str, typer.Option(help="Information tables from the window's forecast (what the fleet learned) or the free "
+                                              "ensemble (an ablation): forecast or free.")] = "forecast",
     overwrite: Annotated[bool, typer.Option(help="Replace existing cycles files.")] = False,
 ) -> None:
     """The closed loop: plan on the forecast, sample the truth, assimilate, re-forecast, re-plan — K times."""
@@ -143,7 +145,7 @@ def cycle(
     with stage_progress(None, f"cycling {cycles} windows") as on_loop:
         rows = step.run(ocean, scenario, output, cycles=cycles, checkpoints=checkpoint or [], planners=[p.value for p in planner or []],
                         settings=settings, members=members, seeds=seeds_option(seeds) if seeds is not None else [seed], overwrite=overwrite,
-                        on_loop=on_loop)
+                        on_loop=on_loop, plan_on=plan_on)
     table = Table(title="analysis RMSE against the truth per window (°C, mean ± 95 % CI over seeds; gain over random paths, paired)",
                   title_justify="left")
     for column in ("window", "strategy", "seeds", "analysis RMSE", "gain over random"):

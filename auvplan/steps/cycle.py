@@ -54,21 +54,26 @@ class CycleRow:
 
 
 OUTPUTS = ("cycles.csv", "cycles_summary.csv", "cycles.png")
+PLAN_ON = ("forecast", "free")  # the ensemble a window's information tables come from
 
 
 def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, planners: Sequence[str] = (), checkpoints: Sequence[Path] = (),
         settings: Settings | None = None, members: int | None = None, seeds: Sequence[int] = (0,), overwrite: bool = False,
-        on_loop=None) -> list[CycleRow]:
+        on_loop=None, plan_on: str = "forecast") -> list[CycleRow]:
     """Run the loop for each planner (baselines by name, learned policies by checkpoint) and for random paths, once per
     seed, on the same truth; write cycles.csv (a row per window, strategy and seed), cycles_summary.csv (mean and 95 %
     CI over the seeds, and the paired gain over random paths) and cycles.png.
 
     Every input is checked before the output folder is made, so a refused run leaves nothing. ``on_loop(label)``
-    is called as each strategy's loop for a seed starts.
+    is called as each strategy's loop for a seed starts. ``plan_on``: the ensemble the information tables come from,
+    ``forecast`` (the window's forecast, carrying what earlier windows observed) or ``free`` (the free members, as if
+    nothing had been observed: the ablation that measures the loop's own value).
     """
     settings = settings or Settings()
     validated(settings, "cycle options")
     strategies = strategies_of(planners, checkpoints)  # a missing or damaged checkpoint is refused now, not after the folder is made
+    if plan_on not in PLAN_ON:
+        raise ConfigError(f"--plan-on must be one of {', '.join(PLAN_ON)}, got '{plan_on}'")
     if cycles < 1:
         raise ConfigError(f"--cycles must be at least 1, got {cycles}")
     seeds = [int(seed) for seed in seeds]
@@ -96,7 +101,7 @@ def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, pla
             for name, strategy in strategies:
                 if on_loop is not None:
                     on_loop(f"{name}, seed {seed}")
-                rows += _loop(prior, truth, scenario, name, strategy, settings, seed, cycles)
+                rows += _loop(prior, truth, scenario, name, strategy, settings, seed, cycles, plan_on)
         rows += _free(prior, truth, cycles)
         files.write_text(outputs[0], _csv(rows))
         files.write_text(outputs[1], _summary_csv(summary(rows)))
@@ -124,14 +129,16 @@ def _window(ds: xr.Dataset | xr.DataArray, k: int):
     return ds.isel(time=slice((FRAMES - 1) * k, (FRAMES - 1) * k + FRAMES))
 
 
-def _loop(prior, truth, scenario: Scenario, name: str, strategy: Choice, settings: Settings, seed: int, cycles: int) -> list[CycleRow]:
+def _loop(prior, truth, scenario: Scenario, name: str, strategy: Choice, settings: Settings, seed: int, cycles: int,
+          plan_on: str = "forecast") -> list[CycleRow]:
     rng = np.random.default_rng(seed)
     increment, rows = None, []
     for k in range(cycles):
         members, window_truth = _window(prior, k), _window(truth, k)
         needs_info = strategy.needs_ensemble(scenario)
-        forecast = run_window(members, no_observations(), settings, rng, initial_increment=increment, keep_members=needs_info)
-        field = window_field(forecast, members, settings if needs_info else None)
+        forecast = run_window(members, no_observations(), settings, rng, initial_increment=increment,
+                              keep_members=needs_info and plan_on == "forecast")
+        field = window_field(forecast, members, settings if needs_info else None, plan_on)
         env = FleetEnv(field, scenario, n_envs=1, seed=seed + k)
         track = rollout(env, strategy.build(env, seed + k)).track
         obs = _observe(window_truth, field, track, settings.filter.obs_model, rng)
@@ -162,11 +169,12 @@ def _free(prior, truth, cycles: int) -> list[CycleRow]:
     return rows
 
 
-def window_field(forecast, members: xr.Dataset, info: Settings | None = None) -> xr.Dataset:
+def window_field(forecast, members: xr.Dataset, info: Settings | None = None, plan_on: str = "forecast") -> xr.Dataset:
     """field.nc of a window's forecast (a :func:`run_window` result without observations, carried from the last
     window's analysis): its ensemble mean temperature and the members' mean currents; with the filter's ``info``
     settings also the tables of ``r_info`` from the forecast members themselves (``keep_members``), so water the
-    fleet sampled in earlier windows, whose spread the analyses reduced, is worth less."""
+    fleet sampled in earlier windows, whose spread the analyses reduced, is worth less (``plan_on="free"``: from the
+    free members instead)."""
     coords = {d: members[d].values for d in ("time", "depth", "lat", "lon")}
     temp = xr.DataArray(forecast.mean, dims=("time", "depth", "lat", "lon"), coords=coords)
     currents = tuple(members[name].mean("member") for name in ("u", "v")) if "u" in members else None
@@ -177,7 +185,8 @@ def window_field(forecast, members: xr.Dataset, info: Settings | None = None) ->
     default = InfoSettings()
     tables = InfoSettings(localization_km=getattr(chosen, "localization_km", default.localization_km),
                           localization_m=getattr(chosen, "localization_m", default.localization_m), obs_error=chosen.obs_error)
-    return field.assign(info_variables(_forecast_members(forecast, members), field, tables))
+    ensemble = _forecast_members(forecast, members) if plan_on == "forecast" else members.temp
+    return field.assign(info_variables(ensemble, field, tables))
 
 
 def _forecast_members(forecast, members: xr.Dataset) -> xr.DataArray:
