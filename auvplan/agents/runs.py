@@ -115,15 +115,17 @@ def _loop(trainer: Trainer, config: TrainConfig, log: _TrainLog, save: Callable[
             last = trainer.episodes + n >= config.episodes
             evaluate = config.eval_every is not None and (last or (trainer.episodes + n) // config.eval_every > before // config.eval_every)
             rows = trainer.train_round(n, evaluate=evaluate)
-            log.append(rows)
-            if evaluate and rows[-1].eval_reward > trainer.best_eval:
-                trainer.best_eval = rows[-1].eval_reward
-                save_best()
-            if trainer.episodes // config.checkpoint_every > before // config.checkpoint_every:
-                save()
+            with trainer.phase("io"):
+                log.append(rows)
+                if evaluate and rows[-1].eval_reward > trainer.best_eval:
+                    trainer.best_eval = rows[-1].eval_reward
+                    save_best()
+                if trainer.episodes // config.checkpoint_every > before // config.checkpoint_every:
+                    save()
             if on_round is not None:
                 on_round(trainer, rows)
-        save()
+        with trainer.phase("io"):
+            save()
         return stop.signum
 
 

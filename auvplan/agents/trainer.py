@@ -9,6 +9,12 @@ the replay; then the round's minibatches (``update_every`` environment steps eac
 
 Updates run on channels-last 3-D tensors (the same numbers, ~2× faster 3-D convolutions on
 CPU) and, with ``precision: bfloat16``, under bfloat16 autocast.
+
+The loop's phases (``env``: environment steps, resets and masks; ``act``: network calls and
+choices while playing; ``replay``: recording, storing, sampling and rebuilding batches;
+``update``; ``eval``: the ε = 0 rounds; ``io``: logs and checkpoints, timed by
+:mod:`auvplan.agents.runs`) are timed when :attr:`Trainer.clock` is set (benchmarks/throughput.py);
+off, each costs one attribute test.
 """
 
 from __future__ import annotations
@@ -93,8 +99,20 @@ def torch_threads(n: int) -> Iterator[None]:
         torch.set_num_threads(previous)
 
 
+_OFF = contextlib.nullcontext()
+
+
 class Trainer:
-    """Online and target networks, optimiser, replay, counters and generators of one run."""
+    """Online and target networks, optimiser, replay, counters and generators of one run.
+
+    Attributes
+    ----------
+    clock
+        None (the default: phases untimed), or an object whose ``phase(name)`` returns a context manager
+        timing the block as phase ``name`` (see the module docstring); set on the class or an instance.
+    """
+
+    clock = None
 
     def __init__(self, env: FleetEnv, config: TrainConfig, seed: int = 0, device: torch.device | str = "cpu"):
         self.env, self.config, self.device = env, config, torch.device(device)
@@ -115,6 +133,10 @@ class Trainer:
         self.wall_time = 0.0
         self.best_eval = -math.inf
         self._target_features = None  # the target network's encodings of all frames, until its next update
+
+    def phase(self, name: str) -> contextlib.AbstractContextManager:
+        """A context timing its block as phase ``name`` on :attr:`clock`; a shared no-op when the clock is off."""
+        return _OFF if self.clock is None else self.clock.phase(name)
 
     # -- acting ---------------------------------------------------------------------------
     def current_epsilon(self) -> float:
@@ -150,33 +172,40 @@ class Trainer:
         fleet, record = self._play(env, self.env_seed + self.episodes, choose, record=True)
         if cfg.epsilon_per == "episode":
             self.epsilon_counter += env.n_envs
-        return fleet.tolist(), epsilons, record.sequences()
+        with self.phase("replay"):
+            sequences = record.sequences()
+        return fleet.tolist(), epsilons, sequences
 
     @torch.no_grad()
     def evaluate(self) -> float:
         """Mean fleet reward of ``eval_episodes`` played at ε = 0 (the planner's rollout); no state changes."""
-        env = self.env.resized(self.config.eval_episodes)
-        return float(self._play(env, 0, greedy_actions)[0].mean())
+        with self.phase("eval"):
+            env = self.env.resized(self.config.eval_episodes)
+            return float(self._play(env, 0, greedy_actions)[0].mean())
 
     def _play(self, env: FleetEnv, seed: int, choose, record: bool = False) -> tuple[np.ndarray, _Recorder | None]:
         """One episode of every environment of ``env``, ``choose(q, mask)`` giving flat actions: fleet rewards
         ``(n_envs,)`` and, with ``record``, the recorded sequences."""
-        obs, _ = env.reset(seed=seed)
-        record = _Recorder(env) if record else None
-        features = self.online.encode_global(self.global_frames)  # [T, G]: weights are fixed during a round
-        hidden = self.online.initial_hidden(env.n_envs * env.n_auv, self.device)
-        fleet, done = np.zeros(env.n_envs), False
-        mask = env.action_mask() if self.config.action_mask else None
-        if record is not None:
-            record.masks.append(mask)
-        while not done:
-            q, hidden = self.online.step(features, obs, hidden)
-            actions = choose(q, mask).reshape(env.n_envs, env.n_auv)
-            obs, reward, terminated, truncated, _ = env.step(actions)
-            done = bool((terminated | truncated).all())  # the environments run in lock-step: all end together
+        with self.phase("env"):
+            obs, _ = env.reset(seed=seed)
             mask = env.action_mask() if self.config.action_mask else None
+        with self.phase("replay"):
+            record = _Recorder(env, mask) if record else None
+        with self.phase("act"):
+            features = self.online.encode_global(self.global_frames)  # [T, G]: weights are fixed during a round
+            hidden = self.online.initial_hidden(env.n_envs * env.n_auv, self.device)
+        fleet, done = np.zeros(env.n_envs), False
+        while not done:
+            with self.phase("act"):
+                q, hidden = self.online.step(features, obs, hidden)
+                actions = choose(q, mask).reshape(env.n_envs, env.n_auv)
+            with self.phase("env"):
+                obs, reward, terminated, truncated, _ = env.step(actions)
+                done = bool((terminated | truncated).all())  # the environments run in lock-step: all end together
+                mask = env.action_mask() if self.config.action_mask else None
             if record is not None:
-                record.step(actions, reward, terminated, mask)
+                with self.phase("replay"):
+                    record.step(actions, reward, terminated, mask)
             fleet += reward.sum(axis=1)
         return fleet, record
 
@@ -230,8 +259,10 @@ class Trainer:
             return math.nan
         losses = []
         for _ in range(minibatches):
-            batch = self.batch_tensors(self.replay.sample(cfg.batch_size))
-            losses += [self.update(batch) for _ in range(cfg.batch_reuse)]
+            with self.phase("replay"):
+                batch = self.batch_tensors(self.replay.sample(cfg.batch_size))
+            with self.phase("update"):
+                losses += [self.update(batch) for _ in range(cfg.batch_reuse)]
         return float(np.mean(losses))
 
     def train_round(self, n_episodes: int | None = None, evaluate: bool = False) -> list[EpisodeLog]:
@@ -239,7 +270,8 @@ class Trainer:
         start = time.perf_counter()
         steps_before = self.env_steps
         fleet, epsilons, sequences = self.play_round(n_episodes)
-        self.replay.add(**sequences)
+        with self.phase("replay"):
+            self.replay.add(**sequences)
         loss = self.learn(self.config.minibatches(steps_before, self.env_steps))
         score = self.evaluate() if evaluate else math.nan
         self.wall_time += time.perf_counter() - start
@@ -282,10 +314,10 @@ class Trainer:
 class _Recorder:
     """Collects one round's per-AUV sequences in replay layout."""
 
-    def __init__(self, env: FleetEnv):
+    def __init__(self, env: FleetEnv, mask: np.ndarray | None):
         self.env = env
         self.frames, self.pos, self.heading, self.pitch = [env.t], [env.pos.copy()], [env.heading.copy()], [env.pitch.copy()]
-        self.actions, self.rewards, self.dones, self.masks = [], [], [], []
+        self.actions, self.rewards, self.dones, self.masks = [], [], [], [mask]
 
     def step(self, actions, reward, terminated, mask) -> None:
         env = self.env
