@@ -48,6 +48,7 @@ def sequence_q(net: QNetwork, global_frames: torch.Tensor, frames, local, self_s
                frame_features: torch.Tensor | None = None) -> torch.Tensor:
     """Q-values ``(B, T+1, A)`` of whole sequences unrolled from a zero state.
 
+    ``global_frames`` are the field's frames (or their layer stacks, :func:`auvplan.agents.networks.layer_stacks`).
     With ``dedup``, each distinct frame is encoded once and the features gathered (at most 21
     encodings per batch); without it, the global encoder runs on every step of every sequence
     (the straightforward way, kept for benchmarks). ``frame_features`` ``(F, G)``, the encodings
@@ -58,25 +59,42 @@ def sequence_q(net: QNetwork, global_frames: torch.Tensor, frames, local, self_s
         features = frame_features[frames]
     elif dedup:
         unique, inverse = torch.unique(frames, return_inverse=True)
-        features = net.encode_global(global_frames[unique])[inverse]  # [B, T+1, G]
+        first = unique.numel() if int(unique[-1]) == unique.numel() - 1 else None  # frames 0 … n−1: a slice, not a copy
+        features = net.encode_global(global_frames[:first] if first else global_frames[unique])[inverse]  # [B, T+1, G]
     else:
         features = net.encode_global(global_frames[frames.reshape(-1)]).reshape(B, T1, -1)
     q, _ = net(features, local, self_state)
     return q
 
 
+def target_q(target: QNetwork, batch: dict, global_frames: torch.Tensor, dedup: bool = True,
+             target_features: torch.Tensor | None = None) -> torch.Tensor:
+    """The target network's Q-values of a batch's observations, float32 (what :func:`td_loss` bootstraps from)."""
+    with torch.no_grad():
+        return sequence_q(target, global_frames, batch["frames"], batch["local"], batch["self"], dedup, target_features).float()
+
+
 def td_loss(online: QNetwork, target: QNetwork, batch: dict, global_frames: torch.Tensor, gamma: float, kind: str = "huber",
-            dedup: bool = True, n_step: int = 1, reward_scale: float = 1.0, target_features: torch.Tensor | None = None) -> torch.Tensor:
+            dedup: bool = True, n_step: int = 1, reward_scale: float = 1.0, target_features: torch.Tensor | None = None,
+            q_target: torch.Tensor | None = None) -> torch.Tensor:
     """Mean TD loss of a tensor batch (``frames``, ``local``, ``self``, ``actions``, ``rewards``, ``dones``, optional
     ``masks`` ``[B, T+1, A]``); float32 whatever precision the Q-values were computed in. ``target_features``: the
-    target network's encodings of all frames, if known."""
-    q = sequence_q(online, global_frames, batch["frames"], batch["local"], batch["self"], dedup).float()  # [B, T+1, A]
+    target network's encodings of all frames, if known; ``q_target``: its Q-values of the batch (:func:`target_q`), if known.
+
+    The observations may leave out the last one (``[B, T, ...]``) when every sequence ends there with ``done``:
+    its value is never bootstrapped from (its target term is multiplied by zero).
+    """
+    q = sequence_q(online, global_frames, batch["frames"], batch["local"], batch["self"], dedup).float()  # [B, T(+1), A]
     with torch.no_grad():
-        q_target = sequence_q(target, global_frames, batch["frames"], batch["local"], batch["self"], dedup, target_features).float()
+        if q_target is None:
+            q_target = target_q(target, batch, global_frames, dedup, target_features)
+        next_online, next_target = q[:, 1:].detach(), q_target[:, 1:]  # [B, T(−1), A]
+        if q.shape[1] == batch["rewards"].shape[1]:  # the terminal last observation left out: any finite value, times zero
+            next_online, next_target = F.pad(next_online, (0, 0, 0, 1)), F.pad(next_target, (0, 0, 0, 1))
         masks = batch.get("masks")
-        y = double_dqn_targets(q[:, 1:].detach(), q_target[:, 1:], batch["rewards"] * reward_scale, batch["dones"], gamma, n_step,
+        y = double_dqn_targets(next_online, next_target, batch["rewards"] * reward_scale, batch["dones"], gamma, n_step,
                                None if masks is None else masks[:, 1:])  # [B, T]
-    taken = q[:, :-1].gather(-1, batch["actions"].unsqueeze(-1)).squeeze(-1)  # [B, T]
+    taken = q[:, : batch["rewards"].shape[1]].gather(-1, batch["actions"].unsqueeze(-1)).squeeze(-1)  # [B, T]
     return F.smooth_l1_loss(taken, y) if kind == "huber" else F.mse_loss(taken, y)
 
 

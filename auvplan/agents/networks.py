@@ -9,7 +9,10 @@
 
 The global encoder runs on frames, not on AUV-steps: a batch encodes each distinct frame once
 and gathers the features (:meth:`QNetwork.encode_global`), since every AUV of every episode
-sees the same 21 frames.
+sees the same 21 frames. Its first convolution runs as a 2-D convolution over layer stacks
+(:func:`layer_stacks`: each layer with the layers above and below as channels): the same sums
+as the 3-D convolution, ~1.5× faster on a CPU with its 3 input channels; a trainer stacks the
+field once.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from __future__ import annotations
 from dataclasses import asdict
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from auvplan.agents.config import NetworkConfig
@@ -42,7 +46,22 @@ class GlobalEncoder(nn.Module):
         self.fc = nn.Sequential(nn.Flatten(), nn.Linear(flat, features), nn.ReLU())
 
     def forward(self, frames: torch.Tensor) -> torch.Tensor:
-        return self.fc(self.conv(frames))
+        """``(F, C_g, L, H, W)`` frames, or their :func:`layer_stacks` ``(F, L, H, W, C_g, 3)``, → ``(F, features)``."""
+        stacks = frames if frames.ndim == 6 else layer_stacks(frames)
+        n, L, H, W, C, _ = stacks.shape
+        first = self.conv[0]
+        x = stacks.reshape(n * L, H, W, 3 * C).permute(0, 3, 1, 2)  # [n·L, 3C, H, W], channels-last
+        y = F.conv2d(x, first.weight.flatten(1, 2), first.bias, padding=1)  # the 3³ kernel as a 3² one over (channel, Δlayer)
+        y = y.permute(0, 2, 3, 1).reshape(n, L, H, W, -1).permute(0, 4, 1, 2, 3)  # [n, O, L, H, W], channels-last 3-D
+        return self.fc(self.conv[1:](y))
+
+
+def layer_stacks(frames: torch.Tensor) -> torch.Tensor:
+    """``(F, C, L, H, W)`` → ``(F, L, H, W, C, 3)``: each cell's values in the layer above, its own and the one below
+    (zero beyond the top and the bottom), what a 3 × 3 × 3 convolution with padding 1 reads in depth."""
+    L = frames.shape[2]
+    padded = F.pad(frames, (0, 0, 0, 0, 1, 1))
+    return torch.stack([padded[:, :, d : d + L] for d in range(3)], dim=-1).permute(0, 2, 3, 4, 1, 5).contiguous()
 
 
 class LocalEncoder(nn.Module):
@@ -90,7 +109,7 @@ class QNetwork(nn.Module):
         self.advantage = nn.Linear(cfg.fc, n_actions)
 
     def encode_global(self, frames: torch.Tensor) -> torch.Tensor:
-        """``(F, C_g, L, H, W)`` → ``(F, global_features)``."""
+        """``(F, C_g, L, H, W)`` frames, or their :func:`layer_stacks`, → ``(F, global_features)``."""
         return self.global_encoder(frames)
 
     def initial_hidden(self, batch: int, device=None) -> Hidden:

@@ -31,7 +31,7 @@ import torch
 
 from auvplan.agents import dqn
 from auvplan.agents.config import TrainConfig
-from auvplan.agents.networks import QNetwork
+from auvplan.agents.networks import QNetwork, layer_stacks
 from auvplan.agents.replay import SequenceBatch, SequenceReplay
 from auvplan.env.fleet import SELF_FEATURES, FleetEnv
 from auvplan.env.kinematics import N_ACTIONS
@@ -126,13 +126,14 @@ class Trainer:
         # fused: one kernel over all parameters per step instead of a dozen elementwise passes (−15 ms per paper-size update)
         self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.learning_rate, fused=True)
         self.replay = SequenceReplay(config.replay_capacity, env.steps, seed=seed + 1)
-        frames = torch.from_numpy(np.ascontiguousarray(env.global_frames))
-        self.global_frames = frames.to(self.device, memory_format=torch.channels_last_3d)
+        # the field's frames as the global encoder's first convolution reads them (networks.layer_stacks), made once
+        self.global_frames = layer_stacks(torch.from_numpy(np.ascontiguousarray(env.global_frames)).to(self.device))
         self.env_seed = seed + 2
         self.episodes = self.updates = self.epsilon_counter = self.env_steps = 0
         self.wall_time = 0.0
         self.best_eval = -math.inf
         self._target_features = None  # the target network's encodings of all frames, until its next update
+        self._target_q = None  # (batch, the target network's Q-values of it), until the next batch or target update
 
     def phase(self, name: str) -> contextlib.AbstractContextManager:
         """A context timing its block as phase ``name`` on :attr:`clock`; a shared no-op when the clock is off."""
@@ -211,15 +212,21 @@ class Trainer:
 
     # -- learning -------------------------------------------------------------------------
     def batch_tensors(self, batch: SequenceBatch) -> dict[str, torch.Tensor]:
-        """Rebuild observations of a replay batch: local patches re-cut from the field, self states."""
+        """Rebuild observations of a replay batch: local patches re-cut from the field, self states.
+
+        When every sequence ends with ``done``, the last observation is left out (``[B, T, ...]``): its value is
+        never bootstrapped from (:func:`auvplan.agents.dqn.td_loss`).
+        """
         env = self.env
-        local = np.empty(batch.pos.shape[:2] + (3, 5, 5, 5), np.float32)
-        for frame in np.unique(batch.frames):
-            where = batch.frames == frame
-            local[where] = env.local_patches(batch.pos[where].astype(np.float64), int(frame))
-        self_state = env.self_state(batch.pos.astype(np.float64), batch.heading, batch.pitch, batch.frames)
+        n_obs = batch.actions.shape[1] if batch.dones[:, -1].all() else batch.actions.shape[1] + 1
+        frames, pos = batch.frames[:, :n_obs], batch.pos[:, :n_obs].astype(np.float64)
+        local = np.empty(pos.shape[:2] + (3, 5, 5, 5), np.float32)
+        for frame in np.unique(frames):
+            where = frames == frame
+            local[where] = env.local_patches(pos[where], int(frame))
+        self_state = env.self_state(pos, batch.heading[:, :n_obs], batch.pitch[:, :n_obs], frames)
         tensors = {
-            "frames": self._tensor(batch.frames, torch.long),
+            "frames": self._tensor(frames, torch.long),
             "local": self._tensor(local),
             "self": self._tensor(self_state),
             "actions": self._tensor(batch.actions, torch.long),
@@ -238,8 +245,10 @@ class Trainer:
             if self._target_features is None or cfg.polyak_tau is not None:  # hard copies: encode the frames once per copy
                 with torch.no_grad():
                     self._target_features = self.target.encode_global(self.global_frames)
+            if self._target_q is None or self._target_q[0] is not batch:  # a reused batch keeps them until the target changes
+                self._target_q = (batch, dqn.target_q(self.target, batch, self.global_frames, target_features=self._target_features))
             loss = dqn.td_loss(self.online, self.target, batch, self.global_frames, cfg.gamma, cfg.loss, n_step=cfg.n_step,
-                               reward_scale=cfg.reward_scale, target_features=self._target_features)
+                               reward_scale=cfg.reward_scale, q_target=self._target_q[1])
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         if cfg.grad_clip is not None:
@@ -248,7 +257,7 @@ class Trainer:
         self.updates += 1
         if cfg.polyak_tau is not None or self.updates % cfg.target_update_every == 0:
             dqn.update_target(self.target, self.online, cfg.polyak_tau)
-            self._target_features = None
+            self._target_features = self._target_q = None
         return loss.item()
 
     def learn(self, minibatches: int) -> float:
@@ -300,7 +309,7 @@ class Trainer:
     def load_state_dict(self, state: dict) -> None:
         self.online.load_state_dict(state["online"])
         self.target.load_state_dict(state["target"])
-        self._target_features = None
+        self._target_features = self._target_q = None
         self.optimizer.load_state_dict(state["optimizer"])
         self.replay.load_state_dict(state["replay"])
         counters = state["counters"]

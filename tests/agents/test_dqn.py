@@ -74,3 +74,24 @@ def test_bf16_loss_and_gradients_match_fp32():
     assert loss16 == pytest.approx(loss32, rel=0.02)
     assert (grad16 - grad32).norm() < 0.08 * grad32.norm()
     assert torch.nn.functional.cosine_similarity(grad16, grad32, dim=0) > 0.99
+
+
+def test_terminal_last_observation_left_out_changes_nothing():
+    """batch_tensors leaves out the terminal last observation: the loss is the one of the whole sequences, and the
+    target network's Q-values passed in (as the trainer caches them over a reused batch) give it too."""
+    from auvplan.agents.trainer import Trainer
+    from tests.agents.conftest import tiny_config, tiny_env
+
+    trainer = Trainer(tiny_env(), tiny_config(action_mask=True, n_step=3), seed=0)
+    trainer.replay.add(**trainer.play_round()[2])
+    sample = trainer.replay.sample(8)
+    short = trainer.batch_tensors(sample)
+    open_ended = sample._replace(dones=sample.dones.copy())
+    open_ended.dones[:, -1] = False  # not every sequence ends done: all 21 observations are rebuilt
+    full = {**trainer.batch_tensors(open_ended), "dones": short["dones"]}
+    assert short["local"].shape[1] == 20 and full["local"].shape[1] == 21
+    args = (trainer.online, trainer.target)
+    losses = [dqn.td_loss(*args, b, trainer.global_frames, 0.9, n_step=3, reward_scale=0.1) for b in (short, full)]
+    torch.testing.assert_close(losses[0], losses[1])
+    q_target = dqn.target_q(trainer.target, short, trainer.global_frames)
+    torch.testing.assert_close(dqn.td_loss(*args, short, trainer.global_frames, 0.9, n_step=3, reward_scale=0.1, q_target=q_target), losses[0])

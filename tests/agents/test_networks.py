@@ -5,7 +5,7 @@ import torch
 
 from auvplan.agents.config import NetworkConfig
 from auvplan.agents.cores import CORES
-from auvplan.agents.networks import QNetwork, build_network, dueling
+from auvplan.agents.networks import QNetwork, build_network, dueling, layer_stacks
 from tests.agents.conftest import TINY_NETWORK
 
 
@@ -50,3 +50,17 @@ def test_rebuilt_from_kwargs_alone():
     twin.load_state_dict(net.state_dict())
     x = (torch.randn(1, 4, 32), torch.randn(1, 4, 3, 5, 5, 5), torch.randn(1, 4, 7))
     torch.testing.assert_close(twin(*x)[0], net(*x)[0])
+
+
+def test_layer_stacks_give_the_3d_convolution():
+    """The first layer runs as a 2-D convolution over layer stacks: the 3-D convolution's sums, from raw frames or stacks."""
+    torch.manual_seed(0)
+    net = QNetwork((3, 10, 20, 30), 7, 81, asdict(TINY_NETWORK))
+    frames = torch.randn(4, 3, 10, 20, 30)
+    reference = net.global_encoder.fc(net.global_encoder.conv(frames))  # torch's Conv3d on the frames
+    torch.testing.assert_close(net.encode_global(frames), reference, rtol=1e-4, atol=1e-5)
+    torch.testing.assert_close(net.encode_global(layer_stacks(frames)), net.encode_global(frames))
+    stacks = layer_stacks(frames)
+    assert stacks.shape == (4, 10, 20, 30, 3, 3)
+    torch.testing.assert_close(stacks[:, 0, ..., 0], torch.zeros(4, 20, 30, 3))  # above the top layer: zero
+    torch.testing.assert_close(stacks[:, 1, ..., 0], frames[:, :, 0].permute(0, 2, 3, 1))  # layer 1's upper neighbour is layer 0

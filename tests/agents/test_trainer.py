@@ -26,8 +26,9 @@ def test_replay_holds_positions_not_fields():
     assert len(trainer.replay) == 4 * 2  # one sequence per env and AUV
     assert set(trainer.replay.data) == {"frames", "pos", "heading", "pitch", "actions", "rewards", "dones", "masks"}
     batch = trainer.batch_tensors(trainer.replay.sample(3))
-    assert batch["local"].shape == (3, 21, 3, 5, 5, 5) and batch["self"].shape == (3, 21, 7)
-    assert batch["frames"].tolist()[0] == list(range(21))
+    # 20 moves; the terminal 21st observation is left out (never bootstrapped from)
+    assert batch["local"].shape == (3, 20, 3, 5, 5, 5) and batch["self"].shape == (3, 20, 7)
+    assert batch["frames"].tolist()[0] == list(range(20))
     # the rebuilt first observation equals what the environment showed
     env = tiny_env(1)
     obs, _ = env.reset()
@@ -42,7 +43,7 @@ def test_recurrent_state_is_carried_while_acting():
     with torch.no_grad():
         features = trainer.online.encode_global(trainer.global_frames)[batch["frames"]]
         q, _ = trainer.online(features, batch["local"], batch["self"])
-    np.testing.assert_array_equal(q[:, :-1].argmax(-1).numpy(), sequences["actions"])
+    np.testing.assert_array_equal(q.argmax(-1).numpy(), sequences["actions"])  # the 20 observations acted on
 
 
 def _as_batch(sequences):
