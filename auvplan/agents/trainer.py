@@ -134,6 +134,7 @@ class Trainer:
         self.best_eval = -math.inf
         self._target_features = None  # the target network's encodings of all frames, until its next update
         self._target_q = None  # (batch, the target network's Q-values of it), until the next batch or target update
+        self._online_features = None  # (updates, the online network's encodings of all frames) for acting
 
     def phase(self, name: str) -> contextlib.AbstractContextManager:
         """A context timing its block as phase ``name`` on :attr:`clock`; a shared no-op when the clock is off."""
@@ -184,6 +185,13 @@ class Trainer:
             env = self.env.resized(self.config.eval_episodes)
             return float(self._play(env, 0, greedy_actions)[0].mean())
 
+    def _acting_features(self) -> torch.Tensor:
+        """The online network's encodings of all frames, kept from the evaluation to the next round's play (the weights
+        change only in :meth:`update` and :meth:`load_state_dict`)."""
+        if self._online_features is None or self._online_features[0] != self.updates:
+            self._online_features = (self.updates, self.online.encode_global(self.global_frames))
+        return self._online_features[1]
+
     def _play(self, env: FleetEnv, seed: int, choose, record: bool = False) -> tuple[np.ndarray, _Recorder | None]:
         """One episode of every environment of ``env``, ``choose(q, mask)`` giving flat actions: fleet rewards
         ``(n_envs,)`` and, with ``record``, the recorded sequences."""
@@ -193,7 +201,7 @@ class Trainer:
         with self.phase("replay"):
             record = _Recorder(env, mask) if record else None
         with self.phase("act"):
-            features = self.online.encode_global(self.global_frames)  # [T, G]: weights are fixed during a round
+            features = self._acting_features()  # [T, G]: weights are fixed during a round
             hidden = self.online.initial_hidden(env.n_envs * env.n_auv, self.device)
         fleet, done = np.zeros(env.n_envs), False
         while not done:
@@ -309,7 +317,7 @@ class Trainer:
     def load_state_dict(self, state: dict) -> None:
         self.online.load_state_dict(state["online"])
         self.target.load_state_dict(state["target"])
-        self._target_features = self._target_q = None
+        self._target_features = self._target_q = self._online_features = None
         self.optimizer.load_state_dict(state["optimizer"])
         self.replay.load_state_dict(state["replay"])
         counters = state["counters"]
