@@ -18,7 +18,8 @@ inside another is subtracted from it, except inside ``eval``, which counts whole
 Every run is a fresh process (``PYTHONPATH`` = the code's folder) with ``--threads`` torch
 threads; baseline and new runs alternate (the order flips every repeat), so load from other jobs
 hits both alike; each figure is the median (and the best) over ``--repeats``, and the ratios are of
-the runs paired within a repeat. The baseline's worktree is made with ``git worktree add --detach``
+the runs paired within a repeat. Per minute of wall time (what a user waits) and of the process's CPU
+time (steadier on a shared machine: waiting for a core is not counted). The baseline's worktree is made with ``git worktree add --detach``
 when missing.
 
     .venv/bin/python -m benchmarks.throughput [--work throughput] [--baseline 9d3f866] [--baseline-dir DIR]
@@ -131,15 +132,15 @@ def worker(args) -> None:
         def on_round(t, rows):
             if t.episodes == args.warmup * n_envs:
                 clock.reset()
-                marks.update(start=time.perf_counter(), updates=t.updates, precision=t.precision)
+                marks.update(start=time.perf_counter(), cpu=time.process_time(), updates=t.updates, precision=t.precision)
 
         result = runs.run(Path(args.field), code / "examples" / "scenarios" / SCENARIOS[args.scenario], Path(tmp) / "run",
                           config_path=config_path, seed=0, device=args.device, on_round=on_round)
-        window = time.perf_counter() - marks["start"]
+        window, cpu = time.perf_counter() - marks["start"], time.process_time() - marks["cpu"]
     phases = {name: clock.seconds.get(name, 0.0) for name in PHASES[:-1]}
     phases["other"] = window - sum(phases.values())
     episodes, updates = args.rounds * n_envs, result.gradient_steps - marks["updates"]
-    print(json.dumps({"window_s": window, "episodes": episodes, "updates": updates, "phases": phases, "rounds": args.rounds,
+    print(json.dumps({"window_s": window, "cpu_s": cpu, "episodes": episodes, "updates": updates, "phases": phases, "rounds": args.rounds,
                       "precision": marks["precision"], "timers": "built-in" if built_in else "wrapped"}))
 
 
@@ -174,20 +175,23 @@ def run_one(code: Path, scenario: str, field: Path, args) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def per_minute(run: dict, key: str) -> float:
-    return run[key] / run["window_s"] * 60.0
+def per_minute(run: dict, key: str, clock: str = "window_s") -> float:
+    """``key`` (episodes, updates) per minute of wall time (``window_s``) or of the process's CPU time (``cpu_s``)."""
+    return run[key] / run[clock] * 60.0
 
 
 def report(results: dict, scenarios: list[str]) -> None:
     """The throughput table, the phase table and the paired ratios."""
-    print("\n| sampling | code | episodes/min (median, best) | gradient steps/min (median, best) | gradient steps/episode | precision |")
-    print("|---|---|---|---|---|---|")
+    print("\n| sampling | code | episodes/min (median, best) | gradient steps/min (median, best) | episodes/CPU-min (median, best) "
+          "| gradient steps/episode | precision |")
+    print("|---|---|---|---|---|---|---|")
     for scenario in scenarios:
         for code in ("baseline", "new"):
             runs = results[scenario][code]
-            eps, steps = [per_minute(r, "episodes") for r in runs], [per_minute(r, "updates") for r in runs]
-            print(f"| {scenario} | {code} | {statistics.median(eps):.1f}, {max(eps):.1f} | {statistics.median(steps):.1f}, {max(steps):.1f} "
-                  f"| {runs[0]['updates'] / runs[0]['episodes']:.2f} | {runs[0]['precision']} |")
+            cells = [[per_minute(r, key, clock) for r in runs] for key, clock in (("episodes", "window_s"), ("updates", "window_s"),
+                                                                                 ("episodes", "cpu_s"))]
+            print(f"| {scenario} | {code} | " + " | ".join(f"{statistics.median(c):.1f}, {max(c):.1f}" for c in cells)
+                  + f" | {runs[0]['updates'] / runs[0]['episodes']:.2f} | {runs[0]['precision']} |")
     print("\nseconds per round by phase (median over repeats; % of the round):\n")
     print("| sampling | code | " + " | ".join(PHASES) + " | round |")
     print("|---|---|" + "---|" * (len(PHASES) + 1))
@@ -200,9 +204,11 @@ def report(results: dict, scenarios: list[str]) -> None:
             print(f"| {scenario} | {code} | {cells} | {total:.2f} |")
     print()
     for scenario in scenarios:
-        pairs = [per_minute(n, "episodes") / per_minute(b, "episodes") for b, n in zip(results[scenario]["baseline"], results[scenario]["new"])]
-        print(f"{scenario}: episodes per minute, new / baseline: median {statistics.median(pairs):.2f}×, min {min(pairs):.2f}×, "
-              f"max {max(pairs):.2f}× (pairs: {', '.join(f'{p:.2f}' for p in pairs)})")
+        for clock, label in (("window_s", "minute"), ("cpu_s", "CPU-minute")):
+            pairs = [per_minute(n, "episodes", clock) / per_minute(b, "episodes", clock)
+                     for b, n in zip(results[scenario]["baseline"], results[scenario]["new"])]
+            print(f"{scenario}: episodes per {label}, new / baseline: median {statistics.median(pairs):.2f}×, min {min(pairs):.2f}×, "
+                  f"max {max(pairs):.2f}× (pairs: {', '.join(f'{p:.2f}' for p in pairs)})")
 
 
 def bf16_line(device: str) -> str:
