@@ -19,7 +19,7 @@ action_mask: true
 n_step: 3
 reward_scale: 0.1        # Q-values ~10× smaller: TD errors in the Huber loss's quadratic range
 eval_every: 8
-precision: auto           # bfloat16 where the CPU has AVX-512-BF16 / AMX (this one does), else float32
+precision: auto           # bfloat16 where the CPU has AVX-512-BF16 / AMX (issue #12's machine did), else float32 (issue #25's AMD EPYC: AVX2 only)
 max_minutes: 18
 network:
   core: gru
