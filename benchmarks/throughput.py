@@ -48,10 +48,10 @@ BASELINE = "9d3f866"
 
 class PhaseClock:
     """Exclusive seconds per phase: entering a phase pauses the one around it; inside a ``sealed`` phase
-    nothing else is timed (it counts whole). ``sync`` (e.g. ``torch.cuda.synchronize``) runs at each boundary."""
+    nothing else is timed (it counts whole). ``now`` reads the clock (on a GPU: synchronise first)."""
 
-    def __init__(self, sealed=("eval",), sync=None):
-        self.sealed, self.sync = set(sealed), sync
+    def __init__(self, sealed=("eval",), now=time.perf_counter):
+        self.sealed, self.now = set(sealed), now
         self.seconds: dict[str, float] = defaultdict(float)
         self._stack: list[list] = []  # [name, start of its current stretch]
 
@@ -63,23 +63,18 @@ class PhaseClock:
         if self._stack and self._stack[-1][0] in self.sealed:
             yield
             return
-        now = self._now()
+        now = self.now()
         if self._stack:
             self.seconds[self._stack[-1][0]] += now - self._stack[-1][1]
         self._stack.append([name, now])
         try:
             yield
         finally:
-            now = self._now()
+            now = self.now()
             done, since = self._stack.pop()
             self.seconds[done] += now - since
             if self._stack:
                 self._stack[-1][1] = now
-
-    def _now(self) -> float:
-        if self.sync is not None:
-            self.sync()
-        return time.perf_counter()
 
 
 def wrap_baseline(clock: PhaseClock) -> None:
@@ -114,7 +109,11 @@ def worker(args) -> None:
     torch.set_num_threads(args.threads)
     from auvplan.agents import runs, trainer
 
-    clock = PhaseClock(sync=torch.cuda.synchronize if args.device == "cuda" else None)
+    def synchronised() -> float:
+        torch.cuda.synchronize()
+        return time.perf_counter()
+
+    clock = PhaseClock(now=synchronised if args.device == "cuda" else time.perf_counter)
     built_in = hasattr(trainer.Trainer, "phase")
     if built_in:
         trainer.Trainer.clock = clock

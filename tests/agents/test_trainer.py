@@ -113,3 +113,32 @@ def test_auto_precision_is_bfloat16_only_where_the_cpu_runs_it(monkeypatch):
     assert module.resolve_precision("auto", cpu) == "float32" and module.resolve_precision("float32", cpu) == "float32"
     with pytest.raises(ConfigError, match="precision: bfloat16 is not supported on this CPU"):
         module.resolve_precision("bfloat16", cpu)
+
+
+def test_phase_timers_see_every_phase_and_change_nothing():
+    from benchmarks.throughput import PhaseClock
+
+    runs = []
+    for clock in (None, PhaseClock()):
+        trainer = Trainer(tiny_env(), tiny_config(action_mask=True, update_every=40), seed=3)
+        trainer.clock = clock
+        rows = [row for _ in range(3) for row in trainer.train_round(evaluate=True)]
+        runs.append(([(r.fleet_reward, r.loss, r.eval_reward) for r in rows], trainer.online.state_dict()))
+    assert runs[0][0] == runs[1][0]
+    for name, tensor in runs[0][1].items():
+        assert torch.equal(tensor, runs[1][1][name]), name
+    assert set(clock.seconds) == {"env", "act", "replay", "update", "eval"} and min(clock.seconds.values()) > 0
+
+
+def test_phase_clock_is_exclusive_and_eval_counts_whole():
+    from benchmarks.throughput import PhaseClock
+
+    ticks = iter(range(100))
+    clock = PhaseClock(now=lambda: float(next(ticks)))
+    with clock.phase("act"):  # 0
+        with clock.phase("env"):  # 1 … 2: not act's
+            pass
+    with clock.phase("eval"):  # 4 … 5, inner phases not timed
+        with clock.phase("env"):
+            pass
+    assert dict(clock.seconds) == {"act": 2.0, "env": 1.0, "eval": 1.0}
