@@ -142,3 +142,20 @@ def test_phase_clock_is_exclusive_and_eval_counts_whole():
         with clock.phase("env"):
             pass
     assert dict(clock.seconds) == {"act": 2.0, "env": 1.0, "eval": 1.0}
+
+
+def test_the_planner_replays_the_evaluation_exactly(tmp_path):
+    """An ε = 0 evaluation is the rollout `auvplan plan` makes with those weights (trainer: layer stacks made once;
+    planner: stacked on the fly), so best.pt's score is the planner's reward."""
+    from auvplan.agents import checkpoint
+    from auvplan.planners import rollout
+    from auvplan.planners.learned import LearnedPlanner
+
+    trainer = Trainer(tiny_env(), tiny_config(action_mask=True), seed=1)
+    for _ in range(2):
+        trainer.train_round()
+    score = trainer.evaluate()
+    path = checkpoint.save(tmp_path / "best.pt", {"model_kwargs": trainer.online.kwargs, "n_auv": 2, "config": {"action_mask": True},
+                                                  "trainer": {"online": trainer.online.state_dict()}})
+    env = tiny_env(1)
+    assert np.nansum(rollout(env, LearnedPlanner(path, env)).track["reward"]) == pytest.approx(score, abs=1e-9)
