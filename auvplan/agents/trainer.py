@@ -8,7 +8,11 @@ the replay; then the round's minibatches (``update_every`` environment steps eac
 ``eval_every`` the policy is also played at ε = 0 (:meth:`Trainer.evaluate`).
 
 Updates run on channels-last 3-D tensors (the same numbers, ~2× faster 3-D convolutions on
-CPU) and, with ``precision: bfloat16``, under bfloat16 autocast.
+CPU), the global encoder's first convolution on the field's layer stacks (made once, see
+:func:`auvplan.agents.networks.layer_stacks`), and, with ``precision: bfloat16``, under
+bfloat16 autocast. The target network's frame encodings are kept until its next copy, its
+Q-values of a minibatch over the minibatch's ``batch_reuse`` steps, and the online network's
+frame encodings from an evaluation to the next round's play.
 
 The loop's phases (``env``: environment steps, resets and masks; ``act``: network calls and
 choices while playing; ``replay``: recording, storing, sampling and rebuilding batches;
