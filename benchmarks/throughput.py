@@ -22,7 +22,7 @@ the runs paired within a repeat. Per minute of wall time (what a user waits) and
 time (steadier on a shared machine: waiting for a core is not counted). The baseline's worktree is made with ``git worktree add --detach``
 when missing.
 
-    .venv/bin/python -m benchmarks.throughput [--work throughput] [--baseline 9d3f866] [--baseline-dir DIR]
+    .venv/bin/python -m benchmarks.throughput [--work results/throughput] [--baseline 9d3f866] [--baseline-dir DIR]
         [--rounds 8] [--warmup 2] [--repeats 3] [--scenarios gradient,info] [--device cpu|cuda] [--threads 1]
 """
 
@@ -223,7 +223,7 @@ def bf16_line(device: str) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--work", default="throughput")
+    parser.add_argument("--work", default="results/throughput")  # /results/ is git-ignored
     parser.add_argument("--baseline", default=BASELINE)
     parser.add_argument("--baseline-dir", type=Path, default=ROOT.parent / f"{ROOT.name}-base")
     parser.add_argument("--rounds", type=int, default=8)
