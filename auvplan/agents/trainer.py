@@ -8,7 +8,17 @@ the replay; then the round's minibatches (``update_every`` environment steps eac
 ``eval_every`` the policy is also played at ε = 0 (:meth:`Trainer.evaluate`).
 
 Updates run on channels-last 3-D tensors (the same numbers, ~2× faster 3-D convolutions on
-CPU) and, with ``precision: bfloat16``, under bfloat16 autocast.
+CPU), the global encoder's first convolution on the field's layer stacks (made once, see
+:func:`auvplan.agents.networks.layer_stacks`), and, with ``precision: bfloat16``, under
+bfloat16 autocast. The target network's frame encodings are kept until its next copy, its
+Q-values of a minibatch over the minibatch's ``batch_reuse`` steps, and the online network's
+frame encodings from an evaluation to the next round's play.
+
+The loop's phases (``env``: environment steps, resets and masks; ``act``: network calls and
+choices while playing; ``replay``: recording, storing, sampling and rebuilding batches;
+``update``; ``eval``: the ε = 0 rounds; ``io``: logs and checkpoints, timed by
+:mod:`auvplan.agents.runs`) are timed when :attr:`Trainer.clock` is set (benchmarks/throughput.py);
+off, each costs one attribute test.
 """
 
 from __future__ import annotations
@@ -25,7 +35,7 @@ import torch
 
 from auvplan.agents import dqn
 from auvplan.agents.config import TrainConfig
-from auvplan.agents.networks import QNetwork
+from auvplan.agents.networks import QNetwork, layer_stacks
 from auvplan.agents.replay import SequenceBatch, SequenceReplay
 from auvplan.env.fleet import FleetEnv
 from auvplan.env.kinematics import N_ACTIONS
@@ -94,8 +104,20 @@ def torch_threads(n: int) -> Iterator[None]:
         torch.set_num_threads(previous)
 
 
+_OFF = contextlib.nullcontext()
+
+
 class Trainer:
-    """Online and target networks, optimiser, replay, counters and generators of one run."""
+    """Online and target networks, optimiser, replay, counters and generators of one run.
+
+    Attributes
+    ----------
+    clock
+        None (the default: phases untimed), or an object whose ``phase(name)`` returns a context manager
+        timing the block as phase ``name`` (see the module docstring); set on the class or an instance.
+    """
+
+    clock = None
 
     def __init__(self, env: FleetEnv, config: TrainConfig, seed: int = 0, device: torch.device | str = "cpu"):
         self.env, self.config, self.device = env, config, torch.device(device)
@@ -109,13 +131,19 @@ class Trainer:
         # fused: one kernel over all parameters per step instead of a dozen elementwise passes (−15 ms per paper-size update)
         self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.learning_rate, fused=True)
         self.replay = SequenceReplay(config.replay_capacity, env.steps, seed=seed + 1)
-        frames = torch.from_numpy(np.ascontiguousarray(env.global_frames))
-        self.global_frames = frames.to(self.device, memory_format=torch.channels_last_3d)
+        # the field's frames as the global encoder's first convolution reads them (networks.layer_stacks), made once
+        self.global_frames = layer_stacks(torch.from_numpy(np.ascontiguousarray(env.global_frames)).to(self.device))
         self.env_seed = seed + 2
         self.episodes = self.updates = self.epsilon_counter = self.env_steps = 0
         self.wall_time = 0.0
         self.best_eval = -math.inf
         self._target_features = None  # the target network's encodings of all frames, until its next update
+        self._target_q = None  # (batch, the target network's Q-values of it), until the next batch or target update
+        self._online_features = None  # (updates, the online network's encodings of all frames) for acting
+
+    def phase(self, name: str) -> contextlib.AbstractContextManager:
+        """A context timing its block as phase ``name`` on :attr:`clock`; a shared no-op when the clock is off."""
+        return _OFF if self.clock is None else self.clock.phase(name)
 
     # -- acting ---------------------------------------------------------------------------
     def current_epsilon(self) -> float:
@@ -151,47 +179,67 @@ class Trainer:
         fleet, record = self._play(env, self.env_seed + self.episodes, choose, record=True)
         if cfg.epsilon_per == "episode":
             self.epsilon_counter += env.n_envs
-        return fleet.tolist(), epsilons, record.sequences()
+        with self.phase("replay"):
+            sequences = record.sequences()
+        return fleet.tolist(), epsilons, sequences
 
     @torch.no_grad()
     def evaluate(self) -> float:
         """Mean fleet reward of ``eval_episodes`` played at ε = 0 (the planner's rollout); no state changes."""
-        env = self.env.resized(self.config.eval_episodes)
-        return float(self._play(env, 0, greedy_actions)[0].mean())
+        with self.phase("eval"):
+            env = self.env.resized(self.config.eval_episodes)
+            return float(self._play(env, 0, greedy_actions)[0].mean())
+
+    def _acting_features(self) -> torch.Tensor:
+        """The online network's encodings of all frames, kept from the evaluation to the next round's play (the weights
+        change only in :meth:`update` and :meth:`load_state_dict`)."""
+        if self._online_features is None or self._online_features[0] != self.updates:
+            self._online_features = (self.updates, self.online.encode_global(self.global_frames))
+        return self._online_features[1]
 
     def _play(self, env: FleetEnv, seed: int, choose, record: bool = False) -> tuple[np.ndarray, _Recorder | None]:
         """One episode of every environment of ``env``, ``choose(q, mask)`` giving flat actions: fleet rewards
         ``(n_envs,)`` and, with ``record``, the recorded sequences."""
-        obs, _ = env.reset(seed=seed)
-        record = _Recorder(env) if record else None
-        features = self.online.encode_global(self.global_frames)  # [T, G]: weights are fixed during a round
-        hidden = self.online.initial_hidden(env.n_envs * env.n_auv, self.device)
-        fleet, done = np.zeros(env.n_envs), False
-        mask = env.action_mask() if self.config.action_mask else None
-        if record is not None:
-            record.masks.append(mask)
-        while not done:
-            q, hidden = self.online.step(features, obs, hidden)
-            actions = choose(q, mask).reshape(env.n_envs, env.n_auv)
-            obs, reward, terminated, truncated, _ = env.step(actions)
-            done = bool((terminated | truncated).all())  # the environments run in lock-step: all end together
+        with self.phase("env"):
+            obs, _ = env.reset(seed=seed)
             mask = env.action_mask() if self.config.action_mask else None
+        with self.phase("replay"):
+            record = _Recorder(env, mask) if record else None
+        with self.phase("act"):
+            features = self._acting_features()  # [T, G]: weights are fixed during a round
+            hidden = self.online.initial_hidden(env.n_envs * env.n_auv, self.device)
+        fleet, done = np.zeros(env.n_envs), False
+        while not done:
+            with self.phase("act"):
+                q, hidden = self.online.step(features, obs, hidden)
+                actions = choose(q, mask).reshape(env.n_envs, env.n_auv)
+            with self.phase("env"):
+                obs, reward, terminated, truncated, _ = env.step(actions)
+                done = bool((terminated | truncated).all())  # the environments run in lock-step: all end together
+                mask = env.action_mask() if self.config.action_mask else None
             if record is not None:
-                record.step(actions, reward, terminated, mask)
+                with self.phase("replay"):
+                    record.step(actions, reward, terminated, mask)
             fleet += reward.sum(axis=1)
         return fleet, record
 
     # -- learning -------------------------------------------------------------------------
     def batch_tensors(self, batch: SequenceBatch) -> dict[str, torch.Tensor]:
-        """Rebuild observations of a replay batch: local patches re-cut from the field, self states."""
+        """Rebuild observations of a replay batch: local patches re-cut from the field, self states.
+
+        When every sequence ends with ``done``, the last observation is left out (``[B, T, ...]``): its value is
+        never bootstrapped from (:func:`auvplan.agents.dqn.td_loss`).
+        """
         env = self.env
-        local = np.empty(batch.pos.shape[:2] + (3, 5, 5, 5), np.float32)
-        for frame in np.unique(batch.frames):
-            where = batch.frames == frame
-            local[where] = env.local_patches(batch.pos[where].astype(np.float64), int(frame))
-        self_state = env.self_state(batch.pos.astype(np.float64), batch.heading, batch.pitch, batch.frames)
+        n_obs = batch.actions.shape[1] if batch.dones[:, -1].all() else batch.actions.shape[1] + 1
+        frames, pos = batch.frames[:, :n_obs], batch.pos[:, :n_obs].astype(np.float64)
+        local = np.empty(pos.shape[:2] + (3, 5, 5, 5), np.float32)
+        for frame in np.unique(frames):
+            where = frames == frame
+            local[where] = env.local_patches(pos[where], int(frame))
+        self_state = env.self_state(pos, batch.heading[:, :n_obs], batch.pitch[:, :n_obs], frames)
         tensors = {
-            "frames": self._tensor(batch.frames, torch.long),
+            "frames": self._tensor(frames, torch.long),
             "local": self._tensor(local),
             "self": self._tensor(self_state),
             "actions": self._tensor(batch.actions, torch.long),
@@ -210,8 +258,10 @@ class Trainer:
             if self._target_features is None or cfg.polyak_tau is not None:  # hard copies: encode the frames once per copy
                 with torch.no_grad():
                     self._target_features = self.target.encode_global(self.global_frames)
+            if self._target_q is None or self._target_q[0] is not batch:  # a reused batch keeps them until the target changes
+                self._target_q = (batch, dqn.target_q(self.target, batch, self.global_frames, target_features=self._target_features))
             loss = dqn.td_loss(self.online, self.target, batch, self.global_frames, cfg.gamma, cfg.loss, n_step=cfg.n_step,
-                               reward_scale=cfg.reward_scale, target_features=self._target_features)
+                               reward_scale=cfg.reward_scale, q_target=self._target_q[1])
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         if cfg.grad_clip is not None:
@@ -220,7 +270,7 @@ class Trainer:
         self.updates += 1
         if cfg.polyak_tau is not None or self.updates % cfg.target_update_every == 0:
             dqn.update_target(self.target, self.online, cfg.polyak_tau)
-            self._target_features = None
+            self._target_features = self._target_q = None
         return loss.item()
 
     def learn(self, minibatches: int) -> float:
@@ -231,8 +281,10 @@ class Trainer:
             return math.nan
         losses = []
         for _ in range(minibatches):
-            batch = self.batch_tensors(self.replay.sample(cfg.batch_size))
-            losses += [self.update(batch) for _ in range(cfg.batch_reuse)]
+            with self.phase("replay"):
+                batch = self.batch_tensors(self.replay.sample(cfg.batch_size))
+            with self.phase("update"):
+                losses += [self.update(batch) for _ in range(cfg.batch_reuse)]
         return float(np.mean(losses))
 
     def train_round(self, n_episodes: int | None = None, evaluate: bool = False) -> list[EpisodeLog]:
@@ -240,7 +292,8 @@ class Trainer:
         start = time.perf_counter()
         steps_before = self.env_steps
         fleet, epsilons, sequences = self.play_round(n_episodes)
-        self.replay.add(**sequences)
+        with self.phase("replay"):
+            self.replay.add(**sequences)
         loss = self.learn(self.config.minibatches(steps_before, self.env_steps))
         score = self.evaluate() if evaluate else math.nan
         self.wall_time += time.perf_counter() - start
@@ -269,7 +322,7 @@ class Trainer:
     def load_state_dict(self, state: dict) -> None:
         self.online.load_state_dict(state["online"])
         self.target.load_state_dict(state["target"])
-        self._target_features = None
+        self._target_features = self._target_q = self._online_features = None
         self.optimizer.load_state_dict(state["optimizer"])
         self.replay.load_state_dict(state["replay"])
         counters = state["counters"]
@@ -283,10 +336,10 @@ class Trainer:
 class _Recorder:
     """Collects one round's per-AUV sequences in replay layout."""
 
-    def __init__(self, env: FleetEnv):
+    def __init__(self, env: FleetEnv, mask: np.ndarray | None):
         self.env = env
         self.frames, self.pos, self.heading, self.pitch = [env.t], [env.pos.copy()], [env.heading.copy()], [env.pitch.copy()]
-        self.actions, self.rewards, self.dones, self.masks = [], [], [], []
+        self.actions, self.rewards, self.dones, self.masks = [], [], [], [mask]
 
     def step(self, actions, reward, terminated, mask) -> None:
         env = self.env

@@ -26,8 +26,9 @@ def test_replay_holds_positions_not_fields():
     assert len(trainer.replay) == 4 * 2  # one sequence per env and AUV
     assert set(trainer.replay.data) == {"frames", "pos", "heading", "pitch", "actions", "rewards", "dones", "masks"}
     batch = trainer.batch_tensors(trainer.replay.sample(3))
-    assert batch["local"].shape == (3, 21, 3, 5, 5, 5) and batch["self"].shape == (3, 21, 7)
-    assert batch["frames"].tolist()[0] == list(range(21))
+    # 20 moves; the terminal 21st observation is left out (never bootstrapped from)
+    assert batch["local"].shape == (3, 20, 3, 5, 5, 5) and batch["self"].shape == (3, 20, 7)
+    assert batch["frames"].tolist()[0] == list(range(20))
     # the rebuilt first observation equals what the environment showed
     env = tiny_env(1)
     obs, _ = env.reset()
@@ -42,7 +43,7 @@ def test_recurrent_state_is_carried_while_acting():
     with torch.no_grad():
         features = trainer.online.encode_global(trainer.global_frames)[batch["frames"]]
         q, _ = trainer.online(features, batch["local"], batch["self"])
-    np.testing.assert_array_equal(q[:, :-1].argmax(-1).numpy(), sequences["actions"])
+    np.testing.assert_array_equal(q.argmax(-1).numpy(), sequences["actions"])  # the 20 observations acted on
 
 
 def _as_batch(sequences):
@@ -112,3 +113,49 @@ def test_auto_precision_is_bfloat16_only_where_the_cpu_runs_it(monkeypatch):
     assert module.resolve_precision("auto", cpu) == "float32" and module.resolve_precision("float32", cpu) == "float32"
     with pytest.raises(ConfigError, match="precision: bfloat16 is not supported on this CPU"):
         module.resolve_precision("bfloat16", cpu)
+
+
+def test_phase_timers_see_every_phase_and_change_nothing():
+    from benchmarks.throughput import PhaseClock
+
+    runs = []
+    for clock in (None, PhaseClock()):
+        trainer = Trainer(tiny_env(), tiny_config(action_mask=True, update_every=40), seed=3)
+        trainer.clock = clock
+        rows = [row for _ in range(3) for row in trainer.train_round(evaluate=True)]
+        runs.append(([(r.fleet_reward, r.loss, r.eval_reward) for r in rows], trainer.online.state_dict()))
+    assert runs[0][0] == runs[1][0]
+    for name, tensor in runs[0][1].items():
+        assert torch.equal(tensor, runs[1][1][name]), name
+    assert set(clock.seconds) == {"env", "act", "replay", "update", "eval"} and min(clock.seconds.values()) > 0
+
+
+def test_phase_clock_is_exclusive_and_eval_counts_whole():
+    from benchmarks.throughput import PhaseClock
+
+    ticks = iter(range(100))
+    clock = PhaseClock(now=lambda: float(next(ticks)))
+    with clock.phase("act"):  # 0
+        with clock.phase("env"):  # 1 … 2: not act's
+            pass
+    with clock.phase("eval"):  # 4 … 5, inner phases not timed
+        with clock.phase("env"):
+            pass
+    assert dict(clock.seconds) == {"act": 2.0, "env": 1.0, "eval": 1.0}
+
+
+def test_the_planner_replays_the_evaluation_exactly(tmp_path):
+    """An ε = 0 evaluation is the rollout `auvplan plan` makes with those weights (trainer: layer stacks made once;
+    planner: stacked on the fly), so best.pt's score is the planner's reward."""
+    from auvplan.agents import checkpoint
+    from auvplan.planners import rollout
+    from auvplan.planners.learned import LearnedPlanner
+
+    trainer = Trainer(tiny_env(), tiny_config(action_mask=True), seed=1)
+    for _ in range(2):
+        trainer.train_round()
+    score = trainer.evaluate()
+    path = checkpoint.save(tmp_path / "best.pt", {"model_kwargs": trainer.online.kwargs, "n_auv": 2, "config": {"action_mask": True},
+                                                  "trainer": {"online": trainer.online.state_dict()}})
+    env = tiny_env(1)
+    assert np.nansum(rollout(env, LearnedPlanner(path, env)).track["reward"]) == pytest.approx(score, abs=1e-9)
