@@ -75,12 +75,18 @@ def old_update(trainer: Trainer, batch: dict):
     return update
 
 
+def bf16_supported(device) -> bool:
+    """Whether this device runs bfloat16 updates (on a CPU: AMX or AVX-512-BF16); without, the bf16 row is left out."""
+    return device.type == "cuda" or bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+
+
 def measure(label: str, field, config_path: Path, device, repeats: int, cores: list[str]) -> None:
     scenario = Scenario.from_yaml(SCENARIO)
     for core in cores:
         base = replace(load_train_config(config_path).with_overrides(agent=core), learning_starts=64, batch_size=64, target_update_every=10**6)
+        precisions = (("fp32 (old)", "float32"), ("fp32 fast", "float32")) + ((("bf16 fast", "bfloat16"),) if bf16_supported(device) else ())
         variants = {name: Trainer(FleetEnv(field, scenario, n_envs=base.n_envs), replace(base, precision=precision), seed=0, device=device)
-                    for name, precision in (("fp32 (old)", "float32"), ("fp32 fast", "float32"), ("bf16 fast", "bfloat16"))}
+                    for name, precision in precisions}
         first = variants["fp32 (old)"]
         while len(first.replay) < base.batch_size:
             first.replay.add(**first.play_round()[2])
@@ -92,7 +98,7 @@ def measure(label: str, field, config_path: Path, device, repeats: int, cores: l
         for _ in range(repeats):
             for name, fn in updates.items():
                 best[name] = min(best[name], seconds(fn, device))
-        play = seconds(variants["bf16 fast"].play_round, device)
+        play = seconds(variants[precisions[-1][0]].play_round, device)
         steps = base.n_envs * first.env.steps
         old = best["fp32 (old)"]
         cells = " · ".join(f"{name} {ms * 1000:7.1f} ms ({old / ms:4.2f}×)" for name, ms in best.items())
