@@ -64,9 +64,9 @@ suite: $(STAMP)
 DEMO            := demo
 DEMO_SCENARIO   ?= examples/scenarios/table4-info.yaml
 PAPER_SCENARIO  := examples/scenarios/table4.yaml
-DEMO_EPISODES   ?= 400
+DEMO_EPISODES   ?= 1000
 DEMO_PLANNERS   := random greedy lawnmower
-DEMO_INFO_PLANNERS := info-greedy
+DEMO_INFO_PLANNERS := info-greedy info-rollout
 
 $(DEMO)/ocean/forecast.nc: $(STAMP)
 	$(AUVPLAN) synth $(DEMO)/ocean --seed 0 --overwrite
