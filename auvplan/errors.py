@@ -2,7 +2,15 @@
 
 
 class AuvplanError(Exception):
-    """Base class: a problem the user can fix (bad input, bad option, unwritable output)."""
+    """Base class: a problem the user can fix (bad input, bad option, unwritable output).
+
+    The message is kept printable: bytes of a file name that are not UTF-8 (which Python carries as
+    lone surrogates) are shown as ``\\udcXX`` escapes, so printing it never fails.
+    """
+
+    def __init__(self, message: object = "", *args: object) -> None:
+        text = str(message).encode("utf-8", "backslashreplace").decode("utf-8")
+        super().__init__(text, *args)
 
 
 class InputError(AuvplanError):

@@ -21,6 +21,7 @@ import math
 import os
 import platform
 import shlex
+import signal
 import tempfile
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from datetime import UTC, datetime
@@ -113,6 +114,7 @@ def check_writable(path: Path, overwrite: bool) -> None:
         If the file exists and ``overwrite`` is false, the parent folder is missing, or it is
         not writable.
     """
+    check_name(path)
     if path.is_dir():
         raise OutputError(f"{path}: is a folder, expected a file name")
     if path.exists() and not overwrite:
@@ -122,6 +124,27 @@ def check_writable(path: Path, overwrite: bool) -> None:
         raise OutputError(f"{path}: folder {parent} does not exist")
     if not os.access(parent, os.W_OK):
         raise OutputError(f"{path}: folder {parent} is not writable")
+
+
+# bytes auvplan adds to an output's name for its temporary, lock and set-aside files (".NAME.XXXXXXXX.tmp")
+NAME_OVERHEAD = 16
+
+
+def check_name(path: Path) -> None:
+    """Refuse an output name that is not UTF-8 (NetCDF, JSON and the messages need it) or that is too long for
+    the file system once auvplan's temporary-file affixes (:data:`NAME_OVERHEAD`) are added."""
+    try:
+        str(path).encode("utf-8")
+    except UnicodeEncodeError:
+        raise OutputError(f"{path}: the file name is not valid UTF-8; choose a name in UTF-8") from None
+    parent = path.parent if str(path.parent) else Path(".")
+    try:
+        limit = os.pathconf(parent, "PC_NAME_MAX") if parent.is_dir() else 255
+    except (OSError, ValueError):
+        limit = 255
+    if len(os.fsencode(path.name)) + NAME_OVERHEAD > limit:
+        raise OutputError(f"{str(path)[:80]}…: the file name is too long ({len(os.fsencode(path.name))} bytes; the file system allows "
+                          f"{limit}, and auvplan needs {NAME_OVERHEAD} more for its temporary files)")
 
 
 def same_file(a: str | os.PathLike, b: str | os.PathLike) -> bool:
@@ -261,7 +284,8 @@ def output_folder(path: str | os.PathLike, what: str = "output folder", lock: bo
 def atomic_path(path: Path) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it onto ``path`` only on success.
 
-    Nothing is left behind on failure, so a crash never leaves a half-written output.
+    Nothing is left behind on failure, so a crash never leaves a half-written output. Inside a
+    :func:`transaction` the rename waits for the transaction's commit, with every other output of it.
     """
     path = Path(path)
     handle, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
@@ -269,11 +293,99 @@ def atomic_path(path: Path) -> Iterator[Path]:
     tmp = Path(tmp_name)
     try:
         yield tmp
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file the user's usual mode
-        os.replace(tmp, path)
+        active = _TRANSACTION.get()
+        if active is not None:
+            active.stage(tmp, path)
+        else:
+            os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file the user's usual mode
+            os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+class Transaction:
+    """Outputs that belong together (paths.nc and its metrics, a report and its figures, a run folder's first
+    files): each is written to a temporary file, and all are renamed onto their names together at the end.
+
+    Use :func:`transaction`; writers that go through :func:`atomic_path` join the active one by themselves.
+    """
+
+    def __init__(self) -> None:
+        self.staged: list[tuple[Path, Path]] = []  # (temporary file, target)
+
+    def stage(self, tmp: Path, target: Path) -> None:
+        """Rename ``tmp`` onto ``target`` at the commit (``tmp`` is removed if the transaction fails)."""
+        self.staged.append((Path(tmp), Path(target)))
+
+    def discard(self) -> None:
+        """Remove every staged temporary file; no target is touched."""
+        for tmp, _ in self.staged:
+            tmp.unlink(missing_ok=True)
+        self.staged.clear()
+
+    def commit(self) -> None:
+        """Rename every staged file onto its target, all or none: SIGINT and SIGTERM wait until the renames are
+        done, and a failed rename puts back what the earlier ones replaced."""
+        done: list[tuple[Path, Path | None]] = []  # (target, the file it replaced, moved aside)
+        with _signals_held():
+            try:
+                for tmp, target in self.staged:
+                    os.chmod(tmp, 0o666 & ~_umask())
+                    aside = None
+                    if target.exists():
+                        aside = target.with_name(f".{target.name}.{os.getpid()}.old")
+                        os.replace(target, aside)
+                    done.append((target, aside))
+                    os.replace(tmp, target)
+            except BaseException:
+                _roll_back(done)
+                self.discard()
+                raise
+        for _, aside in done:
+            if aside is not None:
+                aside.unlink(missing_ok=True)
+        self.staged.clear()
+
+
+def _roll_back(done: list[tuple[Path, Path | None]]) -> None:
+    """Undo the renames of a failed commit, last first: each target gets back the file it replaced (or goes)."""
+    for target, aside in reversed(done):
+        with contextlib.suppress(OSError):
+            if aside is not None:
+                os.replace(aside, target)
+            else:
+                target.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM back while the block runs (they are delivered when it ends)."""
+    held = {signal.SIGINT, signal.SIGTERM}
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+_TRANSACTION: contextvars.ContextVar[Transaction | None] = contextvars.ContextVar("auvplan_transaction", default=None)
+
+
+@contextlib.contextmanager
+def transaction() -> Iterator[Transaction]:
+    """Commit every output written in the block (through :func:`atomic_path`) together when it ends, or none
+    of them when it fails: an error or a signal in the block leaves every target as it was."""
+    active = Transaction()
+    token = _TRANSACTION.set(active)
+    try:
+        yield active
+    except BaseException:
+        active.discard()
+        raise
+    finally:
+        _TRANSACTION.reset(token)
+    active.commit()
 
 
 def _umask() -> int:
@@ -306,11 +418,12 @@ def write_netcdf(ds: xr.Dataset, path: Path, encoding: Mapping[str, Mapping] | N
         with atomic_path(path) as tmp:
             ds.to_netcdf(tmp, engine="netcdf4", encoding=cf_encoding(ds, encoding))
     except (OSError, RuntimeError) as err:  # netCDF4 reports a full disk or an HDF failure as RuntimeError
-        raise OutputError(f"{path}: cannot write ({_reason(err)})") from err
+        raise OutputError(f"{path}: cannot write ({reason(err)})") from err
     return path
 
 
-def _reason(err: BaseException) -> str:
+def reason(err: BaseException) -> str:
+    """Why a write failed, in a few words: the OS error text (e.g. "No space left on device") or the first line of the message."""
     return (err.strerror if isinstance(err, OSError) and err.strerror else None) or first_line(err)
 
 
@@ -321,7 +434,7 @@ def write_text(path: Path, text: str) -> Path:
         with atomic_path(path) as tmp:
             tmp.write_text(text)
     except OSError as err:
-        raise OutputError(f"{path}: cannot write ({_reason(err)})") from err
+        raise OutputError(f"{path}: cannot write ({reason(err)})") from err
     return path
 
 
