@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
-import json
+import itertools
 import math
 import signal
 from collections.abc import Callable, Iterator
@@ -25,11 +25,13 @@ import yaml
 
 from auvplan import files
 from auvplan.agents import checkpoint
-from auvplan.agents.config import TrainConfig, load_train_config, train_config_from_dict
+from auvplan.agents.config import TrainConfig, load_train_config
 from auvplan.agents.cores import paper_name
 from auvplan.agents.trainer import EpisodeLog, Trainer, resolve_device
 from auvplan.env import FleetEnv, Scenario
-from auvplan.errors import ConfigError, InputError, OutputError
+from auvplan.env.fleet import SELF_FEATURES
+from auvplan.env.kinematics import N_ACTIONS
+from auvplan.errors import ConfigError, InputError, OutputError, brief, first_line
 from auvplan.loaders import load_field
 from auvplan.schema import plain
 
@@ -63,16 +65,22 @@ def run(
     resume: bool = False,
     on_round: Callable[[Trainer, list[EpisodeLog]], None] | None = None,
     max_minutes: float | None = None,
+    restart: bool = False,
 ) -> TrainResult:
     """Train (or continue training) one agent; see the module docstring.
 
     ``seed`` defaults to 0 for a new run and to the run's own seed on ``resume`` (another one is
-    refused). The run folder is locked while the run goes on: a second run in it is refused.
+    refused). The run folder is locked while the run goes on: a second run in it is refused. A new
+    run refuses a folder that already holds any of the run's files, unless ``restart`` (what
+    ``auvplan sweep`` passes for a run stopped before its first checkpoint) lets it replace them.
+    A new run that fails before its first checkpoint removes the files it wrote.
     """
     run_dir = Path(run_dir)
     outputs = [run_dir / name for name in (CHECKPOINT, BEST, LOG, CONFIG, RUN)]
     files.refuse_inputs(outputs, {"field": Path(field_path), "scenario": Path(scenario_path), "config": config_path and Path(config_path)})
     with files.output_folder(run_dir, "run folder"):  # locked: one run at a time in a folder
+        if not resume:
+            _refuse_existing(run_dir, restart)
         return _run(field_path, scenario_path, run_dir, config_path, agent, episodes, seed, device, resume, on_round, max_minutes)
 
 
@@ -80,27 +88,60 @@ def _run(field_path, scenario_path, run_dir: Path, config_path, agent, episodes,
     field = load_field(field_path)
     scenario = Scenario.from_yaml(scenario_path)
     field_hash = files.sha256(field_path)
-    payload = _resumable(run_dir, resume, field_hash, scenario, agent, seed)
-    if payload is not None:
-        config, seed = train_config_from_dict(payload["config"]).with_overrides(episodes=episodes, max_minutes=max_minutes), int(payload["seed"])
+    loaded = _resumable(run_dir, resume, field_hash, scenario, agent, seed)
+    if loaded is not None:
+        config, seed = loaded.record.config.with_overrides(episodes=episodes, max_minutes=max_minutes), loaded.record.seed
     else:
         config, seed = load_train_config(config_path).with_overrides(agent, episodes, max_minutes), seed or 0
-    trainer = Trainer(FleetEnv(field, scenario, n_envs=config.n_envs), config, seed, resolve_device(device))
-    if payload is not None:
-        checkpoint.check_compatible(payload, run_dir / CHECKPOINT, trainer.env.global_frames.shape[1:], scenario.n_auv)
-        trainer.load_state_dict(payload["trainer"])
+    env = FleetEnv(field, scenario, n_envs=config.n_envs)
+    shape = checkpoint.ModelShape(env.global_frames.shape[1:], len(SELF_FEATURES), N_ACTIONS, config.network)
+    checkpoint.check_trainable(shape, str(config_path or "the training config"))
+    log = _TrainLog(run_dir / LOG, keep=(loaded.record.episodes or 0) if loaded is not None else 0)
+    trainer = Trainer(env, config, seed, resolve_device(device))
+    if loaded is not None:
+        loaded.check_compatible(trainer.env.global_frames.shape[1:], scenario.n_auv)
+        loaded.restore(trainer)
+        log.start()
     else:
-        _write_config(run_dir / CONFIG, config)
-        files.write_text(run_dir / RUN, json.dumps({"agent": paper_name(config.network.core), "core": config.network.core,
-                                                  "seed": seed, "scenario": scenario.name, "field_sha256": field_hash}))
+        _start(run_dir, config, {"seed": seed, "scenario": scenario.name, "field_sha256": field_hash}, log)
     meta = {"config": plain(asdict(config)), "scenario": plain(asdict(scenario)), "seed": seed, "field_sha256": field_hash,
             "field_shape": list(trainer.env.global_frames.shape[1:]), "n_auv": scenario.n_auv,
             "agent": paper_name(config.network.core), "versions": files.package_versions()}
-    log = _TrainLog(run_dir / LOG, keep=trainer.episodes)
-    stopped = _loop(trainer, config, log, lambda: _save(run_dir / CHECKPOINT, trainer, meta),
-                    lambda: _save(run_dir / BEST, trainer, meta, weights_only=True), on_round)
+    with _removed_on_failure(run_dir, fresh=loaded is None):
+        stopped = _loop(trainer, config, log, lambda: _save(run_dir / CHECKPOINT, trainer, meta),
+                        lambda: _save(run_dir / BEST, trainer, meta, weights_only=True), on_round)
     best = run_dir / BEST if (run_dir / BEST).exists() else None
     return TrainResult(run_dir, trainer.episodes, run_dir / CHECKPOINT, stopped, trainer.updates, best, trainer.best_eval)
+
+
+def _refuse_existing(run_dir: Path, restart: bool) -> None:
+    """A new run in ``run_dir``: refuse a checkpoint there, and (unless ``restart``) any other file of a run."""
+    if (run_dir / CHECKPOINT).exists():
+        raise OutputError(f"{run_dir}: already holds a training run; pass --resume to continue it or choose another folder")
+    present = [name for name in (CONFIG, RUN, LOG, BEST) if (run_dir / name).exists()]
+    if present and not restart:
+        raise OutputError(f"{run_dir}: already holds {', '.join(present)} but no {CHECKPOINT}; a new run would replace them: "
+                          "move them away or choose another folder")
+
+
+def _start(run_dir: Path, config: TrainConfig, about: dict, log: _TrainLog) -> None:
+    """The first files of a new run, config.yaml, run.json and the log's header, written together (or none)."""
+    with files.transaction():
+        _write_config(run_dir / CONFIG, config)
+        files.write_json(run_dir / RUN, {"agent": paper_name(config.network.core), "core": config.network.core, **about}, indent=None)
+        log.start()
+
+
+@contextlib.contextmanager
+def _removed_on_failure(run_dir: Path, fresh: bool) -> Iterator[None]:
+    """A new run that fails (a full disk, an error) before its first checkpoint takes its files with it."""
+    try:
+        yield
+    except BaseException:
+        if fresh and not (run_dir / CHECKPOINT).exists():
+            for name in (CONFIG, RUN, LOG, BEST):
+                (run_dir / name).unlink(missing_ok=True)
+        raise
 
 
 def _loop(trainer: Trainer, config: TrainConfig, log: _TrainLog, save: Callable[[], None], save_best: Callable[[], None],
@@ -127,25 +168,23 @@ def _loop(trainer: Trainer, config: TrainConfig, log: _TrainLog, save: Callable[
         return stop.signum
 
 
-def _resumable(run_dir: Path, resume: bool, field_hash: str, scenario: Scenario, agent: str | None, seed: int | None) -> dict | None:
+def _resumable(run_dir: Path, resume: bool, field_hash: str, scenario: Scenario, agent: str | None,
+               seed: int | None) -> checkpoint.Checkpoint | None:
     """The checkpoint to continue from (with ``resume``), after checking it fits the inputs."""
-    path = run_dir / CHECKPOINT
     if not resume:
-        if path.exists():
-            raise OutputError(f"{run_dir}: already holds a training run; pass --resume to continue it or choose another folder")
         return None
-    payload = checkpoint.load(path)
-    if payload["field_sha256"] != field_hash:
-        raise InputError(f"{path}: was trained on another field (SHA-256 {payload['field_sha256'][:12]}…); resume needs the same field.nc")
-    stored = {k: v for k, v in plain(payload["scenario"]).items() if k != "source"}
-    if stored != {k: v for k, v in plain(asdict(scenario)).items() if k != "source"}:
-        raise InputError(f"{path}: was trained on another scenario ({payload['scenario'].get('source')}); resume needs the same one")
-    core = payload["config"]["network"]["core"]
-    if agent is not None and agent != core:
-        raise ConfigError(f"--agent {agent}: the run in {run_dir} trains '{core}'")
-    if seed is not None and seed != int(payload["seed"]):
-        raise ConfigError(f"--seed {seed}: the run in {run_dir} has seed {payload['seed']}; a resumed run keeps its seed (leave --seed out)")
-    return payload
+    path = run_dir / CHECKPOINT
+    loaded = checkpoint.load(path)
+    record = loaded.record.required(path, "a resumed run", "config", "scenario", "seed", "field_sha256", "episodes")
+    if record.field_sha256 != field_hash:
+        raise InputError(f"{path}: was trained on another field (SHA-256 {record.field_sha256[:12]}…); resume needs the same field.nc")
+    if record.scenario != scenario:  # compares every key but the file name
+        raise InputError(f"{path}: was trained on another scenario ({record.scenario.source}); resume needs the same one")
+    if agent is not None and agent != record.core:
+        raise ConfigError(f"--agent {agent}: the run in {run_dir} trains '{record.core}'")
+    if seed is not None and seed != record.seed:
+        raise ConfigError(f"--seed {seed}: the run in {run_dir} has seed {record.seed}; a resumed run keeps its seed (leave --seed out)")
+    return loaded
 
 
 def _save(path: Path, trainer: Trainer, meta: dict, weights_only: bool = False) -> None:
@@ -166,22 +205,49 @@ def _write_config(path: Path, config: TrainConfig) -> None:
 
 
 class _TrainLog:
-    """train_log.csv, cut back to the first ``keep`` episodes when a run resumes."""
+    """train_log.csv, cut back to the first ``keep`` episodes when a run resumes (a damaged log is refused)."""
 
     def __init__(self, path: Path, keep: int):
         self.path = path
-        rows = []
-        if keep and path.exists():
-            with path.open(newline="") as handle:
-                rows = list(csv.DictReader(handle))[:keep]
-        with files.atomic_path(path) as tmp, tmp.open("w", newline="") as handle:
-            writer = csv.DictWriter(handle, LOG_COLUMNS)
-            writer.writeheader()
-            writer.writerows(rows)
+        self.rows = _read_log(path, keep) if keep else []
+
+    def start(self) -> None:
+        """Write the header and the rows kept (atomically; inside a transaction, at its commit)."""
+        try:
+            with files.atomic_path(self.path) as tmp, tmp.open("w", newline="") as handle:
+                writer = csv.DictWriter(handle, LOG_COLUMNS)
+                writer.writeheader()
+                writer.writerows(self.rows)
+        except OSError as err:
+            raise OutputError(f"{self.path}: cannot write ({files.reason(err)})") from err
 
     def append(self, rows: list[EpisodeLog]) -> None:
-        with self.path.open("a", newline="") as handle:
-            csv.DictWriter(handle, LOG_COLUMNS).writerows(asdict(row) for row in rows)
+        try:
+            with self.path.open("a", newline="") as handle:
+                csv.DictWriter(handle, LOG_COLUMNS).writerows(asdict(row) for row in rows)
+        except OSError as err:
+            raise OutputError(f"{self.path}: cannot write ({files.reason(err)})") from err
+
+
+def _read_log(path: Path, keep: int) -> list[dict]:
+    """The first ``keep`` rows of a run's train_log.csv; one that is not text, has a foreign header or ragged rows
+    is an :class:`InputError` (a resume would otherwise write a log no report can read)."""
+    if not path.exists():
+        return []
+    try:
+        with path.open(newline="", encoding="utf-8") as handle:
+            reader = csv.DictReader(handle)
+            rows = list(itertools.islice(reader, keep))
+            header = reader.fieldnames or []
+    except (UnicodeDecodeError, csv.Error) as err:
+        raise InputError(f"{path}: not a training log ({first_line(err, 80)}); move it away to resume") from None
+    foreign = [name for name in header if name not in LOG_COLUMNS] or ([] if "fleet_reward" in header else ["(no fleet_reward)"])
+    if foreign:
+        raise InputError(f"{path}: not a training log of auvplan: column {brief(foreign[0])} is not one of {', '.join(LOG_COLUMNS)}")
+    ragged = next((i for i, row in enumerate(rows) if None in row or None in row.values()), None)
+    if ragged is not None:
+        raise InputError(f"{path}: row {ragged + 2} does not have one value per column; the log is damaged")
+    return rows
 
 
 class _StopFlag:

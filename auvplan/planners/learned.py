@@ -34,13 +34,14 @@ class LearnedPlanner:
 
     def __init__(self, path: str | Path, env: FleetEnv, device: str | torch.device = "cpu"):
         self.path = resolve_checkpoint(path)
-        self.payload = checkpoint.load(self.path, device)
-        checkpoint.check_compatible(self.payload, self.path, env.global_frames.shape[1:], env.n_auv)
+        loaded = checkpoint.load(self.path, device)
+        loaded.check_compatible(env.global_frames.shape[1:], env.n_auv)
+        self.record = loaded.record  # the run's agent, seed, training scenario (its sampling term), config
         self.device = torch.device(device)
         # channels-last 3-D layout: ~2× faster 3-D convolutions for inference on CPU (oneDNN)
-        self.net = checkpoint.network_from(self.payload).to(self.device, memory_format=torch.channels_last_3d).eval()
-        self.agent = self.payload.get("agent", "learned")
-        self.masked = bool(self.payload.get("config", {}).get("action_mask", False))
+        self.net = loaded.network().to(self.device, memory_format=torch.channels_last_3d).eval()
+        self.agent = self.record.agent
+        self.masked = self.record.masked
         self.features = None
         self.hidden = None
 

@@ -103,7 +103,7 @@ def roll_out(field: xr.Dataset, scenario: Scenario, planner: str | None, checkpo
     paths = paths_dataset(result, env, field, truth_temp if truth_temp is not None else field.temp, obs_error, np.random.default_rng(seed + 1))
     paths.attrs.update(
         planner=getattr(chosen, "agent", chosen.name), scenario=scenario.name, obs_source=FORECAST_SOURCE if truth is None else "truth",
-        scenario_json=json.dumps(plain(asdict(scenario))), run_seed=int(getattr(chosen, "payload", {}).get("seed", seed)),
+        scenario_json=json.dumps(plain(asdict(scenario))), run_seed=_seed_of(chosen, seed),
         reward=_sampling_of(chosen, scenario),
     )
     return paths, path_metrics(result, env.dt_h), chosen
@@ -111,9 +111,15 @@ def roll_out(field: xr.Dataset, scenario: Scenario, planner: str | None, checkpo
 
 def _sampling_of(planner, scenario: Scenario) -> str:
     """The sampling term a planner optimises: a learned one's training scenario's, ``info`` for info-greedy, else the scenario's."""
-    if hasattr(planner, "payload"):
-        return str(planner.payload.get("scenario", {}).get("rewards", {}).get("sampling", "gradient"))
+    if hasattr(planner, "record"):
+        return planner.record.sampling
     return "info" if planner.name == "info-greedy" else scenario.rewards.sampling
+
+
+def _seed_of(planner, seed: int) -> int:
+    """The seed of the run a learned planner was trained in (its run record's), else the plan's own."""
+    record = getattr(planner, "record", None)
+    return record.seed if record is not None and record.seed is not None else seed
 
 
 def _truth_covering(field: xr.Dataset, truth: xr.Dataset, path: str) -> xr.DataArray:
@@ -197,10 +203,11 @@ def compass_bearing(heading_deg: np.ndarray) -> np.ndarray:
 
 def _write(paths: xr.Dataset, metrics: dict, targets: list[Path]) -> list[Path]:
     nc, metrics_path, *extra = targets
-    files.write_netcdf(paths, nc, {"time": {"units": "hours since 2000-01-01 00:00:00"}})
-    files.write_json(metrics_path, {"planner": paths.attrs["planner"], "metrics": metrics})  # NaN (no move) → null
-    for path in extra:
-        files.write_text(path, waypoints_csv(paths) if path.suffix == ".csv" else json.dumps(waypoints_geojson(paths), indent=1))
+    with files.transaction():  # paths.nc, its metrics and waypoints: all replaced together, or none
+        files.write_netcdf(paths, nc, {"time": {"units": "hours since 2000-01-01 00:00:00"}})
+        files.write_json(metrics_path, {"planner": paths.attrs["planner"], "metrics": metrics})  # NaN (no move) → null
+        for path in extra:
+            files.write_text(path, waypoints_csv(paths) if path.suffix == ".csv" else json.dumps(waypoints_geojson(paths), indent=1))
     return targets
 
 

@@ -96,6 +96,9 @@ class SweepConfig:
             if not values:
                 yield f"{key}: the grid needs at least one entry"
             labels = [Path(v).stem for v in values] if key == "scenarios" else list(values)
+            if key == "scenarios":
+                yield from (f"scenarios[{i}]: the file's stem '{label}' cannot name a folder inside the sweep folder; rename the file"
+                            for i, label in enumerate(labels) if label.strip(".") == "" or label != Path(label).name)
             repeated = next((i for i, label in enumerate(labels) if label in labels[:i]), None)
             if repeated is not None:
                 yield f"{key}[{repeated}]: '{labels[repeated]}' appears twice (run folders would clash)"
@@ -337,13 +340,13 @@ def _progress(job: Job, field_hash: str) -> int | None:
         if extra or (job.run_dir.exists() and not job.run_dir.is_dir()):
             raise OutputError(f"{job.run_dir}: holds {', '.join(extra) or 'a file'}, not a training run; move it away to train here")
         return None
-    payload = checkpoint.load(path)
-    core, seed = payload["config"]["network"]["core"], int(payload["seed"])
-    if (core, seed) != (job.agent, job.seed):
-        raise InputError(f"{path}: holds a run of {core} with seed {seed}, not {job.agent} with seed {job.seed}; it is left as it is")
-    if payload["field_sha256"] != field_hash:
+    record = checkpoint.load(path).record.required(path, "a sweep's resume", "seed", "field_sha256", "episodes")
+    if (record.core, record.seed) != (job.agent, job.seed):
+        raise InputError(f"{path}: holds a run of {record.core} with seed {record.seed}, not {job.agent} with seed {job.seed}; "
+                         "it is left as it is")
+    if record.field_sha256 != field_hash:
         raise InputError(f"{path}: was trained on another field; it is left as it is")
-    return int(payload["trainer"]["counters"]["episodes"])
+    return record.episodes
 
 
 def _foreign(run_dir: Path) -> list[str]:
@@ -360,7 +363,7 @@ def train_job(job: Job) -> Outcome:
     try:
         with torch_threads(job.threads):
             result = train.run(job.field, job.scenario, job.run_dir, config_path=job.config, agent=job.agent, episodes=job.episodes,
-                               seed=job.seed, device=job.device, resume=job.resume)
+                               seed=job.seed, device=job.device, resume=job.resume, restart=not job.resume)
     except Exception as err:  # a failed run must not take the sweep down: keep its one line
         outcome = Outcome("failed", error=_one_line(err))
     else:

@@ -49,12 +49,14 @@ def assert_same_weights(a: dict, b: dict) -> None:
 def test_round_trip_keeps_everything_and_adds_the_format(saved):
     original = payload()
     back = checkpoint.load(saved)
-    assert back["format"] == checkpoint.FORMAT
-    assert {k: v for k, v in back.items() if k not in ("format", "trainer")} == {k: v for k, v in original.items() if k != "trainer"}
-    assert back["trainer"]["counters"] == {"episodes": 7, "steps": 140} and back["trainer"]["epsilon"] == 0.25
+    assert torch.load(saved, weights_only=True)["format"] == checkpoint.FORMAT
+    assert back.record.model_kwargs.kwargs() == original["model_kwargs"]
+    assert (back.record.n_auv, back.record.agent, back.record.field_shape, back.record.episodes) == (2, "GE-D3QN", (21, 4, 6, 8), 7)
+    assert back.record.config is None and back.record.seed is None and back.record.sampling == "gradient"  # not in this file
+    assert back.trainer["counters"] == {"episodes": 7, "steps": 140} and back.trainer["epsilon"] == 0.25
     for which in ("online", "target"):
-        assert_same_weights(back["trainer"][which], original["trainer"][which])
-    assert not torch.equal(back["trainer"]["online"]["value.weight"], back["trainer"]["target"]["value.weight"])
+        assert_same_weights(back.trainer[which], original["trainer"][which])
+    assert not torch.equal(back.trainer["online"]["value.weight"], back.trainer["target"]["value.weight"])
 
 
 def test_the_file_loads_with_weights_only(saved):
@@ -64,7 +66,7 @@ def test_the_file_loads_with_weights_only(saved):
 
 def test_save_is_atomic_and_replaces_an_old_checkpoint(tmp_path, saved):
     checkpoint.save(saved, payload(n_auv=3))
-    assert checkpoint.load(saved)["n_auv"] == 3
+    assert checkpoint.load(saved).record.n_auv == 3
     assert os.listdir(tmp_path) == ["checkpoint.pt"]
 
 
@@ -76,18 +78,18 @@ def test_save_into_a_missing_folder_is_an_output_error(tmp_path):
 @pytest.mark.parametrize("which", ["online", "target"])
 def test_network_from_rebuilds_the_network_with_its_weights(saved, which):
     back = checkpoint.load(saved)
-    net = checkpoint.network_from(back, which)
-    assert isinstance(net, QNetwork) and net.kwargs == back["model_kwargs"]
+    net = back.network(which)
+    assert isinstance(net, QNetwork) and net.kwargs == payload()["model_kwargs"]
     assert_same_weights(net.state_dict(), payload()["trainer"][which])
 
 
 def test_network_from_refuses_weights_of_another_network(saved):
     back = checkpoint.load(saved)
-    back["trainer"]["online"].pop("value.bias")
+    back.trainer["online"].pop("value.bias")
     with pytest.raises(InputError, match=r"the network cannot be rebuilt \(RuntimeError"):
-        checkpoint.network_from(back)
+        back.network()
     with pytest.raises(InputError, match=r"the network cannot be rebuilt \(KeyError"):
-        checkpoint.network_from({"model_kwargs": back["model_kwargs"], "trainer": {}})
+        checkpoint.network_from({"model_kwargs": back.record.model_kwargs.kwargs(), "trainer": {}})
 
 
 def test_a_missing_file_or_a_folder_is_no_checkpoint(tmp_path):

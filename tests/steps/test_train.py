@@ -46,7 +46,10 @@ def test_run_writes_checkpoint_log_and_config(tmp_path, inputs):
     assert payload["model_kwargs"]["network"]["core"] == "lstm" and payload["n_auv"] == 2
     assert payload["trainer"]["counters"]["episodes"] == 6
     assert yaml.safe_load((tmp_path / "run" / train.CONFIG).read_text())["network"]["core"] == "lstm"
-    net = checkpoint.network_from(payload)
+    record = checkpoint.load(result.checkpoint).record  # the typed record of the same file
+    assert (record.agent, record.core, record.n_auv, record.seed, record.episodes) == ("LE-D3QN", "lstm", 2, 1, 6)
+    assert record.config.network.core == "lstm" and record.scenario.n_auv == 2 and record.sampling == "gradient"
+    net = checkpoint.load(result.checkpoint).network()
     assert sum(p.numel() for p in net.parameters()) > 0
 
 
@@ -97,11 +100,11 @@ def test_resume_checks_the_inputs(tmp_path, inputs):
 def test_checkpoint_of_another_grid_or_fleet_is_refused(tmp_path, inputs):
     field, scenario, config = inputs
     result = train.run(field, scenario, tmp_path / "run", config_path=config, episodes=4, device="cpu")
-    payload = checkpoint.load(result.checkpoint)
+    loaded = checkpoint.load(result.checkpoint)
     with pytest.raises(InputError, match="trained on a field of shape"):
-        checkpoint.check_compatible(payload, result.checkpoint, (3, 10, 20, 31), 2)
+        loaded.check_compatible((3, 10, 20, 31), 2)
     with pytest.raises(InputError, match="trained for 2 AUVs"):
-        checkpoint.check_compatible(payload, result.checkpoint, tuple(payload["model_kwargs"]["global_shape"]), 5)
+        loaded.check_compatible(loaded.record.model_kwargs.global_shape, 5)
 
 
 @pytest.mark.parametrize("damage", ["truncate", "garbage", "foreign"])
@@ -144,7 +147,7 @@ def test_cli_trains_each_agent(tmp_path, inputs):
         outcome = CliRunner().invoke(app, ["train", "--field", str(field), "--scenario", str(scenario), "--config", str(config),
                                            "--agent", agent, "--episodes", "4", "-o", str(tmp_path / agent), "--device", "cpu"])
         assert outcome.exit_code == 0, outcome.output
-        assert checkpoint.load(tmp_path / agent / train.CHECKPOINT)["model_kwargs"]["network"]["core"] == agent
+        assert checkpoint.load(tmp_path / agent / train.CHECKPOINT).record.core == agent
 
 
 def test_no_run_folder_is_left_by_bad_input(tmp_path, inputs):
@@ -188,6 +191,6 @@ def test_schedule_evaluations_and_best_policy(tmp_path, inputs):
     assert all(np.isfinite(evals[i]) == (i in (3, 7, 11)) for i in range(12))
     assert "64 gradient steps" in outcome.output and "best.pt" in outcome.output
     best = checkpoint.load(tmp_path / "run" / train.BEST)
-    assert set(best["trainer"]) == {"online", "episode", "eval_reward"}  # a policy, not a resumable state
-    assert best["trainer"]["eval_reward"] == max(evals[i] for i in (3, 7, 11))
+    assert set(best.trainer) == {"online", "episode", "eval_reward"}  # a policy, not a resumable state
+    assert best.trainer["eval_reward"] == max(evals[i] for i in (3, 7, 11))
     assert torch.load(tmp_path / "run" / train.BEST, weights_only=True)["format"] == checkpoint.FORMAT
