@@ -198,8 +198,8 @@ def assimilate(
     """
     settings = validated(Settings(_filter(method, filter_options), propagation), "assimilate")
     check_range_option(temp_range, "temp_range")
-    prior = prior_from(*_opened(prior, "prior"), members, np.random.default_rng(seed))
-    truth = None if truth is None else truth_from(prior, *_opened(truth, "truth")).compute()
+    prior = prior_from(*_opened(prior, "prior"), members, np.random.default_rng(seed), temp_range=temp_range)
+    truth = None if truth is None else truth_from(prior, *_opened(truth, "truth"), temp_range).compute()
     named = [("paths", paths), *((f"compare[{i}]", ds) for i, ds in enumerate(compare))]
     path_sets = [(source, ds) for ds, source in (_opened(ds, role) for role, ds in named)]
     analysis, _ = assimilate_step.analyse(prior, truth, path_sets, settings, seed, client=client, temp_range=temp_range)

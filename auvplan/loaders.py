@@ -40,7 +40,8 @@ def field_from(ds: xr.Dataset, path: str | Path) -> xr.Dataset:
     return validate_field(loaded, path, values=True)
 
 
-def load_prior(path: Path, members: int | None, rng: np.random.Generator, chunks: dict | None = None) -> xr.Dataset:
+def load_prior(path: Path, members: int | None, rng: np.random.Generator, chunks: dict | None = None,
+               temp_range: tuple[float, float] = TEMP_RANGE) -> xr.Dataset:
     """``temp`` (and ``u``, ``v`` if present) as ``(member, time, depth, lat, lon)``; a file without a
     member dimension is one forecast, perturbed into ``members`` (default 32) members.
 
@@ -48,16 +49,26 @@ def load_prior(path: Path, members: int | None, rng: np.random.Generator, chunks
     of the file's own time chunks, read when the filter reaches them (a file stored in time
     chunks of one frame streams frame by frame).
     """
-    prior = prior_from(ingest.open_dataset(path, None if chunks is None else {}), path, members, rng, file=Path(path))
+    prior = prior_from(ingest.open_dataset(path, None if chunks is None else {}), path, members, rng, file=Path(path), temp_range=temp_range)
     return prior if chunks is None else prior.chunk({d: chunks.get(d, -1) for d in CHUNK_DIMS})
 
 
-def prior_from(ds: xr.Dataset, path: str | Path, members: int | None, rng: np.random.Generator, file: Path | None = None) -> xr.Dataset:
+def prior_from(ds: xr.Dataset, path: str | Path, members: int | None, rng: np.random.Generator, file: Path | None = None,
+               temp_range: tuple[float, float] = TEMP_RANGE) -> xr.Dataset:
     """:func:`load_prior` of an opened dataset: dask-backed (in its own blocks) when its temperature is, else in memory.
 
     ``file``: the file ``ds`` was just opened from, whose members are then read in parallel processes
     (:func:`~auvplan.ocean.parallel_read.read_members`); None: ``ds`` is read as it is (it may hold values no file has).
+    Temperatures outside ``temp_range`` (°C) are refused (:func:`~auvplan.ocean.ingest.check_plausible`).
     """
+    prior = _prior(ds, path, members, rng, file, temp_range)
+    if any(d in ds.dims for d in MEMBER_DIMS):  # (a single forecast was checked as it was decoded)
+        ingest.check_plausible(prior["temp"].data, path, ingest.find_variable(ds, "temp", path), temp_range)
+    return prior
+
+
+def _prior(ds: xr.Dataset, path: str | Path, members: int | None, rng: np.random.Generator, file: Path | None,
+           temp_range: tuple[float, float]) -> xr.Dataset:
     member_dim = next((d for d in MEMBER_DIMS if d in ds.dims), None)
     names = {"temp": ingest.find_variable(ds, "temp", path)}
     for kind in ("u", "v"):
@@ -67,7 +78,7 @@ def prior_from(ds: xr.Dataset, path: str | Path, members: int | None, rng: np.ra
     if members is not None and members < 2:
         raise ConfigError(f"--members must be at least 2, got {members}")
     if member_dim is None:
-        temp = ingest.decode_temperature(ingest.canonical(ds, names["temp"], path, min_frames=1), -10.0, path)
+        temp = ingest.decode_temperature(ingest.canonical(ds, names["temp"], path, min_frames=1), -10.0, path, temp_range, names["temp"])
         out = {"temp": perturbed_members(temp, members or 32, rng)}
         for kind in ("u", "v"):  # one forecast's currents drive every member
             if kind in names:
@@ -163,15 +174,15 @@ def observations_from(paths: xr.Dataset, path: str | Path, truth: xr.DataArray |
     return Observations(**{k: v[keep] for k, v in coords.items()}, value=value[keep]), paths_meta(paths)
 
 
-def truth_on(prior: xr.Dataset, path: Path) -> xr.DataArray:
+def truth_on(prior: xr.Dataset, path: Path, temp_range: tuple[float, float] = TEMP_RANGE) -> xr.DataArray:
     """The truth's temperature at the prior's frames; its grid must be the prior's (an OSSE's truth
     and ensemble share a grid, and scoring across grids would mix interpolation error into the RMSE)."""
-    return truth_from(prior, ingest.open_dataset(path), path)
+    return truth_from(prior, ingest.open_dataset(path), path, temp_range)
 
 
-def truth_from(prior: xr.Dataset, ds: xr.Dataset, path: str | Path) -> xr.DataArray:
-    """:func:`truth_on` of an opened truth dataset (``path``: its source, named in messages)."""
-    truth = ingest.align_longitudes(ingest.load_temperature(ds, path, land_value=None), prior.lon.values)
+def truth_from(prior: xr.Dataset, ds: xr.Dataset, path: str | Path, temp_range: tuple[float, float] = TEMP_RANGE) -> xr.DataArray:
+    """:func:`truth_on` of an opened truth dataset (``path``: its source, named in messages; plausible within ``temp_range``)."""
+    truth = ingest.align_longitudes(ingest.load_temperature(ds, path, land_value=None, temp_range=temp_range), prior.lon.values)
     for d in ("depth", "lat", "lon"):
         if truth[d].size != prior[d].size or not np.allclose(truth[d].values, prior[d].values):
             raise InputError(f"{path}: the truth's {d} grid ({truth[d].size} values) differs from the prior's ({prior[d].size}); "

@@ -18,7 +18,8 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from auvplan.errors import InputError, first_line
+from auvplan.contracts import TEMP_RANGE, check_temperature_range
+from auvplan.errors import InputError, brief, first_line
 from auvplan.parallel import compute
 
 log = logging.getLogger(__name__)
@@ -59,30 +60,76 @@ EVEN_SPACING = 0.01  # lon/lat steps may differ from their mean by this fraction
 _KELVIN_UNITS = ("k", "kelvin", "degk", "deg_k")
 
 
-def open_dataset(path: str | Path, chunks: dict | None = None) -> xr.Dataset:
+def open_dataset(path: str | Path, chunks: dict | None = None, check_size: bool = True) -> xr.Dataset:
     """Open a NetCDF file with CF decoding, times decoded separately (see :func:`decode_time`).
 
     ``chunks`` gives dask-backed variables: ``{}`` in the file's own netCDF-4 chunks (so each
     stored chunk is read once), or blocks of ``{"time": 1, "lat": 48, …}`` by canonical axis
-    (each task then reads its own hyperslab); None reads eagerly.
+    (each task then reads its own hyperslab); None reads eagerly. The metadata is checked first
+    (:func:`check_metadata`) and, with ``check_size``, what the variables declare against the
+    file's size (:func:`check_declared_size`), before any value is read.
 
     Raises
     ------
     InputError
-        If the file is missing or is not a NetCDF file xarray can read.
+        If the file is missing, is not a NetCDF file xarray can read, has malformed metadata or
+        declares far more values than it can hold.
     """
     path = _existing(path)
+    meta = _opened(path, lambda: xr.open_dataset(path, decode_times=False, mask_and_scale=False))
+    with meta:
+        check_metadata(meta, path)
+        if check_size:
+            check_declared_size(meta, path)
+        dims = None if chunks is None else _file_chunks(meta, chunks)
+    with _blocks_below_stored_chunks():
+        ds = _opened(path, lambda: xr.open_dataset(path, decode_times=False, chunks=dims))
+    return decode_time(ds, path)
+
+
+def _opened(path: Path, how) -> xr.Dataset:
     try:
-        if chunks is None:
-            ds = xr.open_dataset(path, decode_times=False)
-        else:
-            with xr.open_dataset(path, decode_times=False) as meta:
-                dims = _file_chunks(meta, chunks)
-            with _blocks_below_stored_chunks():
-                ds = xr.open_dataset(path, decode_times=False, chunks=dims)
+        return how()
     except Exception as err:  # xarray raises ValueError/OSError/KeyError depending on backend
         raise InputError(f"{path}: not a readable NetCDF file ({type(err).__name__})") from err
-    return decode_time(ds, path)
+
+
+# attributes CF decodes as numbers; text there fails deep inside xarray
+NUMERIC_ATTRIBUTES = ("scale_factor", "add_offset", "_FillValue", "missing_value", "valid_min", "valid_max", "valid_range")
+# a file may declare at most this many bytes of values per byte it holds (netCDF-4 chunks never written read as fill)
+MAX_EXPANSION, DECLARED_FLOOR = 20, 32 << 20
+
+
+def check_metadata(ds: xr.Dataset, path: str | Path) -> None:
+    """Refuse metadata of the wrong type before anything is decoded: a packing or range attribute that is not
+    a number, a ``scale_factor`` of 0 or not finite (every value would decode to ``add_offset``), and a
+    coordinate axis (lon, lat, depth, time) that holds text instead of numbers."""
+    for name, var in ds.variables.items():
+        if var.dtype.kind in "biufc":
+            for key in NUMERIC_ATTRIBUTES:
+                value = var.attrs.get(key, var.encoding.get(key))
+                if value is not None and np.asarray(value).dtype.kind not in "biuf":
+                    raise InputError(f"{path}: '{name}' attribute {key} is {brief(value)}, not a number")
+            scale = var.attrs.get("scale_factor", var.encoding.get("scale_factor"))
+            if scale is not None and not np.all(np.isfinite(scale) & (np.asarray(scale) != 0)):
+                raise InputError(f"{path}: '{name}' has scale_factor {brief(scale)}: every value would decode to add_offset; "
+                                 "the packing is damaged")
+        axis = (name in ds.dims and _axis_role(ds, str(name)) is not None) or " since " in str(var.attrs.get("units", ""))
+        if axis and var.dtype.kind not in "iufMm":
+            raise InputError(f"{path}: coordinate '{name}' holds {var.dtype} values, expected numbers")
+
+
+def check_declared_size(ds: xr.Dataset, path: Path) -> None:
+    """Refuse a file whose variables declare more than :data:`MAX_EXPANSION` times its size in values (and more
+    than :data:`DECLARED_FLOOR`): such a file is mostly chunks that were never written, and reading it would
+    cost memory out of all proportion to what it holds. ``ds`` is the file opened without decoding."""
+    size = path.stat().st_size
+    declared = sum(var.size * var.dtype.itemsize for var in ds.variables.values())
+    if declared > max(DECLARED_FLOOR, MAX_EXPANSION * size):
+        biggest = max(ds.variables, key=lambda name: ds[name].size * ds[name].dtype.itemsize)
+        raise InputError(f"{path}: declares {declared / 2**20:,.0f} MiB of values ('{biggest}' {tuple(ds[biggest].shape)}) in a file "
+                         f"of {size / 2**20:,.2f} MiB, more than {MAX_EXPANSION}× what it holds: its chunks were never written "
+                         "(an empty or truncated file?)")
 
 
 def open_many(paths: list[Path], chunks: dict | None = None) -> xr.Dataset:
@@ -94,6 +141,10 @@ def open_many(paths: list[Path], chunks: dict | None = None) -> xr.Dataset:
     if len(paths) == 1:
         return open_dataset(paths[0], chunks)
     paths = [_existing(path) for path in paths]
+    for path in paths:
+        with _opened(path, lambda: xr.open_dataset(path, decode_times=False, mask_and_scale=False)) as meta:  # noqa: B023
+            check_metadata(meta, path)
+            check_declared_size(meta, path)
     try:
         with xr.open_dataset(paths[0], decode_times=False) as meta:
             dims = None if chunks is None else _file_chunks(meta, chunks)
@@ -124,8 +175,12 @@ def _file_chunks(ds: xr.Dataset, chunks: dict) -> dict:
 
 def _existing(path: str | Path) -> Path:
     path = Path(path)
-    if not path.exists():
-        raise InputError(f"{path}: no such file")
+    try:
+        path.stat()
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such file") from None
+    except OSError as err:  # a name too long, a loop of links, no permission
+        raise InputError(f"{str(path)[:120]}: cannot be read ({err.strerror or first_line(err)})") from None
     if path.is_dir():
         raise InputError(f"{path}: is a folder, expected a NetCDF file")
     return path
@@ -136,8 +191,10 @@ def decode_time(ds: xr.Dataset, path: Path) -> xr.Dataset:
 
     A time stamp beyond its own ``valid_max`` is a known quirk of CMEMS subsets: the attribute
     is copied from the single-record source file and does not describe the subset. A coordinate
-    cannot be "missing", so the stamps are used as stored and the user is told.
+    cannot be "missing", so the stamps are used as stored and the user is told. Malformed metadata
+    (:func:`check_metadata`) is refused first.
     """
+    check_metadata(ds, path)
     for name, var in ds.variables.items():
         if not _is_time_variable(name, var):
             continue
@@ -225,6 +282,8 @@ def canonical(ds: xr.Dataset, name: str, path: Path, min_frames: int = 2) -> xr.
         non-monotonic or duplicate coordinates, undecodable time.
     """
     da = ds[name]
+    if da.dtype.kind not in "iuf":
+        raise InputError(f"{path}: '{name}' holds {da.dtype} values, expected numbers")
     roles = {dim: _axis_role(ds, str(dim)) for dim in da.dims}
     _check_rectilinear(ds, da, roles, name, path)
     if "time" not in roles.values():
@@ -340,8 +399,9 @@ def align_longitudes(da: xr.DataArray, reference) -> xr.DataArray:
     return da.assign_coords(lon=lon).isel(lon=np.sort(first)).sortby("lon")
 
 
-def decode_temperature(temp: xr.DataArray, land_value: float | None, path: Path) -> xr.DataArray:
-    """Land sentinel → NaN and kelvin → °C; check that some water is left."""
+def decode_temperature(temp: xr.DataArray, land_value: float | None, path: Path, temp_range: tuple[float, float] = TEMP_RANGE,
+                       name: str = "temperature") -> xr.DataArray:
+    """Land sentinel → NaN and kelvin → °C; check that some water is left and that it is plausible (:func:`check_plausible`)."""
     values = temp.data
     if land_value is not None:
         values = np.where(abs(values - land_value) <= 1e-4, np.nan, values)
@@ -350,18 +410,29 @@ def decode_temperature(temp: xr.DataArray, land_value: float | None, path: Path)
         values = values - 273.15
     if not compute(np.isfinite(values).any()):
         raise InputError(f"{path}: temperature is missing everywhere (all NaN, fill or land value)")
+    check_plausible(values, path, name, temp_range)
     out = temp.copy(data=values)
     out.attrs = {"units": "degC", "long_name": "sea water temperature"}
     return out
 
 
-def load_temperature(ds: xr.Dataset, path: str | Path, land_value: float | None = -10.0) -> xr.DataArray:
-    """Temperature of an opened file as canonical ``(time, depth, lat, lon)`` in °C, land NaN."""
+def check_plausible(values, path: str | Path, name: str, temp_range: tuple[float, float] = TEMP_RANGE) -> None:
+    """The one plausibility check of every temperature read (forecast, prior, members, truth; files and API alike):
+    numbers, not booleans or text, all within ``temp_range`` °C (NaN ignored; numpy or dask)."""
+    kind = (values.dtype if hasattr(values, "dtype") else np.asarray(values).dtype).kind
+    if kind not in "iuf":
+        raise InputError(f"{path}: '{name}' holds {'booleans' if kind == 'b' else 'values of another type'}, not temperatures in °C")
+    check_temperature_range(values, temp_range, f"{path}: '{name}'", "--temp-range")
+
+
+def load_temperature(ds: xr.Dataset, path: str | Path, land_value: float | None = -10.0,
+                     temp_range: tuple[float, float] = TEMP_RANGE) -> xr.DataArray:
+    """Temperature of an opened file as canonical ``(time, depth, lat, lon)`` in °C, land NaN, plausible (``temp_range``)."""
     path = Path(path)
     name = find_variable(ds, "temp", path)
     temp = canonical(ds, name, path)
     check_even_spacing(temp, path)
-    return decode_temperature(temp, land_value, path)
+    return decode_temperature(temp, land_value, path, temp_range, name)
 
 
 def load_currents(ds: xr.Dataset, path: str | Path, required: bool = True) -> tuple[xr.DataArray, xr.DataArray] | None:

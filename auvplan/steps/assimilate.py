@@ -54,8 +54,8 @@ def run(
 
 def _assimilate(prior_path, obs_path, output: Path, truth_path, settings: Settings, members, seed, compare, on_frame, chunks, client,
                 temp_range) -> list[Scored]:
-    prior = load_prior(prior_path, members, np.random.default_rng(seed), chunks)
-    truth = truth_on(prior, truth_path) if truth_path is not None else None
+    prior = load_prior(prior_path, members, np.random.default_rng(seed), chunks, temp_range)
+    truth = truth_on(prior, truth_path, temp_range) if truth_path is not None else None
     path_sets = [(str(path), ingest.open_dataset(path)) for path in [obs_path, *compare]]
     dataset, scored = analyse(prior, truth, path_sets, settings, seed, on_frame, client, temp_range)
     inputs = {"prior": Path(prior_path), "obs": Path(obs_path)} | ({"truth": Path(truth_path)} if truth_path else {})

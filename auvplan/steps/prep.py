@@ -11,7 +11,7 @@ import pandas as pd
 import xarray as xr
 
 from auvplan import files
-from auvplan.contracts import TEMP_RANGE, check_temperature_range, range_problem
+from auvplan.contracts import TEMP_RANGE, range_problem
 from auvplan.env.info import InfoSettings, info_variables
 from auvplan.errors import ConfigError, InputError
 from auvplan.ocean import ingest
@@ -143,9 +143,7 @@ def build(forecast: xr.Dataset, currents: xr.Dataset | None, members: xr.DataArr
         Names of the forecast, the currents and the ensemble in messages (file names, or roles).
     """
     interval = parse_interval(options.interval)
-    temp = ingest.load_temperature(forecast, sources[0], options.land_value)
-    name = ingest.find_variable(forecast, "temp", sources[0])
-    check_temperature_range(temp.data, options.temp_range, f"{sources[0]}: '{name}'", "--temp-range")
+    temp = ingest.load_temperature(forecast, sources[0], options.land_value, options.temp_range)
     _warn_coarse_frames(temp, interval, sources[0])
     if currents is not None:
         flow = ingest.load_currents(currents, sources[1])

@@ -8,8 +8,8 @@ from auvplan.ocean import ingest
 from tests.conftest import DATA, analytic_temperature
 
 
-def load(path, land_value=-10.0):
-    return ingest.load_temperature(ingest.open_dataset(path), path, land_value)
+def load(path, land_value=-10.0, temp_range=(-5.0, 45.0)):
+    return ingest.load_temperature(ingest.open_dataset(path), path, land_value, temp_range)
 
 
 def test_cmems_layout_is_decoded_to_canonical_axes(cmems_file):
@@ -51,7 +51,9 @@ def test_pom_sentinel_and_common_name(tmp_path):
     values[:, :, 0, 0] = -10.0
     temp = load(pom_like(tmp_path / "pom.nc", values))
     assert np.isnan(temp.values[:, :, 0, 0]).all() and np.isfinite(temp.values[:, :, 1:, :]).all()
-    kept = load(tmp_path / "pom.nc", land_value=None)
+    with pytest.raises(InputError, match="-10 … 25 °C lie outside the plausible"):  # kept, the sentinel is implausible
+        load(tmp_path / "pom.nc", land_value=None)
+    kept = load(tmp_path / "pom.nc", land_value=None, temp_range=(-20.0, 45.0))
     assert (kept.values[:, :, 0, 0] == -10.0).all()
 
 
