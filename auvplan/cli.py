@@ -557,7 +557,7 @@ def info(path: Annotated[Path, typer.Argument(help="A NetCDF file written by auv
     """Summarise a NetCDF file: dimensions and the range of every variable."""
     from auvplan.ocean.ingest import open_dataset
 
-    console.print(field_table(open_dataset(path), path))
+    console.print(field_table(open_dataset(path, check_size=False), path))  # read block by block, however much a file declares
 
 
 def main() -> None:

@@ -147,6 +147,13 @@ def check_name(path: Path) -> None:
                           f"{limit}, and auvplan needs {NAME_OVERHEAD} more for its temporary files)")
 
 
+def refuse_existing(paths: Iterable[Path]) -> None:
+    """Raise an :class:`OutputError` for the first of ``paths`` that exists (an output that would replace it needs --overwrite)."""
+    for path in paths:
+        if Path(path).exists():
+            raise OutputError(f"{path}: already exists; pass --overwrite to replace it")
+
+
 def same_file(a: str | os.PathLike, b: str | os.PathLike) -> bool:
     """Whether two paths name one file: the same inode (hard links, symlinks) or, for a file not yet
     there, the same resolved path (``..`` and symlinked folders resolved)."""

@@ -125,10 +125,16 @@ def open_paths(path: str | Path) -> xr.Dataset:
     return validate_paths(paths_upgraded(ingest.open_dataset(path)), path)
 
 
-def paths_meta(paths: xr.Dataset) -> dict:
-    """Planner, scenario, fleet size, seed, currents and obstacles of a paths file (what reports group by)."""
-    scenario = json.loads(paths.attrs.get("scenario_json", "{}"))
-    obstacles = scenario.get("obstacles", {})
+def paths_meta(paths: xr.Dataset, path: str | Path = "paths") -> dict:
+    """Planner, scenario, fleet size, seed, currents and obstacles of a paths file (what reports group by);
+    a ``scenario_json`` or ``run_seed`` attribute that does not say what it should is an :class:`InputError`."""
+    try:
+        scenario = json.loads(str(paths.attrs.get("scenario_json", "{}")))
+        obstacles = scenario.get("obstacles", {})
+        int(paths.attrs.get("run_seed", 0))
+        sum(len(v) for v in obstacles.values())
+    except (ValueError, TypeError, AttributeError, RecursionError):
+        raise InputError(f"{path}: its scenario_json or run_seed attribute is damaged (not the JSON of a scenario, or not an integer)") from None
     return {
         "planner": paths.attrs.get("planner", "unknown"), "scenario": paths.attrs.get("scenario", "unknown"),
         "n_auv": int(paths.sizes["trajectory"]), "seed": int(paths.attrs.get("run_seed", 0)), "currents": bool(scenario.get("currents", False)),
@@ -171,7 +177,7 @@ def observations_from(paths: xr.Dataset, path: str | Path, truth: xr.DataArray |
     keep = np.isfinite(value)
     if not keep.any():
         raise InputError(f"{path}: no valid sample to assimilate")
-    return Observations(**{k: v[keep] for k, v in coords.items()}, value=value[keep]), paths_meta(paths)
+    return Observations(**{k: v[keep] for k, v in coords.items()}, value=value[keep]), paths_meta(paths, path)
 
 
 def truth_on(prior: xr.Dataset, path: Path, temp_range: tuple[float, float] = TEMP_RANGE) -> xr.DataArray:

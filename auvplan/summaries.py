@@ -60,12 +60,30 @@ def field_table(ds, path: Path) -> Table:
     for name, var in ds.data_vars.items():
         if name in tables:
             continue
-        values = np.asarray(var.values, dtype=float) if var.dtype.kind in "fiu" else np.array([np.nan])
-        finite = values[np.isfinite(values)]
-        stats = [f"{f(finite):.3g}" for f in (np.min, np.mean, np.max)] if finite.size else ["", "", ""]
-        share = f"{100 * finite.size / values.size:.0f}%" if values.size else "empty"
+        low, mean, high, finite, size = _stats(var) if var.dtype.kind in "fiu" else (0.0, 0.0, 0.0, 0, 1)
+        stats = [f"{v:.3g}" for v in (low, mean, high)] if finite else ["", "", ""]
+        share = f"{100 * finite / size:.0f}%" if size else "empty"
         table.add_row(str(name), ",".join(map(str, var.dims)), str(var.attrs.get("units", "")), *stats, share)
     return table
+
+
+BLOCK_VALUES = 1 << 22  # values read at a time by :func:`_stats`: a variable of any size is summarised in bounded memory
+
+
+def _stats(var) -> tuple[float, float, float, int, int]:
+    """Minimum, mean, maximum and count of the finite values of a (lazy) variable, and its size, read block by
+    block along its first dimension."""
+    size = int(var.size)
+    if size == 0:
+        return np.nan, np.nan, np.nan, 0, 0
+    rows = max(1, BLOCK_VALUES // max(1, size // var.shape[0])) if var.ndim else 1
+    low, high, total, finite = np.inf, -np.inf, 0.0, 0
+    for start in range(0, var.shape[0] if var.ndim else 1, rows):
+        block = np.asarray(var[start:start + rows].values if var.ndim else var.values, dtype=float)
+        good = block[np.isfinite(block)]
+        if good.size:
+            low, high, total, finite = min(low, good.min()), max(high, good.max()), total + good.sum(), finite + good.size
+    return low, total / max(finite, 1), high, finite, size
 
 
 def field_summary(field, path: Path) -> str:

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import re
 import tempfile
 from collections import defaultdict
@@ -25,8 +24,8 @@ import xarray as xr
 from auvplan import __version__, files
 from auvplan.agents.cores import paper_names
 from auvplan.contracts import PATHS_FORMATS, paths_upgraded
-from auvplan.errors import InputError, OutputError
-from auvplan.loaders import open_paths, paths_meta
+from auvplan.errors import InputError, OutputError, brief
+from auvplan.loaders import load_field, open_paths, paths_meta
 from auvplan.planners import BASELINES as PLANNERS
 from auvplan.planners.metrics import METRICS
 from auvplan.plot import figures
@@ -81,31 +80,84 @@ def collect(folders: list[Path]) -> Collection:
             raise InputError(f"{folder}: no such folder or file")
         netcdf = [folder] if folder.is_file() else sorted(folder.rglob("*.nc"))
         logs = [] if folder.is_file() else sorted(folder.rglob("train_log.csv"))
-        for log in logs:
-            meta_path = log.parent / "run.json"
-            meta = json.loads(meta_path.read_text()) if meta_path.exists() else {"agent": log.parent.name, "scenario": "?", "seed": 0}
-            with log.open() as handle:
-                rewards = np.array([float(row["fleet_reward"]) for row in csv.DictReader(handle)])
-            found.runs.append({**meta, "rewards": rewards})
+        found.runs += [_run_of(log) for log in logs]
         for nc in netcdf:
             try:
                 with xr.open_dataset(nc) as ds:
                     attrs, kind = dict(ds.attrs), ds.attrs.get("auvplan_format", ds.attrs.get("featureType"))
-                    meta = paths_meta(paths_upgraded(ds)) if kind in PATHS_FORMATS else None
+                    meta = paths_meta(paths_upgraded(ds), nc) if kind in PATHS_FORMATS else None
             except (OSError, ValueError):
                 continue
             if kind in PATHS_FORMATS:
                 metrics_file = nc.with_suffix(".metrics.json")
-                fleet = json.loads(metrics_file.read_text())["metrics"]["fleet"] if metrics_file.exists() else {}
+                fleet = _fleet_metrics(metrics_file) if metrics_file.exists() else {}
                 found.paths.append((nc, meta | {"planner": labelled(meta)}, fleet))
             elif kind == "analysis/1" and "compare" in attrs:
-                found.scores += [entry | {"analysis": nc.name, "planner": labelled(entry)} for entry in json.loads(attrs["compare"])
-                                 if entry.get("score") is not None]
+                found.scores += [entry | {"analysis": nc.name, "planner": labelled(entry)} for entry in _compare_of(nc, attrs["compare"])]
             elif kind == "field/1" and found.field is None:
                 found.field = nc
     if not (found.runs or found.paths or found.scores):
         raise InputError(f"{', '.join(map(str, folders))}: no training runs, paths or analyses found")
     return found
+
+
+def _json(path: Path, text: str, what: str) -> object:
+    """``text`` (read from ``path``) as JSON, or an :class:`InputError` naming the file and ``what`` it should hold."""
+    try:
+        return json.loads(text)
+    except (json.JSONDecodeError, RecursionError):
+        raise InputError(f"{path}: {what} is not JSON") from None
+
+
+def _run_of(log: Path) -> dict:
+    """A training run: its run.json (agent, scenario, seed) and the fleet reward of every episode of its log."""
+    meta_path = log.parent / "run.json"
+    meta = {"agent": log.parent.name, "scenario": "?", "seed": 0}
+    if meta_path.exists():
+        stored = _json(meta_path, meta_path.read_text(errors="replace"), "run.json")
+        if not isinstance(stored, dict) or not all(isinstance(stored.get(k, ""), str) for k in ("agent", "scenario")) \
+                or not isinstance(stored.get("seed", 0), int):
+            raise InputError(f"{meta_path}: not a run record (expected an object with text agent and scenario and an integer seed)")
+        meta |= stored
+    return {**meta, "rewards": _rewards(log)}
+
+
+def _rewards(log: Path) -> np.ndarray:
+    """The ``fleet_reward`` column of a train_log.csv, as numbers (refused, naming the file and row, when it is not)."""
+    try:
+        with log.open(newline="", encoding="utf-8") as handle:
+            reader = csv.DictReader(handle)
+            if "fleet_reward" not in (reader.fieldnames or []):
+                raise InputError(f"{log}: has no fleet_reward column; not a training log of auvplan")
+            return np.array([_number(row["fleet_reward"], log, i) for i, row in enumerate(reader)], dtype=float)
+    except (UnicodeDecodeError, csv.Error) as err:
+        raise InputError(f"{log}: not a training log (not CSV text: {type(err).__name__})") from None
+
+
+def _number(text, log: Path, row: int) -> float:
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        raise InputError(f"{log}: row {row + 2}: fleet_reward is {brief(text)}, not a number") from None
+
+
+def _fleet_metrics(path: Path) -> dict:
+    """The fleet's metrics of a PATHS.metrics.json (numbers or null by metric name)."""
+    data = _json(path, path.read_text(errors="replace"), "the metrics file")
+    fleet = data.get("metrics", {}).get("fleet") if isinstance(data, dict) and isinstance(data.get("metrics"), dict) else None
+    if not isinstance(fleet, dict) or not all(isinstance(fleet.get(key), int | float | None) for key in METRICS):
+        raise InputError(f"{path}: not a metrics file of auvplan plan (expected metrics.fleet with {', '.join(METRICS)})")
+    return {key: np.nan if fleet.get(key) is None else float(fleet[key]) for key in METRICS}
+
+
+def _compare_of(path: Path, text: str) -> list[dict]:
+    """The scored path sets of an analysis's ``compare`` attribute (a JSON list of records), those with a score."""
+    entries = _json(path, str(text), "its compare attribute")
+    fields = {"scenario": str, "n_auv": int, "planner": str}
+    if not isinstance(entries, list) or not all(isinstance(e, dict) and all(isinstance(e.get(k), t) for k, t in fields.items())
+                                                and isinstance(e.get("score"), int | float | None) for e in entries):
+        raise InputError(f"{path}: its compare attribute is not a list of scored path sets (each with scenario, n_auv, planner, score)")
+    return [entry for entry in entries if entry.get("score") is not None]
 
 
 def labelled(meta: dict) -> str:
@@ -188,8 +240,7 @@ def make_figures(found: Collection, out: Path) -> list[Path]:
     for scenario, curves in by_scenario.items():
         made.append(figures.reward_curves(curves, out / f"rewards_{_slug(scenario)}.png", title=f"Training reward: {scenario}"))
     if found.field is not None:
-        with xr.open_dataset(found.field) as field_ds:
-            field_ds = field_ds.load()
+        field_ds = load_field(found.field)  # checked as every step checks it: an empty (all-fill) field is refused, not drawn
         made.append(figures.field_panels(field_ds, out / "field.png"))
         for scenario in sorted({meta["scenario"] for _, meta, _ in found.paths}):
             chosen = {}
@@ -247,14 +298,24 @@ def run(folders: list[Path], out: Path, *, overwrite: bool = False) -> Path:
     with files.output_folder(out, "report folder"):
         earlier = _figures_of(report)
         with tempfile.TemporaryDirectory(prefix=".report.", dir=out) as tmp:
-            made = make_figures(found, Path(tmp))
-            text = _markdown(found, made)
-            for figure in made:
-                os.replace(figure, out / figure.name)
-        files.write_text(report, text)
+            made = _drawn(found, Path(tmp))
+            if not overwrite:
+                files.refuse_existing([out / figure.name for figure in made])
+            with files.transaction() as figures_and_report:  # report.md and its figures replaced together, or none
+                for figure in made:
+                    figures_and_report.stage(figure, out / figure.name)
+                files.write_text(report, _markdown(found, made))
         for stale in earlier - {figure.name for figure in made}:
             (out / stale).unlink(missing_ok=True)
     return report
+
+
+def _drawn(found: Collection, folder: Path) -> list[Path]:
+    """:func:`make_figures` into ``folder``; a full disk or an unwritable folder is one :class:`OutputError`."""
+    try:
+        return make_figures(found, folder)
+    except OSError as err:
+        raise OutputError(f"{folder.parent}: cannot write the figures ({files.reason(err)})") from err
 
 
 def _figures_of(report: Path) -> set[str]:
