@@ -21,6 +21,7 @@ by its role (``"forecast"``, ``"prior"``, …).
 from __future__ import annotations
 
 import dataclasses
+import numbers
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -33,7 +34,7 @@ from auvplan.contracts import TEMP_RANGE, check_range_option
 from auvplan.da.methods import make_filter
 from auvplan.da.window import Settings
 from auvplan.env import Scenario
-from auvplan.errors import ConfigError, InputError
+from auvplan.errors import ConfigError, InputError, brief
 from auvplan.loaders import field_from, prior_from, truth_from
 from auvplan.ocean import ingest
 from auvplan.ocean.synth import SynthConfig
@@ -141,7 +142,8 @@ def plan(
         the Table-5 metrics per AUV and for the fleet (PATHS.metrics.json's ``"metrics"``; paths.nc
         itself leaves them out, since ``computation_time_s`` differs from run to run).
     """
-    plan_step.check_options(planner, checkpoint, obs_error)
+    plan_step.check_options(planner, checkpoint, _number("plan", "obs_error", obs_error))
+    _count("plan", "seed", seed, 0)
     field = field_from(*_opened(field, "field"))
     truth, truth_source = _opened(truth, "truth", optional=True)
     paths, metrics, chosen = plan_step.roll_out(field, _scenario(scenario), planner, None if checkpoint is None else Path(checkpoint),
@@ -198,6 +200,9 @@ def assimilate(
     """
     settings = validated(Settings(_filter(method, filter_options), propagation), "assimilate")
     check_range_option(temp_range, "temp_range")
+    _count("assimilate", "seed", seed, 0)
+    if members is not None:
+        _count("assimilate", "members", members, 2)
     prior = prior_from(*_opened(prior, "prior"), members, np.random.default_rng(seed), temp_range=temp_range)
     truth = None if truth is None else truth_from(prior, *_opened(truth, "truth"), temp_range).compute()
     named = [("paths", paths), *((f"compare[{i}]", ds) for i, ds in enumerate(compare))]
@@ -240,6 +245,20 @@ def _filter(method: str, options: dict):
     if unknown:
         raise ConfigError(f"assimilate: {unknown[0]}: not a parameter of filter '{method}' (its parameters: {', '.join(known)})")
     return chosen
+
+
+def _count(function: str, name: str, value, minimum: int) -> int:
+    """``value`` if it is an integer (a Python or numpy one, not a bool) of at least ``minimum``, else a :class:`ConfigError`."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
+        raise ConfigError(f"{function}: {name} must be an integer of at least {minimum}, got {brief(value)}")
+    return int(value)
+
+
+def _number(function: str, name: str, value) -> float:
+    """``value`` if it is a real number (not a bool or text), else a :class:`ConfigError`."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ConfigError(f"{function}: {name} must be a number, got {brief(value)}")
+    return float(value)
 
 
 def _plain(value):

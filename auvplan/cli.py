@@ -183,11 +183,16 @@ def filter_settings(method: str, propagation: bool = True, **options):
     return Settings(options_checked(make_filter(method, **options)), propagation)
 
 
+def _no_progress() -> bool:
+    """No progress bar with ``-q`` or when stderr is no terminal (a bar there would leave an empty line before a refusal)."""
+    return console.quiet or not err_console.is_terminal
+
+
 @contextlib.contextmanager
 def stage_progress(total: int | None, what: str):
     """A rich progress bar over ``total`` named stages; yields the callback that advances it."""
     columns = (SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    with Progress(*columns, console=err_console, transient=True, disable=console.quiet) as progress:
+    with Progress(*columns, console=err_console, transient=True, disable=_no_progress()) as progress:
         task = progress.add_task(what, total=total)
         yield lambda stage: progress.update(task, advance=1, description=f"{what}: {stage}")
 
@@ -342,7 +347,7 @@ def train(
     from auvplan.steps import train as step
 
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn())
-    with Progress(*columns, console=err_console, transient=True, disable=console.quiet) as progress:  # transient: a refused run prints one line
+    with Progress(*columns, console=err_console, transient=True, disable=_no_progress()) as progress:  # transient: a refused run prints one line
         task = progress.add_task("training", total=None)
 
         def on_round(trainer, rows):
@@ -379,7 +384,7 @@ def sweep(
     from auvplan.steps import sweep as step
 
     columns = (SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    with Progress(*columns, console=err_console, transient=True, disable=console.quiet) as progress:
+    with Progress(*columns, console=err_console, transient=True, disable=_no_progress()) as progress:
         task = progress.add_task("sweep", total=None)
 
         def on_run(status, finished, total):

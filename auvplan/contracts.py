@@ -170,6 +170,8 @@ def paths_problems(ds: xr.Dataset) -> list[str]:
             problems.append(f"'{name}' has dims {ds[name].dims}, expected {PATHS_DIMS}")
     if "temp_obs" in ds and ds["temp_obs"].attrs.get("units") != "degC":
         problems.append("'temp_obs' must be in degC")
+    problems += [f"'{name}' holds {ds[name].dtype} values, expected numbers" for name in (*PATHS_COORDINATES, "temp_obs", "valid")
+                 if name in ds and ds[name].dtype.kind not in "biuf"]
     return problems
 
 

@@ -159,6 +159,9 @@ def observations_from(paths: xr.Dataset, path: str | Path, truth: xr.DataArray |
     paths/1 is read in the paths/2 layout (:func:`auvplan.contracts.paths_upgraded`)."""
     paths = validate_paths(paths_upgraded(paths), path)
     valid = paths["valid"].values.astype(bool) if "valid" in paths else np.ones(paths.lon.shape, bool)
+    if not valid.any():
+        raise InputError(f"{path}: no valid sample to assimilate ({paths.sizes['trajectory']} trajectories, {int(valid.size)} samples, "
+                         "none with valid = 1)")
     coords = {name: paths[name].values[valid] for name in ("time", "depth", "lat", "lon")}
     unplaced = ~np.isfinite(coords["depth"]) | ~np.isfinite(coords["lat"]) | ~np.isfinite(coords["lon"]) | np.isnat(coords["time"])
     if unplaced.any():

@@ -38,14 +38,41 @@ class _AliasBomb(Exception):
     pass
 
 
+class _DuplicateKey(Exception):
+    pass
+
+
 class _BoundedLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that refuses a document whose aliases expand beyond :data:`MAX_YAML_VALUES` values."""
+    """``yaml.SafeLoader`` that refuses a document whose aliases expand beyond :data:`MAX_YAML_VALUES` values,
+    and a mapping that gives one key twice (YAML would keep the last one silently)."""
 
     def get_single_node(self):
         node = super().get_single_node()
         if node is not None:
             _expanded_size(node, {})
         return node
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            seen: dict = {}
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":  # `<<: *base` merges; its keys may be overridden
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                line = key_node.start_mark.line + 1
+                if _hashable(key) and key in seen:
+                    raise _DuplicateKey(f"key {brief(key)} appears twice (lines {seen[key]} and {line}); give it once")
+                if _hashable(key):
+                    seen[key] = line
+        return super().construct_mapping(node, deep)
+
+
+def _hashable(value: Any) -> bool:
+    try:
+        hash(value)
+    except TypeError:
+        return False
+    return True
 
 
 def _expanded_size(node: yaml.Node, sizes: dict[int, int]) -> int:
@@ -74,6 +101,8 @@ def load_yaml(path: str | Path) -> dict:
         raise ConfigError(f"{path}: no such file")
     try:
         data = yaml.load(path.read_text(), Loader=_BoundedLoader)  # a SafeLoader
+    except _DuplicateKey as err:
+        raise ConfigError(f"{path}: {err}") from None
     except _AliasBomb:
         raise ConfigError(f"{path}: its aliases expand to more than {MAX_YAML_VALUES:,} values; refusing it (a YAML alias bomb?)") from None
     except RecursionError:

@@ -98,7 +98,8 @@ class Letkf(LocalFilter):
     inflation: float = 1.0
 
     def problems(self) -> list[str]:
-        low = [] if np.isfinite(self.inflation) and self.inflation >= 1 else [f"inflation: must be >= 1, got {self.inflation}"]
+        high = " and at most 100 (beyond, the SVD of the analysis fails)" if self.inflation > 100 else ""
+        low = [] if 1 <= self.inflation <= 100 else [f"inflation: must be >= 1{high}, got {self.inflation}"]
         return super().problems() + low
 
     def analyse(self, X, HX, y, taper, rng, client=None):

@@ -15,6 +15,7 @@ import numpy as np
 
 from auvplan.env.grid import FieldGrid
 from auvplan.env.scenario import Scenario
+from auvplan.errors import ConfigError
 from auvplan.geo import KM_PER_DEG
 
 SUBSTEP_CELLS = 0.25
@@ -135,10 +136,14 @@ class ObstacleField:
         return hit
 
     def _hits_land(self, start: np.ndarray, end: np.ndarray) -> np.ndarray:
-        longest = float(np.max(np.linalg.norm(end - start, axis=-1), initial=0.0))
-        n_sub = max(2, int(np.ceil(longest / SUBSTEP_CELLS)))
-        fractions = np.arange(1, n_sub + 1) / n_sub
-        points = start[None] + fractions.reshape((-1,) + (1,) * start.ndim) * (end - start)[None]
+        """Land or seabed at the sub-steps of each segment: its own number of them (at most
+        :data:`SUBSTEP_CELLS` apart, at least 2), so that a move's outcome never depends on the other
+        segments tested with it (the action mask tests 81 at once, a step one)."""
+        length = np.linalg.norm(end - start, axis=-1)
+        n_sub = np.maximum(2, np.ceil(length / SUBSTEP_CELLS)).astype(np.intp)  # per segment
+        steps = np.arange(1, int(n_sub.max(initial=2)) + 1).reshape((-1,) + (1,) * length.ndim)
+        fractions = np.minimum(steps, n_sub) / n_sub  # a short segment repeats its end point
+        points = start[None] + fractions[..., None] * (end - start)[None]
         in_grid, (z, y, x) = self._cells(points)
         return np.any(in_grid & ~self.water[z, y, x], axis=0)
 
@@ -152,16 +157,29 @@ class ObstacleField:
 
 
 def _region_bounds(scenario: Scenario, grid: FieldGrid) -> tuple[np.ndarray, np.ndarray]:
+    """Index bounds of the scenario's region, clipped to the grid; a region that misses the grid is refused."""
     L, H, W = grid.shape
     lo, hi = np.zeros(3), np.array([W - 1, H - 1, L - 1], float)
     region = scenario.region
-    if region.lon is not None:
-        lo[0], hi[0] = np.clip(grid.to_index(np.array(region.lon), 0.0, 1.0)[..., 0], lo[0], hi[0])
-    if region.lat is not None:
-        lo[1], hi[1] = np.clip((np.array(region.lat) - grid.lat[0]) / grid.dlat, lo[1], hi[1])
-    if region.layers is not None:
-        lo[2], hi[2] = np.clip(np.array(region.layers) - 1.0, lo[2], hi[2])
+    given = {"lon": None if region.lon is None else grid.to_index(np.array(region.lon), 0.0, 1.0)[..., 0],
+             "lat": None if region.lat is None else (np.array(region.lat) - grid.lat[0]) / grid.dlat,
+             "layers": None if region.layers is None else np.array(region.layers) - 1.0}
+    for axis, (key, bounds) in enumerate(given.items()):
+        if bounds is None:
+            continue
+        if bounds[1] < lo[axis] - 0.5 or bounds[0] > hi[axis] + 0.5:  # not even the edge cell of the grid
+            raise ConfigError(f"{scenario.source}: region.{key}: {list(getattr(region, key))} lies outside the field "
+                              f"({_extent(grid, key)}); the AUVs could not move at all")
+        lo[axis], hi[axis] = np.clip(bounds, lo[axis], hi[axis])
     return lo, hi
+
+
+def _extent(grid: FieldGrid, key: str) -> str:
+    """The field's extent along a region key, for messages."""
+    if key == "layers":
+        return f"layers 1..{grid.depth.size}"
+    values = grid.lon if key == "lon" else grid.lat
+    return f"{key} {values[0]:.3f}..{values[-1]:.3f}"
 
 
 def _box(grid: FieldGrid, lon, lat, layers) -> tuple[np.ndarray, np.ndarray]:

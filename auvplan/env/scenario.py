@@ -203,6 +203,7 @@ class Scenario:
         for key, value in (("fleet.speed_kmh", self.fleet.speed_kmh), ("step_hours", self.step_hours)):
             if not 0 < value < math.inf:  # False for NaN too
                 yield f"{key}: must be positive and finite, got {value}"
+        yield from _magnitude_problems(self)
         if self.steps is not None and self.steps < 1:
             yield f"steps: must be at least 1, got {self.steps}"
         if self.vertical_cell_km is not None and self.vertical_cell_km <= 0:
@@ -222,3 +223,27 @@ class Scenario:
                 if bounds is not None and bounds[0] > bounds[1]:
                     yield f"{key}.{axis}: lower bound {bounds[0]} is above upper bound {bounds[1]}"
 
+
+
+# The largest value each key may take (units as the key says): far beyond any mission, far below where the
+# kinematics overflow (a speed of 1e308 km/h makes every position infinite).
+LIMITS = {"fleet.speed_kmh": 1000.0, "step_hours": 8760.0, "vertical_cell_km": 1000.0, "start_jitter_km": 10_000.0,
+          "rewards.d_min_km": 40_000.0}
+SMALLEST = {"vertical_cell_km": 1e-3}  # a layer thinner than a metre turns every dive into millions of cells
+
+
+def _magnitude_problems(scenario: Scenario):
+    """Finite values too large (or too small) for the kinematics, each message starting with its key."""
+    values = {"fleet.speed_kmh": scenario.fleet.speed_kmh, "step_hours": scenario.step_hours, "vertical_cell_km": scenario.vertical_cell_km,
+              "start_jitter_km": scenario.start_jitter_km, "rewards.d_min_km": scenario.rewards.d_min_km}
+    for key, value in values.items():
+        if value is not None and math.isfinite(value) and abs(value) > LIMITS[key]:
+            yield f"{key}: must be at most {LIMITS[key]:g}, got {value:g}"
+        elif value is not None and 0 < value < SMALLEST.get(key, 0.0):
+            yield f"{key}: must be at least {SMALLEST[key]:g}, got {value:g}"
+    for i, sphere in enumerate(scenario.obstacles.spheres):
+        if sphere.radius_km > LIMITS["rewards.d_min_km"]:
+            yield f"obstacles.spheres[{i}].radius_km: must be at most {LIMITS['rewards.d_min_km']:g}, got {sphere.radius_km:g}"
+    for i, box in enumerate(scenario.obstacles.dynamic):
+        if max(map(abs, box.velocity_kmh)) > LIMITS["fleet.speed_kmh"]:
+            yield f"obstacles.dynamic[{i}].velocity_kmh: must be at most {LIMITS['fleet.speed_kmh']:g} in each direction, got {box.velocity_kmh}"
