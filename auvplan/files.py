@@ -23,6 +23,7 @@ import platform
 import shlex
 import signal
 import tempfile
+import threading
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from datetime import UTC, datetime
 from importlib.metadata import PackageNotFoundError, version
@@ -345,13 +346,16 @@ class Transaction:
                         os.replace(target, aside)
                     done.append((target, aside))
                     os.replace(tmp, target)
-            except BaseException:
+            except BaseException as err:
+                failed = done[-1][0] if done else self.staged[0][1]
                 _roll_back(done)
                 self.discard()
+                if isinstance(err, OSError):
+                    raise OutputError(f"{failed}: cannot write ({reason(err)}); no output of this run was replaced") from err
                 raise
-        for _, aside in done:
-            if aside is not None:
-                aside.unlink(missing_ok=True)
+            for _, aside in done:
+                if aside is not None:
+                    aside.unlink(missing_ok=True)
         self.staged.clear()
 
 
@@ -367,13 +371,20 @@ def _roll_back(done: list[tuple[Path, Path | None]]) -> None:
 
 @contextlib.contextmanager
 def _signals_held() -> Iterator[None]:
-    """Hold SIGINT and SIGTERM back while the block runs (they are delivered when it ends)."""
-    held = {signal.SIGINT, signal.SIGTERM}
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    """Hold SIGINT and SIGTERM back while the block runs: they are recorded and raised again, to the handlers the
+    command had, once it ends (main thread only; signals cannot be handled elsewhere)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    previous = {sig: signal.signal(sig, lambda signum, _frame: caught.append(signum)) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        for sig in caught[:1]:
+            signal.raise_signal(sig)
 
 
 _TRANSACTION: contextvars.ContextVar[Transaction | None] = contextvars.ContextVar("auvplan_transaction", default=None)

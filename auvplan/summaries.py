@@ -67,19 +67,19 @@ def field_table(ds, path: Path) -> Table:
     return table
 
 
-BLOCK_VALUES = 1 << 22  # values read at a time by :func:`_stats`: a variable of any size is summarised in bounded memory
+BLOCK_VALUES = 1 << 20  # values read at a time by :func:`_stats`: a variable of any size is summarised in bounded memory
 
 
 def _stats(var) -> tuple[float, float, float, int, int]:
-    """Minimum, mean, maximum and count of the finite values of a (lazy) variable, and its size, read block by
-    block along its first dimension."""
+    """Minimum, mean, maximum and count of the finite values of a (lazy) variable, and its size, read in blocks
+    of its leading dimensions of at most about :data:`BLOCK_VALUES` values each."""
     size = int(var.size)
     if size == 0:
         return np.nan, np.nan, np.nan, 0, 0
-    rows = max(1, BLOCK_VALUES // max(1, size // var.shape[0])) if var.ndim else 1
+    lead = next((k for k in range(var.ndim) if int(np.prod(var.shape[k:])) <= BLOCK_VALUES), max(var.ndim - 1, 0))
     low, high, total, finite = np.inf, -np.inf, 0.0, 0
-    for start in range(0, var.shape[0] if var.ndim else 1, rows):
-        block = np.asarray(var[start:start + rows].values if var.ndim else var.values, dtype=float)
+    for index in np.ndindex(*var.shape[:lead]):
+        block = np.asarray(var[index].values, dtype=float)
         good = block[np.isfinite(block)]
         if good.size:
             low, high, total, finite = min(low, good.min()), max(high, good.max()), total + good.sum(), finite + good.size

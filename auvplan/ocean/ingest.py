@@ -109,10 +109,10 @@ def check_metadata(ds: xr.Dataset, path: str | Path) -> None:
             for key in NUMERIC_ATTRIBUTES:
                 value = var.attrs.get(key, var.encoding.get(key))
                 if value is not None and np.asarray(value).dtype.kind not in "biuf":
-                    raise InputError(f"{path}: '{name}' attribute {key} is {brief(value)}, not a number")
+                    raise InputError(f"{path}: '{name}' attribute {key} is {brief(np.asarray(value).tolist())}, not a number")
             scale = var.attrs.get("scale_factor", var.encoding.get("scale_factor"))
             if scale is not None and not np.all(np.isfinite(scale) & (np.asarray(scale) != 0)):
-                raise InputError(f"{path}: '{name}' has scale_factor {brief(scale)}: every value would decode to add_offset; "
+                raise InputError(f"{path}: '{name}' has scale_factor {brief(np.asarray(scale).tolist())}: every value would decode to add_offset; "
                                  "the packing is damaged")
         axis = (name in ds.dims and _axis_role(ds, str(name)) is not None) or " since " in str(var.attrs.get("units", ""))
         if axis and var.dtype.kind not in "iufMm":
