@@ -9,6 +9,8 @@ s = ``scale``. The same perturbation applies to every frame of a member.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import xarray as xr
 from scipy import ndimage
@@ -20,11 +22,14 @@ def perturbed_members(forecast: xr.DataArray, n: int, rng: np.random.Generator, 
     """``(member, time, depth, lat, lon)`` members around a ``(time, depth, lat, lon)`` forecast."""
     values = forecast.transpose("time", "depth", "lat", "lon").values
     water = np.isfinite(values).all(axis=0)
-    sigma_layer = np.nanstd(values[0], axis=(1, 2))  # [L]
+    with warnings.catch_warnings():  # a layer without water (all seabed) has no spread: 0, not NaN
+        warnings.simplefilter("ignore", RuntimeWarning)
+        sigma_layer = np.nan_to_num(np.nanstd(values[0], axis=(1, 2)))  # [L]
     cell_km = float(np.diff(forecast.lat.values).mean()) * KM_PER_DEG if forecast.lat.size > 1 else length_km
     smooth = (1.0, length_km / cell_km, length_km / cell_km)
     noise = np.stack([ndimage.gaussian_filter(rng.normal(size=water.shape), smooth, mode="nearest") for _ in range(n)])
-    noise /= noise.std(axis=(1, 2, 3), keepdims=True)
+    spread = noise.std(axis=(1, 2, 3), keepdims=True)
+    noise /= np.where(spread > 0, spread, 1.0)  # (a one-cell grid has no spread to renormalise)
     members = values[None] + (scale * sigma_layer[None, None, :, None, None]) * noise[:, None]
     members = np.where(water[None, None], members, np.nan)
     return xr.DataArray(
