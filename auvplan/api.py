@@ -202,7 +202,7 @@ def assimilate(
     check_range_option(temp_range, "temp_range")
     _count("assimilate", "seed", seed, 0)
     if members is not None:
-        _count("assimilate", "members", members, 2)
+        _count("assimilate", "members", members)  # (its range is checked where the prior is read, as for --members)
     prior = prior_from(*_opened(prior, "prior"), members, np.random.default_rng(seed), temp_range=temp_range)
     truth = None if truth is None else truth_from(prior, *_opened(truth, "truth"), temp_range).compute()
     named = [("paths", paths), *((f"compare[{i}]", ds) for i, ds in enumerate(compare))]
@@ -247,10 +247,11 @@ def _filter(method: str, options: dict):
     return chosen
 
 
-def _count(function: str, name: str, value, minimum: int) -> int:
+def _count(function: str, name: str, value, minimum: int | None = None) -> int:
     """``value`` if it is an integer (a Python or numpy one, not a bool) of at least ``minimum``, else a :class:`ConfigError`."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
-        raise ConfigError(f"{function}: {name} must be an integer of at least {minimum}, got {brief(value)}")
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or (minimum is not None and value < minimum):
+        least = "" if minimum is None else f" of at least {minimum}"
+        raise ConfigError(f"{function}: {name} must be an integer{least}, got {brief(value)}")
     return int(value)
 
 

@@ -521,7 +521,7 @@ def test_21_the_api_refuses_bad_arguments_with_the_projects_errors(work):
     for seed in (-1, 1.5):
         with pytest.raises(ConfigError, match=f"plan: seed must be an integer of at least 0, got {seed}"):
             auvplan.plan(field, work / "scenario.yaml", planner="random", seed=seed)
-    with pytest.raises(ConfigError, match="assimilate: members must be an integer of at least 2, got 2.5"):
+    with pytest.raises(ConfigError, match="assimilate: members must be an integer, got 2.5"):
         auvplan.assimilate(prior, paths, members=2.5)
     with pytest.raises(InputError, match="'lon' holds <U.* values, expected numbers"):
         auvplan.assimilate(prior, paths.assign(lon=paths.lon.astype(str)))
