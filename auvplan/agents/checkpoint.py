@@ -123,6 +123,11 @@ class RunRecord:
         return self.scenario.rewards.sampling if self.scenario is not None else "gradient"
 
     @property
+    def precision(self) -> str:
+        """The precision of the training updates (``float32`` when the file has no config)."""
+        return self.config.precision if self.config is not None else "float32"
+
+    @property
     def masked(self) -> bool:
         """Whether the policy was trained (and so plans) with the action mask."""
         return self.config is not None and self.config.action_mask

@@ -49,6 +49,7 @@ def test_run_writes_checkpoint_log_and_config(tmp_path, inputs):
     record = checkpoint.load(result.checkpoint).record  # the typed record of the same file
     assert (record.agent, record.core, record.n_auv, record.seed, record.episodes) == ("LE-D3QN", "lstm", 2, 1, 6)
     assert record.config.network.core == "lstm" and record.scenario.n_auv == 2 and record.sampling == "gradient"
+    assert record.precision == record.config.precision and record.masked == record.config.action_mask
     net = checkpoint.load(result.checkpoint).network()
     assert sum(p.numel() for p in net.parameters()) > 0
 
