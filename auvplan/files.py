@@ -336,9 +336,10 @@ class Transaction:
         """Rename every staged file onto its target, all or none: SIGINT and SIGTERM wait until the renames are
         done, and a failed rename puts back what the earlier ones replaced."""
         done: list[tuple[Path, Path | None]] = []  # (target, the file it replaced, moved aside)
+        target = self.staged[0][1] if self.staged else None
         with _signals_held():
             try:
-                for tmp, target in self.staged:
+                for tmp, target in self.staged:  # (the target in hand names a failure)
                     os.chmod(tmp, 0o666 & ~_umask())
                     aside = None
                     if target.exists():
@@ -347,11 +348,10 @@ class Transaction:
                     done.append((target, aside))
                     os.replace(tmp, target)
             except BaseException as err:
-                failed = done[-1][0] if done else self.staged[0][1]
                 _roll_back(done)
                 self.discard()
                 if isinstance(err, OSError):
-                    raise OutputError(f"{failed}: cannot write ({reason(err)}); no output of this run was replaced") from err
+                    raise OutputError(f"{target}: cannot write ({reason(err)}); no output of this run was replaced") from err
                 raise
             for _, aside in done:
                 if aside is not None:
