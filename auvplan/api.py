@@ -21,6 +21,7 @@ by its role (``"forecast"``, ``"prior"``, …).
 from __future__ import annotations
 
 import dataclasses
+import numbers
 import os
 from collections.abc import Sequence
 
@@ -32,7 +33,7 @@ from auvplan.contracts import TEMP_RANGE, check_range_option
 from auvplan.da.methods import make_filter
 from auvplan.da.window import Settings
 from auvplan.env import Scenario
-from auvplan.errors import ConfigError, InputError
+from auvplan.errors import ConfigError, InputError, brief
 from auvplan.loaders import field_from, prior_from, truth_from
 from auvplan.ocean import ingest
 from auvplan.ocean.synth import SynthConfig
@@ -144,7 +145,8 @@ def plan(
         the Table-5 metrics per AUV and for the fleet (PATHS.metrics.json's ``"metrics"``; paths.nc
         itself leaves them out, since ``computation_time_s`` differs from run to run).
     """
-    plan_step.check_obs_error(obs_error)
+    plan_step.check_obs_error(_number("plan", "obs_error", obs_error))
+    _count("plan", "seed", seed, 0)
     choice = choose(planner, checkpoint, **(planner_options or {}))
     field = field_from(*_opened(field, "field"))
     truth, truth_source = _opened(truth, "truth", optional=True)
@@ -201,8 +203,11 @@ def assimilate(
     """
     settings = validated(Settings(make_filter(method, "assimilate", **filter_options), propagation), "assimilate")
     check_range_option(temp_range, "temp_range")
-    prior = prior_from(*_opened(prior, "prior"), members, np.random.default_rng(seed))
-    truth = None if truth is None else truth_from(prior, *_opened(truth, "truth")).compute()
+    _count("assimilate", "seed", seed, 0)
+    if members is not None:
+        _count("assimilate", "members", members)  # (its range is checked where the prior is read, as for --members)
+    prior = prior_from(*_opened(prior, "prior"), members, np.random.default_rng(seed), temp_range=temp_range)
+    truth = None if truth is None else truth_from(prior, *_opened(truth, "truth"), temp_range).compute()
     named = [("paths", paths), *((f"compare[{i}]", ds) for i, ds in enumerate(compare))]
     path_sets = [(source, ds) for ds, source in (_opened(ds, role) for role, ds in named)]
     analysis, _ = assimilate_step.analyse(prior, truth, path_sets, settings, seed, client=client, temp_range=temp_range)
@@ -233,6 +238,21 @@ def _scenario(scenario: Scenario | dict | str | os.PathLike) -> Scenario:
     if isinstance(scenario, str | os.PathLike):
         return Scenario.from_yaml(scenario)
     raise ConfigError(f"scenario: expected a Scenario, a mapping or a YAML path, got {type(scenario).__name__}")
+
+
+def _count(function: str, name: str, value, minimum: int | None = None) -> int:
+    """``value`` if it is an integer (a Python or numpy one, not a bool) of at least ``minimum``, else a :class:`ConfigError`."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or (minimum is not None and value < minimum):
+        least = "" if minimum is None else f" of at least {minimum}"
+        raise ConfigError(f"{function}: {name} must be an integer{least}, got {brief(value)}")
+    return int(value)
+
+
+def _number(function: str, name: str, value) -> float:
+    """``value`` if it is a real number (not a bool or text), else a :class:`ConfigError`."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ConfigError(f"{function}: {name} must be a number, got {brief(value)}")
+    return float(value)
 
 
 def _plain(value):

@@ -12,6 +12,7 @@ Folders of outputs are made by :func:`make_folder`; files are written atomically
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import errno
 import fcntl
 import hashlib
@@ -20,7 +21,9 @@ import math
 import os
 import platform
 import shlex
+import signal
 import tempfile
+import threading
 from collections.abc import Iterable, Iterator, Mapping
 from datetime import UTC, datetime
 from pathlib import Path
@@ -100,6 +103,7 @@ def check_writable(path: Path, overwrite: bool) -> None:
         If the file exists and ``overwrite`` is false, the parent folder is missing, or it is
         not writable.
     """
+    check_name(path)
     if path.is_dir():
         raise OutputError(f"{path}: is a folder, expected a file name")
     if path.exists() and not overwrite:
@@ -109,6 +113,34 @@ def check_writable(path: Path, overwrite: bool) -> None:
         raise OutputError(f"{path}: folder {parent} does not exist")
     if not os.access(parent, os.W_OK):
         raise OutputError(f"{path}: folder {parent} is not writable")
+
+
+# bytes auvplan adds to an output's name for its temporary, lock and set-aside files (".NAME.XXXXXXXX.tmp")
+NAME_OVERHEAD = 16
+
+
+def check_name(path: Path) -> None:
+    """Refuse an output name that is not UTF-8 (NetCDF, JSON and the messages need it) or that is too long for
+    the file system once auvplan's temporary-file affixes (:data:`NAME_OVERHEAD`) are added."""
+    try:
+        str(path).encode("utf-8")
+    except UnicodeEncodeError:
+        raise OutputError(f"{path}: the file name is not valid UTF-8; choose a name in UTF-8") from None
+    parent = path.parent if str(path.parent) else Path(".")
+    try:
+        limit = os.pathconf(parent, "PC_NAME_MAX") if parent.is_dir() else 255
+    except (OSError, ValueError):
+        limit = 255
+    if len(os.fsencode(path.name)) + NAME_OVERHEAD > limit:
+        raise OutputError(f"{str(path)[:80]}…: the file name is too long ({len(os.fsencode(path.name))} bytes; the file system allows "
+                          f"{limit}, and auvplan needs {NAME_OVERHEAD} more for its temporary files)")
+
+
+def refuse_existing(paths: Iterable[Path]) -> None:
+    """Raise an :class:`OutputError` for the first of ``paths`` that exists (an output that would replace it needs --overwrite)."""
+    for path in paths:
+        if Path(path).exists():
+            raise OutputError(f"{path}: already exists; pass --overwrite to replace it")
 
 
 def same_file(a: str | os.PathLike, b: str | os.PathLike) -> bool:
@@ -248,7 +280,8 @@ def output_folder(path: str | os.PathLike, what: str = "output folder", lock: bo
 def atomic_path(path: Path) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it onto ``path`` only on success.
 
-    Nothing is left behind on failure, so a crash never leaves a half-written output.
+    Nothing is left behind on failure, so a crash never leaves a half-written output. Inside a
+    :func:`transaction` the rename waits for the transaction's commit, with every other output of it.
     """
     path = Path(path)
     handle, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
@@ -256,11 +289,109 @@ def atomic_path(path: Path) -> Iterator[Path]:
     tmp = Path(tmp_name)
     try:
         yield tmp
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file the user's usual mode
-        os.replace(tmp, path)
+        active = _TRANSACTION.get()
+        if active is not None:
+            active.stage(tmp, path)
+        else:
+            os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file the user's usual mode
+            os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+class Transaction:
+    """Outputs that belong together (paths.nc and its metrics, a report and its figures, a run folder's first
+    files): each is written to a temporary file, and all are renamed onto their names together at the end.
+
+    Use :func:`transaction`; writers that go through :func:`atomic_path` join the active one by themselves.
+    """
+
+    def __init__(self) -> None:
+        self.staged: list[tuple[Path, Path]] = []  # (temporary file, target)
+
+    def stage(self, tmp: Path, target: Path) -> None:
+        """Rename ``tmp`` onto ``target`` at the commit (``tmp`` is removed if the transaction fails)."""
+        self.staged.append((Path(tmp), Path(target)))
+
+    def discard(self) -> None:
+        """Remove every staged temporary file; no target is touched."""
+        for tmp, _ in self.staged:
+            tmp.unlink(missing_ok=True)
+        self.staged.clear()
+
+    def commit(self) -> None:
+        """Rename every staged file onto its target, all or none: SIGINT and SIGTERM wait until the renames are
+        done, and a failed rename puts back what the earlier ones replaced."""
+        done: list[tuple[Path, Path | None]] = []  # (target, the file it replaced, moved aside)
+        target = self.staged[0][1] if self.staged else None
+        with _signals_held():
+            try:
+                for tmp, target in self.staged:  # (the target in hand names a failure)
+                    os.chmod(tmp, 0o666 & ~_umask())
+                    aside = None
+                    if target.exists():
+                        aside = target.with_name(f".{target.name}.{os.getpid()}.old")
+                        os.replace(target, aside)
+                    done.append((target, aside))
+                    os.replace(tmp, target)
+            except BaseException as err:
+                _roll_back(done)
+                self.discard()
+                if isinstance(err, OSError):
+                    raise OutputError(f"{target}: cannot write ({reason(err)}); no output of this run was replaced") from err
+                raise
+            for _, aside in done:
+                if aside is not None:
+                    aside.unlink(missing_ok=True)
+        self.staged.clear()
+
+
+def _roll_back(done: list[tuple[Path, Path | None]]) -> None:
+    """Undo the renames of a failed commit, last first: each target gets back the file it replaced (or goes)."""
+    for target, aside in reversed(done):
+        with contextlib.suppress(OSError):
+            if aside is not None:
+                os.replace(aside, target)
+            else:
+                target.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM back while the block runs: they are recorded and raised again, to the handlers the
+    command had, once it ends (main thread only; signals cannot be handled elsewhere)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    previous = {sig: signal.signal(sig, lambda signum, _frame: caught.append(signum)) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        for sig in caught[:1]:
+            signal.raise_signal(sig)
+
+
+_TRANSACTION: contextvars.ContextVar[Transaction | None] = contextvars.ContextVar("auvplan_transaction", default=None)
+
+
+@contextlib.contextmanager
+def transaction() -> Iterator[Transaction]:
+    """Commit every output written in the block (through :func:`atomic_path`) together when it ends, or none
+    of them when it fails: an error or a signal in the block leaves every target as it was."""
+    active = Transaction()
+    token = _TRANSACTION.set(active)
+    try:
+        yield active
+    except BaseException:
+        active.discard()
+        raise
+    finally:
+        _TRANSACTION.reset(token)
+    active.commit()
 
 
 def _umask() -> int:
@@ -295,11 +426,12 @@ def write_netcdf(ds: xr.Dataset, path: Path, encoding: Mapping[str, Mapping] | N
         with atomic_path(path) as tmp:
             ds.to_netcdf(tmp, engine="netcdf4", encoding=cf_encoding(ds, encoding))
     except (OSError, RuntimeError) as err:  # netCDF4 reports a full disk or an HDF failure as RuntimeError
-        raise OutputError(f"{path}: cannot write ({_reason(err)})") from err
+        raise OutputError(f"{path}: cannot write ({reason(err)})") from err
     return path
 
 
-def _reason(err: BaseException) -> str:
+def reason(err: BaseException) -> str:
+    """Why a write failed, in a few words: the OS error text (e.g. "No space left on device") or the first line of the message."""
     return (err.strerror if isinstance(err, OSError) and err.strerror else None) or first_line(err)
 
 
@@ -310,7 +442,7 @@ def write_text(path: Path, text: str) -> Path:
         with atomic_path(path) as tmp:
             tmp.write_text(text)
     except OSError as err:
-        raise OutputError(f"{path}: cannot write ({_reason(err)})") from err
+        raise OutputError(f"{path}: cannot write ({reason(err)})") from err
     return path
 
 

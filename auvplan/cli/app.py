@@ -174,13 +174,18 @@ def filter_settings(method: str, propagation: bool = True, **options):
     return Settings(options_checked(make_filter(method, f"--method {method}", **given)), propagation)
 
 
+def no_progress() -> bool:
+    """No progress bar with ``-q`` or when stderr is no terminal (a bar there would leave an empty line before a refusal)."""
+    return console.quiet or not err_console.is_terminal
+
+
 @contextlib.contextmanager
 def stage_progress(total: int | None, what: str):
     """A rich progress bar over ``total`` named stages; yields the callback that advances it."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
     columns = (SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    with Progress(*columns, console=err_console, transient=True, disable=console.quiet) as progress:
+    with Progress(*columns, console=err_console, transient=True, disable=no_progress()) as progress:
         task = progress.add_task(what, total=total)
         yield lambda stage: progress.update(task, advance=1, description=f"{what}: {stage}")
 

@@ -46,5 +46,5 @@ def info(path: Annotated[Path, typer.Argument(help="A NetCDF file written by auv
     from auvplan.ocean.ingest import open_dataset
     from auvplan.summaries import field_table
 
-    console.print(field_table(open_dataset(path), path))
+    console.print(field_table(open_dataset(path, check_size=False), path))  # read block by block, however much a file declares
 

@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 from rich.markup import escape
 
-from auvplan.cli.app import app, console, err_console, handle_errors
+from auvplan.cli.app import app, console, err_console, handle_errors, no_progress
 from auvplan.cli.options import Core, Device, FieldOption, ScenarioOption
 
 
@@ -34,7 +34,7 @@ def train(
     from auvplan.steps import train as step
 
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn())
-    with Progress(*columns, console=err_console, transient=True, disable=console.quiet) as progress:  # transient: a refused run prints one line
+    with Progress(*columns, console=err_console, transient=True, disable=no_progress()) as progress:  # transient: a refused run prints one line
         task = progress.add_task("training", total=None)
 
         def on_round(trainer, rows):
@@ -74,7 +74,7 @@ def sweep(
     from auvplan.steps import sweep as step
 
     columns = (SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    with Progress(*columns, console=err_console, transient=True, disable=console.quiet) as progress:
+    with Progress(*columns, console=err_console, transient=True, disable=no_progress()) as progress:
         task = progress.add_task("sweep", total=None)
 
         def on_run(status, finished, total):

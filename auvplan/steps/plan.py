@@ -181,10 +181,11 @@ def compass_bearing(heading_deg: np.ndarray) -> np.ndarray:
 
 def _write(paths: xr.Dataset, metrics: dict, targets: list[Path]) -> list[Path]:
     nc, metrics_path, *extra = targets
-    files.write_netcdf(paths, nc, {"time": {"units": "hours since 2000-01-01 00:00:00"}})
-    files.write_json(metrics_path, {"planner": paths.attrs["planner"], "metrics": metrics})  # NaN (no move) → null
-    for path in extra:
-        files.write_text(path, waypoints_csv(paths) if path.suffix == ".csv" else json.dumps(waypoints_geojson(paths), indent=1))
+    with files.transaction():  # paths.nc, its metrics and waypoints: all replaced together, or none
+        files.write_netcdf(paths, nc, {"time": {"units": "hours since 2000-01-01 00:00:00"}})
+        files.write_json(metrics_path, {"planner": paths.attrs["planner"], "metrics": metrics})  # NaN (no move) → null
+        for path in extra:
+            files.write_text(path, waypoints_csv(paths) if path.suffix == ".csv" else json.dumps(waypoints_geojson(paths), indent=1))
     return targets
 
 
