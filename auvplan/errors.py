@@ -4,13 +4,18 @@
 class AuvplanError(Exception):
     """Base class: a problem the user can fix (bad input, bad option, unwritable output).
 
-    The message is kept printable: bytes of a file name that are not UTF-8 (which Python carries as
-    lone surrogates) are shown as ``\\udcXX`` escapes, so printing it never fails.
+    The message is kept printable and on one line: bytes of a file name that are not UTF-8 (which
+    Python carries as lone surrogates) are shown as ``\\udcXX`` escapes, so printing it never fails,
+    and line breaks inside it (a YAML key or a file name may hold one) as ``\\n``-style escapes.
     """
 
     def __init__(self, message: object = "", *args: object) -> None:
-        text = str(message).encode("utf-8", "backslashreplace").decode("utf-8")
+        text = str(message).encode("utf-8", "backslashreplace").decode("utf-8").translate(_LINE_BREAKS)
         super().__init__(text, *args)
+
+
+# every character str.splitlines() breaks at, written as its escape
+_LINE_BREAKS = {ord(c): repr(c)[1:-1] for c in "\n\r\v\f\x1c\x1d\x1e\x85\u2028\u2029"}
 
 
 class InputError(AuvplanError):
