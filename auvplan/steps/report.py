@@ -69,7 +69,19 @@ class Collection:
     runs: list[dict] = field(default_factory=list)  # agent, scenario, seed, rewards
     paths: list[tuple[Path, dict, dict]] = field(default_factory=list)  # path, meta, fleet metrics
     scores: list[dict] = field(default_factory=list)  # one per path set per analysis: planner, scenario, n_auv, seed, score, …
+    cycles: list[tuple[Path, list[CycleWindow]]] = field(default_factory=list)  # each cycles.csv of auvplan cycle, its rows
     field: Path | None = None
+
+
+@dataclass
+class CycleWindow:
+    """One row of a cycles.csv (``auvplan cycle``): a window of one strategy and seed, RMSE in °C."""
+
+    cycle: int
+    strategy: str
+    seed: int | None
+    rmse_forecast: float
+    rmse_analysis: float
 
 
 def collect(folders: list[Path]) -> Collection:
@@ -82,6 +94,7 @@ def collect(folders: list[Path]) -> Collection:
         netcdf = [folder] if folder.is_file() else sorted(folder.rglob("*.nc"))
         logs = [] if folder.is_file() else sorted(folder.rglob("train_log.csv"))
         found.runs += [_run_of(log) for log in logs]
+        found.cycles += [(path, _cycle_rows(path)) for path in ([] if folder.is_file() else sorted(folder.rglob("cycles.csv")))]
         for nc in netcdf:
             try:
                 with xr.open_dataset(nc) as ds:
@@ -97,9 +110,32 @@ def collect(folders: list[Path]) -> Collection:
                 found.scores += [entry | {"analysis": nc.name, "planner": labelled(entry)} for entry in _compare_of(nc, attrs["compare"])]
             elif kind == "field/1" and found.field is None:
                 found.field = nc
-    if not (found.runs or found.paths or found.scores):
-        raise InputError(f"{', '.join(map(str, folders))}: no training runs, paths or analyses found")
+    if not (found.runs or found.paths or found.scores or found.cycles):
+        raise InputError(f"{', '.join(map(str, folders))}: no training runs, paths, analyses or cycles found")
     return found
+
+
+def _cycle_rows(path: Path) -> list[CycleWindow]:
+    """The rows of a cycles.csv; one that is not auvplan cycle's is refused in one line."""
+    try:
+        with open(path, newline="") as handle:
+            return [CycleWindow(int(row["cycle"]), row["strategy"], int(row["seed"]) if row.get("seed") else None,
+                                float(row["rmse_forecast"]), float(row["rmse_analysis"])) for row in csv.DictReader(handle)]
+    except (KeyError, TypeError, ValueError, UnicodeDecodeError) as err:
+        raise InputError(f"{path}: not a cycles.csv of auvplan cycle ({brief(err)})") from None
+
+
+def cycle_table(rows: list[CycleWindow]) -> str:
+    """Per window and strategy: the analysis RMSE (mean ± 95 % CI over seeds) and the paired gain over random paths."""
+    random = {(r.cycle, r.seed): r.rmse_analysis for r in rows if r.strategy == "random"}
+    lines = ["| window | strategy | seeds | analysis RMSE (°C) | gain over random paths |", "|---|---|---|---|---|"]
+    for strategy in dict.fromkeys(r.strategy for r in rows):
+        for window in sorted({r.cycle for r in rows if r.strategy == strategy}):
+            mine = [r for r in rows if r.strategy == strategy and r.cycle == window]
+            paired = [100 * (random[(window, r.seed)] - r.rmse_analysis) / random[(window, r.seed)] for r in mine if (window, r.seed) in random]
+            gain = _fmt(*mean_ci(paired), digits=1) + " %" if strategy not in ("random", "no observations") and paired else "—"
+            lines.append(f"| {window + 1} | {strategy} | {len(mine)} | {_fmt(*mean_ci([r.rmse_analysis for r in mine]))} | {gain} |")
+    return "\n".join(lines)
 
 
 def _json(path: Path, text: str, what: str) -> object:
@@ -268,6 +304,8 @@ def make_figures(found: Collection, out: Path) -> list[Path]:
                                       {k: float(np.mean(v)) for k, v in PAPER_TABLE3.items()}))
     if len(by_fleet) > 1:
         made.append(figures.rmse_bars(dict(sorted(by_fleet.items())), out / "rmse_by_fleet.png", "Analysis RMSE by fleet size"))
+    for i, (_, rows) in enumerate(found.cycles):
+        made.append(figures.cycle_rmse(rows, out / f"cycles{'' if len(found.cycles) == 1 else f'_{i + 1}'}.png"))
     return made
 
 
@@ -337,7 +375,9 @@ def _markdown(found: Collection, made: list[Path]) -> str:
         "## Table 3 — analysis RMSE by planner", "", table3(found.scores), "",
         "## Table 5 — path metrics (fleet)", "", table5(found.paths), "",
         "## Table 7 — analysis RMSE by environment and fleet size (learned planners)", "", table7(found.scores), "",
-        "## Figures", "",
     ]
+    for path, rows in found.cycles:
+        sections += [f"## The observe–assimilate cycle ({path.parent.name}/{path.name})", "", cycle_table(rows), ""]
+    sections += ["## Figures", ""]
     sections += [f"![{figure.stem}]({figure.name})" for figure in made]
     return "\n".join(sections) + "\n"

@@ -14,6 +14,7 @@ from auvplan.errors import ConfigError, InputError
 from auvplan.loaders import load_prior, truth_on
 from auvplan.ocean.synth import SynthConfig
 from auvplan.steps import cycle
+from auvplan.steps import report as report_step
 from auvplan.steps import synth as synth_step
 
 STARTS = [[116.5, 16.0, 3], [116.5, 17.0, 4], [116.5, 18.0, 3]]
@@ -75,6 +76,10 @@ def test_several_planners_and_seeds_share_the_truth_and_the_references(two_windo
     assert table[("lawnmower", 1)]["gain_over_random_percent"] == pytest.approx(expected) and table[("lawnmower", 1)]["seeds"] == 2
     assert np.isfinite(table[("greedy", 0)]["rmse_ci"]) and np.isnan(table[("random", 0)]["gain_over_random_percent"])
     assert (folder / "out-many" / "cycles_summary.csv").read_text().startswith("cycle,strategy,seeds,rmse_analysis")
+    page = report_step.run([folder / "out-many"], folder / "report").read_text()  # auvplan report puts the loop on its page
+    gain = table[("lawnmower", 1)]
+    assert "## The observe–assimilate cycle (out-many/cycles.csv)" in page and "![cycles](cycles.png)" in page
+    assert f"| 2 | lawnmower | 2 | {gain['rmse_analysis']:.4f} ± {gain['rmse_ci']:.4f} | {gain['gain_over_random_percent']:.1f} ± " in page
 
 
 @pytest.mark.parametrize("kwargs, message", [({"planners": []}, "at least one --planner"), ({"planners": ["greedy", "greedy"]}, "given twice"),
