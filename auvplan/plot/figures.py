@@ -169,7 +169,7 @@ def cycle_rmse(rows, path: Path) -> Path:
             ax.fill_between(x, analysis[:, 0] - analysis[:, 1], analysis[:, 0] + analysis[:, 1], color=colour, alpha=0.15, linewidth=0)
         if strategy != "no observations":
             forecast = [np.mean([r.rmse_forecast for r in mine if r.cycle == k]) for k in windows]
-            ax.plot(x, forecast, "--", color=colour, alpha=0.6, linewidth=1)
+            ax.plot(x, forecast, "--", color=colour, alpha=0.6, linewidth=1, label=f"{strategy}: forecast")
     ax.set(xlabel="window (120 h)", ylabel="RMSE against the truth (°C)",
            title="Observe–assimilate cycle (dashed: each window's forecast; bands: 95 % CI over seeds)")
     ax.title.set_fontsize(9)

@@ -143,10 +143,20 @@ def test_cycle_rmse_draws_forecast_and_analysis_except_without_observations(tmp_
     assert_png(path, figures.cycle_rmse(rows, path))
     (ax,) = drawn[0].axes
     lines = {line.get_label(): line for line in ax.get_lines()}
-    assert set(lines) == {"no observations: analysis", "GE-D3QN: analysis", "GE-D3QN: forecast"}
+    assert set(lines) == {"no observations", "GE-D3QN: analysis", "GE-D3QN: forecast"}
     np.testing.assert_allclose(lines["GE-D3QN: forecast"].get_ydata(), [0.9, 0.8, 0.7])
     np.testing.assert_allclose(lines["GE-D3QN: analysis"].get_xdata(), [1, 2, 3])
     assert list(ax.get_xticks()) == [1, 2, 3]
+    assert not ax.collections  # one seed: no confidence band
+
+
+def test_cycle_rmse_bands_the_seeds(tmp_path, drawn):
+    rows = [CycleRow(k, "info-greedy", 0.9, 0.6 + 0.01 * seed, seed=seed) for k in range(2) for seed in range(3)]
+    figures.cycle_rmse(rows, tmp_path / "cycles.png")
+    (ax,) = drawn[0].axes
+    lines = {line.get_label(): line for line in ax.get_lines()}
+    np.testing.assert_allclose(lines["info-greedy: analysis"].get_ydata(), [0.61, 0.61])  # the mean over seeds
+    assert len(ax.collections) == 1  # the 95 % CI as a band
 
 
 def test_figures_run_headless():
