@@ -80,6 +80,10 @@ ENCODING = {"dtype": "float32"}
 
 
 CHUNK_DIMS = ("depth", "lat", "lon")  # time stays whole: interpolation and gradients need it
+# a forecast of more values than this is prepped in blocks when no --chunks is given (and dask is installed): in memory,
+# prep holds ~135 bytes per input value, so a dense 8 M-value forecast (9 MB compressed) took 1.1 GB; in blocks, 0.5 GB
+AUTO_BLOCK_VALUES = 4_000_000
+AUTO_BLOCKS = {"lat": 64, "lon": 64}
 
 
 def run(
@@ -107,6 +111,8 @@ def run(
 
 def _prep(forecasts: list[Path], flows: list[Path], output: Path, options: PrepOptions, chunks: dict | None,
           ensemble: Path | None) -> xr.Dataset:
+    if chunks is None and ensemble is None:
+        chunks = _blocks_for_size(forecasts)
     lazy = chunks is not None
     # read in frames of the blocks asked for; interpolation then merges each block's frames
     reading = None if chunks is None else {"time": 1} | {d: c for d, c in chunks.items() if c != "auto"}
@@ -120,6 +126,21 @@ def _prep(forecasts: list[Path], flows: list[Path], output: Path, options: PrepO
     encoding = {name: ENCODING for name, var in field.data_vars.items() if var.dtype.kind == "f"}
     files.write_netcdf(field, output, encoding)
     return xr.open_dataset(output) if lazy else field
+
+
+def _blocks_for_size(forecasts: list[Path]) -> dict | None:
+    """:data:`AUTO_BLOCKS` for a forecast of more than :data:`AUTO_BLOCK_VALUES` values (where dask is installed), else None."""
+    with ingest.open_many(forecasts, None) as ds:
+        values = max((var.size for var in ds.data_vars.values()), default=0)
+    if values <= AUTO_BLOCK_VALUES:
+        return None
+    try:
+        import dask  # noqa: F401 - the blocks need it
+    except ImportError:
+        log.info("%s: %d values prepped in memory (install auvplan[dask] to prep it in blocks)", forecasts[0], values)
+        return None
+    log.info("%s: %d values: prepped in blocks of %s", forecasts[0], values, AUTO_BLOCKS)
+    return dict(AUTO_BLOCKS)
 
 
 def build(forecast: xr.Dataset, currents: xr.Dataset | None, members: xr.DataArray | None, options: PrepOptions,

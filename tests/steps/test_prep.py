@@ -160,3 +160,15 @@ def test_a_bad_ensemble_is_one_line_exit_2_and_nothing_written(tiny_ocean_dir, t
                                       "--ensemble", str(bad), "-o", str(out)])
     assert result.exit_code == 2 and message in result.output and len(result.output.strip().splitlines()) == 1, result.output
     assert not out.exists()
+
+
+def test_a_large_forecast_is_prepped_in_blocks_with_the_in_memory_numbers(tiny_field, tiny_ocean_dir, tmp_path, monkeypatch):
+    field, _ = tiny_field
+    monkeypatch.setattr(prep, "AUTO_BLOCK_VALUES", 100)  # the tiny forecast counts as large
+    monkeypatch.setattr(prep, "AUTO_BLOCKS", {"lat": 6, "lon": 7})
+    out = tmp_path / "auto.nc"
+    prep.run(tiny_ocean_dir / "forecast.nc", out, currents=tiny_ocean_dir / "currents.nc")
+    blocked = xr.open_dataset(out)
+    assert json.loads(blocked.attrs["auvplan_options"])["chunks"] == {"lat": 6, "lon": 7}  # bounded memory, recorded
+    for name in field.data_vars:
+        np.testing.assert_array_equal(blocked[name].values, field[name].values, err_msg=name)
