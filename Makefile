@@ -75,11 +75,11 @@ $(DEMO)/field.nc: $(DEMO)/ocean/forecast.nc
 	$(AUVPLAN) prep $(DEMO)/ocean/forecast.nc --currents $(DEMO)/ocean/currents.nc --ensemble $(DEMO)/ocean/ensemble.nc -o $@ --overwrite
 
 # examples/train/cpu.yaml for DEMO_EPISODES episodes (a count, not a time: the same seed gives the same run on any
-# machine); plan uses the run's best policy (best.pt)
+# machine, so cpu.yaml's 18-minute cap is lifted); plan uses the run's best policy (best.pt)
 $(DEMO)/runs/gru/checkpoint.pt: $(DEMO)/field.nc $(DEMO_SCENARIO) examples/train/cpu.yaml
 	rm -rf $(DEMO)/runs/gru
 	$(AUVPLAN) train --field $< --scenario $(DEMO_SCENARIO) --config examples/train/cpu.yaml \
-	    --agent gru --episodes $(DEMO_EPISODES) --seed 0 --device cpu -o $(DEMO)/runs/gru
+	    --agent gru --episodes $(DEMO_EPISODES) --max-minutes 600 --seed 0 --device cpu -o $(DEMO)/runs/gru
 
 $(DEMO)/paths/learned.nc: $(DEMO)/runs/gru/checkpoint.pt
 	mkdir -p $(DEMO)/paths
