@@ -80,4 +80,4 @@ def test_the_report_has_every_figure_and_table(pipeline):
 
 def test_report_needs_something_to_report(tmp_path):
     result = runner.invoke(app_, ["report", str(tmp_path), "-o", str(tmp_path / "r")])
-    assert result.exit_code == 2 and "no training runs, paths or analyses" in result.output
+    assert result.exit_code == 2 and "no training runs, paths, analyses or cycles" in result.output
