@@ -528,6 +528,13 @@ def test_cycle_on_bad_input_leaves_no_folder(work, tmp_path):
     refused(result, tmp_path, before, "bad.yaml")
 
 
+def test_cycle_refuses_a_policy_of_another_grid_and_leaves_nothing(work, learned_work, tmp_path):
+    before = snapshot(tmp_path)
+    result = invoke("cycle", "--ocean", work, "--scenario", work / "scenario.yaml", "--checkpoint", learned_work / "run", "--cycles", "1",
+                    "-o", tmp_path / "c")
+    refused(result, tmp_path, before, "trained on a field of shape")
+
+
 def test_cycle_with_an_unknown_method_is_refused(work, tmp_path):
     before = snapshot(tmp_path)
     result = invoke("cycle", "--ocean", work, "--scenario", work / "scenario.yaml", "--planner", "random", "--method", "bogus", "-o", tmp_path / "c")

@@ -29,6 +29,7 @@ from auvplan.da.observe import ObsModel
 from auvplan.da.window import Observations, Settings, no_observations, run_window, score
 from auvplan.env import FleetEnv, Scenario
 from auvplan.env.info import InfoSettings, info_variables
+from auvplan.env.observation import GLOBAL_CHANNELS
 from auvplan.errors import ConfigError, InputError, OutputError
 from auvplan.loaders import load_prior, truth_on
 from auvplan.ocean.field import build_field
@@ -95,6 +96,7 @@ def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, pla
         raise InputError(f"{ocean_dir / 'ensemble.nc'}: {prior.sizes['time']} frames cover {(prior.sizes['time'] - 1) // (FRAMES - 1)} "
                          f"windows of 120 h; --cycles {cycles} needs {(FRAMES - 1) * cycles + 1} (make it with auvplan synth --hours {120 * cycles})")
     truth = truth_on(prior, ocean_dir / "truth.nc")
+    _check_policies(strategies, prior, scenario)
     with files.output_folder(out_dir, lock=False), files.claim(outputs, inputs, overwrite):
         rows = []
         for seed in seeds:
@@ -108,6 +110,18 @@ def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, pla
         with files.atomic_path(outputs[2]) as tmp:
             cycle_rmse(rows, tmp)
     return rows
+
+
+def _check_policies(strategies: list[tuple[str, Choice]], prior: xr.Dataset, scenario: Scenario) -> None:
+    """Each learned policy must have been trained on this grid and fleet size: refused before the output folder is made."""
+    learned = [choice for _, choice in strategies if choice.checkpoint is not None]
+    if not learned:
+        return
+    from auvplan.agents import checkpoint  # imports torch only for a learned policy
+
+    shape = (len(GLOBAL_CHANNELS), prior.sizes["depth"], prior.sizes["lat"], prior.sizes["lon"])
+    for choice in learned:
+        checkpoint.load(choice.checkpoint).check_compatible(shape, scenario.n_auv)
 
 
 def strategies_of(planners: Sequence[str], checkpoints: Sequence[Path]) -> list[tuple[str, Choice]]:
