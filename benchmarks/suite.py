@@ -41,9 +41,9 @@ import numpy as np
 import xarray as xr
 
 from auvplan import planners
-from auvplan.ocean.synth import SynthConfig
 from auvplan.stats import mean_ci
-from auvplan.steps import assimilate, plan, prep, synth
+from auvplan.steps import assimilate, plan
+from benchmarks.info import ocean  # the synthetic ocean of a seed with its field.nc, made once
 from benchmarks.oracle import oracle_factory
 
 ROOT = Path(__file__).parents[1]
@@ -54,16 +54,6 @@ PLANNERS = ("random", "lawnmower", "greedy", "info-greedy", "info-rollout", "ser
 VARIANTS = {"info-rollout-serial": ("info-rollout", {"score": "serial"}), "oracle-rollout": ("oracle-rollout", {})}  # not run by default
 BENCHMARK_ONLY = ("serial-greedy", "oracle", "oracle-rollout")  # benchmarks.oracle's planners, on the full ensemble (and the truth)
 MEMBERS = 32
-
-
-def ocean(work: Path, seed: int) -> Path:
-    """``work/ocean<seed>/`` with its synthetic ocean and field.nc with the ensemble tables (made once)."""
-    folder = work / f"ocean{seed}"
-    if not (folder / "ensemble.nc").exists():
-        synth.run(folder, SynthConfig(seed=seed), overwrite=True)
-    if not (folder / "field.nc").exists():
-        prep.run(folder / "forecast.nc", folder / "field.nc", currents=folder / "currents.nc", ensemble=folder / "ensemble.nc", overwrite=True)
-    return folder
 
 
 def planned(folder: Path, label: str, planner: str | None = None, checkpoint: Path | None = None, seed: int = 0,
