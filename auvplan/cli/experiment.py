@@ -139,6 +139,7 @@ def cycle(
     """The closed loop: plan on the forecast, sample the truth, assimilate, re-forecast, re-plan — K times."""
     from rich.table import Table
 
+    from auvplan.stats import cycle_summary
     from auvplan.steps import cycle as step
 
     settings = filter_settings(method)
@@ -150,7 +151,7 @@ def cycle(
                   title_justify="left")
     for column in ("window", "strategy", "seeds", "analysis RMSE", "gain over random"):
         table.add_column(column, justify="right" if column != "strategy" else "left")
-    for row in step.summary(rows):
+    for row in cycle_summary(rows):
         ci = "" if row["rmse_ci"] != row["rmse_ci"] else f" ± {row['rmse_ci']:.4f}"
         gain = "—" if row["gain_over_random_percent"] != row["gain_over_random_percent"] else (
             f"{row['gain_over_random_percent']:+.1f} %" + ("" if row["gain_ci"] != row["gain_ci"] else f" ± {row['gain_ci']:.1f}"))

@@ -36,7 +36,7 @@ from auvplan.ocean.field import build_field
 from auvplan.planners import Choice, choose, rollout
 from auvplan.plot.figures import cycle_rmse
 from auvplan.schema import validated
-from auvplan.stats import mean_ci
+from auvplan.stats import cycle_summary
 
 FRAMES = 21
 
@@ -106,7 +106,7 @@ def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, pla
                 rows += _loop(prior, truth, scenario, name, strategy, settings, seed, cycles, plan_on)
         rows += _free(prior, truth, cycles)
         files.write_text(outputs[0], _csv(rows))
-        files.write_text(outputs[1], _summary_csv(summary(rows)))
+        files.write_text(outputs[1], _summary_csv(cycle_summary(rows)))
         with files.atomic_path(outputs[2]) as tmp:
             cycle_rmse(rows, tmp)
     return rows
@@ -147,9 +147,9 @@ def _loop(prior, truth, scenario: Scenario, name: str, strategy: Choice, setting
           plan_on: str = "forecast") -> list[CycleRow]:
     rng = np.random.default_rng(seed)
     increment, rows = None, []
+    needs_info = strategy.needs_ensemble(scenario)
     for k in range(cycles):
         members, window_truth = _window(prior, k), _window(truth, k)
-        needs_info = strategy.needs_ensemble(scenario)
         forecast = run_window(members, no_observations(), settings, rng, initial_increment=increment,
                               keep_members=needs_info and plan_on == "forecast")
         field = window_field(forecast, members, settings if needs_info else None, plan_on)
@@ -219,22 +219,6 @@ def _observe(truth: xr.DataArray, field: xr.Dataset, track: dict, model: ObsMode
     keep = np.isfinite(values).ravel()
     flat = lambda a: np.asarray(a).ravel()[keep]  # noqa: E731
     return Observations(flat(times), flat(track["depth"]), flat(track["lat"]), flat(track["lon"]), flat(values))
-
-
-def summary(rows: list[CycleRow]) -> list[dict]:
-    """Per strategy and window: the analysis RMSE's mean and 95 % CI half-width over the seeds, and the gain over
-    random paths of the same seed (%, mean and CI of the paired differences; NaN for the references)."""
-    random = {(r.cycle, r.seed): r.rmse_analysis for r in rows if r.strategy == "random"}
-    out = []
-    for strategy in dict.fromkeys(r.strategy for r in rows):
-        for cycle in sorted({r.cycle for r in rows if r.strategy == strategy}):
-            mine = [r for r in rows if r.strategy == strategy and r.cycle == cycle]
-            rmse, half = mean_ci([r.rmse_analysis for r in mine])
-            paired = [100 * (random[(cycle, r.seed)] - r.rmse_analysis) / random[(cycle, r.seed)] for r in mine if (cycle, r.seed) in random]
-            gain, gain_half = mean_ci(paired) if strategy not in ("random", "no observations") else (float("nan"), float("nan"))
-            out.append({"cycle": cycle, "strategy": strategy, "seeds": len(mine), "rmse_analysis": rmse, "rmse_ci": half,
-                        "gain_over_random_percent": gain, "gain_ci": gain_half})
-    return out
 
 
 def _csv(rows: list[CycleRow]) -> str:

@@ -29,7 +29,7 @@ from auvplan.loaders import load_field, open_paths, paths_meta
 from auvplan.planners import BASELINES as PLANNERS
 from auvplan.planners.metrics import METRICS
 from auvplan.plot import figures
-from auvplan.stats import mean_ci
+from auvplan.stats import cycle_summary, mean_ci
 from auvplan.version import package_version
 
 BASELINE_ORDER = ("info-greedy", "greedy", "lawnmower", "random")
@@ -127,14 +127,10 @@ def _cycle_rows(path: Path) -> list[CycleWindow]:
 
 def cycle_table(rows: list[CycleWindow]) -> str:
     """Per window and strategy: the analysis RMSE (mean ± 95 % CI over seeds) and the paired gain over random paths."""
-    random = {(r.cycle, r.seed): r.rmse_analysis for r in rows if r.strategy == "random"}
     lines = ["| window | strategy | seeds | analysis RMSE (°C) | gain over random paths |", "|---|---|---|---|---|"]
-    for strategy in dict.fromkeys(r.strategy for r in rows):
-        for window in sorted({r.cycle for r in rows if r.strategy == strategy}):
-            mine = [r for r in rows if r.strategy == strategy and r.cycle == window]
-            paired = [100 * (random[(window, r.seed)] - r.rmse_analysis) / random[(window, r.seed)] for r in mine if (window, r.seed) in random]
-            gain = _fmt(*mean_ci(paired), digits=1) + " %" if strategy not in ("random", "no observations") and paired else "—"
-            lines.append(f"| {window + 1} | {strategy} | {len(mine)} | {_fmt(*mean_ci([r.rmse_analysis for r in mine]))} | {gain} |")
+    for row in cycle_summary(rows):
+        gain = "—" if np.isnan(row["gain_over_random_percent"]) else _fmt(row["gain_over_random_percent"], row["gain_ci"], digits=1) + " %"
+        lines.append(f"| {row['cycle'] + 1} | {row['strategy']} | {row['seeds']} | {_fmt(row['rmse_analysis'], row['rmse_ci'])} | {gain} |")
     return "\n".join(lines)
 
 

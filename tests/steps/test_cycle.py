@@ -13,6 +13,7 @@ from auvplan.da.window import Observations, Settings, no_observations, run_windo
 from auvplan.errors import ConfigError, InputError
 from auvplan.loaders import load_prior, truth_on
 from auvplan.ocean.synth import SynthConfig
+from auvplan.stats import cycle_summary
 from auvplan.steps import cycle
 from auvplan.steps import report as report_step
 from auvplan.steps import synth as synth_step
@@ -69,7 +70,7 @@ def test_several_planners_and_seeds_share_the_truth_and_the_references(two_windo
                                                                     ("lawnmower", 1), ("greedy", 1), ("no observations", None)]
     first = {r.seed: r.rmse_forecast for r in rows if r.cycle == 0 and r.seed is not None}
     assert first[0] == first[1]  # window 0's forecast is the prior, whatever the seed
-    table = {(row["strategy"], row["cycle"]): row for row in cycle.summary(rows)}
+    table = {(row["strategy"], row["cycle"]): row for row in cycle_summary(rows)}
     lawn = [r for r in rows if r.strategy == "lawnmower" and r.cycle == 1]
     rand = {r.seed: r.rmse_analysis for r in rows if r.strategy == "random" and r.cycle == 1}
     expected = np.mean([100 * (rand[r.seed] - r.rmse_analysis) / rand[r.seed] for r in lawn])
