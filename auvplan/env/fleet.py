@@ -83,15 +83,14 @@ class FleetEnv:
         self.local_patches, self.self_state = self.observer.local_patches, self.observer.self_state
         self._grad_score = np.nan_to_num(field["dtemp_rg"].values.astype(np.float64), nan=0.0)
         self._currents = _currents_kmh(field) if scenario.currents else None
-        self.weights = scenario.rewards.sampling_weights()  # of the sampling terms, {"gradient": w, "info": w}
         self.term_weights = rewards.weights(scenario.rewards)  # of every summed term of Eq. 9
         self._info_tables = InfoTables.from_field(field) if has_info(field) else None
-        if self.weights["info"] > 0 and self._info_tables is None:
+        if self.term_weights["r_info"] > 0 and self._info_tables is None:
             raise ConfigError(f"{scenario.source}: rewards.sampling: '{scenario.rewards.sampling}' needs the ensemble tables in the field "
                               f"({field.encoding.get('source', 'field')} has no info_gain): prep it with --ensemble ENSEMBLE.nc")
         self.info_scale = scenario.rewards.info_scale or (10.0 / max(self._info_tables.reference(water), 1e-12) if self._info_tables else 0.0)
         self.memory = self._new_memory()
-        self.score_info = self.weights["info"] > 0  # r_info in step's info (and samples recorded); a planner may ask for it
+        self.score_info = self.term_weights["r_info"] > 0  # r_info in step's info (and samples recorded); a planner may ask for it
         self.starts = self._checked_starts()
         self.rng = np.random.default_rng(seed)
         self.t = 0

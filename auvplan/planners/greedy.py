@@ -23,4 +23,4 @@ class GreedyPlanner:
         return None
 
     def act(self, env: FleetEnv, obs: dict[str, np.ndarray]) -> np.ndarray:
-        return env.candidate_rewards(sequential=env.weights["info"] > 0).argmax(axis=-1)
+        return env.candidate_rewards(sequential=env.term_weights["r_info"] > 0).argmax(axis=-1)
