@@ -31,6 +31,7 @@ DEVICES = ("auto", "cpu", "cuda")  # what auvplan.agents.trainer.resolve_device 
 RESAMPLERS = ("systematic", "stratified", "residual", "multinomial")  # auvplan.da.particle
 TIME_METHODS = ("linear", "cubic")  # auvplan.ocean.frames
 PATH_FORMATS = ("nc", "csv", "geojson")  # auvplan.steps.plan: paths.nc and the waypoint files
+INFO_SCORES = ("reward", "serial")  # what info-greedy and info-rollout score a sample by (auvplan.planners.info_greedy)
 
 
 def imported(path: str):

@@ -37,10 +37,11 @@ from scipy.stats import spearmanr
 
 from auvplan import planners
 from auvplan.da.methods import make_filter
+from auvplan.da.serial import SerialEnsemble
 from auvplan.da.window import Settings
 from auvplan.env import FleetEnv, Scenario
 from auvplan.steps import assimilate
-from benchmarks.oracle import SerialEnsemble, ensemble_and_truth, oracle_factory
+from benchmarks.oracle import ensemble_and_truth, oracle_factory
 from benchmarks.suite import BENCHMARK_ONLY, MEMBERS, SCENARIO, ocean, planned
 
 PLANNED = ("lawnmower", "greedy", "info-greedy", "info-rollout", "serial-greedy", "oracle")

@@ -1,18 +1,9 @@
 """Benchmark-only planning with the full ensemble (and the truth): a serial square-root ensemble
 update, and the oracle planner built on it (issue #22). Not in the package's planner table.
 
-:class:`SerialEnsemble` (in :mod:`auvplan.planners.info_rollout`, whose ``score="serial"`` uses it on the
-field's EOF tables) holds the prior ensemble mean and anomalies ``(N, T, L, H, W)`` on the
-field's grid and frames and assimilates one sample at a time with the serial ensemble
-square-root filter (Whitaker & Hamill 2002) on the **full** ensemble (no EOF truncation). A sample at cell
-``c`` and frame ``k`` informs the water cells within ``radius_km`` horizontally and ``radius_m``
-in depth at frames ``k`` and later (the filter carries increments forward, never back), localised
-like the filters do (R-localisation: the error at point ``g`` is ``R / ρ_g``) with a Gaussian
-taper ``ρ = exp(−½ (d_h / ℓ_h)² − ½ (d_z / ℓ_z)²)``, cut at the radii, whose length scales
-``ℓ = radius / (2 √(10/3))`` match the filters' Gaspari–Cohn of those radii (Gaspari & Cohn 1999).
-For each point: gain ``K_g = cov(g, c) / (σ_c² + R_g)``, mean ``μ_g += K_g d``, anomalies
-``A_g −= α_g K_g A_c`` with ``α_g = 1 / (1 + √(R_g / (σ_c² + R_g)))``, so the variance drops by
-exactly ``K_g cov(g, c)``.
+:class:`auvplan.da.serial.SerialEnsemble` (the serial ensemble square-root update, localised with the
+filters' Gaspari–Cohn taper; info-greedy runs it on the field's EOF tables) is run here on the **full**
+ensemble (no EOF truncation), with the truth.
 
 Two scores of a candidate sample: :meth:`SerialEnsemble.variance_drop` (the expected drop of the
 summed error variance, °C², prior-only) and :meth:`SerialEnsemble.error_drop` (the drop of the
@@ -32,9 +23,10 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from auvplan.da.serial import SerialEnsemble
 from auvplan.env import FleetEnv
 from auvplan.env.kinematics import N_ACTIONS
-from auvplan.planners.info_rollout import SerialEnsemble, _best
+from auvplan.planners.info_rollout import _best
 
 
 class OraclePlanner:
@@ -65,10 +57,7 @@ class OraclePlanner:
         chosen = np.zeros((1, env.n_auv), int)
         arrival = env.transition(env.pos[:, :, None, :], env.heading[..., None], np.arange(N_ACTIONS), env.t)["pos"][0]  # [A, 81, 3]
         for i in range(env.n_auv):
-            cells = np.stack(env.grid.nearest_cell(arrival[i]), axis=-1)  # [81, 3]
-            unique, back = np.unique(cells, axis=0, return_inverse=True)
-            score = self.state.error_drop if self.state.error is not None else self.state.variance_drop
-            drop = score(unique, env.t + 1)[back.ravel()]
+            drop, cells = _drops(self.state, env, arrival[i], env.t + 1)
             chosen[0, i] = int(drop.argmax())
             self.state.assimilate(cells[chosen[0, i]], env.t + 1)
         return chosen
@@ -127,9 +116,8 @@ def _moves(env: FleetEnv, pos: np.ndarray, heading: np.ndarray, frame: int) -> d
 def _drops(state: SerialEnsemble, env: FleetEnv, arrival: np.ndarray, frame: int) -> tuple[np.ndarray, np.ndarray]:
     """``(81,)`` the oracle's score (error drop with a truth, else variance drop, °C²) of arrivals ``(81, 3)`` and their cells."""
     cells = np.stack(env.grid.nearest_cell(arrival), axis=-1)
-    unique, back = np.unique(cells, axis=0, return_inverse=True)
     score = state.error_drop if state.error is not None else state.variance_drop
-    return score(unique, frame)[back.ravel()], cells
+    return score(cells, frame), cells
 
 
 def _greedy(state: SerialEnsemble, env: FleetEnv, move: dict, actions: np.ndarray, auvs, frame: int) -> float:

@@ -7,7 +7,8 @@ test or example uses a seed from 100 up), prepped with ``--ensemble``. Fleet: Ta
 seeds (their mean RMSE is the reference), then each planner of ``--planners`` (random, lawnmower,
 greedy, info-greedy, info-rollout, and the benchmark-only planners of :mod:`benchmarks.oracle`:
 serial-greedy, the prior-only sequential greedy on the exact serial update of the full ensemble, and
-the oracle, its truth-aware version; ``--planners … info-rollout-serial oracle-rollout`` adds info-rollout
+the oracle, its truth-aware version; ``--planners … info-greedy-serial info-rollout-serial oracle-rollout`` adds info-greedy
+on the exact serial update (``score="serial"``), info-rollout
 with ``score="serial"`` and the oracle's rollout, not run by default), learned checkpoints given as ``--checkpoint LABEL=PATTERN`` (``{seed}``
 is the ocean's seed) and, with ``--train-minutes M``, GE-D3QN trained on the ocean for M minutes
 (``examples/train/cpu.yaml``) on the information reward (table4-info.yaml) and on the gradient
@@ -51,7 +52,8 @@ SCENARIO = ROOT / "examples" / "scenarios" / "table4.yaml"
 TRAINING = {"GE-D3QN (info)": ROOT / "examples" / "scenarios" / "table4-info.yaml", "GE-D3QN (gradient)": SCENARIO}
 FIRST_SEED = 100
 PLANNERS = ("random", "lawnmower", "greedy", "info-greedy", "info-rollout", "serial-greedy", "oracle")
-VARIANTS = {"info-rollout-serial": ("info-rollout", {"score": "serial"}), "oracle-rollout": ("oracle-rollout", {})}  # not run by default
+VARIANTS = {"info-greedy-serial": ("info-greedy", {"score": "serial"}), "info-rollout-serial": ("info-rollout", {"score": "serial"}),
+            "oracle-rollout": ("oracle-rollout", {})}  # not run by default
 BENCHMARK_ONLY = ("serial-greedy", "oracle", "oracle-rollout")  # benchmarks.oracle's planners, on the full ensemble (and the truth)
 MEMBERS = 32
 
@@ -93,7 +95,7 @@ def path_sets(folder: Path, seed: int, args) -> dict[str, list[tuple[Path, float
         for label in args.planners:
             name, extra = VARIANTS.get(label, (label, {}))
             if name != "random":
-                options = (rollout | extra) if name == "info-rollout" else None
+                options = (rollout if name == "info-rollout" else {}) | extra
                 sets[label] = [planned(folder, label, name, options=options or None)]
     finally:
         for name in BENCHMARK_ONLY:
@@ -193,7 +195,8 @@ def arguments(argv=None) -> argparse.Namespace:
     parser.add_argument("--oceans", type=int, default=8, help="oceans of seeds 100, 101, … (reduced form: 3)")
     parser.add_argument("--random-seeds", type=int, default=3)
     parser.add_argument("--planners", nargs="+", default=list(PLANNERS), choices=PLANNERS + tuple(VARIANTS),
-                        help="also: info-rollout-serial (info-rollout with score='serial'), oracle-rollout (the oracle's rollout)")
+                        help="also: info-greedy-serial (info-greedy with score='serial'), info-rollout-serial (info-rollout "
+                             "with score='serial'), oracle-rollout (the oracle's rollout)")
     parser.add_argument("--horizon", type=int, default=None, help="info-rollout's horizon (default: the planner's)")
     parser.add_argument("--candidates", type=int, default=None, help="info-rollout's candidates (default: the planner's)")
     parser.add_argument("--checkpoint", action="append", default=[], type=lambda s: tuple(s.split("=", 1)),

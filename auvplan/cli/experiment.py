@@ -13,6 +13,7 @@ from auvplan.cli.options import (
     Device,
     FieldOption,
     Filter,
+    InfoScore,
     PathFormat,
     Planner,
     PlannerName,
@@ -42,6 +43,8 @@ def plan(
     device: Annotated[Device, typer.Option(help="Device of a learned planner.")] = "cpu",
     horizon: Annotated[int | None, typer.Option(help="info-rollout: moves rolled out after the current one (default 4).")] = None,
     candidates: Annotated[int | None, typer.Option(help="info-rollout: moves tried per AUV and step (default 4).")] = None,
+    score: Annotated[InfoScore | None, typer.Option(help="info-greedy, info-rollout: a sample's information by the environment's "
+                                                          "r_info (reward, the default) or the exact serial ensemble update (serial).")] = None,
     overwrite: Annotated[bool, typer.Option(help="Replace existing outputs.")] = False,
 ) -> None:
     """Roll a learned policy or a baseline planner out into AUV paths with the paper's path metrics."""
@@ -50,7 +53,7 @@ def plan(
     formats = ("nc",) if format == "nc" else ("nc", format)
     result = step.run(field, scenario, output, checkpoint=checkpoint, planner=planner, truth=truth, obs_error=obs_error, seed=seed,
                       formats=formats, overwrite=overwrite, device=device,
-                      planner_options={k: v for k, v in {"horizon": horizon, "candidates": candidates}.items() if v is not None})
+                      planner_options={k: v for k, v in {"horizon": horizon, "candidates": candidates, "score": score}.items() if v is not None})
     from auvplan.summaries import metrics_table
 
     console.print(metrics_table(result.metrics, f"{result.paths.attrs['planner']} on {result.paths.attrs['scenario']}"))

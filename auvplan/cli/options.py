@@ -19,6 +19,7 @@ Device = Literal[choices.DEVICES]
 Resampler = Literal[choices.RESAMPLERS]
 TimeMethod = Literal[choices.TIME_METHODS]
 PathFormat = Literal[choices.PATH_FORMATS]
+InfoScore = Literal[choices.INFO_SCORES]
 
 FieldOption = Annotated[Path, typer.Option(help="field.nc from auvplan prep.")]
 ScenarioOption = Annotated[Path, typer.Option(help="Scenario YAML.")]

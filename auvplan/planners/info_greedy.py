@@ -1,11 +1,23 @@
-"""Sequential greedy targeting on the value of information: each AUV in turn takes the action
-whose sample reduces the prior ensemble's error variance most (``r_info``) given every sample
-taken so far and those the AUVs before it chose this step — the classic targeting baseline
-(Bishop et al. 2001; greedy mutual information, Krause et al. 2008). It scores every move by
-``r_info`` on its own (:func:`information_only`: no ``(1 + r_cur)`` factor, no distance term in
-``r_collab``; the penalties for a blocked move or an AUV closer than ``d_min_km`` stay), whatever
-the scenario's own reward: on three tuning oceans this composition gained +10.1 % over random
-paths against +3.9 % with Eq. 9's (docs/results.md). Needs a field prepped with ``--ensemble``.
+"""Sequential greedy targeting on the value of information: each AUV in turn takes the move whose
+sample lowers the prior ensemble's error variance most given every sample taken so far and those
+the AUVs before it chose this step — the classic targeting baseline (Bishop et al. 2001; greedy
+mutual information, Krause et al. 2008).
+
+Two scores of a move's sample (``score``):
+
+* ``"reward"`` (default): the environment's ``r_info`` (the learner's reward: a boxcar localisation
+  and a cheap discount of later samples), as fast as a step; any number of environments.
+* ``"serial"``: the exact drop of the summed error variance by the serial square-root update
+  (:class:`auvplan.da.serial.SerialEnsemble`) on the field's EOF anomalies, localised with the
+  filters' taper; each chosen sample is assimilated before the next AUV chooses. It equals the
+  Kalman filter's reduction without localisation and ranks path sets as the lpf's variance drop does
+  (Spearman ρ 0.98 against 0.77 for the sum of ``r_info``, ``benchmarks/info_fidelity.py``), yet on the
+  eight suite oceans its plans lower the analysis RMSE no more than the reward's: +9.5 ± 1.9 % over
+  random against +10.4 ± 2.5 % (docs/results.md), at 6× the plan time.
+
+Either way the move is scored by the information alone (:func:`information_only`: no ``(1 + r_cur)``
+factor, no distance term in ``r_collab``); the penalties for a blocked move or an AUV closer than
+``d_min_km`` stay, whatever the scenario's own reward. Needs a field prepped with ``--ensemble``.
 """
 
 from __future__ import annotations
@@ -14,11 +26,16 @@ from dataclasses import replace
 
 import numpy as np
 
+from auvplan import choices
+from auvplan.da.serial import SerialEnsemble
 from auvplan.env import FleetEnv
+from auvplan.env.kinematics import N_ACTIONS
 from auvplan.env.scenario import Rewards
 from auvplan.errors import ConfigError
 
 INFO_ONLY = {"gradient": 0.0, "info": 1.0}
+NO_SAMPLING = {"gradient": 0.0, "info": 0.0}
+SCORES = choices.INFO_SCORES  # InfoGreedyPlanner's and InfoRolloutPlanner's ``score``
 
 
 def information_only(cfg: Rewards) -> Rewards:
@@ -27,19 +44,61 @@ def information_only(cfg: Rewards) -> Rewards:
     return replace(cfg, sampling="info", current_factor=False, k_collab=0.0)
 
 
+def serial_ensembles(env: FleetEnv) -> list[SerialEnsemble]:
+    """One prior-only :class:`SerialEnsemble` per environment on ``env``'s ensemble tables, the fleet's starts assimilated."""
+    grid = env.grid
+    states = []
+    for starts in cells_of(env, env.pos):
+        state = SerialEnsemble.from_tables(env.memory.tables, grid.lon, grid.lat, grid.depth, env.obstacles.water)
+        for cell in starts:
+            state.assimilate(cell, 0)
+        states.append(state)
+    return states
+
+
+def cells_of(env: FleetEnv, pos: np.ndarray) -> np.ndarray:
+    """``(..., 3)`` (z, y, x) cells of index positions ``(..., 3)``."""
+    return np.stack(env.grid.nearest_cell(pos), axis=-1)
+
+
 class InfoGreedyPlanner:
-    """Sequential greedy on ``r_info`` (and the penalties); ties go to the lowest action index."""
+    """Sequential greedy on the information of a move's sample (and the penalties); ties go to the lowest action index.
+
+    Parameters
+    ----------
+    seed
+        Unused (the planner is deterministic); accepted like every baseline's.
+    score
+        ``"reward"`` or ``"serial"`` (the module docstring).
+    """
 
     name = "info-greedy"
     sampling = "info"  # the sampling term it optimises (None: the scenario's)
 
-    def __init__(self, seed: int | None = None):
+    def __init__(self, seed: int | None = None, score: str = "reward"):
         del seed  # deterministic
+        if score not in SCORES:
+            raise ConfigError(f"--score: must be one of {', '.join(SCORES)}, got {score!r}")
+        self.score = score
+        self._states: list[SerialEnsemble] = []
 
     def reset(self, env: FleetEnv) -> None:
         if env.memory is None:
-            raise ConfigError("--planner info-greedy needs a field prepped with --ensemble ENSEMBLE.nc")
+            raise ConfigError(f"--planner {self.name} needs a field prepped with --ensemble ENSEMBLE.nc")
         env.score_info = True  # report r_info in the paths even when the scenario samples the gradient
+        self._states = serial_ensembles(env) if self.score == "serial" else []
 
     def act(self, env: FleetEnv, obs: dict[str, np.ndarray]) -> np.ndarray:
-        return env.candidate_rewards(sequential=True, cfg=information_only(env.scenario.rewards)).argmax(axis=-1)
+        """``(n_envs, n_auv)`` actions."""
+        cfg = information_only(env.scenario.rewards)
+        if self.score == "reward":
+            return env.candidate_rewards(sequential=True, cfg=cfg).argmax(axis=-1)
+        penalties = env.candidate_rewards(NO_SAMPLING, cfg=cfg)  # [E, A, 81]: the score without its sampling term
+        arrival = cells_of(env, env.transition(env.pos[:, :, None, :], env.heading[..., None], np.arange(N_ACTIONS), env.t)["pos"])
+        chosen = np.zeros((env.n_envs, env.n_auv), int)
+        for e, state in enumerate(self._states):
+            for i in range(env.n_auv):
+                score = penalties[e, i] + env.info_scale * state.variance_drop(arrival[e, i], env.t + 1)
+                chosen[e, i] = int(score.argmax())
+                state.assimilate(arrival[e, i, chosen[e, i]], env.t + 1)
+        return chosen

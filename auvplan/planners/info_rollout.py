@@ -1,6 +1,9 @@
 """Non-myopic planning without learning: a policy-improvement rollout on top of info-greedy
 (Bertsekas' multiagent rollout, with the fleet's information as the objective).
 
+Its base policy is info-greedy on the environment's ``r_info`` (info-greedy's default ``score="reward"``,
+fast enough to roll out ``n_auv · K`` fleets per step).
+
 At every step each AUV in turn (the AUVs before it keep the moves they just chose, those after
 it act as info-greedy) takes its ``candidates`` best moves by the info-greedy score, rolls the
 whole fleet forward with info-greedy from each of them on copies of the environment — the ``K``
@@ -18,23 +21,17 @@ Cost: per step, ``n_auv`` rollouts of ``horizon + 1`` moves on ``K`` environment
 
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 
+from auvplan.da.serial import SerialEnsemble
 from auvplan.env import FleetEnv
-from auvplan.env.info import InfoTables
 from auvplan.env.kinematics import N_ACTIONS
 from auvplan.errors import ConfigError
-from auvplan.geo import KM_PER_DEG
-from auvplan.planners.info_greedy import INFO_ONLY, information_only
+from auvplan.planners.info_greedy import INFO_ONLY, NO_SAMPLING, SCORES, cells_of, information_only, serial_ensembles
 
 DEFAULT_HORIZON = 4  # moves looked ahead after the current one
 DEFAULT_CANDIDATES = 4  # moves tried per AUV and step
-NO_SAMPLING = {"gradient": 0.0, "info": 0.0}
 FREE = -1  # in a ``forced`` array: the AUV chooses by the info-greedy score
-SCORES = ("info", "serial")  # what a rollout earns (InfoRolloutPlanner's ``score``)
-GC_TO_GAUSSIAN = 2.0 * np.sqrt(10.0 / 3.0)  # Gaspari–Cohn of support radius r ≈ Gaussian of length scale r / this
 
 
 class InfoRolloutPlanner:
@@ -50,7 +47,7 @@ class InfoRolloutPlanner:
     candidates
         Moves tried per AUV and step (1 … 81); 1 is info-greedy.
     score
-        What a rollout earns: ``"info"``, the sum of the environment's ``r_info``; ``"serial"``, the exact
+        What a rollout earns: ``"reward"``, the sum of the environment's ``r_info``; ``"serial"``, the exact
         drop of the error variance of the rollout's samples in turn by the serial square-root update
         (:class:`SerialEnsemble`) on the field's EOF tables, given the episode's samples so far (an
         experiment of issue #22; one environment only).
@@ -59,11 +56,11 @@ class InfoRolloutPlanner:
     name = "info-rollout"
     sampling = "info"  # the sampling term it optimises (None: the scenario's)
 
-    def __init__(self, seed: int | None = None, horizon: int = DEFAULT_HORIZON, candidates: int = DEFAULT_CANDIDATES, score: str = "info"):
+    def __init__(self, seed: int | None = None, horizon: int = DEFAULT_HORIZON, candidates: int = DEFAULT_CANDIDATES, score: str = "reward"):
         del seed  # deterministic
         self.horizon, self.candidates = _checked(horizon, "horizon", 0, None), _checked(candidates, "candidates", 1, N_ACTIONS)
         if score not in SCORES:
-            raise ConfigError(f"score: must be one of {', '.join(SCORES)}, got {score!r}")
+            raise ConfigError(f"--score: must be one of {', '.join(SCORES)}, got {score!r}")
         self.score = score
         self._copies: FleetEnv | None = None
         self._serial: SerialEnsemble | None = None
@@ -80,9 +77,7 @@ class InfoRolloutPlanner:
         if self.score == "serial":
             if env.n_envs != 1:
                 raise ConfigError("info-rollout: score 'serial' plans one environment")
-            self._serial = SerialEnsemble.from_tables(env.memory.tables, env.grid, env.obstacles.water)
-            for cell in _cells(env, env.pos)[0]:  # the starts
-                self._serial.assimilate(cell, 0)
+            self._serial = serial_ensembles(env)[0]
 
     def act(self, env: FleetEnv, obs: dict[str, np.ndarray]) -> np.ndarray:
         """``(n_envs, n_auv)`` actions: each AUV's best candidate by its rollout's information."""
@@ -100,13 +95,8 @@ class InfoRolloutPlanner:
             chosen[:, i] = tried[np.arange(E), _best(value.reshape(E, K))]
         if self._serial is not None:
             arrival = env.transition(env.pos, env.heading, chosen, env.t)["pos"]
-            _serial_value(self._serial, [(env.t + 1, _cells(env, arrival)[0])])  # the real samples of this step
+            _serial_value(self._serial, [(env.t + 1, cells_of(env, arrival)[0])])  # the real samples of this step
         return chosen
-
-
-def _cells(env: FleetEnv, pos: np.ndarray) -> np.ndarray:
-    """``(..., 3)`` (z, y, x) cells of index positions ``(..., 3)``."""
-    return np.stack(env.grid.nearest_cell(pos), axis=-1)
 
 
 def _serial_value(state: SerialEnsemble, samples: list[tuple[int, np.ndarray]]) -> float:
@@ -217,141 +207,5 @@ def rollout_information(copies: FleetEnv, env: FleetEnv, forced: np.ndarray, mov
             actions = copies.candidate_rewards(INFO_ONLY, sequential=True, cfg=information_only(copies.scenario.rewards)).argmax(axis=-1)
         *_, info = copies.step(actions)
         total += info["r_info"].sum(axis=-1)
-        samples.append((copies.t, _cells(copies, copies.pos)))
+        samples.append((copies.t, cells_of(copies, copies.pos)))
     return total, samples
-
-
-class SerialEnsemble:
-    """The ensemble mean ``(T, L, H, W)`` and anomalies ``(N, T, L, H, W)`` (÷ √(N − 1), float32), updated one sample at a time.
-
-    The serial ensemble square-root filter (Whitaker & Hamill 2002): a sample at cell ``c`` and frame
-    ``k`` informs the water cells within ``radius_km`` horizontally and ``radius_m`` in depth at frames
-    ``k`` and later (the filters carry increments forward, never back), R-localised as the filters are
-    (the error at point ``g`` is ``R / ρ_g``) with a Gaussian taper ``ρ = exp(−½ (d_h / ℓ_h)² − ½ (d_z /
-    ℓ_z)²)`` cut at the radii, ``ℓ = radius / (2 √(10/3))`` (the Gaussian of the filters' Gaspari–Cohn,
-    Gaspari & Cohn 1999). Per point: ``K_g = cov(g, c) / (σ_c² + R_g)``, mean ``+= K_g d``, anomalies ``−=
-    α_g K_g A_c`` with ``α_g = 1 / (1 + √(R_g / (σ_c² + R_g)))``: the variance drops by exactly ``K_g cov(g, c)``,
-    so without localisation a set of samples gets the Kalman filter's reduction (tests/env/test_info_fidelity.py).
-
-    Parameters
-    ----------
-    members
-        ``(N, T, L, H, W)`` prior members, °C (NaN on land).
-    lon, lat, depth
-        The grid's axes (degrees, degrees, m).
-    radius_km, radius_m
-        Localisation radii (the filter's ``--localization-km`` / ``--localization-m``).
-    obs_error
-        Observation error standard deviation, °C.
-    truth
-        ``(T, L, H, W)`` nature run, °C, for :meth:`error_drop` and true innovations; None: prior-only.
-    """
-
-    def __init__(self, members: np.ndarray, lon, lat, depth, radius_km: float = 50.0, radius_m: float = 100.0, obs_error: float = 0.1,
-                 truth: np.ndarray | None = None):
-        members = np.asarray(members, np.float64)
-        self.water = np.isfinite(members).all(axis=(0, 1))  # (L, H, W)
-        members = np.nan_to_num(members, nan=0.0)
-        self.mean = members.mean(axis=0)
-        self.anomaly = ((members - self.mean) / np.sqrt(members.shape[0] - 1)).astype(np.float32)
-        self.error = None if truth is None else np.where(self.water, self.mean - np.nan_to_num(np.asarray(truth, np.float64)), 0.0)
-        self.lon, self.lat, self.depth = (np.asarray(a, float) for a in (lon, lat, depth))
-        self.radius_km, self.radius_m, self.R = float(radius_km), float(radius_m), float(obs_error) ** 2
-
-    @classmethod
-    def from_tables(cls, tables: InfoTables, grid, water: np.ndarray) -> SerialEnsemble:
-        """Prior-only, on a field's EOF anomalies (``tables.anomaly`` ``(T, L, H, W, K)``, already ÷ √(N − 1)) and water
-        ``(L, H, W)``, with the tables' radii and observation error."""
-        out = cls.__new__(cls)
-        out.anomaly = np.ascontiguousarray(np.moveaxis(tables.anomaly, -1, 0))
-        out.water, out.mean, out.error = np.asarray(water, bool), None, None
-        out.lon, out.lat, out.depth = grid.lon, grid.lat, grid.depth
-        out.radius_km, out.radius_m, out.R = float(tables.radius_km), float(tables.radius_m), float(tables.R)
-        return out
-
-    def copy(self) -> SerialEnsemble:
-        """An independent copy of the state (anomalies, mean, error); the grid is shared."""
-        out = copy.copy(self)
-        out.anomaly = self.anomaly.copy()
-        out.mean, out.error = (None if a is None else a.copy() for a in (self.mean, self.error))
-        return out
-
-    def _box(self, cells: np.ndarray) -> tuple[slice, slice, slice]:
-        """Layers, rows and columns covering the localisation support of every cell ``(C, 3)`` (z, y, x)."""
-        dy = float(np.diff(self.lat).mean()) * KM_PER_DEG if self.lat.size > 1 else np.inf
-        dx = (float(np.diff(self.lon).mean()) if self.lon.size > 1 else np.inf) * KM_PER_DEG * np.cos(np.deg2rad(self.lat)).min()
-        near = np.abs(self.depth[:, None] - self.depth[cells[:, 0]][None, :]) <= self.radius_m
-        layers = np.flatnonzero(near.any(axis=1))
-        hy, hx = (int(min(np.floor(self.radius_km / d), n)) for d, n in ((dy, self.lat.size), (dx, self.lon.size)))
-        y0, y1 = max(cells[:, 1].min() - hy, 0), min(cells[:, 1].max() + hy + 1, self.lat.size)
-        x0, x1 = max(cells[:, 2].min() - hx, 0), min(cells[:, 2].max() + hx + 1, self.lon.size)
-        return slice(layers[0], layers[-1] + 1), slice(y0, y1), slice(x0, x1)
-
-    def _taper(self, cells: np.ndarray, box) -> np.ndarray:
-        """``(C, nz, ny, nx)``: the Gaussian taper between each cell and the box's water cells (0 beyond the radii)."""
-        z, y, x = (np.arange(s.start, s.stop) for s in box)
-        lat_c, lon_c, dep_c = self.lat[cells[:, 1]], self.lon[cells[:, 2]], self.depth[cells[:, 0]]
-        north = (self.lat[y][None, :] - lat_c[:, None]) * KM_PER_DEG  # [C, ny]
-        coslat = np.cos(np.deg2rad(0.5 * (self.lat[y][None, :] + lat_c[:, None])))
-        east = (self.lon[x][None, None, :] - lon_c[:, None, None]) * KM_PER_DEG * coslat[:, :, None]  # [C, ny, nx]
-        horizontal = np.hypot(east, north[:, :, None])
-        vertical = self.depth[z][None, :] - dep_c[:, None]  # [C, nz]
-        lh, lz = self.radius_km / GC_TO_GAUSSIAN, self.radius_m / GC_TO_GAUSSIAN
-        rho = np.exp(-0.5 * (horizontal / lh) ** 2)[:, None] * np.exp(-0.5 * (vertical / lz) ** 2)[:, :, None, None]
-        inside = (horizontal <= self.radius_km)[:, None] & (np.abs(vertical) <= self.radius_m)[:, :, None, None]
-        return np.where(inside & self.water[box][None], rho, 0.0)
-
-    def _gains(self, cells: np.ndarray, frame: int):
-        """Per cell ``(C, 3)`` at ``frame``: the box, its anomalies ``(N, F, S)``, the point anomalies ``(C, N)``, their
-        variance ``(C,)``, the covariances ``(C, F, S)`` and the R-localised gains ``(C, F, S)`` (F frames from ``frame`` on)."""
-        box = self._box(cells)
-        local = self.anomaly[(slice(None), slice(frame, None)) + box]
-        local = local.reshape(local.shape[:2] + (-1,)).astype(np.float64)
-        point = self.anomaly[:, frame, cells[:, 0], cells[:, 1], cells[:, 2]].T.astype(np.float64)  # [C, N]
-        var = np.einsum("cn,cn->c", point, point)
-        cov = np.einsum("cn,nfs->cfs", point, local)
-        rho = self._taper(cells, box).reshape(cells.shape[0], 1, -1)
-        gain = rho * cov / (rho * var[:, None, None] + self.R)  # = cov / (σ² + R / ρ), 0 where ρ = 0
-        return box, local, point, var, cov, gain, rho
-
-    def variance_drop(self, cells: np.ndarray, frame: int) -> np.ndarray:
-        """``(C,)`` °C²: the drop of the error variance summed over the water and the frames from ``frame`` on, of one
-        sample at each cell ``(C, 3)`` (z, y, x) alone, given the samples assimilated so far."""
-        _, _, _, _, cov, gain, _ = self._gains(np.asarray(cells, np.intp), frame)
-        return np.einsum("cfs,cfs->c", gain, cov)
-
-    def innovation(self, cells: np.ndarray, frame: int) -> np.ndarray:
-        """``(C,)``: truth − mean at the cells (the true innovation without observation noise), °C."""
-        cells = np.asarray(cells, np.intp)
-        return -self.error[frame, cells[:, 0], cells[:, 1], cells[:, 2]]
-
-    def error_drop(self, cells: np.ndarray, frame: int) -> np.ndarray:
-        """``(C,)`` °C²: the drop of the mean's squared error against the truth, summed over the water and the frames from
-        ``frame`` on, when the true value at each cell ``(C, 3)`` is assimilated alone."""
-        cells = np.asarray(cells, np.intp)
-        box, *_, gain, _ = self._gains(cells, frame)
-        error = self.error[(slice(frame, None),) + box].reshape(1, gain.shape[1], -1)
-        step = gain * self.innovation(cells, frame)[:, None, None]
-        return -np.einsum("cfs,cfs->c", step, 2.0 * error + step)
-
-    def assimilate(self, cell, frame: int, innovation: float | None = None) -> float:
-        """Update the mean (and the error) and the anomalies with one sample at ``cell`` (z, y, x) and ``frame``; return the
-        drop of the summed variance it brought (°C², :meth:`variance_drop` before the update).
-
-        ``innovation`` (value − mean at the cell, °C) defaults to the true one; without a truth only the
-        anomalies change (the variance does not depend on the value).
-        """
-        cells = np.asarray(cell, np.intp).reshape(1, 3)
-        box, local, point, var, cov, gain, rho = self._gains(cells, frame)
-        d = self.innovation(cells, frame)[0] if innovation is None and self.error is not None else innovation
-        r_local = self.R / np.maximum(rho, 1e-300)  # where ρ = 0 the gain is 0 and nothing changes
-        alpha = 1.0 / (1.0 + np.sqrt(r_local / (var[0] + r_local)))
-        target = (slice(None), slice(frame, None)) + box
-        shape = self.anomaly[target].shape
-        self.anomaly[target] = (local - (alpha * gain)[0][None] * point[0][:, None, None]).reshape(shape)
-        if d is not None and self.mean is not None:
-            step = (gain[0] * d).reshape(shape[1:])
-            self.mean[(slice(frame, None),) + box] += step
-            if self.error is not None:
-                self.error[(slice(frame, None),) + box] += step
-        return float(np.einsum("fs,fs->", gain[0], cov[0]))

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from auvplan.da.serial import SerialEnsemble
 from auvplan.env.grid import FieldGrid
 from auvplan.env.info import InfoSettings, InfoTables, SampleMemory, info_variables
-from benchmarks.oracle import SerialEnsemble
 from tests.env.conftest import make_field
 
 N_MEMBERS, OBS_ERROR = 8, 0.1

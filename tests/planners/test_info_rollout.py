@@ -113,7 +113,7 @@ def test_the_serial_score_plans_and_is_checked(info_field):
     env = FleetEnv(info_field, fleet(steps=3))
     result = rollout(env, InfoRolloutPlanner(horizon=1, candidates=2, score="serial"))
     assert result.track["action"].shape == (3, 4) and (result.track["action"][:, 1:] >= 0).all()
-    with pytest.raises(ConfigError, match=r"score: must be one of info, serial, got 'exact'"):
+    with pytest.raises(ConfigError, match=r"--score: must be one of reward, serial, got 'exact'"):
         InfoRolloutPlanner(score="exact")
     with pytest.raises(ConfigError, match="score 'serial' plans one environment"):
         InfoRolloutPlanner(horizon=1, score="serial").reset(env.resized(2))

@@ -2,9 +2,9 @@
 
 import numpy as np
 
+from auvplan.da.serial import SerialEnsemble
 from auvplan.env import FleetEnv
 from auvplan.planners import rollout
-from auvplan.planners.info_rollout import SerialEnsemble
 from benchmarks.oracle import OraclePlanner, OracleRolloutPlanner
 from tests.env.conftest import make_field, scenario
 

@@ -4,7 +4,7 @@ import pytest
 from auvplan.env import FleetEnv
 from auvplan.planners import BASELINES, Rollout, rollout
 from auvplan.planners.greedy import GreedyPlanner
-from auvplan.planners.info_greedy import InfoGreedyPlanner
+from auvplan.planners.info_greedy import InfoGreedyPlanner, cells_of, serial_ensembles
 from auvplan.planners.lawnmower import LawnmowerPlanner
 from auvplan.planners.metrics import path_metrics
 from auvplan.planners.random import RandomPlanner
@@ -82,6 +82,54 @@ def test_info_greedy_takes_the_best_sample_in_turn():
     expected = env.memory.reward(*env.memory.locate(arrival, 1))[0, 0] * env.info_scale
     *_, info = env.step(actions[None])
     assert info["r_info"][0, 0] == pytest.approx(expected) and expected > 0
+
+
+def test_info_greedy_on_the_serial_score_takes_the_largest_variance_drop_in_turn():
+    env = FleetEnv(with_ensemble(island_field()), scenario([[113.0, 18.0, 5], [113.0, 18.0, 5]], currents=False))
+    env.reset()
+    planner = InfoGreedyPlanner(score="serial")
+    planner.reset(env)
+    state = serial_ensembles(env)[0]  # the same prior, the starts assimilated
+    actions = planner.act(env, env.observe())[0]
+    arrival = cells_of(env, env.transition(env.pos[:, :, None], env.heading[..., None], np.arange(81), env.t)["pos"])[0]
+    first = state.variance_drop(arrival[0], 1)
+    assert first[actions[0]] == pytest.approx(first.max()) and first.max() > 0
+    state.assimilate(arrival[0, actions[0]], 1)
+    second = state.variance_drop(arrival[1], 1)
+    assert second[actions[1]] == pytest.approx(second.max())
+    assert second[actions[0]] < first[actions[0]]  # the first AUV's sample is worth less once it is taken
+    state.assimilate(arrival[1, actions[1]], 1)
+    assert np.allclose(planner._states[0].anomaly, state.anomaly)  # the planner assimilated both samples
+
+
+def test_info_greedy_s_score_is_chosen_on_the_command_line(tmp_path):
+    import json
+
+    import xarray as xr
+    from typer.testing import CliRunner
+
+    from auvplan.cli import app
+
+    field, yaml = tmp_path / "field.nc", tmp_path / "fleet.yaml"
+    with_ensemble(island_field()).to_netcdf(field)
+    yaml.write_text("currents: false\nsteps: 4\nfleet:\n  starts: [[113.0, 18.0, 5], [113.2, 18.1, 5]]\n")
+    base = ["plan", "--field", str(field), "--scenario", str(yaml), "--planner", "info-greedy"]
+    actions = {}
+    for score in ("serial", "reward"):
+        out = tmp_path / f"{score}.nc"
+        result = CliRunner().invoke(app, base + ["--score", score, "-o", str(out)])
+        assert result.exit_code == 0, result.output
+        with xr.open_dataset(out) as paths:
+            assert paths.attrs["planner"] == "info-greedy" and json.loads(paths.attrs["auvplan_options"])["score"] == score
+            actions[score] = paths.action.values
+    env = FleetEnv(with_ensemble(island_field()), scenario([[113.0, 18.0, 5], [113.2, 18.1, 5]], currents=False, steps=4))
+    assert (rollout(env, InfoGreedyPlanner()).track["action"] == actions["reward"]).all()
+    assert (rollout(env, InfoGreedyPlanner(score="serial")).track["action"] == actions["serial"]).all()
+    bad = CliRunner().invoke(app, base + ["--score", "exact", "-o", str(tmp_path / "bad.nc")])
+    assert bad.exit_code == 2 and "--score" in bad.output and not (tmp_path / "bad.nc").exists()
+    other = CliRunner().invoke(app, ["plan", "--field", str(field), "--scenario", str(yaml), "--planner", "greedy", "--score", "serial",
+                                     "-o", str(tmp_path / "other.nc")])
+    assert other.exit_code == 2 and "--score: not an option of --planner greedy" in other.output
 
 
 def test_info_greedy_needs_the_ensemble_tables():
