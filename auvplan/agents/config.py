@@ -88,6 +88,11 @@ class TrainConfig:
         Steps of reward summed before bootstrapping (1: the paper's one-step target).
     reward_scale
         Factor on rewards in the TD target (the log keeps the unscaled rewards).
+    guided_exploration
+        Share of the exploratory (ε) actions taken from the one-step greedy of the training reward (each AUV
+        in turn takes the move its reward preview ranks first, :meth:`FleetEnv.candidate_rewards` with
+        ``sequential``) instead of uniformly among the allowed actions; 0 (default): uniform, as in the paper.
+        The replay then holds trajectories of the myopic baseline to learn the long-run values from.
     action_mask
         Mask the actions the environment knows hit an obstacle or leave the region, in acting
         (greedy and random choices) and in the target's argmax.
@@ -124,6 +129,7 @@ class TrainConfig:
     n_step: int = 1
     reward_scale: float = 1.0
     action_mask: bool = False
+    guided_exploration: float = 0.0
     eval_every: int | None = None
     eval_episodes: int = 1
     precision: str = "float32"
@@ -157,6 +163,7 @@ class TrainConfig:
             ("update_every", self.update_every is None or self.update_every >= 1, "must be at least 1 environment step, or null"),
             ("n_step", self.n_step >= 1, "must be at least 1"),
             ("reward_scale", self.reward_scale > 0, "must be positive"),
+            ("guided_exploration", 0.0 <= self.guided_exploration <= 1.0, "must be in [0, 1]"),
             ("eval_every", self.eval_every is None or self.eval_every >= 1, "must be at least 1, or null"),
             ("eval_episodes", self.eval_episodes >= 1, "must be at least 1"),
             ("precision", self.precision in PRECISIONS, f"must be one of {', '.join(PRECISIONS)}"),

@@ -171,6 +171,12 @@ class Trainer:
                 random = self.rng.integers(0, N_ACTIONS, n)
             else:  # uniform over the allowed actions
                 random = (self.rng.random((n, N_ACTIONS)) * mask.reshape(n, N_ACTIONS)).argmax(axis=-1)
+            if cfg.guided_exploration > 0:
+                guided = explore & (self.rng.random(n) < cfg.guided_exploration)
+                if guided.any():  # the myopic greedy of the training reward, AUVs in turn, among the allowed actions
+                    preview = env.candidate_rewards(sequential=True).reshape(n, N_ACTIONS)
+                    random = np.where(guided, (preview if mask is None else np.where(mask.reshape(n, N_ACTIONS), preview, -np.inf)).argmax(axis=-1),
+                                      random)
             self.env_steps += env.n_envs
             if cfg.epsilon_per == "step":
                 self.epsilon_counter += env.n_envs

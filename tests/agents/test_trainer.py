@@ -159,3 +159,32 @@ def test_the_planner_replays_the_evaluation_exactly(tmp_path):
                                                   "trainer": {"online": trainer.online.state_dict()}})
     env = tiny_env(1)
     assert np.nansum(rollout(env, LearnedPlanner(path, env)).track["reward"]) == pytest.approx(score, abs=1e-9)
+
+
+def test_fully_guided_exploration_plays_the_reward_s_one_step_greedy():
+    trainer = Trainer(tiny_env(1), tiny_config(epsilon_initial=1.0, epsilon_final=1.0, guided_exploration=1.0), seed=0)
+    _, _, sequences = trainer.play_round()
+    env = tiny_env(1)
+    env.reset(seed=trainer.env_seed)
+    for step in range(env.steps):  # every move is the greedy of the training reward, AUVs in turn
+        expected = env.candidate_rewards(sequential=True).argmax(axis=-1)
+        np.testing.assert_array_equal(sequences["actions"][:, step], expected[0])
+        env.step(expected)
+    uniform = Trainer(tiny_env(1), tiny_config(epsilon_initial=1.0, epsilon_final=1.0), seed=0).play_round()[2]["actions"]
+    assert not np.array_equal(uniform, sequences["actions"])
+
+
+def test_guided_exploration_is_a_share_of_the_exploratory_moves():
+    trainer = Trainer(tiny_env(4), tiny_config(epsilon_initial=1.0, epsilon_final=1.0, guided_exploration=0.5), seed=0)
+    fleet, _, _ = trainer.play_round()
+    guided = Trainer(tiny_env(4), tiny_config(epsilon_initial=1.0, epsilon_final=1.0, guided_exploration=1.0), seed=0).play_round()[0]
+    uniform = Trainer(tiny_env(4), tiny_config(epsilon_initial=1.0, epsilon_final=1.0), seed=0).play_round()[0]
+    assert np.mean(uniform) < np.mean(fleet) < np.mean(guided)  # half the moves greedy: between uniform and fully guided
+
+
+@pytest.mark.parametrize("share", [-0.1, 1.5])
+def test_guided_exploration_outside_zero_to_one_is_refused(share):
+    from auvplan.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"guided_exploration: must be in \[0, 1\]"):
+        tiny_config(guided_exploration=share)
