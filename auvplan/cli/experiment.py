@@ -137,19 +137,27 @@ def cycle(
     seeds: Annotated[str | None, typer.Option(help="Run every strategy once per seed, e.g. 0,1,2 (CIs over them); default: --seed.")] = None,
     plan_on: Annotated[str, typer.Option(help="Information tables from the window's forecast (what the fleet learned) or the free "
                                               "ensemble (an ablation): forecast or free.")] = "forecast",
+    chunks: ChunksOption = None,
+    scheduler: SchedulerOption = None,
+    workers: Annotated[
+        int | None, typer.Option(help="Run each window's analyses and propagation on a local dask cluster of this many worker threads.")
+    ] = None,
     overwrite: Annotated[bool, typer.Option(help="Replace existing cycles files.")] = False,
 ) -> None:
     """The closed loop: plan on the forecast, sample the truth, assimilate, re-forecast, re-plan — K times."""
     from rich.table import Table
 
+    from auvplan.loaders import CHUNK_DIMS
+    from auvplan.parallel import cluster
     from auvplan.stats import cycle_summary
     from auvplan.steps import cycle as step
 
     settings = filter_settings(method)
-    with stage_progress(None, f"cycling {cycles} windows") as on_loop:
+    blocks = chunks_option(chunks, CHUNK_DIMS, scheduler, workers)
+    with cluster(scheduler, workers, processes=False) as client, stage_progress(None, f"cycling {cycles} windows") as on_loop:
         rows = step.run(ocean, scenario, output, cycles=cycles, checkpoints=checkpoint or [], planners=[p.value for p in planner or []],
                         settings=settings, members=members, seeds=seeds_option(seeds) if seeds is not None else [seed], overwrite=overwrite,
-                        on_loop=on_loop, plan_on=plan_on)
+                        on_loop=on_loop, plan_on=plan_on, chunks=blocks, client=client)
     table = Table(title="analysis RMSE against the truth per window (°C, mean ± 95 % CI over seeds; gain over random paths, paired)",
                   title_justify="left")
     for column in ("window", "strategy", "seeds", "analysis RMSE", "gain over random"):

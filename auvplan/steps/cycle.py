@@ -60,7 +60,7 @@ PLAN_ON = ("forecast", "free")  # the ensemble a window's information tables com
 
 def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, planners: Sequence[str] = (), checkpoints: Sequence[Path] = (),
         settings: Settings | None = None, members: int | None = None, seeds: Sequence[int] = (0,), overwrite: bool = False,
-        on_loop=None, plan_on: str = "forecast") -> list[CycleRow]:
+        on_loop=None, plan_on: str = "forecast", chunks: dict | None = None, client=None) -> list[CycleRow]:
     """Run the loop for each planner (baselines by name, learned policies by checkpoint) and for random paths, once per
     seed, on the same truth; write cycles.csv (a row per window, strategy and seed), cycles_summary.csv (mean and 95 %
     CI over the seeds, and the paired gain over random paths) and cycles.png.
@@ -68,7 +68,9 @@ def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, pla
     Every input is checked before the output folder is made, so a refused run leaves nothing. ``on_loop(label)``
     is called as each strategy's loop for a seed starts. ``plan_on``: the ensemble the information tables come from,
     ``forecast`` (the window's forecast, carrying what earlier windows observed) or ``free`` (the free members, as if
-    nothing had been observed: the ablation that measures the loop's own value).
+    nothing had been observed: the ablation that measures the loop's own value). ``chunks`` reads the ensemble in dask
+    blocks (:func:`~auvplan.loaders.load_prior`) and a ``distributed`` ``client`` runs each window's analyses and
+    propagation on its workers (:func:`~auvplan.da.window.run_window`); neither changes the result.
     """
     settings = settings or Settings()
     validated(settings, "cycle options")
@@ -91,7 +93,7 @@ def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, pla
         for output in outputs:
             files.check_writable(output, overwrite)
     scenario = Scenario.from_yaml(scenario_path)
-    prior = load_prior(ocean_dir / "ensemble.nc", members, np.random.default_rng(seeds[0]))
+    prior = load_prior(ocean_dir / "ensemble.nc", members, np.random.default_rng(seeds[0]), chunks)
     if prior.sizes["time"] < (FRAMES - 1) * cycles + 1:
         raise InputError(f"{ocean_dir / 'ensemble.nc'}: {prior.sizes['time']} frames cover {(prior.sizes['time'] - 1) // (FRAMES - 1)} "
                          f"windows of 120 h; --cycles {cycles} needs {(FRAMES - 1) * cycles + 1} (make it with auvplan synth --hours {120 * cycles})")
@@ -103,7 +105,7 @@ def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, pla
             for name, strategy in strategies:
                 if on_loop is not None:
                     on_loop(f"{name}, seed {seed}")
-                rows += _loop(prior, truth, scenario, name, strategy, settings, seed, cycles, plan_on)
+                rows += _loop(prior, truth, scenario, name, strategy, settings, seed, cycles, plan_on, client)
         rows += _free(prior, truth, cycles)
         files.write_text(outputs[0], _csv(rows))
         files.write_text(outputs[1], _summary_csv(cycle_summary(rows)))
@@ -144,19 +146,19 @@ def _window(ds: xr.Dataset | xr.DataArray, k: int):
 
 
 def _loop(prior, truth, scenario: Scenario, name: str, strategy: Choice, settings: Settings, seed: int, cycles: int,
-          plan_on: str = "forecast") -> list[CycleRow]:
+          plan_on: str = "forecast", client=None) -> list[CycleRow]:
     rng = np.random.default_rng(seed)
     increment, rows = None, []
     needs_info = strategy.needs_ensemble(scenario)
     for k in range(cycles):
         members, window_truth = _window(prior, k), _window(truth, k)
         forecast = run_window(members, no_observations(), settings, rng, initial_increment=increment,
-                              keep_members=needs_info and plan_on == "forecast")
+                              keep_members=needs_info and plan_on == "forecast", client=client)
         field = window_field(forecast, members, settings if needs_info else None, plan_on)
         env = FleetEnv(field, scenario, n_envs=1, seed=seed + k)
         track = rollout(env, strategy.build(env, seed + k)).track
         obs = _observe(window_truth, field, track, settings.filter.obs_model, rng)
-        analysis = run_window(members, obs, settings, rng, initial_increment=increment)
+        analysis = run_window(members, obs, settings, rng, initial_increment=increment, client=client)
         increment = analysis.final_increment
         rows.append(CycleRow(k, name, score(forecast.mean, window_truth.values), score(analysis.mean, window_truth.values),
                              spread(forecast.spread), spread(analysis.spread), seed))
@@ -191,7 +193,7 @@ def window_field(forecast, members: xr.Dataset, info: Settings | None = None, pl
     free members instead)."""
     coords = {d: members[d].values for d in ("time", "depth", "lat", "lon")}
     temp = xr.DataArray(forecast.mean, dims=("time", "depth", "lat", "lon"), coords=coords)
-    currents = tuple(members[name].mean("member") for name in ("u", "v")) if "u" in members else None
+    currents = tuple(members[name].mean("member").load() for name in ("u", "v")) if "u" in members else None  # in memory, like the mean
     field = build_field(temp, coords["time"], currents)
     if info is None:
         return field

@@ -114,3 +114,17 @@ def test_water_sampled_in_one_window_is_worth_less_in_the_next(two_windows):
     far = {name: float(g.sel(lon=112.5, method="nearest").sel(lat=slice(16.0, 18.5)).mean()) for name, g in gain.items()}
     assert near["carried"] < 0.8 * near["free"]  # the sampled water is worth less
     assert far["carried"] == pytest.approx(far["free"], rel=0.1)  # water 200 km away is not
+
+
+def test_the_loop_on_dask_blocks_and_workers_equals_the_loop_in_memory(two_windows):
+    folder, scenario = two_windows
+    here = cycle.run(folder / "ocean", scenario, folder / "out-memory", cycles=2, planners=["lawnmower"], seeds=[0])
+    base = ["cycle", "--ocean", str(folder / "ocean"), "--scenario", str(scenario), "--planner", "lawnmower", "--cycles", "2"]
+    result = CliRunner().invoke(app, base + ["--workers", "2", "--chunks", "lat=4", "-o", str(folder / "out-dask")])
+    assert result.exit_code == 0, result.output
+    with open(folder / "out-dask" / "cycles.csv") as handle:
+        rows = list(csv.DictReader(handle))
+    assert [(r["cycle"], r["strategy"]) for r in rows] == [(str(r.cycle), r.strategy) for r in here]
+    for row, mine in zip(rows, here, strict=True):
+        assert float(row["rmse_analysis"]) == pytest.approx(mine.rmse_analysis, abs=1e-5)  # cycles.csv keeps 5 decimals
+        assert float(row["spread_forecast"]) == pytest.approx(mine.spread_forecast, abs=1e-5)
