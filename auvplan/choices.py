@@ -31,6 +31,7 @@ DEVICES = ("auto", "cpu", "cuda")  # what auvplan.agents.trainer.resolve_device 
 RESAMPLERS = ("systematic", "stratified", "residual", "multinomial")  # auvplan.da.particle
 TIME_METHODS = ("linear", "cubic")  # auvplan.ocean.frames
 PATH_FORMATS = ("nc", "csv", "geojson")  # auvplan.steps.plan: paths.nc and the waypoint files
+EDGES = ("auto", "east", "west", "north", "south")  # auvplan.env.scenario.scenario_for_box: where a new scenario's fleet enters
 
 
 def imported(path: str):

@@ -19,6 +19,7 @@ Device = Literal[choices.DEVICES]
 Resampler = Literal[choices.RESAMPLERS]
 TimeMethod = Literal[choices.TIME_METHODS]
 PathFormat = Literal[choices.PATH_FORMATS]
+Edge = Literal[choices.EDGES]
 
 FieldOption = Annotated[Path, typer.Option(help="field.nc from auvplan prep.")]
 ScenarioOption = Annotated[Path, typer.Option(help="Scenario YAML.")]
@@ -36,14 +37,19 @@ def chunks_option(text: str | None, dims: tuple[str, ...], scheduler: str | None
     return parse_chunks(text if text is not None or (scheduler is None and workers is None) else "auto", dims)
 
 
-def temp_range_option(text: str) -> tuple[float, float]:
+def pair_option(text: str, flag: str, form: str) -> tuple[float, float]:
+    """Two comma-separated numbers (``LO,HI``) of option ``flag``; ``form`` says what they are, for the message."""
     from auvplan.errors import ConfigError
 
     try:
         low, high = (float(part) for part in text.split(","))
     except ValueError:
-        raise ConfigError(f"--temp-range must be LO,HI in °C (e.g. -5,45), got '{text}'") from None
+        raise ConfigError(f"{flag} must be {form}, got '{text}'") from None
     return low, high
+
+
+def temp_range_option(text: str) -> tuple[float, float]:
+    return pair_option(text, "--temp-range", "LO,HI in °C (e.g. -5,45)")
 
 
 def land_value_option(text: str) -> float | None:

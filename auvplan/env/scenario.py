@@ -11,6 +11,11 @@ import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+import numpy as np
+
+from auvplan.choices import EDGES
+from auvplan.env.grid import FieldGrid
+from auvplan.errors import ConfigError
 from auvplan.schema import from_dict, load_yaml
 
 Point = tuple[float, float, float]
@@ -255,3 +260,120 @@ def _magnitude_problems(scenario: Scenario):
     for i, box in enumerate(scenario.obstacles.dynamic):
         if max(map(abs, box.velocity_kmh)) > LIMITS["fleet.speed_kmh"]:
             yield f"obstacles.dynamic[{i}].velocity_kmh: must be at most {LIMITS['fleet.speed_kmh']:g} in each direction, got {box.velocity_kmh}"
+
+
+# Where a fleet made for a box enters it (auvplan.choices.EDGES but auto), and the heading that carries it across the box
+# (degrees counter-clockwise from east)
+ENTRY_HEADINGS = {"east": 180.0, "west": 0.0, "north": 270.0, "south": 90.0}
+
+
+def scenario_for_box(field, lon: Bounds, lat: Bounds, *, auvs: int | None = None, layer: int = 1, edge: str = "auto",
+                     spacing_km: float = 100.0, name: str = "box") -> dict:
+    """A scenario for a lon/lat box of a field: the fleet enters from one edge, its starts in water.
+
+    The starts are the first water cells met coming into the box from ``edge`` (the centre of the
+    cell in each row, for ``east``/``west``, or column, for ``north``/``south``), spread evenly
+    along it; every AUV heads across the box towards the opposite edge; the region is the box.
+
+    Parameters
+    ----------
+    field : xarray.Dataset
+        A field.nc (``auvplan prep``): ``mask`` ``(depth, lat, lon)`` of water cells on ascending,
+        evenly spaced ``lon``, ``lat`` (degrees) and ``depth`` (m), its ``time`` frames, and ``u``,
+        ``v`` if it has currents.
+    lon, lat : (float, float)
+        West, east and south, north bounds of the box, degrees (longitudes in −180…180 or 0–360).
+    auvs : int, optional
+        Fleet size; default one AUV per ``spacing_km`` of water along the edge (at least one).
+    layer : int
+        1-based layer of the starts (1: the shallowest).
+    edge : {"auto", "east", "west", "north", "south"}
+        Where the fleet enters; ``auto``: the edge of the box with the most water cells at ``layer``
+        (ties in the order east, west, north, south; east is the paper's Table 4).
+    spacing_km : float
+        Distance along the edge per AUV when ``auvs`` is not given, km.
+    name : str
+        The scenario's name.
+
+    Returns
+    -------
+    dict
+        The mapping a scenario YAML holds (name, description, currents, step_hours, fleet with
+        ``heading_deg`` and ``starts`` as ``[lon, lat, layer]``, region), checked by
+        :meth:`Scenario.from_mapping`; ``currents`` is on when the field has ``u`` and ``v``,
+        ``step_hours`` is the field's frame interval.
+
+    Raises
+    ------
+    ConfigError
+        A malformed box, a box outside the field or between its cell centres, one that is all
+        land (at every depth, or at ``layer``), a layer the field lacks, or more AUVs than the edge
+        has water cells.
+    """
+    where = field.encoding.get("source", "field")
+    box = f"box lon {_bounds_text(lon)}, lat {_bounds_text(lat)}"
+    if not (lon[0] < lon[1] and lat[0] < lat[1]):
+        raise ConfigError(f"{box}: each lower bound must be below its upper bound (west < east, south < north)")
+    if not (-90 <= lat[0] and lat[1] <= 90 and -180 <= lon[0] and lon[1] <= 360):
+        raise ConfigError(f"{box}: longitudes must lie in -180…360 and latitudes in -90…90")
+    if edge not in EDGES:
+        raise ConfigError(f"{box}: edge must be one of {', '.join(EDGES)}, got '{edge}'")
+    if auvs is not None and auvs < 1:
+        raise ConfigError(f"{box}: auvs: at least one AUV is needed, got {auvs}")
+    if not 0 < spacing_km < math.inf:
+        raise ConfigError(f"{box}: spacing_km: must be positive and finite, got {spacing_km}")
+    grid = FieldGrid.from_field(field)
+    n_layer, n_lat, n_lon = grid.shape
+    extent = (f"lon {grid.lon[0]:.3f}…{grid.lon[-1]:.3f}, lat {grid.lat[0]:.3f}…{grid.lat[-1]:.3f}, "
+              f"cells {grid.dlon:.3g}° × {grid.dlat:.3g}°")
+    x = grid.to_index(np.array(lon, float), float(np.mean(lat)), 1.0)[..., 0]  # in the field's longitude convention
+    y = (np.array(lat, float) - grid.lat[0]) / grid.dlat
+    if x[0] > x[1]:
+        raise ConfigError(f"{box}: crosses the longitude seam of {where} ({extent}); give it in the field's convention")
+    if x[1] < 0 or x[0] > n_lon - 1 or y[1] < 0 or y[0] > n_lat - 1:
+        raise ConfigError(f"{box} lies outside the field {where} ({extent})")
+    cols = np.arange(max(0, math.ceil(x[0] - 1e-9)), min(n_lon - 1, math.floor(x[1] + 1e-9)) + 1)
+    rows = np.arange(max(0, math.ceil(y[0] - 1e-9)), min(n_lat - 1, math.floor(y[1] + 1e-9)) + 1)
+    if not (cols.size and rows.size):
+        raise ConfigError(f"{box} holds no cell centre of {where} ({extent}): widen it")
+    if not 1 <= layer <= n_layer:
+        raise ConfigError(f"{box}: layer {layer}: {where} has layers 1…{n_layer} ({grid.depth[0]:.0f}…{grid.depth[-1]:.0f} m)")
+    water = field["mask"].values.astype(bool)[:, rows][:, :, cols]  # (depth, rows, cols) of the box
+    if not water.any():
+        raise ConfigError(f"{box} is all land in {where}: no water cell at any depth")
+    if not water[layer - 1].any():
+        wet = [k + 1 for k in range(n_layer) if water[k].any()]
+        raise ConfigError(f"{box}: no water at layer {layer} ({grid.depth[layer - 1]:.0f} m) in {where}; "
+                          f"the box has water at layers {wet[0]}…{wet[-1]}: start in one of them")
+    wet = water[layer - 1]
+    # the water cells on each edge's own outer line, and the first water cell of each line coming in from the edge
+    outer = {"east": wet[:, -1], "west": wet[:, 0], "north": wet[-1, :], "south": wet[0, :]}
+    if edge == "auto":
+        edge = max(ENTRY_HEADINGS, key=lambda e: int(outer[e].sum()))  # max keeps the first of equal counts
+    across = wet if edge in ("east", "west") else wet.T  # one line per row (east/west) or column (north/south)
+    lines = np.flatnonzero(across.any(axis=1))
+    firsts = [np.flatnonzero(across[i])[-1 if edge in ("east", "north") else 0] for i in lines]
+    cells = [(rows[i], cols[j]) if edge in ("east", "west") else (rows[j], cols[i]) for i, j in zip(lines, firsts)]
+    along_km = grid.dy_km if edge in ("east", "west") else float(grid.dx_km((y[0] + y[1]) / 2))
+    n = auvs or max(1, min(len(cells), round(len(cells) * along_km / spacing_km)))
+    if n > len(cells):
+        raise ConfigError(f"{box}: {n} AUVs need {n} water cells along the {edge} edge at layer {layer}, "
+                          f"{where} has {len(cells)} there (one AUV per cell)")
+    chosen = [cells[int((k + 0.5) * len(cells) / n)] for k in range(n)]
+    starts = [[round(float(grid.lon[j]), 4), round(float(grid.lat[i]), 4), layer] for i, j in chosen]
+    interval_h = float((field.time.values[1] - field.time.values[0]) / np.timedelta64(1, "h")) if field.sizes["time"] > 1 else 6.0
+    mapping = {
+        "name": name,
+        "description": (f"{n} AUV{'s' * (n > 1)} entering {box[4:]} from the {edge} at layer {layer} "
+                        f"({grid.depth[layer - 1]:.0f} m) of {Path(str(where)).name}"),
+        "currents": "u" in field and "v" in field,
+        "step_hours": interval_h,
+        "fleet": {"heading_deg": ENTRY_HEADINGS[edge], "starts": starts},
+        "region": {"lon": [float(lon[0]), float(lon[1])], "lat": [float(lat[0]), float(lat[1])]},
+    }
+    Scenario.from_mapping(mapping, f"<scenario for the {box}>")
+    return mapping
+
+
+def _bounds_text(bounds: Bounds) -> str:
+    return f"[{bounds[0]:g}, {bounds[1]:g}]"

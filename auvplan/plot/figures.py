@@ -13,12 +13,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
+from matplotlib.colors import ListedColormap  # noqa: E402
 from matplotlib.patches import Circle, Rectangle  # noqa: E402
 
 from auvplan.agents.cores import CORES  # noqa: E402
 from auvplan.geo import KM_PER_DEG  # noqa: E402
 from auvplan.stats import mean_ci  # noqa: E402
 
+LAND = ListedColormap(["#c8b88a"])
 BASELINE_COLOURS = {"greedy": "#ff7f0e", "lawnmower": "#8c564b", "random": "#7f7f7f"}
 
 
@@ -71,17 +73,44 @@ def _obstacle_patches(ax, scenario: dict) -> None:
                     arrowprops={"arrowstyle": "->", "linestyle": "--", "color": "black"})
 
 
-def paths_plan(field: xr.Dataset, paths: dict[str, xr.Dataset], scenario: dict, path: Path, layer: int = 15) -> Path:
-    """Plan view: each planner's AUV tracks over the mean RankGauss gradient of one layer."""
+def paths_plan(field: xr.Dataset, paths: dict[str, xr.Dataset], scenario: dict, path: Path, layer: int | None = None) -> Path:
+    """Plan view: each planner's AUV tracks over the mean RankGauss gradient of one layer, with land and seabed there.
+
+    Parameters
+    ----------
+    field
+        field.nc: ``dtemp_rg`` ``(gtime, depth, lat, lon)`` and ``mask`` ``(depth, lat, lon)``.
+    paths
+        Label → paths dataset with ``lon``, ``lat`` (degrees) and ``depth`` (m) of ``(trajectory, obs)``.
+    scenario
+        The scenario as plain data (a paths file's ``scenario_json``): its obstacles and its ``region``
+        box (dashed) are drawn.
+    path
+        The PNG to write.
+    layer
+        0-based layer of the background, clamped to the field's; default: the layer nearest the
+        median depth of every sample, where the AUVs mostly are.
+    """
     n = len(paths)
     fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 4.2), squeeze=False, sharey=True)
-    background = field.dtemp_rg.isel(depth=min(layer, field.sizes["depth"] - 1)).mean("gtime")
+    if layer is None:
+        depths = np.concatenate([np.ravel(ds.depth.values) for ds in paths.values()])
+        depths = depths[np.isfinite(depths)]
+        layer = int(np.argmin(np.abs(field.depth.values - np.median(depths)))) if depths.size else 0
+    layer = min(layer, field.sizes["depth"] - 1)
+    background = field.dtemp_rg.isel(depth=layer).mean("gtime")
+    land = field["mask"].isel(depth=layer) == 0  # land and seabed at the layer drawn
+    region = scenario.get("region") or {}
     for ax, (label, ds) in zip(axes[0], paths.items()):
         mesh = ax.pcolormesh(field.lon, field.lat, background, cmap="viridis", shading="auto", vmin=-3, vmax=3)
-        land = field["mask"].isel(depth=0) == 0
         if land.any():
-            ax.contourf(field.lon, field.lat, land, levels=[0.5, 1.5], colors=["#c8b88a"])
+            ax.pcolormesh(field.lon, field.lat, land.where(land), cmap=LAND, shading="auto")  # whole cells, as the AUVs see them
+        if region.get("lon") is not None or region.get("lat") is not None:
+            lon = region.get("lon") or (float(field.lon[0]), float(field.lon[-1]))
+            lat = region.get("lat") or (float(field.lat[0]), float(field.lat[-1]))
+            ax.add_patch(Rectangle((lon[0], lat[0]), np.ptp(lon), np.ptp(lat), fill=False, edgecolor="0.3", linestyle=":", linewidth=1.2))
         for auv in range(ds.sizes["trajectory"]):
+            ax.plot(ds.lon[auv], ds.lat[auv], "-", color="black", linewidth=2.8)  # an outline: the track shows on pale cells too
             ax.plot(ds.lon[auv], ds.lat[auv], "-", color="white", linewidth=1.6)
             ax.plot(ds.lon[auv], ds.lat[auv], ".", color="black", markersize=3)
             ax.plot(ds.lon[auv, 0], ds.lat[auv, 0], "o", color="white", markeredgecolor="black", markersize=6)
@@ -89,11 +118,9 @@ def paths_plan(field: xr.Dataset, paths: dict[str, xr.Dataset], scenario: dict, 
         ax.set(
             title=label, xlabel="longitude (°E)", xlim=(float(field.lon[0]), float(field.lon[-1])), ylim=(float(field.lat[0]), float(field.lat[-1]))
         )
-        ax.set_aspect("equal")
+        ax.set_aspect(1 / np.cos(np.deg2rad(float(field.lat.mean()))))  # a degree of longitude is shorter than one of latitude
     axes[0, 0].set_ylabel("latitude (°N)")
-    fig.colorbar(
-        mesh, ax=axes[0].tolist(), shrink=0.8, label=f"mean RankGauss |ΔT| at {float(field.depth[min(layer, field.sizes['depth'] - 1)]):.0f} m"
-    )
+    fig.colorbar(mesh, ax=axes[0].tolist(), shrink=0.8, label=f"mean RankGauss |ΔT| at {float(field.depth[layer]):.0f} m")
     return _save(fig, path)
 
 

@@ -72,11 +72,28 @@ def test_paths_plan_draws_one_panel_per_planner_with_its_tracks_and_obstacles(tm
     assert_png(path, figures.paths_plan(field, {"greedy": tracks(2), "random": tracks(3)}, SCENARIO, path, layer=3))
     *panels, colourbar = drawn[0].axes
     assert [ax.get_title() for ax in panels] == ["greedy", "random"]
-    assert [len(ax.get_lines()) for ax in panels] == [3 * 2, 3 * 3]  # track, samples and start of each AUV
-    np.testing.assert_allclose(panels[1].get_lines()[3].get_ydata(), 17.8)  # the second AUV's track
+    assert [len(ax.get_lines()) for ax in panels] == [4 * 2, 4 * 3]  # track (outline and line), samples and start of each AUV
+    np.testing.assert_allclose(panels[1].get_lines()[4].get_ydata(), 17.8)  # the second AUV's track
     patches = [type(p) for p in panels[0].patches]
     assert patches.count(Circle) == 1 and patches.count(Rectangle) == 2
     assert panels[0].get_xlim() == (112.0, float(field.lon[-1])) and colourbar.get_ylabel() == "mean RankGauss |ΔT| at 30 m"
+
+
+def test_paths_plan_shows_the_layer_the_auvs_sample_with_its_land_and_the_region(tmp_path, drawn):
+    mask = np.ones((N_LAYER, N_LAT, N_LON), bool)
+    mask[4, :, :3] = False  # seabed in the west at the layer the tracks sample most
+    field = make_field(mask=mask)
+    deep = tracks(2).assign(depth=lambda ds: ds.depth * 0 + float(field.depth[4]))
+    path = tmp_path / "plan.png"
+    scenario = {"region": {"lon": [112.4, 113.0], "lat": None}}
+    assert_png(path, figures.paths_plan(field, {"greedy": deep}, scenario, path))
+    panel, colourbar = drawn[0].axes
+    assert colourbar.get_ylabel() == f"mean RankGauss |ΔT| at {float(field.depth[4]):.0f} m"
+    land = panel.collections[1].get_array()  # the background, then land and seabed at that layer (whole cells)
+    assert int(np.ma.count(land)) == 3 * N_LAT
+    (region,) = [p for p in panel.patches if isinstance(p, Rectangle)]
+    assert region.get_x() == 112.4 and region.get_width() == pytest.approx(0.6)
+    assert region.get_height() == pytest.approx(float(field.lat[-1] - field.lat[0]))  # no lat bounds: the field's extent
 
 
 def test_paths_3d_draws_depth_downwards(tmp_path, drawn):
