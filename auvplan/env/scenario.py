@@ -265,6 +265,7 @@ def _magnitude_problems(scenario: Scenario):
 # Where a fleet made for a box enters it (auvplan.choices.EDGES but auto), and the heading that carries it across the box
 # (degrees counter-clockwise from east)
 ENTRY_HEADINGS = {"east": 180.0, "west": 0.0, "north": 270.0, "south": 90.0}
+INSIDE_CELLS = 1e-3  # a start's cell centre lies this far (in cells) inside the box, so that rounding never puts it on the edge
 
 
 def scenario_for_box(field, lon: Bounds, lat: Bounds, *, auvs: int | None = None, layer: int = 1, edge: str = "auto",
@@ -274,6 +275,7 @@ def scenario_for_box(field, lon: Bounds, lat: Bounds, *, auvs: int | None = None
     The starts are the first water cells met coming into the box from ``edge`` (the centre of the
     cell in each row, for ``east``/``west``, or column, for ``north``/``south``), spread evenly
     along it; every AUV heads across the box towards the opposite edge; the region is the box.
+    Only cells whose centres lie inside the box count (a centre on its edge does not).
 
     Parameters
     ----------
@@ -332,8 +334,9 @@ def scenario_for_box(field, lon: Bounds, lat: Bounds, *, auvs: int | None = None
         raise ConfigError(f"{box}: crosses the longitude seam of {where} ({extent}); give it in the field's convention")
     if x[1] < 0 or x[0] > n_lon - 1 or y[1] < 0 or y[0] > n_lat - 1:
         raise ConfigError(f"{box} lies outside the field {where} ({extent})")
-    cols = np.arange(max(0, math.ceil(x[0] - 1e-9)), min(n_lon - 1, math.floor(x[1] + 1e-9)) + 1)
-    rows = np.arange(max(0, math.ceil(y[0] - 1e-9)), min(n_lat - 1, math.floor(y[1] + 1e-9)) + 1)
+    # the cells whose centres lie inside the box by a margin that the starts' rounding (5 decimals) cannot undo
+    cols = np.arange(max(0, math.ceil(x[0] + INSIDE_CELLS)), min(n_lon - 1, math.floor(x[1] - INSIDE_CELLS)) + 1)
+    rows = np.arange(max(0, math.ceil(y[0] + INSIDE_CELLS)), min(n_lat - 1, math.floor(y[1] - INSIDE_CELLS)) + 1)
     if not (cols.size and rows.size):
         raise ConfigError(f"{box} holds no cell centre of {where} ({extent}): widen it")
     if not 1 <= layer <= n_layer:
@@ -360,7 +363,7 @@ def scenario_for_box(field, lon: Bounds, lat: Bounds, *, auvs: int | None = None
         raise ConfigError(f"{box}: {n} AUVs need {n} water cells along the {edge} edge at layer {layer}, "
                           f"{where} has {len(cells)} there (one AUV per cell)")
     chosen = [cells[int((k + 0.5) * len(cells) / n)] for k in range(n)]
-    starts = [[round(float(grid.lon[j]), 4), round(float(grid.lat[i]), 4), layer] for i, j in chosen]
+    starts = [[round(float(grid.lon[j]), 5), round(float(grid.lat[i]), 5), layer] for i, j in chosen]
     interval_h = float((field.time.values[1] - field.time.values[0]) / np.timedelta64(1, "h")) if field.sizes["time"] > 1 else 6.0
     mapping = {
         "name": name,
