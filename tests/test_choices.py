@@ -27,11 +27,13 @@ def test_the_names_are_known_without_importing_what_they_name():
 def test_the_other_tuples_are_the_ones_their_modules_check_against():
     from auvplan.agents import sweeps
     from auvplan.da import particle
+    from auvplan.env import scenario
     from auvplan.ocean import frames
     from auvplan.steps import plan
 
     assert particle.RESAMPLERS is choices.RESAMPLERS and frames.TIME_METHODS is choices.TIME_METHODS
     assert sweeps.DEVICES is choices.DEVICES and plan.PATH_FORMATS is choices.PATH_FORMATS
+    assert scenario.EDGES is choices.EDGES and list(scenario.ENTRY_HEADINGS) == [edge for edge in choices.EDGES if edge != "auto"]
 
 
 def test_every_device_name_is_one_the_trainer_resolves():

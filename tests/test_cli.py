@@ -184,7 +184,7 @@ def test_bad_options(tmp_path, option, message):
 CHOICES = [("assimilate", "--method", choices.FILTERS), ("assimilate", "--resampling", choices.RESAMPLERS), ("plan", "--planner", choices.PLANNERS),
            ("plan", "--format", choices.PATH_FORMATS), ("plan", "--device", choices.DEVICES), ("train", "--agent", choices.CORES),
            ("train", "--device", choices.DEVICES), ("cycle", "--planner", choices.PLANNERS), ("cycle", "--method", choices.FILTERS),
-           ("prep", "--time-method", choices.TIME_METHODS)]
+           ("prep", "--time-method", choices.TIME_METHODS), ("scenario", "--edge", choices.EDGES)]
 
 
 @pytest.mark.parametrize("command, option, names", CHOICES)

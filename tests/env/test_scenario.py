@@ -5,8 +5,8 @@ from typer.testing import CliRunner
 
 from auvplan.cli import app
 from auvplan.env import FleetEnv, Scenario
-from auvplan.env.scenario import scenario_for_box
 from auvplan.env.info import info_variables
+from auvplan.env.scenario import scenario_for_box
 from auvplan.errors import ConfigError
 from auvplan.ocean.field import build_field
 from auvplan.ocean.frames import frame_times
