@@ -34,7 +34,8 @@ def new(output: Path, field_path: Path, lon: tuple[float, float], lat: tuple[flo
         mapping = scenario_for_box(field, lon, lat, name=output.stem, **choices)
         scenario = Scenario.from_mapping(mapping, str(output))
         env = FleetEnv(field, scenario)
-        header = (f"# A scenario for a box of {Path(field_path).name} (sha256 {files.sha256(field_path)[:12]}…), made by\n"
-                  f"# {files.history('scenario')}\n# Edit it freely; `auvplan scenario {output.name} --field FIELD.nc` checks it again.\n")
+        comments = [f"A scenario for a box of {Path(field_path).name} (sha256 {files.sha256(field_path)[:12]}…), made by",
+                    files.history("scenario"), f"Edit it freely; `auvplan scenario {output.name} --field FIELD.nc` checks it again."]
+        header = "".join(f"# {' '.join(line.splitlines())}\n" for line in comments)  # a line break in a file name stays in its comment
         files.write_text(output, header + yaml.safe_dump(mapping, sort_keys=False, default_flow_style=None, allow_unicode=True))
     return Scenario.from_yaml(output), env
