@@ -314,6 +314,8 @@ def scenario_for_box(field, lon: Bounds, lat: Bounds, *, auvs: int | None = None
     """
     where = field.encoding.get("source", "field")
     box = f"box lon {_bounds_text(lon)}, lat {_bounds_text(lat)}"
+    if not np.isfinite([*lon, *lat]).all():
+        raise ConfigError(f"{box}: the bounds must be finite numbers")
     if not (lon[0] < lon[1] and lat[0] < lat[1]):
         raise ConfigError(f"{box}: each lower bound must be below its upper bound (west < east, south < north)")
     if not (-90 <= lat[0] and lat[1] <= 90 and -180 <= lon[0] and lon[1] <= 360):
@@ -346,8 +348,9 @@ def scenario_for_box(field, lon: Bounds, lat: Bounds, *, auvs: int | None = None
         raise ConfigError(f"{box} is all land in {where}: no water cell at any depth")
     if not water[layer - 1].any():
         wet = [k + 1 for k in range(n_layer) if water[k].any()]
+        layers = f"{wet[0]}…{wet[-1]}" if wet == list(range(wet[0], wet[-1] + 1)) else ", ".join(map(str, wet))
         raise ConfigError(f"{box}: no water at layer {layer} ({grid.depth[layer - 1]:.0f} m) in {where}; "
-                          f"the box has water at layers {wet[0]}…{wet[-1]}: start in one of them")
+                          f"the box has water at layers {layers}: start in one of them")
     wet = water[layer - 1]
     # the water cells on each edge's own outer line, and the first water cell of each line coming in from the edge
     outer = {"east": wet[:, -1], "west": wet[:, 0], "north": wet[-1, :], "south": wet[0, :]}
@@ -357,7 +360,7 @@ def scenario_for_box(field, lon: Bounds, lat: Bounds, *, auvs: int | None = None
     lines = np.flatnonzero(across.any(axis=1))
     firsts = [np.flatnonzero(across[i])[-1 if edge in ("east", "north") else 0] for i in lines]
     cells = [(rows[i], cols[j]) if edge in ("east", "west") else (rows[j], cols[i]) for i, j in zip(lines, firsts)]
-    along_km = grid.dy_km if edge in ("east", "west") else float(grid.dx_km((y[0] + y[1]) / 2))
+    along_km = grid.dy_km if edge in ("east", "west") else float(grid.dx_km((rows[0] + rows[-1]) / 2))
     n = auvs or max(1, min(len(cells), round(len(cells) * along_km / spacing_km)))
     if n > len(cells):
         raise ConfigError(f"{box}: {n} AUVs need {n} water cells along the {edge} edge at layer {layer}, "

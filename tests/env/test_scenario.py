@@ -144,6 +144,7 @@ def _coast_at_depth():
         ((120.0, 121.0), (17.2, 18.5), {}, r"box lon \[120, 121\], lat \[17.2, 18.5\] lies outside the field field.nc \(lon 112.000…114.900"),
         ((112.52, 112.58), (17.2, 18.5), {}, "holds no cell centre of field.nc"),
         ((113.5, 112.5), (17.2, 18.5), {}, "each lower bound must be below its upper bound"),
+        ((112.5, float("nan")), (17.2, 18.5), {}, "the bounds must be finite numbers"),
         ((112.5, 113.5), (17.2, 95.0), {}, "latitudes in -90…90"),
         ((112.5, 113.5), (17.2, 18.5), {"layer": 11}, r"layer 11: field.nc has layers 1…10 \(0…90 m\)"),
         ((112.5, 113.5), (17.2, 18.5), {"auvs": 15}, "15 AUVs need 15 water cells along the east edge at layer 1, field.nc has 12 there"),
