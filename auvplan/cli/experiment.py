@@ -137,6 +137,8 @@ def cycle(
     seeds: Annotated[str | None, typer.Option(help="Run every strategy once per seed, e.g. 0,1,2 (CIs over them); default: --seed.")] = None,
     plan_on: Annotated[str, typer.Option(help="Information tables from the window's forecast (what the fleet learned) or the free "
                                               "ensemble (an ablation): forecast or free.")] = "forecast",
+    train_minutes: Annotated[float | None, typer.Option(help="Fine-tune each --checkpoint's policy for this many minutes on every "
+                                                              "window's forecast before it plans (on the reward it was trained on).")] = None,
     chunks: ChunksOption = None,
     scheduler: SchedulerOption = None,
     workers: Annotated[
@@ -157,7 +159,7 @@ def cycle(
     with cluster(scheduler, workers, processes=False) as client, stage_progress(None, f"cycling {cycles} windows") as on_loop:
         rows = step.run(ocean, scenario, output, cycles=cycles, checkpoints=checkpoint or [], planners=[p.value for p in planner or []],
                         settings=settings, members=members, seeds=seeds_option(seeds) if seeds is not None else [seed], overwrite=overwrite,
-                        on_loop=on_loop, plan_on=plan_on, chunks=blocks, client=client)
+                        on_loop=on_loop, plan_on=plan_on, chunks=blocks, client=client, train_minutes=train_minutes)
     table = Table(title="analysis RMSE against the truth per window (°C, mean ± 95 % CI over seeds; gain over random paths, paired)",
                   title_justify="left")
     for column in ("window", "strategy", "seeds", "analysis RMSE", "gain over random"):

@@ -44,12 +44,23 @@ class LearnedPlanner:
         self.path = resolve_checkpoint(path)
         loaded = checkpoint.load(self.path, device)
         loaded.check_compatible(env.global_frames.shape[1:], env.n_auv)
-        self.record = loaded.record  # the run's agent, seed, training scenario (its sampling term), config
+        self._use(loaded.network(), loaded.record, device)
+
+    @classmethod
+    def of(cls, network: torch.nn.Module, record: checkpoint.RunRecord, device: str | torch.device = "cpu") -> LearnedPlanner:
+        """The planner of a network in memory (e.g. a fine-tuned one) with its run's ``record``."""
+        out = cls.__new__(cls)
+        out.path = None
+        out._use(network, record, device)
+        return out
+
+    def _use(self, network: torch.nn.Module, record: checkpoint.RunRecord, device) -> None:
+        self.record = record  # the run's agent, seed, training scenario (its sampling term), config
         self.device = torch.device(device)
         # channels-last 3-D layout: ~2× faster 3-D convolutions for inference on CPU (oneDNN)
-        self.net = loaded.network().to(self.device, memory_format=torch.channels_last_3d).eval()
-        self.agent = self.record.agent
-        self.masked = self.record.masked
+        self.net = network.to(self.device, memory_format=torch.channels_last_3d).eval()
+        self.agent = record.agent
+        self.masked = record.masked
         self.features = None
         self.hidden = None
 

@@ -60,7 +60,7 @@ PLAN_ON = ("forecast", "free")  # the ensemble a window's information tables com
 
 def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, planners: Sequence[str] = (), checkpoints: Sequence[Path] = (),
         settings: Settings | None = None, members: int | None = None, seeds: Sequence[int] = (0,), overwrite: bool = False,
-        on_loop=None, plan_on: str = "forecast", chunks: dict | None = None, client=None) -> list[CycleRow]:
+        on_loop=None, plan_on: str = "forecast", chunks: dict | None = None, client=None, train_minutes: float | None = None) -> list[CycleRow]:
     """Run the loop for each planner (baselines by name, learned policies by checkpoint) and for random paths, once per
     seed, on the same truth; write cycles.csv (a row per window, strategy and seed), cycles_summary.csv (mean and 95 %
     CI over the seeds, and the paired gain over random paths) and cycles.png.
@@ -70,7 +70,9 @@ def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, pla
     ``forecast`` (the window's forecast, carrying what earlier windows observed) or ``free`` (the free members, as if
     nothing had been observed: the ablation that measures the loop's own value). ``chunks`` reads the ensemble in dask
     blocks (:func:`~auvplan.loaders.load_prior`) and a ``distributed`` ``client`` runs each window's analyses and
-    propagation on its workers (:func:`~auvplan.da.window.run_window`); neither changes the result.
+    propagation on its workers (:func:`~auvplan.da.window.run_window`); neither changes the result. With
+    ``train_minutes`` each learned policy is fine-tuned for that long on every window's field before it plans
+    (:func:`auvplan.agents.finetune.fine_tune`, on the reward it was trained on), carrying its weights to the next window.
     """
     settings = settings or Settings()
     validated(settings, "cycle options")
@@ -79,6 +81,9 @@ def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, pla
         raise ConfigError(f"--plan-on must be one of {', '.join(PLAN_ON)}, got '{plan_on}'")
     if cycles < 1:
         raise ConfigError(f"--cycles must be at least 1, got {cycles}")
+    if train_minutes is not None and not (train_minutes > 0 and checkpoints):
+        raise ConfigError(f"--train-minutes fine-tunes a --checkpoint's policy and must be positive, got {train_minutes}"
+                          + ("" if checkpoints else " without a --checkpoint"))
     seeds = [int(seed) for seed in seeds]
     if not seeds or min(seeds) < 0 or len(set(seeds)) < len(seeds):
         raise ConfigError(f"--seeds must be distinct non-negative integers, got {seeds}")
@@ -105,7 +110,9 @@ def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, pla
             for name, strategy in strategies:
                 if on_loop is not None:
                     on_loop(f"{name}, seed {seed}")
-                rows += _loop(prior, truth, scenario, name, strategy, settings, seed, cycles, plan_on, client)
+                tune = train_minutes if strategy.checkpoint is not None else None
+                rows += _loop(prior, truth, scenario, name + " (fine-tuned)" * (tune is not None), strategy, settings, seed, cycles, plan_on,
+                              client, tune)
         rows += _free(prior, truth, cycles)
         files.write_text(outputs[0], _csv(rows))
         files.write_text(outputs[1], _summary_csv(cycle_summary(rows)))
@@ -146,17 +153,19 @@ def _window(ds: xr.Dataset | xr.DataArray, k: int):
 
 
 def _loop(prior, truth, scenario: Scenario, name: str, strategy: Choice, settings: Settings, seed: int, cycles: int,
-          plan_on: str = "forecast", client=None) -> list[CycleRow]:
+          plan_on: str = "forecast", client=None, train_minutes: float | None = None) -> list[CycleRow]:
     rng = np.random.default_rng(seed)
     increment, rows = None, []
     needs_info = strategy.needs_ensemble(scenario)
+    policy = _Policy(strategy.checkpoint) if train_minutes is not None else None
     for k in range(cycles):
         members, window_truth = _window(prior, k), _window(truth, k)
         forecast = run_window(members, no_observations(), settings, rng, initial_increment=increment,
                               keep_members=needs_info and plan_on == "forecast", client=client)
         field = window_field(forecast, members, settings if needs_info else None, plan_on)
         env = FleetEnv(field, scenario, n_envs=1, seed=seed + k)
-        track = rollout(env, strategy.build(env, seed + k)).track
+        planner = strategy.build(env, seed + k) if policy is None else policy.tuned(field, scenario, train_minutes, seed + k)
+        track = rollout(env, planner).track
         obs = _observe(window_truth, field, track, settings.filter.obs_model, rng)
         analysis = run_window(members, obs, settings, rng, initial_increment=increment, client=client)
         increment = analysis.final_increment
@@ -167,6 +176,27 @@ def _loop(prior, truth, scenario: Scenario, name: str, strategy: Choice, setting
             scenario, fleet=replace(scenario.fleet, starts=tuple(map(tuple, last.tolist())), heading_deg=float(np.mean(track["heading"][:, -1])))
         )
     return rows
+
+
+class _Policy:
+    """A learned policy fine-tuned window after window (``cycle --train-minutes``): its record and current weights."""
+
+    def __init__(self, path: Path):
+        from auvplan.agents import checkpoint  # imports torch only for a learned policy
+        from auvplan.planners.learned import resolve_checkpoint
+
+        loaded = checkpoint.load(resolve_checkpoint(path))
+        self.record = loaded.record.required(loaded.path, "--train-minutes", "config", "scenario")
+        self.network = loaded.network()
+
+    def tuned(self, field: xr.Dataset, scenario: Scenario, minutes: float, seed: int):
+        """The planner of the policy fine-tuned on ``field`` from the fleet's starts of ``scenario``, on the reward it was trained on."""
+        from auvplan.agents.finetune import fine_tune
+        from auvplan.planners.learned import LearnedPlanner
+
+        own = replace(scenario, rewards=self.record.scenario.rewards)
+        self.network = fine_tune(self.network, self.record, field, own, minutes, seed).network
+        return LearnedPlanner.of(self.network, self.record)
 
 
 def spread(values: np.ndarray) -> float:

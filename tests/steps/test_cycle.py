@@ -128,3 +128,26 @@ def test_the_loop_on_dask_blocks_and_workers_equals_the_loop_in_memory(two_windo
     for row, mine in zip(rows, here, strict=True):
         assert float(row["rmse_analysis"]) == pytest.approx(mine.rmse_analysis, abs=1e-5)  # cycles.csv keeps 5 decimals
         assert float(row["spread_forecast"]) == pytest.approx(mine.spread_forecast, abs=1e-5)
+
+
+def test_a_learned_policy_is_fine_tuned_on_every_window(two_windows, tmp_path):
+    from auvplan.agents import runs
+    from auvplan.files import write_netcdf
+
+    folder, scenario = two_windows
+    prior = load_prior(folder / "ocean" / "ensemble.nc", None, np.random.default_rng(0))
+    members = cycle._window(prior, 0)
+    write_netcdf(cycle.window_field(run_window(members, no_observations(), Settings(), np.random.default_rng(0)), members), tmp_path / "field.nc")
+    config = tmp_path / "tiny.yaml"
+    config.write_text(yaml.safe_dump({"episodes": 4, "n_envs": 2, "batch_size": 4, "learning_starts": 4, "eval_every": 2, "network": {
+        "global_channels": [2, 4], "global_pool": [[1, 2, 2], [2, 2, 2]], "global_features": 8, "local_channels": [4], "local_features": 8,
+        "hidden": 8, "fc": 8}}))
+    runs.run(tmp_path / "field.nc", scenario, tmp_path / "run", config_path=config, device="cpu")
+    with pytest.raises(ConfigError, match="--train-minutes fine-tunes a --checkpoint's policy"):
+        cycle.run(folder / "ocean", scenario, tmp_path / "refused", cycles=1, planners=["greedy"], train_minutes=1.0)
+    rows = cycle.run(folder / "ocean", scenario, tmp_path / "out", cycles=2, checkpoints=[tmp_path / "run"], train_minutes=1e-4)
+    tuned = [r for r in rows if r.strategy == "learned (fine-tuned)"]
+    assert [r.cycle for r in tuned] == [0, 1] and all(r.rmse_analysis < r.rmse_forecast for r in tuned)
+    result = CliRunner().invoke(app, ["cycle", "--ocean", str(folder / "ocean"), "--scenario", str(scenario), "--checkpoint",
+                                      str(tmp_path / "run"), "--train-minutes", "-1", "-o", str(tmp_path / "cli")])
+    assert result.exit_code == 2 and "--train-minutes" in result.output and not (tmp_path / "cli").exists()
