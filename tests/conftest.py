@@ -53,6 +53,38 @@ def cmems_like(path: Path, n_time: int = 3, step_h: float = 12.0) -> Path:
     return path
 
 
+def hycom_like(path: Path, n_time: int = 4, step_h: float = 3.0) -> Path:
+    """A HYCOM THREDDS/NCSS subset as it comes: ``water_temp`` packed int16 (``scale_factor``/``add_offset``,
+    ``_FillValue`` −30000 on a land column), ``time`` in "hours since 2000-01-01 00:00:00", 0–360 longitude, and
+    ``tau(time)``, the forecast hour, in "hours since analysis" (not a CF time)."""
+    lon, lat, depth = np.arange(244.0, 246.01, 0.5), np.arange(30.0, 32.01, 0.5), np.array([0.0, 10.0, 50.0, 100.0])
+    hours = np.arange(n_time) * step_h
+    t, z, y, x = np.meshgrid(hours, depth, lat, lon - 360.0, indexing="ij")
+    temp = analytic_temperature(t, z, y, x)
+    packed = np.round((temp - 20.0) / 0.001).astype(np.int16)
+    packed[:, :, -1, -1] = -30000  # land
+    ds = xr.Dataset(
+        {
+            "water_temp": (("time", "depth", "lat", "lon"), packed, {
+                "long_name": "Water Temperature", "standard_name": "sea_water_temperature", "units": "degC",
+                "_FillValue": np.int16(-30000), "missing_value": np.int16(-30000), "scale_factor": 0.001, "add_offset": 20.0,
+                "NAVO_code": 15}),
+            "tau": ("time", hours, {"long_name": "Tau", "units": "hours since analysis", "time_origin": "2020-07-01 00:00:00",
+                                    "NAVO_code": 56}),
+        },
+        coords={
+            "time": ("time", 179_688.0 + hours, {"long_name": "Valid Time", "units": "hours since 2000-01-01 00:00:00",
+                                                "time_origin": "2000-01-01 00:00:00", "calendar": "gregorian", "axis": "T"}),
+            "depth": ("depth", depth, {"long_name": "Depth", "standard_name": "depth", "units": "m", "positive": "down", "axis": "Z"}),
+            "lat": ("lat", lat, {"long_name": "Latitude", "standard_name": "latitude", "units": "degrees_north", "axis": "Y"}),
+            "lon": ("lon", lon, {"long_name": "Longitude", "standard_name": "longitude", "units": "degrees_east", "axis": "X"}),
+        },
+        attrs={"Conventions": "CF-1.0", "source": "HYCOM archive file", "title": "HYCOM GLBy0.08/expt_93.0"},
+    )
+    ds.to_netcdf(path, encoding={"water_temp": {"dtype": "int16"}})  # the packing attributes are written as they are
+    return path
+
+
 def paths_v1(paths: xr.Dataset) -> xr.Dataset:
     """A paths/2 dataset in the layout auvplan wrote before CF's names (paths/1): dims ``auv``, ``step``, the
     AUV names as the trajectory id, ``flag_values`` as a string, no bearing."""

@@ -187,7 +187,13 @@ def _existing(path: str | Path) -> Path:
 
 
 def decode_time(ds: xr.Dataset, path: Path) -> xr.Dataset:
-    """Decode CF times, warning about (and keeping) stamps outside the declared valid range.
+    """Decode the CF times of ``ds``, and only those, warning about (and keeping) stamps outside the declared valid range.
+
+    A time is a variable with units ``"<unit> since <date>"`` that is a time axis
+    (:func:`_is_time_variable`) or a dimension's own coordinate; other variables keep their
+    numbers, so that HYCOM's ``tau`` (``"hours since analysis"``, the forecast hour) or a
+    timedelta in a file does not stop the read. A time that cannot be decoded is an
+    :class:`InputError` naming the file, the variable, its units and its calendar.
 
     A time stamp beyond its own ``valid_max`` is a known quirk of CMEMS subsets: the attribute
     is copied from the single-record source file and does not describe the subset. A coordinate
@@ -195,35 +201,59 @@ def decode_time(ds: xr.Dataset, path: Path) -> xr.Dataset:
     (:func:`check_metadata`) is refused first.
     """
     check_metadata(ds, path)
-    for name, var in ds.variables.items():
-        if not _is_time_variable(name, var):
-            continue
-        lo, hi = var.attrs.get("valid_min"), var.attrs.get("valid_max")
-        values = np.asarray(var.values, dtype=float)
-        outside = np.zeros(values.shape, bool)
-        if lo is not None:
-            outside |= values < float(lo)
-        if hi is not None:
-            outside |= values > float(hi)
-        if outside.any():
-            log.warning(
-                "%s: %d of %d '%s' stamps lie outside the variable's valid_min/valid_max "
-                "(%s..%s); used as stored (such ranges are often copied from a source file)",
-                path, int(outside.sum()), values.size, name, lo, hi,
-            )
-        for key in ("valid_min", "valid_max", "valid_range"):
-            var.attrs.pop(key, None)
-    try:
-        return xr.decode_cf(ds, decode_times=True, mask_and_scale=False)
-    except Exception as err:
-        raise InputError(f"{path}: time cannot be decoded ({first_line(err)})") from err
+    times = [str(name) for name, var in ds.variables.items() if _is_time_variable(str(name), var) or name in ds.dims and _has_time_units(var)]
+    if not times:
+        return ds
+    ds = ds.copy()
+    for name in times:
+        var = ds.variables[name].copy(deep=False)
+        var.attrs = dict(var.attrs)
+        _warn_outside_valid_range(var, name, path)
+        ds[name] = _decoded_time(var, name, path)
+    return ds
 
 
 def _is_time_variable(name: str, var: xr.Variable) -> bool:
-    units = str(var.attrs.get("units", ""))
-    return " since " in units and (
+    """A time axis by its metadata: CF time units and a ``standard_name`` of time, an ``axis`` of T or a time axis's name."""
+    return _has_time_units(var) and (
         var.attrs.get("standard_name") == "time" or var.attrs.get("axis") == "T" or name in _AXIS_NAMES["time"]
     )
+
+
+def _has_time_units(var: xr.Variable) -> bool:
+    return " since " in str(var.attrs.get("units", ""))
+
+
+def _warn_outside_valid_range(var: xr.Variable, name: str, path: Path) -> None:
+    """Warn about stamps of time ``var`` outside its ``valid_min``/``valid_max``, and drop those attributes (in place)."""
+    lo, hi = var.attrs.get("valid_min"), var.attrs.get("valid_max")
+    values = np.asarray(var.values, dtype=float)
+    outside = np.zeros(values.shape, bool)
+    if lo is not None:
+        outside |= values < float(lo)
+    if hi is not None:
+        outside |= values > float(hi)
+    if outside.any():
+        log.warning(
+            "%s: %d of %d '%s' stamps lie outside the variable's valid_min/valid_max "
+            "(%s..%s); used as stored (such ranges are often copied from a source file)",
+            path, int(outside.sum()), values.size, name, lo, hi,
+        )
+    for key in ("valid_min", "valid_max", "valid_range"):
+        var.attrs.pop(key, None)
+
+
+def _decoded_time(var: xr.Variable, name: str, path: Path) -> xr.Variable:
+    """Time ``var`` decoded to datetimes (read now, so that a bad stamp fails here), or an InputError naming it."""
+    units, calendar = var.attrs.get("units"), var.attrs.get("calendar", "standard")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # e.g. "unable to decode ... into pandas; using cftime": the message below says it all
+            return xr.coders.CFDatetimeCoder().decode(var, name=name).load()
+    except Exception as err:  # xarray raises ValueError, OverflowError or OutOfBoundsDatetime
+        reason = first_line(err, 400).split(". Try opening")[0]  # (xarray's advice names its own options, not auvplan's)
+        raise InputError(f"{path}: time variable '{name}' (units {units!r}, calendar {calendar!r}) cannot be decoded: "
+                         f"{first_line(InputError(reason), 160)}") from err
 
 
 def find_variable(ds: xr.Dataset, kind: str, path: Path, required: bool = True) -> str | None:

@@ -5,7 +5,7 @@ import xarray as xr
 
 from auvplan.errors import InputError
 from auvplan.ocean import ingest
-from tests.conftest import DATA, analytic_temperature
+from tests.conftest import DATA, analytic_temperature, hycom_like
 
 
 def load(path, land_value=-10.0, temp_range=(-5.0, 45.0)):
@@ -161,3 +161,27 @@ def test_bad_files(tmp_path, make, message):
 def test_missing_file():
     with pytest.raises(InputError, match="no such file"):
         ingest.open_dataset("/nonexistent/forecast.nc")
+
+
+def test_a_hycom_subset_keeps_tau_as_numbers_and_decodes_time(tmp_path):
+    path = hycom_like(tmp_path / "hycom.nc")
+    ds = ingest.open_dataset(path)
+    assert ds["time"].dtype.kind == "M" and pd.Timestamp(ds["time"].values[0]) == pd.Timestamp("2020-07-01")
+    assert ds["tau"].dtype.kind == "f" and ds["tau"].attrs["units"] == "hours since analysis"
+    np.testing.assert_array_equal(ds["tau"].values, [0.0, 3.0, 6.0, 9.0])
+    temp = ingest.load_temperature(ds, path)
+    assert float(temp.isel(time=1, depth=1, lat=0, lon=0)) == pytest.approx(analytic_temperature(3.0, 10.0, 30.0, -116.0), abs=1e-3)
+    assert np.isnan(temp.values[:, :, -1, -1]).all()  # the int16 _FillValue: land
+
+
+@pytest.mark.parametrize("units", ["hours since analysis", "fortnights since 2000-01-01", "hours since the big bang began in earnest"])
+def test_an_undecodable_time_is_named_with_its_units(tmp_path, units):
+    path = hycom_like(tmp_path / "hycom.nc")
+    ds = xr.open_dataset(path, decode_times=False)
+    ds["time"].attrs["units"] = units
+    ds.to_netcdf(tmp_path / "bad.nc")
+    with pytest.raises(InputError) as caught:
+        ingest.open_dataset(tmp_path / "bad.nc")
+    message = str(caught.value)
+    assert message.startswith(f"{tmp_path / 'bad.nc'}: time variable 'time' (units {units!r}, calendar 'gregorian') cannot be decoded")
+    assert "decode_times" not in message and "\n" not in message  # xarray's advice names its own options, not auvplan's

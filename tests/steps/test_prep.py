@@ -9,7 +9,7 @@ from auvplan.errors import InputError, OutputError
 from auvplan.files import sha256
 from auvplan.steps import prep
 from auvplan.steps.prep import PrepOptions
-from tests.conftest import DATA, TINY
+from tests.conftest import DATA, TINY, hycom_like
 
 
 @pytest.fixture(scope="module")
@@ -172,3 +172,23 @@ def test_a_large_forecast_is_prepped_in_blocks_with_the_in_memory_numbers(tiny_f
     assert json.loads(blocked.attrs["auvplan_options"])["chunks"] == {"lat": 6, "lon": 7}  # bounded memory, recorded
     for name in field.data_vars:
         np.testing.assert_array_equal(blocked[name].values, field[name].values, err_msg=name)
+
+
+def test_a_hycom_subset_is_prepped_by_the_cli_and_the_api(tmp_path):
+    """HYCOM's tau ("hours since analysis") stays a number; the field is the same from the command line and from Python,
+    with the dataset opened by xarray undecoded (xarray itself cannot decode tau)."""
+    from typer.testing import CliRunner
+
+    import auvplan
+    from auvplan.cli import app
+
+    path = hycom_like(tmp_path / "hycom.nc")
+    out = tmp_path / "field.nc"
+    result = CliRunner().invoke(app, ["prep", str(path), "-o", str(out), "--frames", "3", "--interval", "3h"])
+    assert result.exit_code == 0, result.output
+    written = xr.open_dataset(out)
+    validate_field(written, out)
+    np.testing.assert_array_equal(written.time.values, np.array(["2020-07-01T00", "2020-07-01T03", "2020-07-01T06"], "datetime64[ns]"))
+    field = auvplan.prepare(xr.open_dataset(path, decode_times=False), frames=3, interval="3h")
+    np.testing.assert_array_equal(written.temp.values, field.temp.values.astype(np.float32))
+    np.testing.assert_array_equal(written.lon.values, [-116.0, -115.5, -115.0, -114.5, -114.0])
