@@ -46,24 +46,45 @@ def assimilation_table(scored, method: str) -> Table:
 
 
 def field_table(ds, path: Path) -> Table:
-    """A rich table of a dataset's gridded variables: dims, units, min, mean, max over finite values."""
+    """A rich table of a dataset's gridded variables: dims, units, min, mean, max and the share of finite values.
+
+    Numbers are summarised over their finite values; datetimes (``datetime64``) by their earliest, mean
+    and latest stamp (UTC, to the minute) over the stamps that are not NaT; durations (``timedelta64``) in
+    hours. A cell too wide for the table wraps onto more lines instead of being cut.
+    """
     title = f"{path}  ·  " + "  ".join(f"{d}={n}" for d, n in ds.sizes.items())
     tables = [str(name) for name, var in ds.data_vars.items() if var.dims == ("quantile",)]
     caption = f"plus {len(tables)} RankGauss tables of {ds.sizes['quantile']} quantiles" if tables else None
     table = Table(title=title, title_justify="left", caption=caption, caption_justify="left")
-    table.add_column("variable", no_wrap=True)
-    table.add_column("dims", no_wrap=True)
-    table.add_column("units")
+    for column in ("variable", "dims", "units"):
+        table.add_column(column, overflow="fold")
     for column in ("min", "mean", "max", "finite"):
-        table.add_column(column, justify="right")
+        table.add_column(column, justify="right", overflow="fold")
     for name, var in ds.data_vars.items():
         if name in tables:
             continue
-        low, mean, high, finite, size = _stats(var) if var.dtype.kind in "fiu" else (0.0, 0.0, 0.0, 0, 1)
-        stats = [f"{v:.3g}" for v in (low, mean, high)] if finite else ["", "", ""]
+        units, stats, finite, size = _summary(var)
         share = f"{100 * finite / size:.0f}%" if size else "empty"
-        table.add_row(str(name), ",".join(map(str, var.dims)), str(var.attrs.get("units", "")), *stats, share)
+        table.add_row(str(name), ",".join(map(str, var.dims)), units, *(stats if finite else ["", "", ""]), share)
     return table
+
+
+def _summary(var) -> tuple[str, list[str], int, int]:
+    """Units, [min, mean, max] as text, count of finite values and size of one variable (see :func:`field_table`)."""
+    import numpy as np  # not at the top: the CLI imports this module at start
+
+    kind = var.dtype.kind
+    if kind in "fiu":
+        low, mean, high, finite, size = _stats(var)
+        return str(var.attrs.get("units", "")), [f"{v:.3g}" for v in (low, mean, high)], finite, size
+    if kind == "M":  # NaT → NaN; ns since the epoch, summarised as numbers, shown as stamps
+        low, mean, high, finite, size = _stats(var.astype("datetime64[ns]").astype(np.int64).where(var.notnull()))
+        stamps = [str(np.datetime64(int(v), "ns").astype("datetime64[m]")) if np.isfinite(v) else "" for v in (low, mean, high)]
+        return "UTC", stamps, finite, size
+    if kind == "m":
+        low, mean, high, finite, size = _stats(var.astype("timedelta64[ns]").astype(np.int64).where(var.notnull()) / 3.6e12)
+        return "h", [f"{v:.3g}" for v in (low, mean, high)], finite, size
+    return str(var.attrs.get("units", "")), ["", "", ""], 0, max(int(var.size), 1)
 
 
 BLOCK_VALUES = 1 << 20  # values read at a time by :func:`_stats`: a variable of any size is summarised in bounded memory

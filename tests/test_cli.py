@@ -236,3 +236,13 @@ def test_exit_codes_pass_through_and_brackets_survive(tmp_path):
     bad.write_text("fleet: {starts: [[117.0, 16.0, 0.0]]}\n")
     result = invoke("scenario", bad)
     assert result.exit_code == 2 and "is not [lon, lat, 1-based layer]" in result.output
+
+
+def test_info_prints_whole_values_outside_a_terminal(tmp_path):
+    """Piped or in a log, rich assumes 80 columns: `info` prints the table as wide as its values instead of cutting them."""
+    name, units = "sea_water_potential_temperature_anomaly_of_the_ensemble_mean", "degrees Celsius relative to the climatology"
+    xr.Dataset({name: (("x",), np.arange(3.0), {"units": units})}).to_netcdf(tmp_path / "wide.nc")
+    result = invoke("info", tmp_path / "wide.nc")
+    assert result.exit_code == 0, result.output
+    row = next(line for line in result.output.splitlines() if name in line)
+    assert units in row and "…" not in result.output and row.rstrip().endswith("100% │")

@@ -46,5 +46,13 @@ def info(path: Annotated[Path, typer.Argument(help="A NetCDF file written by auv
     from auvplan.ocean.ingest import open_dataset
     from auvplan.summaries import field_table
 
-    console.print(field_table(open_dataset(path, check_size=False), path))  # read block by block, however much a file declares
+    table = field_table(open_dataset(path, check_size=False), path)  # read block by block, however much a file declares
+    # outside a terminal (a pipe, a log) as wide as the table needs: nothing cut at the 80 columns rich assumes there
+    if console.is_terminal:
+        console.print(table)  # the terminal's width; a cell too wide wraps (field_table folds, never cuts)
+        return
+    from rich.console import Console
+
+    natural = console.measure(table, options=console.options.update(max_width=10_000)).maximum
+    Console(width=max(console.width, natural), quiet=console.quiet).print(table)
 
