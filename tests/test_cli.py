@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+import typer
 import xarray as xr
 from typer.testing import CliRunner
 
@@ -246,3 +247,58 @@ def test_info_prints_whole_values_outside_a_terminal(tmp_path):
     assert result.exit_code == 0, result.output
     row = next(line for line in result.output.splitlines() if name in line)
     assert units in row and "…" not in result.output and row.rstrip().endswith("100% │")
+
+
+def test_global_flags_may_follow_the_command_and_list_options_take_every_value():
+    group = typer.main.get_command(app)
+    normalised = group.normalised
+    assert normalised(["prep", "f.nc", "-o", "x.nc", "-q"]) == (["-q", "prep", "f.nc", "-o", "x.nc"], [])
+    assert normalised(["--debug", "info", "f.nc", "-v"]) == (["--debug", "-v", "info", "f.nc"], [])
+    assert normalised(["prep", "f.nc", "--currents", "a.nc", "b.nc", "-o", "x.nc"]) == (
+        ["prep", "f.nc", "--currents", "a.nc", "--currents", "b.nc", "-o", "x.nc"], ["--currents"])
+    assert normalised(["prep", "f.nc", "--currents=a.nc", "b.nc"]) == (["prep", "f.nc", "--currents=a.nc", "--currents", "b.nc"], ["--currents"])
+    assert normalised(["cycle", "--planner", "greedy", "random", "-q"]) == (["-q", "cycle", "--planner", "greedy", "--planner", "random"],
+                                                                            ["--planner"])
+    # an option's value is never taken for a flag, and nothing after -- is touched
+    assert normalised(["plan", "--scenario", "-q", "--", "-v"]) == (["plan", "--scenario", "-q", "--", "-v"], [])
+    assert normalised(["nosuch", "-q"]) == (["nosuch", "-q"], [])
+
+
+def test_quiet_and_verbose_work_after_the_command(tmp_path):
+    path = tmp_path / "f.nc"
+    xr.Dataset({"temp": (("x",), np.arange(3.0))}).to_netcdf(path)
+    assert "temp" in invoke("info", path).output
+    after = invoke("info", path, "-q")
+    assert after.exit_code == 0 and after.output == ""
+    both = invoke("info", path, "--quiet", "--verbose")
+    assert both.exit_code == 2 and "at most one of --verbose and --quiet" in both.output
+
+
+def test_currents_take_a_list_of_files(tiny_ocean_dir, tmp_path):
+    """`--currents a.nc b.nc` reads both (not b.nc as a second forecast), as `--currents a.nc --currents b.nc` does;
+    a FORECAST given after the list is missing, and the message says why."""
+    currents = xr.open_dataset(tiny_ocean_dir / "currents.nc", decode_times=False)
+    halves = [tmp_path / "c0.nc", tmp_path / "c1.nc"]
+    currents.isel(time=slice(0, 3)).to_netcdf(halves[0])
+    currents.isel(time=slice(3, None)).to_netcdf(halves[1])
+    listed = invoke("prep", tiny_ocean_dir / "forecast.nc", "--currents", *halves, "-o", tmp_path / "listed.nc", "-q")
+    assert listed.exit_code == 0, listed.output
+    repeated = invoke("prep", tiny_ocean_dir / "forecast.nc", "--currents", halves[0], "--currents", halves[1], "-o", tmp_path / "repeated.nc")
+    assert repeated.exit_code == 0, repeated.output
+    written = xr.open_dataset(tmp_path / "listed.nc")
+    assert {"input_currents_0", "input_currents_1"} <= set(written.attrs) and "input_forecast" in written.attrs
+    np.testing.assert_array_equal(written.u.values, xr.open_dataset(tmp_path / "repeated.nc").u.values)
+    after = invoke("prep", "--currents", *halves, tiny_ocean_dir / "forecast.nc", "-o", tmp_path / "after.nc")
+    assert after.exit_code == 2 and "--currents took every file up to the next option; give FORECAST before --currents" in after.output
+    assert len(after.output.strip().splitlines()) == 1 and not (tmp_path / "after.nc").exists()
+
+
+@pytest.mark.parametrize("command", [[], *([name] for name in ("synth", "prep", "train", "sweep", "plan", "assimilate", "report", "cycle",
+                                                                "scenario", "info"))])
+def test_flags_show_no_metavar_in_help(command):
+    """A flag takes no value, so its help line shows none (typer's rich help printed `--overwrite <bool>`)."""
+    result = invoke(*command, "--help", env={"COLUMNS": "200"})
+    assert result.exit_code == 0 and "<bool>" not in result.output
+    flags = ("--overwrite ", "--local ", "-q, --quiet ", "--help ", "--propagation ", "--resume ")
+    names = [line.split("  ")[1] for line in result.output.splitlines() if line.lstrip().startswith(flags)]
+    assert "--help" in names and all(f"{name.split(' / ')[0]} " in flags for name in names)

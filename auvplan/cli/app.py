@@ -32,12 +32,21 @@ except ImportError:  # pragma: no cover - older typer on click itself
 
 
 class _OneLineErrors(TyperGroup):
-    """Usage errors (missing or bad option, unknown command) as one line on stderr, exit code 2."""
+    """Usage errors (missing or bad option, unknown command) as one line on stderr, exit code 2; the command line read
+    as users write it (:meth:`normalised`)."""
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        given = list(sys.argv[1:] if args is None else args)
+        args, lists = self.normalised(given)
         try:
-            with invocation.command_line(sys.argv[1:] if args is None else args):  # for the history attribute of the outputs
-                code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+            with invocation.command_line(given):  # for the history attribute of the outputs
+                try:
+                    code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+                except click_errors.MissingParameter as err:
+                    if lists and err.param is not None and err.param.param_type_name == "argument":
+                        err.message = (f"{' and '.join(lists)} took every file up to the next option; give "
+                                       f"{str(err.param.name).upper()} before {lists[0]}")
+                    raise
         except click_errors.NoArgsIsHelpError as err:  # `auvplan` alone: the help, as before
             if not standalone_mode:
                 raise
@@ -57,6 +66,47 @@ class _OneLineErrors(TyperGroup):
         if standalone_mode:
             sys.exit(code if isinstance(code, int) else 0)
         return code
+
+    def normalised(self, args: list[str]) -> tuple[list[str], list[str]]:
+        """``args`` as click parses them, and the list options that took more than one value.
+
+        Two liberties users expect: the global flags (``-q``, ``-v``, ``--debug``) may follow the command
+        (``auvplan prep f.nc -o field.nc -q``); they are moved before it. An option that may be repeated
+        (``--currents``, ``--compare``, …) takes every value up to the next option: ``--currents a.nc b.nc``
+        is ``--currents a.nc --currents b.nc``, not a second FORECAST. Everything after ``--`` is left as it is.
+        """
+        flags = {name for param in self.params if getattr(param, "is_flag", False) and not getattr(param, "is_eager", False)
+                 for name in (*param.opts, *param.secondary_opts)}
+        at = next((i for i, token in enumerate(args) if not token.startswith("-")), None)
+        if at is None or args[at] not in self.commands:
+            return args, []
+        command = self.commands[args[at]]
+        valued = {name: param for param in command.params if not getattr(param, "is_flag", True) for name in param.opts}
+        moved, rest, lists, i = [], [], [], at + 1
+        while i < len(args):
+            token = args[i]
+            i += 1
+            if token == "--":
+                rest += args[i - 1:]
+                break
+            name = token.split("=", 1)[0] if token.startswith("--") else token
+            if token in flags and token not in valued:
+                moved.append(token)
+                continue
+            rest.append(token)
+            if name not in valued:
+                continue
+            if name == token and i < len(args):  # its value is the next token
+                rest.append(args[i])
+                i += 1
+            if valued[name].multiple:
+                taken = 0
+                while i < len(args) and not args[i].startswith("-"):
+                    rest += [name, args[i]]
+                    i, taken = i + 1, taken + 1
+                if taken and name not in lists:
+                    lists.append(name)
+        return [*args[:at], *moved, args[at], *rest], lists
 
 
 T = TypeVar("T")

@@ -65,7 +65,9 @@ def prep(
     ],
     output: Annotated[Path, typer.Option("--output", "-o", help="field.nc to write.")],
     currents: Annotated[
-        list[Path] | None, typer.Option(help="Currents file (any regular grid; repeat for several); default: velocities in FORECAST if any.")
+        list[Path] | None,
+        typer.Option(help="Currents files (any regular grid), split along time: --currents a.nc b.nc or the option repeated; "
+                          "default: velocities in FORECAST if any."),
     ] = None,
     ensemble: Annotated[
         Path | None, typer.Option(help="Prior ensemble (member dim) on the forecast's grid and frames: adds the tables of the info reward.")

@@ -119,8 +119,10 @@ def _current_variables(currents, temp, mask, times, time_method, path) -> dict:
     out = {}
     for name, component, long_name in (("u", u, "eastward sea water velocity"), ("v", v, "northward sea water velocity")):
         on_grid = regrid_currents(component, temp, mask, path)
-        if is_lazy(on_grid):  # regridded frame by frame; interpolated in time on the field's blocks
+        if is_lazy(on_grid) and is_lazy(temp.data):  # regridded frame by frame; interpolated in time on the field's blocks
             on_grid = on_grid.rechunk((-1,) + temp.data.chunks[1:])
+        elif is_lazy(on_grid):  # lazy currents (several files) on an in-memory field: the field is in memory
+            on_grid = compute(on_grid)
         regridded = xr.DataArray(on_grid, dims=component.dims, coords={"time": component.time.values})
         framed = interpolate_time(regridded, times, time_method, path).data
         attrs = {"units": "m s-1", "long_name": long_name, "standard_name": f"{long_name.split()[0]}_sea_water_velocity"}
