@@ -1,7 +1,7 @@
 """auvplan: adaptive observation planning for AUV fleets in the observe–assimilate cycle.
 
-The Python API (:mod:`auvplan.api`: :func:`synth`, :func:`prepare`, :func:`plan`, :func:`assimilate`)
-is imported on first use, so that ``import auvplan`` and the command line start without xarray or torch.
+The Python API (:mod:`auvplan.api`: :func:`synth`, :func:`prepare`, :func:`plan`, :func:`assimilate`,
+:func:`save`) is imported on first use, so that ``import auvplan`` and the command line start without xarray or torch.
 """
 
 from __future__ import annotations
@@ -9,9 +9,9 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs; at run time see __getattr__
-    from auvplan.api import assimilate, plan, prepare, synth
+    from auvplan.api import assimilate, plan, prepare, save, synth
 
-__all__ = ["__version__", "assimilate", "plan", "prepare", "synth"]
+__all__ = ["__version__", "assimilate", "plan", "prepare", "save", "synth"]
 _API = frozenset(__all__) - {"__version__"}
 
 
@@ -30,4 +30,5 @@ def __getattr__(name: str):
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_API))
+    """The public API only (not ``TYPE_CHECKING``, ``annotations`` or the module's machinery)."""
+    return sorted(__all__)

@@ -16,6 +16,12 @@ attributes of the files (options, versions) without input hashes, since there ar
 
 Messages name a dataset by its file (``ds.encoding["source"]``) when it was opened from one, else
 by its role (``"forecast"``, ``"prior"``, …).
+
+The datasets returned carry the encoding of the command's file on their variables, so that
+``ds.to_netcdf(path)`` writes the file the command writes (CF-1.8, float32 where it stores
+float32); :func:`save` writes it as the command does (atomically, refusing an existing file
+without ``overwrite``). A HYCOM subset is opened with ``xr.open_dataset(path, decode_times=False)``:
+xarray cannot decode its ``tau`` ("hours since analysis"), auvplan decodes only its time.
 """
 
 from __future__ import annotations
@@ -24,6 +30,7 @@ import dataclasses
 import numbers
 import os
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 import xarray as xr
@@ -44,7 +51,7 @@ from auvplan.steps import plan as plan_step
 from auvplan.steps import prep as prep_step
 from auvplan.steps import synth as synth_step
 
-__all__ = ["assimilate", "plan", "prepare", "synth"]
+__all__ = ["assimilate", "plan", "prepare", "save", "synth"]
 
 
 def synth(**options) -> dict[str, xr.Dataset]:
@@ -64,7 +71,7 @@ def synth(**options) -> dict[str, xr.Dataset]:
         currents as float32 rounded to 0.001, so a field prepared from them differs by that rounding).
     """
     layouts, _ = synth_step.simulated(from_dict(SynthConfig, options, "synth"))
-    return {name.removesuffix(".nc"): ds for name, (ds, _) in layouts.items()}
+    return {name.removesuffix(".nc"): ds for name, ds in layouts.items()}
 
 
 def prepare(forecast: xr.Dataset, currents: xr.Dataset | None = None, ensemble: xr.Dataset | None = None, **options) -> xr.Dataset:
@@ -91,7 +98,7 @@ def prepare(forecast: xr.Dataset, currents: xr.Dataset | None = None, ensemble: 
     xarray.Dataset
         The field: ``temp``, ``temp_rg``, ``dtemp`` (``gtime``), ``dtemp_rg``, ``mask``, ``u``, ``v``
         (with currents), the RankGauss tables and, with an ensemble, ``info_anomaly`` and
-        ``info_gain``; float64 (field.nc stores float32). When the forecast or the currents are
+        ``info_gain``; float64 in memory, float32 when written (the encoding of field.nc). When the forecast or the currents are
         dask-backed, so is the field, in the forecast's spatial blocks (time whole): nothing is
         computed but reductions (the range check, the water mask, the RankGauss tables) until its
         values are asked for.
@@ -214,6 +221,38 @@ def assimilate(
     options = settings.options() | {"members": prior.sizes["member"], "seed": seed, "chunks": {} if _is_dask(prior) else None}
     analysis.attrs.update(files.provenance("assimilate", options, {}))
     return analysis
+
+
+def save(ds: xr.Dataset, path: str | os.PathLike, overwrite: bool = False) -> Path:
+    """Write a dataset (a result of :func:`synth`, :func:`prepare`, :func:`plan` or :func:`assimilate`) to ``path`` as
+    the command line writes its file.
+
+    The results already carry the command's encoding on their variables (CF-1.8 types: float64 times,
+    int32, no ``_FillValue`` on coordinates; float32 where the command stores float32; its chunks,
+    compression and time units), so a plain ``ds.to_netcdf(path)`` stores the same values in the same
+    types. ``save`` adds what the command line does around the write: an existing ``path`` is refused
+    without ``overwrite``, so is one another auvplan run is writing, and the file is written to a
+    temporary name beside ``path`` and renamed onto it, so a failed write leaves nothing behind.
+
+    Parameters
+    ----------
+    ds
+        The dataset; any other dataset is written in CF-1.8's types too (:func:`auvplan.files.cf_encoding`).
+    path
+        The NetCDF-4 file to write.
+    overwrite
+        Replace ``path`` if it exists.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
+    if not isinstance(ds, xr.Dataset):
+        raise InputError(f"save: expected an xarray.Dataset, got {type(ds).__name__}")
+    path = Path(path)
+    with files.claim([path], overwrite=overwrite):
+        return files.write_netcdf(ds, path)
 
 
 def _opened(ds: xr.Dataset | None, role: str, optional: bool = False) -> tuple[xr.Dataset | None, str]:

@@ -5,7 +5,8 @@ types (:func:`cf_encoding`).
 
 A step claims its outputs before any work (:func:`claim`): each must be writable, must not be
 one of the step's inputs (through symlinks, ``..`` or hard links) and must not be in use by
-another auvplan process (an ``flock`` lock, released when the process ends however it ends).
+another auvplan process (an ``flock`` lock, or filelock's where there is no ``fcntl``, released when the
+process ends however it ends).
 Folders of outputs are made by :func:`make_folder`; files are written atomically.
 """
 
@@ -14,7 +15,6 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import errno
-import fcntl
 import hashlib
 import json
 import math
@@ -24,7 +24,7 @@ import shlex
 import signal
 import tempfile
 import threading
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -35,6 +35,11 @@ from auvplan.version import package_version
 
 if TYPE_CHECKING:  # the CLI imports this module at start: no numpy or xarray until a file is written
     import xarray as xr
+
+try:  # POSIX: flock, on the folder itself or a lock file beside a file
+    import fcntl
+except ImportError:  # pragma: no cover - Windows: the portable locks of filelock (see locked)
+    fcntl = None
 
 _VERSIONED = ("numpy", "scipy", "xarray", "netCDF4", "pandas", "torch")
 
@@ -128,7 +133,7 @@ def check_name(path: Path) -> None:
         raise OutputError(f"{path}: the file name is not valid UTF-8; choose a name in UTF-8") from None
     parent = path.parent if str(path.parent) else Path(".")
     try:
-        limit = os.pathconf(parent, "PC_NAME_MAX") if parent.is_dir() else 255
+        limit = os.pathconf(parent, "PC_NAME_MAX") if parent.is_dir() and hasattr(os, "pathconf") else 255  # (no pathconf on Windows)
     except (OSError, ValueError):
         limit = 255
     if len(os.fsencode(path.name)) + NAME_OVERHEAD > limit:
@@ -171,12 +176,14 @@ _HELD: set[str] = set()  # the locks this process holds, by resolved path (a sec
 
 @contextlib.contextmanager
 def locked(path: str | os.PathLike) -> Iterator[None]:
-    """Hold an exclusive ``flock`` on ``path``'s lock while the block runs.
+    """Hold an exclusive lock on ``path`` while the block runs.
 
-    A folder is locked itself (nothing is written into it); a file ``X`` through ``.X.lock``
-    beside it, removed again on release. The kernel drops the lock when the process ends, even
-    by ``kill -9``, so a crash never strands a stale lock (at most an unlocked ``.X.lock`` file,
-    which the next run takes over).
+    On POSIX an ``flock``: a folder is locked itself (nothing is written into it); a file ``X``
+    through ``.X.lock`` beside it, removed again on release. The kernel drops the lock when the
+    process ends, even by ``kill -9``, so a crash never strands a stale lock (at most an unlocked
+    ``.X.lock`` file, which the next run takes over). Where there is no ``fcntl`` (Windows), the
+    lock is :mod:`filelock`'s on ``.X.lock`` beside the file or the folder, which the system also
+    drops with the process.
 
     Raises
     ------
@@ -185,11 +192,23 @@ def locked(path: str | os.PathLike) -> Iterator[None]:
     """
     path = Path(path)
     folder = path.is_dir()
-    target = path if folder else path.parent / f".{path.name}.lock"
+    portable = fcntl is None
+    target = path if folder and not portable else path.parent / f".{path.name}.lock"
     key = str(target.resolve())
     busy = OutputError(f"{path}: is in use by another auvplan run; wait for it to finish or choose another {'folder' if folder else 'file'}")
     if key in _HELD:
         raise busy
+    release = _portable_lock(path, target, busy) if portable else _flock(path, target, folder, busy)
+    _HELD.add(key)
+    try:
+        yield
+    finally:
+        _HELD.discard(key)
+        release()
+
+
+def _flock(path: Path, target: Path, folder: bool, busy: OutputError) -> Callable[[], None]:
+    """Take the ``flock`` of :func:`locked` on ``target`` (the folder, or the lock file beside ``path``); return its release."""
     while True:
         try:
             fd = os.open(target, os.O_RDONLY | os.O_DIRECTORY) if folder else os.open(target, os.O_RDWR | os.O_CREAT, 0o666)
@@ -206,15 +225,29 @@ def locked(path: str | os.PathLike) -> Iterator[None]:
         if folder or _same_inode(fd, target):
             break
         os.close(fd)
-    _HELD.add(key)
-    try:
-        yield
-    finally:
-        _HELD.discard(key)
+
+    def release() -> None:
         if not folder:
             with contextlib.suppress(OSError):
                 os.unlink(target)
         os.close(fd)
+
+    return release
+
+
+def _portable_lock(path: Path, target: Path, busy: OutputError) -> Callable[[], None]:
+    """Take :mod:`filelock`'s lock on the lock file ``target`` beside ``path`` (where there is no ``fcntl``); return its release.
+    filelock decides what becomes of the lock file on release (on Windows it is removed)."""
+    import filelock
+
+    lock = filelock.FileLock(target, timeout=0, thread_local=False)
+    try:
+        lock.acquire()
+    except filelock.Timeout:
+        raise busy from None
+    except OSError as err:
+        raise OutputError(f"{path}: cannot lock ({err.strerror or err})") from err
+    return lock.release
 
 
 def _same_inode(fd: int, path: Path) -> bool:
@@ -400,14 +433,22 @@ def _umask() -> int:
     return mask
 
 
+# what a variable's own ``encoding`` may bring to a write (CF packing, storage type, time units, compression); the rest
+# (source, original_shape, contiguous, …) describes the file it was read from
+WRITE_ENCODING = ("dtype", "_FillValue", "missing_value", "units", "calendar", "scale_factor", "add_offset", "zlib", "complevel",
+                  "shuffle", "chunksizes", "least_significant_digit", "compression", "fletcher32")
+
+
 def cf_encoding(ds: xr.Dataset, encoding: Mapping[str, Mapping] | None = None) -> dict[str, dict]:
-    """The NetCDF encoding of ``ds`` in CF-1.8's storage types, under ``encoding`` (per variable; it wins):
-    times as float64 (CF-1.8 has no 64-bit integers), int64 variables as int32 where their values fit,
-    and coordinate variables (a dimension's own) without ``_FillValue``."""
+    """The NetCDF encoding of ``ds`` in CF-1.8's storage types: each variable's own ``encoding`` (its
+    :data:`WRITE_ENCODING` keys), then CF-1.8's types over it — times as float64 (CF-1.8 has no 64-bit
+    integers), int64 variables as int32 where their values fit, coordinate variables (a dimension's own)
+    without ``_FillValue`` — and ``encoding`` (per variable) over all."""
     import numpy as np  # not at the top: the CLI imports this module at start
 
     out = {}
     for name, var in ds.variables.items():
+        own = {key: value for key, value in var.encoding.items() if key in WRITE_ENCODING}
         chosen = {}
         if np.issubdtype(var.dtype, np.datetime64):
             chosen["dtype"] = "float64"
@@ -415,12 +456,25 @@ def cf_encoding(ds: xr.Dataset, encoding: Mapping[str, Mapping] | None = None) -
             chosen["dtype"] = "int32"
         if name in ds.dims:
             chosen["_FillValue"] = None
-        out[name] = chosen | dict((encoding or {}).get(name, {}))
+        out[name] = own | chosen | dict((encoding or {}).get(name, {}))
     return {name: value for name, value in out.items() if value}
 
 
+def with_encoding(ds: xr.Dataset, encoding: Mapping[str, Mapping] | None = None) -> xr.Dataset:
+    """``ds`` (a shallow copy) with every variable's ``encoding`` set to what :func:`write_netcdf` writes
+    (:func:`cf_encoding` under ``encoding``): a plain ``ds.to_netcdf(path)`` then stores what the command
+    line stores — CF-1.8's types, float32 where the command stores float32, its time units, chunks and
+    compression."""
+    chosen = cf_encoding(ds, encoding)
+    out = ds.copy(deep=False)
+    for name, var in out.variables.items():
+        var.encoding = dict(chosen.get(name, {}))
+    return out
+
+
 def write_netcdf(ds: xr.Dataset, path: Path, encoding: Mapping[str, Mapping] | None = None) -> Path:
-    """Write ``ds`` to ``path`` atomically (NetCDF-4, CF storage types: :func:`cf_encoding`) and return the path."""
+    """Write ``ds`` to ``path`` atomically (NetCDF-4, CF storage types and the variables' own encoding:
+    :func:`cf_encoding`) and return the path."""
     path = Path(path)
     try:
         with atomic_path(path) as tmp:

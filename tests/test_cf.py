@@ -1,9 +1,11 @@
 """The files the pipeline writes follow CF-1.8: IOOS compliance-checker finds no error in field.nc,
 paths.nc and analysis.nc (nor in synth's files), and trajan opens paths.nc as trajectories."""
 
+import dataclasses
 import functools
 import warnings
 
+import netCDF4
 import numpy as np
 import pandas as pd
 import pytest
@@ -28,7 +30,7 @@ def outputs(tiny_ocean_dir, tmp_path_factory):
     scenario = folder / "fleet.yaml"
     scenario.write_text(yaml.safe_dump({"name": "tiny", "currents": True,
                                         "fleet": {"heading_deg": 180.0, "starts": [[116.5, 16.0, 3], [116.5, 17.0, 4], [116.5, 18.0, 3]]}}))
-    files = {name: folder / f"{name}.nc" for name in ("field", "paths", "analysis")}
+    files = {name: folder / f"{name}.nc" for name in ("field", "paths", "analysis")} | {"scenario": scenario}
     prep.run(tiny_ocean_dir / "forecast.nc", files["field"], currents=tiny_ocean_dir / "currents.nc")
     plan.run(files["field"], scenario, files["paths"], planner="random", truth=tiny_ocean_dir / "truth.nc")
     assimilate.run(tiny_ocean_dir / "ensemble.nc", files["paths"], files["analysis"], truth_path=tiny_ocean_dir / "truth.nc",
@@ -89,3 +91,64 @@ def test_trajan_reads_paths_as_trajectories(outputs):
     np.testing.assert_array_equal(traj.tx, paths.lon)
     np.testing.assert_array_equal(traj.ty, paths.lat)
     assert traj.timestep(average=np.nanmedian) == pd.Timedelta(hours=paths.attrs["step_hours"])
+
+
+@pytest.fixture(scope="module")
+def api_outputs(tiny_ocean_dir, outputs, tmp_path_factory):
+    """What a notebook writes: the Python API's results on the inputs of :func:`outputs`, saved with a plain ``to_netcdf``."""
+    import auvplan
+    from tests.conftest import TINY
+
+    folder = tmp_path_factory.mktemp("cf_api")
+    opened = {name: xr.open_dataset(tiny_ocean_dir / f"{name}.nc") for name in ("forecast", "currents", "truth", "ensemble")}
+    results = {name: ds for name, ds in auvplan.synth(**dataclasses.asdict(TINY)).items()}
+    results["field"] = auvplan.prepare(opened["forecast"], opened["currents"])
+    results["paths"] = auvplan.plan(results["field"], outputs["scenario"], planner="random", truth=opened["truth"])
+    results["analysis"] = auvplan.assimilate(opened["ensemble"], results["paths"], truth=opened["truth"], method="letkf")
+    for name, ds in results.items():
+        ds.to_netcdf(folder / f"{name}.nc")
+    return {name: folder / f"{name}.nc" for name in results}
+
+
+def storage(path) -> dict:
+    """How each variable of a NetCDF file is stored: type, dims, attributes (``_FillValue`` included), filters, chunks;
+    and the file's attributes that do not differ from run to run."""
+    with netCDF4.Dataset(path) as nc:
+        variables = {name: (var.dtype, var.dimensions, {key: var.getncattr(key) for key in var.ncattrs()}, var.filters(), var.chunking())
+                     for name, var in nc.variables.items()}
+        kept = {key for key in nc.ncattrs() if not key.startswith("input_") and key not in ("history", "auvplan_options", "metrics_json")}
+        return {"variables": variables, "attributes": {key: nc.getncattr(key) for key in kept}}
+
+
+def assert_stored_alike(path, expected_path) -> None:
+    """``path`` stores what ``expected_path`` stores in the same way (:func:`storage`)."""
+    written, expected = storage(path), storage(expected_path)
+    assert written["variables"].keys() == expected["variables"].keys()
+    for variable, (dtype, dims, attrs, filters, chunking) in expected["variables"].items():
+        got = written["variables"][variable]
+        assert (got[0], got[1], got[3], got[4]) == (dtype, dims, filters, chunking), variable
+        assert got[2].keys() == attrs.keys(), variable
+        for key, value in attrs.items():
+            np.testing.assert_array_equal(got[2][key], value, err_msg=f"{variable}.{key}")
+    assert written["attributes"].keys() == expected["attributes"].keys()
+
+
+@pytest.mark.parametrize("name", ["field", "paths", "analysis", *(file.removesuffix(".nc") for file in SYNTH_FILES)])
+def test_an_api_result_saved_with_to_netcdf_is_stored_as_the_cli_stores_it(outputs, api_outputs, tiny_ocean_dir, name):
+    """float32 where the command stores float32, CF-1.8's types (float64 times, no _FillValue on coordinates), the same
+    chunks and compression: compliance-checker finds no error in what a notebook writes."""
+    assert_stored_alike(api_outputs[name], outputs.get(name, tiny_ocean_dir / f"{name}.nc"))
+    assert cf_findings(api_outputs[name], ERROR) == []
+
+
+def test_save_writes_the_cli_file_atomically_and_refuses_to_replace_one(outputs, tiny_ocean_dir, tmp_path):
+    import auvplan
+    from auvplan.errors import OutputError
+
+    field = auvplan.prepare(xr.open_dataset(tiny_ocean_dir / "forecast.nc"), xr.open_dataset(tiny_ocean_dir / "currents.nc"))
+    target = auvplan.save(field, tmp_path / "field.nc")
+    assert_stored_alike(target, outputs["field"])
+    np.testing.assert_array_equal(xr.open_dataset(target).temp.values, xr.open_dataset(outputs["field"]).temp.values)
+    with pytest.raises(OutputError, match="already exists; pass --overwrite"):
+        auvplan.save(field, target)
+    assert auvplan.save(field, target, overwrite=True) == target and sorted(p.name for p in tmp_path.iterdir()) == ["field.nc"]

@@ -4,6 +4,9 @@ import hashlib
 import json
 import os
 import platform
+import subprocess
+import sys
+from pathlib import Path
 
 import netCDF4
 import numpy as np
@@ -188,3 +191,29 @@ def test_writes_onto_a_folder_are_output_errors_and_leave_nothing(tmp_path, writ
     with pytest.raises(OutputError, match="taken: cannot write"):
         write(target)
     assert sorted(os.listdir(tmp_path)) == ["taken"] and os.listdir(target) == ["inside"]
+
+
+@pytest.mark.parametrize("portable", [False, True], ids=["flock", "filelock"])
+def test_a_lock_refuses_a_second_holder_and_is_free_after_release(tmp_path, monkeypatch, portable):
+    """The flock locks of POSIX and, where there is no fcntl (Windows; here by hiding it), filelock's portable ones:
+    a second claim of a held file or folder, in this process or another, is refused; a released one can be taken again."""
+    if portable:
+        monkeypatch.setattr(files, "fcntl", None)
+    folder, out = tmp_path / "run", tmp_path / "out.nc"
+    folder.mkdir()
+    holder = ("import sys; from pathlib import Path; from auvplan import files\n"
+              "files.fcntl = files.fcntl if sys.argv[2] == 'flock' else None\n"
+              "try:\n    with files.locked(Path(sys.argv[1])): print('taken')\nexcept Exception as err: print(err)")
+    for path in (out, folder):
+        with files.locked(path):
+            with pytest.raises(OutputError, match="in use by another auvplan run"), files.locked(path):
+                pass
+            if portable:
+                assert (tmp_path / f".{path.name}.lock").exists()  # beside the file or the folder, never inside the folder
+            other = subprocess.run([sys.executable, "-c", holder, str(path), "filelock" if portable else "flock"], capture_output=True,
+                                   text=True, check=True, env=os.environ | {"PYTHONPATH": str(Path(__file__).parents[1])})
+            assert "in use by another auvplan run" in other.stdout
+        with files.locked(path):
+            pass
+        assert list(folder.iterdir()) == []
+        assert portable or not list(tmp_path.glob(".*.lock"))  # (filelock leaves an unlocked lock file on POSIX; Windows removes it)

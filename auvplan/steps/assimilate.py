@@ -61,9 +61,7 @@ def _assimilate(prior_path, obs_path, output: Path, truth_path, settings: Settin
     inputs = {"prior": Path(prior_path), "obs": Path(obs_path)} | ({"truth": Path(truth_path)} if truth_path else {})
     options = settings.options() | {"members": prior.sizes["member"], "seed": seed, "chunks": chunks}
     dataset.attrs.update(files.provenance("assimilate", options, inputs))
-    # float32, one chunk per frame, uncompressed: written at memory speed, read a frame at a time
-    frame = (1,) + dataset.temp_mean.shape[1:]
-    files.write_netcdf(dataset, output, {name: {"dtype": "float32", "chunksizes": frame} for name in ("temp_mean", "temp_spread", "temp_prior_mean")})
+    files.write_netcdf(dataset, output)  # (in the encoding analysis_dataset gave it)
     return scored
 
 
@@ -120,4 +118,6 @@ def analysis_dataset(prior: xr.Dataset, scored: Scored, truth: xr.DataArray | No
                                     {"units": "degC", "long_name": f"RMSE of the {name} mean against the truth, over the water of a frame and layer"})
         attrs |= {"score_prior_degC": scored.score_prior, "score_analysis_degC": scored.score_analysis,
                   "improvement_percent": 100 * (1 - scored.score_analysis / scored.score_prior)}
-    return xr.Dataset(data, coords=coords, attrs=attrs)
+    # float32, one chunk per frame, uncompressed: written at memory speed, read a frame at a time
+    frame = {"dtype": "float32", "chunksizes": (1, *result.mean.shape[1:])}
+    return files.with_encoding(xr.Dataset(data, coords=coords, attrs=attrs), dict.fromkeys(("temp_mean", "temp_spread", "temp_prior_mean"), frame))

@@ -166,7 +166,7 @@ def paths_dataset(
         ("time", times, {"long_name": "sample time"}), ("lon", track["lon"], {}), ("lat", track["lat"], {}), ("depth", track["depth"], {}))}
     attrs = {"featureType": "trajectory", "Conventions": CONVENTIONS, "title": "AUV sampling paths (auvplan plan)", "auvplan_format": PATHS_FORMAT,
              "step_hours": env.dt_h}
-    return xr.Dataset(data, coords=coords, attrs=attrs)
+    return files.with_encoding(xr.Dataset(data, coords=coords, attrs=attrs), {"time": {"units": "hours since 2000-01-01 00:00:00"}})
 
 
 def _flag(long_name: str, meanings: str) -> dict:
@@ -182,7 +182,7 @@ def compass_bearing(heading_deg: np.ndarray) -> np.ndarray:
 def _write(paths: xr.Dataset, metrics: dict, targets: list[Path]) -> list[Path]:
     nc, metrics_path, *extra = targets
     with files.transaction():  # paths.nc, its metrics and waypoints: all replaced together, or none
-        files.write_netcdf(paths, nc, {"time": {"units": "hours since 2000-01-01 00:00:00"}})
+        files.write_netcdf(paths, nc)  # (in the encoding paths_dataset gave it)
         files.write_json(metrics_path, {"planner": paths.attrs["planner"], "metrics": metrics})  # NaN (no move) → null
         for path in extra:
             files.write_text(path, waypoints_csv(paths) if path.suffix == ".csv" else json.dumps(waypoints_geojson(paths), indent=1))

@@ -123,8 +123,7 @@ def _prep(forecasts: list[Path], flows: list[Path], output: Path, options: PrepO
     field = build(forecast_ds, flow_ds, members, options, chunks, sources)
     inputs = _roles("forecast", forecasts) | _roles("currents", flows) | ({"ensemble": Path(ensemble)} if ensemble is not None else {})
     field.attrs.update(files.provenance("prep", asdict(options) | {"chunks": chunks}, inputs))
-    encoding = {name: ENCODING for name, var in field.data_vars.items() if var.dtype.kind == "f"}
-    files.write_netcdf(field, output, encoding)
+    files.write_netcdf(field, output)  # (in the encoding build gave it)
     return xr.open_dataset(output) if lazy else field
 
 
@@ -182,7 +181,7 @@ def build(forecast: xr.Dataset, currents: xr.Dataset | None, members: xr.DataArr
     if members is not None:
         field = field.assign(info_variables(members, field, options.info, sources[2]))
     field.attrs["frame_interval"] = str(interval)
-    return field
+    return files.with_encoding(field, {name: ENCODING for name, var in field.data_vars.items() if var.dtype.kind == "f"})
 
 
 def ensemble_temperature(ensemble: xr.Dataset, path: str, file: Path | None = None) -> xr.DataArray:

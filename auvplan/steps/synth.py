@@ -86,8 +86,8 @@ def _write(targets: list[Path], config: SynthConfig, on_stage) -> tuple[dict[Pat
     datasets, rmse = simulated(config, on_stage)
     written = {}
     for target in targets:
-        ds, encoding = datasets[target.name]
-        files.write_netcdf(ds, target, encoding)
+        ds = datasets[target.name]
+        files.write_netcdf(ds, target)  # (in the encoding simulated gave it)
         if on_stage is not None:
             on_stage(f"wrote {target.name}")
         variables = [str(v) for v in ds.data_vars]
@@ -95,13 +95,13 @@ def _write(targets: list[Path], config: SynthConfig, on_stage) -> tuple[dict[Pat
     return written, rmse
 
 
-def simulated(config: SynthConfig, on_stage=None) -> tuple[dict[str, tuple[xr.Dataset, dict]], float]:
-    """The synthetic ocean in its file layouts with provenance (:func:`layouts`; the work of :func:`run`, without files)
-    and the forecast's layer-mean RMSE against the truth, °C."""
+def simulated(config: SynthConfig, on_stage=None) -> tuple[dict[str, xr.Dataset], float]:
+    """The synthetic ocean in its file layouts with provenance, each variable in the encoding of its file
+    (:func:`layouts`; the work of :func:`run`, without files), and the forecast's layer-mean RMSE against the truth, °C."""
     ocean = simulate(config, on_stage)
     rmse = forecast_rmse(ocean)
     attrs = files.provenance("synth", asdict(config), {"bathymetry": bathymetry_path()}) | {"forecast_rmse_degC": rmse}
-    datasets = layouts(ocean)
-    for ds, _ in datasets.values():
+    datasets = {name: files.with_encoding(ds, encoding) for name, (ds, encoding) in layouts(ocean).items()}
+    for ds in datasets.values():
         ds.attrs.update(attrs)
     return datasets, rmse
