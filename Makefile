@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet torch==2.13.0
-	$(BIN)/pip install --quiet -e '.[test,marl,dask,ray]'
+	$(BIN)/pip install --quiet -e '.[test,marl,dask,ray,zarr]'
 	touch $(STAMP)
 
 lint: $(STAMP)

@@ -45,11 +45,17 @@ _VERSIONED = ("numpy", "scipy", "xarray", "netCDF4", "pandas", "torch")
 
 
 def sha256(path: str | os.PathLike, chunk: int = 1 << 20) -> str:
-    """Hex SHA-256 of a file's bytes, read in chunks."""
+    """Hex SHA-256 of a file's bytes, read in chunks; of a folder (a Zarr store), of each file's path within it
+    (``/``-separated, NUL-terminated) and bytes, in the order of the sorted paths."""
     digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        while block := handle.read(chunk):
-            digest.update(block)
+    path = Path(path)
+    members = sorted(p for p in path.rglob("*") if p.is_file()) if path.is_dir() else [path]
+    for member in members:
+        if member != path:
+            digest.update(member.relative_to(path).as_posix().encode("utf-8", "surrogateescape") + b"\0")
+        with open(member, "rb") as handle:
+            while block := handle.read(chunk):
+                digest.update(block)
     return digest.hexdigest()
 
 

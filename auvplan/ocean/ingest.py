@@ -76,14 +76,15 @@ def open_dataset(path: str | Path, chunks: dict | None = None, check_size: bool 
         declares far more values than it can hold.
     """
     path = _existing(path)
-    meta = _opened(path, lambda: xr.open_dataset(path, decode_times=False, mask_and_scale=False))
+    engine = _engine(path)
+    meta = _opened(path, lambda: xr.open_dataset(path, decode_times=False, mask_and_scale=False, engine=engine))
     with meta:
         check_metadata(meta, path)
         if check_size:
             check_declared_size(meta, path)
         dims = None if chunks is None else _file_chunks(meta, chunks)
     with _blocks_below_stored_chunks():
-        ds = _opened(path, lambda: xr.open_dataset(path, decode_times=False, chunks=dims))
+        ds = _opened(path, lambda: xr.open_dataset(path, decode_times=False, chunks=dims, engine=engine))
     return decode_time(ds, path)
 
 
@@ -91,7 +92,36 @@ def _opened(path: Path, how) -> xr.Dataset:
     try:
         return how()
     except Exception as err:  # xarray raises ValueError/OSError/KeyError depending on backend
-        raise InputError(f"{path}: not a readable NetCDF file ({type(err).__name__})") from err
+        kind = "Zarr store" if is_zarr(path) else "NetCDF file"
+        raise InputError(f"{path}: not a readable {kind} ({type(err).__name__})") from err
+
+
+# what a Zarr store's folder holds at its top: v2 (consolidated or not) or v3 metadata
+_ZARR_METADATA = (".zmetadata", ".zgroup", ".zattrs", "zarr.json")
+
+
+def is_zarr(path: Path) -> bool:
+    """Whether ``path`` is a Zarr store: a folder named ``*.zarr`` or holding Zarr metadata."""
+    return path.is_dir() and (path.suffix.lower() == ".zarr" or any((path / name).is_file() for name in _ZARR_METADATA))
+
+
+def _engine(path: Path) -> str | None:
+    """xarray's engine for ``path``: ``"zarr"`` for a Zarr store (which needs the zarr package: the ``zarr`` extra), else
+    None (NetCDF, xarray's choice)."""
+    if not is_zarr(path):
+        return None
+    try:
+        import zarr  # noqa: F401 - xarray's zarr engine needs it
+    except ImportError:
+        raise InputError(f"{path}: is a Zarr store, and reading one needs the zarr package: pip install 'auvplan[zarr]'") from None
+    return "zarr"
+
+
+def _stored_bytes(path: Path) -> int:
+    """Bytes ``path`` holds on disk: a file's size, or the sizes of every file in a (Zarr) folder."""
+    if not path.is_dir():
+        return path.stat().st_size
+    return sum(entry.stat().st_size for entry in path.rglob("*") if entry.is_file())
 
 
 # attributes CF decodes as numbers; text there fails deep inside xarray
@@ -123,7 +153,7 @@ def check_declared_size(ds: xr.Dataset, path: Path) -> None:
     """Refuse a file whose variables declare more than :data:`MAX_EXPANSION` times its size in values (and more
     than :data:`DECLARED_FLOOR`): such a file is mostly chunks that were never written, and reading it would
     cost memory out of all proportion to what it holds. ``ds`` is the file opened without decoding."""
-    size = path.stat().st_size
+    size = _stored_bytes(path)
     declared = sum(var.size * var.dtype.itemsize for var in ds.variables.values())
     if declared > max(DECLARED_FLOOR, MAX_EXPANSION * size):
         biggest = max(ds.variables, key=lambda name: ds[name].size * ds[name].dtype.itemsize)
@@ -141,17 +171,21 @@ def open_many(paths: list[Path], chunks: dict | None = None) -> xr.Dataset:
     if len(paths) == 1:
         return open_dataset(paths[0], chunks)
     paths = [_existing(path) for path in paths]
+    engines = {path: _engine(path) for path in paths}
+    if len(set(engines.values())) > 1:
+        raise InputError(f"{paths[0]} … {paths[-1].name}: mixes Zarr stores and NetCDF files; give files of one kind")
+    engine = engines[paths[0]]
     for path in paths:
-        with _opened(path, lambda: xr.open_dataset(path, decode_times=False, mask_and_scale=False)) as meta:  # noqa: B023
+        with _opened(path, lambda: xr.open_dataset(path, decode_times=False, mask_and_scale=False, engine=engine)) as meta:  # noqa: B023
             check_metadata(meta, path)
             check_declared_size(meta, path)
     try:
-        with xr.open_dataset(paths[0], decode_times=False) as meta:
+        with xr.open_dataset(paths[0], decode_times=False, engine=engine) as meta:
             dims = None if chunks is None else _file_chunks(meta, chunks)
         with _blocks_below_stored_chunks():
             return xr.open_mfdataset(
                 paths, decode_times=False, preprocess=lambda ds: decode_time(ds, Path(ds.encoding["source"])),
-                combine="by_coords", data_vars="minimal", coords="minimal", compat="override", chunks=dims,
+                combine="by_coords", data_vars="minimal", coords="minimal", compat="override", chunks=dims, engine=engine,
             )
     except InputError:
         raise
@@ -181,8 +215,8 @@ def _existing(path: str | Path) -> Path:
         raise InputError(f"{path}: no such file") from None
     except OSError as err:  # a name too long, a loop of links, no permission
         raise InputError(f"{str(path)[:120]}: cannot be read ({err.strerror or first_line(err)})") from None
-    if path.is_dir():
-        raise InputError(f"{path}: is a folder, expected a NetCDF file")
+    if path.is_dir() and not is_zarr(path):
+        raise InputError(f"{path}: is a folder, expected a NetCDF file (or a Zarr store)")
     return path
 
 

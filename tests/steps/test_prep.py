@@ -1,4 +1,5 @@
 import json
+import warnings
 
 import numpy as np
 import pytest
@@ -192,3 +193,35 @@ def test_a_hycom_subset_is_prepped_by_the_cli_and_the_api(tmp_path):
     field = auvplan.prepare(xr.open_dataset(path, decode_times=False), frames=3, interval="3h")
     np.testing.assert_array_equal(written.temp.values, field.temp.values.astype(np.float32))
     np.testing.assert_array_equal(written.lon.values, [-116.0, -115.5, -115.0, -114.5, -114.0])
+
+
+def test_a_zarr_forecast_gives_the_field_of_its_netcdf(tiny_field, tiny_ocean_dir, tmp_path):
+    pytest.importorskip("zarr", reason="zarr is the zarr extra")
+    field, _ = tiny_field
+    store = tmp_path / "forecast.zarr"
+    with warnings.catch_warnings():  # zarr 3: "consolidated metadata is not part of the Zarr format 3 specification"
+        warnings.simplefilter("ignore", UserWarning)
+        xr.open_dataset(tiny_ocean_dir / "forecast.nc", decode_times=False).to_zarr(store)
+    out = tmp_path / "field.nc"
+    prep.run(store, out, currents=tiny_ocean_dir / "currents.nc")
+    written = xr.open_dataset(out)
+    for name in field.data_vars:
+        np.testing.assert_array_equal(written[name].values, field[name].values, err_msg=name)
+    assert written.attrs["input_forecast"] == store.name and len(written.attrs["input_forecast_sha256"]) == 64
+
+
+def test_a_zarr_store_without_zarr_is_refused_naming_the_extra(tmp_path, monkeypatch):
+    import sys
+
+    from typer.testing import CliRunner
+
+    from auvplan.cli import app
+
+    store = tmp_path / "forecast.zarr"
+    store.mkdir()
+    (store / ".zgroup").write_text('{"zarr_format": 2}')
+    monkeypatch.setitem(sys.modules, "zarr", None)  # as if it were not installed: `import zarr` raises ImportError
+    result = CliRunner().invoke(app, ["prep", str(store), "-o", str(tmp_path / "field.nc")])
+    assert result.exit_code == 2
+    assert result.output.strip() == f"error: {store}: is a Zarr store, and reading one needs the zarr package: pip install 'auvplan[zarr]'"
+    assert not (tmp_path / "field.nc").exists()
