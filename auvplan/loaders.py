@@ -62,8 +62,10 @@ def prior_from(ds: xr.Dataset, path: str | Path, members: int | None, rng: np.ra
     Temperatures outside ``temp_range`` (°C) are refused (:func:`~auvplan.ocean.ingest.check_plausible`).
     """
     prior = _prior(ds, path, members, rng, file, temp_range)
+    name = ingest.find_variable(ds, "temp", path)
     if any(d in ds.dims for d in MEMBER_DIMS):  # (a single forecast was checked as it was decoded)
-        ingest.check_plausible(prior["temp"].data, path, ingest.find_variable(ds, "temp", path), temp_range)
+        ingest.check_plausible(prior["temp"].data, path, name, temp_range)
+    prior["temp"].attrs.update(units="degC", standard_name=ingest.temperature_standard_name(ds[name].attrs, name))
     return prior
 
 

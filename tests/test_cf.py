@@ -152,3 +152,28 @@ def test_save_writes_the_cli_file_atomically_and_refuses_to_replace_one(outputs,
     with pytest.raises(OutputError, match="already exists; pass --overwrite"):
         auvplan.save(field, target)
     assert auvplan.save(field, target, overwrite=True) == target and sorted(p.name for p in tmp_path.iterdir()) == ["field.nc"]
+
+
+POTENTIAL = "sea_water_potential_temperature"  # the synthetic ocean's kind of temperature
+GRID = {"time": "time", "latitude": "lat", "longitude": "lon", "depth": "depth", "T": "time", "X": "lon", "Y": "lat", "Z": "depth"}
+CF_NAMES = {  # file → what cf_xarray must find in it, by CF name, without ambiguity
+    "field": GRID | {POTENTIAL: "temp", "eastward_sea_water_velocity": "u", "northward_sea_water_velocity": "v"},
+    "paths": {"time": "time", "latitude": "lat", "longitude": "lon", "depth": "depth", POTENTIAL: "temp_obs", "platform_name": "auv",
+              "platform_orientation": "bearing", "trajectory_id": "trajectory"},
+    "analysis": GRID | {POTENTIAL: "temp_mean"},
+    "truth": GRID | {POTENTIAL: "temp", "eastward_sea_water_velocity": "u", "northward_sea_water_velocity": "v"},
+    "ensemble": GRID | {POTENTIAL: "temp", "eastward_sea_water_velocity": "u", "northward_sea_water_velocity": "v", "realization": "member"},
+    "currents": GRID | {"latitude": "latitude", "longitude": "longitude", "X": "longitude", "Y": "latitude",
+                        "eastward_sea_water_velocity": "u", "northward_sea_water_velocity": "v"},
+    "forecast": GRID,  # (its t imitates POM's output, which has no standard_name: prep finds it by name)
+}
+
+
+@pytest.mark.parametrize("source", ["cli", "api"])
+@pytest.mark.parametrize("name", list(CF_NAMES))
+def test_cf_xarray_finds_the_variables_and_coordinates_of_every_output_by_cf_name(outputs, api_outputs, tiny_ocean_dir, name, source):
+    pytest.importorskip("cf_xarray", reason="cf_xarray is in the test extra")
+    path = api_outputs[name] if source == "api" else outputs.get(name, tiny_ocean_dir / f"{name}.nc")
+    with xr.open_dataset(path) as ds:
+        found = {key: ds.cf[key].name for key in CF_NAMES[name]}  # (an ambiguous key raises KeyError)
+    assert found == CF_NAMES[name]

@@ -92,7 +92,7 @@ def build_field(
     frames = frames.where(xr.DataArray(mask, dims=frames.dims[1:]))
     dtemp = time_gradient(frames)
     data = {
-        "temp": (frames.dims, frames.data, {"units": "degC", "long_name": "sea water temperature"}),
+        "temp": (frames.dims, frames.data, {"units": "degC", **_temperature_kind(temp)}),
         "dtemp": (dtemp.dims, dtemp.data, dtemp.attrs),
         "mask": (frames.dims[1:], mask.astype(np.int8),
                  {"long_name": "water mask", "flag_values": np.array([0, 1], np.int8), "flag_meanings": "land_or_seabed water"}),
@@ -106,6 +106,12 @@ def build_field(
     ds = xr.Dataset(data, coords={"time": times, "gtime": times[1:], **grid})
     ds.attrs.update(Conventions=CONVENTIONS, title="planning field (auvplan prep)", auvplan_format=FIELD_FORMAT)
     return _annotate_coords(ds)
+
+
+def _temperature_kind(temp: xr.DataArray) -> dict:
+    """``standard_name`` and ``long_name`` of the forecast's kind of temperature (as decode_temperature labelled it)."""
+    kind = str(temp.attrs.get("standard_name", "sea_water_temperature"))
+    return {"standard_name": kind, "long_name": kind.replace("_", " ")}
 
 
 def _current_variables(currents, temp, mask, times, time_method, path) -> dict:
@@ -133,5 +139,6 @@ def _current_variables(currents, temp, mask, times, time_method, path) -> dict:
 def _annotate_coords(ds: xr.Dataset) -> xr.Dataset:
     for name, attrs in CF_COORDINATES.items():
         ds[name].attrs = dict(attrs)
-    ds["gtime"].attrs = {"standard_name": "time", "long_name": "end of the step each gradient frame spans"}
+    # no standard_name: CF readers (cf_xarray's ds.cf["time"]) find one time axis, the frames'; gtime is a time by its units
+    ds["gtime"].attrs = {"long_name": "end of the step each gradient frame spans"}
     return ds

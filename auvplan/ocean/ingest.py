@@ -40,6 +40,11 @@ COMMON_NAMES = {
     "u": ("u", "uo", "water_u", "uvel", "vozocrtx"),
     "v": ("v", "vo", "water_v", "vvel", "vomecrty"),
 }
+# the temperature a model's variable of this name holds when it has no standard_name: potential in CMEMS (thetao),
+# NEMO (votemper), NCEP GODAS (pottmp), MITgcm (theta) and POM (t); in situ in HYCOM (water_temp); else CF's generic
+# sea_water_temperature
+COMMON_TEMPERATURE_KINDS = dict.fromkeys(("thetao", "votemper", "pottmp", "theta", "t"), "sea_water_potential_temperature") | {
+    "water_temp": "sea_water_temperature"}
 _AXIS_NAMES = {
     "lon": ("lon", "longitude", "nav_lon", "x_lon"),
     "lat": ("lat", "latitude", "nav_lat", "y_lat"),
@@ -465,7 +470,8 @@ def align_longitudes(da: xr.DataArray, reference) -> xr.DataArray:
 
 def decode_temperature(temp: xr.DataArray, land_value: float | None, path: Path, temp_range: tuple[float, float] = TEMP_RANGE,
                        name: str = "temperature") -> xr.DataArray:
-    """Land sentinel → NaN and kelvin → °C; check that some water is left and that it is plausible (:func:`check_plausible`)."""
+    """Land sentinel → NaN and kelvin → °C; check that some water is left and that it is plausible (:func:`check_plausible`).
+    The result is labelled with its kind of temperature (:func:`temperature_standard_name` of variable ``name``)."""
     values = temp.data
     if land_value is not None:
         values = np.where(abs(values - land_value) <= 1e-4, np.nan, values)
@@ -476,8 +482,19 @@ def decode_temperature(temp: xr.DataArray, land_value: float | None, path: Path,
         raise InputError(f"{path}: temperature is missing everywhere (all NaN, fill or land value)")
     check_plausible(values, path, name, temp_range)
     out = temp.copy(data=values)
-    out.attrs = {"units": "degC", "long_name": "sea water temperature"}
+    kind = temperature_standard_name(temp.attrs, name)
+    out.attrs = {"units": "degC", "standard_name": kind, "long_name": kind.replace("_", " ")}
     return out
+
+
+def temperature_standard_name(attrs: dict, name: str) -> str:
+    """The CF standard name of the temperature a variable holds: its own ``standard_name`` when it is one of
+    :data:`STANDARD_NAMES`, else that of its model's name (:data:`COMMON_TEMPERATURE_KINDS`), else
+    ``sea_water_temperature``. What decode_temperature labels a temperature with, and every output after it."""
+    own = attrs.get("standard_name")
+    if own in STANDARD_NAMES["temp"]:
+        return str(own)
+    return COMMON_TEMPERATURE_KINDS.get(str(name).lower(), "sea_water_temperature")
 
 
 def check_plausible(values, path: str | Path, name: str, temp_range: tuple[float, float] = TEMP_RANGE) -> None:

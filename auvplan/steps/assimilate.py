@@ -97,10 +97,13 @@ def analysis_dataset(prior: xr.Dataset, scored: Scored, truth: xr.DataArray | No
     result, obs = scored.result, scored.observations
     cube = ("time", "depth", "lat", "lon")
     coords = {d: (d, prior[d].values, CF_COORDINATES[d]) for d in cube}
-    where = {name: {k: v for k, v in CF_COORDINATES[name].items() if k != "axis"} | {"long_name": f"{name} of the observation"}
+    # the observations' positions: units (and positive) but no standard_name, so that CF readers (cf_xarray's
+    # ds.cf["latitude"], …) find one latitude, longitude, depth and time in the file, the grid's
+    where = {name: {k: v for k, v in CF_COORDINATES[name].items() if k not in ("axis", "standard_name")} | {"long_name": f"{name} of the observation"}
              for name in ("time", "lon", "lat", "depth")}
+    kind = str(prior["temp"].attrs.get("standard_name", "sea_water_temperature"))
     data = {
-        "temp_mean": (cube, result.mean, {"units": "degC", "long_name": "analysis ensemble mean"}),
+        "temp_mean": (cube, result.mean, {"units": "degC", "standard_name": kind, "long_name": f"analysis ensemble mean {kind.replace('_', ' ')}"}),
         "temp_spread": (cube, result.spread, {"units": "degC", "long_name": "analysis ensemble standard deviation"}),
         "temp_prior_mean": (cube, result.prior_mean, {"units": "degC", "long_name": "prior ensemble mean (no observations)"}),
         "ess": (("time",), result.ess, {"units": "1", "long_name": "effective sample size (lpf: mean over the points observations reach)"}),

@@ -141,7 +141,7 @@ def paths_dataset(
             temp_obs,
             {
                 "units": "degC",
-                "standard_name": "sea_water_temperature",
+                "standard_name": str(measured.attrs.get("standard_name", "sea_water_temperature")),  # the kind sampled from
                 "long_name": "sampled temperature",
                 "obs_error_degC": obs_error,
                 "coordinates": "time lat lon depth",

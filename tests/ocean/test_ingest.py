@@ -185,3 +185,15 @@ def test_an_undecodable_time_is_named_with_its_units(tmp_path, units):
     message = str(caught.value)
     assert message.startswith(f"{tmp_path / 'bad.nc'}: time variable 'time' (units {units!r}, calendar 'gregorian') cannot be decoded")
     assert "decode_times" not in message and "\n" not in message  # xarray's advice names its own options, not auvplan's
+
+
+def test_a_temperature_is_labelled_with_its_kind(tmp_path, cmems_file):
+    """Its own standard_name, else its model's name (POM's t and CMEMS' thetao are potential, HYCOM's water_temp in
+    situ), else CF's generic sea_water_temperature: what field.nc's temp, paths.nc's temp_obs and the analysis carry."""
+    assert load(cmems_file).attrs["standard_name"] == "sea_water_potential_temperature"
+    assert load(hycom_like(tmp_path / "hycom.nc")).attrs["standard_name"] == "sea_water_temperature"
+    pom = load(pom_like(tmp_path / "pom.nc", np.full((2, 3, 4, 5), 25.0)))
+    assert pom.attrs == {"units": "degC", "standard_name": "sea_water_potential_temperature", "long_name": "sea water potential temperature"}
+    assert ingest.temperature_standard_name({}, "Temperature") == "sea_water_temperature"
+    assert ingest.temperature_standard_name({"standard_name": "sea_water_conservative_temperature"}, "t") == "sea_water_conservative_temperature"
+    assert ingest.temperature_standard_name({"standard_name": "air_temperature"}, "thetao") == "sea_water_potential_temperature"
