@@ -82,6 +82,7 @@ class _OneLineErrors(TyperGroup):
             return args, []
         command = self.commands[args[at]]
         valued = {name: param for param in command.params if not getattr(param, "is_flag", True) for name in param.opts}
+        own = {name for param in command.params for name in (*param.opts, *getattr(param, "secondary_opts", ()))}
         moved, rest, lists, i = [], [], [], at + 1
         while i < len(args):
             token = args[i]
@@ -90,7 +91,7 @@ class _OneLineErrors(TyperGroup):
                 rest += args[i - 1:]
                 break
             name = token.split("=", 1)[0] if token.startswith("--") else token
-            if token in flags and token not in valued:
+            if token in flags and token not in own:  # (a command's own -v, were there one, stays its own)
                 moved.append(token)
                 continue
             rest.append(token)

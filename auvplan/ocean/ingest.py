@@ -291,8 +291,8 @@ def _decoded_time(var: xr.Variable, name: str, path: Path) -> xr.Variable:
             return xr.coders.CFDatetimeCoder().decode(var, name=name).load()
     except Exception as err:  # xarray raises ValueError, OverflowError or OutOfBoundsDatetime
         reason = first_line(err, 400).split(". Try opening")[0]  # (xarray's advice names its own options, not auvplan's)
-        raise InputError(f"{path}: time variable '{name}' (units {units!r}, calendar {calendar!r}) cannot be decoded: "
-                         f"{first_line(InputError(reason), 160)}") from err
+        reason = reason if len(reason) <= 160 else reason[:159] + "…"
+        raise InputError(f"{path}: time variable '{name}' (units {units!r}, calendar {calendar!r}) cannot be decoded: {reason}") from err
 
 
 def find_variable(ds: xr.Dataset, kind: str, path: Path, required: bool = True) -> str | None:
