@@ -92,7 +92,7 @@ def build_field(
     frames = frames.where(xr.DataArray(mask, dims=frames.dims[1:]))
     dtemp = time_gradient(frames)
     data = {
-        "temp": (frames.dims, frames.data, {"units": "degC", "long_name": "sea water temperature"}),
+        "temp": (frames.dims, frames.data, {"units": "degC", **_temperature_kind(temp)}),
         "dtemp": (dtemp.dims, dtemp.data, dtemp.attrs),
         "mask": (frames.dims[1:], mask.astype(np.int8),
                  {"long_name": "water mask", "flag_values": np.array([0, 1], np.int8), "flag_meanings": "land_or_seabed water"}),
@@ -108,6 +108,12 @@ def build_field(
     return _annotate_coords(ds)
 
 
+def _temperature_kind(temp: xr.DataArray) -> dict:
+    """``standard_name`` and ``long_name`` of the forecast's kind of temperature (as decode_temperature labelled it)."""
+    kind = str(temp.attrs.get("standard_name", "sea_water_temperature"))
+    return {"standard_name": kind, "long_name": kind.replace("_", " ")}
+
+
 def _current_variables(currents, temp, mask, times, time_method, path) -> dict:
     """u, v regridded to the field grid and interpolated to its frames."""
     u, v = currents
@@ -119,8 +125,10 @@ def _current_variables(currents, temp, mask, times, time_method, path) -> dict:
     out = {}
     for name, component, long_name in (("u", u, "eastward sea water velocity"), ("v", v, "northward sea water velocity")):
         on_grid = regrid_currents(component, temp, mask, path)
-        if is_lazy(on_grid):  # regridded frame by frame; interpolated in time on the field's blocks
+        if is_lazy(on_grid) and is_lazy(temp.data):  # regridded frame by frame; interpolated in time on the field's blocks
             on_grid = on_grid.rechunk((-1,) + temp.data.chunks[1:])
+        elif is_lazy(on_grid):  # lazy currents (several files) on an in-memory field: the field is in memory
+            on_grid = compute(on_grid)
         regridded = xr.DataArray(on_grid, dims=component.dims, coords={"time": component.time.values})
         framed = interpolate_time(regridded, times, time_method, path).data
         attrs = {"units": "m s-1", "long_name": long_name, "standard_name": f"{long_name.split()[0]}_sea_water_velocity"}
@@ -131,5 +139,6 @@ def _current_variables(currents, temp, mask, times, time_method, path) -> dict:
 def _annotate_coords(ds: xr.Dataset) -> xr.Dataset:
     for name, attrs in CF_COORDINATES.items():
         ds[name].attrs = dict(attrs)
-    ds["gtime"].attrs = {"standard_name": "time", "long_name": "end of the step each gradient frame spans"}
+    # no standard_name: CF readers (cf_xarray's ds.cf["time"]) find one time axis, the frames'; gtime is a time by its units
+    ds["gtime"].attrs = {"long_name": "end of the step each gradient frame spans"}
     return ds

@@ -40,6 +40,11 @@ COMMON_NAMES = {
     "u": ("u", "uo", "water_u", "uvel", "vozocrtx"),
     "v": ("v", "vo", "water_v", "vvel", "vomecrty"),
 }
+# the temperature a model's variable of this name holds when it has no standard_name: potential in CMEMS (thetao),
+# NEMO (votemper), NCEP GODAS (pottmp), MITgcm (theta) and POM (t); in situ in HYCOM (water_temp); else CF's generic
+# sea_water_temperature
+COMMON_TEMPERATURE_KINDS = dict.fromkeys(("thetao", "votemper", "pottmp", "theta", "t"), "sea_water_potential_temperature") | {
+    "water_temp": "sea_water_temperature"}
 _AXIS_NAMES = {
     "lon": ("lon", "longitude", "nav_lon", "x_lon"),
     "lat": ("lat", "latitude", "nav_lat", "y_lat"),
@@ -76,14 +81,15 @@ def open_dataset(path: str | Path, chunks: dict | None = None, check_size: bool 
         declares far more values than it can hold.
     """
     path = _existing(path)
-    meta = _opened(path, lambda: xr.open_dataset(path, decode_times=False, mask_and_scale=False))
+    engine = _engine(path)
+    meta = _opened(path, lambda: xr.open_dataset(path, decode_times=False, mask_and_scale=False, engine=engine))
     with meta:
         check_metadata(meta, path)
         if check_size:
             check_declared_size(meta, path)
         dims = None if chunks is None else _file_chunks(meta, chunks)
     with _blocks_below_stored_chunks():
-        ds = _opened(path, lambda: xr.open_dataset(path, decode_times=False, chunks=dims))
+        ds = _opened(path, lambda: xr.open_dataset(path, decode_times=False, chunks=dims, engine=engine))
     return decode_time(ds, path)
 
 
@@ -91,7 +97,36 @@ def _opened(path: Path, how) -> xr.Dataset:
     try:
         return how()
     except Exception as err:  # xarray raises ValueError/OSError/KeyError depending on backend
-        raise InputError(f"{path}: not a readable NetCDF file ({type(err).__name__})") from err
+        kind = "Zarr store" if is_zarr(path) else "NetCDF file"
+        raise InputError(f"{path}: not a readable {kind} ({type(err).__name__})") from err
+
+
+# what a Zarr store's folder holds at its top: v2 (consolidated or not) or v3 metadata
+_ZARR_METADATA = (".zmetadata", ".zgroup", ".zattrs", "zarr.json")
+
+
+def is_zarr(path: Path) -> bool:
+    """Whether ``path`` is a Zarr store: a folder named ``*.zarr`` or holding Zarr metadata."""
+    return path.is_dir() and (path.suffix.lower() == ".zarr" or any((path / name).is_file() for name in _ZARR_METADATA))
+
+
+def _engine(path: Path) -> str | None:
+    """xarray's engine for ``path``: ``"zarr"`` for a Zarr store (which needs the zarr package: the ``zarr`` extra), else
+    None (NetCDF, xarray's choice)."""
+    if not is_zarr(path):
+        return None
+    try:
+        import zarr  # noqa: F401 - xarray's zarr engine needs it
+    except ImportError:
+        raise InputError(f"{path}: is a Zarr store, and reading one needs the zarr package: pip install 'auvplan[zarr]'") from None
+    return "zarr"
+
+
+def _stored_bytes(path: Path) -> int:
+    """Bytes ``path`` holds on disk: a file's size, or the sizes of every file in a (Zarr) folder."""
+    if not path.is_dir():
+        return path.stat().st_size
+    return sum(entry.stat().st_size for entry in path.rglob("*") if entry.is_file())
 
 
 # attributes CF decodes as numbers; text there fails deep inside xarray
@@ -123,7 +158,7 @@ def check_declared_size(ds: xr.Dataset, path: Path) -> None:
     """Refuse a file whose variables declare more than :data:`MAX_EXPANSION` times its size in values (and more
     than :data:`DECLARED_FLOOR`): such a file is mostly chunks that were never written, and reading it would
     cost memory out of all proportion to what it holds. ``ds`` is the file opened without decoding."""
-    size = path.stat().st_size
+    size = _stored_bytes(path)
     declared = sum(var.size * var.dtype.itemsize for var in ds.variables.values())
     if declared > max(DECLARED_FLOOR, MAX_EXPANSION * size):
         biggest = max(ds.variables, key=lambda name: ds[name].size * ds[name].dtype.itemsize)
@@ -141,17 +176,21 @@ def open_many(paths: list[Path], chunks: dict | None = None) -> xr.Dataset:
     if len(paths) == 1:
         return open_dataset(paths[0], chunks)
     paths = [_existing(path) for path in paths]
+    engines = {path: _engine(path) for path in paths}
+    if len(set(engines.values())) > 1:
+        raise InputError(f"{paths[0]} … {paths[-1].name}: mixes Zarr stores and NetCDF files; give files of one kind")
+    engine = engines[paths[0]]
     for path in paths:
-        with _opened(path, lambda: xr.open_dataset(path, decode_times=False, mask_and_scale=False)) as meta:  # noqa: B023
+        with _opened(path, lambda: xr.open_dataset(path, decode_times=False, mask_and_scale=False, engine=engine)) as meta:  # noqa: B023
             check_metadata(meta, path)
             check_declared_size(meta, path)
     try:
-        with xr.open_dataset(paths[0], decode_times=False) as meta:
+        with xr.open_dataset(paths[0], decode_times=False, engine=engine) as meta:
             dims = None if chunks is None else _file_chunks(meta, chunks)
         with _blocks_below_stored_chunks():
             return xr.open_mfdataset(
                 paths, decode_times=False, preprocess=lambda ds: decode_time(ds, Path(ds.encoding["source"])),
-                combine="by_coords", data_vars="minimal", coords="minimal", compat="override", chunks=dims,
+                combine="by_coords", data_vars="minimal", coords="minimal", compat="override", chunks=dims, engine=engine,
             )
     except InputError:
         raise
@@ -181,13 +220,19 @@ def _existing(path: str | Path) -> Path:
         raise InputError(f"{path}: no such file") from None
     except OSError as err:  # a name too long, a loop of links, no permission
         raise InputError(f"{str(path)[:120]}: cannot be read ({err.strerror or first_line(err)})") from None
-    if path.is_dir():
-        raise InputError(f"{path}: is a folder, expected a NetCDF file")
+    if path.is_dir() and not is_zarr(path):
+        raise InputError(f"{path}: is a folder, expected a NetCDF file (or a Zarr store)")
     return path
 
 
 def decode_time(ds: xr.Dataset, path: Path) -> xr.Dataset:
-    """Decode CF times, warning about (and keeping) stamps outside the declared valid range.
+    """Decode the CF times of ``ds``, and only those, warning about (and keeping) stamps outside the declared valid range.
+
+    A time is a variable with units ``"<unit> since <date>"`` that is a time axis
+    (:func:`_is_time_variable`) or a dimension's own coordinate; other variables keep their
+    numbers, so that HYCOM's ``tau`` (``"hours since analysis"``, the forecast hour) or a
+    timedelta in a file does not stop the read. A time that cannot be decoded is an
+    :class:`InputError` naming the file, the variable, its units and its calendar.
 
     A time stamp beyond its own ``valid_max`` is a known quirk of CMEMS subsets: the attribute
     is copied from the single-record source file and does not describe the subset. A coordinate
@@ -195,35 +240,59 @@ def decode_time(ds: xr.Dataset, path: Path) -> xr.Dataset:
     (:func:`check_metadata`) is refused first.
     """
     check_metadata(ds, path)
-    for name, var in ds.variables.items():
-        if not _is_time_variable(name, var):
-            continue
-        lo, hi = var.attrs.get("valid_min"), var.attrs.get("valid_max")
-        values = np.asarray(var.values, dtype=float)
-        outside = np.zeros(values.shape, bool)
-        if lo is not None:
-            outside |= values < float(lo)
-        if hi is not None:
-            outside |= values > float(hi)
-        if outside.any():
-            log.warning(
-                "%s: %d of %d '%s' stamps lie outside the variable's valid_min/valid_max "
-                "(%s..%s); used as stored (such ranges are often copied from a source file)",
-                path, int(outside.sum()), values.size, name, lo, hi,
-            )
-        for key in ("valid_min", "valid_max", "valid_range"):
-            var.attrs.pop(key, None)
-    try:
-        return xr.decode_cf(ds, decode_times=True, mask_and_scale=False)
-    except Exception as err:
-        raise InputError(f"{path}: time cannot be decoded ({first_line(err)})") from err
+    times = [str(name) for name, var in ds.variables.items() if _is_time_variable(str(name), var) or name in ds.dims and _has_time_units(var)]
+    if not times:
+        return ds
+    ds = ds.copy()
+    for name in times:
+        var = ds.variables[name].copy(deep=False)
+        var.attrs = dict(var.attrs)
+        _warn_outside_valid_range(var, name, path)
+        ds[name] = _decoded_time(var, name, path)
+    return ds
 
 
 def _is_time_variable(name: str, var: xr.Variable) -> bool:
-    units = str(var.attrs.get("units", ""))
-    return " since " in units and (
+    """A time axis by its metadata: CF time units and a ``standard_name`` of time, an ``axis`` of T or a time axis's name."""
+    return _has_time_units(var) and (
         var.attrs.get("standard_name") == "time" or var.attrs.get("axis") == "T" or name in _AXIS_NAMES["time"]
     )
+
+
+def _has_time_units(var: xr.Variable) -> bool:
+    return " since " in str(var.attrs.get("units", ""))
+
+
+def _warn_outside_valid_range(var: xr.Variable, name: str, path: Path) -> None:
+    """Warn about stamps of time ``var`` outside its ``valid_min``/``valid_max``, and drop those attributes (in place)."""
+    lo, hi = var.attrs.get("valid_min"), var.attrs.get("valid_max")
+    values = np.asarray(var.values, dtype=float)
+    outside = np.zeros(values.shape, bool)
+    if lo is not None:
+        outside |= values < float(lo)
+    if hi is not None:
+        outside |= values > float(hi)
+    if outside.any():
+        log.warning(
+            "%s: %d of %d '%s' stamps lie outside the variable's valid_min/valid_max "
+            "(%s..%s); used as stored (such ranges are often copied from a source file)",
+            path, int(outside.sum()), values.size, name, lo, hi,
+        )
+    for key in ("valid_min", "valid_max", "valid_range"):
+        var.attrs.pop(key, None)
+
+
+def _decoded_time(var: xr.Variable, name: str, path: Path) -> xr.Variable:
+    """Time ``var`` decoded to datetimes (read now, so that a bad stamp fails here), or an InputError naming it."""
+    units, calendar = var.attrs.get("units"), var.attrs.get("calendar", "standard")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # e.g. "unable to decode ... into pandas; using cftime": the message below says it all
+            return xr.coders.CFDatetimeCoder().decode(var, name=name).load()
+    except Exception as err:  # xarray raises ValueError, OverflowError or OutOfBoundsDatetime
+        reason = first_line(err, 400).split(". Try opening")[0]  # (xarray's advice names its own options, not auvplan's)
+        reason = reason if len(reason) <= 160 else reason[:159] + "…"
+        raise InputError(f"{path}: time variable '{name}' (units {units!r}, calendar {calendar!r}) cannot be decoded: {reason}") from err
 
 
 def find_variable(ds: xr.Dataset, kind: str, path: Path, required: bool = True) -> str | None:
@@ -401,7 +470,8 @@ def align_longitudes(da: xr.DataArray, reference) -> xr.DataArray:
 
 def decode_temperature(temp: xr.DataArray, land_value: float | None, path: Path, temp_range: tuple[float, float] = TEMP_RANGE,
                        name: str = "temperature") -> xr.DataArray:
-    """Land sentinel → NaN and kelvin → °C; check that some water is left and that it is plausible (:func:`check_plausible`)."""
+    """Land sentinel → NaN and kelvin → °C; check that some water is left and that it is plausible (:func:`check_plausible`).
+    The result is labelled with its kind of temperature (:func:`temperature_standard_name` of variable ``name``)."""
     values = temp.data
     if land_value is not None:
         values = np.where(abs(values - land_value) <= 1e-4, np.nan, values)
@@ -412,8 +482,19 @@ def decode_temperature(temp: xr.DataArray, land_value: float | None, path: Path,
         raise InputError(f"{path}: temperature is missing everywhere (all NaN, fill or land value)")
     check_plausible(values, path, name, temp_range)
     out = temp.copy(data=values)
-    out.attrs = {"units": "degC", "long_name": "sea water temperature"}
+    kind = temperature_standard_name(temp.attrs, name)
+    out.attrs = {"units": "degC", "standard_name": kind, "long_name": kind.replace("_", " ")}
     return out
+
+
+def temperature_standard_name(attrs: dict, name: str) -> str:
+    """The CF standard name of the temperature a variable holds: its own ``standard_name`` when it is one of
+    :data:`STANDARD_NAMES`, else that of its model's name (:data:`COMMON_TEMPERATURE_KINDS`), else
+    ``sea_water_temperature``. What decode_temperature labels a temperature with, and every output after it."""
+    own = attrs.get("standard_name")
+    if own in STANDARD_NAMES["temp"]:
+        return str(own)
+    return COMMON_TEMPERATURE_KINDS.get(str(name).lower(), "sea_water_temperature")
 
 
 def check_plausible(values, path: str | Path, name: str, temp_range: tuple[float, float] = TEMP_RANGE) -> None:

@@ -61,9 +61,7 @@ def _assimilate(prior_path, obs_path, output: Path, truth_path, settings: Settin
     inputs = {"prior": Path(prior_path), "obs": Path(obs_path)} | ({"truth": Path(truth_path)} if truth_path else {})
     options = settings.options() | {"members": prior.sizes["member"], "seed": seed, "chunks": chunks}
     dataset.attrs.update(files.provenance("assimilate", options, inputs))
-    # float32, one chunk per frame, uncompressed: written at memory speed, read a frame at a time
-    frame = (1,) + dataset.temp_mean.shape[1:]
-    files.write_netcdf(dataset, output, {name: {"dtype": "float32", "chunksizes": frame} for name in ("temp_mean", "temp_spread", "temp_prior_mean")})
+    files.write_netcdf(dataset, output)  # (in the encoding analysis_dataset gave it)
     return scored
 
 
@@ -99,10 +97,13 @@ def analysis_dataset(prior: xr.Dataset, scored: Scored, truth: xr.DataArray | No
     result, obs = scored.result, scored.observations
     cube = ("time", "depth", "lat", "lon")
     coords = {d: (d, prior[d].values, CF_COORDINATES[d]) for d in cube}
-    where = {name: {k: v for k, v in CF_COORDINATES[name].items() if k != "axis"} | {"long_name": f"{name} of the observation"}
+    # the observations' positions: units (and positive) but no standard_name, so that CF readers (cf_xarray's
+    # ds.cf["latitude"], …) find one latitude, longitude, depth and time in the file, the grid's
+    where = {name: {k: v for k, v in CF_COORDINATES[name].items() if k not in ("axis", "standard_name")} | {"long_name": f"{name} of the observation"}
              for name in ("time", "lon", "lat", "depth")}
+    kind = str(prior["temp"].attrs.get("standard_name", "sea_water_temperature"))
     data = {
-        "temp_mean": (cube, result.mean, {"units": "degC", "long_name": "analysis ensemble mean"}),
+        "temp_mean": (cube, result.mean, {"units": "degC", "standard_name": kind, "long_name": f"analysis ensemble mean {kind.replace('_', ' ')}"}),
         "temp_spread": (cube, result.spread, {"units": "degC", "long_name": "analysis ensemble standard deviation"}),
         "temp_prior_mean": (cube, result.prior_mean, {"units": "degC", "long_name": "prior ensemble mean (no observations)"}),
         "ess": (("time",), result.ess, {"units": "1", "long_name": "effective sample size (lpf: mean over the points observations reach)"}),
@@ -120,4 +121,6 @@ def analysis_dataset(prior: xr.Dataset, scored: Scored, truth: xr.DataArray | No
                                     {"units": "degC", "long_name": f"RMSE of the {name} mean against the truth, over the water of a frame and layer"})
         attrs |= {"score_prior_degC": scored.score_prior, "score_analysis_degC": scored.score_analysis,
                   "improvement_percent": 100 * (1 - scored.score_analysis / scored.score_prior)}
-    return xr.Dataset(data, coords=coords, attrs=attrs)
+    # float32, one chunk per frame, uncompressed: written at memory speed, read a frame at a time
+    frame = {"dtype": "float32", "chunksizes": (1, *result.mean.shape[1:])}
+    return files.with_encoding(xr.Dataset(data, coords=coords, attrs=attrs), dict.fromkeys(("temp_mean", "temp_spread", "temp_prior_mean"), frame))
