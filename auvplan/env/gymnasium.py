@@ -5,9 +5,16 @@ the reward the fleet's (the paper's R_t, the sum over the AUVs), the observation
 ``{"frame", "local", "self"}`` (:attr:`FleetEnv.single_observation_space`). Off-the-shelf
 single-agent learners (Stable-Baselines3's PPO or A2C with ``MultiInputPolicy``, TorchRL's
 ``GymWrapper``) take it as it is; sb3-contrib's ``MaskablePPO`` reads :meth:`JointFleetEnv.action_masks`.
+
+Importing this module registers ``auvplan/Fleet-v0`` with Gymnasium: ``gymnasium.make("auvplan/Fleet-v0",
+field=..., scenario=...)`` makes a :class:`JointFleetEnv` and ``gymnasium.make_vec("auvplan/Fleet-v0",
+num_envs=64, ...)`` a :class:`~auvplan.env.vector.FleetVectorEnv` (field and scenario: datasets or paths).
+Without the import, ``gymnasium.make("auvplan.env.gymnasium:auvplan/Fleet-v0", ...)`` imports it.
 """
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import gymnasium
 import numpy as np
@@ -15,6 +22,20 @@ import xarray as xr
 
 from auvplan.env.fleet import FleetEnv
 from auvplan.env.scenario import Scenario
+from auvplan.env.views import SummaryView, checked_view
+
+ENV_ID = "auvplan/Fleet-v0"
+
+
+def opened(field: xr.Dataset | str | Path, scenario: Scenario | str | Path) -> tuple[xr.Dataset, Scenario]:
+    """``field`` and ``scenario`` as a dataset and a :class:`Scenario`: a path is opened (a field.nc checked and loaded)."""
+    if isinstance(field, str | Path):
+        from auvplan.loaders import load_field
+
+        field = load_field(field)
+    if isinstance(scenario, str | Path):
+        scenario = Scenario.from_yaml(scenario)
+    return field, scenario
 
 
 class JointFleetEnv(gymnasium.Env):
@@ -23,7 +44,10 @@ class JointFleetEnv(gymnasium.Env):
     Parameters
     ----------
     field, scenario
-        As for :class:`~auvplan.env.fleet.FleetEnv`.
+        As for :class:`~auvplan.env.fleet.FleetEnv`, or the paths of a field.nc and a scenario YAML.
+    observation
+        ``"local"`` (``{frame, local, self}``) or ``"summary"`` (with ``summary`` ``(3, 4, 4, 4)``, the coarse
+        global frame: :mod:`auvplan.env.views`).
     render_mode
         Gymnasium's argument; nothing is rendered, so only ``None`` is accepted.
 
@@ -37,15 +61,17 @@ class JointFleetEnv(gymnasium.Env):
 
     metadata = {"render_modes": []}
 
-    def __init__(self, field: xr.Dataset, scenario: Scenario, render_mode: str | None = None):
+    def __init__(self, field: xr.Dataset | str | Path, scenario: Scenario | str | Path, render_mode: str | None = None,
+                 observation: str = "local"):
         if render_mode is not None:
             raise ValueError(f"render_mode: the fleet environment renders nothing, got {render_mode!r}")
-        self.fleet = FleetEnv(field, scenario, n_envs=1)
-        self.observation_space = self.fleet.single_observation_space
+        self.fleet = FleetEnv(*opened(field, scenario), n_envs=1)
+        self.view = SummaryView(self.fleet.global_frames, checked_view(observation, ("local", "summary")) == "summary")
+        self.observation_space = self.view.space(self.fleet.single_observation_space)
         self.action_space = self.fleet.single_action_space
 
     def _single(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        return {"frame": obs["frame"][0], "local": obs["local"][0], "self": obs["self"][0]}
+        return {key: value[0] for key, value in self.view(obs).items()}
 
     def reset(self, seed: int | None = None, options: dict | None = None):
         """Gymnasium's ``options`` are accepted and ignored (none is defined); ``info`` is empty."""
@@ -62,3 +88,7 @@ class JointFleetEnv(gymnasium.Env):
     def action_masks(self) -> np.ndarray:
         """``(n_auv · 81,)`` bool: :meth:`FleetEnv.action_mask` of the coming step, AUV after AUV (sb3-contrib's layout)."""
         return self.fleet.action_mask()[0].ravel()
+
+
+if ENV_ID not in gymnasium.registry:
+    gymnasium.register(ENV_ID, entry_point="auvplan.env.gymnasium:JointFleetEnv", vector_entry_point="auvplan.env.vector:FleetVectorEnv")

@@ -19,6 +19,7 @@ PATCH = 5
 PAD = PATCH // 2
 GLOBAL_CHANNELS = ("temp_rg", "dtemp_rg_next", "mask")
 SELF_FEATURES = ("x", "y", "z", "cos_heading", "sin_heading", "pitch", "time")
+SUMMARY_CELLS = (4, 4, 4)  # (layers, lat, lon) blocks of the coarse global summary: 3 · 64 = 192 values a frame
 
 
 class Observer:
@@ -84,6 +85,27 @@ class Observer:
         progress = np.broadcast_to(np.asarray(frame, float) / self.steps, heading.shape)
         features = (np.cos(heading), np.sin(heading), pitch / np.deg2rad(30.0), progress)
         return np.concatenate([pos / self.extent] + [f[..., None] for f in features], axis=-1).astype(np.float32)
+
+
+def summary_frames(global_frames: np.ndarray, cells: tuple[int, int, int] = SUMMARY_CELLS) -> np.ndarray:
+    """A coarse summary of every global frame: the block means of ``global_frames`` ``(T, C, L, H, W)`` over
+    ``cells`` ``(l, h, w)`` near-equal blocks of layers, latitudes and longitudes (the edges of
+    ``numpy.array_split``), ``(T, C, l, h, w)`` float32.
+
+    Land counts as 0 (as in the frames), so the mask channel's block mean is the block's water fraction.
+    Each block dimension is at most the grid's (a 10-layer field summarised in 4 layers: blocks of 3, 3, 2, 2).
+    """
+    out = global_frames.astype(np.float64)
+    for axis, n in zip((2, 3, 4), cells):
+        size = global_frames.shape[axis]
+        if not 1 <= n <= size:
+            raise ValueError(f"summary cells: {n} blocks along an axis of {size} cells (1 to {size})")
+        starts = np.array([block[0] for block in np.array_split(np.arange(size), n)])
+        counts = np.diff(np.append(starts, size))
+        shape = [1] * out.ndim
+        shape[axis] = n
+        out = np.add.reduceat(out, starts, axis=axis) / counts.reshape(shape)
+    return out.astype(np.float32)
 
 
 def _padded_frames(field: xr.Dataset, pad: int) -> np.ndarray:

@@ -35,6 +35,13 @@ def global_space(observer: Observer) -> spaces.Box:
     return _box(low[:, None, None, None], high[:, None, None, None], observer.global_frames.shape[1:])
 
 
+def summary_space(summary: np.ndarray, lead: tuple[int, ...] = ()) -> spaces.Box:
+    """``lead + (3, l, h, w)``: one frame of the coarse summary ``summary`` ``(T, 3, l, h, w)``
+    (:func:`~auvplan.env.observation.summary_frames`), bounded per channel by its values."""
+    low, high = channel_bounds(summary)
+    return _box(low[:, None, None, None], high[:, None, None, None], lead + summary.shape[1:])
+
+
 def local_space(observer: Observer, lead: tuple[int, ...] = ()) -> spaces.Box:
     """``lead + (3, 5, 5, 5)``: local patches; their border and land cells read 0, occupancy is 0 or 1."""
     low, high = channel_bounds(observer.padded)  # the padded field: includes the zero border a patch can reach
