@@ -9,6 +9,12 @@ the global field (a view, not a copy), ``action_mask`` the agent's row of
 leaves the region). :meth:`ParallelFleetEnv.state` is the global state of centralised critics
 and value mixers (MAPPO, QMIX). Bounds are tight (:mod:`auvplan.env.spaces`). Build one with
 :func:`parallel_env`, PettingZoo's factory name. Needs the optional extra ``pip install 'auvplan[marl]'``.
+
+``observation="local"`` (or ``"summary"``) leaves the field out of the agents' observations: each
+carries ``frame`` (the index into ``fleet.global_frames``), its patch and self state (and a coarse
+summary of the frame), 383 (575) numbers instead of 92,639 on the demo grid, which is what
+multi-agent libraries copy into every agent's tensors and replay buffers; the field is then
+in :meth:`ParallelFleetEnv.state` once, or read by index (:mod:`auvplan.env.views`).
 """
 
 from __future__ import annotations
@@ -22,6 +28,7 @@ from auvplan.env.fleet import FleetEnv
 from auvplan.env.kinematics import N_ACTIONS
 from auvplan.env.scenario import Scenario
 from auvplan.env.spaces import global_space, local_space, self_bounds, self_space
+from auvplan.env.views import VIEWS, SummaryView, checked_view
 
 
 class ParallelFleetEnv(ParallelEnv):
@@ -31,6 +38,10 @@ class ParallelFleetEnv(ParallelEnv):
     ----------
     field, scenario, seed
         As for :class:`~auvplan.env.fleet.FleetEnv` (``seed``: the start jitter's generator).
+    observation
+        What an agent's ``observation`` holds besides ``local`` and ``self``: ``"global"`` (the current frame of the field,
+        the default), ``"local"`` (``frame``, its index) or ``"summary"`` (``frame`` and the coarse ``summary``
+        ``(3, 4, 4, 4)``); see :mod:`auvplan.env.views`.
     render_mode
         PettingZoo's argument; nothing is rendered, so only ``None`` is accepted.
 
@@ -44,10 +55,13 @@ class ParallelFleetEnv(ParallelEnv):
 
     metadata = {"name": "auvplan_fleet_v0", "render_modes": [], "is_parallelizable": True}
 
-    def __init__(self, field: xr.Dataset, scenario: Scenario, seed: int | None = None, render_mode: str | None = None):
+    def __init__(self, field: xr.Dataset, scenario: Scenario, seed: int | None = None, render_mode: str | None = None,
+                 observation: str = "global"):
         if render_mode is not None:
             raise ValueError(f"render_mode: the fleet environment renders nothing, got {render_mode!r}")
         self.fleet = FleetEnv(field, scenario, n_envs=1, seed=seed)
+        self.view = checked_view(observation, VIEWS)
+        self.summary = SummaryView(self.fleet.global_frames, self.view == "summary")
         self.possible_agents = [f"auv_{i}" for i in range(self.fleet.n_auv)]
         self.agents: list[str] = []
         self.render_mode = None
@@ -58,7 +72,11 @@ class ParallelFleetEnv(ParallelEnv):
 
     def _observation_space(self) -> spaces.Dict:
         observer, pitch = self.fleet.observer, self.fleet.scenario.fleet.pitch_deg
-        observation = spaces.Dict({"global": global_space(observer), "local": local_space(observer), "self": self_space(observer, pitch)})
+        own = {"local": local_space(observer), "self": self_space(observer, pitch)}
+        if self.view == "global":
+            observation = spaces.Dict({"global": global_space(observer), **own})
+        else:
+            observation = self.summary.space(spaces.Dict({"frame": spaces.Discrete(self.fleet.steps + 1), **own}))
         return spaces.Dict({"observation": observation, "action_mask": spaces.Box(0, 1, (N_ACTIONS,), np.int8)})
 
     def _state_space(self) -> spaces.Box:
@@ -85,10 +103,13 @@ class ParallelFleetEnv(ParallelEnv):
 
     def _split(self, obs: dict[str, np.ndarray]) -> dict[str, dict]:
         self._obs = obs
-        frame = self.fleet.global_frames[obs["frame"][0]]
+        if self.view == "global":
+            shared = {"global": self.fleet.global_frames[obs["frame"][0]]}
+        else:
+            shared = {key: value[0] for key, value in self.summary({"frame": obs["frame"]}).items()}
         mask = self.fleet.action_mask()[0].astype(np.int8)
         return {
-            agent: {"observation": {"global": frame, "local": obs["local"][0, i], "self": obs["self"][0, i]}, "action_mask": mask[i]}
+            agent: {"observation": {**shared, "local": obs["local"][0, i], "self": obs["self"][0, i]}, "action_mask": mask[i]}
             for i, agent in enumerate(self.possible_agents)
             if agent in self.agents
         }

@@ -14,9 +14,9 @@ OBSTACLES = {"spheres": [{"centre": [113.5, 18.0, 5], "radius_km": 8.0}],
 STARTS = [[112.5, 18.0, 5], [113.0, 18.6, 3]]
 
 
-def make_env(field=None, **overrides):
+def make_env(field=None, observation="global", **overrides):
     field = make_field(u=0.2) if field is None else field
-    return parallel_env(field, scenario(STARTS, currents=True, obstacles=OBSTACLES, **overrides), seed=0)
+    return parallel_env(field, scenario(STARTS, currents=True, obstacles=OBSTACLES, **overrides), seed=0, observation=observation)
 
 
 def test_pettingzoo_parallel_api():
@@ -87,3 +87,24 @@ def test_adapter_with_the_info_reward():
     _, reward, _, _, infos = env.step({agent: STRAIGHT_ON for agent in env.agents})
     assert infos["auv_0"]["r_info"] > 0 and infos["auv_1"]["r_info"] < infos["auv_0"]["r_info"]  # same water: shared
     assert reward["auv_0"] == pytest.approx(infos["auv_0"]["r_info"] + infos["auv_0"]["r_collab"])
+
+
+@pytest.mark.parametrize("view", ["local", "summary"])
+def test_the_small_observations_leave_the_field_to_the_state(view):
+    field = varied_field()
+    parallel_api_test(parallel_env(field, scenario(STARTS, currents=True, obstacles=OBSTACLES), seed=0, observation=view), num_cycles=25)
+    small, full = make_env(field, observation=view), make_env(field)
+    obs, _ = small.reset(seed=0)
+    expected, _ = full.reset(seed=0)
+    for _ in range(3):
+        for agent in small.agents:
+            mine, theirs = obs[agent]["observation"], expected[agent]["observation"]
+            assert set(mine) == {"frame", "local", "self"} | ({"summary"} if view == "summary" else set())
+            np.testing.assert_array_equal(small.fleet.global_frames[mine["frame"]], theirs["global"])  # the frame by index
+            np.testing.assert_array_equal(mine["local"], theirs["local"])
+            assert sum(np.size(value) for value in mine.values()) == (383 if view == "local" else 575)
+        np.testing.assert_array_equal(small.state(), full.state())
+        obs, *_ = small.step({agent: STRAIGHT_ON for agent in small.agents})
+        expected, *_ = full.step({agent: STRAIGHT_ON for agent in full.agents})
+    with pytest.raises(ValueError, match="observation: 'all' is not one of global, local, summary"):
+        make_env(field, observation="all")
