@@ -74,7 +74,8 @@ class FleetEncoder(nn.Module):
         ----------
         frame
             Frame indices (integers, or floats holding them), of shape ``lead`` or any prefix of it (a frame shared by
-            the AUVs of an environment: ``(B,)`` against ``lead`` ``(B, n_auv)``).
+            the AUVs of an environment: ``(B,)`` against ``lead`` ``(B, n_auv)``), or their one-hot encoding ``lead + (T,)``
+            (TorchRL's of a ``Discrete`` observation).
         local
             ``lead + (3, 5, 5, 5)`` patches.
         self_state
@@ -85,6 +86,8 @@ class FleetEncoder(nn.Module):
         ``lead + (features,)``
         """
         lead = local.shape[:-4]
+        if frame.ndim > len(lead):  # one-hot
+            frame = frame.argmax(dim=-1)
         index = frame.reshape(-1)
         index = (index.round() if index.is_floating_point() else index).long()
         unique, inverse = torch.unique(index, return_inverse=True)

@@ -38,7 +38,7 @@ class FleetFeaturesExtractor(BaseFeaturesExtractor):
         self.encoder = encoder
 
     def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
-        frame = observations["frame"].argmax(dim=-1)  # SB3 hands the Discrete frame over one-hot
+        frame = observations["frame"].argmax(dim=-1)  # SB3 hands the Discrete frame over one-hot, (B, T)
         features = self.encoder(frame, observations["local"], observations["self"]).flatten(1)
         if "summary" in observations:
             features = torch.cat([features, observations["summary"].flatten(1)], dim=-1)

@@ -36,6 +36,8 @@ def test_the_encoder_is_the_trained_networks_encoders_on_frames_by_index(env):
         np.testing.assert_allclose(out[:, :32], expected_global, rtol=1e-5, atol=1e-6)
         np.testing.assert_allclose(out[:, 32:64], net.local_encoder(local), rtol=1e-5, atol=1e-6)
         np.testing.assert_array_equal(out[:, 64:], self_state)
+        one_hot = torch.nn.functional.one_hot(frame, len(frames))  # TorchRL's encoding of a Discrete observation
+        torch.testing.assert_close(encoder(one_hot, local, self_state), out)
         shared = encoder(torch.tensor([5]), local[None], self_state[None])  # one frame for an environment's AUVs
         assert shared.shape == (1, 2, 71)
         np.testing.assert_allclose(shared[0, :, :32], net.encode_global(torch.as_tensor(frames[5:6])).expand(2, -1), rtol=1e-5, atol=1e-6)
