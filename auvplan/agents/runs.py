@@ -24,7 +24,7 @@ from pathlib import Path
 import yaml
 
 from auvplan import files
-from auvplan.agents import checkpoint
+from auvplan.agents import board, checkpoint
 from auvplan.agents.config import TrainConfig, load_train_config
 from auvplan.agents.cores import paper_name
 from auvplan.agents.trainer import EpisodeLog, Trainer, resolve_device
@@ -66,6 +66,7 @@ def run(
     on_round: Callable[[Trainer, list[EpisodeLog]], None] | None = None,
     max_minutes: float | None = None,
     restart: bool = False,
+    tensorboard: Path | None = None,
 ) -> TrainResult:
     """Train (or continue training) one agent; see the module docstring.
 
@@ -73,18 +74,24 @@ def run(
     refused). The run folder is locked while the run goes on: a second run in it is refused. A new
     run refuses a folder that already holds any of the run's files, unless ``restart`` (what
     ``auvplan sweep`` passes for a run stopped before its first checkpoint) lets it replace them.
-    A new run that fails before its first checkpoint removes the files it wrote.
+    A new run that fails before its first checkpoint removes the files it wrote. With ``tensorboard``, each round's
+    scalars also go to that folder (:mod:`auvplan.agents.board`; refused before anything is written when the
+    tensorboard package is missing).
     """
+    if tensorboard is not None:
+        board.writer_class()
     run_dir = Path(run_dir)
     outputs = [run_dir / name for name in (CHECKPOINT, BEST, LOG, CONFIG, RUN)]
     files.refuse_inputs(outputs, {"field": Path(field_path), "scenario": Path(scenario_path), "config": config_path and Path(config_path)})
     with files.output_folder(run_dir, "run folder"):  # locked: one run at a time in a folder
         if not resume:
             _refuse_existing(run_dir, restart)
-        return _run(field_path, scenario_path, run_dir, config_path, agent, episodes, seed, device, resume, on_round, max_minutes)
+        return _run(field_path, scenario_path, run_dir, config_path, agent, episodes, seed, device, resume, on_round, max_minutes,
+                    tensorboard)
 
 
-def _run(field_path, scenario_path, run_dir: Path, config_path, agent, episodes, seed, device, resume, on_round, max_minutes) -> TrainResult:
+def _run(field_path, scenario_path, run_dir: Path, config_path, agent, episodes, seed, device, resume, on_round, max_minutes,
+         tensorboard) -> TrainResult:
     field = load_field(field_path)
     scenario = Scenario.from_yaml(scenario_path)
     field_hash = files.sha256(field_path)
@@ -107,9 +114,17 @@ def _run(field_path, scenario_path, run_dir: Path, config_path, agent, episodes,
     meta = {"config": plain(asdict(config)), "scenario": plain(asdict(scenario)), "seed": seed, "field_sha256": field_hash,
             "field_shape": list(trainer.env.global_frames.shape[1:]), "n_auv": scenario.n_auv,
             "agent": paper_name(config.network.core), "versions": files.package_versions()}
-    with _removed_on_failure(run_dir, fresh=loaded is None):
+    scalars = board.Board(tensorboard, trainer.episodes) if tensorboard is not None else None
+
+    def report(trainer: Trainer, rows: list[EpisodeLog]) -> None:
+        if scalars is not None:
+            scalars.write(trainer, rows)
+        if on_round is not None:
+            on_round(trainer, rows)
+
+    with _removed_on_failure(run_dir, fresh=loaded is None), contextlib.closing(scalars) if scalars else contextlib.nullcontext():
         stopped = _loop(trainer, config, log, lambda: _save(run_dir / CHECKPOINT, trainer, meta),
-                        lambda: _save(run_dir / BEST, trainer, meta, weights_only=True), on_round)
+                        lambda: _save(run_dir / BEST, trainer, meta, weights_only=True), report)
     best = run_dir / BEST if (run_dir / BEST).exists() else None
     return TrainResult(run_dir, trainer.episodes, run_dir / CHECKPOINT, stopped, trainer.updates, best, trainer.best_eval)
 

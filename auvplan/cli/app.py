@@ -174,20 +174,144 @@ def filter_settings(method: str, propagation: bool = True, **options):
     return Settings(options_checked(make_filter(method, f"--method {method}", **given)), propagation)
 
 
-def no_progress() -> bool:
-    """No progress bar with ``-q`` or when stderr is no terminal (a bar there would leave an empty line before a refusal)."""
-    return console.quiet or not err_console.is_terminal
+PROGRESS_SECONDS = 10.0  # outside a terminal: a progress line at least this often (AUVPLAN_PROGRESS_SECONDS), and at each tenth done
+
+
+class Progress:
+    """What a long command reports its progress to: a rich bar in a terminal, plain lines in a log, nothing with ``-q``.
+
+    Outside a terminal (a batch job's log, a pipe) a line goes to stderr at every tenth of the total done and, between
+    them, every :data:`PROGRESS_SECONDS` (``AUVPLAN_PROGRESS_SECONDS``), whether or not the command advanced::
+
+        training: 120/1000 episodes (12 %), 0:01:23 elapsed, ETA 0:10:09 · episode 120 · fleet reward 312.4 …
+
+    and one more when it ends (``done``). Nothing is printed before the first tenth or the first interval, so a refused
+    command still prints its one line.
+    """
+
+    def __init__(self, what: str, total: float | None, unit: str):
+        self.what, self.total, self.unit = what, total, unit
+        self.completed, self.detail = 0.0, ""
+
+    def update(self, *, completed: float | None = None, advance: float = 0.0, total: float | None = None, detail: str | None = None) -> None:
+        """Set or advance the count, the total (when it becomes known) and the detail shown after it."""
+        self.completed = (self.completed if completed is None else completed) + advance
+        self.total = total if total is not None else self.total
+        self.detail = self.detail if detail is None else detail
+        self._changed()
+
+    def print(self, message: str) -> None:
+        """A line of its own (above the bar in a terminal)."""
+        err_console.print(message, highlight=False, soft_wrap=True, markup=False)
+
+    def _changed(self) -> None:
+        pass
+
+    def _close(self, finished: bool) -> None:
+        pass
+
+
+class _Bar(Progress):
+    def __init__(self, what, total, unit):
+        super().__init__(what, total, unit)
+        from rich.progress import BarColumn, MofNCompleteColumn, SpinnerColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+        from rich.progress import Progress as RichProgress
+
+        columns = (SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                   TimeRemainingColumn())
+        self.bar = RichProgress(*columns, console=err_console, transient=True)  # transient: a refused run prints one line
+        self.bar.start()
+        self.task = self.bar.add_task(what, total=total)
+
+    def print(self, message: str) -> None:
+        self.bar.console.print(message, highlight=False, soft_wrap=True, markup=False)
+
+    def _changed(self) -> None:
+        description = f"{self.what}: {self.detail}" if self.detail else self.what
+        self.bar.update(self.task, completed=self.completed, total=self.total, description=description)
+
+    def _close(self, finished: bool) -> None:
+        self.bar.stop()
+
+
+class _Lines(Progress):
+    def __init__(self, what, total, unit, interval: float):
+        import threading
+        import time
+
+        super().__init__(what, total, unit)
+        self.clock, self.interval = time.monotonic, interval
+        self.start = self.last = self.clock()
+        self.tenths = 0  # tenths of the total already reported
+        self.lock, self.stop = threading.Lock(), threading.Event()
+        self.ticker = threading.Thread(target=self._tick, name="auvplan-progress", daemon=True)
+        self.ticker.start()
+
+    def _tick(self) -> None:
+        while not self.stop.wait(self.interval / 4):
+            with self.lock:
+                if self.clock() - self.last >= self.interval:
+                    self._line()
+
+    def _changed(self) -> None:
+        with self.lock:
+            tenths = int(10 * self.completed / self.total) if self.total else 0
+            if (self.tenths < tenths < 10) or self.clock() - self.last >= self.interval:  # the whole total: the closing line
+                self.tenths = max(self.tenths, tenths)
+                self._line()
+
+    def _line(self, state: str = "") -> None:
+        import datetime
+
+        def clock(seconds: float) -> str:
+            return str(datetime.timedelta(seconds=round(seconds)))
+
+        elapsed = self.clock() - self.start
+        unit = f" {self.unit}" if self.unit else ""
+        if self.total:
+            count = f"{self.completed:g}/{self.total:g}{unit} ({100 * self.completed / self.total:.0f} %)"
+        else:
+            count = f"{self.completed:g}{unit} done" if self.completed else ""
+        parts = [part for part in (count, f"{clock(elapsed)} elapsed") if part]
+        if self.total and 0 < self.completed < self.total:
+            parts.append(f"ETA {clock(elapsed * (self.total - self.completed) / self.completed)}")
+        detail = f" · {self.detail}" if self.detail else ""
+        self.print(f"{self.what}: {state}{', '.join(parts)}{detail}")
+        self.last = self.clock()
+
+    def _close(self, finished: bool) -> None:
+        self.stop.set()
+        self.ticker.join()
+        if finished:
+            with self.lock:
+                self._line("done, ")
 
 
 @contextlib.contextmanager
-def stage_progress(total: int | None, what: str):
-    """A rich progress bar over ``total`` named stages; yields the callback that advances it."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+def progress(what: str, total: float | None = None, unit: str = ""):
+    """The progress of a long command (every command's bar is made here): yields a :class:`Progress`.
 
-    columns = (SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    with Progress(*columns, console=err_console, transient=True, disable=no_progress()) as progress:
-        task = progress.add_task(what, total=total)
-        yield lambda stage: progress.update(task, advance=1, description=f"{what}: {stage}")
+    ``total`` may be None (a count without a total, or none at all) and given later with ``update(total=)``.
+    """
+    if console.quiet:
+        reporter = Progress(what, total, unit)
+    elif err_console.is_terminal:
+        reporter = _Bar(what, total, unit)
+    else:
+        reporter = _Lines(what, total, unit, float(os.environ.get("AUVPLAN_PROGRESS_SECONDS") or PROGRESS_SECONDS))
+    finished = False
+    try:
+        yield reporter
+        finished = True
+    finally:
+        reporter._close(finished)
+
+
+@contextlib.contextmanager
+def stage_progress(total: int | None, what: str, unit: str = ""):
+    """:func:`progress` over ``total`` named stages; yields the callback ``on_stage(name)`` that advances it by one."""
+    with progress(what, total, unit) as reporter:
+        yield lambda stage: reporter.update(advance=1, detail=stage)
 
 
 def _version(value: bool) -> None:

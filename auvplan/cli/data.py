@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from auvplan.cli.app import app, console, handle_errors, options_checked, stage_progress
+from auvplan.cli.app import app, console, handle_errors, options_checked, progress, stage_progress
 from auvplan.cli.options import (
     ChunksOption,
     SchedulerOption,
@@ -38,7 +38,7 @@ def synth(
     from auvplan.steps import synth as step
 
     config = options_checked(SynthConfig(seed=seed, resolution=resolution, layers=layers, members=members, hours=hours))
-    with stage_progress(len(STAGES) + len(SYNTH_FILES), "synthetic ocean") as on_stage:
+    with stage_progress(len(STAGES) + len(SYNTH_FILES), "synthetic ocean", unit="stages") as on_stage:
         written, rmse = step.run(out_dir, config, overwrite=overwrite, on_stage=on_stage)
     from rich.table import Table
 
@@ -88,7 +88,7 @@ def prep(
     options = options_checked(step.PrepOptions(frames=frames, interval=interval, time_method=time_method, land_value=land_value_option(land_value),
                                                temp_range=temp_range_option(temp_range)))
     blocks = chunks_option(chunks, step.CHUNK_DIMS, scheduler, workers)
-    with cluster(scheduler, workers, worker_memory), console.status(f"preparing {forecast[0].name}{' …' * (len(forecast) > 1)}…"):
+    with cluster(scheduler, workers, worker_memory), progress(f"preparing {forecast[0].name}{' …' * (len(forecast) > 1)}"):
         field = step.run(forecast, output, currents=currents, options=options, overwrite=overwrite, chunks=blocks, ensemble=ensemble)
     from auvplan.summaries import field_summary
 

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from auvplan.cli.app import app, console, filter_settings, handle_errors, stage_progress
+from auvplan.cli.app import app, console, filter_settings, handle_errors, progress
 from auvplan.cli.options import (
     ChunksOption,
     Device,
@@ -94,10 +94,10 @@ def assimilate(
     sets = 1 + len(compare or [])
     # threads: the blocks are numpy work that releases the GIL, and threads need no copies of the ensemble
     with cluster(scheduler, workers, processes=False) as client, \
-            stage_progress(None, f"assimilating {sets} path set{'s' * (sets > 1)} ({method})") as on_stage:
+            progress(f"assimilating {sets} path set{'s' * (sets > 1)} ({method})", unit="frames") as bar:
         scored = step.run(prior, obs, output, truth_path=truth, settings=settings, members=members, seed=seed, compare=compare or [],
-                          overwrite=overwrite, on_frame=lambda k: on_stage(f"frame {k}"), chunks=blocks, client=client,
-                          temp_range=temp_range_option(temp_range))
+                          overwrite=overwrite, on_frame=lambda done, total: bar.update(completed=done, total=total), chunks=blocks,
+                          client=client, temp_range=temp_range_option(temp_range))
     from auvplan.summaries import assimilation_table
 
     console.print(assimilation_table(scored, method))
@@ -137,16 +137,19 @@ def cycle(
     overwrite: Annotated[bool, typer.Option(help="Replace existing cycles files.")] = False,
 ) -> None:
     """The closed loop: plan on the forecast, sample the truth, assimilate, re-forecast, re-plan — K times."""
+    import itertools
+
     from rich.table import Table
 
     from auvplan.stats import cycle_summary
     from auvplan.steps import cycle as step
 
     settings = filter_settings(method)
-    with stage_progress(None, f"cycling {cycles} windows") as on_loop:
+    with progress(f"cycling {cycles} windows") as bar:
+        loops = itertools.count(1)
         rows = step.run(ocean, scenario, output, cycles=cycles, checkpoints=checkpoint or [], planners=[p.value for p in planner or []],
                         settings=settings, members=members, seeds=seeds_option(seeds) if seeds is not None else [seed], overwrite=overwrite,
-                        on_loop=on_loop, plan_on=plan_on)
+                        on_loop=lambda label: bar.update(detail=f"loop {next(loops)}: {label}"), plan_on=plan_on)
     table = Table(title="analysis RMSE against the truth per window (°C, mean ± 95 % CI over seeds; gain over random paths, paired)",
                   title_justify="left")
     for column in ("window", "strategy", "seeds", "analysis RMSE", "gain over random"):

@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 from rich.markup import escape
 
-from auvplan.cli.app import app, console, err_console, handle_errors, no_progress
+from auvplan.cli.app import app, console, err_console, handle_errors, progress
 from auvplan.cli.options import Core, Device, FieldOption, ScenarioOption
 
 
@@ -25,31 +25,24 @@ def train(
     device: Annotated[Device, typer.Option(help="Where to train: auto (CUDA when available), cpu or cuda.")] = "auto",
     resume: Annotated[bool, typer.Option(help="Continue the run in OUTPUT from its last checkpoint.")] = False,
     max_minutes: Annotated[float | None, typer.Option(help="Stop after this many minutes of training (the config's max_minutes).")] = None,
+    tensorboard: Annotated[Path | None, typer.Option(help="Also write TensorBoard scalars to this folder (needs the tensorboard package).")] = None,
 ) -> None:
     """Train GE-D3QN or a baseline on a field and scenario; Ctrl-C saves a checkpoint."""
     import math
 
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
     from auvplan.steps import train as step
 
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn())
-    with Progress(*columns, console=err_console, transient=True, disable=no_progress()) as progress:  # transient: a refused run prints one line
-        task = progress.add_task("training", total=None)
+    with progress("training", unit="episodes") as bar:
 
         def on_round(trainer, rows):
             loss = rows[-1].loss
             rate = trainer.env_steps / max(trainer.wall_time, 1e-9)
-            progress.update(
-                task, completed=trainer.episodes, total=trainer.config.episodes,
-                description=(
-                    f"episode {trainer.episodes} · fleet reward {rows[-1].fleet_reward:7.1f} · ε {rows[-1].epsilon:.3f} · "
-                    f"loss {'—' if math.isnan(loss) else f'{loss:.3f}'} · {rate:,.0f} env-steps/s"
-                ),
-            )
+            bar.update(completed=trainer.episodes, total=trainer.config.episodes, detail=(
+                f"episode {trainer.episodes} · fleet reward {rows[-1].fleet_reward:7.1f} · ε {rows[-1].epsilon:.3f} · "
+                f"loss {'—' if math.isnan(loss) else f'{loss:.3f}'} · {rate:,.0f} env-steps/s"))
 
         result = step.run(field, scenario, output, config_path=config, agent=agent, episodes=episodes, seed=seed, device=device,
-                          resume=resume, on_round=on_round, max_minutes=max_minutes)
+                          resume=resume, on_round=on_round, max_minutes=max_minutes, tensorboard=tensorboard)
     best = f"; best policy {result.best} (ε = 0 fleet reward {result.best_eval:.1f})" if result.best else ""
     console.print(f"{result.episodes} episodes, {result.gradient_steps} gradient steps; checkpoint {result.checkpoint}{best}, "
                   f"log {result.run_dir / step.LOG}", highlight=False, soft_wrap=True)
@@ -68,20 +61,17 @@ def sweep(
     local: Annotated[bool, typer.Option("--local", help="No Ray: run one after another in this process (debugging).")] = False,
 ) -> None:
     """Train a grid of (scenario, agent, seed) runs in parallel on Ray; rerun to resume."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
     from rich.table import Table
 
     from auvplan.steps import sweep as step
 
-    columns = (SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    with Progress(*columns, console=err_console, transient=True, disable=no_progress()) as progress:
-        task = progress.add_task("sweep", total=None)
+    with progress("sweep", unit="runs") as bar:
 
         def on_run(status, finished, total):
             wall = "" if status.wall_s is None else f", {status.wall_s:.1f} s"
             detail = status.error or f"{status.episodes} episodes{wall}"
-            progress.console.print(f"{escape(status.name)}: {status.status} ({escape(detail)})", highlight=False, soft_wrap=True)
-            progress.update(task, completed=finished, total=total, description=f"sweep: {status.name}")
+            bar.print(f"{status.name}: {status.status} ({detail})")
+            bar.update(completed=finished, total=total, detail=status.name)
 
         result = step.run(config, output, address=address, workers=workers, local=local, on_run=on_run)
     table = Table(

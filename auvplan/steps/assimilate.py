@@ -41,6 +41,7 @@ def run(
 
     ``chunks`` reads the prior lazily in dask blocks (see :func:`load_prior`); a ``distributed``
     ``client`` runs the local analyses and the propagation on its workers. Neither changes the result.
+    ``on_frame(done, total)`` is called after each frame analysed: ``done`` of the ``total`` frames of every path set.
     Observations outside ``temp_range`` (°C) are refused. ``output`` may be none of the inputs.
     """
     settings = settings or Settings()
@@ -80,13 +81,16 @@ def analyse(prior: xr.Dataset, truth: xr.DataArray | None, path_sets: list[tuple
     path_sets
         (name in messages, opened paths dataset) of each path set; the analysis is the first's,
         ``attrs["compare"]`` the scores of all.
+    on_frame
+        ``on_frame(done, total)`` after each frame analysed: ``done`` of the ``total`` frames of all the path sets.
     """
-    scored = []
-    for source, paths in path_sets:
+    scored, frames = [], prior.sizes["time"]
+    for n, (source, paths) in enumerate(path_sets):
         window_rng = np.random.default_rng(seed)  # every path set meets the same random numbers
         obs, meta = observations_from(paths, source, truth, settings.filter.obs_model, window_rng, temp_range)
         obs = replace(obs, lon=ingest.wrap_longitude(obs.lon, prior.lon.values))  # the prior's convention (−180…180 or 0–360)
-        result = run_window(prior, obs, settings, window_rng, on_frame, client=client)
+        progress = None if on_frame is None else lambda k, n=n: on_frame(n * frames + k + 1, len(path_sets) * frames)
+        result = run_window(prior, obs, settings, window_rng, progress, client=client)
         scores = (score(result.prior_mean, truth.values), score(result.mean, truth.values)) if truth is not None else (None, None)
         scored.append(Scored(Path(source), result, obs, *scores, meta))
     dataset = analysis_dataset(prior, scored[0], truth, settings)
