@@ -232,11 +232,12 @@ def rmse(field, scenario, ocean: Path, name: str, actions: list[np.ndarray]) -> 
 
     BASELINES[name] = Replay
     truth, prior = xr.open_dataset(ocean / "truth.nc").load(), xr.open_dataset(ocean / "ensemble.nc").load()
-    paths = [auvplan.plan(field, scenario, planner=p, truth=truth) for p in ("random", name, "greedy")]
+    planners = ("random", name, "greedy")
+    paths = [auvplan.plan(field, scenario, planner=p, truth=truth) for p in planners]
     analysis = auvplan.assimilate(prior, paths[0], truth, compare=paths[1:])
     import json
 
-    return {entry["paths"]: entry["score"]["rmse"] for entry in json.loads(analysis.attrs["compare"])}
+    return {planner: entry["score"] for planner, entry in zip(planners, json.loads(analysis.attrs["compare"]))}
 
 
 def main() -> None:

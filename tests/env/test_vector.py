@@ -8,6 +8,7 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 from auvplan.env.gymnasium import ENV_ID, JointFleetEnv
+from auvplan.env.observation import summary_frames
 from auvplan.env.vector import FleetVectorEnv
 from tests.env.conftest import scenario, varied_field
 
@@ -108,6 +109,8 @@ def test_the_summary_is_the_block_mean_of_the_frame(field):
     np.testing.assert_allclose(obs["summary"][:, 0, 0, 0], frame[:, :3, :5, :8].mean(axis=(1, 2, 3)), rtol=1e-6)
     np.testing.assert_allclose(obs["summary"][:, 3, 3, 3], frame[:, 8:, 15:, 23:].mean(axis=(1, 2, 3)), rtol=1e-6)
     assert obs["summary"][2].max() == pytest.approx(1.0)  # the mask channel: the water fraction (all water here)
+    with pytest.raises(ValueError, match="summary cells: 11 blocks along an axis of 10 cells"):
+        summary_frames(env.fleet.global_frames, (11, 4, 4))
 
 
 def test_the_sb3_vec_env_is_a_dummy_vec_env_of_joint_envs(field):
