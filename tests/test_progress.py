@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import os
 import re
 import subprocess
@@ -105,3 +106,21 @@ def test_tensorboard_without_its_package_is_refused_in_one_line_before_anything_
     assert result.exit_code == 2 and len(lines) == 1, result.output
     assert lines[0].startswith("error: --tensorboard:") and "pip install tensorboard" in lines[0]
     assert not (task / "run").exists() and not (task / "board").exists()
+
+
+def test_a_command_cut_short_closes_without_an_eta_and_quiet_prints_nothing(capsys, monkeypatch):
+    cli = importlib.import_module("auvplan.cli.app")
+    monkeypatch.setenv("AUVPLAN_PROGRESS_SECONDS", "3600")
+    with cli.progress("work", 10, "items") as bar:
+        bar.update(completed=5, detail="half")  # then stopped, as train is by --max-minutes
+    first, closing = capsys.readouterr().err.splitlines()
+    assert re.fullmatch(r"work: 5/10 items \(50 %\), 0:00:\d\d elapsed, ETA 0:00:\d\d · half", first)
+    assert re.fullmatch(r"work: done, 5/10 items \(50 %\), 0:00:\d\d elapsed · half", closing)
+    with pytest.raises(RuntimeError), cli.progress("work", 10) as bar:
+        bar.update(completed=9)
+        raise RuntimeError("refused")
+    assert [line for line in capsys.readouterr().err.splitlines() if "done" in line] == []  # no closing line after an error
+    monkeypatch.setattr(cli.console, "quiet", True)
+    with cli.progress("work", 10) as bar:
+        bar.update(completed=10)
+    assert capsys.readouterr().err == ""

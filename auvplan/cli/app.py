@@ -273,7 +273,7 @@ class _Lines(Progress):
         else:
             count = f"{self.completed:g}{unit} done" if self.completed else ""
         parts = [part for part in (count, f"{clock(elapsed)} elapsed") if part]
-        if self.total and 0 < self.completed < self.total:
+        if self.total and 0 < self.completed < self.total and not state:  # none in the closing line (a run cut short by a time limit)
             parts.append(f"ETA {clock(elapsed * (self.total - self.completed) / self.completed)}")
         detail = f" · {self.detail}" if self.detail else ""
         self.print(f"{self.what}: {state}{', '.join(parts)}{detail}")

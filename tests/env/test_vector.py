@@ -86,6 +86,8 @@ def test_disabled_autoreset_and_partial_resets_are_refused(field):
         env.step(np.full((2, 2), 40))
     with pytest.raises(ValueError, match="observation: 'global' is not one of local, summary"):
         FleetVectorEnv(field, fleet_scenario(), observation="global")
+    with pytest.raises(ValueError, match="num_envs: at least 1"):
+        FleetVectorEnv(field, fleet_scenario(), num_envs=0)
 
 
 def test_fleet_v0_is_registered_for_make_and_make_vec(field, tmp_path):
