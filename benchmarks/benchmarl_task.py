@@ -9,7 +9,8 @@ yaml defaults with the sizes a 2-core machine can take; the one that matters is
 ``off_policy_memory_size``: BenchMARL's default of 10⁶ transitions would be 18 GiB even with the
 small observation (19 KiB a transition), so IQL gets 20,000.
 
-Needs benchmarl (a venv of its own with torch==2.13.0; ``pip install benchmarl`` then ``pip install -e '.[marl]'``)::
+Needs benchmarl (a venv of its own with torch==2.13.0; ``pip install benchmarl`` then ``pip install -e '.[marl]'``;
+run it from the repository root, as below: torchrl 0.11 also installs a top-level package named ``benchmarks``)::
 
     python -m benchmarks.benchmarl_task --algorithm mappo --frames 1200
     python -m benchmarks.benchmarl_task --algorithm iql --frames 1200

@@ -16,7 +16,8 @@ no start jitter: one episode is the policy's deterministic fleet reward) and pri
 the frames trained, the env-steps/s of collection and the peak memory (max RSS) of the process.
 With ``--rmse`` the greedy paths are also assimilated (lpf, 32 members) beside random and greedy paths.
 
-Needs torchrl (a venv of its own: ``pip install "torch==2.13.0" torchrl`` then ``pip install -e '.[marl]'``)::
+Needs torchrl (a venv of its own: ``pip install "torch==2.13.0" torchrl`` then ``pip install -e '.[marl]'``;
+run it from the repository root, as below: torchrl 0.11 also installs a top-level package named ``benchmarks``)::
 
     python -m benchmarks.marl --algorithm mappo --minutes 4
     python -m benchmarks.marl --algorithm iql --minutes 4 --buffer 20000
