@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +12,15 @@ import xarray as xr
 
 from auvplan.ocean.synth import SynthConfig, simulate
 from auvplan.steps import synth as synth_step
+
+PROGRESS_LINE = re.compile(r"\d+:\d\d:\d\d elapsed(, ETA \d+:\d\d:\d\d)?( · .*)?$")
+
+
+def message_lines(output: str) -> list[str]:
+    """The non-blank lines of a command's output, less the progress lines that a log gets outside a terminal
+    (``what: 3/21 frames (14 %), 0:00:01 elapsed, ETA …``: docs/training.md, "Monitoring"), which a command that
+    fails after working for a while has printed before its one error line."""
+    return [line for line in output.splitlines() if line.strip() and not PROGRESS_LINE.search(line)]
 
 DATA = Path(__file__).parent / "data"
 EXAMPLES = Path(__file__).parents[1] / "examples" / "scenarios"  # the scenario YAMLs that ship

@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 
 from auvplan import __version__, choices
 from auvplan.cli import app
-from tests.conftest import DATA, cmems_like
+from tests.conftest import DATA, cmems_like, message_lines
 
 runner = CliRunner()
 
@@ -102,7 +102,7 @@ BAD_FORECASTS = [
 
 def assert_clean_failure(result, message, folder: Path, before: set):
     assert result.exit_code == 2, result.output
-    lines = [line for line in result.output.strip().splitlines() if line.strip()]
+    lines = message_lines(result.output)
     assert len(lines) == 1 and lines[0].startswith("error:"), result.output
     assert message in result.output
     assert "Traceback" not in result.output

@@ -19,6 +19,7 @@ import yaml
 from typer.testing import CliRunner
 
 from auvplan.cli import app
+from tests.conftest import message_lines
 
 hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, given, settings  # noqa: E402
@@ -32,7 +33,7 @@ FUZZ = settings(deadline=None, max_examples=250, suppress_health_check=list(Heal
 def kept_promise(*args) -> None:
     """Exit 0, or exit 2 with exactly one line starting 'error:'; never a traceback or an internal error."""
     result = runner.invoke(app, [str(a) for a in args])
-    lines = [line for line in result.output.splitlines() if line.strip()]
+    lines = message_lines(result.output)
     assert "Traceback" not in result.output and "internal error" not in result.output, result.output
     assert result.exit_code in (0, 2), (result.exit_code, result.output, result.exception)
     if result.exit_code == 2:

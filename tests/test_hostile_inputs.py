@@ -32,7 +32,7 @@ from auvplan.steps import plan as plan_step
 from auvplan.steps import prep as prep_step
 from auvplan.steps import train as train_step
 from tests.agents.conftest import TINY_SCENARIO, east_is_better_field, tiny_config
-from tests.conftest import cmems_like
+from tests.conftest import cmems_like, message_lines
 from tests.env.conftest import make_field
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -52,7 +52,7 @@ def snapshot(folder: Path) -> dict:
 def refused(result, folder: Path, before: dict, *words: str) -> str:
     """Exit 2, one line starting with 'error:' that holds ``words``, the folder exactly as before."""
     assert result.exit_code == 2, result.output
-    lines = [line for line in result.output.splitlines() if line.strip()]
+    lines = message_lines(result.output)
     assert len(lines) == 1 and lines[0].startswith("error:"), result.output
     for word in words:
         assert word in lines[0], lines[0]

@@ -33,6 +33,7 @@ from auvplan.agents import checkpoint
 from auvplan.env import FleetEnv
 from auvplan.errors import AuvplanError, ConfigError, InputError
 from auvplan.steps import train as train_step
+from tests.conftest import message_lines
 from tests.env.conftest import LAT0, LON0, N_LAT, N_LAYER, N_LON, make_field, scenario
 from tests.test_hostile_inputs import (  # noqa: F401 (fixtures)
     base,
@@ -76,7 +77,7 @@ def bounded_memory(extra_gb: float = 1.5):
 
 def one_line(result) -> str:
     """Exit 2 and a single 'error:' line, no traceback."""
-    lines = [line for line in result.output.splitlines() if line.strip()]
+    lines = message_lines(result.output)
     assert result.exit_code == 2 and len(lines) == 1 and lines[0].startswith("error:"), result.output
     return lines[0]
 
