@@ -55,8 +55,7 @@ def fine_tune(network: QNetwork, record: RunRecord, field, scenario: Scenario, m
         raise InputError(f"--train-minutes must be positive, got {minutes}")
     config = replace(record.config, epsilon_initial=record.config.epsilon_final, max_minutes=minutes)
     trainer = Trainer(FleetEnv(field, scenario, n_envs=config.n_envs, seed=seed), config, seed, device)
-    for net in (trainer.online, trainer.target):
-        net.load_state_dict(network.state_dict())
+    trainer.start_from(network)
     best = before = trainer.evaluate()
     kept = copy.deepcopy(trainer.online)
     while trainer.episodes == 0 or trainer.wall_time < 60.0 * minutes:

@@ -175,8 +175,9 @@ class Trainer:
                 guided = explore & (self.rng.random(n) < cfg.guided_exploration)
                 if guided.any():  # the myopic greedy of the training reward, AUVs in turn, among the allowed actions
                     preview = env.candidate_rewards(sequential=True).reshape(n, N_ACTIONS)
-                    random = np.where(guided, (preview if mask is None else np.where(mask.reshape(n, N_ACTIONS), preview, -np.inf)).argmax(axis=-1),
-                                      random)
+                    if mask is not None:
+                        preview = np.where(mask.reshape(n, N_ACTIONS), preview, -np.inf)
+                    random = np.where(guided, preview.argmax(axis=-1), random)
             self.env_steps += env.n_envs
             if cfg.epsilon_per == "step":
                 self.epsilon_counter += env.n_envs
@@ -324,6 +325,12 @@ class Trainer:
             "epsilon": self.current_epsilon(),
             "rng": self.rng.bit_generator.state,
         }
+
+    def start_from(self, network: torch.nn.Module) -> None:
+        """Take ``network``'s weights as the online and the target network's (a fine-tune's start); the kept encodings go."""
+        for net in (self.online, self.target):
+            net.load_state_dict(network.state_dict())
+        self._target_features = self._target_q = self._online_features = None
 
     def load_state_dict(self, state: dict) -> None:
         self.online.load_state_dict(state["online"])
