@@ -44,6 +44,13 @@ def information_only(cfg: Rewards) -> Rewards:
     return replace(cfg, sampling="info", current_factor=False, k_collab=0.0)
 
 
+def checked_score(score: str) -> str:
+    """``score`` if it is one of :data:`SCORES`, else a one-line ConfigError naming ``--score``."""
+    if score not in SCORES:
+        raise ConfigError(f"--score: must be one of {', '.join(SCORES)}, got {score!r}")
+    return score
+
+
 def serial_ensembles(env: FleetEnv) -> list[SerialEnsemble]:
     """One prior-only :class:`SerialEnsemble` per environment on ``env``'s ensemble tables, the fleet's starts assimilated."""
     grid = env.grid
@@ -77,9 +84,7 @@ class InfoGreedyPlanner:
 
     def __init__(self, seed: int | None = None, score: str = "reward"):
         del seed  # deterministic
-        if score not in SCORES:
-            raise ConfigError(f"--score: must be one of {', '.join(SCORES)}, got {score!r}")
-        self.score = score
+        self.score = checked_score(score)
         self._states: list[SerialEnsemble] = []
 
     def reset(self, env: FleetEnv) -> None:

@@ -27,7 +27,7 @@ from auvplan.da.serial import SerialEnsemble
 from auvplan.env import FleetEnv
 from auvplan.env.kinematics import N_ACTIONS
 from auvplan.errors import ConfigError
-from auvplan.planners.info_greedy import INFO_ONLY, NO_SAMPLING, SCORES, cells_of, information_only, serial_ensembles
+from auvplan.planners.info_greedy import INFO_ONLY, NO_SAMPLING, cells_of, checked_score, information_only, serial_ensembles
 
 DEFAULT_HORIZON = 4  # moves looked ahead after the current one
 DEFAULT_CANDIDATES = 4  # moves tried per AUV and step
@@ -59,9 +59,7 @@ class InfoRolloutPlanner:
     def __init__(self, seed: int | None = None, horizon: int = DEFAULT_HORIZON, candidates: int = DEFAULT_CANDIDATES, score: str = "reward"):
         del seed  # deterministic
         self.horizon, self.candidates = _checked(horizon, "horizon", 0, None), _checked(candidates, "candidates", 1, N_ACTIONS)
-        if score not in SCORES:
-            raise ConfigError(f"--score: must be one of {', '.join(SCORES)}, got {score!r}")
-        self.score = score
+        self.score = checked_score(score)
         self._copies: FleetEnv | None = None
         self._serial: SerialEnsemble | None = None
 
