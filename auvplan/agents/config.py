@@ -6,6 +6,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from auvplan.agents.cores import CORES
+from auvplan.choices import DOWNSAMPLES
 from auvplan.schema import from_dict, load_yaml, validated
 
 PRECISIONS = ("float32", "bfloat16", "auto")
@@ -24,6 +25,11 @@ class NetworkConfig:
     global_channels, global_pool
         Output channels of each 3×3×3 convolution over the global input and the max-pooling
         window after it (``[1, 2, 2]`` or ``[2, 2, 2]``).
+    global_downsample
+        How each global layer shrinks the grid by its ``global_pool`` window: ``pool`` (the paper's
+        convolution then max-pooling) or ``stride`` (the convolution computed at the window's
+        corners only, a strided convolution: the same output shapes at ~2.6× less work per update
+        on a CPU, issue #25).
     global_features
         Width of the fully connected layer after the global convolutions.
     local_channels, local_features
@@ -37,6 +43,7 @@ class NetworkConfig:
     core: str = "gru"
     global_channels: tuple[int, ...] = (8, 16, 32)
     global_pool: tuple[tuple[int, int, int], ...] = ((1, 2, 2), (2, 2, 2), (2, 2, 2))
+    global_downsample: str = "pool"
     global_features: int = 256
     local_channels: tuple[int, ...] = (16, 32)
     local_features: int = 64
@@ -142,6 +149,7 @@ class TrainConfig:
             ("epsilon_per", self.epsilon_per in ("episode", "step"), "must be episode or step"),
             ("loss", self.loss in ("huber", "mse"), "must be huber or mse"),
             ("network.global_pool", len(self.network.global_pool) == len(self.network.global_channels), "needs one window per channel entry"),
+            ("network.global_downsample", self.network.global_downsample in DOWNSAMPLES, f"must be one of {', '.join(DOWNSAMPLES)}"),
             ("episodes", self.episodes >= 1, "must be at least 1"),
             ("learning_rate", 0 < self.learning_rate < 1, "must be in (0, 1)"),
             ("epsilon_initial", 0.0 <= self.epsilon_final <= self.epsilon_initial <= 1.0, "needs 0 ≤ epsilon_final ≤ epsilon_initial ≤ 1"),

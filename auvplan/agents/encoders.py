@@ -49,7 +49,7 @@ class FleetEncoder(nn.Module):
         super().__init__()
         cfg = network if isinstance(network, NetworkConfig) else from_dict(NetworkConfig, network or {}, "network")
         frames = torch.as_tensor(np.ascontiguousarray(global_frames), dtype=torch.float32)
-        self.global_encoder = GlobalEncoder(tuple(frames.shape[1:]), cfg.global_channels, cfg.global_pool, cfg.global_features)
+        self.global_encoder = GlobalEncoder.of(frames.shape[1:], cfg)
         self.local_encoder = LocalEncoder(cfg.local_channels, cfg.local_features)
         self.register_buffer("stacks", layer_stacks(frames), persistent=False)  # the field is data, not weights
         self.features = cfg.global_features + cfg.local_features + len(SELF_FEATURES)

@@ -7,6 +7,8 @@
     self   (k,) ──────────────────────────────────────────────────────────┘  (gru/lstm/rnn/none) └─ A (81)
                                                                               Q = V + A − mean_a A
 
+(With ``global_downsample: stride`` each global layer is a strided 3³ convolution · ReLU instead.)
+
 The global encoder runs on frames, not on AUV-steps: a batch encodes each distinct frame once
 and gathers the features (:meth:`QNetwork.encode_global`), since every AUV of every episode
 sees the same 21 frames. Its first convolution runs as a 2-D convolution over layer stacks
@@ -31,28 +33,42 @@ Hidden = torch.Tensor | tuple[torch.Tensor, torch.Tensor] | None
 
 
 class GlobalEncoder(nn.Module):
-    """3-D CNN over ``(F, C_g, L, H, W)`` frames → ``(F, features)``."""
+    """3-D CNN over ``(F, C_g, L, H, W)`` frames → ``(F, features)``.
 
-    def __init__(self, in_shape: tuple[int, int, int, int], channels, pools, features: int):
+    Each layer is a 3³ convolution (padding 1) that shrinks the grid by its ``pools`` window: with
+    ``downsample="pool"`` a max-pool after the convolution, with ``"stride"`` the convolution's stride
+    (it is computed at the window's first cells only); the output shapes are the same.
+    """
+
+    def __init__(self, in_shape: tuple[int, int, int, int], channels, pools, features: int, downsample: str = "pool"):
         super().__init__()
         layers, width = [], in_shape[0]
         for out, pool in zip(channels, pools):
-            # max-pool before ReLU: the same values (ReLU is monotone) on a tensor 4-8× smaller
-            layers += [nn.Conv3d(width, out, 3, padding=1), nn.MaxPool3d(tuple(pool), ceil_mode=True), nn.ReLU(inplace=True)]
+            if downsample == "stride":
+                layers += [nn.Conv3d(width, out, 3, padding=1, stride=tuple(pool)), nn.ReLU(inplace=True)]
+            else:  # max-pool before ReLU: the same values (ReLU is monotone) on a tensor 4-8× smaller
+                layers += [nn.Conv3d(width, out, 3, padding=1), nn.MaxPool3d(tuple(pool), ceil_mode=True), nn.ReLU(inplace=True)]
             width = out
         self.conv = nn.Sequential(*layers)
         with torch.no_grad():
             flat = self.conv(torch.zeros((1,) + tuple(in_shape))).numel()
         self.fc = nn.Sequential(nn.Flatten(), nn.Linear(flat, features), nn.ReLU())
 
+    @classmethod
+    def of(cls, in_shape: tuple[int, int, int, int], cfg: NetworkConfig) -> GlobalEncoder:
+        """The encoder a :class:`NetworkConfig` describes, for frames of ``in_shape`` ``(C_g, L, H, W)``."""
+        return cls(tuple(in_shape), cfg.global_channels, cfg.global_pool, cfg.global_features, cfg.global_downsample)
+
     def forward(self, frames: torch.Tensor) -> torch.Tensor:
         """``(F, C_g, L, H, W)`` frames, or their :func:`layer_stacks` ``(F, L, H, W, C_g, 3)``, → ``(F, features)``."""
         stacks = frames if frames.ndim == 6 else layer_stacks(frames)
-        n, L, H, W, C, _ = stacks.shape
         first = self.conv[0]
+        depth_stride, *plane_stride = first.stride
+        stacks = stacks[:, ::depth_stride]  # a stride in depth keeps every other layer's stack
+        n, L, H, W, C, _ = stacks.shape
         x = stacks.reshape(n * L, H, W, 3 * C).permute(0, 3, 1, 2)  # [n·L, 3C, H, W], channels-last
-        y = F.conv2d(x, first.weight.flatten(1, 2), first.bias, padding=1)  # the 3³ kernel as a 3² one over (channel, Δlayer)
-        y = y.permute(0, 2, 3, 1).reshape(n, L, H, W, -1).permute(0, 4, 1, 2, 3)  # [n, O, L, H, W], channels-last 3-D
+        y = F.conv2d(x, first.weight.flatten(1, 2), first.bias, padding=1, stride=plane_stride)  # the 3³ kernel as a 3² one over (channel, Δlayer)
+        y = y.permute(0, 2, 3, 1).reshape((n, L) + y.shape[2:] + (-1,)).permute(0, 4, 1, 2, 3)  # [n, O, L', H', W'], channels-last 3-D
         return self.fc(self.conv[1:](y))
 
 
@@ -103,7 +119,7 @@ class QNetwork(nn.Module):
         cfg = from_dict(NetworkConfig, network, "network")
         self.kwargs = {"global_shape": list(global_shape), "self_dim": self_dim, "n_actions": n_actions, "network": plain(asdict(cfg))}
         self.core_kind = cfg.core
-        self.global_encoder = GlobalEncoder(tuple(global_shape), cfg.global_channels, cfg.global_pool, cfg.global_features)
+        self.global_encoder = GlobalEncoder.of(global_shape, cfg)
         self.local_encoder = LocalEncoder(cfg.local_channels, cfg.local_features)
         width = cfg.global_features + cfg.local_features + self_dim
         self.core = CORES[cfg.core].build(width, cfg.hidden)

@@ -44,8 +44,9 @@ def test_dueling_combination():
     torch.testing.assert_close(shifted, q)  # a constant in A is absorbed: V is identifiable
 
 
-def test_rebuilt_from_kwargs_alone():
-    net = QNetwork((3, 10, 20, 30), 7, 81, asdict(TINY_NETWORK))
+@pytest.mark.parametrize("downsample", ["pool", "stride"])
+def test_rebuilt_from_kwargs_alone(downsample):
+    net = QNetwork((3, 10, 20, 30), 7, 81, {**asdict(TINY_NETWORK), "global_downsample": downsample})
     twin = build_network(net.kwargs)
     twin.load_state_dict(net.state_dict())
     x = (torch.randn(1, 4, 32), torch.randn(1, 4, 3, 5, 5, 5), torch.randn(1, 4, 7))
@@ -64,3 +65,21 @@ def test_layer_stacks_give_the_3d_convolution():
     assert stacks.shape == (4, 10, 20, 30, 3, 3)
     torch.testing.assert_close(stacks[:, 0, ..., 0], torch.zeros(4, 20, 30, 3))  # above the top layer: zero
     torch.testing.assert_close(stacks[:, 1, ..., 0], frames[:, :, 0].permute(0, 2, 3, 1))  # layer 1's upper neighbour is layer 0
+
+
+@pytest.mark.parametrize("pools", [((1, 2, 2), (2, 2, 2)), ((2, 2, 2), (1, 2, 2))])
+def test_strided_downsample_is_the_convolution_at_the_windows_first_cells(pools):
+    """``global_downsample: stride``: each layer's output is the padded 3³ convolution kept at every window's first cell
+    (layer stacks included, a depth stride too), with the pooled encoder's shapes."""
+    torch.manual_seed(0)
+    network = {**asdict(TINY_NETWORK), "global_pool": pools, "global_downsample": "stride"}
+    net, pooled = QNetwork((3, 10, 19, 30), 7, 81, network), QNetwork((3, 10, 19, 30), 7, 81, {**network, "global_downsample": "pool"})
+    frames = torch.randn(4, 3, 10, 19, 30)
+    encoder = net.global_encoder
+    x = frames
+    for conv in encoder.conv[::2]:  # [conv, ReLU] per layer
+        full = torch.nn.functional.conv3d(x, conv.weight, conv.bias, padding=1)
+        x = torch.relu(full[:, :, :: conv.stride[0], :: conv.stride[1], :: conv.stride[2]])
+    torch.testing.assert_close(net.encode_global(frames), encoder.fc(x), rtol=1e-4, atol=1e-5)
+    assert x.shape == pooled.global_encoder.conv(frames).shape
+    assert net.encode_global(frames).shape == pooled.encode_global(frames).shape == (4, 32)

@@ -131,7 +131,7 @@ def test_corrupt_checkpoint_is_a_clear_error(tmp_path, inputs, damage):
     [("batch_sise: 32\n", "batch_sise: unknown key"), ("gamma: high\n", "gamma: expected float"),
      ("network: {core: transformer}\n", "network.core: must be one of"), ("network: {hidden: 1.5}\n", "network.hidden: expected int"),
      ("update_every: 0\n", "update_every: must be at least 1"), ("batch_reuse: 0\n", "batch_reuse: must be at least 1"),
-     ("precision: float16\n", "precision: must be one of")],
+     ("precision: float16\n", "precision: must be one of"), ("network: {global_downsample: avg}\n", "network.global_downsample: must be one of")],
 )
 def test_bad_training_config(tmp_path, inputs, text, message):
     field, scenario, _ = inputs
