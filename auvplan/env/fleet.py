@@ -290,11 +290,11 @@ class FleetEnv:
         out = np.zeros(pos.shape[:2])
         if self.memory is None:
             return out
-        for i in range(pos.shape[1]):
-            where, anomaly, index = self.memory.locate(pos[:, i : i + 1], frame)
-            if score:
-                out[:, i] = self.memory.reward(where, anomaly, index)[:, 0] * self.info_scale
-            self.memory.add(where[:, 0], anomaly[:, 0])
+        where, anomaly, index = self.memory.locate(pos, frame)
+        before = self.memory.count
+        self.memory.add(where, anomaly)  # the whole fleet at once, AUV i seeing the memory up to AUV i − 1 of this frame
+        if score:
+            out = self.memory.reward(where, anomaly, index, seen=before + np.arange(pos.shape[1])) * self.info_scale
         return out
 
     def _km_to_index(self, move_km: np.ndarray, pos: np.ndarray) -> np.ndarray:

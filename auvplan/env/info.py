@@ -31,6 +31,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import xarray as xr
 
@@ -175,40 +176,79 @@ class SampleMemory:
         return where, self.tables.anomaly[index], index
 
     def add(self, where: np.ndarray, anomaly: np.ndarray) -> None:
-        """Append one sample per environment (``(n_envs, 4)``, ``(n_envs, K)``)."""
-        self.where[:, self.count], self.anomaly[:, self.count] = where, anomaly
-        self.count += 1
+        """Append one sample per environment (``(n_envs, 4)``, ``(n_envs, K)``), or ``n`` each (``(n_envs, n, ·)``)."""
+        n = 1 if where.ndim == 2 else where.shape[1]
+        rows = slice(self.count, self.count + n)
+        self.where[:, rows], self.anomaly[:, rows] = where.reshape(self.where[:, rows].shape), anomaly.reshape(self.anomaly[:, rows].shape)
+        self.count += n
 
-    def posterior_variance(self, where: np.ndarray, anomaly: np.ndarray) -> np.ndarray:
-        """Variance at new sample points ``(n_envs, B, ·)`` given the earlier samples in their boxes: ``(n_envs, B)``."""
-        prior = np.einsum("ebk,ebk->eb", anomaly, anomaly)
-        if self.count == 0:
-            return prior.astype(np.float64)
-        t = self.tables
-        past = self.where[:, None, : self.count]  # [E, 1, M, 4], in box half-widths
-        reach = np.abs(where[:, :, None, 0] - past[..., 0]) * where[:, :, None, 3]  # east–west at the new sample's latitude
-        np.maximum(reach, np.abs(where[:, :, None, 1] - past[..., 1]), out=reach)
-        np.maximum(reach, np.abs(where[:, :, None, 2] - past[..., 2]), out=reach)  # [E, B, M]
-        reach[reach > 1.0 + 1e-6] = np.inf
-        m = min(MAX_LOCAL, self.count)
-        nearest = np.argpartition(reach, m - 1, axis=-1)[..., :m] if self.count > m else np.broadcast_to(np.arange(m), reach.shape[:2] + (m,))
-        inside = np.isfinite(np.take_along_axis(reach, nearest, axis=-1))  # [E, B, m]
-        if not inside.any():
-            return prior.astype(np.float64)
-        local = self.anomaly[np.arange(self.anomaly.shape[0])[:, None, None], nearest] * inside[..., None]  # [E, B, m, K]
-        p = np.einsum("ebmk,ebk->ebm", local, anomaly)
-        gram = local @ np.swapaxes(local, -1, -2) + np.where(inside, t.R, 1.0)[..., None] * np.eye(m, dtype=np.float32)
-        explained = np.einsum("ebm,ebm->eb", p, np.linalg.solve(gram, p[..., None])[..., 0])
-        return np.maximum(prior - explained, 0.0).astype(np.float64)
+    def posterior_variance(self, where: np.ndarray, anomaly: np.ndarray, seen: np.ndarray | None = None) -> np.ndarray:
+        """Variance at new sample points ``(n_envs, B, ·)`` given the earlier samples in their boxes: ``(n_envs, B)``.
 
-    def reward(self, where: np.ndarray, anomaly: np.ndarray, index: tuple) -> np.ndarray:
-        """``r_info`` (°C²) of new samples ``(n_envs, B, ·)`` given the memory: ``gain · φ(v) / φ(σ²)``."""
+        ``seen`` ``(B,)``: how many of the memory's samples each point is conditioned on (the first ones; default all).
+        """
+        seen = np.full(where.shape[1], self.count, np.int64) if seen is None else np.minimum(seen, self.count).astype(np.int64)
+        return _posterior_variance(where, anomaly, self.where, self.anomaly, seen, self.tables.R, MAX_LOCAL)
+
+    def reward(self, where: np.ndarray, anomaly: np.ndarray, index: tuple, seen: np.ndarray | None = None) -> np.ndarray:
+        """``r_info`` (°C²) of new samples ``(n_envs, B, ·)`` given the memory (or its first ``seen`` ``(B,)`` samples):
+        ``gain · φ(v) / φ(σ²)``."""
         prior = np.einsum("ebk,ebk->eb", anomaly, anomaly).astype(np.float64)
-        v = self.posterior_variance(where, anomaly)
+        v = self.posterior_variance(where, anomaly, seen)
         R = self.tables.R
         with np.errstate(invalid="ignore", divide="ignore"):
             shrink = np.where(prior > 0, (v**2 / (v + R)) / (prior**2 / (prior + R)), 0.0)
         return self.tables.gain[index] * shrink
+
+
+@numba.njit(nogil=True, cache=True)
+def _posterior_variance(where, anomaly, past_where, past_anomaly, seen, R, max_local):  # pragma: no cover - compiled
+    """``(E, B)`` float64: the prior variance ``a · a`` of each new point ``where`` ``(E, B, 4)``, ``anomaly`` ``(E, B, K)``
+    less what its (up to ``max_local``) nearest earlier samples in its box explain, ``pᵀ (G + R I)⁻¹ p`` with ``G`` their
+    Gram and ``p`` their covariances with the point (a Cholesky solve). Point ``b`` sees the first ``seen[b]`` samples of
+    ``past_where`` ``(E, M, 4)``, ``past_anomaly`` ``(E, M, K)``; nearest in box half-widths (east–west at its latitude),
+    ties to the earlier sample."""
+    E, B, K = anomaly.shape
+    out = np.empty((E, B))
+    chosen, reach = np.empty(max_local, np.int64), np.empty(max_local)
+    chol, p = np.empty((max_local, max_local)), np.empty(max_local)
+    for e in range(E):
+        for b in range(B):
+            x = where[e, b]
+            n = 0
+            for j in range(seen[b]):
+                r = max(abs(x[0] - past_where[e, j, 0]) * x[3], abs(x[1] - past_where[e, j, 1]), abs(x[2] - past_where[e, j, 2]))
+                if r > 1.0 + 1e-6 or (n == max_local and r >= reach[n - 1]):
+                    continue
+                i = min(n, max_local - 1)  # insert, keeping the list sorted by reach (a full list drops its farthest)
+                while i > 0 and reach[i - 1] > r:
+                    reach[i], chosen[i] = reach[i - 1], chosen[i - 1]
+                    i -= 1
+                reach[i], chosen[i] = r, j
+                n = min(n + 1, max_local)
+            prior = 0.0
+            for k in range(K):
+                prior += np.float64(anomaly[e, b, k]) ** 2
+            explained = 0.0
+            for i in range(n):  # row i of the Cholesky factor of G + R I, and the forward solve for p
+                ai = past_anomaly[e, chosen[i]]
+                for j in range(i + 1):
+                    aj = past_anomaly[e, chosen[j]]
+                    g = R if i == j else 0.0
+                    for k in range(K):
+                        g += np.float64(ai[k]) * np.float64(aj[k])
+                    for m in range(j):
+                        g -= chol[i, m] * chol[j, m]
+                    chol[i, j] = np.sqrt(g) if i == j else g / chol[j, j]
+                c = 0.0
+                for k in range(K):
+                    c += np.float64(ai[k]) * np.float64(anomaly[e, b, k])
+                for m in range(i):
+                    c -= chol[i, m] * p[m]
+                p[i] = c / chol[i, i]
+                explained += p[i] ** 2
+            out[e, b] = max(prior - explained, 0.0)
+    return out
 
 
 def info_variables(members: xr.DataArray, field: xr.Dataset, settings=None, path: str = "ensemble") -> dict:

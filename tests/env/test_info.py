@@ -137,3 +137,55 @@ def test_info_settings_follow_the_validation_convention():
     assert InfoSettings(obs_error=0.0, modes=0).problems() == ["obs_error: must be a positive number, got 0.0", "modes: must be at least 1, got 0"]
     with pytest.raises(ConfigError, match=r"^prep options: info.localization_km: must be a positive number, got nan$"):
         validated(PrepOptions(info=InfoSettings(localization_km=float("nan"))), "prep options")
+
+
+def test_fleet_scored_at_once_equals_auv_by_auv():
+    """``sample_info`` scores the whole fleet in one pass (AUV i seeing the memory up to AUV i − 1 of the frame):
+    the same rewards as adding and scoring one AUV after another, over an episode of random moves."""
+    field = info_field()
+    starts = [[113.0 + 0.05 * i, 18.0 + 0.03 * i, 2 + i % 2] for i in range(4)]
+    env = FleetEnv(field, scenario(starts, rewards={"sampling": "info"}), n_envs=3)
+    twin = FleetEnv(field, scenario(starts, rewards={"sampling": "info"}), n_envs=3)
+    env.reset(), twin.reset()
+    rng = np.random.default_rng(1)
+    for _ in range(6):
+        actions = rng.integers(0, 81, (3, 4))
+        _, _, _, _, info = env.step(actions)
+        move = twin.transition(twin.pos, twin.heading, actions, twin.t)
+        one_by_one = []
+        for i in range(4):
+            where, anomaly, index = twin.memory.locate(move["pos"][:, i : i + 1], twin.t + 1)
+            one_by_one.append(twin.memory.reward(where, anomaly, index)[:, 0] * twin.info_scale)
+            twin.memory.add(where[:, 0], anomaly[:, 0])
+        twin.step(actions)
+        twin.memory.count -= 4  # the step recorded the same samples again
+        np.testing.assert_allclose(info["r_info"], np.stack(one_by_one, axis=1), rtol=1e-6, atol=1e-9)
+        assert np.any(info["r_info"][:, 1:] != info["r_info"][:, :1])
+
+
+def test_posterior_variance_conditions_on_the_nearest_samples_in_the_box():
+    """The compiled posterior variance equals a plain dense solve on the (up to MAX_LOCAL) nearest earlier samples in
+    each point's box, each point seeing only the first ``seen`` samples."""
+    from auvplan.env.info import MAX_LOCAL
+
+    rng = np.random.default_rng(3)
+    E, M, B, K = 2, 14, 6, 5
+    memory = SampleMemory(InfoTables(np.zeros((1, 1, 1, 1, K), np.float32), np.zeros((1, 1, 1, 1)), 1.0, 1.0, R), None, E, M)
+    memory.add(np.concatenate([rng.uniform(-1.2, 1.2, (E, M, 3)), rng.uniform(0.8, 1.0, (E, M, 1))], -1).astype(np.float32),
+               rng.normal(size=(E, M, K)).astype(np.float32))
+    where = np.concatenate([rng.uniform(-0.5, 0.5, (E, B, 3)), rng.uniform(0.8, 1.0, (E, B, 1))], -1).astype(np.float32)
+    anomaly = rng.normal(size=(E, B, K)).astype(np.float32)
+    seen = np.array([0, 3, 9, 14, 14, 11])
+    got = memory.posterior_variance(where, anomaly, seen)
+    crowded = 0
+    for e in range(E):
+        for b in range(B):
+            x, past = where[e, b].astype(float), memory.where[e, : seen[b]].astype(float)
+            reach = np.maximum.reduce([np.abs(x[0] - past[:, 0]) * x[3], np.abs(x[1] - past[:, 1]), np.abs(x[2] - past[:, 2])])
+            inside = [j for j in np.argsort(reach, kind="stable") if reach[j] <= 1.0 + 1e-6]
+            near, crowded = inside[:MAX_LOCAL], crowded + (len(inside) > MAX_LOCAL)
+            a, A = anomaly[e, b].astype(float), memory.anomaly[e, near].astype(float)
+            expected = a @ a - (A @ a) @ np.linalg.solve(A @ A.T + R * np.eye(len(near)), A @ a) if near else a @ a
+            np.testing.assert_allclose(got[e, b], max(expected, 0.0), rtol=1e-5, atol=1e-7)
+    assert got[0, 0] == pytest.approx(float(anomaly[0, 0] @ anomaly[0, 0]), rel=1e-6)  # seeing nothing: the prior
+    assert crowded > 0  # some boxes hold more than MAX_LOCAL samples: the nearest are chosen
