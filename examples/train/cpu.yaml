@@ -2,6 +2,8 @@
 # widths, Algorithm 1's schedule at 16 gradient steps per round of 8 episodes, masked actions,
 # 3-step targets, bfloat16 updates, an ε = 0 evaluation every round with the best policy kept
 # as best.pt (what `auvplan plan --checkpoint RUN_DIR` uses). Stops at `max_minutes` of training.
+# The global encoder's layers are strided convolutions instead of Figure 6's convolution + max-pool
+# (issue #25: ~2.6× less work per update on a CPU, learning on the suite unchanged; paper.yaml keeps the pooling).
 episodes: 3000
 n_envs: 8
 learning_rate: 0.0005
@@ -23,6 +25,7 @@ precision: auto           # bfloat16 where the CPU has AVX-512-BF16 / AMX (issue
 max_minutes: 18
 network:
   core: gru
+  global_downsample: stride
   global_channels: [4, 8, 16]
   global_pool: [[1, 2, 2], [2, 2, 2], [2, 2, 2]]
   global_features: 64
