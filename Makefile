@@ -64,7 +64,7 @@ suite: $(STAMP)
 DEMO            := demo
 DEMO_SCENARIO   ?= examples/scenarios/table4-info.yaml
 PAPER_SCENARIO  := examples/scenarios/table4.yaml
-DEMO_EPISODES   ?= 1000
+DEMO_EPISODES   ?= 2000
 DEMO_PLANNERS   := random greedy lawnmower
 DEMO_INFO_PLANNERS := info-greedy info-rollout
 
