@@ -1,0 +1,118 @@
+"""Planners scored in expectation over twin truths (issue #22): the same path sets against several truths per ocean.
+
+One truth per ocean puts 2–4 points of noise on a path set's RMSE gain (where that truth's own errors happen to lie),
+more than the planners differ by. Here each of ``--truths`` members of an ocean's ensemble is the truth in turn
+(a perfect-model twin: the prior is the other members), so a planner's gain is averaged over truths drawn from the
+distribution the planners plan with. The planners are deterministic given the field and the seed, so the tracks
+are the suite's own; each is re-planned with ``--truth`` member j so that its samples come from that truth
+(noise 0.1 °C), and assimilated with the lpf (the other members). The field's information tables are the
+suite's, built from all members (member j is one of 32 there): every planner reads the same tables.
+
+Per ocean and planner: the gain over the mean of the random sets, its mean and standard deviation over the
+truths, and the mean difference from info-greedy with a 95 % CI over the truths (paired by truth); over the
+oceans, the mean of the per-ocean expected differences with a 95 % CI. Oceans are a ``benchmarks.suite`` work
+folder's (``WORK/oceanS`` with field.nc and ensemble.nc); results are kept in ``WORK/oceanS/twins/gains.json``.
+
+    PYTHONPATH=. .venv/bin/python -m benchmarks.twins --work results-suite --oceans 100 101 --truths 8 \\
+        --checkpoint "GE-D3QN (info)=RUNS/ocean{seed}"
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from auvplan.stats import mean_ci
+from auvplan.steps import assimilate, plan
+from benchmarks.suite import SCENARIO
+
+
+def planner_runs(seed: int, args) -> dict[str, dict]:
+    """``{label: plan.run keyword arguments}`` of one ocean: the random seeds, info-greedy, each checkpoint."""
+    runs = {f"random-{s}": {"planner": "random", "seed": s} for s in range(args.random_seeds)}
+    runs |= {name: {"planner": name, "seed": 0} for name in args.planners}
+    runs |= {label: {"checkpoint": Path(pattern.format(seed=seed)), "seed": 0} for label, pattern in args.checkpoint}
+    return runs
+
+
+def twin_gains(folder: Path, member: int, runs: dict[str, dict], random_seeds: int) -> dict[str, float]:
+    """Each run's RMSE gain over the random sets' mean, %, with ``member`` of ``folder/ensemble.nc`` as the truth."""
+    work = folder / "twins" / f"member{member}"
+    work.mkdir(parents=True, exist_ok=True)
+    with xr.open_dataset(folder / "ensemble.nc") as ensemble:
+        ensemble.isel(member=member).drop_vars("member", errors="ignore").to_netcdf(work / "truth.nc")
+        ensemble.drop_isel(member=member).to_netcdf(work / "prior.nc")
+        members = ensemble.sizes["member"] - 1
+    paths = {}
+    for label, options in runs.items():
+        paths[label] = work / f"{label.replace(' ', '_').replace('(', '').replace(')', '')}.nc"
+        if not paths[label].exists():
+            plan.run(folder / "field.nc", SCENARIO, paths[label], truth=work / "truth.nc", overwrite=True, **options)
+    labels = list(paths)
+    scored = assimilate.run(work / "prior.nc", paths[labels[0]], work / "analysis.nc", truth_path=work / "truth.nc", members=members,
+                            compare=[paths[k] for k in labels[1:]], overwrite=True)
+    for name in ("prior.nc", "analysis.nc"):  # 0.2 GB each on the suite's grid
+        (work / name).unlink()
+    rmse = dict(zip(labels, (s.score_analysis for s in scored)))
+    reference = np.mean([rmse[f"random-{s}"] for s in range(random_seeds)])
+    return {label: 100 * (1 - value / reference) for label, value in rmse.items()}
+
+
+def ocean_gains(folder: Path, seed: int, args) -> dict[str, dict[str, float]]:
+    """``{member: {label: gain}}`` of one ocean for the first ``args.truths`` members (kept in twins/gains.json)."""
+    stored = folder / "twins" / "gains.json"
+    gains = json.loads(stored.read_text()) if stored.exists() else {}
+    runs = planner_runs(seed, args)
+    for member in range(args.truths):
+        if not set(runs) <= set(gains.get(str(member), {})):
+            gains[str(member)] = twin_gains(folder, member, runs, args.random_seeds)
+            stored.write_text(json.dumps(gains, indent=1))
+            print(f"ocean {seed}, truth = member {member}: " + ", ".join(f"{k} {v:+.1f}" for k, v in gains[str(member)].items()), flush=True)
+    return {m: gains[str(m)] for m in range(args.truths)}
+
+
+def report(results: dict[int, dict], labels: list[str]) -> None:
+    """Per ocean, the expected gain and the difference from info-greedy over the truths; over the oceans, their mean."""
+    print("| planner | " + " | ".join(f"ocean {s}: gain (sd), vs info-greedy" for s in results) + " | mean over oceans vs info-greedy |")
+    print("|---|" + "---|" * (len(results) + 1))
+    for label in labels:
+        cells, expected = [], []
+        for gains in results.values():
+            g = np.array([row[label] for row in gains.values()])
+            d = g - np.array([row["info-greedy"] for row in gains.values()])
+            m, h = mean_ci(d)
+            cells.append(f"{g.mean():+.1f} ({g.std(ddof=1):.1f}), {m:+.1f} ± {h:.1f}")
+            expected.append(d.mean())
+        m, h = mean_ci(np.array(expected)) if len(expected) > 1 else (expected[0], np.nan)
+        print(f"| {label} | " + " | ".join(cells) + (f" | {m:+.1f} ± {h:.1f} |" if len(expected) > 1 else f" | {m:+.1f} (one ocean) |"))
+
+
+def arguments(argv=None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--work", type=Path, required=True, help="a benchmarks.suite work folder (WORK/oceanS)")
+    parser.add_argument("--oceans", type=int, nargs="+", default=[100, 101, 102])
+    parser.add_argument("--truths", type=int, default=8, help="members 0 … N−1 of each ocean's ensemble, each the truth in turn")
+    parser.add_argument("--random-seeds", type=int, default=3)
+    parser.add_argument("--planners", nargs="+", default=["info-greedy"], help="baseline planners (info-greedy is always scored)")
+    parser.add_argument("--checkpoint", action="append", default=[], type=lambda s: tuple(s.split("=", 1)),
+                        help="LABEL=PATTERN of a learned planner, {seed} replaced by the ocean's seed")
+    args = parser.parse_args(argv)
+    if "info-greedy" not in args.planners:
+        args.planners = ["info-greedy", *args.planners]
+    if args.truths < 2 or args.random_seeds < 1:
+        parser.error("--truths needs at least 2 and --random-seeds at least 1")
+    return args
+
+
+def main(argv=None) -> None:
+    args = arguments(argv)
+    results = {seed: ocean_gains(args.work / f"ocean{seed}", seed, args) for seed in args.oceans}
+    report(results, [*args.planners, *(label for label, _ in args.checkpoint)])
+
+
+if __name__ == "__main__":
+    main()
