@@ -58,10 +58,15 @@ BENCHMARK_ONLY = ("serial-greedy", "oracle", "oracle-rollout")  # benchmarks.ora
 MEMBERS = 32
 
 
+def file_name(label: str) -> str:
+    """The paths file of a planner's label: ``GE-D3QN (info)`` → ``GE-D3QN_info.nc``."""
+    return f"{label.replace(' ', '_').replace('(', '').replace(')', '')}.nc"
+
+
 def planned(folder: Path, label: str, planner: str | None = None, checkpoint: Path | None = None, seed: int = 0,
             options: dict | None = None) -> tuple[Path, float]:
     """``folder/paths/<label>.nc`` planned on Table 4's fleet (made once) and the planner's time in seconds."""
-    out = folder / "paths" / f"{label.replace(' ', '_').replace('(', '').replace(')', '')}.nc"
+    out = folder / "paths" / file_name(label)
     if not out.exists():
         out.parent.mkdir(exist_ok=True)
         plan.run(folder / "field.nc", SCENARIO, out, planner=planner, checkpoint=checkpoint, truth=folder / "truth.nc", seed=seed,

@@ -28,7 +28,7 @@ import xarray as xr
 
 from auvplan.stats import mean_ci
 from auvplan.steps import assimilate, plan
-from benchmarks.suite import SCENARIO
+from benchmarks.suite import SCENARIO, file_name
 
 
 def planner_runs(seed: int, args) -> dict[str, dict]:
@@ -49,7 +49,7 @@ def twin_gains(folder: Path, member: int, runs: dict[str, dict], random_seeds: i
         members = ensemble.sizes["member"] - 1
     paths = {}
     for label, options in runs.items():
-        paths[label] = work / f"{label.replace(' ', '_').replace('(', '').replace(')', '')}.nc"
+        paths[label] = work / file_name(label)
         if not paths[label].exists():
             plan.run(folder / "field.nc", SCENARIO, paths[label], truth=work / "truth.nc", overwrite=True, **options)
     labels = list(paths)

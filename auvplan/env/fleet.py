@@ -282,7 +282,7 @@ class FleetEnv:
         return out
 
     def sample_info(self, pos: np.ndarray, frame: int, score: bool = True) -> np.ndarray:
-        """Record the fleet's samples at ``pos`` ``(n_envs, n_auv, 3)`` and ``frame``, AUV by AUV; return their
+        """Record the fleet's samples at ``pos`` ``(n_envs, n_auv, 3)`` and ``frame``, in AUV order; return their
         ``r_info`` in reward units (``(n_envs, n_auv)``; zeros when not ``score``d or without ensemble tables).
 
         AUV i's reward is conditioned on every earlier sample and on AUVs 0..i−1 of this frame.

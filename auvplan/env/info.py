@@ -182,28 +182,37 @@ class SampleMemory:
         self.where[:, rows], self.anomaly[:, rows] = where.reshape(self.where[:, rows].shape), anomaly.reshape(self.anomaly[:, rows].shape)
         self.count += n
 
-    def posterior_variance(self, where: np.ndarray, anomaly: np.ndarray, seen: np.ndarray | None = None) -> np.ndarray:
+    def posterior_variance(self, where: np.ndarray, anomaly: np.ndarray, seen: np.ndarray | None = None,
+                           prior: np.ndarray | None = None) -> np.ndarray:
         """Variance at new sample points ``(n_envs, B, ·)`` given the earlier samples in their boxes: ``(n_envs, B)``.
 
         ``seen`` ``(B,)``: how many of the memory's samples each point is conditioned on (the first ones; default all).
+        ``prior``: the points' prior variances ``a · a`` if already known.
         """
+        prior = _prior_variance(anomaly) if prior is None else prior
         seen = np.full(where.shape[1], self.count, np.int64) if seen is None else np.minimum(seen, self.count).astype(np.int64)
-        return _posterior_variance(where, anomaly, self.where, self.anomaly, seen, self.tables.R, MAX_LOCAL)
+        return _posterior_variance(where, anomaly, prior, self.where, self.anomaly, seen, self.tables.R, MAX_LOCAL)
 
     def reward(self, where: np.ndarray, anomaly: np.ndarray, index: tuple, seen: np.ndarray | None = None) -> np.ndarray:
         """``r_info`` (°C²) of new samples ``(n_envs, B, ·)`` given the memory (or its first ``seen`` ``(B,)`` samples):
         ``gain · φ(v) / φ(σ²)``."""
-        prior = np.einsum("ebk,ebk->eb", anomaly, anomaly).astype(np.float64)
-        v = self.posterior_variance(where, anomaly, seen)
+        prior = _prior_variance(anomaly)
+        v = self.posterior_variance(where, anomaly, seen, prior)
         R = self.tables.R
         with np.errstate(invalid="ignore", divide="ignore"):
             shrink = np.where(prior > 0, (v**2 / (v + R)) / (prior**2 / (prior + R)), 0.0)
         return self.tables.gain[index] * shrink
 
 
+def _prior_variance(anomaly: np.ndarray) -> np.ndarray:
+    """``a · a`` of anomalies ``(E, B, K)``, float64 ``(E, B)`` (°C²)."""
+    a = anomaly.astype(np.float64)
+    return np.einsum("ebk,ebk->eb", a, a)
+
+
 @numba.njit(nogil=True, cache=True)
-def _posterior_variance(where, anomaly, past_where, past_anomaly, seen, R, max_local):  # pragma: no cover - compiled
-    """``(E, B)`` float64: the prior variance ``a · a`` of each new point ``where`` ``(E, B, 4)``, ``anomaly`` ``(E, B, K)``
+def _posterior_variance(where, anomaly, prior, past_where, past_anomaly, seen, R, max_local):  # pragma: no cover - compiled
+    """``(E, B)`` float64: the prior variance ``prior`` ``(E, B)`` of each new point ``where`` ``(E, B, 4)``, ``anomaly`` ``(E, B, K)``
     less what its (up to ``max_local``) nearest earlier samples in its box explain, ``pᵀ (G + R I)⁻¹ p`` with ``G`` their
     Gram and ``p`` their covariances with the point (a Cholesky solve). Point ``b`` sees the first ``seen[b]`` samples of
     ``past_where`` ``(E, M, 4)``, ``past_anomaly`` ``(E, M, K)``; nearest in box half-widths (east–west at its latitude),
@@ -226,9 +235,6 @@ def _posterior_variance(where, anomaly, past_where, past_anomaly, seen, R, max_l
                     i -= 1
                 reach[i], chosen[i] = r, j
                 n = min(n + 1, max_local)
-            prior = 0.0
-            for k in range(K):
-                prior += np.float64(anomaly[e, b, k]) ** 2
             explained = 0.0
             for i in range(n):  # row i of the Cholesky factor of G + R I, and the forward solve for p
                 ai = past_anomaly[e, chosen[i]]
@@ -247,7 +253,7 @@ def _posterior_variance(where, anomaly, past_where, past_anomaly, seen, R, max_l
                     c -= chol[i, m] * p[m]
                 p[i] = c / chol[i, i]
                 explained += p[i] ** 2
-            out[e, b] = max(prior - explained, 0.0)
+            out[e, b] = max(prior[e, b] - explained, 0.0)
     return out
 
 
