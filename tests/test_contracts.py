@@ -88,6 +88,12 @@ def test_the_info_tables_come_in_pairs_with_their_attributes():
     bare = full.copy()
     bare["info_gain"].attrs = {}
     assert "variable 'info_gain' lacks attribute 'localization_km'" in field_problems(bare)
+    old = full.copy()
+    old["info_gain"].attrs = {k: v for k, v in full["info_gain"].attrs.items() if k != "taper"}
+    assert field_problems(old) == ["variable 'info_gain' was made by an older auvplan (a box, before the tapered r_info): "
+                                   "prep the field again with --ensemble"]
+    with pytest.raises(InputError, match=r"^old/field.nc: not a valid field.nc \(variable 'info_gain' was made by an older"):
+        validate_field(old, "old/field.nc")
 
 
 def make_paths(n_auv: int = 2, n_step: int = 3) -> xr.Dataset:

@@ -1,30 +1,30 @@
 """The value-of-information sampling reward ``r_info``: the drop in the prior ensemble's error
-variance that a sample brings on top of the samples the fleet has already taken.
+variance that a sample brings on top of the samples the fleet has already taken, as the serial
+ensemble square-root update (:mod:`auvplan.da.serial`, localised as the filters localise) would
+deliver it (see docs/environment.md, "r_info").
 
-The approximation (see docs/environment.md, "r_info"):
+Ensemble anomalies are kept on the leading ``modes`` EOFs of the ensemble, ``a`` ``(T, L, H, W, K)``
+float32 (``a · a`` is the ensemble variance they explain, °C²). A sample at cell ``c`` and frame ``k``
+informs the cells ``g`` of the taper's support at frames ``t ≥ k`` (the filters carry increments
+forward, never back), R-localised: its error at ``g`` is ``R / ρ_gc`` with ``ρ`` the filters'
+Gaspari–Cohn taper (horizontal distance × depth).
 
-* **Localisation: a boxcar of the filter's radii.** A sample at cell ``c`` informs the cells
-  ``g`` with ``|Δnorth|, |Δeast| ≤ radius_km`` and ``|Δdepth| ≤ radius_m``, fully. The
-  particle filter (and the LETKF) localise by tapering each observation's log-likelihood
-  (R-localisation: error ``R / ρ``); with the prior variance ``σ²`` far above ``R`` (here
-  ``σ² / R`` is 10–400) a tapered observation still informs a point almost fully wherever
-  ``ρ > R / σ²``, i.e. over nearly the whole support of the taper. A Schur-tapered Kalman
-  reduction (``ρ² P²``) promises ~10× less than the filter delivers and makes samples 25 km
-  apart look independent (docs/results.md, "Value of information").
-* **First sample: exact.** ``gain[k, c] = Σ_{t ≥ k} Σ_{g ∈ box(c)} P_{gt,ck}² / (P_{ck,ck} + R)``,
-  the Kalman reduction of the summed error variance (°C²) over the frames from the arrival on
-  (the filter carries increments forward, never back), from the ensemble's cross-time
-  covariances; precomputed in ``auvplan prep --ensemble`` for every cell and frame.
-* **Later samples: discounted by what the earlier ones already told about the sample point.**
-  ``r = gain · φ(v) / φ(σ²)`` with ``φ(v) = v² / (v + R)`` and ``v`` the exact posterior variance
-  at the sample point given the (up to :data:`MAX_LOCAL`, the nearest) earlier samples in its box, computed
-  in sample space (an ``m × m`` Gram of their ensemble anomalies, all frames). It assumes the
-  earlier samples shrink the covariances between the point and its box by the same factor as
-  the point's own variance: exact for a repeat at the same point and frame, and for samples
-  farther apart than the box.
-
-Ensemble anomalies are kept on the leading ``modes`` EOFs of the ensemble (``a · a`` is the
-ensemble variance explained by them), ``(T, L, H, W, K)`` float32, held once.
+* **The sample point, exactly as the serial update leaves it.** Each earlier sample ``j`` is kept with
+  its anomaly ``x_j`` as the serial update had made it when ``j`` was taken; the new point's anomaly is
+  ``x = a_c M_1 ⋯ M_n`` with ``M_j = I − β_j x_jᵀ x_j`` (the square-root update of ``j`` at ``c``,
+  ``β_j = α_j ρ_j / (ρ_j x_j·x_j + R)``) over its (up to :data:`MAX_LOCAL`, the largest ``ρ``) earlier
+  samples in the support, and ``x · x`` its posterior variance.
+* **Its covariances with the support: ``a_g · y``, ``y = x M_n ⋯ M_1``** (the posterior covariance
+  ``Π Πᵀ`` applied to ``a_c``), with the support's *prior* anomalies ``a_g`` — exact where the earlier
+  updates reached ``g`` as they reached ``c`` (a projector's ``M² = M``) and where they did not reach
+  ``g`` at all. The reward is ``Σ_{t ≥ k} Σ_g w_g (a_g · y)² · (σ̄² + R) / (x·x + R)`` with
+  ``w = ρ / (ρ σ̄² + R)`` and ``σ̄²`` the cell's frame-mean prior variance: the serial update's own drop
+  ``Σ ρ cov² / (ρ σ² + R)`` for a first sample (up to ``σ̄²`` for ``σ²``) and, without localisation, the
+  Kalman filter's reduction of any set of samples (tests/env/test_info_fidelity.py).
+* **Fast**: ``Σ_{t ≥ k} Σ_g w_g a_g a_gᵀ`` is one ``K × K`` matrix per cell and frame, computed for a
+  cell (all frames at once) the first time a sample reaches it and kept (``InfoTables.box_cache``); a
+  reward is then a ``K × K`` quadratic form. ``gain`` (prep) is the reward of a first sample at every
+  cell and frame, the scale of ``info_scale``.
 """
 
 from __future__ import annotations
@@ -38,7 +38,8 @@ import xarray as xr
 from auvplan.errors import InputError
 from auvplan.geo import KM_PER_DEG
 
-MAX_LOCAL = 8  # earlier samples a reward conditions on (the nearest in its box)
+MAX_LOCAL = 8  # earlier samples a reward conditions on (those with the largest taper)
+TAPER = "gaspari-cohn, R-localised"  # info_gain's attribute: tables made before it used a box, and are refused
 REFERENCE_QUANTILE = 0.99  # r_info = 10 at this quantile of the first-sample gain over water (default scale)
 
 
@@ -49,7 +50,7 @@ class InfoSettings:
     Attributes
     ----------
     localization_km, localization_m
-        Half-widths of the box a sample informs (the filter's radii: km horizontally, m in depth).
+        Radii at which the filters' Gaspari–Cohn taper reaches zero (km horizontally, m in depth).
     obs_error
         Observation error standard deviation R^½, °C.
     modes
@@ -82,53 +83,41 @@ def reduced_anomalies(members: np.ndarray, modes: int) -> np.ndarray:
     return np.ascontiguousarray((X.T @ coefficients).astype(np.float32).reshape(members.shape[1:] + (k,)))
 
 
-def box_sum(values: np.ndarray, lon: np.ndarray, lat: np.ndarray, depth: np.ndarray, radius_km: float, radius_m: float) -> np.ndarray:
-    """Sum of ``values`` ``(L, H, W, ...)`` over every cell's box (``|Δdepth| ≤ radius_m``,
-    ``|Δnorth|, |Δeast| ≤ radius_km``, east–west cells measured at the centre cell's latitude)."""
-    out = _window_sum(values, 0, *_depth_window(depth, radius_m))
-    dy_km = float(np.diff(lat).mean()) * KM_PER_DEG if lat.size > 1 else np.inf
-    half = int(np.floor(radius_km / dy_km + 1e-9))
-    rows = np.arange(lat.size)
-    out = _window_sum(out, 1, np.maximum(rows - half, 0), np.minimum(rows + half, lat.size - 1))
-    dx_km = (float(np.diff(lon).mean()) if lon.size > 1 else np.inf) * KM_PER_DEG * np.cos(np.deg2rad(lat))
-    cols = np.arange(lon.size)
-    for y, width in enumerate(np.floor(radius_km / dx_km + 1e-9).astype(int)):
-        out[:, y] = _window_sum(out[:, y], 1, np.maximum(cols - width, 0), np.minimum(cols + width, lon.size - 1))
-    return out
-
-
-def _depth_window(depth: np.ndarray, radius_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """First and last layer within ``radius_m`` of each layer."""
-    near = np.abs(depth[:, None] - depth[None, :]) <= radius_m + 1e-9
-    return near.argmax(axis=1), depth.size - 1 - near[:, ::-1].argmax(axis=1)
-
-
-def _window_sum(values: np.ndarray, axis: int, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """``out[i] = Σ_{j = lo[i]}^{hi[i]} values[j]`` along ``axis``."""
-    moved = np.moveaxis(values, axis, 0)
-    cumulative = np.concatenate([np.zeros((1,) + moved.shape[1:], moved.dtype), np.cumsum(moved, axis=0)])
-    return np.moveaxis(cumulative[hi + 1] - cumulative[lo], 0, axis)
-
-
 def first_sample_gain(anomaly: np.ndarray, lon, lat, depth, settings: InfoSettings) -> np.ndarray:
-    """``(T, L, H, W)`` °C²: the Kalman reduction of the error variance summed over the frames from
-    ``k`` on and the box around the cell, of one sample at each cell and frame ``k`` (module docstring)."""
-    T, K = anomaly.shape[0], anomaly.shape[-1]
-    gain = np.zeros(anomaly.shape[:-1])
-    later = np.zeros(anomaly.shape[1:-1] + (K, K), np.float64)  # Σ_{t ≥ k} a_t a_tᵀ per cell
-    R = settings.obs_error**2
-    for k in range(T - 1, -1, -1):
-        a = anomaly[k].astype(np.float64)
-        later += a[..., :, None] * a[..., None, :]
-        boxed = box_sum(later, lon, lat, depth, settings.localization_km, settings.localization_m)
-        gain[k] = np.einsum("...i,...ij,...j->...", a, boxed, a) / (np.einsum("...i,...i->...", a, a) + R)
-    return gain
+    """``(T, L, H, W)`` °C²: the serial update's drop of the error variance, summed over the frames from ``k`` on and the
+    taper's support, of one sample at each cell and frame ``k`` (module docstring: the reward of a first sample)."""
+    geometry = _Geometry.of(anomaly, lon, lat, depth, settings.localization_km, settings.localization_m, settings.obs_error**2)
+    return _first_gains(anomaly, *geometry.args())
+
+
+@dataclass(frozen=True)
+class _Geometry:
+    """What the compiled kernels need to find and weigh a cell's support: the axes (degrees, degrees, m), the radii,
+    ``R`` (°C²) and each cell's frame-mean prior variance ``σ̄²`` ``(L, H, W)`` (°C²)."""
+
+    lon: np.ndarray
+    lat: np.ndarray
+    depth: np.ndarray
+    radius_km: float
+    radius_m: float
+    R: float
+    mean_variance: np.ndarray
+
+    @classmethod
+    def of(cls, anomaly, lon, lat, depth, radius_km, radius_m, R) -> _Geometry:
+        a = anomaly.astype(np.float64)
+        mean_variance = np.einsum("tlhwk,tlhwk->lhw", a, a) / anomaly.shape[0]
+        return cls(*(np.asarray(x, np.float64) for x in (lon, lat, depth)), float(radius_km), float(radius_m), float(R), mean_variance)
+
+    def args(self) -> tuple:
+        return self.lon, self.lat, self.depth, self.radius_km, self.radius_m, self.R, self.mean_variance
 
 
 @dataclass
 class InfoTables:
-    """What the environment needs: ``anomaly`` ``(T, L, H, W, K)``, ``gain`` ``(T, L, H, W)`` (°C²),
-    the box half-widths and the observation error variance ``R`` (°C²)."""
+    """What the environment needs: ``anomaly`` ``(T, L, H, W, K)``, ``gain`` ``(T, L, H, W)`` (°C², a first sample's
+    reward), the taper's radii and the observation error variance ``R`` (°C²); and, filled cell by cell as samples
+    reach them, each cell's weighted box covariances ``C`` (module docstring; kept out of pickles)."""
 
     anomaly: np.ndarray
     gain: np.ndarray
@@ -148,19 +137,31 @@ class InfoTables:
         values = self.gain[:, water]
         return float(np.quantile(values, REFERENCE_QUANTILE)) if values.size else 1.0
 
+    def box_cache(self, grid) -> tuple[np.ndarray, np.ndarray, tuple]:
+        """``C`` ``(L, H, W, T, K(K+1)/2)`` float32 (packed upper triangles; the OS commits a cell's pages when it is
+        filled), the cells filled ``(L, H, W)`` and the kernels' geometry — made on first use."""
+        if getattr(self, "_cache", None) is None:
+            T, L, H, W, K = self.anomaly.shape
+            geometry = _Geometry.of(self.anomaly, grid.lon, grid.lat, grid.depth, self.radius_km, self.radius_m, self.R)
+            self._cache = (np.zeros((L, H, W, T, K * (K + 1) // 2), np.float32), np.zeros((L, H, W), np.bool_), geometry.args())
+        return self._cache
+
+    def __getstate__(self) -> dict:
+        return {key: value for key, value in self.__dict__.items() if key != "_cache"}
+
 
 class SampleMemory:
     """The samples each environment's fleet has taken this episode, and the reward of a new one.
 
-    A sample's place is ``(east km at the equator, north km, depth m, cos lat)`` of its cell, the first
-    three in units of the box's half-widths; east–west distances are measured at the new sample's
-    latitude, as in :func:`box_sum`.
+    A sample's place is ``(east km at the equator, north km, depth m, cos lat)`` of its cell, the first three in units
+    of the taper's radii; east–west distances are measured at the new sample's latitude. Each sample is kept with its
+    anomaly as the serial update had made it when the sample was taken (``post``, ``(n_envs, capacity, K)``).
     """
 
     def __init__(self, tables: InfoTables, grid, n_envs: int, capacity: int):
         self.tables, self.grid = tables, grid
         self.where = np.zeros((n_envs, capacity, 4), np.float32)
-        self.anomaly = np.zeros((n_envs, capacity, tables.anomaly.shape[-1]), np.float32)
+        self.post = np.zeros((n_envs, capacity, tables.anomaly.shape[-1]), np.float32)
         self.count = 0
 
     def clear(self) -> None:
@@ -176,84 +177,176 @@ class SampleMemory:
         return where, self.tables.anomaly[index], index
 
     def add(self, where: np.ndarray, anomaly: np.ndarray) -> None:
-        """Append one sample per environment (``(n_envs, 4)``, ``(n_envs, K)``), or ``n`` each (``(n_envs, n, ·)``)."""
-        n = 1 if where.ndim == 2 else where.shape[1]
-        rows = slice(self.count, self.count + n)
-        self.where[:, rows], self.anomaly[:, rows] = where.reshape(self.where[:, rows].shape), anomaly.reshape(self.anomaly[:, rows].shape)
-        self.count += n
+        """Append one sample per environment (``(n_envs, 4)``, ``(n_envs, K)``), or ``n`` each (``(n_envs, n, ·)``, in order:
+        each conditioned on the memory and the ones before it)."""
+        where, anomaly = (x.reshape(self.where.shape[0], -1, x.shape[-1]) for x in (where, anomaly))
+        for i in range(where.shape[1]):  # in turn: sample i is conditioned on the ones before it
+            self.post[:, self.count] = self.conditioned(where[:, i : i + 1], anomaly[:, i : i + 1])[0][:, 0]
+            self.where[:, self.count] = where[:, i]
+            self.count += 1
 
-    def posterior_variance(self, where: np.ndarray, anomaly: np.ndarray, seen: np.ndarray | None = None,
-                           prior: np.ndarray | None = None) -> np.ndarray:
-        """Variance at new sample points ``(n_envs, B, ·)`` given the earlier samples in their boxes: ``(n_envs, B)``.
+    def conditioned(self, where: np.ndarray, anomaly: np.ndarray, seen: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The serial update's anomalies at new points ``(n_envs, B, ·)`` given the earlier samples (``x``), and ``y = x Πᵀ``
+        (the posterior covariances' direction, module docstring): two ``(n_envs, B, K)`` float64 arrays.
 
         ``seen`` ``(B,)``: how many of the memory's samples each point is conditioned on (the first ones; default all).
-        ``prior``: the points' prior variances ``a · a`` if already known.
         """
-        prior = _prior_variance(anomaly) if prior is None else prior
         seen = np.full(where.shape[1], self.count, np.int64) if seen is None else np.minimum(seen, self.count).astype(np.int64)
-        return _posterior_variance(where, anomaly, prior, self.where, self.anomaly, seen, self.tables.R, MAX_LOCAL)
+        return _condition(where, anomaly, self.where, self.post, seen, self.tables.R, MAX_LOCAL)
 
     def reward(self, where: np.ndarray, anomaly: np.ndarray, index: tuple, seen: np.ndarray | None = None) -> np.ndarray:
         """``r_info`` (°C²) of new samples ``(n_envs, B, ·)`` given the memory (or its first ``seen`` ``(B,)`` samples):
-        ``gain · φ(v) / φ(σ²)``."""
-        prior = _prior_variance(anomaly)
-        v = self.posterior_variance(where, anomaly, seen, prior)
-        R = self.tables.R
-        with np.errstate(invalid="ignore", divide="ignore"):
-            shrink = np.where(prior > 0, (v**2 / (v + R)) / (prior**2 / (prior + R)), 0.0)
-        return self.tables.gain[index] * shrink
-
-
-def _prior_variance(anomaly: np.ndarray) -> np.ndarray:
-    """``a · a`` of anomalies ``(E, B, K)``, float64 ``(E, B)`` (°C²)."""
-    a = anomaly.astype(np.float64)
-    return np.einsum("ebk,ebk->eb", a, a)
+        ``y C yᵀ (σ̄² + R) / (x·x + R)``."""
+        x, y = self.conditioned(where, anomaly, seen)
+        cache, filled, geometry = self.tables.box_cache(self.grid)
+        frame, iz, iy, ix = (np.broadcast_to(i, where.shape[:2]).astype(np.int64) for i in index)
+        return _box_reward(x, y, frame, iz, iy, ix, self.tables.anomaly, cache, filled, *geometry)
 
 
 @numba.njit(nogil=True, cache=True)
-def _posterior_variance(where, anomaly, prior, past_where, past_anomaly, seen, R, max_local):  # pragma: no cover - compiled
-    """``(E, B)`` float64: the prior variance ``prior`` ``(E, B)`` of each new point ``where`` ``(E, B, 4)``, ``anomaly`` ``(E, B, K)``
-    less what its (up to ``max_local``) nearest earlier samples in its box explain, ``pᵀ (G + R I)⁻¹ p`` with ``G`` their
-    Gram and ``p`` their covariances with the point (a Cholesky solve). Point ``b`` sees the first ``seen[b]`` samples of
-    ``past_where`` ``(E, M, 4)``, ``past_anomaly`` ``(E, M, K)``; nearest in box half-widths (east–west at its latitude),
-    ties to the earlier sample."""
+def _taper(distance, radius):  # pragma: no cover - compiled
+    """Gaspari–Cohn at ``distance`` for a taper reaching 0 at ``radius`` (:func:`auvplan.da.localize.gaspari_cohn`)."""
+    r = abs(distance) / (0.5 * radius)
+    if r >= 2.0:
+        return 0.0
+    if r <= 1.0:
+        return min(max(-0.25 * r**5 + 0.5 * r**4 + 0.625 * r**3 - 5.0 / 3.0 * r**2 + 1.0, 0.0), 1.0)
+    return min(max(r**5 / 12.0 - 0.5 * r**4 + 0.625 * r**3 + 5.0 / 3.0 * r**2 - 5.0 * r + 4.0 - 2.0 / (3.0 * r), 0.0), 1.0)
+
+
+@numba.njit(nogil=True, cache=True)
+def _condition(where, anomaly, past_where, past_post, seen, R, max_local):  # pragma: no cover - compiled
+    """``x``, ``y`` ``(E, B, K)`` float64: each new point's anomaly ``anomaly`` ``(E, B, K)`` after the serial updates of its
+    (up to ``max_local``, the largest taper) earlier samples in time order (``x = a Π``), and ``x Πᵀ`` (the same updates
+    applied backwards). Point ``b`` at ``where`` ``(E, B, 4)`` sees the first ``seen[b]`` samples of ``past_where``
+    ``(E, M, 4)``, ``past_post`` ``(E, M, K)`` (their anomalies when taken); the taper is Gaspari–Cohn in the horizontal
+    distance times Gaspari–Cohn in depth (radii 1 in these units), R-localised: sample ``j`` has error ``R / ρ``."""
     E, B, K = anomaly.shape
-    out = np.empty((E, B))
-    chosen, reach = np.empty(max_local, np.int64), np.empty(max_local)
-    chol, p = np.empty((max_local, max_local)), np.empty(max_local)
+    x, y = np.empty((E, B, K)), np.empty((E, B, K))
+    chosen, weight, beta = np.empty(max_local, np.int64), np.empty(max_local), np.empty(max_local)
     for e in range(E):
         for b in range(B):
-            x = where[e, b]
+            p = where[e, b]
             n = 0
             for j in range(seen[b]):
-                r = max(abs(x[0] - past_where[e, j, 0]) * x[3], abs(x[1] - past_where[e, j, 1]), abs(x[2] - past_where[e, j, 2]))
-                if r > 1.0 + 1e-6 or (n == max_local and r >= reach[n - 1]):
+                q = past_where[e, j]
+                rho = _taper(np.hypot((p[0] - q[0]) * p[3], p[1] - q[1]), 1.0) * _taper(p[2] - q[2], 1.0)
+                if rho <= 0.0 or (n == max_local and rho <= weight[n - 1]):
                     continue
-                i = min(n, max_local - 1)  # insert, keeping the list sorted by reach (a full list drops its farthest)
-                while i > 0 and reach[i - 1] > r:
-                    reach[i], chosen[i] = reach[i - 1], chosen[i - 1]
+                i = min(n, max_local - 1)  # insert, keeping the list sorted by taper (a full list drops its weakest)
+                while i > 0 and weight[i - 1] < rho:
+                    weight[i], chosen[i] = weight[i - 1], chosen[i - 1]
                     i -= 1
-                reach[i], chosen[i] = r, j
+                weight[i], chosen[i] = rho, j
                 n = min(n + 1, max_local)
-            explained = 0.0
-            for i in range(n):  # row i of the Cholesky factor of G + R I, and the forward solve for p
-                ai = past_anomaly[e, chosen[i]]
-                for j in range(i + 1):
-                    aj = past_anomaly[e, chosen[j]]
-                    g = R if i == j else 0.0
-                    for k in range(K):
-                        g += np.float64(ai[k]) * np.float64(aj[k])
-                    for m in range(j):
-                        g -= chol[i, m] * chol[j, m]
-                    chol[i, j] = np.sqrt(g) if i == j else g / chol[j, j]
+            order = np.argsort(chosen[:n])  # the updates in the order the samples were taken
+            for k in range(K):
+                x[e, b, k] = anomaly[e, b, k]
+            for i in order:
+                u = past_post[e, chosen[i]]
+                v, c = 0.0, 0.0
+                for k in range(K):
+                    v += np.float64(u[k]) * u[k]
+                    c += x[e, b, k] * u[k]
+                r = R / weight[i]
+                beta[i] = 1.0 / (1.0 + np.sqrt(r / (v + r))) / (v + r)  # α / (σ_j² + R / ρ): the square-root update
+                for k in range(K):
+                    x[e, b, k] -= beta[i] * c * u[k]
+            for k in range(K):
+                y[e, b, k] = x[e, b, k]
+            for i in order[::-1]:
+                u = past_post[e, chosen[i]]
                 c = 0.0
                 for k in range(K):
-                    c += np.float64(ai[k]) * np.float64(anomaly[e, b, k])
-                for m in range(i):
-                    c -= chol[i, m] * p[m]
-                p[i] = c / chol[i, i]
-                explained += p[i] ** 2
-            out[e, b] = max(prior[e, b] - explained, 0.0)
+                    c += y[e, b, k] * u[k]
+                for k in range(K):
+                    y[e, b, k] -= beta[i] * c * u[k]
+    return x, y
+
+
+@numba.njit(nogil=True, cache=True)
+def _fill_cell(z, yc, xc, anomaly, out, lon, lat, depth, radius_km, radius_m, R, mean_variance):  # pragma: no cover - compiled
+    """``out`` ``(T, K(K+1)/2)`` ← for each frame ``k``: ``Σ_{t ≥ k} Σ_g w_g a_{tg} a_{tg}ᵀ`` (packed upper triangle) over the
+    water ``g`` of cell ``(z, yc, xc)``'s support, ``w = ρ / (ρ σ̄² + R)`` with ``ρ`` the filters' taper and ``σ̄²`` the
+    cell's frame-mean prior variance."""
+    T, L, H, W, K = anomaly.shape
+    sbar = mean_variance[z, yc, xc]
+    support, weights = np.empty((L * H * W, 3), np.int64), np.empty(L * H * W)
+    n = 0
+    for gz in range(L):
+        vertical = _taper(depth[gz] - depth[z], radius_m)
+        if vertical <= 0.0:
+            continue
+        for gy in range(H):
+            north = (lat[gy] - lat[yc]) * KM_PER_DEG
+            if abs(north) >= radius_km:
+                continue
+            coslat = np.cos(np.deg2rad(0.5 * (lat[gy] + lat[yc])))
+            for gx in range(W):
+                rho = vertical * _taper(np.hypot((lon[gx] - lon[xc]) * KM_PER_DEG * coslat, north), radius_km)
+                if rho > 0.0 and mean_variance[gz, gy, gx] > 0.0:
+                    support[n, 0], support[n, 1], support[n, 2], weights[n] = gz, gy, gx, rho / (rho * sbar + R)
+                    n += 1
+    acc = np.zeros(out.shape[1])
+    for t in range(T - 1, -1, -1):
+        for s in range(n):
+            a = anomaly[t, support[s, 0], support[s, 1], support[s, 2]]
+            m = 0
+            for i in range(K):
+                wa = weights[s] * a[i]
+                for j in range(i, K):
+                    acc[m] += wa * a[j]
+                    m += 1
+        for m in range(acc.size):
+            out[t, m] = acc[m]
+
+
+@numba.njit(nogil=True, cache=True)
+def _quadratic(packed, y, K):  # pragma: no cover - compiled
+    """``y C yᵀ`` of a packed upper-triangular ``C``."""
+    total, m = 0.0, 0
+    for i in range(K):
+        total += packed[m] * y[i] * y[i]
+        m += 1
+        for j in range(i + 1, K):
+            total += 2.0 * packed[m] * y[i] * y[j]
+            m += 1
+    return total
+
+
+@numba.njit(nogil=True, cache=True)
+def _box_reward(x, y, frame, iz, iy, ix, anomaly, cache, filled, lon, lat, depth, radius_km, radius_m, R, mean_variance):  # pragma: no cover
+    """``(E, B)`` °C²: ``y C yᵀ (σ̄² + R) / (x·x + R)`` at each point's cell and frame, filling the cell's ``C`` first if needed."""
+    E, B, K = x.shape
+    out = np.empty((E, B))
+    for e in range(E):
+        for b in range(B):
+            z, yc, xc = iz[e, b], iy[e, b], ix[e, b]
+            if not filled[z, yc, xc]:
+                _fill_cell(z, yc, xc, anomaly, cache[z, yc, xc], lon, lat, depth, radius_km, radius_m, R, mean_variance)
+                filled[z, yc, xc] = True
+            v = 0.0
+            for k in range(K):
+                v += x[e, b, k] * x[e, b, k]
+            q = _quadratic(cache[z, yc, xc, frame[e, b]], y[e, b], K)
+            out[e, b] = max(q, 0.0) * (mean_variance[z, yc, xc] + R) / (v + R)
+    return out
+
+
+@numba.njit(nogil=True, cache=True, parallel=True)
+def _first_gains(anomaly, lon, lat, depth, radius_km, radius_m, R, mean_variance):  # pragma: no cover - compiled
+    """``(T, L, H, W)``: :func:`_box_reward` of a first sample at every cell and frame (0 on land), cells in parallel."""
+    T, L, H, W, K = anomaly.shape
+    out = np.zeros((T, L, H, W))
+    for cell in numba.prange(L * H * W):
+        z, yc, xc = cell // (H * W), (cell // W) % H, cell % W
+        if mean_variance[z, yc, xc] <= 0.0:
+            continue
+        box = np.empty((T, K * (K + 1) // 2))
+        _fill_cell(z, yc, xc, anomaly, box, lon, lat, depth, radius_km, radius_m, R, mean_variance)
+        for t in range(T):
+            a = anomaly[t, z, yc, xc].astype(np.float64)
+            out[t, z, yc, xc] = max(_quadratic(box[t], a, K), 0.0) * (mean_variance[z, yc, xc] + R) / (a @ a + R)
     return out
 
 
@@ -278,6 +371,7 @@ def info_variables(members: xr.DataArray, field: xr.Dataset, settings=None, path
     gain = first_sample_gain(anomaly, field.lon.values, field.lat.values, field.depth.values, settings)
     gain = np.where(field["mask"].values.astype(bool), gain, np.nan)
     attrs = {"units": "degC2", "long_name": "error-variance reduction of a first sample (r_info before conditioning)",
+             "taper": TAPER,
              "localization_km": settings.localization_km, "localization_m": settings.localization_m,
              "obs_error": settings.obs_error, "members": members.sizes["member"]}
     return {

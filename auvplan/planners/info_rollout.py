@@ -185,7 +185,7 @@ def load_state(copies: FleetEnv, env: FleetEnv, repeats: int) -> None:
         setattr(copies, key, np.repeat(getattr(env, key), repeats, axis=0))
     copies.t, count = env.t, env.memory.count
     copies.memory.where[:, :count] = np.repeat(env.memory.where[:, :count], repeats, axis=0)
-    copies.memory.anomaly[:, :count] = np.repeat(env.memory.anomaly[:, :count], repeats, axis=0)
+    copies.memory.post[:, :count] = np.repeat(env.memory.post[:, :count], repeats, axis=0)
     copies.memory.count = count
 
 

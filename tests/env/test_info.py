@@ -1,4 +1,5 @@
-"""r_info: the first sample is the exact Kalman reduction; repeats and distant samples behave as promised."""
+"""r_info: the first sample is the serial update's (and, unlocalised, the Kalman filter's) reduction; repeats and distant
+samples behave as promised; the compiled conditioning is the plain serial update."""
 
 from __future__ import annotations
 
@@ -6,10 +7,13 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from auvplan.da.localize import gaspari_cohn
+from auvplan.da.serial import SerialEnsemble
 from auvplan.env import FleetEnv
 from auvplan.env.grid import FieldGrid
-from auvplan.env.info import InfoSettings, InfoTables, SampleMemory, box_sum, first_sample_gain, info_variables, reduced_anomalies
+from auvplan.env.info import InfoSettings, InfoTables, SampleMemory, first_sample_gain, info_variables, reduced_anomalies
 from auvplan.errors import ConfigError
+from auvplan.geo import KM_PER_DEG
 from tests.env.conftest import info_field, make_field, scenario
 
 T, L, H, W, N = 3, 3, 4, 5, 6
@@ -57,15 +61,33 @@ def test_first_sample_reward_is_the_exact_kalman_reduction(members):
     assert memory.reward(where, a, index)[0, 0] == pytest.approx(exact_reduction(members, 1, (1, 2, 3), np.ones((L, H, W), bool)), rel=1e-4)
 
 
-def test_the_box_is_the_localisation(members):
-    """Radii of one cell (~11 km) and 10 m: the box is the cell's neighbours; beyond it nothing is informed."""
-    anomaly = reduced_anomalies(members, N - 1)
-    gain = first_sample_gain(anomaly, LON, LAT, DEPTH, InfoSettings(12.0, 10.0))
-    box = np.zeros((L, H, W), bool)
-    box[0:2, 1:4, 2:5] = True  # layers 0 m and 10 m; lat 1..3, lon 2..4 around (1, 2, 3)
-    assert gain[0][1, 2, 3] == pytest.approx(exact_reduction(members, 0, (1, 2, 3), box), rel=1e-4)
-    ones = box_sum(np.ones((L, H, W)), LON, LAT, DEPTH, 12.0, 10.0)
-    assert ones[1, 2, 3] == box.sum() and ones[2, 0, 0] == 1 * 2 * 2  # 50 m is alone; a corner has 2 × 2 columns
+def taper_of(cell, radius_km, radius_m) -> np.ndarray:
+    """``(L, H, W)``: the filters' taper between ``cell`` (z, y, x) and every cell, east–west at the mean latitude."""
+    z, y, x = cell
+    north = (LAT[:, None] - LAT[y]) * KM_PER_DEG
+    east = (LON[None, :] - LON[x]) * KM_PER_DEG * np.cos(np.deg2rad(0.5 * (LAT[:, None] + LAT[y])))
+    return gaspari_cohn(DEPTH - DEPTH[z], radius_m)[:, None, None] * gaspari_cohn(np.hypot(east, north), radius_km)[None]
+
+
+def test_a_first_sample_earns_the_serial_updates_localised_drop(members):
+    """Radii of ~2 cells and 40 m: ``Σ_{t ≥ k} Σ_g ρ cov² / (ρ σ̄² + R) · (σ̄² + R) / (σ² + R)``, and, where the cell's prior
+    variance is the same in every frame (σ̄² = σ²), exactly the serial update's drop ``Σ ρ cov² / (ρ σ² + R)``."""
+    anomaly = reduced_anomalies(members, N - 1).astype(np.float64)
+    gain = first_sample_gain(anomaly.astype(np.float32), LON, LAT, DEPTH, InfoSettings(25.0, 40.0))
+    for k, cell in ((0, (1, 2, 3)), (1, (0, 0, 0)), (2, (2, 3, 4))):
+        a = anomaly[(k, *cell)]
+        rho = taper_of(cell, 25.0, 40.0)
+        sbar, s2 = np.mean([anomaly[(t, *cell)] @ anomaly[(t, *cell)] for t in range(T)]), a @ a
+        cov2 = (anomaly[k:] @ a) ** 2
+        expected = np.sum(rho * cov2 / (rho * sbar + R)) * (sbar + R) / (s2 + R)
+        assert gain[(k, *cell)] == pytest.approx(expected, rel=1e-4)
+        assert 0 < rho[cell] and np.any(rho == 0)  # the support is local
+    steady = np.repeat(anomaly[:1], T, axis=0).astype(np.float32)
+    gain = first_sample_gain(steady, LON, LAT, DEPTH, InfoSettings(25.0, 40.0))
+    tables = InfoTables(steady, gain, 25.0, 40.0, R)
+    serial = SerialEnsemble.from_tables(tables, LON, LAT, DEPTH, np.ones((L, H, W), bool))
+    for k, cell in ((0, (1, 2, 3)), (2, (0, 1, 1))):
+        assert gain[(k, *cell)] == pytest.approx(serial.variance_drop(np.array([cell]), k)[0], rel=1e-4)
 
 
 def test_repeat_sample_earns_at_most_R_over_sigma2_plus_R(members):
@@ -80,7 +102,7 @@ def test_repeat_sample_earns_at_most_R_over_sigma2_plus_R(members):
     assert second == pytest.approx(R / (2 * sigma2 + R) * first, rel=1e-3)  # the exact Kalman ratio of a repeat
 
 
-def test_samples_beyond_the_radius_add_up(members):
+def test_samples_beyond_the_radius_add_up_and_within_it_follow_the_serial_update(members):
     anomaly = reduced_anomalies(members, N - 1)
     memory = memory_for(anomaly, radius_km=15.0, radius_m=1e4)  # one cell (~11 km) reaches, three do not
     here = memory.locate(np.array([[[0.0, 0.0, 0.0]]]), 0)
@@ -88,8 +110,18 @@ def test_samples_beyond_the_radius_add_up(members):
     alone = [memory.reward(*s)[0, 0] for s in (here, there)]
     memory.add(here[0][:, 0], here[1][:, 0])
     assert memory.reward(*there)[0, 0] == pytest.approx(alone[1], rel=1e-9)
-    near = memory.locate(np.array([[[1.0, 0.0, 0.0]]]), 0)
-    assert memory.reward(*near)[0, 0] < memory_for(anomaly, 15.0, 1e4).reward(*near)[0, 0]  # within the radius: shared
+    # within the radius the earlier sample changes the reward as it changes the serial update's drop (here it raises
+    # both: the neighbour explains part of the point's variance that is unrelated to its support)
+    for radius_km in (25.0, 40.0):
+        wide = memory_for(anomaly, radius_km=radius_km, radius_m=1e4)
+        serial = SerialEnsemble.from_tables(wide.tables, LON, LAT, DEPTH, np.ones((L, H, W), bool))
+        near = wide.locate(np.array([[[1.0, 0.0, 0.0]]]), 0)
+        alone, serial_alone = wide.reward(*near)[0, 0], serial.variance_drop(np.array([[0, 0, 1]]), 0)[0]
+        wide.add(*(x[:, 0] for x in wide.locate(np.array([[[0.0, 0.0, 0.0]]]), 0)[:2]))
+        serial.assimilate(np.array([0, 0, 0]), 0)
+        after, serial_after = wide.reward(*near)[0, 0], serial.variance_drop(np.array([[0, 0, 1]]), 0)[0]
+        assert after == pytest.approx(serial_after, rel=0.05) and alone == pytest.approx(serial_alone, rel=0.05)
+        assert after / alone == pytest.approx(serial_after / serial_alone, abs=0.01) and abs(after / alone - 1) > 0.02
 
 
 def test_fleet_shares_the_value_of_one_place():
@@ -163,29 +195,56 @@ def test_fleet_scored_at_once_equals_auv_by_auv():
         assert np.any(info["r_info"][:, 1:] != info["r_info"][:, :1])
 
 
-def test_posterior_variance_conditions_on_the_nearest_samples_in_the_box():
-    """The compiled posterior variance equals a plain dense solve on the (up to MAX_LOCAL) nearest earlier samples in
-    each point's box, each point seeing only the first ``seen`` samples."""
+def plain_serial(a, past_where, past_post, where, max_local):
+    """The serial square-root updates of the (up to ``max_local``, largest taper, earlier first on ties) earlier samples at a
+    point, in time order: ``x = a Π`` and ``y = x Πᵀ``, written out in numpy."""
+    dist = np.hypot((where[0] - past_where[:, 0]) * where[3], where[1] - past_where[:, 1])
+    rho = gaspari_cohn(dist, 1.0) * gaspari_cohn(where[2] - past_where[:, 2], 1.0)
+    near = sorted(sorted((j for j in range(len(rho)) if rho[j] > 0), key=lambda j: (-rho[j], j))[:max_local])
+    x, steps = a.copy(), []
+    for j in near:
+        u = past_post[j]
+        r = R / rho[j]
+        beta = 1.0 / (1.0 + np.sqrt(r / (u @ u + r))) / (u @ u + r)
+        x = x - beta * (x @ u) * u
+        steps.append((beta, u))
+    y = x.copy()
+    for beta, u in steps[::-1]:
+        y = y - beta * (y @ u) * u
+    return x, y, len(rho[rho > 0]) > max_local
+
+
+def test_conditioning_is_the_serial_update_of_the_most_tapered_samples():
+    """The compiled conditioning equals the serial update written out in numpy on the (up to MAX_LOCAL) earlier samples
+    with the largest taper, each point seeing only the first ``seen`` samples; and, unlocalised, ``y = a P`` with ``P``
+    the Kalman posterior covariance in mode space."""
     from auvplan.env.info import MAX_LOCAL
 
     rng = np.random.default_rng(3)
     E, M, B, K = 2, 14, 6, 5
     memory = SampleMemory(InfoTables(np.zeros((1, 1, 1, 1, K), np.float32), np.zeros((1, 1, 1, 1)), 1.0, 1.0, R), None, E, M)
-    memory.add(np.concatenate([rng.uniform(-1.2, 1.2, (E, M, 3)), rng.uniform(0.8, 1.0, (E, M, 1))], -1).astype(np.float32),
-               rng.normal(size=(E, M, K)).astype(np.float32))
-    where = np.concatenate([rng.uniform(-0.5, 0.5, (E, B, 3)), rng.uniform(0.8, 1.0, (E, B, 1))], -1).astype(np.float32)
+    memory.where[:] = np.concatenate([rng.uniform(-0.6, 0.6, (E, M, 3)), rng.uniform(0.8, 1.0, (E, M, 1))], -1)
+    memory.post[:] = rng.normal(size=(E, M, K))
+    memory.count = M
+    where = np.concatenate([rng.uniform(-0.3, 0.3, (E, B, 3)), rng.uniform(0.8, 1.0, (E, B, 1))], -1).astype(np.float32)
     anomaly = rng.normal(size=(E, B, K)).astype(np.float32)
     seen = np.array([0, 3, 9, 14, 14, 11])
-    got = memory.posterior_variance(where, anomaly, seen)
+    x, y = memory.conditioned(where, anomaly, seen)
     crowded = 0
     for e in range(E):
         for b in range(B):
-            x, past = where[e, b].astype(float), memory.where[e, : seen[b]].astype(float)
-            reach = np.maximum.reduce([np.abs(x[0] - past[:, 0]) * x[3], np.abs(x[1] - past[:, 1]), np.abs(x[2] - past[:, 2])])
-            inside = [j for j in np.argsort(reach, kind="stable") if reach[j] <= 1.0 + 1e-6]
-            near, crowded = inside[:MAX_LOCAL], crowded + (len(inside) > MAX_LOCAL)
-            a, A = anomaly[e, b].astype(float), memory.anomaly[e, near].astype(float)
-            expected = a @ a - (A @ a) @ np.linalg.solve(A @ A.T + R * np.eye(len(near)), A @ a) if near else a @ a
-            np.testing.assert_allclose(got[e, b], max(expected, 0.0), rtol=1e-5, atol=1e-7)
-    assert got[0, 0] == pytest.approx(float(anomaly[0, 0] @ anomaly[0, 0]), rel=1e-6)  # seeing nothing: the prior
-    assert crowded > 0  # some boxes hold more than MAX_LOCAL samples: the nearest are chosen
+            past = memory.where[e, : seen[b]].astype(float), memory.post[e, : seen[b]].astype(float)
+            ex, ey, full = plain_serial(anomaly[e, b].astype(float), *past, where[e, b].astype(float), MAX_LOCAL)
+            np.testing.assert_allclose(x[e, b], ex, rtol=1e-5, atol=1e-6)
+            np.testing.assert_allclose(y[e, b], ey, rtol=1e-5, atol=1e-6)
+            crowded += full
+    np.testing.assert_allclose(x[0, 0], anomaly[0, 0], rtol=1e-6)  # seeing nothing: the prior
+    assert crowded > 0  # some supports hold more than MAX_LOCAL samples: the most tapered are chosen
+    # unlocalised: samples added in turn keep their serial anomalies, and y is a P with P = I − Aᵀ (A Aᵀ + R)⁻¹ A
+    prior = rng.normal(size=(1, 4, K)).astype(np.float32)
+    far = SampleMemory(InfoTables(np.zeros((1, 1, 1, 1, K), np.float32), np.zeros((1, 1, 1, 1)), 1e6, 1e6, R), None, 1, 4)
+    far.add(np.zeros((1, 3, 4), np.float32) + [0, 0, 0, 1], prior[:, :3])
+    _, y = far.conditioned(np.array([[[0, 0, 0, 1]]], np.float32), prior[:, 3:])
+    A = prior[0, :3].astype(float)
+    P = np.eye(K) - A.T @ np.linalg.solve(A @ A.T + R * np.eye(3), A)
+    np.testing.assert_allclose(y[0, 0], prior[0, 3] @ P, rtol=1e-4, atol=1e-6)

@@ -75,9 +75,6 @@ def test_r_info_of_one_sample_is_the_kalman_filters(case):
     assert r_info_of(field, one) == pytest.approx(float(h @ (A.T @ A) @ h / (h @ h + OBS_ERROR**2)), rel=1e-5)
 
 
-@pytest.mark.xfail(strict=True, reason="r_info's discount of later samples (φ(v)/φ(σ²) of the point variance) is exact only for "
-                   "repeats and for samples farther apart than the box: 255,909 against the Kalman filter's 287,843 °C² here "
-                   "(−11 %); issue #22 item 1 reworks r_info")
 def test_r_info_of_a_sample_set_is_the_kalman_filters(case):
     field, members, truth = case
     assert r_info_of(field, CELLS) == pytest.approx(kalman(members, truth)[0], rel=1e-3)
