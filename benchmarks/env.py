@@ -9,7 +9,8 @@ at a time. Both are checked to give the same rewards (gradient) before timing.
 
     .venv/bin/python benchmarks/env.py
 
-Targets: ≥ 200,000 agent-steps/s (gradient), ≥ 100,000 (info), ≥ 20× the reference.
+Targets: ≥ 200,000 agent-steps/s (gradient), ≥ 100,000 (info), ≥ 20× the reference. The info rate is that of
+warm support tables (``r_info`` fills a cell's the first time a sample reaches it, ~1 ms); the first run's rate is printed too.
 """
 
 from __future__ import annotations
@@ -109,13 +110,15 @@ def main() -> None:
     seconds, _ = min((run_vectorised(env, actions) for _ in range(3)), key=lambda r: r[0])
     vectorised = steps * N_ENVS * scenario.n_auv / seconds
     info_env = FleetEnv(field, replace(scenario, rewards=replace(scenario.rewards, sampling="info")), n_envs=N_ENVS)
-    run_vectorised(info_env, actions[:2])
+    cold_seconds, _ = run_vectorised(info_env, actions)  # r_info's support tables are filled cell by cell as samples reach them
     info_seconds, _ = min((run_vectorised(info_env, actions) for _ in range(3)), key=lambda r: r[0])
     info = steps * N_ENVS * scenario.n_auv / info_seconds
     ref_seconds, _ = min((run_reference(single, actions[:, :1]) for _ in range(3)), key=lambda r: r[0])
     reference = steps * scenario.n_auv / ref_seconds
     print(f"vectorised: {N_ENVS} envs × {scenario.n_auv} AUVs: gradient {vectorised:,.0f} agent-steps/s  (target ≥ 200,000), "
           f"info {info:,.0f} agent-steps/s  (target ≥ 100,000)")
+    print(f"info, first {steps} steps (filling the support tables of {int(info_env.memory.tables.box_cache(info_env.grid)[1].sum()):,} cells): "
+          f"{steps * N_ENVS * scenario.n_auv / cold_seconds:,.0f} agent-steps/s")
     print(f"reference : 1 env, per-AUV Python loop: {reference:,.0f} agent-steps/s")
     print(f"speed-up  : {vectorised / reference:.1f}×  (target ≥ 20×)")
 

@@ -23,6 +23,14 @@ Spearman's rank correlation over the path sets of each ocean, as the mean over t
 ocean.
 
     PYTHONPATH=. .venv/bin/python -m benchmarks.info_fidelity --work results-fidelity --seeds 0 1 2 --random 12
+
+``--twins WORK`` scores instead the path sets that :mod:`benchmarks.twins` scored in expectation on a suite
+work folder (``WORK/oceanS/twins``: their tracks and their gains over random, averaged over the twin truths): per
+ocean, Spearman's ρ over the sets of ``r_info`` and of the serial update's drop with the expected gain, and over all
+oceans Pearson's r of each planner's score relative to info-greedy's with its gain minus info-greedy's — does a
+higher score than info-greedy's mean a higher expected gain?
+
+    PYTHONPATH=. .venv/bin/python -m benchmarks.info_fidelity --twins results-suite --seeds 100 101 102
 """
 
 from __future__ import annotations
@@ -33,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 import xarray as xr
-from scipy.stats import spearmanr
+from scipy.stats import pearsonr, spearmanr
 
 from auvplan import planners
 from auvplan.da.methods import make_filter
@@ -42,7 +50,7 @@ from auvplan.da.window import Settings
 from auvplan.env import FleetEnv, Scenario
 from auvplan.steps import assimilate
 from benchmarks.oracle import ensemble_and_truth, oracle_factory
-from benchmarks.suite import BENCHMARK_ONLY, MEMBERS, SCENARIO, ocean, planned
+from benchmarks.suite import BENCHMARK_ONLY, MEMBERS, SCENARIO, file_name, ocean, planned
 
 PLANNED = ("lawnmower", "greedy", "info-greedy", "info-rollout", "serial-greedy", "oracle")
 SCORES = ("r_info", "serial", "truth serial")
@@ -129,12 +137,44 @@ def table(per_ocean: dict[int, list[dict]]) -> str:
     return "\n".join(lines) + f"\n\nPath sets per ocean (seeds {', '.join(map(str, per_ocean))}): {n}."
 
 
+def twin_rows(folder: Path) -> dict[str, dict[str, float]]:
+    """``{label: {"gain", "r_info", "serial"}}`` of the path sets :mod:`benchmarks.twins` scored on one suite ocean."""
+    gains = json.loads((folder / "twins" / "gains.json").read_text())
+    field = xr.open_dataset(folder / "field.nc").load()
+    env = FleetEnv(field, Scenario.from_yaml(SCENARIO))
+    prior, truth = ensemble_and_truth(folder, field, MEMBERS)
+    grid = (field.lon.values, field.lat.values, field.depth.values)
+    rows = {}
+    for label in gains["0"]:
+        pos, frames = samples(folder / "twins" / "member0" / file_name(label), env)
+        serial, _ = serial_scores(SerialEnsemble(prior, *grid, truth=truth), env, pos, frames)
+        rows[label] = {"gain": float(np.mean([g[label] for g in gains.values()])), "r_info": r_info_sum(env, pos, frames), "serial": serial}
+    return rows
+
+
+def twin_table(per_ocean: dict[int, dict[str, dict[str, float]]]) -> str:
+    """Markdown: per score, ρ with the expected gain per ocean (and their mean), and r of (score / info-greedy's − 1) with
+    (gain − info-greedy's) over the non-random planners of all oceans."""
+    lines = ["| score | ρ with the expected gain, mean (per ocean) | r of score vs info-greedy with gain vs info-greedy (n) |", "|---|---|---|"]
+    for score in ("r_info", "serial"):
+        rho = [spearmanr([r[score] for r in rows.values()], [r["gain"] for r in rows.values()])[0] for rows in per_ocean.values()]
+        pairs = [(rows[k][score] / rows["info-greedy"][score] - 1, rows[k]["gain"] - rows["info-greedy"]["gain"])
+                 for rows in per_ocean.values() for k in rows if k != "info-greedy" and not k.startswith("random")]
+        r = pearsonr(*zip(*pairs))[0] if len(pairs) > 2 else float("nan")
+        lines.append(f"| {score} | {np.mean(rho):+.2f} ({', '.join(f'{x:+.2f}' for x in rho)}) | {r:+.2f} ({len(pairs)}) |")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--work", type=Path, default=Path("results-fidelity"))
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--random", type=int, default=12, help="random path sets per ocean")
+    parser.add_argument("--twins", type=Path, help="a suite work folder scored by benchmarks.twins: score its path sets instead")
     args = parser.parse_args(argv)
+    if args.twins:
+        print(twin_table({seed: twin_rows(args.twins / f"ocean{seed}") for seed in args.seeds}))
+        return
     per_ocean = {}
     for seed in args.seeds:
         per_ocean[seed] = ocean_rows(ocean(args.work, seed), args.random)

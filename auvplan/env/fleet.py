@@ -291,11 +291,10 @@ class FleetEnv:
         if self.memory is None:
             return out
         where, anomaly, index = self.memory.locate(pos, frame)
-        before = self.memory.count
-        self.memory.add(where, anomaly)  # the whole fleet at once, AUV i seeing the memory up to AUV i − 1 of this frame
-        if score:
-            out = self.memory.reward(where, anomaly, index, seen=before + np.arange(pos.shape[1])) * self.info_scale
-        return out
+        if not score:
+            self.memory.add(where, anomaly)
+            return out
+        return self.memory.record(where, anomaly, index) * self.info_scale  # the fleet in one pass, AUV i after AUV i − 1
 
     def _km_to_index(self, move_km: np.ndarray, pos: np.ndarray) -> np.ndarray:
         scale = np.stack(

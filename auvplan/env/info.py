@@ -179,11 +179,12 @@ class SampleMemory:
     def add(self, where: np.ndarray, anomaly: np.ndarray) -> None:
         """Append one sample per environment (``(n_envs, 4)``, ``(n_envs, K)``), or ``n`` each (``(n_envs, n, ·)``, in order:
         each conditioned on the memory and the ones before it)."""
-        where, anomaly = (x.reshape(self.where.shape[0], -1, x.shape[-1]) for x in (where, anomaly))
-        for i in range(where.shape[1]):  # in turn: sample i is conditioned on the ones before it
-            self.post[:, self.count] = self.conditioned(where[:, i : i + 1], anomaly[:, i : i + 1])[0][:, 0]
-            self.where[:, self.count] = where[:, i]
-            self.count += 1
+        self._append(where, anomaly)
+
+    def record(self, where: np.ndarray, anomaly: np.ndarray, index: tuple) -> np.ndarray:
+        """:meth:`add` ``n`` samples per environment (``(n_envs, n, ·)``) and return their ``r_info`` (°C², ``(n_envs, n)``),
+        sample i conditioned on the memory and samples 0..i−1: the same as scoring and adding them one after another."""
+        return self._box_reward(*self._append(where, anomaly), index)
 
     def conditioned(self, where: np.ndarray, anomaly: np.ndarray, seen: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The serial update's anomalies at new points ``(n_envs, B, ·)`` given the earlier samples (``x``), and ``y = x Πᵀ``
@@ -192,14 +193,25 @@ class SampleMemory:
         ``seen`` ``(B,)``: how many of the memory's samples each point is conditioned on (the first ones; default all).
         """
         seen = np.full(where.shape[1], self.count, np.int64) if seen is None else np.minimum(seen, self.count).astype(np.int64)
-        return _condition(where, anomaly, self.where, self.post, seen, self.tables.R, MAX_LOCAL)
+        return _condition(where, anomaly, self.where, self.post, seen, np.full(where.shape[1], -1, np.int64), self.tables.R, MAX_LOCAL)
 
     def reward(self, where: np.ndarray, anomaly: np.ndarray, index: tuple, seen: np.ndarray | None = None) -> np.ndarray:
         """``r_info`` (°C²) of new samples ``(n_envs, B, ·)`` given the memory (or its first ``seen`` ``(B,)`` samples):
         ``y C yᵀ (σ̄² + R) / (x·x + R)``."""
-        x, y = self.conditioned(where, anomaly, seen)
+        return self._box_reward(*self.conditioned(where, anomaly, seen), index)
+
+    def _append(self, where: np.ndarray, anomaly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Write the samples' places and, in one compiled pass (each seeing the ones before it), their ``x``; return ``x, y``."""
+        where, anomaly = (v.reshape(self.where.shape[0], -1, v.shape[-1]) for v in (where, anomaly))
+        rows = self.count + np.arange(where.shape[1])
+        self.where[:, rows] = where
+        out = _condition(where, anomaly, self.where, self.post, rows, rows, self.tables.R, MAX_LOCAL)
+        self.count += where.shape[1]
+        return out
+
+    def _box_reward(self, x: np.ndarray, y: np.ndarray, index: tuple) -> np.ndarray:
         cache, filled, geometry = self.tables.box_cache(self.grid)
-        frame, iz, iy, ix = (np.broadcast_to(i, where.shape[:2]).astype(np.int64) for i in index)
+        frame, iz, iy, ix = (np.broadcast_to(i, x.shape[:2]).astype(np.int64) for i in index)
         return _box_reward(x, y, frame, iz, iy, ix, self.tables.anomaly, cache, filled, *geometry)
 
 
@@ -210,35 +222,48 @@ def _taper(distance, radius):  # pragma: no cover - compiled
     if r >= 2.0:
         return 0.0
     if r <= 1.0:
-        return min(max(-0.25 * r**5 + 0.5 * r**4 + 0.625 * r**3 - 5.0 / 3.0 * r**2 + 1.0, 0.0), 1.0)
-    return min(max(r**5 / 12.0 - 0.5 * r**4 + 0.625 * r**3 + 5.0 / 3.0 * r**2 - 5.0 * r + 4.0 - 2.0 / (3.0 * r), 0.0), 1.0)
+        value = (((-0.25 * r + 0.5) * r + 0.625) * r - 5.0 / 3.0) * r * r + 1.0
+    else:
+        value = ((((r / 12.0 - 0.5) * r + 0.625) * r + 5.0 / 3.0) * r - 5.0) * r + 4.0 - 2.0 / (3.0 * r)
+    return min(max(value, 0.0), 1.0)
 
 
 @numba.njit(nogil=True, cache=True)
-def _condition(where, anomaly, past_where, past_post, seen, R, max_local):  # pragma: no cover - compiled
+def _most_tapered(p, past, seen, chosen, weight):  # pragma: no cover - compiled
+    """How many (up to ``chosen.size``) of the first ``seen`` places ``past`` ``(M, 4)`` the taper at place ``p`` reaches;
+    their rows in ``chosen`` and tapers in ``weight``, sorted by taper (ties: the earlier sample first)."""
+    n, size = 0, chosen.size
+    for j in range(seen):
+        q = past[j]
+        east, north, down = (p[0] - q[0]) * p[3], p[1] - q[1], p[2] - q[2]
+        if abs(down) >= 1.0 or abs(north) >= 1.0 or abs(east) >= 1.0:  # outside the support: no taper to compute
+            continue
+        rho = _taper(np.hypot(east, north), 1.0) * _taper(down, 1.0)
+        if rho <= 0.0 or (n == size and rho <= weight[n - 1]):
+            continue
+        i = min(n, size - 1)  # insert, keeping the list sorted by taper (a full list drops its weakest)
+        while i > 0 and weight[i - 1] < rho:
+            weight[i], chosen[i] = weight[i - 1], chosen[i - 1]
+            i -= 1
+        weight[i], chosen[i] = rho, j
+        n = min(n + 1, size)
+    return n
+
+
+@numba.njit(nogil=True, cache=True)
+def _condition(where, anomaly, past_where, past_post, seen, store, R, max_local):  # pragma: no cover - compiled
     """``x``, ``y`` ``(E, B, K)`` float64: each new point's anomaly ``anomaly`` ``(E, B, K)`` after the serial updates of its
     (up to ``max_local``, the largest taper) earlier samples in time order (``x = a Π``), and ``x Πᵀ`` (the same updates
     applied backwards). Point ``b`` at ``where`` ``(E, B, 4)`` sees the first ``seen[b]`` samples of ``past_where``
-    ``(E, M, 4)``, ``past_post`` ``(E, M, K)`` (their anomalies when taken); the taper is Gaspari–Cohn in the horizontal
+    ``(E, M, 4)``, ``past_post`` ``(E, M, K)`` (their ``x`` when taken); where ``store[b] ≥ 0``, point ``b``'s ``x`` is written
+    to row ``store[b]`` of ``past_post`` before the next point is conditioned. The taper is Gaspari–Cohn in the horizontal
     distance times Gaspari–Cohn in depth (radii 1 in these units), R-localised: sample ``j`` has error ``R / ρ``."""
     E, B, K = anomaly.shape
     x, y = np.empty((E, B, K)), np.empty((E, B, K))
     chosen, weight, beta = np.empty(max_local, np.int64), np.empty(max_local), np.empty(max_local)
     for e in range(E):
         for b in range(B):
-            p = where[e, b]
-            n = 0
-            for j in range(seen[b]):
-                q = past_where[e, j]
-                rho = _taper(np.hypot((p[0] - q[0]) * p[3], p[1] - q[1]), 1.0) * _taper(p[2] - q[2], 1.0)
-                if rho <= 0.0 or (n == max_local and rho <= weight[n - 1]):
-                    continue
-                i = min(n, max_local - 1)  # insert, keeping the list sorted by taper (a full list drops its weakest)
-                while i > 0 and weight[i - 1] < rho:
-                    weight[i], chosen[i] = weight[i - 1], chosen[i - 1]
-                    i -= 1
-                weight[i], chosen[i] = rho, j
-                n = min(n + 1, max_local)
+            n = _most_tapered(where[e, b], past_where[e], seen[b], chosen, weight)
             order = np.argsort(chosen[:n])  # the updates in the order the samples were taken
             for k in range(K):
                 x[e, b, k] = anomaly[e, b, k]
@@ -254,6 +279,9 @@ def _condition(where, anomaly, past_where, past_post, seen, R, max_local):  # pr
                     x[e, b, k] -= beta[i] * c * u[k]
             for k in range(K):
                 y[e, b, k] = x[e, b, k]
+            if store[b] >= 0:
+                for k in range(K):
+                    past_post[e, store[b], k] = x[e, b, k]
             for i in order[::-1]:
                 u = past_post[e, chosen[i]]
                 c = 0.0

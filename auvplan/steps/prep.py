@@ -41,7 +41,7 @@ class PrepOptions:
     temp_range
         Plausible temperatures, °C (lowest, highest); a forecast with values outside is refused.
     info
-        Box half-widths, observation error and EOF count of the info reward's tables (with ``ensemble``).
+        Taper radii, observation error and EOF count of the info reward's tables (with ``ensemble``).
     """
 
     frames: int = 21
