@@ -3,8 +3,8 @@ information (``r_info``) and the truth, on several synthetic oceans.
 
 For each seed: ``auvplan synth DIR/oceanS --seed S``; ``auvplan prep … --ensemble`` → field.nc;
 Table 4's fleet planned by random (3 seeds), lawnmower, greedy (gradient), info-greedy and
-the oracle (benchmark only: sequential greedy on the squared error of the prior mean against
-the truth at the arrival point and frame, discounted for earlier samples as ``r_info``), plus learned checkpoints given as
+the oracle (benchmark only, :mod:`benchmarks.oracle`: truth-aware sequential greedy on the serial update with the true
+innovations; until issue #22's rework of ``r_info`` it was info-greedy on the prior mean's squared error), plus learned checkpoints given as
 ``--checkpoint LABEL=PATTERN`` (``{seed}`` in the pattern is the ocean's seed); every path set
 assimilated with the lpf (32 members) and scored. Prints mean ± 95 % CI over the oceans, the
 improvement over random and each planner's share of the oracle's improvement.
@@ -25,9 +25,11 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from auvplan import planners
 from auvplan.ocean.synth import SynthConfig
 from auvplan.stats import mean_ci
 from auvplan.steps import assimilate, plan, prep, synth
+from benchmarks.oracle import oracle_factory
 
 SCENARIO = Path(__file__).parents[1] / "examples" / "scenarios" / "table4.yaml"
 RANDOM_SEEDS = (0, 1, 2)
@@ -44,29 +46,15 @@ def ocean(work: Path, seed: int) -> Path:
     return folder
 
 
-def oracle_field(folder: Path) -> Path:
-    """field.nc whose ``info_gain`` is the prior mean's squared error against the truth (°C²)."""
-    target = folder / "field-oracle.nc"
-    if target.exists():
-        return target
-    field = xr.open_dataset(folder / "field.nc").load()
-    members = xr.open_dataset(folder / "ensemble.nc").temp.sel(time=field.time.values)
-    truth = xr.open_dataset(folder / "truth.nc").temp.sel(time=field.time.values)
-    error2 = ((members.mean("member") - truth) ** 2).transpose("time", "depth", "lat", "lon").values
-    attrs = field["info_gain"].attrs
-    field["info_gain"] = (field["info_gain"].dims, np.where(field["mask"].values.astype(bool), error2, np.nan).astype(np.float32), attrs)
-    field.to_netcdf(target)
-    return target
-
-
 def path_sets(folder: Path, seed: int, checkpoints: dict[str, str], done: set[str]) -> dict[str, list[Path]]:
     """Plan every strategy on one ocean not in ``done``: ``{label: [paths.nc, …]}``."""
     out_dir = folder / "paths"
     out_dir.mkdir(exist_ok=True)
     field, truth = folder / "field.nc", folder / "truth.nc"
     jobs = [(f"random-{s}", "random", None, field, s) for s in RANDOM_SEEDS] + [(name, name, None, field, 0) for name in BASELINES]
-    jobs.append(("oracle", "info-greedy", None, oracle_field(folder), 0))
+    jobs.append(("oracle", "oracle", None, field, 0))
     jobs += [(label, None, Path(pattern.format(seed=seed)), field, 0) for label, pattern in checkpoints.items()]
+    planners.BASELINES["oracle"] = oracle_factory(folder, xr.open_dataset(field).load(), 32)  # benchmark only, this process
     sets: dict[str, list[Path]] = {}
     for label, planner, checkpoint, field_path, s in jobs:
         if label.split("-")[0] in done or label in done:
