@@ -20,7 +20,9 @@ folder's (``WORK/oceanS`` with field.nc and ensemble.nc); results are kept in ``
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -62,16 +64,32 @@ def twin_gains(folder: Path, member: int, runs: dict[str, dict], random_seeds: i
     return {label: 100 * (1 - value / reference) for label, value in rmse.items()}
 
 
+@contextlib.contextmanager
+def ocean_lock(folder: Path):
+    """Hold ``folder/twins/lock`` while one run works there: two runs on one ocean would delete each other's files."""
+    lock = folder / "twins" / "lock"
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        os.close(os.open(lock, os.O_CREAT | os.O_EXCL))
+    except FileExistsError:
+        raise SystemExit(f"{lock}: another benchmarks.twins run is working on this ocean (delete the file if none is)") from None
+    try:
+        yield
+    finally:
+        lock.unlink()
+
+
 def ocean_gains(folder: Path, seed: int, args) -> dict[str, dict[str, float]]:
     """``{member: {label: gain}}`` of one ocean for the first ``args.truths`` members (kept in twins/gains.json)."""
     stored = folder / "twins" / "gains.json"
-    gains = json.loads(stored.read_text()) if stored.exists() else {}
     runs = planner_runs(seed, args)
-    for member in range(args.truths):
-        if not set(runs) <= set(gains.get(str(member), {})):
-            gains[str(member)] = twin_gains(folder, member, runs, args.random_seeds)
-            stored.write_text(json.dumps(gains, indent=1))
-            print(f"ocean {seed}, truth = member {member}: " + ", ".join(f"{k} {v:+.1f}" for k, v in gains[str(member)].items()), flush=True)
+    with ocean_lock(folder):
+        gains = json.loads(stored.read_text()) if stored.exists() else {}
+        for member in range(args.truths):
+            if not set(runs) <= set(gains.get(str(member), {})):
+                gains[str(member)] = twin_gains(folder, member, runs, args.random_seeds)
+                stored.write_text(json.dumps(gains, indent=1))
+                print(f"ocean {seed}, truth = member {member}: " + ", ".join(f"{k} {v:+.1f}" for k, v in gains[str(member)].items()), flush=True)
     return {m: gains[str(m)] for m in range(args.truths)}
 
 
