@@ -15,9 +15,11 @@ Gaspari–Cohn taper (horizontal distance × depth).
   ``β_j = α_j ρ_j / (ρ_j x_j·x_j + R)``) over its (up to :data:`MAX_LOCAL`, the largest ``ρ``) earlier
   samples in the support, and ``x · x`` its posterior variance.
 * **Its covariances with the support: ``a_g · y``, ``y = x M_n ⋯ M_1``** (the posterior covariance
-  ``Π Πᵀ`` applied to ``a_c``), with the support's *prior* anomalies ``a_g`` — exact where the earlier
-  updates reached ``g`` as they reached ``c`` (a projector's ``M² = M``) and where they did not reach
-  ``g`` at all. The reward is ``Σ_{t ≥ k} Σ_g w_g (a_g · y)² · (σ̄² + R) / (x·x + R)`` with
+  ``Π Πᵀ`` applied to ``a_c``), with the support's *prior* anomalies ``a_g`` — exact where every earlier
+  update that reached ``c`` reached ``g`` alike. Where supports overlap only in part it errs: an earlier
+  sample that reaches ``g`` but not ``c`` is ignored (the reward overpays: 1.44× for samples 1–1.5 radii from
+  their nearest earlier one along info-greedy's tracks, docs/results.md), one that reaches ``c`` but not ``g``
+  is applied to ``g`` too. The reward is ``Σ_{t ≥ k} Σ_g w_g (a_g · y)² · (σ̄² + R) / (x·x + R)`` with
   ``w = ρ / (ρ σ̄² + R)`` and ``σ̄²`` the cell's frame-mean prior variance: the serial update's own drop
   ``Σ ρ cov² / (ρ σ² + R)`` for a first sample (up to ``σ̄²`` for ``σ²``) and, without localisation, the
   Kalman filter's reduction of any set of samples (tests/env/test_info_fidelity.py).
