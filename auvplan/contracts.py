@@ -30,7 +30,7 @@ FIELD_VARIABLES = {
 FIELD_CURRENTS = {"u": ("time", "depth", "lat", "lon"), "v": ("time", "depth", "lat", "lon")}
 # written by ``prep --ensemble``, read by the info reward (auvplan.env.info)
 FIELD_INFO = {"info_anomaly": ("time", "depth", "lat", "lon", "mode"), "info_gain": ("time", "depth", "lat", "lon")}
-INFO_ATTRIBUTES = ("localization_km", "localization_m", "obs_error", "members", "taper")
+INFO_ATTRIBUTES = ("localization_km", "localization_m", "obs_error", "members")  # and "taper" (tables of the tapered r_info)
 
 SYNTH_FILES = ("forecast.nc", "currents.nc", "truth.nc", "ensemble.nc")
 
@@ -72,7 +72,7 @@ def field_problems(ds: xr.Dataset) -> list[str]:
             if "taper" not in attrs:
                 problems.append("variable 'info_gain' was made by an older auvplan (a box, before the tapered r_info): "
                                 "prep the field again with --ensemble")
-            problems += [f"variable 'info_gain' lacks attribute '{a}'" for a in INFO_ATTRIBUTES if a not in attrs and a != "taper"]
+            problems += [f"variable 'info_gain' lacks attribute '{a}'" for a in INFO_ATTRIBUTES if a not in attrs]
         if "mode" in ds.dims and ds.sizes["mode"] < 1:
             problems.append("dimension 'mode' is empty")
     for name, dims in expected.items():

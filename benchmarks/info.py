@@ -51,19 +51,20 @@ def path_sets(folder: Path, seed: int, checkpoints: dict[str, str], done: set[st
     out_dir = folder / "paths"
     out_dir.mkdir(exist_ok=True)
     field, truth = folder / "field.nc", folder / "truth.nc"
-    jobs = [(f"random-{s}", "random", None, field, s) for s in RANDOM_SEEDS] + [(name, name, None, field, 0) for name in BASELINES]
-    jobs.append(("oracle", "oracle", None, field, 0))
-    jobs += [(label, None, Path(pattern.format(seed=seed)), field, 0) for label, pattern in checkpoints.items()]
-    planners.BASELINES["oracle"] = oracle_factory(folder, xr.open_dataset(field).load(), 32)  # benchmark only, this process
+    jobs = [(f"random-{s}", "random", None, s) for s in RANDOM_SEEDS] + [(name, name, None, 0) for name in (*BASELINES, "oracle")]
+    jobs += [(label, None, Path(pattern.format(seed=seed)), 0) for label, pattern in checkpoints.items()]
+    if "oracle" not in done:  # benchmark only, registered for this process (it loads the ensemble and the truth)
+        with xr.open_dataset(field) as ds:
+            planners.BASELINES["oracle"] = oracle_factory(folder, ds.load(), 32)
     sets: dict[str, list[Path]] = {}
-    for label, planner, checkpoint, field_path, s in jobs:
+    for label, planner, checkpoint, s in jobs:
         if label.split("-")[0] in done or label in done:
             continue
         if checkpoint is not None and not checkpoint.exists():
             print(f"  {label}: {checkpoint} missing, skipped")
             continue
         target = out_dir / f"{label.replace(' ', '_')}.nc"
-        plan.run(field_path, SCENARIO, target, checkpoint=checkpoint, planner=planner, truth=truth, seed=s, overwrite=True)
+        plan.run(field, SCENARIO, target, checkpoint=checkpoint, planner=planner, truth=truth, seed=s, overwrite=True)
         sets.setdefault(label.split("-")[0] if label.startswith("random-") else label, []).append(target)
     return sets
 

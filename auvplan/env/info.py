@@ -88,31 +88,16 @@ def reduced_anomalies(members: np.ndarray, modes: int) -> np.ndarray:
 def first_sample_gain(anomaly: np.ndarray, lon, lat, depth, settings: InfoSettings) -> np.ndarray:
     """``(T, L, H, W)`` °C²: the serial update's drop of the error variance, summed over the frames from ``k`` on and the
     taper's support, of one sample at each cell and frame ``k`` (module docstring: the reward of a first sample)."""
-    geometry = _Geometry.of(anomaly, lon, lat, depth, settings.localization_km, settings.localization_m, settings.obs_error**2)
-    return _first_gains(anomaly, *geometry.args())
+    return _first_gains(anomaly, *_geometry(anomaly, lon, lat, depth, settings.localization_km, settings.localization_m,
+                                            settings.obs_error**2))
 
 
-@dataclass(frozen=True)
-class _Geometry:
+def _geometry(anomaly, lon, lat, depth, radius_km, radius_m, R) -> tuple:
     """What the compiled kernels need to find and weigh a cell's support: the axes (degrees, degrees, m), the radii,
     ``R`` (°C²) and each cell's frame-mean prior variance ``σ̄²`` ``(L, H, W)`` (°C²)."""
-
-    lon: np.ndarray
-    lat: np.ndarray
-    depth: np.ndarray
-    radius_km: float
-    radius_m: float
-    R: float
-    mean_variance: np.ndarray
-
-    @classmethod
-    def of(cls, anomaly, lon, lat, depth, radius_km, radius_m, R) -> _Geometry:
-        a = anomaly.astype(np.float64)
-        mean_variance = np.einsum("tlhwk,tlhwk->lhw", a, a) / anomaly.shape[0]
-        return cls(*(np.asarray(x, np.float64) for x in (lon, lat, depth)), float(radius_km), float(radius_m), float(R), mean_variance)
-
-    def args(self) -> tuple:
-        return self.lon, self.lat, self.depth, self.radius_km, self.radius_m, self.R, self.mean_variance
+    a = anomaly.astype(np.float64)
+    mean_variance = np.einsum("tlhwk,tlhwk->lhw", a, a) / anomaly.shape[0]
+    return (*(np.asarray(x, np.float64) for x in (lon, lat, depth)), float(radius_km), float(radius_m), float(R), mean_variance)
 
 
 @dataclass
@@ -144,8 +129,8 @@ class InfoTables:
         filled), the cells filled ``(L, H, W)`` and the kernels' geometry — made on first use."""
         if getattr(self, "_cache", None) is None:
             T, L, H, W, K = self.anomaly.shape
-            geometry = _Geometry.of(self.anomaly, grid.lon, grid.lat, grid.depth, self.radius_km, self.radius_m, self.R)
-            self._cache = (np.zeros((L, H, W, T, K * (K + 1) // 2), np.float32), np.zeros((L, H, W), np.bool_), geometry.args())
+            geometry = _geometry(self.anomaly, grid.lon, grid.lat, grid.depth, self.radius_km, self.radius_m, self.R)
+            self._cache = (np.zeros((L, H, W, T, K * (K + 1) // 2), np.float32), np.zeros((L, H, W), np.bool_), geometry)
         return self._cache
 
     def __getstate__(self) -> dict:
@@ -345,8 +330,14 @@ def _quadratic(packed, y, K):  # pragma: no cover - compiled
 
 
 @numba.njit(nogil=True, cache=True)
+def _scaled(q, v, mean_variance, R):  # pragma: no cover - compiled
+    """The reward from ``q = y C yᵀ`` and the point's posterior variance ``v = x · x``: ``q (σ̄² + R) / (v + R)``."""
+    return max(q, 0.0) * (mean_variance + R) / (v + R)
+
+
+@numba.njit(nogil=True, cache=True)
 def _box_reward(x, y, frame, iz, iy, ix, anomaly, cache, filled, lon, lat, depth, radius_km, radius_m, R, mean_variance):  # pragma: no cover
-    """``(E, B)`` °C²: ``y C yᵀ (σ̄² + R) / (x·x + R)`` at each point's cell and frame, filling the cell's ``C`` first if needed."""
+    """``(E, B)`` °C²: :func:`_scaled` ``y C yᵀ`` at each point's cell and frame, filling the cell's ``C`` first if needed."""
     E, B, K = x.shape
     out = np.empty((E, B))
     for e in range(E):
@@ -358,8 +349,7 @@ def _box_reward(x, y, frame, iz, iy, ix, anomaly, cache, filled, lon, lat, depth
             v = 0.0
             for k in range(K):
                 v += x[e, b, k] * x[e, b, k]
-            q = _quadratic(cache[z, yc, xc, frame[e, b]], y[e, b], K)
-            out[e, b] = max(q, 0.0) * (mean_variance[z, yc, xc] + R) / (v + R)
+            out[e, b] = _scaled(_quadratic(cache[z, yc, xc, frame[e, b]], y[e, b], K), v, mean_variance[z, yc, xc], R)
     return out
 
 
@@ -376,7 +366,7 @@ def _first_gains(anomaly, lon, lat, depth, radius_km, radius_m, R, mean_variance
         _fill_cell(z, yc, xc, anomaly, box, lon, lat, depth, radius_km, radius_m, R, mean_variance)
         for t in range(T):
             a = anomaly[t, z, yc, xc].astype(np.float64)
-            out[t, z, yc, xc] = max(_quadratic(box[t], a, K), 0.0) * (mean_variance[z, yc, xc] + R) / (a @ a + R)
+            out[t, z, yc, xc] = _scaled(_quadratic(box[t], a, K), a @ a, mean_variance[z, yc, xc], R)
     return out
 
 
