@@ -14,7 +14,7 @@ oceans, the mean of the per-ocean expected differences with a 95 % CI. Oceans ar
 folder's (``WORK/oceanS`` with field.nc and ensemble.nc); results are kept in ``WORK/oceanS/twins/gains.json``.
 
     PYTHONPATH=. .venv/bin/python -m benchmarks.twins --work results-suite --oceans 100 101 --truths 8 \\
-        --checkpoint "GE-D3QN (info)=RUNS/ocean{seed}"
+        --checkpoint "GE-D3QN (info)=RUNS/ocean{seed}" --rollout "GE-D3QN + rollout=RUNS/ocean{seed}"
 """
 
 from __future__ import annotations
@@ -34,10 +34,11 @@ from benchmarks.suite import SCENARIO, file_name
 
 
 def planner_runs(seed: int, args) -> dict[str, dict]:
-    """``{label: plan.run keyword arguments}`` of one ocean: the random seeds, info-greedy, each checkpoint."""
+    """``{label: plan.run keyword arguments}`` of one ocean: the random seeds, info-greedy, each checkpoint, each checkpoint's rollout."""
     runs = {f"random-{s}": {"planner": "random", "seed": s} for s in range(args.random_seeds)}
     runs |= {name: {"planner": name, "seed": 0} for name in args.planners}
     runs |= {label: {"checkpoint": Path(pattern.format(seed=seed)), "seed": 0} for label, pattern in args.checkpoint}
+    runs |= {label: {"planner": "info-rollout", "checkpoint": Path(pattern.format(seed=seed)), "seed": 0} for label, pattern in args.rollout}
     return runs
 
 
@@ -118,6 +119,8 @@ def arguments(argv=None) -> argparse.Namespace:
     parser.add_argument("--planners", nargs="+", default=["info-greedy"], help="baseline planners (info-greedy is always scored)")
     parser.add_argument("--checkpoint", action="append", default=[], type=lambda s: tuple(s.split("=", 1)),
                         help="LABEL=PATTERN of a learned planner, {seed} replaced by the ocean's seed")
+    parser.add_argument("--rollout", action="append", default=[], type=lambda s: tuple(s.split("=", 1)),
+                        help="LABEL=PATTERN: info-rollout with the checkpoint's policy as its base (plan --planner info-rollout --checkpoint)")
     args = parser.parse_args(argv)
     if "info-greedy" not in args.planners:
         args.planners = ["info-greedy", *args.planners]
@@ -129,7 +132,7 @@ def arguments(argv=None) -> argparse.Namespace:
 def main(argv=None) -> None:
     args = arguments(argv)
     results = {seed: ocean_gains(args.work / f"ocean{seed}", seed, args) for seed in args.oceans}
-    report(results, [*args.planners, *(label for label, _ in args.checkpoint)])
+    report(results, [*args.planners, *(label for label, _ in args.checkpoint + args.rollout)])
 
 
 if __name__ == "__main__":

@@ -35,7 +35,8 @@ def plan(
     output: Annotated[Path, typer.Option("--output", "-o", help="paths.nc to write (plus PATHS.metrics.json).")],
     checkpoint: Annotated[Path | None, typer.Option(help="The learned planner: a run folder of auvplan train (its best.pt, else "
                                                          "checkpoint.pt) or a .pt file.")] = None,
-    planner: Annotated[Planner | None, typer.Option(help="A baseline instead (info-greedy needs a field prepped with --ensemble).")] = None,
+    planner: Annotated[Planner | None, typer.Option(help="A baseline instead (info-greedy needs a field prepped with --ensemble); "
+                                                     "--planner info-rollout with --checkpoint rolls out the learned policy.")] = None,
     truth: Annotated[Path | None, typer.Option(help="Nature run to sample temp_obs from; default: the forecast field.")] = None,
     obs_error: Annotated[float, typer.Option(help="Standard deviation of the observation noise, °C.")] = 0.1,
     seed: Annotated[int, typer.Option(min=0, help="Seed of the planner and the observation noise.")] = 0,

@@ -31,7 +31,8 @@ class Choice:
     name
         The baseline's name in :data:`BASELINES`, or ``"learned"``.
     label
-        What the outputs call it: the name, or a learned policy's agent (e.g. GE-D3QN).
+        What the outputs call it: the name, a learned policy's agent (e.g. GE-D3QN), or ``"GE-D3QN + rollout"`` for a
+        baseline that improves a learned policy.
     checkpoint
         The checkpoint file a learned policy is read from (a run folder resolved to its best.pt), else None.
     sampling
@@ -62,26 +63,38 @@ class Choice:
         from auvplan.agents.trainer import resolve_device  # imports torch only when needed
         from auvplan.planners.learned import LearnedPlanner
 
-        return LearnedPlanner(self.checkpoint, env, resolve_device(device))
+        policy = LearnedPlanner(self.checkpoint, env, resolve_device(device))
+        if self.name == "learned":
+            return policy
+        from auvplan.planners.info_rollout import LearnedBase
+
+        return BASELINES[self.name](seed=seed, base=LearnedBase(policy), **self.options)
 
 
 def choose(planner: str | None, checkpoint: str | Path | None, **options) -> Choice:
-    """Exactly one of a baseline's name and a checkpoint (a run folder or a ``.pt`` file), checked now: an
+    """A baseline's name, a checkpoint (a run folder or a ``.pt`` file), or both where the baseline improves a policy
+    (``improves_policy``: info-rollout rolls out the checkpoint's policy instead of info-greedy), checked now: an
     unknown name or a missing or damaged checkpoint is refused before anything runs. ``options`` go to the baseline."""
-    if (checkpoint is None) == (planner is None):
-        raise ConfigError("give exactly one of --checkpoint and --planner")
+    if checkpoint is None and planner is None:
+        raise ConfigError("give --planner or --checkpoint (both for --planner info-rollout: the rollout of a learned policy)")
+    cls = baseline(planner) if planner is not None else None
+    if cls is not None:
+        unknown = sorted(set(options) - set(inspect.signature(cls).parameters) - {"base"})
+        if unknown or "base" in options:
+            raise ConfigError(f"--{(unknown or ['base'])[0]}: not an option of --planner {planner}")
     if checkpoint is None:
-        cls = baseline(planner)
-        unknown = sorted(set(options) - set(inspect.signature(cls).parameters))
-        if unknown:
-            raise ConfigError(f"--{unknown[0]}: not an option of --planner {planner}")
         return Choice(planner, planner, sampling=getattr(cls, "sampling", None), options=options)
-    if options:
+    if cls is not None and not getattr(cls, "improves_policy", False):
+        raise ConfigError(f"--checkpoint: --planner {planner} does not take a policy; give one of the two "
+                          f"(only {', '.join(n for n, c in BASELINES.items() if getattr(c, 'improves_policy', False))} takes both)")
+    if cls is None and options:
         raise ConfigError(f"--{sorted(options)[0]}: not an option of --checkpoint")
     from auvplan.planners.learned import describe  # imports torch only when needed
 
     path, agent, sampling, seed = describe(checkpoint)
-    return Choice("learned", agent, path, sampling, seed)
+    if cls is None:
+        return Choice("learned", agent, path, sampling, seed)
+    return Choice(planner, f"{agent} + rollout", path, cls.sampling, seed, options)
 
 
 def baseline(name: str | None) -> type:

@@ -1,22 +1,24 @@
 """Non-myopic planning without learning: a policy-improvement rollout on top of info-greedy
-(Bertsekas' multiagent rollout, with the fleet's information as the objective).
+(Bertsekas' multiagent rollout, with the fleet's information as the objective) — or on top of a
+learned policy (``auvplan plan --planner info-rollout --checkpoint RUN``).
 
 Its base policy is info-greedy on the environment's ``r_info`` (info-greedy's default ``score="reward"``,
-fast enough to roll out ``n_auv · K`` fleets per step).
+fast enough to roll out ``n_auv · K`` fleets per step), or a trained checkpoint's greedy policy
+(:class:`LearnedBase`: its Q-values rank the candidates, its recurrent state is carried into the copies).
 
 At every step each AUV in turn (the AUVs before it keep the moves they just chose, those after
-it act as info-greedy) takes its ``candidates`` best moves by the info-greedy score, rolls the
-whole fleet forward with info-greedy from each of them on copies of the environment — the ``K``
-candidates as ``K`` environments stepped together (:meth:`FleetEnv.resized`), the memory of
+it act as the base policy) takes its ``candidates`` best moves by the base policy's preference (info-greedy's
+score, or the Q-values), rolls the whole fleet forward with the base policy from each of them on copies of the
+environment — the ``K`` candidates as ``K`` environments stepped together (:meth:`FleetEnv.resized`), the memory of
 samples copied into them — over the current move and ``horizon`` more, and keeps the candidate
 whose rollout earns the most information (the sum of ``r_info`` over the AUVs and the rollout's
-moves). Info-greedy's own move is always the first candidate and wins ties, so with the
-horizon reaching the window's end the plan's information is at least info-greedy's; with a
+moves). The base policy's own move is always the first candidate and wins ties, so with the
+horizon reaching the window's end the plan's information is at least the base policy's; with a
 shorter horizon it is a truncated rollout (the usual approximation). Needs a field prepped with
 ``--ensemble``.
 
 Cost: per step, ``n_auv`` rollouts of ``horizon + 1`` moves on ``K`` environments, so about
-``n_auv · K · (horizon + 1)`` info-greedy moves of the fleet per step.
+``n_auv · K · (horizon + 1)`` base-policy moves of the fleet per step.
 """
 
 from __future__ import annotations
@@ -31,11 +33,94 @@ from auvplan.planners.info_greedy import INFO_ONLY, NO_SAMPLING, cells_of, check
 
 DEFAULT_HORIZON = 4  # moves looked ahead after the current one
 DEFAULT_CANDIDATES = 4  # moves tried per AUV and step
-FREE = -1  # in a ``forced`` array: the AUV chooses by the info-greedy score
+FREE = -1  # in a ``forced`` array: the AUV chooses by the base policy
+
+
+class InfoGreedyBase:
+    """info-greedy (on ``r_info``) as the rollout's base policy: sequential, so the AUVs after an imposed one react to it."""
+
+    label = None  # the rollout keeps its own name
+
+    def start(self, env: FleetEnv) -> None:
+        """Nothing to carry between steps."""
+
+    def observe(self, env: FleetEnv, obs: dict) -> None:
+        """Nothing to read from the observation."""
+
+    def preferences(self, env: FleetEnv, chosen: np.ndarray) -> np.ndarray:
+        """``(n_envs, n_auv, 81)``: info-greedy's scores given the moves ``chosen`` so far (:func:`sequential_scores`)."""
+        return sequential_scores(env, chosen)[0]
+
+    def first_moves(self, copies: FleetEnv, forced: np.ndarray) -> np.ndarray:
+        """The rollout's first move: ``forced``, the free AUVs by info-greedy given the imposed ones before them."""
+        return sequential_scores(copies, forced)[1]
+
+    def next_moves(self, copies: FleetEnv, obs: dict) -> np.ndarray:
+        """Info-greedy's moves of every AUV of the copies."""
+        return copies.candidate_rewards(INFO_ONLY, sequential=True, cfg=information_only(copies.scenario.rewards)).argmax(axis=-1)
+
+    def advance(self) -> None:
+        """Nothing to carry to the next step."""
+
+
+class LearnedBase:
+    """A trained policy (:class:`~auvplan.planners.learned.LearnedPlanner`) as the rollout's base policy.
+
+    At each real step the network reads the observation once: its Q-values (the checkpoint's mask applied)
+    rank each AUV's candidates and give the free AUVs' first moves; the recurrent state it reaches is copied
+    into the rollout's environments, which step it on their own observations, and kept for the next step.
+    """
+
+    def __init__(self, planner):
+        self.planner = planner
+        self.label = "learned + rollout"  # the rollout planner's name (a LearnedPlanner's is "learned")
+        self._q, self._hidden, self._copied = None, None, None
+
+    def start(self, env: FleetEnv) -> None:
+        self.planner.reset(env)
+
+    def observe(self, env: FleetEnv, obs: dict) -> None:
+        """The Q-values ``(n_envs, n_auv, 81)`` at ``obs`` (−inf where masked) and the recurrent state after it."""
+        self._q, self._hidden = self._q_values(env, obs, self.planner.hidden)
+
+    def preferences(self, env: FleetEnv, chosen: np.ndarray) -> np.ndarray:
+        return self._q
+
+    def first_moves(self, copies: FleetEnv, forced: np.ndarray) -> np.ndarray:
+        repeats = forced.shape[0] // self._q.shape[0]
+        self._copied = _repeated(self._hidden, repeats, self._q.shape[1])
+        return np.where(forced == FREE, np.repeat(self._q.argmax(axis=-1), repeats, axis=0), forced)
+
+    def next_moves(self, copies: FleetEnv, obs: dict) -> np.ndarray:
+        q, self._copied = self._q_values(copies, obs, self._copied)
+        return q.argmax(axis=-1)
+
+    def advance(self) -> None:
+        self.planner.hidden = self._hidden
+
+    def _q_values(self, env: FleetEnv, obs: dict, hidden):
+        import torch  # only a learned base needs it
+
+        with torch.no_grad():
+            q, hidden = self.planner.net.step(self.planner.features, obs, hidden)
+        q = q.float().cpu().numpy().reshape(env.n_envs, env.n_auv, -1)
+        if self.planner.masked:
+            q = np.where(env.action_mask().reshape(q.shape), q, -np.inf)
+        return q, hidden
+
+
+def _repeated(hidden, repeats: int, n_auv: int):
+    """A recurrent state ``(layers, n_envs · n_auv, H)`` (or an LSTM's pair, or None) with each environment ``repeats`` times."""
+    if hidden is None:
+        return None
+    if isinstance(hidden, tuple):
+        return tuple(_repeated(h, repeats, n_auv) for h in hidden)
+    layers, n, width = hidden.shape
+    return hidden.reshape(layers, n // n_auv, n_auv, width).repeat_interleave(repeats, dim=1).reshape(layers, -1, width)
 
 
 class InfoRolloutPlanner:
-    """Policy-improvement rollout of info-greedy.
+    """Policy-improvement rollout of info-greedy, or of a learned policy.
 
     Parameters
     ----------
@@ -51,15 +136,21 @@ class InfoRolloutPlanner:
         drop of the error variance of the rollout's samples in turn by the serial square-root update
         (:class:`SerialEnsemble`) on the field's EOF tables, given the episode's samples so far (an
         experiment of issue #22; one environment only).
+    base
+        The base policy: :class:`InfoGreedyBase` (the default) or a :class:`LearnedBase`.
     """
 
     name = "info-rollout"
     sampling = "info"  # the sampling term it optimises (None: the scenario's)
+    improves_policy = True  # ``--checkpoint`` beside ``--planner info-rollout``: the checkpoint's policy is the base
 
-    def __init__(self, seed: int | None = None, horizon: int = DEFAULT_HORIZON, candidates: int = DEFAULT_CANDIDATES, score: str = "reward"):
+    def __init__(self, seed: int | None = None, horizon: int = DEFAULT_HORIZON, candidates: int = DEFAULT_CANDIDATES, score: str = "reward",
+                 base: InfoGreedyBase | LearnedBase | None = None):
         del seed  # deterministic
         self.horizon, self.candidates = _checked(horizon, "horizon", 0, None), _checked(candidates, "candidates", 1, N_ACTIONS)
         self.score = checked_score(score)
+        self.base = base or InfoGreedyBase()
+        self.name = self.base.label or type(self).name
         self._copies: FleetEnv | None = None
         self._serial: SerialEnsemble | None = None
 
@@ -76,21 +167,25 @@ class InfoRolloutPlanner:
             if env.n_envs != 1:
                 raise ConfigError("info-rollout: score 'serial' plans one environment")
             self._serial = serial_ensembles(env)[0]
+        self.base.start(env)
 
     def act(self, env: FleetEnv, obs: dict[str, np.ndarray]) -> np.ndarray:
         """``(n_envs, n_auv)`` actions: each AUV's best candidate by its rollout's information."""
         E, A, K = env.n_envs, env.n_auv, self.candidates
         moves = min(self.horizon, env.steps - env.t - 1) + 1  # the current move and the ones after it, within the window
         chosen = np.full((E, A), FREE)
+        self.base.observe(env, obs)
         for i in range(A):
-            scores, _ = sequential_scores(env, chosen)
-            tried = np.argsort(-scores[:, i], axis=-1, kind="stable")[:, :K]  # [E, K]; tried[:, 0] is info-greedy's move
+            preference = self.base.preferences(env, chosen)[:, i]  # [E, 81]
+            tried = np.argsort(-preference, axis=-1, kind="stable")[:, :K]  # [E, K]; tried[:, 0] is the base policy's move
             forced = np.repeat(chosen, K, axis=0)  # [E·K, A]: the AUVs before i as chosen, i a candidate, the others free
             forced[:, i] = tried.ravel()
-            value, samples = rollout_information(self._copies, env, forced, moves)
+            value, samples = rollout_information(self._copies, env, forced, moves, self.base)
             if self._serial is not None:
                 value = np.array([_serial_value(self._serial.copy(), [(f, cells[k]) for f, cells in samples]) for k in range(K)])
+            value = np.where(np.isfinite(np.take_along_axis(preference, tried, axis=-1)).ravel(), value, -np.inf)  # masked moves lose
             chosen[:, i] = tried[np.arange(E), _best(value.reshape(E, K))]
+        self.base.advance()
         if self._serial is not None:
             arrival = env.transition(env.pos, env.heading, chosen, env.t)["pos"]
             _serial_value(self._serial, [(env.t + 1, cells_of(env, arrival)[0])])  # the real samples of this step
@@ -189,21 +284,23 @@ def load_state(copies: FleetEnv, env: FleetEnv, repeats: int) -> None:
     copies.memory.count = count
 
 
-def rollout_information(copies: FleetEnv, env: FleetEnv, forced: np.ndarray, moves: int) -> tuple[np.ndarray, list]:
+def rollout_information(copies: FleetEnv, env: FleetEnv, forced: np.ndarray, moves: int,
+                        base: InfoGreedyBase | LearnedBase | None = None) -> tuple[np.ndarray, list]:
     """The fleet's ``r_info`` summed over ``moves`` moves from ``env``'s state (reward units), ``(n_envs · K,)``, and the
     samples of each move: ``[(frame, (n_envs · K, n_auv, 3) cells), …]``.
 
-    The first move imposes ``forced`` ``(n_envs · K, n_auv)`` (:data:`FREE` AUVs choose by the
-    info-greedy score given the imposed ones before them); then every AUV follows info-greedy.
+    The first move imposes ``forced`` ``(n_envs · K, n_auv)`` (:data:`FREE` AUVs choose by the base
+    policy, default info-greedy given the imposed ones before them); then every AUV follows the base policy.
     ``copies`` (``n_envs · K`` environments of ``env``'s fleet and field) is overwritten.
     """
+    base = base or InfoGreedyBase()
     load_state(copies, env, forced.shape[0] // env.n_envs)
-    _, actions = sequential_scores(copies, forced)
+    actions = base.first_moves(copies, forced)
     total, samples = np.zeros(forced.shape[0]), []
     for move in range(moves):
-        if move:
-            actions = copies.candidate_rewards(INFO_ONLY, sequential=True, cfg=information_only(copies.scenario.rewards)).argmax(axis=-1)
-        *_, info = copies.step(actions)
+        obs, _, _, _, info = copies.step(actions)
         total += info["r_info"].sum(axis=-1)
         samples.append((copies.t, cells_of(copies, copies.pos)))
+        if move + 1 < moves:
+            actions = base.next_moves(copies, obs)
     return total, samples

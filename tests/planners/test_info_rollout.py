@@ -117,3 +117,57 @@ def test_the_serial_score_plans_and_is_checked(info_field):
         InfoRolloutPlanner(score="exact")
     with pytest.raises(ConfigError, match="score 'serial' plans one environment"):
         InfoRolloutPlanner(horizon=1, score="serial").reset(env.resized(2))
+
+
+@pytest.fixture(scope="module")
+def policy(info_field, tmp_path_factory):
+    """An untrained GE-D3QN (masked) for the 3-AUV fleet on ``info_field``: any network is a policy to roll out."""
+    from auvplan.agents import checkpoint
+    from auvplan.agents.trainer import Trainer
+    from tests.agents.conftest import tiny_config
+
+    trainer = Trainer(FleetEnv(info_field, fleet(steps=5)), tiny_config(action_mask=True), seed=2)
+    return checkpoint.save(tmp_path_factory.mktemp("run") / "best.pt", {
+        "model_kwargs": trainer.online.kwargs, "n_auv": 3, "config": {"action_mask": True},
+        "trainer": {"online": trainer.online.state_dict()}})
+
+
+def learned_rollout(env, path, **options):
+    from auvplan.planners.info_rollout import LearnedBase
+    from auvplan.planners.learned import LearnedPlanner
+
+    return InfoRolloutPlanner(base=LearnedBase(LearnedPlanner(path, env)), **options)
+
+
+def test_one_candidate_of_a_learned_base_is_the_learned_policy(info_field, policy):
+    from auvplan.planners.learned import LearnedPlanner
+
+    env = FleetEnv(info_field, fleet(steps=5))
+    alone = rollout(env, LearnedPlanner(policy, env)).track["action"]
+    assert (rollout(env, learned_rollout(env, policy, horizon=2, candidates=1)).track["action"] == alone).all()
+
+
+def test_full_horizon_rollout_earns_at_least_its_learned_base_s_information(info_field, policy):
+    from auvplan.planners.learned import LearnedPlanner
+
+    env = FleetEnv(info_field, fleet(steps=5))
+    base = LearnedPlanner(policy, env)
+    env.score_info = True
+    alone = np.nansum(rollout(env, base).track["r_info"])
+    improved = rollout(env, learned_rollout(env, policy, horizon=4, candidates=3))
+    assert improved.planner == "learned + rollout"
+    assert np.nansum(improved.track["r_info"]) > alone  # 3 candidates over the whole window find more than an untrained network
+
+
+def test_plan_rolls_out_a_checkpoint_from_the_command_line(tmp_path, info_field, policy):
+    field, out = tmp_path / "field.nc", tmp_path / "paths.nc"
+    info_field.to_netcdf(field)
+    yaml = tmp_path / "fleet.yaml"
+    yaml.write_text("currents: true\nsteps: 5\nfleet:\n  starts: " + str(STARTS) + "\n")
+    result = CliRunner().invoke(app, [str(a) for a in ["plan", "--field", field, "--scenario", yaml, "--planner", "info-rollout",
+                                                       "--checkpoint", policy, "--candidates", "2", "--horizon", "1", "-o", out]])
+    assert result.exit_code == 0, result.output
+    from auvplan.planners.learned import describe
+
+    with xr.open_dataset(out) as paths:  # named by the checkpoint's agent, scored on the information it rolled out
+        assert paths.attrs["planner"] == f"{describe(policy)[1]} + rollout" and paths.attrs["reward"] == "info"

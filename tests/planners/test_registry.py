@@ -59,10 +59,13 @@ def test_the_command_line_offers_the_tables_names_and_refuses_others(registered,
     assert refused.exit_code == 2 and f"'straight' is not one of {built_in}." in refused.output
 
 
-@pytest.mark.parametrize("planner, checkpoint", [(None, None), ("greedy", "run/checkpoint.pt")])
-def test_exactly_one_of_a_name_and_a_checkpoint(planner, checkpoint):
-    with pytest.raises(ConfigError, match="^give exactly one of --checkpoint and --planner$"):
-        choose(planner, checkpoint)
+def test_a_name_or_a_checkpoint_and_both_only_for_a_planner_that_improves_a_policy():
+    with pytest.raises(ConfigError, match=r"^give --planner or --checkpoint \(both for --planner info-rollout"):
+        choose(None, None)
+    with pytest.raises(ConfigError, match=r"^--checkpoint: --planner greedy does not take a policy; .*only info-rollout takes both"):
+        choose("greedy", "run/checkpoint.pt")
+    with pytest.raises(ConfigError, match="^--base: not an option of --planner info-rollout$"):
+        choose("info-rollout", None, base=object())
 
 
 def test_a_planner_declares_what_it_needs():

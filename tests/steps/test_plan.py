@@ -135,7 +135,9 @@ def test_bad_inputs_write_nothing(tmp_path, inputs):
     assert_refused(runner.invoke(app, ["plan", "--field", str(no_currents), "--scenario", str(currents), "-o", str(tmp_path / "out.nc"),
                                        "--planner", "random"]), "needs currents", tmp_path)
     assert_refused(invoke(inputs, tmp_path / "out.nc", "--planner", "clever"), "Invalid value for '--planner'", tmp_path)
-    assert_refused(invoke(inputs, tmp_path / "out.nc"), "exactly one of --checkpoint and --planner", tmp_path)
+    assert_refused(invoke(inputs, tmp_path / "out.nc"), "give --planner or --checkpoint", tmp_path)
+    assert_refused(invoke(inputs, tmp_path / "out.nc", "--planner", "greedy", "--checkpoint", inputs["checkpoint"]),
+                   "--planner greedy does not take a policy", tmp_path)
 
 
 def test_outputs_and_truth_are_checked(tmp_path, inputs):
