@@ -10,9 +10,10 @@ serial-greedy, the prior-only sequential greedy on the exact serial update of th
 the oracle, its truth-aware version; ``--planners … info-greedy-serial info-rollout-serial oracle-rollout`` adds info-greedy
 on the exact serial update (``score="serial"``), info-rollout
 with ``score="serial"`` and the oracle's rollout, not run by default), learned checkpoints given as ``--checkpoint LABEL=PATTERN`` (``{seed}``
-is the ocean's seed) and, with ``--train-minutes M``, GE-D3QN trained on the ocean for M minutes
-(``examples/train/cpu.yaml``) on the information reward (table4-info.yaml) and on the gradient
-(table4.yaml). Every path set is sampled from the truth (noise 0.1 °C) and assimilated with the
+is the ocean's seed), info-rollout with a checkpoint's policy as its base (``--rollout LABEL=PATTERN``) and, with
+``--train-minutes M``, GE-D3QN trained on the ocean for M minutes (``examples/train/cpu.yaml``) on the information
+reward (table4-info.yaml) and on the gradient (table4.yaml), and the rollout of the first (``GE-D3QN (info) + rollout``).
+Every path set is sampled from the truth (noise 0.1 °C) and assimilated with the
 lpf, 32 members; the score is the paper's analysis RMSE.
 
 Per planner: the gain over random per ocean, ``100 (1 − RMSE / RMSE_random)`` %, its mean over the oceans
@@ -49,7 +50,8 @@ from benchmarks.oracle import oracle_factory
 
 ROOT = Path(__file__).parents[1]
 SCENARIO = ROOT / "examples" / "scenarios" / "table4.yaml"
-TRAINING = {"GE-D3QN (info)": ROOT / "examples" / "scenarios" / "table4-info.yaml", "GE-D3QN (gradient)": SCENARIO}
+INFO_LEARNER = "GE-D3QN (info)"
+TRAINING = {INFO_LEARNER: ROOT / "examples" / "scenarios" / "table4-info.yaml", "GE-D3QN (gradient)": SCENARIO}
 FIRST_SEED = 100
 PLANNERS = ("random", "lawnmower", "greedy", "info-greedy", "info-rollout", "serial-greedy", "oracle")
 VARIANTS = {"info-greedy-serial": ("info-greedy", {"score": "serial"}), "info-rollout-serial": ("info-rollout", {"score": "serial"}),
@@ -106,9 +108,12 @@ def path_sets(folder: Path, seed: int, args) -> dict[str, list[tuple[Path, float
         for name in BENCHMARK_ONLY:
             planners.BASELINES.pop(name, None)
     learned = {label: Path(pattern.format(seed=seed)) for label, pattern in args.checkpoint}
+    improved = {label: Path(pattern.format(seed=seed)) for label, pattern in args.rollout}
     if args.train_minutes:
         learned |= {label: trained(folder, label, args.train_minutes) for label in TRAINING}
+        improved[f"{INFO_LEARNER} + rollout"] = learned[INFO_LEARNER]
     sets |= {label: [planned(folder, label, checkpoint=path)] for label, path in learned.items()}
+    sets |= {label: [planned(folder, label, "info-rollout", checkpoint=path, options=rollout or None)] for label, path in improved.items()}
     return sets
 
 
@@ -206,6 +211,8 @@ def arguments(argv=None) -> argparse.Namespace:
     parser.add_argument("--candidates", type=int, default=None, help="info-rollout's candidates (default: the planner's)")
     parser.add_argument("--checkpoint", action="append", default=[], type=lambda s: tuple(s.split("=", 1)),
                         help="LABEL=PATTERN of a learned planner, {seed} replaced by the ocean's seed")
+    parser.add_argument("--rollout", action="append", default=[], type=lambda s: tuple(s.split("=", 1)),
+                        help="LABEL=PATTERN: info-rollout with the checkpoint's policy as its base (plan --planner info-rollout --checkpoint)")
     parser.add_argument("--train-minutes", type=float, default=0.0, help="train GE-D3QN per ocean and reward for M minutes (off: 0)")
     args = parser.parse_args(argv)
     if args.oceans < 1 or args.random_seeds < 1 or "random" not in args.planners:
