@@ -86,6 +86,12 @@ $(DEMO)/paths/learned.nc: $(DEMO)/runs/gru/checkpoint.pt
 	$(AUVPLAN) plan --field $(DEMO)/field.nc --scenario $(DEMO_SCENARIO) --checkpoint $(DEMO)/runs/gru \
 	    --truth $(DEMO)/ocean/truth.nc --format geojson -o $@ --overwrite
 
+# the learned policy improved by info-rollout at plan time (its Q-values pick the candidates, its moves play the rollouts)
+$(DEMO)/paths/learned-rollout.nc: $(DEMO)/runs/gru/checkpoint.pt
+	mkdir -p $(DEMO)/paths
+	$(AUVPLAN) plan --field $(DEMO)/field.nc --scenario $(DEMO_SCENARIO) --planner info-rollout --checkpoint $(DEMO)/runs/gru \
+	    --truth $(DEMO)/ocean/truth.nc -o $@ --overwrite
+
 $(DEMO_INFO_PLANNERS:%=$(DEMO)/paths/%.nc): $(DEMO)/paths/%.nc: $(DEMO)/field.nc
 	mkdir -p $(DEMO)/paths
 	$(AUVPLAN) plan --field $< --scenario $(DEMO_SCENARIO) --planner $* --truth $(DEMO)/ocean/truth.nc -o $@ --overwrite
@@ -94,7 +100,7 @@ $(DEMO_PLANNERS:%=$(DEMO)/paths/%.nc): $(DEMO)/paths/%.nc: $(DEMO)/field.nc
 	mkdir -p $(DEMO)/paths
 	$(AUVPLAN) plan --field $< --scenario $(PAPER_SCENARIO) --planner $* --truth $(DEMO)/ocean/truth.nc -o $@ --overwrite
 
-DEMO_COMPARED := learned $(DEMO_INFO_PLANNERS) greedy lawnmower
+DEMO_COMPARED := learned learned-rollout $(DEMO_INFO_PLANNERS) greedy lawnmower
 DEMO_PATHS := $(DEMO)/paths/random.nc $(DEMO_COMPARED:%=$(DEMO)/paths/%.nc)
 
 $(DEMO)/analysis.nc: $(DEMO_PATHS)

@@ -31,8 +31,8 @@ class Choice:
     name
         The baseline's name in :data:`BASELINES`, or ``"learned"``.
     label
-        What the outputs call it: the name, a learned policy's agent (e.g. GE-D3QN), or ``"GE-D3QN + rollout"`` for a
-        baseline that improves a learned policy.
+        What the outputs call it: the name, a learned policy's agent (e.g. GE-D3QN), or e.g. ``"GE-D3QN (info) + rollout"``
+        for a baseline that improves a learned policy (the reward the policy was trained on in brackets).
     checkpoint
         The checkpoint file a learned policy is read from (a run folder resolved to its best.pt), else None.
     sampling
@@ -94,7 +94,7 @@ def choose(planner: str | None, checkpoint: str | Path | None, **options) -> Cho
     path, agent, sampling, seed = describe(checkpoint)
     if cls is None:
         return Choice("learned", agent, path, sampling, seed)
-    return Choice(planner, f"{agent} + rollout", path, cls.sampling, seed, options)
+    return Choice(planner, f"{agent} ({sampling or 'gradient'}) + rollout", path, cls.sampling, seed, options)  # named by what it learned
 
 
 def baseline(name: str | None) -> type:

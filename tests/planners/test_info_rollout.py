@@ -170,4 +170,5 @@ def test_plan_rolls_out_a_checkpoint_from_the_command_line(tmp_path, info_field,
     from auvplan.planners.learned import describe
 
     with xr.open_dataset(out) as paths:  # named by the checkpoint's agent, scored on the information it rolled out
-        assert paths.attrs["planner"] == f"{describe(policy)[1]} + rollout" and paths.attrs["reward"] == "info"
+        _, agent, trained_on, _ = describe(policy)
+        assert paths.attrs["planner"] == f"{agent} ({trained_on or 'gradient'}) + rollout" and paths.attrs["reward"] == "info"
