@@ -130,8 +130,9 @@ def plan(
     scenario
         A :class:`~auvplan.env.Scenario`, a mapping as in a scenario YAML, or the path of one.
     planner, checkpoint
-        Exactly one: a baseline's name (random, lawnmower, greedy, info-greedy), or a learned
-        policy (a run folder of ``auvplan train`` or a ``.pt`` file).
+        One: a baseline's name (random, lawnmower, greedy, info-greedy, info-rollout), or a learned
+        policy (a run folder of ``auvplan train`` or a ``.pt`` file); both for ``planner="info-rollout"``,
+        the rollout of the learned policy.
     truth
         Nature run to sample ``temp_obs`` from (it must cover the field's region and frames);
         None: the forecast field.
