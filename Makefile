@@ -64,7 +64,7 @@ suite: $(STAMP)
 DEMO            := demo
 DEMO_SCENARIO   ?= examples/scenarios/table4-info.yaml
 PAPER_SCENARIO  := examples/scenarios/table4.yaml
-DEMO_EPISODES   ?= 2000
+DEMO_EPISODES   ?= 3000
 DEMO_PLANNERS   := random greedy lawnmower
 DEMO_INFO_PLANNERS := info-greedy info-rollout
 
@@ -74,7 +74,7 @@ $(DEMO)/ocean/forecast.nc: $(STAMP)
 $(DEMO)/field.nc: $(DEMO)/ocean/forecast.nc
 	$(AUVPLAN) prep $(DEMO)/ocean/forecast.nc --currents $(DEMO)/ocean/currents.nc --ensemble $(DEMO)/ocean/ensemble.nc -o $@ --overwrite
 
-# examples/train/cpu.yaml for DEMO_EPISODES episodes (a count, not a time: the same seed gives the same run on any
+# examples/train/cpu.yaml for DEMO_EPISODES episodes (cpu.yaml's own 3000, what the suite's learners train: a count, not a time: the same seed gives the same run on any
 # machine, so cpu.yaml's 18-minute cap is lifted); plan uses the run's best policy (best.pt)
 $(DEMO)/runs/gru/checkpoint.pt: $(DEMO)/field.nc $(DEMO_SCENARIO) examples/train/cpu.yaml
 	rm -rf $(DEMO)/runs/gru
