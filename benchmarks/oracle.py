@@ -131,19 +131,22 @@ def _greedy(state: SerialEnsemble, env: FleetEnv, move: dict, actions: np.ndarra
     return total
 
 
-def ensemble_and_truth(folder: Path, field: xr.Dataset, members: int = 32) -> tuple[np.ndarray, np.ndarray]:
-    """The first ``members`` members ``(N, T, L, H, W)`` and the truth ``(T, L, H, W)`` of an ``auvplan synth`` folder on ``field``'s frames."""
+def ensemble_and_truth(folder: Path, field: xr.Dataset, members: int = 32, ensemble: str = "ensemble.nc") -> tuple[np.ndarray, np.ndarray]:
+    """The first ``members`` members ``(N, T, L, H, W)`` of ``folder/ensemble`` and the truth ``(T, L, H, W)`` of ``folder/truth.nc``
+    (an ``auvplan synth`` folder, or a twin's: prior.nc and truth.nc) on ``field``'s frames."""
     times = field.time.values
-    with xr.open_dataset(folder / "ensemble.nc") as ens, xr.open_dataset(folder / "truth.nc") as truth:
+    with xr.open_dataset(folder / ensemble) as ens, xr.open_dataset(folder / "truth.nc") as truth:
         prior = ens.temp.isel(member=slice(members)).sel(time=times).transpose("member", "time", "depth", "lat", "lon").values
         true = truth.temp.sel(time=times).transpose("time", "depth", "lat", "lon").values
     return prior, true
 
 
-def oracle_factory(folder: Path, field: xr.Dataset, members: int = 32, truth: bool = True, rollout: bool = False, **options):
+def oracle_factory(folder: Path, field: xr.Dataset, members: int = 32, truth: bool = True, rollout: bool = False,
+                   ensemble: str = "ensemble.nc", **options):
     """A constructor ``(seed=) → OraclePlanner`` for ``auvplan.planners.BASELINES`` (registered at run time by the benchmarks):
-    the oracle, or with ``truth=False`` the prior-only serial greedy; with ``rollout`` their :class:`OracleRolloutPlanner`."""
-    prior, true = ensemble_and_truth(folder, field, members)
+    the oracle, or with ``truth=False`` the prior-only serial greedy; with ``rollout`` their :class:`OracleRolloutPlanner`.
+    The prior is ``folder/ensemble``'s first ``members`` members, the truth ``folder/truth.nc``."""
+    prior, true = ensemble_and_truth(folder, field, members, ensemble)
     grid = (field.lon.values, field.lat.values, field.depth.values)
     cls = OracleRolloutPlanner if rollout else OraclePlanner
     return functools.partial(cls, members=prior, truth=true if truth else None, grid=grid, **options)

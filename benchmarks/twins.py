@@ -6,12 +6,15 @@ more than the planners differ by. Here each of ``--truths`` members of an ocean'
 distribution the planners plan with. The planners are deterministic given the field and the seed, so the tracks
 are the suite's own; each is re-planned with ``--truth`` member j so that its samples come from that truth
 (noise 0.1 °C), and assimilated with the lpf (the other members). The field's information tables are the
-suite's, built from all members (member j is one of 32 there): every planner reads the same tables.
+suite's, built from all members (member j is one of 32 there): every planner reads the same tables. The
+benchmark-only ``oracle`` and ``serial-greedy`` (``--planners``, :mod:`benchmarks.oracle`) are built per twin instead: their
+ensemble is the twin's prior (the other members), the oracle's truth member j, so the oracle's tracks change with the truth.
 
 Per ocean and planner: the gain over the mean of the random sets, its mean and standard deviation over the
 truths, and the mean difference from info-greedy with a 95 % CI over the truths (paired by truth); over the
-oceans, the mean of the per-ocean expected differences with a 95 % CI. Oceans are a ``benchmarks.suite`` work
-folder's (``WORK/oceanS`` with field.nc and ensemble.nc); results are kept in ``WORK/oceanS/twins/gains.json``.
+oceans, the mean of the per-ocean expected differences with a 95 % CI, and with the oracle each planner's share of
+the oracle's mean expected gain. Oceans are a ``benchmarks.suite`` work folder's (``WORK/oceanS`` with field.nc and
+ensemble.nc, made there with ``auvplan synth --seed S`` and ``prep --ensemble`` where missing); results are kept in ``WORK/oceanS/twins/gains.json``.
 
     PYTHONPATH=. .venv/bin/python -m benchmarks.twins --work results-suite --oceans 100 101 --truths 8 \\
         --checkpoint "GE-D3QN (info)=RUNS/ocean{seed}" --rollout "GE-D3QN + rollout=RUNS/ocean{seed}"
@@ -28,9 +31,14 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from auvplan import planners
 from auvplan.stats import mean_ci
 from auvplan.steps import assimilate, plan
+from benchmarks.info import ocean  # the synthetic ocean of a seed with its field.nc, made once
+from benchmarks.oracle import oracle_factory
 from benchmarks.suite import SCENARIO, file_name
+
+TWIN_ORACLES = {"oracle": {}, "serial-greedy": {"truth": False}}  # benchmarks.oracle's planners, built per twin from its prior and truth
 
 
 def planner_runs(seed: int, args) -> dict[str, dict]:
@@ -51,10 +59,11 @@ def twin_gains(folder: Path, member: int, runs: dict[str, dict], random_seeds: i
         ensemble.drop_isel(member=member).to_netcdf(work / "prior.nc")
         members = ensemble.sizes["member"] - 1
     paths = {}
-    for label, options in runs.items():
-        paths[label] = work / file_name(label)
-        if not paths[label].exists():
-            plan.run(folder / "field.nc", SCENARIO, paths[label], truth=work / "truth.nc", overwrite=True, **options)
+    with twin_oracles(folder, work, members, runs):
+        for label, options in runs.items():
+            paths[label] = work / file_name(label)
+            if not paths[label].exists():
+                plan.run(folder / "field.nc", SCENARIO, paths[label], truth=work / "truth.nc", overwrite=True, **options)
     labels = list(paths)
     scored = assimilate.run(work / "prior.nc", paths[labels[0]], work / "analysis.nc", truth_path=work / "truth.nc", members=members,
                             compare=[paths[k] for k in labels[1:]], overwrite=True)
@@ -63,6 +72,23 @@ def twin_gains(folder: Path, member: int, runs: dict[str, dict], random_seeds: i
     rmse = dict(zip(labels, (s.score_analysis for s in scored)))
     reference = np.mean([rmse[f"random-{s}"] for s in range(random_seeds)])
     return {label: 100 * (1 - value / reference) for label, value in rmse.items()}
+
+
+@contextlib.contextmanager
+def twin_oracles(folder: Path, work: Path, members: int, runs: dict[str, dict]):
+    """Register the oracle and the serial greedy among ``runs`` for one twin: ``work/prior.nc``'s ``members`` members
+    are their ensemble, ``work/truth.nc`` the oracle's truth (the member that is the truth is not in the prior)."""
+    wanted = [name for name in TWIN_ORACLES if name in runs]
+    if wanted:
+        with xr.open_dataset(folder / "field.nc") as field:
+            frames = field.coords.to_dataset().load()
+        for name in wanted:
+            planners.BASELINES[name] = oracle_factory(work, frames, members, ensemble="prior.nc", **TWIN_ORACLES[name])
+    try:
+        yield
+    finally:
+        for name in wanted:
+            planners.BASELINES.pop(name, None)
 
 
 @contextlib.contextmanager
@@ -108,6 +134,22 @@ def report(results: dict[int, dict], labels: list[str]) -> None:
             expected.append(d.mean())
         m, h = mean_ci(np.array(expected)) if len(expected) > 1 else (expected[0], np.nan)
         print(f"| {label} | " + " | ".join(cells) + (f" | {m:+.1f} ± {h:.1f} |" if len(expected) > 1 else f" | {m:+.1f} (one ocean) |"))
+    if "oracle" in labels:
+        share_of_oracle(results, labels)
+
+
+def share_of_oracle(results: dict[int, dict], labels: list[str]) -> None:
+    """Over the oceans: each planner's expected gain, its share of the oracle's mean expected gain, and the oceans
+    where the oracle's expected gain is the higher."""
+    expected = {label: np.array([np.mean([row[label] for row in gains.values()]) for gains in results.values()]) for label in labels}
+    oracle = expected["oracle"]
+    print("\n| planner | expected gain over random, mean ± 95 % CI over oceans | share of the oracle's mean gain "
+          "| oceans where the oracle is better |")
+    print("|---|---|---|---|")
+    for label, g in expected.items():
+        m, h = mean_ci(g) if len(g) > 1 else (g[0], np.nan)
+        beaten = "—" if label == "oracle" else f"{int(np.sum(oracle > g))} of {len(g)}"
+        print(f"| {label} | {m:+.1f} ± {h:.1f} % | {100 * g.mean() / oracle.mean():.0f} % | {beaten} |")
 
 
 def arguments(argv=None) -> argparse.Namespace:
@@ -116,7 +158,8 @@ def arguments(argv=None) -> argparse.Namespace:
     parser.add_argument("--oceans", type=int, nargs="+", default=[100, 101, 102])
     parser.add_argument("--truths", type=int, default=8, help="members 0 … N−1 of each ocean's ensemble, each the truth in turn")
     parser.add_argument("--random-seeds", type=int, default=3)
-    parser.add_argument("--planners", nargs="+", default=["info-greedy"], help="baseline planners (info-greedy is always scored)")
+    parser.add_argument("--planners", nargs="+", default=["info-greedy"],
+                        help="baseline planners (info-greedy is always scored); also oracle and serial-greedy (benchmarks.oracle, per twin)")
     parser.add_argument("--checkpoint", action="append", default=[], type=lambda s: tuple(s.split("=", 1)),
                         help="LABEL=PATTERN of a learned planner, {seed} replaced by the ocean's seed")
     parser.add_argument("--rollout", action="append", default=[], type=lambda s: tuple(s.split("=", 1)),
@@ -131,7 +174,7 @@ def arguments(argv=None) -> argparse.Namespace:
 
 def main(argv=None) -> None:
     args = arguments(argv)
-    results = {seed: ocean_gains(args.work / f"ocean{seed}", seed, args) for seed in args.oceans}
+    results = {seed: ocean_gains(ocean(args.work, seed), seed, args) for seed in args.oceans}
     report(results, [*args.planners, *(label for label, _ in args.checkpoint + args.rollout)])
 
 

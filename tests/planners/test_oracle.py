@@ -1,11 +1,14 @@
 """The benchmark-only planners of benchmarks/oracle.py: the truth-aware oracle and the prior-only serial greedy."""
 
 import numpy as np
+import xarray as xr
 
+from auvplan import planners
 from auvplan.da.serial import SerialEnsemble
 from auvplan.env import FleetEnv
 from auvplan.planners import rollout
 from benchmarks.oracle import OraclePlanner, OracleRolloutPlanner
+from benchmarks.twins import twin_oracles
 from tests.env.conftest import make_field, scenario
 
 STARTS = [[112.6, 17.4, 4], [112.6, 18.2, 5]]
@@ -57,3 +60,17 @@ def test_the_oracle_rollout_does_at_least_as_well_as_the_oracle_on_its_own_objec
         assert result.planner == planner.name
     # with the horizon to the window's end, the rollout's squared error is at most the greedy oracle's
     assert np.sum(improved.state.error**2) <= np.sum(greedy.state.error**2) * (1 + 1e-9)
+
+
+def test_a_twins_oracle_plans_on_the_other_members_with_the_twin_truth(tmp_path):
+    field, members, truth = ensemble(n=6)
+    field.to_netcdf(tmp_path / "field.nc")
+    dims = ("member", "time", "depth", "lat", "lon")
+    xr.Dataset({"temp": (dims, members[1:])}, coords=field.temp.coords).to_netcdf(tmp_path / "prior.nc")
+    xr.Dataset({"temp": (dims[1:], members[0])}, coords=field.temp.coords).to_netcdf(tmp_path / "truth.nc")
+    with twin_oracles(tmp_path, tmp_path, 5, {"oracle": {}, "serial-greedy": {}, "info-greedy": {}}):
+        oracle, serial = planners.BASELINES["oracle"](seed=0), planners.BASELINES["serial-greedy"](seed=0)
+    np.testing.assert_array_equal(oracle._args[0], members[1:])  # the prior: the members other than the truth
+    np.testing.assert_array_equal(oracle._options["truth"], members[0])
+    assert serial.name == "serial-greedy" and serial._options["truth"] is None
+    assert "oracle" not in planners.BASELINES and "serial-greedy" not in planners.BASELINES  # registered for the twin only
