@@ -209,12 +209,12 @@ def table3(scores: list[dict]) -> str:
     paper's Table 3 (which is for 5 AUVs without currents)."""
     blocks = []
     for scenario, n_auv in sorted({(s["scenario"], s["n_auv"]) for s in scores}):
+        block = [s for s in scores if s["scenario"] == scenario and s["n_auv"] == n_auv]
         by_planner = defaultdict(list)
-        for s in scores:
-            if s["scenario"] == scenario and s["n_auv"] == n_auv:
-                by_planner[s["planner"]].append(s["score"])
-        random_mean = mean_ci(by_planner.get("random", []))[0]
-        lines = [f"**{scenario}** ({n_auv} AUVs; analysis RMSE, °C)", "",
+        for s in block:
+            by_planner[s["planner"]].append(s["score"])
+        random_mean, reference = _random_reference(scores, block)
+        lines = [f"**{scenario}** ({n_auv} AUVs; analysis RMSE, °C{reference})", "",
                  "| planner | ours: mean ± 95% CI (n) | ours: best 3 of N | vs random (mean) | paper: best 3 | paper vs random |",
                  "|---|---|---|---|---|---|"]
         paper_random = np.mean(PAPER_TABLE3["random"])
@@ -229,6 +229,21 @@ def table3(scores: list[dict]) -> str:
             lines.append(f"| {planner} | {_fmt(mean, half)} ({values.size}) | {best} | {versus} | {paper_text} | {paper_versus} |")
         blocks.append("\n".join(lines))
     return "\n\n".join(blocks) or "_No scored analysis found._"
+
+
+def _random_reference(scores: list[dict], block: list[dict]) -> tuple[float, str]:
+    """The mean RMSE of the random path sets that a block of one scenario and fleet size is compared with, and a note
+    naming them when they are not the block's own: without random paths of its own, those of the other scenarios with
+    the same fleet size and environment in the same analyses (random moves do not depend on the reward)."""
+    own = [s["score"] for s in block if s["planner"] == "random"]
+    if own:
+        return float(np.mean(own)), ""
+    first = block[0]
+    others = [s for s in scores if s["planner"] == "random" and s["n_auv"] == first["n_auv"] and environment(s) == environment(first)
+              and s.get("analysis") in {b.get("analysis") for b in block}]
+    if not others:
+        return np.nan, ""
+    return float(np.mean([s["score"] for s in others])), f"; vs the random paths of {', '.join(sorted({s['scenario'] for s in others}))}"
 
 
 def table5(paths: list[tuple[Path, dict, dict]]) -> str:

@@ -23,3 +23,16 @@ def test_paths_files_of_both_layouts_are_collected(tmp_path):
     paths_v1(new).to_netcdf(tmp_path / "old.nc")
     found = collect([tmp_path])
     assert sorted((p.name, meta["n_auv"], meta["planner"]) for p, meta, _ in found.paths) == [("new.nc", 3, "greedy"), ("old.nc", 3, "greedy")]
+
+
+def test_table3_compares_a_scenario_without_random_paths_with_those_of_its_fleet_and_environment():
+    entry = {"n_auv": 5, "seed": 0, "currents": True, "obstacles": False, "analysis": "analysis.nc"}
+    scores = [entry | {"scenario": "table4-currents", "planner": "random", "score": 0.50},
+              entry | {"scenario": "table4-info", "planner": "info-greedy", "score": 0.45},
+              entry | {"scenario": "table4-info", "planner": "GE-D3QN (info)", "score": 0.40, "analysis": "other.nc"},
+              entry | {"scenario": "obstacles", "planner": "greedy", "score": 0.45, "obstacles": True}]
+    text = table3(scores)
+    rows = {line.split(" | ")[0].strip("| "): line for line in text.splitlines() if line.startswith("| ")}
+    assert "**table4-info** (5 AUVs; analysis RMSE, °C; vs the random paths of table4-currents)" in text
+    assert "+10.0 %" in rows["info-greedy"] and "+20.0 %" in rows["GE-D3QN (info)"]  # random of the analyses of the block
+    assert rows["greedy"].split(" | ")[3] == "—"  # another environment: no reference
