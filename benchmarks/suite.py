@@ -174,26 +174,22 @@ def write_csv(results: dict[int, dict[str, dict[str, float]]], path: Path) -> No
                 writer.writerow([seed, label, f"{row['rmse']:.5f}", f"{r['random']['rmse']:.5f}", f"{gain:.3f}", f"{row['seconds']:.3f}"])
 
 
-def figure(results: dict[int, dict[str, dict[str, float]]], path: Path) -> None:
-    """Each planner's per-ocean gains (dots, one colour per ocean) and their mean with its 95 % CI."""
+def figure(by_label: dict[str, np.ndarray], path: Path, title: str) -> None:
+    """Each planner's per-ocean gains ``by_label`` (dots, one colour per ocean) and their mean with its 95 % CI."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    labels = [label for label in dict.fromkeys(label for r in results.values() for label in r) if label != "random"]
-    fig, ax = plt.subplots(figsize=(1.3 * len(labels) + 2, 4))
-    colours = plt.cm.tab10(np.arange(len(results)) % 10)
-    for x, label in enumerate(labels):
-        g = gains(results, label)
-        ax.scatter(x + np.linspace(-0.2, 0.2, g.size), g, c=colours, s=18, zorder=3)
+    fig, ax = plt.subplots(figsize=(1.3 * len(by_label) + 2, 4))
+    for x, g in enumerate(by_label.values()):
+        ax.scatter(x + np.linspace(-0.2, 0.2, g.size), g, c=plt.cm.tab10(np.arange(g.size) % 10), s=18, zorder=3)
         mean, half = mean_ci(g[np.isfinite(g)])
         ax.errorbar(x, mean, yerr=0 if np.isnan(half) else half, fmt="_", color="k", markersize=22, capsize=6, zorder=4)
     ax.axhline(0, color="grey", lw=0.8)
-    ax.set_xticks(range(len(labels)), labels, rotation=20, ha="right")
+    ax.set_xticks(range(len(by_label)), list(by_label), rotation=20, ha="right")
     ax.set_ylabel("analysis RMSE gain over random, %")
-    ax.set_title(f"Table 4 fleet, lpf {MEMBERS} members, {len(results)} oceans (seeds {min(results)}–{max(results)})\n"
-                 "dots: oceans; bars: mean ± 95 % CI", fontsize=9)
+    ax.set_title(title + "\ndots: oceans; bars: mean ± 95 % CI", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -231,7 +227,9 @@ def main(argv=None) -> None:
               flush=True)
     print(table(results))
     write_csv(results, args.work / "suite.csv")
-    figure(results, args.work / "suite.png")
+    labels = [label for label in dict.fromkeys(label for r in results.values() for label in r) if label != "random"]
+    figure({label: gains(results, label) for label in labels}, args.work / "suite.png",
+           f"Table 4 fleet, lpf {MEMBERS} members, {len(results)} oceans (seeds {min(results)}–{max(results)})")
     print(f"wrote {args.work / 'suite.csv'}, {args.work / 'suite.png'}")
 
 

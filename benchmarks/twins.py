@@ -36,7 +36,7 @@ from auvplan.stats import mean_ci
 from auvplan.steps import assimilate, plan
 from benchmarks.info import ocean  # the synthetic ocean of a seed with its field.nc, made once
 from benchmarks.oracle import oracle_factory
-from benchmarks.suite import SCENARIO, file_name
+from benchmarks.suite import SCENARIO, figure, file_name
 
 TWIN_ORACLES = {"oracle": {}, "serial-greedy": {"truth": False}}  # benchmarks.oracle's planners, built per twin from its prior and truth
 
@@ -138,10 +138,15 @@ def report(results: dict[int, dict], labels: list[str]) -> None:
         share_of_oracle(results, labels)
 
 
+def expected_gains(results: dict[int, dict], labels: list[str]) -> dict[str, np.ndarray]:
+    """``{label: (oceans,)}`` each planner's gain over random per ocean, its mean over the ocean's truths, %."""
+    return {label: np.array([np.mean([row[label] for row in gains.values()]) for gains in results.values()]) for label in labels}
+
+
 def share_of_oracle(results: dict[int, dict], labels: list[str]) -> None:
     """Over the oceans: each planner's expected gain, its share of the oracle's mean expected gain, and the oceans
     where the oracle's expected gain is the higher."""
-    expected = {label: np.array([np.mean([row[label] for row in gains.values()]) for gains in results.values()]) for label in labels}
+    expected = expected_gains(results, labels)
     oracle = expected["oracle"]
     print("\n| planner | expected gain over random, mean ± 95 % CI over oceans | share of the oracle's mean gain "
           "| oceans where the oracle is better |")
@@ -164,6 +169,7 @@ def arguments(argv=None) -> argparse.Namespace:
                         help="LABEL=PATTERN of a learned planner, {seed} replaced by the ocean's seed")
     parser.add_argument("--rollout", action="append", default=[], type=lambda s: tuple(s.split("=", 1)),
                         help="LABEL=PATTERN: info-rollout with the checkpoint's policy as its base (plan --planner info-rollout --checkpoint)")
+    parser.add_argument("--figure", type=Path, help="a PNG of each planner's expected gain per ocean and their mean with its 95 %% CI")
     args = parser.parse_args(argv)
     if "info-greedy" not in args.planners:
         args.planners = ["info-greedy", *args.planners]
@@ -175,7 +181,12 @@ def arguments(argv=None) -> argparse.Namespace:
 def main(argv=None) -> None:
     args = arguments(argv)
     results = {seed: ocean_gains(ocean(args.work, seed), seed, args) for seed in args.oceans}
-    report(results, [*args.planners, *(label for label, _ in args.checkpoint + args.rollout)])
+    labels = [*args.planners, *(label for label, _ in args.checkpoint + args.rollout)]
+    report(results, labels)
+    if args.figure:
+        figure(expected_gains(results, labels), args.figure,
+               f"Table 4 fleet, lpf, expected over {args.truths} twin truths, {len(results)} oceans ({', '.join(map(str, results))})")
+        print(f"wrote {args.figure}")
 
 
 if __name__ == "__main__":
