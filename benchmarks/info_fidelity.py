@@ -43,14 +43,13 @@ import numpy as np
 import xarray as xr
 from scipy.stats import pearsonr, spearmanr
 
-from auvplan import planners
 from auvplan.da.methods import make_filter
 from auvplan.da.serial import SerialEnsemble
 from auvplan.da.window import Settings
 from auvplan.env import FleetEnv, Scenario
 from auvplan.steps import assimilate
-from benchmarks.oracle import ensemble_and_truth, oracle_factory
-from benchmarks.suite import BENCHMARK_ONLY, MEMBERS, SCENARIO, file_name, ocean, planned
+from benchmarks.oracle import ensemble_and_truth, registered
+from benchmarks.suite import MEMBERS, SCENARIO, file_name, ocean, planned
 
 PLANNED = ("lawnmower", "greedy", "info-greedy", "info-rollout", "serial-greedy", "oracle")
 SCORES = ("r_info", "serial", "truth serial")
@@ -101,14 +100,9 @@ def ocean_rows(folder: Path, n_random: int) -> list[dict]:
     if stored.exists():
         return json.loads(stored.read_text())
     field = xr.open_dataset(folder / "field.nc").load()
-    planners.BASELINES["oracle"] = oracle_factory(folder, field, MEMBERS)
-    planners.BASELINES["serial-greedy"] = oracle_factory(folder, field, MEMBERS, truth=False)
-    try:
+    with registered(folder, field, PLANNED, MEMBERS):
         sets = {f"random-{s}": planned(folder, f"random-{s}", "random", seed=s)[0] for s in range(n_random)}
         sets |= {name: planned(folder, name, name)[0] for name in PLANNED}
-    finally:
-        for name in BENCHMARK_ONLY:
-            planners.BASELINES.pop(name, None)
     env = FleetEnv(field, Scenario.from_yaml(SCENARIO))
     prior, truth = ensemble_and_truth(folder, field, MEMBERS)
     grid = (field.lon.values, field.lat.values, field.depth.values)

@@ -17,12 +17,14 @@ assimilated first. Without the truth the same planner is the prior-only serial g
 
 from __future__ import annotations
 
+import contextlib
 import functools
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
+from auvplan import planners
 from auvplan.da.serial import SerialEnsemble
 from auvplan.env import FleetEnv
 from auvplan.env.kinematics import N_ACTIONS
@@ -141,12 +143,34 @@ def ensemble_and_truth(folder: Path, field: xr.Dataset, members: int = 32, ensem
     return prior, true
 
 
+BENCHMARK_PLANNERS = {"oracle": {}, "serial-greedy": {"truth": False}, "oracle-rollout": {"rollout": True}}  # name → oracle_factory options
+
+
 def oracle_factory(folder: Path, field: xr.Dataset, members: int = 32, truth: bool = True, rollout: bool = False,
                    ensemble: str = "ensemble.nc", **options):
     """A constructor ``(seed=) → OraclePlanner`` for ``auvplan.planners.BASELINES`` (registered at run time by the benchmarks):
     the oracle, or with ``truth=False`` the prior-only serial greedy; with ``rollout`` their :class:`OracleRolloutPlanner`.
     The prior is ``folder/ensemble``'s first ``members`` members, the truth ``folder/truth.nc``."""
-    prior, true = ensemble_and_truth(folder, field, members, ensemble)
+    return _constructor(*ensemble_and_truth(folder, field, members, ensemble), field, truth, rollout, **options)
+
+
+def _constructor(prior: np.ndarray, true: np.ndarray, field: xr.Dataset, truth: bool = True, rollout: bool = False, **options):
     grid = (field.lon.values, field.lat.values, field.depth.values)
     cls = OracleRolloutPlanner if rollout else OraclePlanner
     return functools.partial(cls, members=prior, truth=true if truth else None, grid=grid, **options)
+
+
+@contextlib.contextmanager
+def registered(folder: Path, field: xr.Dataset, names, members: int = 32, ensemble: str = "ensemble.nc"):
+    """Register those of :data:`BENCHMARK_PLANNERS` among ``names`` in ``auvplan.planners.BASELINES`` for the block,
+    on one load of ``folder/ensemble``'s first ``members`` members and ``folder/truth.nc`` (:func:`ensemble_and_truth`)."""
+    wanted = [name for name in BENCHMARK_PLANNERS if name in names]
+    if wanted:
+        prior, true = ensemble_and_truth(folder, field, members, ensemble)
+        for name in wanted:
+            planners.BASELINES[name] = _constructor(prior, true, field, **BENCHMARK_PLANNERS[name])
+    try:
+        yield
+    finally:
+        for name in wanted:
+            planners.BASELINES.pop(name, None)

@@ -42,11 +42,10 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from auvplan import planners
 from auvplan.stats import mean_ci
 from auvplan.steps import assimilate, plan
 from benchmarks.info import ocean  # the synthetic ocean of a seed with its field.nc, made once
-from benchmarks.oracle import oracle_factory
+from benchmarks.oracle import registered
 
 ROOT = Path(__file__).parents[1]
 SCENARIO = ROOT / "examples" / "scenarios" / "table4.yaml"
@@ -56,7 +55,6 @@ FIRST_SEED = 100
 PLANNERS = ("random", "lawnmower", "greedy", "info-greedy", "info-rollout", "serial-greedy", "oracle")
 VARIANTS = {"info-greedy-serial": ("info-greedy", {"score": "serial"}), "info-rollout-serial": ("info-rollout", {"score": "serial"}),
             "oracle-rollout": ("oracle-rollout", {})}  # not run by default
-BENCHMARK_ONLY = ("serial-greedy", "oracle", "oracle-rollout")  # benchmarks.oracle's planners, on the full ensemble (and the truth)
 MEMBERS = 32
 
 
@@ -92,11 +90,7 @@ def trained(folder: Path, label: str, minutes: float) -> Path:
 def path_sets(folder: Path, seed: int, args) -> dict[str, list[tuple[Path, float]]]:
     """Every path set of one ocean: ``{label: [(paths.nc, plan seconds), …]}`` (random: one per seed)."""
     field = xr.open_dataset(folder / "field.nc").load()
-    planners.BASELINES["oracle"] = oracle_factory(folder, field, MEMBERS)  # benchmark only: registered for this process
-    planners.BASELINES["serial-greedy"] = oracle_factory(folder, field, MEMBERS, truth=False)
-    if "oracle-rollout" in args.planners:
-        planners.BASELINES["oracle-rollout"] = oracle_factory(folder, field, MEMBERS, rollout=True)
-    try:
+    with registered(folder, field, [VARIANTS.get(label, (label,))[0] for label in args.planners], MEMBERS):  # benchmark only
         sets = {"random": [planned(folder, f"random-{s}", "random", seed=s) for s in range(args.random_seeds)]}
         rollout = {k: v for k, v in {"horizon": args.horizon, "candidates": args.candidates}.items() if v is not None}
         for label in args.planners:
@@ -104,9 +98,6 @@ def path_sets(folder: Path, seed: int, args) -> dict[str, list[tuple[Path, float
             if name != "random":
                 options = (rollout if name == "info-rollout" else {}) | extra
                 sets[label] = [planned(folder, label, name, options=options or None)]
-    finally:
-        for name in BENCHMARK_ONLY:
-            planners.BASELINES.pop(name, None)
     learned = {label: Path(pattern.format(seed=seed)) for label, pattern in args.checkpoint}
     improved = {label: Path(pattern.format(seed=seed)) for label, pattern in args.rollout}
     if args.train_minutes:

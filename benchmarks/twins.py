@@ -31,14 +31,13 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from auvplan import planners
 from auvplan.stats import mean_ci
 from auvplan.steps import assimilate, plan
 from benchmarks.info import ocean  # the synthetic ocean of a seed with its field.nc, made once
-from benchmarks.oracle import oracle_factory
+from benchmarks.oracle import registered
 from benchmarks.suite import SCENARIO, figure, file_name
 
-TWIN_ORACLES = {"oracle": {}, "serial-greedy": {"truth": False}}  # benchmarks.oracle's planners, built per twin from its prior and truth
+TWIN_ORACLES = ("oracle", "serial-greedy")  # benchmarks.oracle's planners, built per twin from its prior and truth
 
 
 def planner_runs(seed: int, args) -> dict[str, dict]:
@@ -74,21 +73,12 @@ def twin_gains(folder: Path, member: int, runs: dict[str, dict], random_seeds: i
     return {label: 100 * (1 - value / reference) for label, value in rmse.items()}
 
 
-@contextlib.contextmanager
 def twin_oracles(folder: Path, work: Path, members: int, runs: dict[str, dict]):
     """Register the oracle and the serial greedy among ``runs`` for one twin: ``work/prior.nc``'s ``members`` members
     are their ensemble, ``work/truth.nc`` the oracle's truth (the member that is the truth is not in the prior)."""
-    wanted = [name for name in TWIN_ORACLES if name in runs]
-    if wanted:
-        with xr.open_dataset(folder / "field.nc") as field:
-            frames = field.coords.to_dataset().load()
-        for name in wanted:
-            planners.BASELINES[name] = oracle_factory(work, frames, members, ensemble="prior.nc", **TWIN_ORACLES[name])
-    try:
-        yield
-    finally:
-        for name in wanted:
-            planners.BASELINES.pop(name, None)
+    with xr.open_dataset(folder / "field.nc") as field:
+        frames = field.coords.to_dataset().load()
+    return registered(work, frames, [name for name in TWIN_ORACLES if name in runs], members, ensemble="prior.nc")
 
 
 @contextlib.contextmanager
