@@ -238,9 +238,9 @@ def _random_reference(scores: list[dict], block: list[dict]) -> tuple[float, str
     own = [s["score"] for s in block if s["planner"] == "random"]
     if own:
         return float(np.mean(own)), ""
-    first = block[0]
+    first, analyses = block[0], {b.get("analysis") for b in block}
     others = [s for s in scores if s["planner"] == "random" and s["n_auv"] == first["n_auv"] and environment(s) == environment(first)
-              and s.get("analysis") in {b.get("analysis") for b in block}]
+              and s.get("analysis") in analyses]
     if not others:
         return np.nan, ""
     return float(np.mean([s["score"] for s in others])), f"; vs the random paths of {', '.join(sorted({s['scenario'] for s in others}))}"
