@@ -7,8 +7,8 @@ test or example uses a seed from 100 up), prepped with ``--ensemble``. Fleet: Ta
 seeds (their mean RMSE is the reference), then each planner of ``--planners`` (random, lawnmower,
 greedy, info-greedy, info-rollout, and the benchmark-only planners of :mod:`benchmarks.oracle`:
 serial-greedy, the prior-only sequential greedy on the exact serial update of the full ensemble, and
-the oracle, its truth-aware version; ``--planners … info-greedy-serial info-rollout-serial oracle-rollout`` adds info-greedy
-on the exact serial update (``score="serial"``), info-rollout
+the oracle, its truth-aware version; ``--planners … info-greedy-reward info-rollout-serial oracle-rollout`` adds info-greedy
+on the environment's ``r_info`` (``score="reward"``; its default is ``"serial"``), info-rollout
 with ``score="serial"`` and the oracle's rollout, not run by default), learned checkpoints given as ``--checkpoint LABEL=PATTERN`` (``{seed}``
 is the ocean's seed), info-rollout with a checkpoint's policy as its base (``--rollout LABEL=PATTERN``) and, with
 ``--train-minutes M``, GE-D3QN trained on the ocean for M minutes (``examples/train/cpu.yaml``) on the information
@@ -53,7 +53,8 @@ INFO_LEARNER = "GE-D3QN (info)"
 TRAINING = {INFO_LEARNER: ROOT / "examples" / "scenarios" / "table4-info.yaml", "GE-D3QN (gradient)": SCENARIO}
 FIRST_SEED = 100
 PLANNERS = ("random", "lawnmower", "greedy", "info-greedy", "info-rollout", "serial-greedy", "oracle")
-VARIANTS = {"info-greedy-serial": ("info-greedy", {"score": "serial"}), "info-rollout-serial": ("info-rollout", {"score": "serial"}),
+VARIANTS = {"info-greedy-serial": ("info-greedy", {"score": "serial"}), "info-greedy-reward": ("info-greedy", {"score": "reward"}),
+            "info-rollout-serial": ("info-rollout", {"score": "serial"}),
             "oracle-rollout": ("oracle-rollout", {})}  # not run by default
 MEMBERS = 32
 
@@ -192,7 +193,8 @@ def arguments(argv=None) -> argparse.Namespace:
     parser.add_argument("--oceans", type=int, default=8, help="oceans of seeds 100, 101, … (reduced form: 3)")
     parser.add_argument("--random-seeds", type=int, default=3)
     parser.add_argument("--planners", nargs="+", default=list(PLANNERS), choices=PLANNERS + tuple(VARIANTS),
-                        help="also: info-greedy-serial (info-greedy with score='serial'), info-rollout-serial (info-rollout "
+                        help="also: info-greedy-reward (info-greedy with score='reward'; info-greedy-serial is its default), "
+                             "info-rollout-serial (info-rollout "
                              "with score='serial'), oracle-rollout (the oracle's rollout)")
     parser.add_argument("--horizon", type=int, default=None, help="info-rollout's horizon (default: the planner's)")
     parser.add_argument("--candidates", type=int, default=None, help="info-rollout's candidates (default: the planner's)")

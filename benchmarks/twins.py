@@ -6,7 +6,10 @@ more than the planners differ by. Here each of ``--truths`` members of an ocean'
 distribution the planners plan with. The planners are deterministic given the field and the seed, so the tracks
 are the suite's own; each is re-planned with ``--truth`` member j so that its samples come from that truth
 (noise 0.1 °C), and assimilated with the lpf (the other members). The field's information tables are the
-suite's, built from all members (member j is one of 32 there): every planner reads the same tables. The
+suite's, built from all members (member j is one of 32 there): every planner reads the same tables, and those that
+read them at plan time (info-greedy, info-rollout) see the truth's member in their prior covariance. With
+``--own-fields`` each twin's field is prepped from its own prior instead (``prep --ensemble prior.nc``, ~1 min a twin)
+and every planner plans on it, so no planner sees the truth; results then go to ``twins-own-fields/``. The
 benchmark-only ``oracle`` and ``serial-greedy`` (``--planners``, :mod:`benchmarks.oracle`) are built per twin instead: their
 ensemble is the twin's prior (the other members), the oracle's truth member j, so the oracle's tracks change with the truth.
 
@@ -32,42 +35,49 @@ import numpy as np
 import xarray as xr
 
 from auvplan.stats import mean_ci
-from auvplan.steps import assimilate, plan
+from auvplan.steps import assimilate, plan, prep
 from benchmarks.info import ocean  # the synthetic ocean of a seed with its field.nc, made once
 from benchmarks.oracle import registered
-from benchmarks.suite import SCENARIO, figure, file_name
+from benchmarks.suite import SCENARIO, VARIANTS, figure, file_name
 
 TWIN_ORACLES = ("oracle", "serial-greedy")  # benchmarks.oracle's planners, built per twin from its prior and truth
 
 
 def planner_runs(seed: int, args) -> dict[str, dict]:
-    """``{label: plan.run keyword arguments}`` of one ocean: the random seeds, info-greedy, each checkpoint, each checkpoint's rollout."""
+    """``{label: plan.run keyword arguments}`` of one ocean: the random seeds, the planners (a suite variant such as
+    ``info-greedy-serial`` is its planner with its options), each checkpoint, each checkpoint's rollout."""
     runs = {f"random-{s}": {"planner": "random", "seed": s} for s in range(args.random_seeds)}
-    runs |= {name: {"planner": name, "seed": 0} for name in args.planners}
+    for name in args.planners:
+        planner, options = VARIANTS.get(name, (name, {}))
+        runs[name] = {"planner": planner, "seed": 0} | ({"planner_options": options} if options else {})
     runs |= {label: {"checkpoint": Path(pattern.format(seed=seed)), "seed": 0} for label, pattern in args.checkpoint}
     runs |= {label: {"planner": "info-rollout", "checkpoint": Path(pattern.format(seed=seed)), "seed": 0} for label, pattern in args.rollout}
     return runs
 
 
-def twin_gains(folder: Path, member: int, runs: dict[str, dict], random_seeds: int) -> dict[str, float]:
-    """Each run's RMSE gain over the random sets' mean, %, with ``member`` of ``folder/ensemble.nc`` as the truth."""
-    work = folder / "twins" / f"member{member}"
+def twin_gains(folder: Path, member: int, runs: dict[str, dict], random_seeds: int, own_field: bool = False) -> dict[str, float]:
+    """Each run's RMSE gain over the random sets' mean, %, with ``member`` of ``folder/ensemble.nc`` as the truth; planned
+    on ``folder/field.nc``, or with ``own_field`` on a field prepped from the twin's prior (the other members)."""
+    work = folder / results_folder(own_field) / f"member{member}"
     work.mkdir(parents=True, exist_ok=True)
     with xr.open_dataset(folder / "ensemble.nc") as ensemble:
         ensemble.isel(member=member).drop_vars("member", errors="ignore").to_netcdf(work / "truth.nc")
         ensemble.drop_isel(member=member).to_netcdf(work / "prior.nc")
         members = ensemble.sizes["member"] - 1
+    field = work / "field.nc" if own_field else folder / "field.nc"
+    if own_field and not all((work / file_name(label)).exists() for label in runs):
+        prep.run(folder / "forecast.nc", field, currents=folder / "currents.nc", ensemble=work / "prior.nc", overwrite=True)
     paths = {}
     with twin_oracles(folder, work, members, runs):
         for label, options in runs.items():
             paths[label] = work / file_name(label)
             if not paths[label].exists():
-                plan.run(folder / "field.nc", SCENARIO, paths[label], truth=work / "truth.nc", overwrite=True, **options)
+                plan.run(field, SCENARIO, paths[label], truth=work / "truth.nc", overwrite=True, **options)
     labels = list(paths)
     scored = assimilate.run(work / "prior.nc", paths[labels[0]], work / "analysis.nc", truth_path=work / "truth.nc", members=members,
                             compare=[paths[k] for k in labels[1:]], overwrite=True)
-    for name in ("prior.nc", "analysis.nc"):  # 0.2 GB each on the suite's grid
-        (work / name).unlink()
+    for name in ("prior.nc", "analysis.nc", "field.nc"):  # 0.2 GB each on the suite's grid
+        (work / name).unlink(missing_ok=True)
     rmse = dict(zip(labels, (s.score_analysis for s in scored)))
     reference = np.mean([rmse[f"random-{s}"] for s in range(random_seeds)])
     return {label: 100 * (1 - value / reference) for label, value in rmse.items()}
@@ -79,6 +89,11 @@ def twin_oracles(folder: Path, work: Path, members: int, runs: dict[str, dict]):
     with xr.open_dataset(folder / "field.nc") as field:
         frames = field.coords.to_dataset().load()
     return registered(work, frames, [name for name in TWIN_ORACLES if name in runs], members, ensemble="prior.nc")
+
+
+def results_folder(own_fields: bool) -> str:
+    """The ocean's subfolder of a protocol's twins: planned on the suite's field, or on each twin's own."""
+    return "twins-own-fields" if own_fields else "twins"
 
 
 @contextlib.contextmanager
@@ -98,13 +113,13 @@ def ocean_lock(folder: Path):
 
 def ocean_gains(folder: Path, seed: int, args) -> dict[str, dict[str, float]]:
     """``{member: {label: gain}}`` of one ocean for the first ``args.truths`` members (kept in twins/gains.json)."""
-    stored = folder / "twins" / "gains.json"
+    stored = folder / results_folder(args.own_fields) / "gains.json"
     runs = planner_runs(seed, args)
     with ocean_lock(folder):
         gains = json.loads(stored.read_text()) if stored.exists() else {}
         for member in range(args.truths):
             if not set(runs) <= set(gains.get(str(member), {})):
-                gains[str(member)] = twin_gains(folder, member, runs, args.random_seeds)
+                gains[str(member)] = twin_gains(folder, member, runs, args.random_seeds, args.own_fields)
                 stored.write_text(json.dumps(gains, indent=1))
                 print(f"ocean {seed}, truth = member {member}: " + ", ".join(f"{k} {v:+.1f}" for k, v in gains[str(member)].items()), flush=True)
     return {m: gains[str(m)] for m in range(args.truths)}
@@ -154,11 +169,14 @@ def arguments(argv=None) -> argparse.Namespace:
     parser.add_argument("--truths", type=int, default=8, help="members 0 … N−1 of each ocean's ensemble, each the truth in turn")
     parser.add_argument("--random-seeds", type=int, default=3)
     parser.add_argument("--planners", nargs="+", default=["info-greedy"],
-                        help="baseline planners (info-greedy is always scored); also oracle and serial-greedy (benchmarks.oracle, per twin)")
+                        help="baseline planners (info-greedy is always scored), the suite's variants (info-greedy-serial, info-rollout-serial); "
+                             "also oracle and serial-greedy (benchmarks.oracle, per twin)")
     parser.add_argument("--checkpoint", action="append", default=[], type=lambda s: tuple(s.split("=", 1)),
                         help="LABEL=PATTERN of a learned planner, {seed} replaced by the ocean's seed")
     parser.add_argument("--rollout", action="append", default=[], type=lambda s: tuple(s.split("=", 1)),
                         help="LABEL=PATTERN: info-rollout with the checkpoint's policy as its base (plan --planner info-rollout --checkpoint)")
+    parser.add_argument("--own-fields", action="store_true",
+                        help="plan each twin on a field prepped from its own prior (no planner sees the truth's member; ~1 min a twin)")
     parser.add_argument("--figure", type=Path, help="a PNG of each planner's expected gain per ocean and their mean with its 95 %% CI")
     args = parser.parse_args(argv)
     if "info-greedy" not in args.planners:

@@ -5,15 +5,15 @@ mutual information, Krause et al. 2008).
 
 Two scores of a move's sample (``score``):
 
-* ``"reward"`` (default): the environment's ``r_info`` (the learner's reward: a boxcar localisation
-  and a cheap discount of later samples), as fast as a step; any number of environments.
-* ``"serial"``: the exact drop of the summed error variance by the serial square-root update
+* ``"serial"`` (default): the exact drop of the summed error variance by the serial square-root update
   (:class:`auvplan.da.serial.SerialEnsemble`) on the field's EOF anomalies, localised with the
   filters' taper; each chosen sample is assimilated before the next AUV chooses. It equals the
   Kalman filter's reduction without localisation and ranks path sets as the lpf's variance drop does
-  (Spearman ρ 0.98 against 0.77 for the sum of ``r_info``, ``benchmarks/info_fidelity.py``), yet on the
-  eight suite oceans its plans lower the analysis RMSE no more than the reward's: +9.5 ± 1.9 % over
-  random against +10.4 ± 2.5 % (docs/results.md), at 6× the plan time.
+  (Spearman ρ 0.98 against 0.77 for the sum of ``r_info``, ``benchmarks/info_fidelity.py``). In expectation
+  over twin truths (``benchmarks/twins.py``) it plans for the lpf better than ``r_info`` and at least as
+  well as the benchmarks' serial greedy on the full ensemble (docs/results.md, "info-greedy on the serial score").
+* ``"reward"``: the environment's ``r_info`` (the learner's reward; its support overlap is approximate), as fast
+  as a step on any number of environments — info-rollout's base policy.
 
 Either way the move is scored by the information alone (:func:`information_only`: no ``(1 + r_cur)``
 factor, no distance term in ``r_collab``); the penalties for a blocked move or an AUV closer than
@@ -76,13 +76,13 @@ class InfoGreedyPlanner:
     seed
         Unused (the planner is deterministic); accepted like every baseline's.
     score
-        ``"reward"`` or ``"serial"`` (the module docstring).
+        ``"serial"`` (the default) or ``"reward"`` (the module docstring).
     """
 
     name = "info-greedy"
     sampling = "info"  # the sampling term it optimises (None: the scenario's)
 
-    def __init__(self, seed: int | None = None, score: str = "reward"):
+    def __init__(self, seed: int | None = None, score: str = "serial"):
         del seed  # deterministic
         self.score = checked_score(score)
         self._states: list[SerialEnsemble] = []

@@ -2,7 +2,7 @@
 (Bertsekas' multiagent rollout, with the fleet's information as the objective) — or on top of a
 learned policy (``auvplan plan --planner info-rollout --checkpoint RUN``).
 
-Its base policy is info-greedy on the environment's ``r_info`` (info-greedy's default ``score="reward"``,
+Its base policy is info-greedy on the environment's ``r_info`` (info-greedy's ``score="reward"``,
 fast enough to roll out ``n_auv · K`` fleets per step), or a trained checkpoint's greedy policy
 (:class:`LearnedBase`: its Q-values rank the candidates, its recurrent state is carried into the copies).
 

@@ -53,7 +53,7 @@ def test_an_imposed_move_conditions_the_auvs_after_it(info_field):
 
 def test_full_horizon_rollout_earns_at_least_info_greedys_information(info_field):
     env = FleetEnv(info_field, fleet(steps=5))
-    greedy = np.nansum(rollout(env, InfoGreedyPlanner()).track["r_info"])
+    greedy = np.nansum(rollout(env, InfoGreedyPlanner(score="reward")).track["r_info"])  # the rollout's base policy
     improved = rollout(env, InfoRolloutPlanner(horizon=4, candidates=3))
     assert improved.planner == "info-rollout"
     assert np.nansum(improved.track["r_info"]) >= greedy * (1 - 1e-9)
@@ -61,7 +61,7 @@ def test_full_horizon_rollout_earns_at_least_info_greedys_information(info_field
 
 def test_one_candidate_is_info_greedy(info_field):
     env = FleetEnv(info_field, fleet(steps=4))
-    greedy = rollout(env, InfoGreedyPlanner()).track["action"]
+    greedy = rollout(env, InfoGreedyPlanner(score="reward")).track["action"]
     assert (rollout(env, InfoRolloutPlanner(horizon=2, candidates=1)).track["action"] == greedy).all()
 
 

@@ -67,10 +67,10 @@ def test_greedy_takes_the_best_immediate_reward():
     assert reward[0, 0] == pytest.approx(rewards.max())  # with one AUV, the preview is exact
 
 
-def test_info_greedy_takes_the_best_sample_in_turn():
+def test_info_greedy_on_the_reward_takes_the_best_sample_in_turn():
     env = FleetEnv(with_ensemble(island_field()), scenario([[113.0, 18.0, 5], [113.0, 18.0, 5]], currents=False))
     env.reset()
-    planner = InfoGreedyPlanner()
+    planner = InfoGreedyPlanner(score="reward")
     planner.reset(env)
     actions = planner.act(env, env.observe())[0]
     assert actions[0] != actions[1]  # the second AUV does not take the water the first one samples
@@ -123,8 +123,8 @@ def test_info_greedy_s_score_is_chosen_on_the_command_line(tmp_path):
             assert paths.attrs["planner"] == "info-greedy" and json.loads(paths.attrs["auvplan_options"])["score"] == score
             actions[score] = paths.action.values
     env = FleetEnv(with_ensemble(island_field()), scenario([[113.0, 18.0, 5], [113.2, 18.1, 5]], currents=False, steps=4))
-    assert (rollout(env, InfoGreedyPlanner()).track["action"] == actions["reward"]).all()
-    assert (rollout(env, InfoGreedyPlanner(score="serial")).track["action"] == actions["serial"]).all()
+    assert (rollout(env, InfoGreedyPlanner()).track["action"] == actions["serial"]).all()  # the default
+    assert (rollout(env, InfoGreedyPlanner(score="reward")).track["action"] == actions["reward"]).all()
     bad = CliRunner().invoke(app, base + ["--score", "exact", "-o", str(tmp_path / "bad.nc")])
     assert bad.exit_code == 2 and "--score" in bad.output and not (tmp_path / "bad.nc").exists()
     other = CliRunner().invoke(app, ["plan", "--field", str(field), "--scenario", str(yaml), "--planner", "greedy", "--score", "serial",
