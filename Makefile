@@ -67,6 +67,7 @@ PAPER_SCENARIO  := examples/scenarios/table4.yaml
 DEMO_EPISODES   ?= 3000
 DEMO_PLANNERS   := random greedy lawnmower
 DEMO_INFO_PLANNERS := info-greedy info-rollout
+DEMO_TWINS      ?= 4    # also score every plan against this many twin truths (assimilate --twins): one truth is a sample, not a measurement
 
 $(DEMO)/ocean/forecast.nc: $(STAMP)
 	$(AUVPLAN) synth $(DEMO)/ocean --seed 0 --overwrite
@@ -106,7 +107,7 @@ DEMO_PATHS := $(DEMO)/paths/random.nc $(DEMO_COMPARED:%=$(DEMO)/paths/%.nc)
 $(DEMO)/analysis.nc: $(DEMO_PATHS)
 	$(AUVPLAN) assimilate --prior $(DEMO)/ocean/ensemble.nc --truth $(DEMO)/ocean/truth.nc \
 	    --obs $(DEMO)/paths/random.nc $(foreach p,$(DEMO_COMPARED),--compare $(DEMO)/paths/$(p).nc) \
-	    -o $@ --overwrite
+	    --twins $(DEMO_TWINS) -o $@ --overwrite
 
 $(DEMO)/report/report.md: $(DEMO)/analysis.nc
 	$(AUVPLAN) report $(DEMO) -o $(DEMO)/report --overwrite

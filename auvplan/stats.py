@@ -17,6 +17,12 @@ def mean_ci(values) -> tuple[float, float]:
     return float(values.mean()), float(half)
 
 
+def paired_gains(scores, reference) -> tuple[float, float]:
+    """The RMSE gain of ``scores`` over ``reference`` against the same truths, % (``100 · (1 − score / reference)`` per
+    truth): its mean and 95 % CI half-width (:func:`mean_ci`), paired by truth."""
+    return mean_ci(100 * (1 - np.asarray(scores, float) / np.asarray(reference, float)))
+
+
 def cycle_summary(rows) -> list[dict]:
     """Per strategy and window of the rows of an observe–assimilate loop (``cycle``, ``strategy``, ``seed``,
     ``rmse_analysis``; ``auvplan cycle``'s cycles.csv): the analysis RMSE's mean and 95 % CI half-width over the seeds, and the gain over

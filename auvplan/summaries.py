@@ -23,25 +23,32 @@ def metrics_table(metrics: dict[str, dict[str, float]], title: str) -> Table:
 
 
 def assimilation_table(scored, method: str) -> Table:
-    """Prior against analysis RMSE per path set, with the improvement over the first set (Table 3 layout)."""
-    table = Table(title=f"RMSE against the truth ({method}; per layer over all analysis steps, averaged over layers)", title_justify="left")
-    for column in ("observations", "samples", "prior (°C)", "analysis (°C)", "vs prior", "vs first"):
+    """Prior against analysis RMSE per path set, with the improvement over the first set (Table 3 layout); with twin
+    scores (``assimilate --twins``), each set's mean RMSE over the twin truths and its gain over the first set's ± 95 % CI."""
+    from auvplan.stats import paired_gains  # scipy: imported when a table is drawn
+
+    first_twins = scored[0].twin_scores
+    title = f"RMSE against the truth ({method}; per layer over all analysis steps, averaged over layers)"
+    if first_twins is not None:
+        title += f"; twins: mean over {len(first_twins)} twin truths, gain ± 95 % CI paired by twin"
+    table = Table(title=title, title_justify="left")
+    columns = ["observations", "samples", "prior (°C)", "analysis (°C)", "vs prior", "vs first"]
+    if first_twins is not None:
+        columns += ["twins (°C)", "twins vs first"]
+    for column in columns:
         table.add_column(column, justify="right" if column != "observations" else "left")
     first = scored[0].score_analysis
     for item in scored:
         if item.score_analysis is None:
-            table.add_row(item.paths.name, str(item.observations.value.size), "—", "—", "—", "—")
-            continue
-        versus_prior = 100 * (1 - item.score_analysis / item.score_prior)
-        versus_first = "—" if item is scored[0] else f"{100 * (1 - item.score_analysis / first):+.1f} %"
-        table.add_row(
-            item.paths.name,
-            str(item.observations.value.size),
-            f"{item.score_prior:.4f}",
-            f"{item.score_analysis:.4f}",
-            f"{versus_prior:+.1f} %",
-            versus_first,
-        )
+            cells = ["—"] * 4
+        else:
+            versus_first = "—" if item is scored[0] else f"{100 * (1 - item.score_analysis / first):+.1f} %"
+            cells = [f"{item.score_prior:.4f}", f"{item.score_analysis:.4f}", f"{100 * (1 - item.score_analysis / item.score_prior):+.1f} %",
+                     versus_first]
+        if item.twin_scores is not None:
+            gain, half = paired_gains(item.twin_scores, first_twins)
+            cells += [f"{sum(item.twin_scores) / len(item.twin_scores):.4f}", "—" if item is scored[0] else f"{gain:+.1f} ± {half:.1f} %"]
+        table.add_row(item.paths.name, str(item.observations.value.size), *cells)
     return table
 
 

@@ -80,6 +80,8 @@ def assimilate(
     inflation: Annotated[float | None, typer.Option(help="letkf: multiplicative inflation [default: 1].")] = None,
     seed: Annotated[int, typer.Option(min=0, help="Seed of resampling, jitter and observation noise.")] = 0,
     compare: Annotated[list[Path] | None, typer.Option(help="More path sets to score on the same prior and truth.")] = None,
+    twins: Annotated[int, typer.Option(help="Also score every path set against this many twin truths: member j of the prior in turn "
+                                            "the truth, the others its prior, the samples taken again from it (no truth needed).")] = 0,
     temp_range: TempRangeOption = "-5,45",
     chunks: ChunksOption = None,
     scheduler: SchedulerOption = None,
@@ -102,7 +104,7 @@ def assimilate(
             progress(f"assimilating {sets} path set{'s' * (sets > 1)} ({method})", unit="frames") as bar:
         scored = step.run(prior, obs, output, truth_path=truth, settings=settings, members=members, seed=seed, compare=compare or [],
                           overwrite=overwrite, on_frame=lambda done, total: bar.update(completed=done, total=total), chunks=blocks,
-                          client=client, temp_range=temp_range_option(temp_range))
+                          client=client, temp_range=temp_range_option(temp_range), twins=twins)
     from auvplan.summaries import assimilation_table
 
     console.print(assimilation_table(scored, method))

@@ -12,6 +12,7 @@ import xarray as xr
 from auvplan import files
 from auvplan.contracts import CF_COORDINATES, CONVENTIONS, TEMP_RANGE, check_range_option
 from auvplan.da.window import CycleResult, Observations, Settings, layer_rmse, run_window, score
+from auvplan.errors import ConfigError
 from auvplan.loaders import load_prior, observations_from, truth_on
 from auvplan.ocean import ingest
 from auvplan.schema import validated
@@ -27,22 +28,25 @@ class Scored:
     score_prior: float | None
     score_analysis: float | None
     meta: dict
+    twin_scores: list[float] | None = None  # analysis RMSE against each twin truth (:func:`twin_scores`), °C
 
     def summary(self) -> dict:
-        return {"paths": self.paths.name, "score_prior": self.score_prior, "score": self.score_analysis, **self.meta}
+        twins = {} if self.twin_scores is None else {"twin_scores": self.twin_scores}
+        return {"paths": self.paths.name, "score_prior": self.score_prior, "score": self.score_analysis, **self.meta, **twins}
 
 
 def run(
     prior_path: Path, obs_path: Path, output: Path, *, truth_path: Path | None = None, settings: Settings | None = None,
     members: int | None = None, seed: int = 0, compare: list[Path] | tuple = (), overwrite: bool = False, on_frame=None,
-    chunks: dict | None = None, client=None, temp_range: tuple[float, float] = TEMP_RANGE,
+    chunks: dict | None = None, client=None, temp_range: tuple[float, float] = TEMP_RANGE, twins: int = 0,
 ) -> list[Scored]:
     """Assimilate ``obs_path`` (and each ``compare`` path set) into the prior; write ``output``.
 
     ``chunks`` reads the prior lazily in dask blocks (see :func:`load_prior`); a ``distributed``
     ``client`` runs the local analyses and the propagation on its workers. Neither changes the result.
     ``on_frame(done, total)`` is called after each frame analysed: ``done`` of the ``total`` frames of every path set.
-    Observations outside ``temp_range`` (°C) are refused. ``output`` may be none of the inputs.
+    Observations outside ``temp_range`` (°C) are refused. ``output`` may be none of the inputs. ``twins`` > 0 also
+    scores every path set against that many twin truths (:func:`twin_scores`; no truth needed), kept in ``compare``.
     """
     settings = settings or Settings()
     validated(settings, "assimilate options")
@@ -50,17 +54,24 @@ def run(
     output = Path(output)
     inputs = {"prior": Path(prior_path), "obs": Path(obs_path), "truth": truth_path} | {f"compare[{i}]": Path(p) for i, p in enumerate(compare)}
     with files.claim([output], inputs, overwrite):
-        return _assimilate(prior_path, obs_path, output, truth_path, settings, members, seed, compare, on_frame, chunks, client, temp_range)
+        return _assimilate(prior_path, obs_path, output, truth_path, settings, members, seed, compare, on_frame, chunks, client, temp_range,
+                           twins)
 
 
 def _assimilate(prior_path, obs_path, output: Path, truth_path, settings: Settings, members, seed, compare, on_frame, chunks, client,
-                temp_range) -> list[Scored]:
+                temp_range, twins: int) -> list[Scored]:
     prior = load_prior(prior_path, members, np.random.default_rng(seed), chunks, temp_range)
+    check_twins(twins, prior.sizes["member"], prior_path)
     truth = truth_on(prior, truth_path, temp_range) if truth_path is not None else None
     path_sets = [(str(path), ingest.open_dataset(path)) for path in [obs_path, *compare]]
-    dataset, scored = analyse(prior, truth, path_sets, settings, seed, on_frame, client, temp_range)
+    runs = 1 + twins  # the analyses made: one per path set against the truth, and one per set and twin
+    dataset, scored = analyse(prior, truth, path_sets, settings, seed, _share(on_frame, 0, runs), client, temp_range)
+    if twins:
+        for item, rmse in zip(scored, twin_scores(prior, path_sets, settings, seed, twins, on_frame, client, temp_range)):
+            item.twin_scores = rmse
+        dataset.attrs["compare"] = json.dumps([s.summary() for s in scored])
     inputs = {"prior": Path(prior_path), "obs": Path(obs_path)} | ({"truth": Path(truth_path)} if truth_path else {})
-    options = settings.options() | {"members": prior.sizes["member"], "seed": seed, "chunks": chunks}
+    options = settings.options() | {"members": prior.sizes["member"], "seed": seed, "chunks": chunks, "twins": twins}
     dataset.attrs.update(files.provenance("assimilate", options, inputs))
     files.write_netcdf(dataset, output)  # (in the encoding analysis_dataset gave it)
     return scored
@@ -94,6 +105,37 @@ def analyse(prior: xr.Dataset, truth: xr.DataArray | None, path_sets: list[tuple
     dataset = analysis_dataset(prior, scored[0], truth, settings)
     dataset.attrs["compare"] = json.dumps([s.summary() for s in scored])
     return dataset, scored
+
+
+def check_twins(twins: int, members: int, prior_path) -> None:
+    """``twins`` must name members of the prior, each leaving a prior of at least 2: one line naming ``--twins`` otherwise."""
+    if twins < 0 or twins > members or (twins and members < 3):
+        raise ConfigError(f"--twins: must be 0 … {members if members >= 3 else 0} with the {members} members of {prior_path} "
+                          f"(each twin's prior is the other members), got {twins}")
+
+
+def twin_scores(prior: xr.Dataset, path_sets: list[tuple[str, xr.Dataset]], settings: Settings, seed: int, twins: int,
+                on_frame=None, client=None, temp_range: tuple[float, float] = TEMP_RANGE) -> list[list[float]]:
+    """Each path set's analysis RMSE (°C) against ``twins`` twin truths: member ``j`` of the prior in turn is the
+    truth and the other members its prior, and each set's samples are taken again from member ``j`` at the same
+    places and times (with the observation error) — a perfect-model twin experiment of each plan, which needs no
+    truth. Planners that read the prior's ensemble tables saw member ``j`` among the others (benchmarks/twins.py
+    ``--own-fields`` measures what that is worth). ``on_frame`` as in :func:`analyse`, over all the twins."""
+    resampled = [(source, paths.drop_vars("temp_obs", errors="ignore")) for source, paths in path_sets]
+    scores = np.empty((len(path_sets), twins))
+    for j in range(twins):
+        truth = prior["temp"].isel(member=j, drop=True)
+        _, scored = analyse(prior.drop_isel(member=j), truth, resampled, settings, seed, _share(on_frame, j + 1, twins + 1), client,
+                            temp_range)
+        scores[:, j] = [item.score_analysis for item in scored]
+    return scores.tolist()
+
+
+def _share(on_frame, part: int, parts: int):
+    """``on_frame`` for part ``part`` of ``parts`` equal runs of analyses (None passes through)."""
+    if on_frame is None:
+        return None
+    return lambda done, total: on_frame(part * total + done, parts * total)
 
 
 def analysis_dataset(prior: xr.Dataset, scored: Scored, truth: xr.DataArray | None, settings: Settings) -> xr.Dataset:

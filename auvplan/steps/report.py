@@ -29,7 +29,7 @@ from auvplan.loaders import load_field, open_paths, paths_meta
 from auvplan.planners import BASELINES as PLANNERS
 from auvplan.planners.metrics import METRICS
 from auvplan.plot import figures
-from auvplan.stats import cycle_summary, mean_ci
+from auvplan.stats import cycle_summary, mean_ci, paired_gains
 from auvplan.version import package_version
 
 BASELINE_ORDER = ("info-greedy", "greedy", "lawnmower", "random")
@@ -231,6 +231,24 @@ def table3(scores: list[dict]) -> str:
     return "\n\n".join(blocks) or "_No scored analysis found._"
 
 
+def twins_table(scores: list[dict]) -> str:
+    """Per analysis scored against twin truths (``assimilate --twins``): each planner's mean RMSE over the twins and its
+    gain over the random paths of the same analysis (their mean per twin), ± 95 % CI paired by twin; '' when none was."""
+    blocks = []
+    for analysis in sorted({s["analysis"] for s in scores if s.get("twin_scores")}):
+        block = [s for s in scores if s["analysis"] == analysis and s.get("twin_scores")]
+        randoms = [s["twin_scores"] for s in block if s["planner"] == "random"]
+        reference = np.mean(randoms, axis=0) if randoms else None
+        lines = [f"**{analysis}** (analysis RMSE, °C, mean over {len(block[0]['twin_scores'])} twin truths: member j of the prior "
+                 "in turn the truth, the others the prior, every plan's samples taken again from it)", "",
+                 "| planner | scenario | twins: mean RMSE | twins: vs random (95 % CI) | against the truth |", "|---|---|---|---|---|"]
+        for s in sorted(block, key=lambda s: _rank(s["planner"])):
+            versus = "—" if reference is None or s["planner"] == "random" else "{:+.1f} ± {:.1f} %".format(*paired_gains(s["twin_scores"], reference))
+            lines.append(f"| {s['planner']} | {s['scenario']} | {np.mean(s['twin_scores']):.4f} | {versus} | {s['score']:.4f} |")
+        blocks.append("\n".join(lines))
+    return "\n\n".join(blocks)
+
+
 def _random_reference(scores: list[dict], block: list[dict]) -> tuple[float, str]:
     """The mean RMSE of the random path sets that a block of one scenario and fleet size is compared with, and a note
     naming them when they are not the block's own: without random paths of its own, those of the other scenarios with
@@ -387,6 +405,8 @@ def _markdown(found: Collection, made: list[Path]) -> str:
         "## Table 5 — path metrics (fleet)", "", table5(found.paths), "",
         "## Table 7 — analysis RMSE by environment and fleet size (learned planners)", "", table7(found.scores), "",
     ]
+    if twins := twins_table(found.scores):
+        sections += ["## Analysis RMSE in expectation over twin truths", "", twins, ""]
     for path, rows in found.cycles:
         sections += [f"## The observe–assimilate cycle ({path.parent.name}/{path.name})", "", cycle_table(rows), ""]
     sections += ["## Figures", ""]

@@ -1,6 +1,8 @@
 """auvplan assimilate on the synthetic ocean: the analysis beats the prior, more AUVs do better."""
 
 
+import json
+
 import numpy as np
 import pytest
 import xarray as xr
@@ -228,3 +230,27 @@ def test_a_single_frame_ensemble_assimilates_every_sample_at_its_time(tmp_path, 
     assert misfit("obs_analysis_mean") < misfit("obs_prior_mean")
     carried = assimilate.run(snapshot, fleets[5], tmp_path / "b.nc", truth_path=scs_files["truth"], settings=Settings(make_filter("letkf")))
     np.testing.assert_array_equal(carried[0].result.mean, scored[0].result.mean)  # one frame: nothing to carry
+
+
+def test_twins_score_each_plan_against_each_member_with_the_others_as_its_prior(tmp_path, scs_files, fleets):
+    letkf = Settings(make_filter("letkf"))
+    scored = assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", compare=[fleets[7]], twins=3, settings=letkf)
+    assert [len(s.twin_scores) for s in scored] == [3, 3] and scored[0].score_analysis is None  # no truth needed
+    # twin 1 by hand: member 1 is the truth, the other 7 members the prior, the 3 AUVs' samples taken from member 1
+    with xr.open_dataset(scs_files["ensemble"]) as ensemble:
+        ensemble.isel(member=1, drop=True).to_netcdf(tmp_path / "truth1.nc")
+        ensemble.drop_isel(member=1).to_netcdf(tmp_path / "prior1.nc")
+    with xr.open_dataset(fleets[3]) as paths:
+        paths.drop_vars("temp_obs").to_netcdf(tmp_path / "bare.nc")
+    by_hand = assimilate.run(tmp_path / "prior1.nc", tmp_path / "bare.nc", tmp_path / "b.nc", truth_path=tmp_path / "truth1.nc", settings=letkf)
+    assert scored[0].twin_scores[1] == pytest.approx(by_hand[0].score_analysis, rel=1e-12)
+    assert np.mean(scored[1].twin_scores) < np.mean(scored[0].twin_scores)  # 7 AUVs do better than 3 against every twin's truth
+    with xr.open_dataset(tmp_path / "a.nc") as analysis:
+        assert [entry["twin_scores"] for entry in json.loads(analysis.attrs["compare"])] == [s.twin_scores for s in scored]
+
+
+def test_twins_are_members_of_the_prior(tmp_path, scs_files, fleets):
+    out = tmp_path / "a.nc"
+    result = CliRunner().invoke(app, ["assimilate", "--prior", str(scs_files["ensemble"]), "--obs", str(fleets[3]), "--twins", "9", "-o", str(out)])
+    assert result.exit_code == 2 and "--twins: must be 0 … 8 with the 8 members of" in result.output and not out.exists()
+    assert len(result.output.strip().splitlines()) == 1

@@ -1,4 +1,4 @@
-from auvplan.steps.report import _rank, base_name, collect, labelled, table3
+from auvplan.steps.report import _rank, base_name, collect, labelled, table3, twins_table
 from tests.conftest import paths_v1
 from tests.test_contracts import make_paths
 
@@ -36,3 +36,15 @@ def test_table3_compares_a_scenario_without_random_paths_with_those_of_its_fleet
     assert "**table4-info** (5 AUVs; analysis RMSE, °C; vs the random paths of table4-currents)" in text
     assert "+10.0 %" in rows["info-greedy"] and "+20.0 %" in rows["GE-D3QN (info)"]  # random of the analyses of the block
     assert rows["greedy"].split(" | ")[3] == "—"  # another environment: no reference
+
+
+def test_twin_scores_are_compared_with_the_random_paths_of_their_analysis_paired_by_twin():
+    entry = {"n_auv": 5, "seed": 0, "analysis": "analysis.nc", "scenario": "s"}
+    scores = [entry | {"planner": "random", "score": 0.50, "twin_scores": [0.50, 0.40]},
+              entry | {"planner": "info-greedy", "score": 0.45, "twin_scores": [0.45, 0.40]},
+              entry | {"planner": "greedy", "score": 0.45, "analysis": "other.nc"}]  # scored against the truth only
+    text = twins_table(scores)
+    rows = {line.split(" | ")[0].strip("| "): line for line in text.splitlines() if line.startswith("| ")}
+    assert "mean over 2 twin truths" in text and "greedy" not in rows
+    assert rows["info-greedy"].split(" | ")[2:5] == ["0.4250", "+5.0 ± 63.5 %", "0.4500 |"]  # gains 10 % and 0 %, paired
+    assert twins_table([entry | {"planner": "random", "score": 0.5}]) == ""  # no twins: no section
