@@ -37,7 +37,7 @@ BASELINE_ORDER = ("info-greedy", "greedy", "lawnmower", "random")
 
 def planner_order() -> tuple[str, ...]:
     """Learned agents in the order of the core table, then the baselines (any planner of the planners table included)."""
-    return paper_names() + BASELINE_ORDER + tuple(p for p in PLANNERS if p not in BASELINE_ORDER)
+    return paper_names() + tuple(p for p in PLANNERS if p not in BASELINE_ORDER) + BASELINE_ORDER
 # the paper's Table 3 (no currents, 5 AUVs): RMSE of the three best strategies, °C
 PAPER_TABLE3 = {"GE-D3QN": (0.4718, 0.4697, 0.4659), "LE-D3QN": (0.4851, 0.4883, 0.4792), "RE-D3QN": (0.5043, 0.5067, 0.4983),
                 "D3QN": (0.5341, 0.5409, 0.5315), "random": (0.5793, 0.5835, 0.5864)}

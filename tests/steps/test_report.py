@@ -8,6 +8,7 @@ def test_learned_planners_are_labelled_with_their_reward():
     assert labelled({"planner": "GE-D3QN"}) == "GE-D3QN (gradient)"  # paths from before the reward was recorded
     assert labelled({"planner": "info-greedy", "reward": "info"}) == "info-greedy"
     assert base_name("GE-D3QN (info)") == "GE-D3QN" and _rank("GE-D3QN (info)") == _rank("GE-D3QN") < _rank("info-greedy")
+    assert _rank("info-greedy") < _rank("random") and _rank("info-rollout") < _rank("random")  # random last, whatever the table adds
 
 
 def test_table3_keeps_the_paper_column_for_gradient_agents_only():
