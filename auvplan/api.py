@@ -167,7 +167,7 @@ def plan(
 def assimilate(
     prior: xr.Dataset, paths: xr.Dataset, truth: xr.Dataset | None = None, method: str = "lpf", members: int | None = None, seed: int = 0,
     propagation: bool = True, compare: Sequence[xr.Dataset] = (), temp_range: tuple[float, float] = TEMP_RANGE, client=None,
-    **filter_options,
+    twins: int = 0, **filter_options,
 ) -> xr.Dataset:
     """The analysis of ``auvplan assimilate`` (what analysis.nc holds), scored in its attributes.
 
@@ -196,6 +196,9 @@ def assimilate(
         Plausible ``temp_obs``, °C; values outside are refused.
     client
         A ``dask.distributed`` client to run the local analyses and the propagation on.
+    twins
+        Also score every path set against this many twin truths (``--twins``: member j the truth, the other members
+        its prior, the samples taken again from member j); each ``compare`` entry then has ``twin_scores``, °C.
     **filter_options
         Parameters of the filter (:data:`auvplan.da.methods.FILTERS`): ``obs_error`` (°C),
         ``localization_km``, ``localization_m``, ``jitter``, ``resampling``, ``inflation``, as
@@ -215,11 +218,13 @@ def assimilate(
     if members is not None:
         _count("assimilate", "members", members)  # (its range is checked where the prior is read, as for --members)
     prior = prior_from(*_opened(prior, "prior"), members, np.random.default_rng(seed), temp_range=temp_range)
+    assimilate_step.check_twins(twins, prior.sizes["member"], "the prior")
     truth = None if truth is None else truth_from(prior, *_opened(truth, "truth"), temp_range).compute()
     named = [("paths", paths), *((f"compare[{i}]", ds) for i, ds in enumerate(compare))]
     path_sets = [(source, ds) for ds, source in (_opened(ds, role) for role, ds in named)]
-    analysis, _ = assimilate_step.analyse(prior, truth, path_sets, settings, seed, client=client, temp_range=temp_range)
-    options = settings.options() | {"members": prior.sizes["member"], "seed": seed, "chunks": {} if _is_dask(prior) else None}
+    analysis, scored = assimilate_step.analyse(prior, truth, path_sets, settings, seed, client=client, temp_range=temp_range)
+    assimilate_step.add_twins(analysis, scored, prior, path_sets, settings, seed, twins, client=client, temp_range=temp_range)
+    options = settings.options() | {"members": prior.sizes["member"], "seed": seed, "chunks": {} if _is_dask(prior) else None, "twins": twins}
     analysis.attrs.update(files.provenance("assimilate", options, {}))
     return analysis
 

@@ -147,6 +147,17 @@ def test_assimilate_gives_analysis_nc(chain):
     assert [s["paths"] for s in json.loads(analysis.attrs["compare"])] == ["random.nc", "learned.nc"]
 
 
+def test_twins_from_a_lazy_prior_in_python_are_the_command_line_s(chain, tmp_path):
+    api = auvplan.assimilate(opened(chain["ensemble"], time=1), opened(chain["random"]), compare=[opened(chain["learned"])], method="letkf",
+                             twins=2)
+    out = tmp_path / "twins.nc"
+    cli("assimilate", "--prior", chain["ensemble"], "--obs", chain["random"], "--compare", chain["learned"], "--method", "letkf",
+        "--twins", 2, "-o", out)
+    ours = [entry["twin_scores"] for entry in json.loads(api.attrs["compare"])]
+    assert len(ours) == 2 and all(len(scores) == 2 for scores in ours)
+    np.testing.assert_allclose(ours, [entry["twin_scores"] for entry in json.loads(xr.load_dataset(out).attrs["compare"])], rtol=1e-12)
+
+
 def test_a_lazy_prior_and_truth_give_the_same_analysis(chain):
     eager = auvplan.assimilate(opened(chain["ensemble"]), opened(chain["random"]), truth=opened(chain["truth"]), method="letkf")
     lazy = auvplan.assimilate(opened(chain["ensemble"], time=1), opened(chain["random"]), truth=opened(chain["truth"], time=2),

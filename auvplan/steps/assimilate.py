@@ -66,10 +66,7 @@ def _assimilate(prior_path, obs_path, output: Path, truth_path, settings: Settin
     path_sets = [(str(path), ingest.open_dataset(path)) for path in [obs_path, *compare]]
     runs = 1 + twins  # the analyses made: one per path set against the truth, and one per set and twin
     dataset, scored = analyse(prior, truth, path_sets, settings, seed, _share(on_frame, 0, runs), client, temp_range)
-    if twins:
-        for item, rmse in zip(scored, twin_scores(prior, path_sets, settings, seed, twins, on_frame, client, temp_range)):
-            item.twin_scores = rmse
-        dataset.attrs["compare"] = json.dumps([s.summary() for s in scored])
+    add_twins(dataset, scored, prior, path_sets, settings, seed, twins, on_frame, client, temp_range)
     inputs = {"prior": Path(prior_path), "obs": Path(obs_path)} | ({"truth": Path(truth_path)} if truth_path else {})
     options = settings.options() | {"members": prior.sizes["member"], "seed": seed, "chunks": chunks, "twins": twins}
     dataset.attrs.update(files.provenance("assimilate", options, inputs))
@@ -112,6 +109,15 @@ def check_twins(twins: int, members: int, prior_path) -> None:
     if twins < 0 or twins > members or (twins and members < 3):
         raise ConfigError(f"--twins: must be 0 … {members if members >= 3 else 0} with the {members} members of {prior_path} "
                           f"(each twin's prior is the other members), got {twins}")
+
+
+def add_twins(dataset: xr.Dataset, scored: list[Scored], prior: xr.Dataset, path_sets, settings: Settings, seed: int, twins: int,
+              on_frame=None, client=None, temp_range: tuple[float, float] = TEMP_RANGE) -> None:
+    """With ``twins`` > 0: each of ``scored``'s path sets gets its :func:`twin_scores`, and ``dataset``'s ``compare`` them."""
+    if twins:
+        for item, rmse in zip(scored, twin_scores(prior, path_sets, settings, seed, twins, on_frame, client, temp_range)):
+            item.twin_scores = rmse
+        dataset.attrs["compare"] = json.dumps([item.summary() for item in scored])
 
 
 def twin_scores(prior: xr.Dataset, path_sets: list[tuple[str, xr.Dataset]], settings: Settings, seed: int, twins: int,
