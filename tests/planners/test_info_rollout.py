@@ -9,7 +9,7 @@ from auvplan.cli import app
 from auvplan.env import FleetEnv
 from auvplan.errors import ConfigError
 from auvplan.planners import rollout
-from auvplan.planners.info_greedy import INFO_ONLY, InfoGreedyPlanner, information_only
+from auvplan.planners.info_greedy import INFO_ONLY, InfoGreedyPlanner, cells_of, information_only, serial_ensembles
 from auvplan.planners.info_rollout import FREE, InfoRolloutPlanner, sequential_scores
 from tests.env.conftest import make_field, scenario, with_ensemble
 
@@ -54,7 +54,7 @@ def test_an_imposed_move_conditions_the_auvs_after_it(info_field):
 def test_full_horizon_rollout_earns_at_least_info_greedys_information(info_field):
     env = FleetEnv(info_field, fleet(steps=5))
     greedy = np.nansum(rollout(env, InfoGreedyPlanner(score="reward")).track["r_info"])  # the rollout's base policy
-    improved = rollout(env, InfoRolloutPlanner(horizon=4, candidates=3))
+    improved = rollout(env, InfoRolloutPlanner(horizon=4, candidates=3, score="reward"))  # the guarantee is on the score it rolls out
     assert improved.planner == "info-rollout"
     assert np.nansum(improved.track["r_info"]) >= greedy * (1 - 1e-9)
 
@@ -109,10 +109,26 @@ def test_runs_from_the_command_line_and_refuses_bad_options(tmp_path, info_field
         assert paths.attrs["planner"] == "info-rollout" and paths.sizes["obs"] == 5 and np.isfinite(paths.r_info[:, 1:]).all()
 
 
-def test_the_serial_score_plans_and_is_checked(info_field):
+def serial_information(env: FleetEnv, actions: np.ndarray) -> float:
+    """The summed variance drop (°C², serial update on the field's EOF tables) of the samples of ``actions`` ``(n_auv, steps + 1)``."""
+    env.reset()
+    state, total = serial_ensembles(env)[0], 0.0
+    for moves in actions.T[1:]:
+        env.step(moves[None])
+        total += sum(state.assimilate(cell, env.t) for cell in cells_of(env, env.pos)[0])
+    return total
+
+
+def test_the_default_serial_score_earns_at_least_the_base_policy_s_exact_information(info_field):
+    env = FleetEnv(info_field, fleet(steps=5))
+    base = rollout(env, InfoGreedyPlanner(score="reward")).track["action"]  # the rollout's base policy
+    improved = rollout(env, InfoRolloutPlanner(horizon=4, candidates=3)).track["action"]  # the whole window, scored serially
+    assert serial_information(env, improved) >= serial_information(env, base) * (1 - 1e-9)
+    assert (improved != base).any()  # it did change the plan
+
+
+def test_the_serial_score_is_checked(info_field):
     env = FleetEnv(info_field, fleet(steps=3))
-    result = rollout(env, InfoRolloutPlanner(horizon=1, candidates=2, score="serial"))
-    assert result.track["action"].shape == (3, 4) and (result.track["action"][:, 1:] >= 0).all()
     with pytest.raises(ConfigError, match=r"--score: must be one of reward, serial, got 'exact'"):
         InfoRolloutPlanner(score="exact")
     with pytest.raises(ConfigError, match="score 'serial' plans one environment"):
@@ -154,7 +170,7 @@ def test_full_horizon_rollout_earns_at_least_its_learned_base_s_information(info
     base = LearnedPlanner(policy, env)
     env.score_info = True
     alone = np.nansum(rollout(env, base).track["r_info"])
-    improved = rollout(env, learned_rollout(env, policy, horizon=4, candidates=3))
+    improved = rollout(env, learned_rollout(env, policy, horizon=4, candidates=3, score="reward"))
     assert improved.planner == "learned + rollout"
     assert np.nansum(improved.track["r_info"]) > alone  # 3 candidates over the whole window find more than an untrained network
 
