@@ -7,9 +7,10 @@ test or example uses a seed from 100 up), prepped with ``--ensemble``. Fleet: Ta
 seeds (their mean RMSE is the reference), then each planner of ``--planners`` (random, lawnmower,
 greedy, info-greedy, info-rollout, and the benchmark-only planners of :mod:`benchmarks.oracle`:
 serial-greedy, the prior-only sequential greedy on the exact serial update of the full ensemble, and
-the oracle, its truth-aware version; ``--planners … info-greedy-reward info-rollout-serial oracle-rollout`` adds info-greedy
-on the environment's ``r_info`` (``score="reward"``; its default is ``"serial"``), info-rollout
-with ``score="serial"`` and the oracle's rollout, not run by default), learned checkpoints given as ``--checkpoint LABEL=PATTERN`` (``{seed}``
+the oracle, its truth-aware version; ``--planners … info-greedy-reward info-rollout-reward oracle-rollout`` adds info-greedy
+and info-rollout on the environment's ``r_info`` (``score="reward"``; both default to ``"serial"``) and the oracle's rollout,
+not run by default; the suite data stored before 2026-12-22 list info-rollout on ``r_info`` as ``info-rollout`` and on the
+serial score as ``info-rollout-serial``), learned checkpoints given as ``--checkpoint LABEL=PATTERN`` (``{seed}``
 is the ocean's seed), info-rollout with a checkpoint's policy as its base (``--rollout LABEL=PATTERN``) and, with
 ``--train-minutes M``, GE-D3QN trained on the ocean for M minutes (``examples/train/cpu.yaml``) on the information
 reward (table4-info.yaml) and on the gradient (table4.yaml), and the rollout of the first (``GE-D3QN (info) + rollout``).
@@ -54,7 +55,7 @@ TRAINING = {INFO_LEARNER: ROOT / "examples" / "scenarios" / "table4-info.yaml", 
 FIRST_SEED = 100
 PLANNERS = ("random", "lawnmower", "greedy", "info-greedy", "info-rollout", "serial-greedy", "oracle")
 VARIANTS = {"info-greedy-serial": ("info-greedy", {"score": "serial"}), "info-greedy-reward": ("info-greedy", {"score": "reward"}),
-            "info-rollout-serial": ("info-rollout", {"score": "serial"}),
+            "info-rollout-serial": ("info-rollout", {"score": "serial"}), "info-rollout-reward": ("info-rollout", {"score": "reward"}),
             "oracle-rollout": ("oracle-rollout", {})}  # not run by default
 MEMBERS = 32
 
@@ -193,9 +194,8 @@ def arguments(argv=None) -> argparse.Namespace:
     parser.add_argument("--oceans", type=int, default=8, help="oceans of seeds 100, 101, … (reduced form: 3)")
     parser.add_argument("--random-seeds", type=int, default=3)
     parser.add_argument("--planners", nargs="+", default=list(PLANNERS), choices=PLANNERS + tuple(VARIANTS),
-                        help="also: info-greedy-reward (info-greedy with score='reward'; info-greedy-serial is its default), "
-                             "info-rollout-serial (info-rollout "
-                             "with score='serial'), oracle-rollout (the oracle's rollout)")
+                        help="also: info-greedy-reward and info-rollout-reward (score='reward'; info-greedy-serial and "
+                             "info-rollout-serial are their defaults), oracle-rollout (the oracle's rollout)")
     parser.add_argument("--horizon", type=int, default=None, help="info-rollout's horizon (default: the planner's)")
     parser.add_argument("--candidates", type=int, default=None, help="info-rollout's candidates (default: the planner's)")
     parser.add_argument("--checkpoint", action="append", default=[], type=lambda s: tuple(s.split("=", 1)),

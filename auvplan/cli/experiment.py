@@ -45,8 +45,8 @@ def plan(
     horizon: Annotated[int | None, typer.Option(help="info-rollout: moves rolled out after the current one (default 4).")] = None,
     candidates: Annotated[int | None, typer.Option(help="info-rollout: moves tried per AUV and step (default 4).")] = None,
     score: Annotated[InfoScore | None, typer.Option(help="info-greedy, info-rollout: a sample's information by the exact serial "
-                                                          "ensemble update (serial; info-greedy's default) or the environment's r_info "
-                                                          "(reward; info-rollout's default).")] = None,
+                                                          "ensemble update (serial, the default) or the environment's r_info (reward; "
+                                                          "info-rollout's candidates and continuations use r_info either way).")] = None,
     overwrite: Annotated[bool, typer.Option(help="Replace existing outputs.")] = False,
 ) -> None:
     """Roll a learned policy or a baseline planner out into AUV paths with the paper's path metrics."""

@@ -121,9 +121,14 @@ class ObstacleField:
         """``[...]`` bool: the straight move ``start → end`` during ``[t0_h, t0_h + dt_h]`` hits something.
 
         Land and seabed at sub-steps (cells outside the grid are left to the range check);
-        spheres, static and moving boxes exactly.
+        spheres, static and moving boxes exactly; and a move that ends inside the region in a cell
+        :attr:`static_occupancy` marks (a cell whose centre lies in a sphere or box, or outside the
+        region, while the end point itself does not), so that an AUV never stands in a cell its
+        observation and :meth:`occupied` show as blocked.
         """
         hit = self._hits_land(start, end)
+        in_grid, (z, y, x) = self._cells(end)
+        hit |= in_grid & self.static_occupancy[z, y, x] & self.inside_region(end)
         if len(self.sphere_centres):
             hit |= _segment_hits_spheres(start, end, self.sphere_centres, self.sphere_radii_km, self.sphere_scale)
         if len(self.box_lo):

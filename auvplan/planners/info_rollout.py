@@ -11,10 +11,10 @@ it act as the base policy) takes its ``candidates`` best moves by the base polic
 score, or the Q-values), rolls the whole fleet forward with the base policy from each of them on copies of the
 environment — the ``K`` candidates as ``K`` environments stepped together (:meth:`FleetEnv.resized`), the memory of
 samples copied into them — over the current move and ``horizon`` more, and keeps the candidate
-whose rollout earns the most information: by default (``score="reward"``) the sum of ``r_info`` over the
-AUVs and the rollout's moves; with ``score="serial"`` the exact drop of the error variance that the rollout's
-samples bring in turn under the serial square-root update, given the episode's samples so far. The base
-policy's own move is always the first candidate and wins ties, so with the
+whose rollout earns the most information: by default (``score="serial"``) the exact drop of the error
+variance that the rollout's samples bring in turn under the serial square-root update, given the
+episode's samples so far; with ``score="reward"`` the sum of ``r_info`` over the AUVs and the rollout's
+moves. The base policy's own move is always the first candidate and wins ties, so with the
 horizon reaching the window's end the plan's information (by that score) is at least the base policy's; with a
 shorter horizon it is a truncated rollout (the usual approximation). Needs a field prepped with
 ``--ensemble``.
@@ -134,13 +134,11 @@ class InfoRolloutPlanner:
     candidates
         Moves tried per AUV and step (1 … 81); 1 is info-greedy.
     score
-        What a rollout earns: ``"reward"`` (the default), the sum of the environment's ``r_info``; ``"serial"``, the
-        exact drop of the error variance of the rollout's samples in turn by the serial square-root update
-        (:class:`SerialEnsemble`) on the field's EOF tables, given the episode's samples so far (one environment only).
+        What a rollout earns: ``"serial"`` (the default), the exact drop of the error variance of the rollout's
+        samples in turn by the serial square-root update (:class:`SerialEnsemble`) on the field's EOF tables, given
+        the episode's samples so far (one environment only); ``"reward"``, the sum of the environment's ``r_info``.
         The candidates and the continuations are the base policy's either way. In expectation over twin truths on 12
-        unseen oceans ``"serial"`` took 94 % of the oracle's gain over random, ``"reward"`` 83 % (docs/results.md); it
-        is not the default yet because its plans graze obstacles where the environment's exact sphere test and its
-        cell occupancy disagree (tests/planners/test_planners.py, issue #22's note).
+        unseen oceans ``"serial"`` took 94 % of the oracle's gain over random, ``"reward"`` 83 % (docs/results.md).
     base
         The base policy: :class:`InfoGreedyBase` (the default) or a :class:`LearnedBase`.
     """
@@ -149,7 +147,7 @@ class InfoRolloutPlanner:
     sampling = "info"  # the sampling term it optimises (None: the scenario's)
     improves_policy = True  # ``--checkpoint`` beside ``--planner info-rollout``: the checkpoint's policy is the base
 
-    def __init__(self, seed: int | None = None, horizon: int = DEFAULT_HORIZON, candidates: int = DEFAULT_CANDIDATES, score: str = "reward",
+    def __init__(self, seed: int | None = None, horizon: int = DEFAULT_HORIZON, candidates: int = DEFAULT_CANDIDATES, score: str = "serial",
                  base: InfoGreedyBase | LearnedBase | None = None):
         del seed  # deterministic
         self.horizon, self.candidates = _checked(horizon, "horizon", 0, None), _checked(candidates, "candidates", 1, N_ACTIONS)

@@ -149,6 +149,21 @@ def test_a_segment_passing_a_sphere_is_blocked_only_within_its_radius():
     assert obstacles.segment_blocked(start, end, 0.0, 6.0).tolist() == [True, False, False, True]
 
 
+def test_a_move_ending_in_a_cell_the_occupancy_marks_is_blocked_even_outside_the_sphere():
+    """The sphere (5 km) holds the centre of its cell (5, 10, 4); 0.46 cells north of it is 5.1 km away, outside the
+    sphere but in that cell: the move is refused, so no AUV stands where its observation shows an obstacle."""
+    obstacles = from_scenario(obstacles={"spheres": [{"centre": [112.5, 18.0, 5], "radius_km": 5.0}]},
+                              region={"lon": [112.25, 113.05]})
+    centre = obstacles.sphere_centres[0]
+    start = np.stack([centre + [0, 3.0, 0], centre + [0, 3.0, 0], centre + [-2.0, 3.0, 0]])
+    end = np.stack([centre + [0, 0.46, 0], centre + [0, 0.6, 0], centre + [-4.0, 3.0, 0]])
+    assert not obstacles.in_static(end).any()  # none of the ends lies in the sphere itself
+    assert obstacles.occupied(end, 0.0).tolist() == [True, False, True]  # the first in its cell, the last outside the region
+    # the last is left to the range check (out of range, not a collision as well)
+    assert obstacles.segment_blocked(start, end, 0.0, 6.0).tolist() == [True, False, False]
+    assert not obstacles.inside_region(end[2])
+
+
 def test_land_is_found_between_the_ends_of_a_move():
     water = np.ones(SHAPE, bool)
     water[4, 10, 7] = False

@@ -119,10 +119,10 @@ def serial_information(env: FleetEnv, actions: np.ndarray) -> float:
     return total
 
 
-def test_the_serial_score_earns_at_least_the_base_policy_s_exact_information(info_field):
+def test_the_default_serial_score_earns_at_least_the_base_policy_s_exact_information(info_field):
     env = FleetEnv(info_field, fleet(steps=5))
     base = rollout(env, InfoGreedyPlanner(score="reward")).track["action"]  # the rollout's base policy
-    improved = rollout(env, InfoRolloutPlanner(horizon=4, candidates=3, score="serial")).track["action"]  # the whole window
+    improved = rollout(env, InfoRolloutPlanner(horizon=4, candidates=3)).track["action"]  # the whole window, scored serially
     assert serial_information(env, improved) >= serial_information(env, base) * (1 - 1e-9)
     assert (improved != base).any()  # it did change the plan
 
