@@ -112,7 +112,11 @@ $(DEMO)/analysis.nc: $(DEMO_PATHS)
 $(DEMO)/report/report.md: $(DEMO)/analysis.nc
 	$(AUVPLAN) report $(DEMO) -o $(DEMO)/report --overwrite
 
-demo: $(DEMO)/report/report.md
+# two jobs at a time: the baselines' and the information planners' plans run beside the training (which has the
+# two torch threads to itself when alone); `make demo DEMO_JOBS=1` runs the steps one after another
+DEMO_JOBS ?= 2
+demo: $(STAMP)
+	$(MAKE) -j$(DEMO_JOBS) $(DEMO)/report/report.md
 	@echo "report: $(DEMO)/report/report.md"
 
 # --- cycle: the observe–assimilate loop over CYCLE_WINDOWS windows of a fresh ocean (docs/cycle.md) -------------
