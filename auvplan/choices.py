@@ -32,6 +32,7 @@ RESAMPLERS = ("systematic", "stratified", "residual", "multinomial")  # auvplan.
 TIME_METHODS = ("linear", "cubic")  # auvplan.ocean.frames
 PATH_FORMATS = ("nc", "csv", "geojson")  # auvplan.steps.plan: paths.nc and the waypoint files
 INFO_SCORES = ("reward", "serial")  # what info-greedy and info-rollout score a sample by (auvplan.planners.info_greedy)
+INFO_REWARDS = ("tables", "serial")  # how the environment computes r_info (auvplan.env.info, auvplan.env.serial_info)
 DOWNSAMPLES = ("pool", "stride")  # how the global encoder's layers shrink the grid (auvplan.agents.networks.GlobalEncoder)
 EDGES = ("auto", "east", "west", "north", "south")  # auvplan.env.scenario.scenario_for_box: where a new scenario's fleet enters
 

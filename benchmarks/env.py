@@ -11,6 +11,7 @@ at a time. Both are checked to give the same rewards (gradient) before timing.
 
 Targets: ≥ 200,000 agent-steps/s (gradient), ≥ 100,000 (info), ≥ 20× the reference. The info rate is that of
 warm support tables (``r_info`` fills a cell's the first time a sample reaches it, ~1 ms); the first run's rate is printed too.
+Last, the exact ``r_info`` (``rewards.info_score: serial``) against the tables' at 8 environments (cpu.yaml's ``n_envs``).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from auvplan.ocean.synth import SynthConfig, simulate
 
 SCENARIO = Path(__file__).parents[1] / "examples" / "scenarios" / "scenario3.yaml"
 N_ENVS = 256
+SERIAL_ENVS = 8  # cpu.yaml's n_envs
 
 
 def paper_field():
@@ -89,6 +91,21 @@ def run_reference(env: FleetEnv, actions: np.ndarray) -> tuple[float, np.ndarray
     return time.perf_counter() - start, np.array(reward)
 
 
+def serial_info_rates(field, scenario: Scenario, actions: np.ndarray) -> None:
+    """``rewards.info_score: serial`` against the tables' ``r_info`` at ``actions``' number of environments (cpu.yaml's
+    ``n_envs``): each environment keeps its own anomaly field, so the exact reward is for few environments."""
+    rates = {}
+    for score in ("tables", "serial"):
+        env = FleetEnv(field, replace(scenario, rewards=replace(scenario.rewards, sampling="info", info_score=score)), n_envs=actions.shape[1])
+        run_vectorised(env, actions[:2])  # warm-up: compiles, fills the tables' cells, allocates the anomalies
+        seconds, _ = min((run_vectorised(env, actions) for _ in range(3)), key=lambda r: r[0])
+        rates[score] = actions.shape[0] * actions.shape[1] * scenario.n_auv / seconds
+    state = env.serial_info.state
+    print(f"info, {actions.shape[1]} envs: tables {rates['tables']:,.0f}, serial (exact) {rates['serial']:,.0f} agent-steps/s "
+          f"({rates['serial'] / rates['tables']:.2f}×; serial keeps {state.nbytes / state.shape[0] / 2**20:.0f} MiB of anomalies per env, "
+          f"each reset copies them)")
+
+
 def main() -> None:
     field = paper_field()
     scenario = Scenario.from_yaml(SCENARIO)
@@ -120,6 +137,7 @@ def main() -> None:
     print(f"info, first {steps} steps (filling the support tables of {int(info_env.memory.tables.box_cache(info_env.grid)[1].sum()):,} cells): "
           f"{steps * N_ENVS * scenario.n_auv / cold_seconds:,.0f} agent-steps/s")
     print(f"reference : 1 env, per-AUV Python loop: {reference:,.0f} agent-steps/s")
+    serial_info_rates(field, scenario, actions[:, :SERIAL_ENVS])
     print(f"speed-up  : {vectorised / reference:.1f}×  (target ≥ 20×)")
 
 

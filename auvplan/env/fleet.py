@@ -36,6 +36,7 @@ from auvplan.env.info import InfoTables, SampleMemory
 from auvplan.env.observation import Observer
 from auvplan.env.obstacles import ObstacleField
 from auvplan.env.scenario import Rewards, Scenario
+from auvplan.env.serial_info import SerialInfo
 from auvplan.errors import ConfigError
 
 KMH_PER_MS = 3.6
@@ -91,6 +92,7 @@ class FleetEnv:
         self.info_scale = scenario.rewards.info_scale or (10.0 / max(self._info_tables.reference(water), 1e-12) if self._info_tables else 0.0)
         self.memory = self._new_memory()
         self.score_info = self.term_weights["r_info"] > 0  # r_info in step's info (and samples recorded); a planner may ask for it
+        self.serial_info = self._new_serial_info(scenario.rewards.info_score == "serial" and self.score_info)
         self.starts = self._checked_starts()
         self.rng = np.random.default_rng(seed)
         self.t = 0
@@ -132,8 +134,18 @@ class FleetEnv:
             return None
         return SampleMemory(self._info_tables, self.grid, self.n_envs, (self.steps + 1) * self.n_auv)
 
-    def resized(self, n_envs: int) -> FleetEnv:
-        """The same fleet and field with another number of environments (static data shared, not copied)."""
+    def _new_serial_info(self, wanted: bool) -> SerialInfo | None:
+        """The exact ``r_info``'s per-environment anomalies (``rewards.info_score: serial``), else None."""
+        if not wanted:
+            return None
+        return SerialInfo(self._info_tables, self.grid.lon, self.grid.lat, self.grid.depth, self.obstacles.water, self.n_envs)
+
+    def resized(self, n_envs: int, serial_info: bool | None = None) -> FleetEnv:
+        """The same fleet and field with another number of environments (static data shared, not copied).
+
+        ``serial_info``: whether its ``r_info`` is the exact serial drop (default: as this environment's); False pays the
+        tables' ``r_info`` (for copies whose anomalies would not follow the samples copied into their memory).
+        """
         other = copy.copy(self)
         other.n_envs = int(n_envs)
         other.pos = np.zeros((other.n_envs, self.n_auv, 3))
@@ -141,6 +153,7 @@ class FleetEnv:
         other.pitch = np.zeros((other.n_envs, self.n_auv))
         other.rng = np.random.default_rng(self.rng.integers(2**63))
         other.memory = other._new_memory()
+        other.serial_info = other._new_serial_info(self.serial_info is not None if serial_info is None else serial_info)
         other.t = 0
         other._batch_spaces()
         return other
@@ -168,6 +181,8 @@ class FleetEnv:
         self.pitch = np.full((self.n_envs, self.n_auv), np.deg2rad(self.scenario.fleet.pitch_deg))
         if self.memory is not None:
             self.memory.clear()
+            if self.serial_info is not None:
+                self.serial_info.reset()
             self.sample_info(self.pos, 0, score=False)
         return self.observe(), {}
 
@@ -285,16 +300,19 @@ class FleetEnv:
         """Record the fleet's samples at ``pos`` ``(n_envs, n_auv, 3)`` and ``frame``, in AUV order; return their
         ``r_info`` in reward units (``(n_envs, n_auv)``; zeros when not ``score``d or without ensemble tables).
 
-        AUV i's reward is conditioned on every earlier sample and on AUVs 0..i−1 of this frame.
+        AUV i's reward is conditioned on every earlier sample and on AUVs 0..i−1 of this frame: by the tables, or with
+        ``rewards.info_score: serial`` the exact serial drop (the tables' memory is kept either way, for previews).
         """
         out = np.zeros(pos.shape[:2])
         if self.memory is None:
             return out
         where, anomaly, index = self.memory.locate(pos, frame)
+        exact = None if self.serial_info is None else self.serial_info.assimilate(np.stack(self.grid.nearest_cell(pos), axis=-1), frame)
         if not score:
             self.memory.add(where, anomaly)
             return out
-        return self.memory.record(where, anomaly, index) * self.info_scale  # the fleet in one pass, AUV i after AUV i − 1
+        tables = self.memory.record(where, anomaly, index)  # the fleet in one pass, AUV i after AUV i − 1
+        return (tables if exact is None else exact) * self.info_scale
 
     def _km_to_index(self, move_km: np.ndarray, pos: np.ndarray) -> np.ndarray:
         scale = np.stack(

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from auvplan.choices import EDGES
+from auvplan.choices import EDGES, INFO_REWARDS
 from auvplan.env.grid import FieldGrid
 from auvplan.errors import ConfigError
 from auvplan.schema import from_dict, load_yaml
@@ -67,6 +67,10 @@ class Rewards:
         Eq. 9's factor ``(1 + r_cur)`` on the sampling term (the paper's reward). ``false`` weighs
         the sampling term on its own while the currents still carry the AUVs (``r_cur`` is then
         recorded but not paid): the setting for planning on the value of information.
+    info_score
+        How ``r_info`` is computed: ``tables`` (the default: the fast approximation of :mod:`auvplan.env.info`) or
+        ``serial`` (the exact drop by the serial square-root update of each environment's anomalies,
+        :mod:`auvplan.env.serial_info`; previews such as :meth:`FleetEnv.candidate_rewards` stay on the tables).
     """
 
     d_min_km: float = 10.0
@@ -75,6 +79,7 @@ class Rewards:
     sampling: str = "gradient"
     info_scale: float | None = None
     current_factor: bool = True
+    info_score: str = "tables"
 
     def problems(self) -> list[str]:
         """The sampling mix and the info scale, checked (messages start with their key; see :mod:`auvplan.schema`)."""
@@ -85,6 +90,8 @@ class Rewards:
             found.append(f"sampling: '{self.sampling}': {err}")
         if self.info_scale is not None and not self.info_scale > 0:
             found.append(f"info_scale: must be positive, got {self.info_scale}")
+        if self.info_score not in INFO_REWARDS:
+            found.append(f"info_score: must be one of {', '.join(INFO_REWARDS)}, got {self.info_score!r}")
         return found
 
     def sampling_weights(self) -> dict[str, float]:

@@ -164,7 +164,7 @@ class InfoRolloutPlanner:
             raise ConfigError(f"--horizon: {self.horizon} moves after the first go past the window's {env.steps} moves "
                               f"(at most {env.steps - 1})")
         env.score_info = True  # report r_info in the paths even when the scenario samples the gradient
-        self._copies = env.resized(env.n_envs * self.candidates)
+        self._copies = env.resized(env.n_envs * self.candidates, serial_info=False)  # the copies' samples are copied into their memory
         self._copies.score_info = True
         if self.score == "serial":
             if env.n_envs != 1:
