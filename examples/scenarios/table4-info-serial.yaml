@@ -1,7 +1,7 @@
 # table4-info.yaml with the exact r_info (issue #22): each sample is paid the drop of the prior ensemble's error
 # variance that the serial square-root update brings given every sample the fleet took before it (the score
 # info-greedy and info-rollout plan with), instead of the fast tables' approximation (rewards.info_score: tables,
-# the default). Needs a field prepped with --ensemble; costs ~41 MB of anomalies per environment on the demo's field.
+# the default). Needs a field prepped with --ensemble; costs 39 MiB of anomalies per environment on the demo's field.
 name: table4-info-serial
 description: Five AUVs from the eastern edge, with currents, sampling reward r_info by the exact serial update
 currents: true
