@@ -22,6 +22,14 @@ from auvplan.da.localize import gaspari_cohn
 from auvplan.geo import KM_PER_DEG
 
 
+def half_box(lon: np.ndarray, lat: np.ndarray, radius_km: float) -> tuple[int, int]:
+    """Rows and columns on either side of a cell that cover the taper's ``radius_km`` anywhere on the grid (the
+    columns at its highest latitude, where they are narrowest), at most the axes' sizes."""
+    dy = float(np.diff(lat).mean()) * KM_PER_DEG if lat.size > 1 else np.inf
+    dx = (float(np.diff(lon).mean()) if lon.size > 1 else np.inf) * KM_PER_DEG * np.cos(np.deg2rad(lat)).min()
+    return int(min(np.floor(radius_km / dy), lat.size)), int(min(np.floor(radius_km / dx), lon.size))
+
+
 class SerialEnsemble:
     """The ensemble mean ``(T, L, H, W)`` and anomalies ``(N, T, L, H, W)`` (÷ √(N − 1), float32), updated one sample at a time.
 
@@ -113,11 +121,9 @@ class SerialEnsemble:
 
     def _box(self, cells: np.ndarray) -> tuple[slice, slice, slice]:
         """Layers, rows and columns covering the localisation support of every cell ``(C, 3)`` (z, y, x)."""
-        dy = float(np.diff(self.lat).mean()) * KM_PER_DEG if self.lat.size > 1 else np.inf
-        dx = (float(np.diff(self.lon).mean()) if self.lon.size > 1 else np.inf) * KM_PER_DEG * np.cos(np.deg2rad(self.lat)).min()
         near = np.abs(self.depth[:, None] - self.depth[cells[:, 0]][None, :]) <= self.radius_m
         layers = np.flatnonzero(near.any(axis=1))
-        hy, hx = (int(min(np.floor(self.radius_km / d), n)) for d, n in ((dy, self.lat.size), (dx, self.lon.size)))
+        hy, hx = half_box(self.lon, self.lat, self.radius_km)
         y0, y1 = max(cells[:, 1].min() - hy, 0), min(cells[:, 1].max() + hy + 1, self.lat.size)
         x0, x1 = max(cells[:, 2].min() - hx, 0), min(cells[:, 2].max() + hx + 1, self.lon.size)
         return slice(layers[0], layers[-1] + 1), slice(y0, y1), slice(x0, x1)

@@ -20,6 +20,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from auvplan.da.serial import half_box
 from auvplan.env.info import InfoTables, _taper
 from auvplan.geo import KM_PER_DEG
 
@@ -44,9 +45,7 @@ class SerialInfo:
         self.lon, self.lat, self.depth = (np.asarray(a, np.float64) for a in (lon, lat, depth))
         self.water = np.ascontiguousarray(water, np.bool_)
         self.radius_km, self.radius_m, self.R = float(tables.radius_km), float(tables.radius_m), float(tables.R)
-        dy = float(np.diff(self.lat).mean()) * KM_PER_DEG if self.lat.size > 1 else np.inf
-        dx = (float(np.diff(self.lon).mean()) if self.lon.size > 1 else np.inf) * KM_PER_DEG * np.cos(np.deg2rad(self.lat)).min()
-        self.half_box = (int(min(np.floor(self.radius_km / dy), self.lat.size)), int(min(np.floor(self.radius_km / dx), self.lon.size)))
+        self.half_box = half_box(self.lon, self.lat, self.radius_km)  # the support's rows and columns, as SerialEnsemble's
         self.state: np.ndarray | None = None
 
     def reset(self) -> None:
