@@ -52,6 +52,8 @@ def planner_runs(seed: int, args) -> dict[str, dict]:
         runs[name] = {"planner": planner, "seed": 0} | ({"planner_options": options} if options else {})
     runs |= {label: {"checkpoint": Path(pattern.format(seed=seed)), "seed": 0} for label, pattern in args.checkpoint}
     runs |= {label: {"planner": "info-rollout", "checkpoint": Path(pattern.format(seed=seed)), "seed": 0} for label, pattern in args.rollout}
+    runs |= {label: {"planner": "info-rollout", "checkpoint": Path(pattern.format(seed=seed)), "seed": 0,
+                     "planner_options": {"with_info_greedy": True}} for label, pattern in args.joint_rollout}
     return runs
 
 
@@ -175,6 +177,8 @@ def arguments(argv=None) -> argparse.Namespace:
                         help="LABEL=PATTERN of a learned planner, {seed} replaced by the ocean's seed")
     parser.add_argument("--rollout", action="append", default=[], type=lambda s: tuple(s.split("=", 1)),
                         help="LABEL=PATTERN: info-rollout with the checkpoint's policy as its base (plan --planner info-rollout --checkpoint)")
+    parser.add_argument("--joint-rollout", action="append", default=[], type=lambda s: tuple(s.split("=", 1)),
+                        help="LABEL=PATTERN: the same with info-greedy as a second base (plan … --with-info-greedy)")
     parser.add_argument("--own-fields", action="store_true",
                         help="plan each twin on a field prepped from its own prior (no planner sees the truth's member; ~1 min a twin)")
     parser.add_argument("--figure", type=Path, help="a PNG of each planner's expected gain per ocean and their mean with its 95 %% CI")
@@ -189,7 +193,7 @@ def arguments(argv=None) -> argparse.Namespace:
 def main(argv=None) -> None:
     args = arguments(argv)
     results = {seed: ocean_gains(ocean(args.work, seed), seed, args) for seed in args.oceans}
-    labels = [*args.planners, *(label for label, _ in args.checkpoint + args.rollout)]
+    labels = [*args.planners, *(label for label, _ in args.checkpoint + args.rollout + args.joint_rollout)]
     report(results, labels)
     if args.figure:
         figure(expected_gains(results, labels), args.figure,

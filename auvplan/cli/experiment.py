@@ -47,6 +47,9 @@ def plan(
     score: Annotated[InfoScore | None, typer.Option(help="info-greedy, info-rollout: a sample's information by the exact serial "
                                                           "ensemble update (serial, the default) or the environment's r_info (reward; "
                                                           "info-rollout's candidates and continuations use r_info either way).")] = None,
+    with_info_greedy: Annotated[bool, typer.Option("--with-info-greedy", help="info-rollout with --checkpoint: info-greedy is a second "
+                                                    "base policy (its candidates rolled out with it beside the policy's; "
+                                                    "twice the time).")] = False,
     overwrite: Annotated[bool, typer.Option(help="Replace existing outputs.")] = False,
 ) -> None:
     """Roll a learned policy or a baseline planner out into AUV paths with the paper's path metrics."""
@@ -55,7 +58,8 @@ def plan(
     formats = ("nc",) if format == "nc" else ("nc", format)
     result = step.run(field, scenario, output, checkpoint=checkpoint, planner=planner, truth=truth, obs_error=obs_error, seed=seed,
                       formats=formats, overwrite=overwrite, device=device,
-                      planner_options={k: v for k, v in {"horizon": horizon, "candidates": candidates, "score": score}.items() if v is not None})
+                      planner_options={k: v for k, v in {"horizon": horizon, "candidates": candidates, "score": score,
+                                                         "with_info_greedy": with_info_greedy or None}.items() if v is not None})
     from auvplan.summaries import metrics_table
 
     console.print(metrics_table(result.metrics, f"{result.paths.attrs['planner']} on {result.paths.attrs['scenario']}"))

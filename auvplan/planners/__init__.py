@@ -81,20 +81,26 @@ def choose(planner: str | None, checkpoint: str | Path | None, **options) -> Cho
     if cls is not None:
         unknown = sorted(set(options) - set(inspect.signature(cls).parameters) - {"base"})
         if unknown or "base" in options:
-            raise ConfigError(f"--{(unknown or ['base'])[0]}: not an option of --planner {planner}")
+            raise ConfigError(f"--{_flag((unknown or ['base'])[0])}: not an option of --planner {planner}")
     if checkpoint is None:
         return Choice(planner, planner, sampling=getattr(cls, "sampling", None), options=options)
     if cls is not None and not getattr(cls, "improves_policy", False):
         raise ConfigError(f"--checkpoint: --planner {planner} does not take a policy; give one of the two "
                           f"(only {', '.join(n for n, c in BASELINES.items() if getattr(c, 'improves_policy', False))} takes both)")
     if cls is None and options:
-        raise ConfigError(f"--{sorted(options)[0]}: not an option of --checkpoint")
+        raise ConfigError(f"--{_flag(sorted(options)[0])}: not an option of --checkpoint")
     from auvplan.planners.learned import describe  # imports torch only when needed
 
     path, agent, sampling, seed = describe(checkpoint)
     if cls is None:
         return Choice("learned", agent, path, sampling, seed)
-    return Choice(planner, f"{agent} ({sampling or 'gradient'}) + rollout", path, cls.sampling, seed, options)  # named by what it learned
+    label = f"{agent} ({sampling or 'gradient'}) + rollout" + (" with info-greedy" if options.get("with_info_greedy") else "")
+    return Choice(planner, label, path, cls.sampling, seed, options)  # named by what it learned
+
+
+def _flag(option: str) -> str:
+    """The command line's name of a planner option: ``with_info_greedy`` → ``with-info-greedy``."""
+    return option.replace("_", "-")
 
 
 def baseline(name: str | None) -> type:

@@ -148,11 +148,14 @@ class InfoRolloutPlanner:
     improves_policy = True  # ``--checkpoint`` beside ``--planner info-rollout``: the checkpoint's policy is the base
 
     def __init__(self, seed: int | None = None, horizon: int = DEFAULT_HORIZON, candidates: int = DEFAULT_CANDIDATES, score: str = "serial",
-                 base: InfoGreedyBase | LearnedBase | None = None):
+                 base: InfoGreedyBase | LearnedBase | None = None, with_info_greedy: bool = False):
         del seed  # deterministic
         self.horizon, self.candidates = _checked(horizon, "horizon", 0, None), _checked(candidates, "candidates", 1, N_ACTIONS)
         self.score = checked_score(score)
         self.base = base or InfoGreedyBase()
+        if with_info_greedy and isinstance(self.base, InfoGreedyBase):
+            raise ConfigError("--with-info-greedy: only with --checkpoint (info-rollout's own base policy is info-greedy already)")
+        self.bases = (self.base, InfoGreedyBase()) if with_info_greedy else (self.base,)
         self.name = self.base.label or type(self).name
         self._copies: FleetEnv | None = None
         self._serial: SerialEnsemble | None = None
@@ -173,26 +176,36 @@ class InfoRolloutPlanner:
         self.base.start(env)
 
     def act(self, env: FleetEnv, obs: dict[str, np.ndarray]) -> np.ndarray:
-        """``(n_envs, n_auv)`` actions: each AUV's best candidate by its rollout's information."""
-        E, A, K = env.n_envs, env.n_auv, self.candidates
+        """``(n_envs, n_auv)`` actions: each AUV's best candidate by its rollout's information (of all the bases' candidates)."""
+        E, A = env.n_envs, env.n_auv
         moves = min(self.horizon, env.steps - env.t - 1) + 1  # the current move and the ones after it, within the window
         chosen = np.full((E, A), FREE)
-        self.base.observe(env, obs)
+        for base in self.bases:
+            base.observe(env, obs)
         for i in range(A):
-            preference = self.base.preferences(env, chosen)[:, i]  # [E, 81]
-            tried = np.argsort(-preference, axis=-1, kind="stable")[:, :K]  # [E, K]; tried[:, 0] is the base policy's move
-            forced = np.repeat(chosen, K, axis=0)  # [E·K, A]: the AUVs before i as chosen, i a candidate, the others free
-            forced[:, i] = tried.ravel()
-            value, samples = rollout_information(self._copies, env, forced, moves, self.base)
-            if self._serial is not None:
-                value = np.array([_serial_value(self._serial.copy(), [(f, cells[k]) for f, cells in samples]) for k in range(K)])
-            value = np.where(np.isfinite(np.take_along_axis(preference, tried, axis=-1)).ravel(), value, -np.inf)  # masked moves lose
-            chosen[:, i] = tried[np.arange(E), _best(value.reshape(E, K))]
-        self.base.advance()
+            values, tried = zip(*(self._candidates(env, chosen, i, moves, base) for base in self.bases))
+            value, tried = np.concatenate(values, axis=1), np.concatenate(tried, axis=1)  # [E, B·K]; column 0 the first base's move
+            chosen[:, i] = tried[np.arange(E), _best(value)]
+        for base in self.bases:
+            base.advance()
         if self._serial is not None:
             arrival = env.transition(env.pos, env.heading, chosen, env.t)["pos"]
             _serial_value(self._serial, [(env.t + 1, cells_of(env, arrival)[0])])  # the real samples of this step
         return chosen
+
+    def _candidates(self, env: FleetEnv, chosen: np.ndarray, i: int, moves: int, base) -> tuple[np.ndarray, np.ndarray]:
+        """AUV ``i``'s ``K`` best moves by ``base``'s preference given the moves ``chosen`` before it, ``(n_envs, K)`` (the base's
+        own move first), and the information of ``base``'s rollout from each, ``(n_envs, K)`` (−inf for a masked move)."""
+        E, K = env.n_envs, self.candidates
+        preference = base.preferences(env, chosen)[:, i]  # [E, 81]
+        tried = np.argsort(-preference, axis=-1, kind="stable")[:, :K]  # [E, K]; tried[:, 0] is the base policy's move
+        forced = np.repeat(chosen, K, axis=0)  # [E·K, A]: the AUVs before i as chosen, i a candidate, the others free
+        forced[:, i] = tried.ravel()
+        value, samples = rollout_information(self._copies, env, forced, moves, base)
+        if self._serial is not None:
+            value = np.array([_serial_value(self._serial.copy(), [(f, cells[k]) for f, cells in samples]) for k in range(E * K)])
+        value = np.where(np.isfinite(np.take_along_axis(preference, tried, axis=-1)).ravel(), value, -np.inf)  # masked moves lose
+        return value.reshape(E, K), tried
 
 
 def _serial_value(state: SerialEnsemble, samples: list[tuple[int, np.ndarray]]) -> float:

@@ -188,3 +188,27 @@ def test_plan_rolls_out_a_checkpoint_from_the_command_line(tmp_path, info_field,
     with xr.open_dataset(out) as paths:  # named by the checkpoint's agent, scored on the information it rolled out
         _, agent, trained_on, _ = describe(policy)
         assert paths.attrs["planner"] == f"{agent} ({trained_on or 'gradient'}) + rollout" and paths.attrs["reward"] == "info"
+
+
+def test_info_greedy_as_a_second_base_earns_at_least_either_base_s_information(info_field, policy):
+    from auvplan.planners.learned import LearnedPlanner
+
+    env = FleetEnv(info_field, fleet(steps=5))
+    env.score_info = True
+    learned = np.nansum(rollout(env, LearnedPlanner(policy, env)).track["r_info"])
+    greedy = np.nansum(rollout(env, InfoGreedyPlanner(score="reward")).track["r_info"])
+    joint = rollout(env, learned_rollout(env, policy, horizon=4, candidates=2, score="reward", with_info_greedy=True))
+    assert np.nansum(joint.track["r_info"]) >= max(learned, greedy) * (1 - 1e-9)  # the whole window: never below either base
+
+
+def test_info_greedy_as_a_second_base_needs_a_learned_one(tmp_path, info_field):
+    with pytest.raises(ConfigError, match="--with-info-greedy: only with --checkpoint"):
+        InfoRolloutPlanner(with_info_greedy=True)
+    field = tmp_path / "field.nc"
+    info_field.to_netcdf(field)
+    yaml = tmp_path / "fleet.yaml"
+    yaml.write_text("currents: true\nsteps: 5\nfleet:\n  starts: " + str(STARTS) + "\n")
+    result = CliRunner().invoke(app, [str(a) for a in ["plan", "--field", field, "--scenario", yaml, "--planner", "info-greedy",
+                                                       "--with-info-greedy", "-o", tmp_path / "paths.nc"]])
+    assert result.exit_code == 2 and "--with-info-greedy: not an option of --planner info-greedy" in result.output
+    assert not (tmp_path / "paths.nc").exists()
