@@ -23,7 +23,8 @@ per-ocean differences from info-greedy with its 95 % CI, the share of the oracle
 (mean gain / the oracle's mean gain), the oceans where the oracle is better, and the plan time.
 Prints the table (markdown) and writes ``WORK/suite.csv`` (one row per ocean and planner) and
 ``WORK/suite.png``. Each ocean's scores are kept in ``WORK/oceanS/scores.json``; a rerun adds what
-is missing. ``--oceans 3`` is the reduced form (a few minutes per ocean on 2 cores).
+is missing. ``--oceans 3`` is the reduced form (a few minutes per ocean on 2 cores). ``--seeds S …`` scores other synth
+seeds instead, e.g. ``--seeds 0``: the demo's own ocean against its own truth (not a suite ocean: the defaults were chosen on it).
 
     PYTHONPATH=. .venv/bin/python -m benchmarks.suite --work results-suite              # or: make suite
     PYTHONPATH=. .venv/bin/python -m benchmarks.suite --work results-suite --oceans 3   # make suite SUITE_OCEANS=3
@@ -192,6 +193,7 @@ def arguments(argv=None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--work", type=Path, default=Path("results-suite"))
     parser.add_argument("--oceans", type=int, default=8, help="oceans of seeds 100, 101, … (reduced form: 3)")
+    parser.add_argument("--seeds", type=int, nargs="+", help="these synth seeds instead of --oceans (e.g. 0: the demo's ocean, its own truth)")
     parser.add_argument("--random-seeds", type=int, default=3)
     parser.add_argument("--planners", nargs="+", default=list(PLANNERS), choices=PLANNERS + tuple(VARIANTS),
                         help="also: info-greedy-reward and info-rollout-reward (score='reward'; info-greedy-serial and "
@@ -204,15 +206,15 @@ def arguments(argv=None) -> argparse.Namespace:
                         help="LABEL=PATTERN: info-rollout with the checkpoint's policy as its base (plan --planner info-rollout --checkpoint)")
     parser.add_argument("--train-minutes", type=float, default=0.0, help="train GE-D3QN per ocean and reward for M minutes (off: 0)")
     args = parser.parse_args(argv)
-    if args.oceans < 1 or args.random_seeds < 1 or "random" not in args.planners:
-        parser.error("need at least one ocean, one random seed, and random among the planners")
+    if args.oceans < 1 or args.random_seeds < 1 or "random" not in args.planners or any(s < 0 for s in args.seeds or []):
+        parser.error("need at least one ocean, one random seed, and random among the planners (seeds ≥ 0)")
     return args
 
 
 def main(argv=None) -> None:
     args = arguments(argv)
     results = {}
-    for seed in range(FIRST_SEED, FIRST_SEED + args.oceans):
+    for seed in args.seeds or range(FIRST_SEED, FIRST_SEED + args.oceans):
         tic = time.perf_counter()
         folder = ocean(args.work, seed)
         results[seed] = scores(folder, path_sets(folder, seed, args))
