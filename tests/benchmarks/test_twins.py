@@ -1,13 +1,14 @@
 """benchmarks/twins.py: planners scored against twin truths, on the suite's field or on each twin's own."""
 
 import hashlib
+from pathlib import Path
 
 import pytest
 import xarray as xr
 
 from auvplan.ocean.synth import SynthConfig
 from auvplan.steps import prep, synth
-from benchmarks.twins import twin_gains
+from benchmarks.twins import arguments, planner_runs, twin_gains
 
 
 @pytest.fixture(scope="module")
@@ -41,3 +42,9 @@ def test_an_own_field_twin_plans_on_a_field_of_the_other_members(small_ocean, mo
     assert field_hash(small_ocean / "twins" / "member0" / "info-greedy.nc") == suite_field
     assert field_hash(work / "info-greedy.nc") != suite_field  # planned on the twin's own field
     assert not (work / "field.nc").exists() and not (work / "prior.nc").exists()  # the twin's field is not kept
+
+
+def test_a_joint_rollout_is_info_rollout_of_the_checkpoint_with_info_greedy_as_second_base():
+    runs = planner_runs(108, arguments(["--work", "W", "--joint-rollout", "L=RUNS/ocean{seed}"]))
+    assert runs["L"] == {"planner": "info-rollout", "checkpoint": Path("RUNS/ocean108"), "seed": 0,
+                         "planner_options": {"with_info_greedy": True}}
