@@ -45,15 +45,15 @@ TWIN_ORACLES = ("oracle", "serial-greedy")  # benchmarks.oracle's planners, buil
 
 def planner_runs(seed: int, args) -> dict[str, dict]:
     """``{label: plan.run keyword arguments}`` of one ocean: the random seeds, the planners (a suite variant such as
-    ``info-greedy-serial`` is its planner with its options), each checkpoint, each checkpoint's rollout."""
+    ``info-greedy-serial`` is its planner with its options), each checkpoint, each checkpoint's rollout (and with info-greedy as a second base)."""
     runs = {f"random-{s}": {"planner": "random", "seed": s} for s in range(args.random_seeds)}
     for name in args.planners:
         planner, options = VARIANTS.get(name, (name, {}))
         runs[name] = {"planner": planner, "seed": 0} | ({"planner_options": options} if options else {})
     runs |= {label: {"checkpoint": Path(pattern.format(seed=seed)), "seed": 0} for label, pattern in args.checkpoint}
-    runs |= {label: {"planner": "info-rollout", "checkpoint": Path(pattern.format(seed=seed)), "seed": 0} for label, pattern in args.rollout}
-    runs |= {label: {"planner": "info-rollout", "checkpoint": Path(pattern.format(seed=seed)), "seed": 0,
-                     "planner_options": {"with_info_greedy": True}} for label, pattern in args.joint_rollout}
+    for patterns, options in ((args.rollout, {}), (args.joint_rollout, {"planner_options": {"with_info_greedy": True}})):
+        runs |= {label: {"planner": "info-rollout", "checkpoint": Path(pattern.format(seed=seed)), "seed": 0} | options
+                 for label, pattern in patterns}
     return runs
 
 

@@ -173,7 +173,8 @@ class InfoRolloutPlanner:
             if env.n_envs != 1:
                 raise ConfigError("info-rollout: score 'serial' plans one environment")
             self._serial = serial_ensembles(env)[0]
-        self.base.start(env)
+        for base in self.bases:
+            base.start(env)
 
     def act(self, env: FleetEnv, obs: dict[str, np.ndarray]) -> np.ndarray:
         """``(n_envs, n_auv)`` actions: each AUV's best candidate by its rollout's information (of all the bases' candidates)."""
