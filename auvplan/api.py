@@ -119,7 +119,7 @@ def prepare(forecast: xr.Dataset, currents: xr.Dataset | None = None, ensemble: 
 
 def plan(
     field: xr.Dataset, scenario: Scenario | dict | str | os.PathLike, planner: str | None = None, checkpoint: str | os.PathLike | None = None,
-    truth: xr.Dataset | None = None, seed: int = 0, obs_error: float = 0.1, device: str = "cpu", planner_options: dict | None = None,
+    truth: xr.Dataset | None = None, seed: int = 0, sensor: dict | None = None, device: str = "cpu", planner_options: dict | None = None,
 ) -> xr.Dataset:
     """The AUV paths of ``auvplan plan`` (what paths.nc holds), with the path metrics in ``attrs["metrics_json"]``.
 
@@ -137,9 +137,10 @@ def plan(
         Nature run to sample ``temp_obs`` from (it must cover the field's region and frames);
         None: the forecast field.
     seed
-        Seed of the planner and of the observation noise.
-    obs_error
-        Standard deviation of the observation noise, °C.
+        Seed of the planner and of the sensor's errors.
+    sensor
+        Values replacing the scenario's ``sensor:`` (:class:`~auvplan.da.observe.Sensor`): ``noise`` (°C), ``bias`` (°C),
+        ``position_error_m``, ``depth_error_m``; None: the scenario's.
     device
         Device of a learned planner: auto, cpu or cuda.
     planner_options
@@ -153,13 +154,13 @@ def plan(
         the Table-5 metrics per AUV and for the fleet (PATHS.metrics.json's ``"metrics"``; paths.nc
         itself leaves them out, since ``computation_time_s`` differs from run to run).
     """
-    plan_step.check_obs_error(_number("plan", "obs_error", obs_error))
     _count("plan", "seed", seed, 0)
+    chosen = plan_step.with_sensor(_scenario(scenario), dict(sensor or {}))
     choice = choose(planner, checkpoint, **(planner_options or {}))
     field = field_from(*_opened(field, "field"))
     truth, truth_source = _opened(truth, "truth", optional=True)
-    paths, metrics = plan_step.roll_out(field, _scenario(scenario), choice, truth, obs_error, seed, device, truth_source)
-    options = {"planner": choice.name, "obs_error": obs_error, "seed": seed} | (planner_options or {})
+    paths, metrics = plan_step.roll_out(field, chosen, choice, truth, seed, device, truth_source)
+    options = {"planner": choice.name, "sensor": dataclasses.asdict(chosen.sensor), "seed": seed} | (planner_options or {})
     paths.attrs = files.provenance("plan", options, {}) | paths.attrs | {"metrics_json": files.strict_json(metrics, indent=None)}
     return paths
 

@@ -35,6 +35,7 @@ INFO_SCORES = ("reward", "serial")  # what info-greedy and info-rollout score a 
 INFO_REWARDS = ("tables", "serial")  # how the environment computes r_info (auvplan.env.info, auvplan.env.serial_info)
 DOWNSAMPLES = ("pool", "stride")  # how the global encoder's layers shrink the grid (auvplan.agents.networks.GlobalEncoder)
 EDGES = ("auto", "east", "west", "north", "south")  # auvplan.env.scenario.scenario_for_box: where a new scenario's fleet enters
+NATURES = ("identical", "fraternal")  # auvplan.ocean.synth: the truth is one more run of the forecast system, or a nature run it lacks
 
 
 def imported(path: str):

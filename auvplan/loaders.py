@@ -17,7 +17,7 @@ import numpy as np
 import xarray as xr
 
 from auvplan.contracts import FORECAST_SOURCE, TEMP_RANGE, check_temperature_range, paths_upgraded, validate_field, validate_paths
-from auvplan.da.observe import ObsModel
+from auvplan.da.observe import Sensor
 from auvplan.da.perturb import perturbed_members
 from auvplan.da.window import Observations
 from auvplan.errors import ConfigError, InputError
@@ -144,19 +144,18 @@ def paths_meta(paths: xr.Dataset, path: str | Path = "paths") -> dict:
     }
 
 
-def load_observations(path: Path, truth: xr.DataArray | None, model: ObsModel, rng: np.random.Generator,
+def load_observations(path: Path, truth: xr.DataArray | None, sensor: Sensor, rng: np.random.Generator,
                       temp_range: tuple[float, float] = TEMP_RANGE) -> tuple[Observations, dict]:
-    """The valid samples of a paths file (values: its ``temp_obs``, else the truth observed with ``model``, the
-    filter's observation model) and its meta.
+    """The valid samples of a paths file (values: its ``temp_obs``, else the truth measured by ``sensor``) and its meta.
 
     A valid sample without a finite position is refused (comparisons with NaN are false, so it
     would pass every domain check), as is a ``temp_obs`` outside ``temp_range`` (°C). A NaN
     ``temp_obs`` is a sample that was not taken and is skipped.
     """
-    return observations_from(ingest.open_dataset(path), path, truth, model, rng, temp_range)
+    return observations_from(ingest.open_dataset(path), path, truth, sensor, rng, temp_range)
 
 
-def observations_from(paths: xr.Dataset, path: str | Path, truth: xr.DataArray | None, model: ObsModel, rng: np.random.Generator,
+def observations_from(paths: xr.Dataset, path: str | Path, truth: xr.DataArray | None, sensor: Sensor, rng: np.random.Generator,
                       temp_range: tuple[float, float] = TEMP_RANGE) -> tuple[Observations, dict]:
     """:func:`load_observations` of an opened paths dataset (``path``: its source, named in messages); one of
     paths/1 is read in the paths/2 layout (:func:`auvplan.contracts.paths_upgraded`)."""
@@ -177,7 +176,7 @@ def observations_from(paths: xr.Dataset, path: str | Path, truth: xr.DataArray |
             log.warning("%s: its temp_obs sampled the forecast field (planned without --truth), so the score against the truth "
                         "measures the forecast's values, not observations of the truth; plan with --truth", path)
     elif truth is not None:
-        value = model.simulate(truth, coords["time"], coords["depth"], coords["lat"], coords["lon"], rng)
+        value = sensor.measure(truth, coords["time"], coords["depth"], coords["lat"], coords["lon"], rng)
     else:
         raise InputError(f"{path}: has no temp_obs; give --truth to sample the observations from")
     keep = np.isfinite(value)

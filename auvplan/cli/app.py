@@ -215,14 +215,16 @@ def options_checked(config: T) -> T:
     return validated(config, "command line", flags=flags)
 
 
-def filter_settings(method: str, propagation: bool = True, **options):
+def filter_settings(method: str, propagation: bool = True, sensor: dict | None = None, **options):
     """The window settings of filter ``method`` (a name in :data:`auvplan.da.methods.FILTERS`) with the ``options`` given
-    (None: not given, the filter's default); a given option the filter does not have is refused, naming its flag."""
+    (None: not given, the filter's default) and the simulated ``sensor``'s values (checked by the caller); a given option the
+    filter does not have is refused, naming its flag."""
     from auvplan.da.methods import make_filter
+    from auvplan.da.observe import Sensor
     from auvplan.da.window import Settings
 
     given = {key: value for key, value in options.items() if value is not None}
-    return Settings(options_checked(make_filter(method, f"--method {method}", **given)), propagation)
+    return Settings(options_checked(make_filter(method, f"--method {method}", **given)), propagation, Sensor(**(sensor or {})))
 
 
 PROGRESS_SECONDS = 10.0  # outside a terminal: a progress line at least this often (AUVPLAN_PROGRESS_SECONDS), and at each tenth done

@@ -10,6 +10,7 @@ import typer
 from auvplan.cli.app import app, console, handle_errors, options_checked, progress, stage_progress
 from auvplan.cli.options import (
     ChunksOption,
+    Nature,
     SchedulerOption,
     TempRangeOption,
     TimeMethod,
@@ -30,6 +31,8 @@ def synth(
     hours: Annotated[float, typer.Option(help="Length of the window, h (120 per cycle of auvplan cycle).")] = 120.0,
     layers: Annotated[int, typer.Option(help="Number of depth layers.")] = 32,
     members: Annotated[int, typer.Option(help="Ensemble members in ensemble.nc.")] = 32,
+    nature: Annotated[Nature, typer.Option(help="The truth: identical (one more run of the forecast system, a twin of the members) or "
+                                                "fraternal (a nature run the forecast system lacks; same forecast and ensemble).")] = "identical",
     overwrite: Annotated[bool, typer.Option(help="Replace existing files in OUT_DIR.")] = False,
 ) -> None:
     """Write a realistic synthetic South China Sea ocean (truth, forecast, ensemble, currents)."""
@@ -37,15 +40,17 @@ def synth(
     from auvplan.ocean.synth import STAGES, SynthConfig
     from auvplan.steps import synth as step
 
-    config = options_checked(SynthConfig(seed=seed, resolution=resolution, layers=layers, members=members, hours=hours))
+    config = options_checked(SynthConfig(seed=seed, resolution=resolution, layers=layers, members=members, hours=hours, nature=nature))
     with stage_progress(len(STAGES) + len(SYNTH_FILES), "synthetic ocean", unit="stages") as on_stage:
-        written, rmse = step.run(out_dir, config, overwrite=overwrite, on_stage=on_stage)
+        written, summary = step.run(out_dir, config, overwrite=overwrite, on_stage=on_stage)
     from rich.table import Table
 
     table = Table(
         title=f"synthetic ocean in {out_dir}",
         title_justify="left",
-        caption=f"forecast RMSE against the truth (layer mean): {rmse:.3f} °C",
+        caption=f"{config.nature} nature · forecast RMSE against the truth (layer mean): {summary['forecast_rmse']:.3f} °C · "
+                f"the truth's error inside the members' span: {100 * summary['span_share']:.0f} % · "
+                f"ensemble RMSE / spread: {summary['rmse_over_spread']:.2f}",
         caption_justify="left",
     )
     for column in ("file", "variables", "shape", "size"):

@@ -9,7 +9,9 @@ import typer
 
 from auvplan.cli.app import app, console, filter_settings, handle_errors, progress
 from auvplan.cli.options import (
+    AdaptiveInflationOption,
     ChunksOption,
+    DepthErrorOption,
     Device,
     FieldOption,
     Filter,
@@ -17,12 +19,17 @@ from auvplan.cli.options import (
     PathFormat,
     Planner,
     PlannerName,
+    PositionErrorOption,
     Resampler,
+    RtpsOption,
     ScenarioOption,
     SchedulerOption,
+    SensorBiasOption,
+    SensorNoiseOption,
     TempRangeOption,
     chunks_option,
     seeds_option,
+    sensor_option,
     temp_range_option,
 )
 
@@ -38,8 +45,11 @@ def plan(
     planner: Annotated[Planner | None, typer.Option(help="A baseline instead (info-greedy needs a field prepped with --ensemble); "
                                                      "--planner info-rollout with --checkpoint rolls out the learned policy.")] = None,
     truth: Annotated[Path | None, typer.Option(help="Nature run to sample temp_obs from; default: the forecast field.")] = None,
-    obs_error: Annotated[float, typer.Option(help="Standard deviation of the observation noise, °C.")] = 0.1,
-    seed: Annotated[int, typer.Option(min=0, help="Seed of the planner and the observation noise.")] = 0,
+    sensor_noise: SensorNoiseOption = None,
+    sensor_bias: SensorBiasOption = None,
+    position_error_m: PositionErrorOption = None,
+    depth_error_m: DepthErrorOption = None,
+    seed: Annotated[int, typer.Option(min=0, help="Seed of the planner and the sensor's errors.")] = 0,
     format: Annotated[PathFormat, typer.Option("--format", help="Also write waypoints: csv or geojson (nc is always written).")] = "nc",
     device: Annotated[Device, typer.Option(help="Device of a learned planner.")] = "cpu",
     horizon: Annotated[int | None, typer.Option(help="info-rollout: moves rolled out after the current one (default 4).")] = None,
@@ -56,7 +66,8 @@ def plan(
     from auvplan.steps import plan as step
 
     formats = ("nc",) if format == "nc" else ("nc", format)
-    result = step.run(field, scenario, output, checkpoint=checkpoint, planner=planner, truth=truth, obs_error=obs_error, seed=seed,
+    sensor = sensor_option(sensor_noise, sensor_bias, position_error_m, depth_error_m)
+    result = step.run(field, scenario, output, checkpoint=checkpoint, planner=planner, truth=truth, sensor=sensor, seed=seed,
                       formats=formats, overwrite=overwrite, device=device,
                       planner_options={k: v for k, v in {"horizon": horizon, "candidates": candidates, "score": score,
                                                          "with_info_greedy": with_info_greedy or None}.items() if v is not None})
@@ -82,7 +93,13 @@ def assimilate(
     resampling: Annotated[Resampler | None, typer.Option(help="pf: how particles are resampled [default: systematic].")] = None,
     jitter: Annotated[float | None, typer.Option(help="pf/lpf: regularisation noise, in prior spreads [default: 0.1].")] = None,
     inflation: Annotated[float | None, typer.Option(help="letkf: multiplicative inflation [default: 1].")] = None,
-    seed: Annotated[int, typer.Option(min=0, help="Seed of resampling, jitter and observation noise.")] = 0,
+    rtps: RtpsOption = None,
+    adaptive_inflation: AdaptiveInflationOption = None,
+    sensor_noise: SensorNoiseOption = None,
+    sensor_bias: SensorBiasOption = None,
+    position_error_m: PositionErrorOption = None,
+    depth_error_m: DepthErrorOption = None,
+    seed: Annotated[int, typer.Option(min=0, help="Seed of resampling, jitter and the sensor's errors.")] = 0,
     compare: Annotated[list[Path] | None, typer.Option(help="More path sets to score on the same prior and truth.")] = None,
     twins: Annotated[int, typer.Option(help="Also score every path set against this many twin truths: member j of the prior in turn "
                                             "the truth, the others its prior, the samples taken again from it (no truth needed).")] = 0,
@@ -99,8 +116,9 @@ def assimilate(
     from auvplan.parallel import cluster
     from auvplan.steps import assimilate as step
 
-    settings = filter_settings(method, propagation, obs_error=obs_error, localization_km=localization_km, localization_m=localization_m,
-                               jitter=jitter, inflation=inflation, resampling=resampling)
+    settings = filter_settings(method, propagation, sensor_option(sensor_noise, sensor_bias, position_error_m, depth_error_m),
+                               obs_error=obs_error, localization_km=localization_km, localization_m=localization_m,
+                               jitter=jitter, inflation=inflation, resampling=resampling, rtps=rtps, adaptive_inflation=adaptive_inflation)
     blocks = chunks_option(chunks, CHUNK_DIMS, scheduler, workers)
     sets = 1 + len(compare or [])
     # threads: the blocks are numpy work that releases the GIL, and threads need no copies of the ensemble
@@ -140,6 +158,12 @@ def cycle(
     checkpoint: Annotated[list[Path] | None, typer.Option(help="A learned policy (run folder or .pt); repeat for several.")] = None,
     planner: Annotated[list[PlannerName] | None, typer.Option(help="A baseline planner; repeat for several (random paths always run).")] = None,
     method: Annotated[Filter, typer.Option(help="Filter (auvplan.da.methods.FILTERS).")] = "lpf",
+    rtps: RtpsOption = None,
+    adaptive_inflation: AdaptiveInflationOption = None,
+    sensor_noise: SensorNoiseOption = None,
+    sensor_bias: SensorBiasOption = None,
+    position_error_m: PositionErrorOption = None,
+    depth_error_m: DepthErrorOption = None,
     members: Annotated[int | None, typer.Option(help="Ensemble members to use.")] = None,
     seed: Annotated[int, typer.Option(min=0, help="Seed of planners, noise and filters (one run).")] = 0,
     seeds: Annotated[str | None, typer.Option(help="Run every strategy once per seed, e.g. 0,1,2 (CIs over them); default: --seed.")] = None,
@@ -164,7 +188,8 @@ def cycle(
     from auvplan.stats import cycle_summary
     from auvplan.steps import cycle as step
 
-    settings = filter_settings(method)
+    settings = filter_settings(method, sensor=sensor_option(sensor_noise, sensor_bias, position_error_m, depth_error_m), rtps=rtps,
+                               adaptive_inflation=adaptive_inflation)
     blocks = chunks_option(chunks, CHUNK_DIMS, scheduler, workers)
     with cluster(scheduler, workers, processes=False) as client, progress(f"cycling {cycles} windows") as bar:
         loops = itertools.count(1)

@@ -21,6 +21,7 @@ TimeMethod = Literal[choices.TIME_METHODS]
 PathFormat = Literal[choices.PATH_FORMATS]
 InfoScore = Literal[choices.INFO_SCORES]
 Edge = Literal[choices.EDGES]
+Nature = Literal[choices.NATURES]
 
 FieldOption = Annotated[Path, typer.Option(help="field.nc from auvplan prep.")]
 ScenarioOption = Annotated[Path, typer.Option(help="Scenario YAML.")]
@@ -29,6 +30,33 @@ SchedulerOption = Annotated[str | None, typer.Option(help="Address of a dask.dis
 WorkersOption = Annotated[int | None, typer.Option(help="Run the blocks on a local dask cluster of this many worker processes.")]
 TempRangeOption = Annotated[str, typer.Option(help="Plausible temperatures LO,HI (°C); values outside are refused as a decoding error.")]
 WorkerMemoryOption = Annotated[str | None, typer.Option(help="Memory cap of each local worker, e.g. 2GB (default: share of the RAM).")]
+# the simulated instrument (auvplan.da.observe.Sensor), apart from the error a filter assumes (--obs-error)
+SENSOR_HELP = "Simulated samples"
+SensorNoiseOption = Annotated[float | None, typer.Option("--sensor-noise", rich_help_panel=SENSOR_HELP,
+                                                         help="Noise of the simulated sensor, °C std (default 0.01, an AUV CTD).")]
+SensorBiasOption = Annotated[float | None, typer.Option("--sensor-bias", rich_help_panel=SENSOR_HELP,
+                                                        help="Bias of the simulated sensor, °C (default 0).")]
+PositionErrorOption = Annotated[float | None, typer.Option("--position-error-m", rich_help_panel=SENSOR_HELP,
+                                                           help="Horizontal navigation error of the AUV, m std per axis (default 100).")]
+DepthErrorOption = Annotated[float | None, typer.Option("--depth-error-m", rich_help_panel=SENSOR_HELP,
+                                                        help="Depth error of the AUV, m std (default 0.5).")]
+RtpsOption = Annotated[float | None, typer.Option(help="Relax the analysis spread to the prior's by this weight, 0–1 (RTPS; model error) "
+                                                       "[default: 0].")]
+AdaptiveInflationOption = Annotated[bool | None, typer.Option("--adaptive-inflation/--no-adaptive-inflation",
+                                                             help="Inflate the prior by the factor its innovations ask for (model error) "
+                                                                  "[default: off].")]
+SENSOR_FLAGS = {"noise": "--sensor-noise", "bias": "--sensor-bias", "position_error_m": "--position-error-m", "depth_error_m": "--depth-error-m"}
+
+
+def sensor_option(noise: float | None, bias: float | None, position_error_m: float | None, depth_error_m: float | None) -> dict:
+    """The sensor values given on the command line (None: not given), each checked: a wrong one is one line naming its flag."""
+    from auvplan.da.observe import Sensor
+    from auvplan.schema import validated
+
+    given = {key: value for key, value in {"noise": noise, "bias": bias, "position_error_m": position_error_m,
+                                           "depth_error_m": depth_error_m}.items() if value is not None}
+    validated(Sensor(**given), "command line", flags=SENSOR_FLAGS)
+    return given
 
 
 def chunks_option(text: str | None, dims: tuple[str, ...], scheduler: str | None, workers: int | None) -> dict | None:

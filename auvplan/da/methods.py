@@ -25,15 +25,21 @@ from auvplan.errors import ConfigError
 
 @dataclass(frozen=True)
 class Filter:
-    """What every filter has: the observation error standard deviation ``obs_error`` (°C)."""
+    """What every filter has: the observation error standard deviation ``obs_error`` (°C) it assumes, and the
+    inflation a world with model error needs (:mod:`auvplan.da.inflation`): ``rtps``, the weight of the relaxation of
+    the analysis spread to the prior spread (0: none), and ``adaptive_inflation``, a multiplicative prior inflation
+    estimated from the window's innovations."""
 
     obs_error: float = 0.1
+    rtps: float = dataclasses.field(default=0.0, kw_only=True)
+    adaptive_inflation: bool = dataclasses.field(default=False, kw_only=True)
     #: localised filters set this: ``analyse`` then receives the taper of :meth:`radii`
     localised: ClassVar[bool] = False
 
     def problems(self) -> list[str]:
         """One message per invalid parameter, each starting with its key."""
-        return _positive(self, "obs_error")
+        wrong = [] if np.isfinite(self.rtps) and 0 <= self.rtps <= 1 else [f"rtps: must be between 0 and 1, got {self.rtps}"]
+        return _positive(self, "obs_error") + wrong
 
     def radii(self) -> tuple[float, float] | None:
         """Horizontal (km) and vertical (m) localisation radii, or None for a global filter."""

@@ -1,7 +1,11 @@
-"""The observation model: the operator H (a gridded field at scattered (time, depth, lat, lon) points)
-and its noise, in one object, :class:`ObsModel`, that both the twin experiment's simulated
-samples (``plan``'s ``temp_obs``, ``assimilate`` of paths without them, ``cycle``) and the
-filters' R (:meth:`auvplan.da.methods.Filter.obs_model`) come from.
+"""The observation model and the instrument, kept apart as in the sea.
+
+* :class:`ObsModel` – what a filter *assumes*: the operator H (a gridded field at scattered
+  (time, depth, lat, lon) points) and its R (:meth:`auvplan.da.methods.Filter.obs_model`);
+* :class:`Sensor` – what the simulated AUV *measures* (``plan``'s ``temp_obs``, ``assimilate``
+  of paths without them, its twins, ``cycle``): the truth where the vehicle really was (its
+  navigation off by a position error), plus the instrument's bias and noise. Its errors reach
+  the samples, never the filter's R.
 
 Linear in time and trilinear in space (16 surrounding grid values), NaN-aware: weights are
 renormalised over the corners that are water, so a sample beside the coast or the seabed
@@ -16,6 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
+from auvplan.geo import KM_PER_DEG
+
 
 @dataclass(frozen=True)
 class ObsModel:
@@ -23,16 +29,67 @@ class ObsModel:
 
     error: float = 0.1
 
-    def simulate(self, truth: xr.DataArray, time: np.ndarray, depth: np.ndarray, lat: np.ndarray, lon: np.ndarray,
-                 rng: np.random.Generator) -> np.ndarray:
-        """Observations of ``truth`` ``(time, depth, lat, lon)`` at points (arrays of one shape): H(truth) plus noise, °C
-        (NaN where the point has no water corner)."""
-        values = sample(truth, time, depth, lat, lon)
-        return values + rng.normal(0.0, self.error, values.shape)
-
     def variances(self, p: int) -> np.ndarray:
         """``(p,)`` the diagonal of R, °C²."""
         return np.full(p, self.error**2)
+
+
+BIAS_LIMIT = 5.0  # °C: a larger sensor bias is not a calibration error but a broken instrument
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """The simulated instrument and its navigation (defaults: docs/assimilation.md, "Samples as from the sea").
+
+    Attributes
+    ----------
+    noise : float
+        Standard deviation of the temperature noise, °C (an AUV CTD: ~0.01).
+    bias : float
+        Constant temperature offset, °C (0: a calibrated sensor).
+    position_error_m : float
+        Standard deviation of the horizontal position error per axis, m: the AUV is that far from where its
+        dead reckoning puts it (and where its paths file says it sampled).
+    depth_error_m : float
+        Standard deviation of the depth error, m (the pressure sensor).
+    """
+
+    noise: float = 0.01
+    bias: float = 0.0
+    position_error_m: float = 100.0
+    depth_error_m: float = 0.5
+
+    def problems(self) -> list[str]:
+        """One message per invalid value, each starting with its key."""
+        found = [f"{key}: must be a non-negative number, got {getattr(self, key)}"
+                 for key in ("noise", "position_error_m", "depth_error_m") if not (np.isfinite(getattr(self, key)) and getattr(self, key) >= 0)]
+        found += [f"{key}: must be at most {limit:g}, got {getattr(self, key)}" for key, limit in
+                  (("noise", BIAS_LIMIT), ("position_error_m", 50_000.0), ("depth_error_m", 500.0))
+                  if np.isfinite(getattr(self, key)) and getattr(self, key) > limit]
+        if not (np.isfinite(self.bias) and abs(self.bias) <= BIAS_LIMIT):
+            found.append(f"bias: must be a number between -{BIAS_LIMIT:g} and {BIAS_LIMIT:g} °C, got {self.bias}")
+        return found
+
+    def measure(self, truth: xr.DataArray, time: np.ndarray, depth: np.ndarray, lat: np.ndarray, lon: np.ndarray,
+                rng: np.random.Generator) -> np.ndarray:
+        """What the sensor reads at the points it believes it sampled (arrays of one shape), °C.
+
+        The true positions are the believed ones plus Gaussian errors (depth kept ≥ 0; no draws when an error is 0);
+        the value is :func:`sample` of ``truth`` there, plus ``bias`` and Gaussian ``noise`` (NaN where no water corner).
+        """
+        lat, lon, depth = (np.asarray(a, float) for a in (lat, lon, depth))
+        if self.position_error_m > 0:
+            north, east = rng.normal(0.0, self.position_error_m / 1000.0, (2, *lat.shape))
+            lat, lon = lat + north / KM_PER_DEG, lon + east / (KM_PER_DEG * np.cos(np.deg2rad(lat)))
+        if self.depth_error_m > 0:
+            depth = np.abs(depth + rng.normal(0.0, self.depth_error_m, depth.shape))
+        values = sample(truth, time, depth, lat, lon)
+        return values + self.bias + rng.normal(0.0, self.noise, values.shape)
+
+    def attrs(self) -> dict[str, float]:
+        """As NetCDF attributes of the samples."""
+        return {"sensor_noise_degC": self.noise, "sensor_bias_degC": self.bias, "sensor_position_error_m": self.position_error_m,
+                "sensor_depth_error_m": self.depth_error_m}
 
 
 def _bracket(axis: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

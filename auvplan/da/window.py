@@ -22,10 +22,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import xarray as xr
 
+from auvplan.da.inflation import InnovationStats, inflated, relax_to_prior_spread
 from auvplan.da.kernels import background_at, frame_moments
 from auvplan.da.localize import ocean_taper
 from auvplan.da.methods import Filter, LocalParticleFilter, name_of
-from auvplan.da.observe import WaterSampler
+from auvplan.da.observe import Sensor, WaterSampler
 from auvplan.ocean.model import OceanGrid, TracerModel
 from auvplan.parallel import Frames, compute, map_items, n_workers
 
@@ -49,19 +50,22 @@ class Observations:
 
 @dataclass(frozen=True)
 class Settings:
-    """The window's settings: the ``filter`` (one of :data:`auvplan.da.methods.FILTERS`, with its parameters) and
-    ``propagation`` (carry each frame's increment to the next with the tracer model)."""
+    """The window's settings: the ``filter`` (one of :data:`auvplan.da.methods.FILTERS`, with its parameters),
+    ``propagation`` (carry each frame's increment to the next with the tracer model) and the ``sensor`` that takes
+    the samples a twin experiment simulates (paths without ``temp_obs``, twins, ``cycle``) — not the filter's R."""
 
     filter: Filter = field(default_factory=LocalParticleFilter)
     propagation: bool = True
+    sensor: Sensor = field(default_factory=Sensor)
 
     def problems(self) -> list[str]:
-        """The filter's problems (see :meth:`Filter.problems`)."""
-        return self.filter.problems()
+        """The filter's and the sensor's problems (see :meth:`Filter.problems`, :meth:`Sensor.problems`)."""
+        return self.filter.problems() + [f"sensor.{p}" for p in self.sensor.problems()]
 
     def options(self) -> dict:
-        """Flat ``{"method": name, **filter parameters, "propagation": …}``, as provenance records them."""
-        return {"method": name_of(self.filter), **dataclasses.asdict(self.filter), "propagation": self.propagation}
+        """Flat ``{"method": name, **filter parameters, "propagation": …, "sensor": {…}}``, as provenance records them."""
+        return {"method": name_of(self.filter), **dataclasses.asdict(self.filter), "propagation": self.propagation,
+                "sensor": dataclasses.asdict(self.sensor)}
 
 
 @dataclass
@@ -107,6 +111,7 @@ def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np
     increment = np.zeros((N, cells.size), np.float32) if initial_increment is None else initial_increment
     frames = {name: Frames(prior[name].data) for name in ("temp", "u", "v") if name in prior}
     active = initial_increment is not None  # is any increment non-zero yet?
+    innovations = InnovationStats() if settings.filter.adaptive_inflation else None
     if keep_members:
         out.members = np.empty((T, N, cells.size), np.float32)
     for k in range(T):
@@ -117,6 +122,9 @@ def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np
         if chosen.size:
             observe = WaterSampler(axes, water, obs.depth[chosen], obs.lat[chosen], obs.lon[chosen])
             hx = observe(background)
+            if innovations is not None:
+                innovations.add(hx, obs.value[chosen], settings.filter.variances(chosen.size))
+                background, hx = inflated(background, innovations.factor()), inflated(hx, innovations.factor())
             analysis, out.ess[k] = _analyse(settings.filter, background, hx, axes, water, obs, chosen, rng, client)
             out.obs_background[chosen] = hx.mean(axis=0)
             out.obs_analysis[chosen] = observe(analysis).mean(axis=0)
@@ -166,12 +174,14 @@ def _check_inside(obs: Observations, temp: xr.DataArray) -> None:
 
 
 def _analyse(method: Filter, background, hx, axes, water, obs: Observations, chosen, rng, client=None) -> tuple[np.ndarray, float]:
-    """One analysis step: the analysis ``(N, n)`` and its ESS; localised filters get the taper of their radii."""
+    """One analysis step: the analysis ``(N, n)`` (relaxed to the prior spread by the filter's ``rtps``) and its ESS;
+    localised filters get the taper of their radii."""
     taper = None
     if method.localised:
         depth, lat, lon = axes
         taper = ocean_taper(lon, lat, depth, water, obs.lon[chosen], obs.lat[chosen], obs.depth[chosen], *method.radii())
-    return method.analyse(background, hx, obs.value[chosen], taper, rng, client)
+    analysis, ess = method.analyse(background, hx, obs.value[chosen], taper, rng, client)
+    return relax_to_prior_spread(background, analysis, method.rtps), ess
 
 
 def _store(out: CycleResult, k: int, analysis: np.ndarray, prior_k: np.ndarray, cells: np.ndarray, water: np.ndarray) -> np.ndarray:
@@ -204,6 +214,18 @@ def _advect_members(item, model: TracerModel, seconds: float) -> np.ndarray:
 def layer_rmse(mean: np.ndarray, truth: np.ndarray) -> np.ndarray:
     """``(T, L)`` RMSE over the water of each frame and layer."""
     return np.sqrt(np.nanmean((mean - truth) ** 2, axis=(-2, -1)))
+
+
+def layer_spread(spread: np.ndarray) -> np.ndarray:
+    """``(T, L)`` root mean ensemble variance over the water of each frame and layer, from the spread ``(T, L, H, W)``."""
+    return np.sqrt(np.nanmean(spread**2, axis=(-2, -1)))
+
+
+def rmse_over_spread(mean: np.ndarray, spread: np.ndarray, truth: np.ndarray) -> float:
+    """Calibration over every water value: RMSE of ``mean`` against ``truth`` over the root mean variance ``spread``
+    (≈ 1 calibrated, > 1 over-confident); each ``(T, L, H, W)``."""
+    water = np.isfinite(mean) & np.isfinite(truth) & np.isfinite(spread)
+    return float(np.sqrt(np.mean((mean[water] - truth[water]) ** 2) / np.mean(spread[water] ** 2)))
 
 
 def score(mean: np.ndarray, truth: np.ndarray) -> float:

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from auvplan.choices import EDGES, INFO_REWARDS
+from auvplan.da.observe import Sensor
 from auvplan.env.grid import FieldGrid
 from auvplan.errors import ConfigError
 from auvplan.schema import from_dict, load_yaml
@@ -181,6 +182,9 @@ class Scenario:
         Standard deviation of a random horizontal offset of each start at reset (0 = none).
     region, rewards, obstacles
         See their classes.
+    sensor
+        The instrument that takes the samples (:class:`~auvplan.da.observe.Sensor`: noise, bias, position and depth
+        error), apart from the error a filter assumes.
     """
 
     fleet: Fleet
@@ -194,6 +198,7 @@ class Scenario:
     region: Region = Region()
     rewards: Rewards = Rewards()
     obstacles: Obstacles = Obstacles()
+    sensor: Sensor = Sensor()
     source: str = field(default="<scenario>", compare=False, metadata={"internal": True})
 
     @property
@@ -232,6 +237,7 @@ class Scenario:
             if value < 0:
                 yield f"{key}: must not be negative, got {value}"
         yield from (f"rewards.{problem}" for problem in self.rewards.problems())
+        yield from (f"sensor.{problem}" for problem in self.sensor.problems())
         for i, sphere in enumerate(self.obstacles.spheres):
             if sphere.radius_km <= 0:
                 yield f"obstacles.spheres[{i}].radius_km: must be positive, got {sphere.radius_km}"

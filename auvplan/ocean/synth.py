@@ -17,14 +17,24 @@ The ingredients, each a small function with its parameters in :class:`SynthConfi
   with these currents; a diurnal heating source warms the top metres by day;
 * **forecast error** – the forecast's eddies are the truth's with positions off by tens of
   km, amplitudes, radii and drift off by tens of per cent, and a thermocline bias; the
-  ensemble members perturb the forecast's eddies with the same error distribution, so the
-  truth is statistically one more member.
+  ensemble members perturb the forecast's eddies with the same error distribution.
+
+Two natures (``SynthConfig.nature``, :data:`auvplan.choices.NATURES`):
+
+* ``identical`` – the truth is the forecast system's own model run from the truth's eddies,
+  so it is statistically one more member (an identical twin);
+* ``fraternal`` – the truth is a nature run the forecast system does not have
+  (:class:`NatureConfig`, :func:`nature_run`): the same mesoscale eddies, run on a grid
+  ``refinement`` times finer and averaged onto the output grid, with features absent from
+  the forecast and every member (small eddies, a meandering front, filaments, a mixed-layer
+  current, another diurnal cycle) and its own diffusivity. Forecast, ensemble and currents
+  are the identical world's, bit for bit, so the same plans can be scored against both truths.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from importlib.resources import files
 from pathlib import Path
 
@@ -33,6 +43,7 @@ import pandas as pd
 import xarray as xr
 from scipy.interpolate import PchipInterpolator
 
+from auvplan.choices import NATURES
 from auvplan.geo import KM_PER_DEG
 from auvplan.ocean.model import OceanGrid, TracerModel
 
@@ -42,6 +53,67 @@ OMEGA = 7.2921e-5  # s-1
 # Representative South China Sea summer profile (depth m, °C), smooth and monotone.
 PROFILE_DEPTH = np.array([0, 20, 35, 50, 75, 100, 150, 200, 300, 500, 800, 1000, 1500, 2000, 2500, 3000, 5000.0])
 PROFILE_TEMP = np.array([29.3, 29.1, 28.6, 27.4, 24.6, 21.6, 17.2, 14.6, 11.2, 8.1, 5.6, 4.6, 3.2, 2.6, 2.4, 2.35, 2.3])
+
+
+@dataclass(frozen=True)
+class NatureConfig:
+    """What the fraternal nature run has that the forecast system lacks (docs/synthetic-ocean.md).
+
+    Attributes
+    ----------
+    refinement : int
+        The nature run's grid is this many times finer than the output grid in lon and lat;
+        its cells are averaged onto the output grid (representativeness error).
+    kappa_h : float
+        The nature run's horizontal diffusivity, m² s-1 (a finer model diffuses less).
+    small_eddies : int
+        Sub-mesoscale eddies in the region that no forecast or member has.
+    small_radius_km, small_ssh_m : tuple of float
+        Ranges of their e-folding radius and |SSH amplitude|.
+    upwelling_displacement_m, upwelling_width_km, upwelling_sst : float
+        A meandering upwelling (or downwelling) filament across the region, bounded by a front on
+        each flank: the thermocline is raised (or lowered) by ``upwelling_displacement_m`` along its
+        axis, falling off as sech² over ``upwelling_width_km``, the mixed layer cooled (or warmed) by
+        ``upwelling_sst`` °C.
+    unresolved_displacement_m, unresolved_scale_km, unresolved_sst : float
+        Unresolved variability (sub-mesoscale heave, internal waves): a random field of
+        thermocline displacement (std, m) and mixed-layer anomaly (std, °C) with a Gaussian
+        correlation scale, stirred by the currents into filaments.
+    mixed_layer_current : float
+        Speed of a wind-driven surface current of random direction, m s-1, decaying over
+        ``mixed_layer_depth_m``: a drift of the upper ocean that the forecast system lacks.
+    mixed_layer_depth_m : float
+        e-folding depth of that current, m.
+    diurnal_amplitude, diurnal_depth_m, diurnal_peak_h : float
+        The nature's diurnal cycle: half range at the surface (°C), e-folding depth (m) and the
+        local solar hour of peak heating (the forecast system's: 0.3 °C, 8 m, 14 h).
+    """
+
+    refinement: int = 3
+    kappa_h: float = 15.0
+    small_eddies: int = 16
+    small_radius_km: tuple[float, float] = (15.0, 35.0)
+    small_ssh_m: tuple[float, float] = (0.05, 0.15)
+    upwelling_displacement_m: float = 12.0
+    upwelling_width_km: float = 20.0
+    upwelling_sst: float = 0.3
+    unresolved_displacement_m: float = 14.0
+    unresolved_scale_km: float = 20.0
+    unresolved_sst: float = 0.15
+    mixed_layer_current: float = 0.08
+    mixed_layer_depth_m: float = 30.0
+    diurnal_amplitude: float = 0.45
+    diurnal_depth_m: float = 12.0
+    diurnal_peak_h: float = 15.0
+
+    def problems(self) -> list[str]:
+        """Values out of range, each message starting with its key."""
+        checks = [("refinement", isinstance(self.refinement, int) and 1 <= self.refinement <= 8, "must be an integer between 1 and 8")]
+        checks += [(key, np.isfinite(getattr(self, key)) and getattr(self, key) >= 0, "must be a non-negative number")
+                   for key in ("kappa_h", "upwelling_displacement_m", "upwelling_width_km", "upwelling_sst", "unresolved_displacement_m",
+                               "unresolved_scale_km", "unresolved_sst", "mixed_layer_current", "mixed_layer_depth_m",
+                               "diurnal_amplitude", "diurnal_depth_m")]
+        return [f"{key}: {message}, got {getattr(self, key)}" for key, ok, message in checks if not ok]
 
 
 @dataclass(frozen=True)
@@ -84,6 +156,11 @@ class SynthConfig:
         relative radius, relative drift, and the thermocline depth bias (m).
     kappa_h : float
         Horizontal diffusivity of the tracer model, m² s-1.
+    nature : str
+        ``"identical"`` (the truth is one more run of the forecast system) or ``"fraternal"``
+        (a nature run the forecast system does not have; :class:`NatureConfig`).
+    fraternal : NatureConfig
+        The fraternal nature run's own physics and features (used with ``nature="fraternal"``).
     """
 
     seed: int = 0
@@ -113,6 +190,8 @@ class SynthConfig:
     drift_error: float = 0.3
     thermocline_bias_m: float = 5.0
     kappa_h: float = 50.0
+    nature: str = "identical"
+    fraternal: NatureConfig = field(default_factory=lambda: NatureConfig())
 
     def problems(self) -> list[str]:
         """Values out of range, each message starting with its key (see :mod:`auvplan.schema`)."""
@@ -122,8 +201,9 @@ class SynthConfig:
             ("members", 1 <= self.members <= 1000, f"must be between 1 and 1000, got {self.members}"),
             ("hours", self.forecast_step_h <= self.hours <= 24 * 366,
              f"must be between {self.forecast_step_h:g} h (two forecast frames) and a year, got {self.hours}"),
+            ("nature", self.nature in NATURES, f"must be one of {', '.join(NATURES)}, got '{self.nature}'"),
         ]
-        return [f"{key}: {message}" for key, ok, message in checks if not ok]
+        return [f"{key}: {message}" for key, ok, message in checks if not ok] + [f"fraternal.{p}" for p in self.fraternal.problems()]
 
 
 @dataclass
@@ -145,6 +225,14 @@ class Eddies:
     ssh_m: np.ndarray
     drift_ms: np.ndarray
     bias_m: np.ndarray
+
+    def joined(self, other: Eddies) -> Eddies:
+        """These eddies and ``other``'s in one field, with this field's drift and bias."""
+        def both(a, b):
+            return np.concatenate([a, b], axis=-1)
+
+        return Eddies(both(self.lon, other.lon), both(self.lat, other.lat), both(self.radius_km, other.radius_km),
+                      both(self.ssh_m, other.ssh_m), self.drift_ms, self.bias_m)
 
     def centres(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
         """Eddy centres (lon, lat), degrees, after ``t_s`` seconds of drift."""
@@ -300,32 +388,38 @@ def currents(eddies: Eddies, lon, lat, depth, t_s: float, config: SynthConfig) -
     return u, v
 
 
-def initial_temperature(eddies: Eddies, grid: OceanGrid, config: SynthConfig) -> np.ndarray:
+def initial_temperature(eddies: Eddies, grid: OceanGrid, config: SynthConfig, extra: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Temperature at the first frame, °C, ``(S, nz, ny, nx)``, land NaN.
 
     ``T = T0(z − η·s(z)) + sst·G(z) + meridional gradient``: isotherms displaced by
     ``η = ssh·g/g' + bias`` with a vertical structure ``s(z)`` that vanishes at the surface
-    and peaks in the thermocline.
+    and peaks in the thermocline. ``extra``: a further displacement (m) and mixed-layer
+    anomaly (°C), each ``(ny, nx)``, of features only the nature run has (:func:`nature_features`).
     """
     ssh = sea_surface_height(eddies, grid.lon, grid.lat, 0.0)  # (S, ny, nx)
     z = grid.depth[None, :, None, None]
     eta = (ssh * GRAVITY / config.reduced_gravity)[:, None] + eddies.bias_m[:, None, None, None]
-    structure = (1 - np.exp(-z / 40.0)) * np.exp(-z / 1500.0)
+    if extra is not None:
+        eta = eta + extra[0]
+    surface = np.exp(-z / 40.0)
+    structure = (1 - surface) * np.exp(-z / 1500.0)
     temp = stratification(z - eta * structure)
-    temp = temp + config.sst_per_ssh * ssh[:, None] * np.exp(-z / 40.0)
+    temp = temp + config.sst_per_ssh * ssh[:, None] * surface
+    if extra is not None:
+        temp = temp + extra[1] * surface
     temp = temp - 0.25 * (grid.lat[None, None, :, None] - np.mean(config.lat_range)) * np.exp(-z / 60.0)
     return np.where(grid.mask, temp, np.nan)
 
 
-def diurnal_source(grid: OceanGrid, start: pd.Timestamp, config: SynthConfig):
-    """``q(t)``, °C s-1, ``(nz, 1, 1)``: diurnal heating peaking at 14:00 local solar time."""
+def diurnal_source(grid: OceanGrid, start: pd.Timestamp, config: SynthConfig, peak_h: float = 14.0):
+    """``q(t)``, °C s-1, ``(nz, 1, 1)``: diurnal heating peaking at ``peak_h`` local solar time."""
     omega = 2 * np.pi / 86400.0
     local_offset_s = np.mean(config.lon_range) / 15.0 * 3600.0
     start_s = (start - start.normalize()).total_seconds() + local_offset_s
     shape = np.exp(-grid.depth / config.diurnal_depth_m)[:, None, None]
 
     def source(t_s: float) -> np.ndarray:
-        phase = omega * (start_s + t_s - 14 * 3600.0)
+        phase = omega * (start_s + t_s - peak_h * 3600.0)
         return -config.diurnal_amplitude * omega * np.sin(phase) * shape
 
     return source
@@ -371,18 +465,19 @@ CUBE = ("time", "depth", "lat", "lon")
 def simulate(config: SynthConfig, on_stage: Callable[[str], None] | None = None) -> SyntheticOcean:
     """Draw the eddies and run truth, forecast and ensemble through the tracer model.
 
-    ``on_stage(name)`` is called as each of :data:`STAGES` is finished (for progress bars).
+    The forecast, the ensemble and the currents depend only on the seed, not on ``config.nature``:
+    the fraternal nature run draws its own features from a generator of its own
+    (:data:`NATURE_STREAM`). ``on_stage(name)`` is called as each of :data:`STAGES` is finished (for progress bars).
     """
-    rng = np.random.default_rng(config.seed)
-    start = pd.Timestamp(config.start)
-    lon, lat = grid_axes(config.lon_range, config.lat_range, config.resolution)
-    grid = make_grid(lon, lat, layer_depths(config.layers))
-    truth_eddies = draw_truth_eddies(config, rng)
+    rng, start, grid, truth_eddies = _setting(config)
     forecast_eddies = perturb(truth_eddies, 1, config, rng)
     member_eddies = perturb(forecast_eddies, config.members, config, rng)
     notify = on_stage or (lambda stage: None)
     six_hourly = _hours(config, config.truth_step_h)
-    truth = _gridded(truth_eddies, grid, config, six_hourly, start).isel(set=0, drop=True)
+    if config.nature == "fraternal":
+        truth = nature_run(truth_eddies, grid, config, six_hourly, start)
+    else:
+        truth = _gridded(truth_eddies, grid, config, six_hourly, start).isel(set=0, drop=True)
     notify("truth")
     twelve_hourly = _hours(config, config.forecast_step_h)
     forecast = _gridded(forecast_eddies, grid, config, twelve_hourly, start, with_currents=False).isel(set=0, drop=True)
@@ -392,6 +487,22 @@ def simulate(config: SynthConfig, on_stage: Callable[[str], None] | None = None)
     flow = _currents_product(forecast_eddies, grid.depth, config, start)
     notify("currents")
     return SyntheticOcean(forecast=forecast, currents=flow, truth=truth, ensemble=ensemble)
+
+
+def _setting(config: SynthConfig) -> tuple[np.random.Generator, pd.Timestamp, OceanGrid, Eddies]:
+    """The forecast system's generator (after the truth's eddies), the first frame, the grid and the truth's eddies."""
+    rng = np.random.default_rng(config.seed)
+    start = pd.Timestamp(config.start)
+    lon, lat = grid_axes(config.lon_range, config.lat_range, config.resolution)
+    grid = make_grid(lon, lat, layer_depths(config.layers))
+    return rng, start, grid, draw_truth_eddies(config, rng)
+
+
+def identical_truth(config: SynthConfig) -> xr.Dataset:
+    """The identical world's truth of ``config``'s seed, ``(time, depth, lat, lon)``: what :func:`simulate` gives with
+    ``nature="identical"``, without the forecast and the ensemble (whose files both natures share)."""
+    _, start, grid, eddies = _setting(config)
+    return _gridded(eddies, grid, config, _hours(config, config.truth_step_h), start).isel(set=0, drop=True)
 
 
 def _stamps(start: pd.Timestamp, seconds: np.ndarray) -> np.ndarray:
@@ -420,6 +531,102 @@ def _currents_product(eddies: Eddies, depth: np.ndarray, config: SynthConfig, st
         {"u": (CUBE, u[:, 0]), "v": (CUBE, v[:, 0])},
         coords={"time": _stamps(start, daily), "depth": depth, "lat": lat, "lon": lon},
     )
+
+
+NATURE_STREAM = 1  # the fraternal nature's generator: default_rng([seed, NATURE_STREAM]), apart from the forecast system's draws
+
+
+def nature_run(eddies: Eddies, grid: OceanGrid, config: SynthConfig, times_s: np.ndarray, start: pd.Timestamp) -> xr.Dataset:
+    """The fraternal truth: ``temp``, ``u``, ``v`` ``(time, depth, lat, lon)`` on ``grid``.
+
+    The truth's mesoscale ``eddies`` plus :func:`nature_features`, integrated with the nature's
+    own diffusivity, mixed-layer current and diurnal cycle on a grid ``refinement`` times finer
+    (each output cell split into ``r × r`` cells of the same water mask), then averaged back.
+    """
+    nature = config.fraternal
+    rng = np.random.default_rng([config.seed, NATURE_STREAM])
+    fine = refined(grid, nature.refinement)
+    everything = eddies.joined(small_eddies(config, rng))
+    extra = nature_features(fine, config, rng)
+    angle = rng.uniform(0.0, 2 * np.pi)
+    surface = nature.mixed_layer_current * np.exp(-fine.depth / nature.mixed_layer_depth_m)[None, :, None, None]
+    wind = (surface * np.cos(angle), surface * np.sin(angle))
+    physics = replace(config, kappa_h=nature.kappa_h, diurnal_amplitude=nature.diurnal_amplitude, diurnal_depth_m=nature.diurnal_depth_m)
+
+    def velocity(t_s: float):
+        u, v = currents(everything, fine.lon, fine.lat, fine.depth, t_s, config)
+        return u + wind[0], v + wind[1]
+
+    model = TracerModel(fine, kappa_h=nature.kappa_h)
+    temp = model.run(initial_temperature(everything, fine, physics, extra), times_s, velocity,
+                     diurnal_source(fine, start, physics, nature.diurnal_peak_h))[:, 0]
+    flow = [velocity(t) for t in times_s]
+    u = np.where(fine.mask, np.stack([f[0][0] for f in flow]), np.nan)
+    v = np.where(fine.mask, np.stack([f[1][0] for f in flow]), np.nan)
+    coarse = {name: (CUBE, block_mean(values, nature.refinement)) for name, values in (("temp", temp), ("u", u), ("v", v))}
+    coords = {"time": _stamps(start, times_s), "depth": grid.depth, "lat": grid.lat, "lon": grid.lon}
+    return xr.Dataset(coarse, coords=coords).where(xr.DataArray(grid.mask, dims=CUBE[1:]))
+
+
+def refined(grid: OceanGrid, r: int) -> OceanGrid:
+    """``grid`` with each cell split into ``r × r`` cells of its water mask (cell centres ``r`` times closer)."""
+    def split(axis: np.ndarray) -> np.ndarray:
+        step = float(np.diff(axis).mean()) if axis.size > 1 else 1.0
+        return (axis[:, None] + (np.arange(r) - (r - 1) / 2)[None, :] * step / r).ravel()
+
+    mask = np.repeat(np.repeat(grid.mask, r, axis=1), r, axis=2)
+    return OceanGrid(lon=split(grid.lon), lat=split(grid.lat), depth=grid.depth, mask=mask)
+
+
+def block_mean(values: np.ndarray, r: int) -> np.ndarray:
+    """``(..., ny·r, nx·r)`` → ``(..., ny, nx)``: the mean of each ``r × r`` block (NaN where all are NaN)."""
+    *lead, ny, nx = values.shape
+    blocks = values.reshape(*lead, ny // r, r, nx // r, r)
+    with np.errstate(invalid="ignore"):
+        count = np.isfinite(blocks).sum(axis=(-3, -1))
+        total = np.nansum(blocks, axis=(-3, -1))
+        return np.where(count > 0, total / np.maximum(count, 1), np.nan)
+
+
+def small_eddies(config: SynthConfig, rng: np.random.Generator) -> Eddies:
+    """The nature's sub-mesoscale eddies of one set: uniform centres in the region, random sign (drift and bias: see
+    :meth:`Eddies.joined`)."""
+    nature, n = config.fraternal, config.fraternal.small_eddies
+    sign = np.where(rng.random(n) < 0.5, -1.0, 1.0)
+    return Eddies(
+        lon=rng.uniform(*config.lon_range, n)[None], lat=rng.uniform(*config.lat_range, n)[None],
+        radius_km=rng.uniform(*nature.small_radius_km, n)[None], ssh_m=(sign * rng.uniform(*nature.small_ssh_m, n))[None],
+        drift_ms=np.zeros((1, 2)), bias_m=np.zeros(1),
+    )
+
+
+def nature_features(grid: OceanGrid, config: SynthConfig, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Thermocline displacement (m) and mixed-layer anomaly (°C), each ``(ny, nx)``: a meandering upwelling filament
+    with its two fronts, plus unresolved variability.
+
+    The filament crosses the region through a random point at a random angle; its axis meanders
+    by a sine of 60–120 km wavelength and 10–25 km amplitude; cold (raised isotherms) or warm at
+    random. The variability is white noise smoothed by a Gaussian of ``unresolved_scale_km`` and
+    scaled to the given std. A localised feature, not a step across the region: a large-scale
+    shift of the thermocline is what the members' own bias perturbations span already.
+    """
+    from scipy import ndimage
+
+    nature = config.fraternal
+    lat0 = np.mean(config.lat_range)
+    x = (grid.lon[None, :] - rng.uniform(*config.lon_range)) * KM_PER_DEG * np.cos(np.deg2rad(lat0))
+    y = (grid.lat[:, None] - rng.uniform(*config.lat_range)) * KM_PER_DEG
+    angle, wavelength, amplitude = rng.uniform(0, np.pi), rng.uniform(60.0, 120.0), rng.uniform(10.0, 25.0)
+    along, across = x * np.cos(angle) + y * np.sin(angle), -x * np.sin(angle) + y * np.cos(angle)
+    sign = -1.0 if rng.random() < 0.5 else 1.0
+    side = sign / np.cosh((across - amplitude * np.sin(2 * np.pi * along / wavelength)) / nature.upwelling_width_km) ** 2
+    cell_km = float(np.diff(grid.lat).mean()) * KM_PER_DEG
+    noise = rng.standard_normal((2, grid.lat.size, grid.lon.size))
+    smooth = ndimage.gaussian_filter(noise, (0, nature.unresolved_scale_km / cell_km, nature.unresolved_scale_km / cell_km), mode="wrap")
+    smooth /= smooth.std(axis=(1, 2), keepdims=True)
+    displacement = nature.upwelling_displacement_m * side + nature.unresolved_displacement_m * smooth[0]
+    anomaly = nature.upwelling_sst * side + nature.unresolved_sst * smooth[1]
+    return displacement, anomaly
 
 
 def forecast_rmse(ocean: SyntheticOcean) -> float:

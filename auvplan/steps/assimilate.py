@@ -11,7 +11,7 @@ import xarray as xr
 
 from auvplan import files
 from auvplan.contracts import CF_COORDINATES, CONVENTIONS, TEMP_RANGE, check_range_option
-from auvplan.da.window import CycleResult, Observations, Settings, layer_rmse, run_window, score
+from auvplan.da.window import CycleResult, Observations, Settings, layer_rmse, layer_spread, rmse_over_spread, run_window, score
 from auvplan.errors import ConfigError
 from auvplan.loaders import load_prior, observations_from, truth_on
 from auvplan.ocean import ingest
@@ -62,6 +62,7 @@ def _assimilate(prior_path, obs_path, output: Path, truth_path, settings: Settin
                 temp_range, twins: int) -> list[Scored]:
     prior = load_prior(prior_path, members, np.random.default_rng(seed), chunks, temp_range)
     check_twins(twins, prior.sizes["member"], prior_path)
+    check_twins_world(twins, truth_path)
     truth = truth_on(prior, truth_path, temp_range) if truth_path is not None else None
     path_sets = [(str(path), ingest.open_dataset(path)) for path in [obs_path, *compare]]
     runs = 1 + twins  # the analyses made: one per path set against the truth, and one per set and twin
@@ -93,7 +94,7 @@ def analyse(prior: xr.Dataset, truth: xr.DataArray | None, path_sets: list[tuple
     scored, frames = [], prior.sizes["time"]
     for n, (source, paths) in enumerate(path_sets):
         window_rng = np.random.default_rng(seed)  # every path set meets the same random numbers
-        obs, meta = observations_from(paths, source, truth, settings.filter.obs_model, window_rng, temp_range)
+        obs, meta = observations_from(paths, source, truth, settings.sensor, window_rng, temp_range)
         obs = replace(obs, lon=ingest.wrap_longitude(obs.lon, prior.lon.values))  # the prior's convention (−180…180 or 0–360)
         progress = None if on_frame is None else lambda k, n=n: on_frame(n * frames + k + 1, len(path_sets) * frames)
         result = run_window(prior, obs, settings, window_rng, progress, client=client)
@@ -111,6 +112,15 @@ def check_twins(twins: int, members: int, prior_path) -> None:
                           f"(each twin's prior is the other members), got {twins}")
 
 
+def check_twins_world(twins: int, truth_path) -> None:
+    """Twins are members taken as truths (an identical twin); refuse them beside a truth that says it is not one
+    (``nature = "fraternal"``, auvplan synth --nature fraternal): their scores would judge another world."""
+    if twins and truth_path is not None and ingest.open_dataset(truth_path).attrs.get("nature") == "fraternal":
+        raise ConfigError(f"--twins: the truth {truth_path} is a fraternal nature run, not a member of the ensemble, so twin truths "
+                          "(members) would score the identical world instead; score against --truth alone, or give the twins an ocean "
+                          "of auvplan synth --nature identical")
+
+
 def add_twins(dataset: xr.Dataset, scored: list[Scored], prior: xr.Dataset, path_sets, settings: Settings, seed: int, twins: int,
               on_frame=None, client=None, temp_range: tuple[float, float] = TEMP_RANGE) -> None:
     """With ``twins`` > 0: each of ``scored``'s path sets gets its :func:`twin_scores`, and ``dataset``'s ``compare`` them."""
@@ -124,7 +134,7 @@ def twin_scores(prior: xr.Dataset, path_sets: list[tuple[str, xr.Dataset]], sett
                 on_frame=None, client=None, temp_range: tuple[float, float] = TEMP_RANGE) -> list[list[float]]:
     """Each path set's analysis RMSE (°C) against ``twins`` twin truths: member ``j`` of the prior in turn is the
     truth and the other members its prior, and each set's samples are taken again from member ``j`` at the same
-    places and times (with the observation error) — a perfect-model twin experiment of each plan, which needs no
+    places and times (by the settings' sensor) — a perfect-model twin experiment of each plan, which needs no
     truth. Planners that read the prior's ensemble tables saw member ``j`` among the others (benchmarks/twins.py
     ``--own-fields`` measures what that is worth). ``on_frame`` as in :func:`analyse`, over all the twins."""
     resampled = [(source, paths.drop_vars("temp_obs", errors="ignore")) for source, paths in path_sets]
@@ -167,10 +177,15 @@ def analysis_dataset(prior: xr.Dataset, scored: Scored, truth: xr.DataArray | No
     }
     attrs = {"Conventions": CONVENTIONS, "title": "ensemble analysis (auvplan assimilate)", "auvplan_format": "analysis/1",
              "method": settings.options()["method"], "members": prior.sizes["member"], "n_obs": int(obs.value.size)}
+    spreads = {"prior": prior["temp"].astype(np.float64).std("member", ddof=1).transpose(*cube).values, "analysis": result.spread}
+    for name, spread in spreads.items():
+        data[f"spread_{name}"] = (("time", "depth"), layer_spread(spread),
+                                  {"units": "degC", "long_name": f"{name} ensemble spread (root mean variance) over the water of a frame and layer"})
     if truth is not None:
         for name, mean in (("prior", result.prior_mean), ("analysis", result.mean)):
             data[f"rmse_{name}"] = (("time", "depth"), layer_rmse(mean, truth.values),
                                     {"units": "degC", "long_name": f"RMSE of the {name} mean against the truth, over the water of a frame and layer"})
+            attrs[f"rmse_over_spread_{name}"] = rmse_over_spread(mean, spreads[name], truth.values)
         attrs |= {"score_prior_degC": scored.score_prior, "score_analysis_degC": scored.score_analysis,
                   "improvement_percent": 100 * (1 - scored.score_analysis / scored.score_prior)}
     # float32, one chunk per frame, uncompressed: written at memory speed, read a frame at a time

@@ -25,7 +25,7 @@ import numpy as np
 import xarray as xr
 
 from auvplan import files
-from auvplan.da.observe import ObsModel
+from auvplan.da.observe import Sensor
 from auvplan.da.window import Observations, Settings, no_observations, run_window, score
 from auvplan.env import FleetEnv, Scenario
 from auvplan.env.info import InfoSettings, info_variables
@@ -166,7 +166,7 @@ def _loop(prior, truth, scenario: Scenario, name: str, strategy: Choice, setting
         env = FleetEnv(field, scenario, n_envs=1, seed=seed + k)
         planner = strategy.build(env, seed + k) if policy is None else policy.tuned(field, scenario, train_minutes, seed + k)
         track = rollout(env, planner).track
-        obs = _observe(window_truth, field, track, settings.filter.obs_model, rng)
+        obs = _observe(window_truth, field, track, settings.sensor, rng)
         analysis = run_window(members, obs, settings, rng, initial_increment=increment, client=client)
         increment = analysis.final_increment
         rows.append(CycleRow(k, name, score(forecast.mean, window_truth.values), score(analysis.mean, window_truth.values),
@@ -244,10 +244,10 @@ def _forecast_members(forecast, members: xr.Dataset) -> xr.DataArray:
     return temp.copy(data=values)
 
 
-def _observe(truth: xr.DataArray, field: xr.Dataset, track: dict, model: ObsModel, rng) -> Observations:
-    """The samples of ``track`` simulated from ``truth`` with the filter's observation model (those with no water dropped)."""
+def _observe(truth: xr.DataArray, field: xr.Dataset, track: dict, sensor: Sensor, rng) -> Observations:
+    """The samples of ``track`` as ``sensor`` measures ``truth`` (those with no water dropped)."""
     times = np.broadcast_to(field.time.values[None], track["lon"].shape)
-    values = model.simulate(truth, times, track["depth"], track["lat"], track["lon"], rng)
+    values = sensor.measure(truth, times, track["depth"], track["lat"], track["lon"], rng)
     keep = np.isfinite(values).ravel()
     flat = lambda a: np.asarray(a).ravel()[keep]  # noqa: E731
     return Observations(flat(times), flat(track["depth"]), flat(track["lat"]), flat(track["lon"]), flat(values))

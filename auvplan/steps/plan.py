@@ -5,8 +5,10 @@ paths.nc follows CF Discrete Sampling Geometries (``featureType = "trajectory"``
 multidimensional array representation): dims ``trajectory`` (one per AUV) and ``obs`` (the 21
 samples; obs 0 is the start), the AUV numbers ``trajectory`` (``cf_role = "trajectory_id"``)
 and names ``auv`` (``auv_0`` …), ``time``, ``lon``, ``lat``, ``depth`` (positive down) coordinates per sample. ``temp_obs`` is
-what the AUV measured: the truth (or, without one, the forecast field) at the sample's place
-and time plus Gaussian noise of ``obs_error``. ``heading`` is the mathematical angle of the
+what the AUV measured: the truth (or, without one, the forecast field) where the AUV really was
+(its recorded position off by the sensor's position error) at the sample's time, plus the
+sensor's bias and noise (:class:`~auvplan.da.observe.Sensor`: the scenario's ``sensor:``, or
+the command line's). ``heading`` is the mathematical angle of the
 environment (counter-clockwise from east), ``bearing`` the same direction as a compass bearing
 (clockwise from north, CF ``platform_orientation``: the way the AUV points, which currents make
 differ from its course over ground).
@@ -15,7 +17,7 @@ differ from its course over ground).
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -25,14 +27,14 @@ import xarray as xr
 from auvplan import files
 from auvplan.choices import PATH_FORMATS
 from auvplan.contracts import CF_COORDINATES, CONVENTIONS, FORECAST_SOURCE, PATHS_DIMS, PATHS_FORMAT, validate_paths
-from auvplan.da.observe import ObsModel
+from auvplan.da.observe import Sensor
 from auvplan.env import FleetEnv, Scenario, rewards
 from auvplan.errors import ConfigError, InputError
 from auvplan.loaders import load_field
 from auvplan.ocean.ingest import align_longitudes, load_temperature, open_dataset
 from auvplan.planners import Choice, Rollout, choose, rollout
 from auvplan.planners.metrics import path_metrics
-from auvplan.schema import plain
+from auvplan.schema import plain, validated
 
 
 @dataclass
@@ -46,53 +48,54 @@ class PlanResult:
 
 def run(
     field_path: Path, scenario_path: Path, output: Path, *, checkpoint: Path | None = None, planner: str | None = None,
-    truth: Path | None = None, obs_error: float = 0.1, seed: int = 0, formats: tuple[str, ...] = ("nc",),
+    truth: Path | None = None, sensor: dict | None = None, seed: int = 0, formats: tuple[str, ...] = ("nc",),
     overwrite: bool = False, device: str = "cpu", planner_options: dict | None = None,
 ) -> PlanResult:
-    """Plan, sample and write; everything is checked before anything is written, and no output may be an input."""
+    """Plan, sample and write; everything is checked before anything is written, and no output may be an input.
+
+    ``sensor``: values that replace the scenario's ``sensor:`` (:class:`~auvplan.da.observe.Sensor`'s fields)."""
     output = Path(output)
     if output.suffix != ".nc":
         raise ConfigError(f"{output}: the paths file must end in .nc (waypoint files are written beside it)")
     targets = _targets(output, formats)
     inputs = {"field": Path(field_path), "scenario": Path(scenario_path), "checkpoint": checkpoint, "truth": truth}
     with files.claim(targets, inputs, overwrite):
-        return _plan(field_path, scenario_path, targets, checkpoint, planner, truth, obs_error, seed, formats, device, planner_options or {})
+        return _plan(field_path, scenario_path, targets, checkpoint, planner, truth, sensor or {}, seed, formats, device, planner_options or {})
 
 
-def _plan(field_path, scenario_path, targets: list[Path], checkpoint, planner, truth, obs_error, seed, formats, device,
+def _plan(field_path, scenario_path, targets: list[Path], checkpoint, planner, truth, sensor: dict, seed, formats, device,
           planner_options: dict) -> PlanResult:
     output = targets[0]
-    check_obs_error(obs_error)
+    scenario = with_sensor(Scenario.from_yaml(scenario_path), sensor)
     choice = choose(planner, checkpoint, **planner_options)
     field = load_field(field_path)
-    scenario = Scenario.from_yaml(scenario_path)
     truth_ds = open_dataset(truth) if truth is not None else None
-    paths, metrics = roll_out(field, scenario, choice, truth_ds, obs_error, seed, device, str(truth))
+    paths, metrics = roll_out(field, scenario, choice, truth_ds, seed, device, str(truth))
     inputs = {"field": Path(field_path), "scenario": Path(scenario_path)} | ({"checkpoint": choice.checkpoint} if checkpoint else {}) | (
         {"truth": Path(truth)} if truth else {})
-    options = {"planner": choice.name, "obs_error": obs_error, "seed": seed, "formats": list(formats)} | planner_options
+    options = {"planner": choice.name, "sensor": asdict(scenario.sensor), "seed": seed, "formats": list(formats)} | planner_options
     paths.attrs = files.provenance("plan", options, inputs) | paths.attrs
     validate_paths(paths, output)
     return PlanResult(paths, metrics, _write(paths, metrics, targets))
 
 
-def check_obs_error(obs_error: float) -> None:
-    """Refuse a negative or non-finite observation error (°C)."""
-    if not (np.isfinite(obs_error) and obs_error >= 0):
-        raise ConfigError(f"--obs-error must be a non-negative number, got {obs_error}")
+def with_sensor(scenario: Scenario, given: dict) -> Scenario:
+    """``scenario`` with the sensor values ``given`` (:class:`Sensor` field → value; None: the scenario's), checked."""
+    sensor = replace(scenario.sensor, **{key: value for key, value in given.items() if value is not None})
+    return replace(scenario, sensor=validated(sensor, f"{scenario.source}: sensor", prefix="sensor."))
 
 
-def roll_out(field: xr.Dataset, scenario: Scenario, choice: Choice, truth: xr.Dataset | None, obs_error: float, seed: int,
+def roll_out(field: xr.Dataset, scenario: Scenario, choice: Choice, truth: xr.Dataset | None, seed: int,
              device: str = "cpu", truth_source: str = "truth") -> tuple[xr.Dataset, dict[str, dict[str, float]]]:
     """The paths of a chosen planner on a loaded, validated field (the work of :func:`run`, without files).
 
     Returns the paths dataset (without provenance) and the Table-5 metrics; ``truth`` (an opened
-    dataset, or None for the forecast field) gives ``temp_obs``.
+    dataset, or None for the forecast field) gives ``temp_obs``, as the scenario's sensor measures it.
     """
     env = FleetEnv(field, scenario, n_envs=1, seed=seed)
     truth_temp = _truth_covering(field, truth, truth_source) if truth is not None else None
     result = rollout(env, choice.build(env, seed, device))
-    paths = paths_dataset(result, env, field, truth_temp if truth_temp is not None else field.temp, obs_error, np.random.default_rng(seed + 1))
+    paths = paths_dataset(result, env, field, truth_temp if truth_temp is not None else field.temp, scenario.sensor, np.random.default_rng(seed + 1))
     paths.attrs.update(
         planner=choice.label, scenario=scenario.name, obs_source=FORECAST_SOURCE if truth is None else "truth",
         scenario_json=json.dumps(plain(asdict(scenario))), run_seed=seed if choice.run_seed is None else choice.run_seed,
@@ -124,13 +127,13 @@ def _targets(output: Path, formats: tuple[str, ...]) -> list[Path]:
 
 
 def paths_dataset(
-    result: Rollout, env: FleetEnv, field: xr.Dataset, measured: xr.DataArray, obs_error: float, rng: np.random.Generator
+    result: Rollout, env: FleetEnv, field: xr.Dataset, measured: xr.DataArray, sensor: Sensor, rng: np.random.Generator
 ) -> xr.Dataset:
     """The CF trajectory dataset of a rollout (see the module docstring)."""
     track = result.track
     n_auv, n_step = track["lon"].shape
     times = np.broadcast_to(field.time.values[result.frames][None], (n_auv, n_step))
-    temp_obs = ObsModel(obs_error).simulate(measured, times, track["depth"], track["lat"], track["lon"], rng)
+    temp_obs = sensor.measure(measured, times, track["depth"], track["lat"], track["lon"], rng)
     dims = PATHS_DIMS
     moved = np.arange(n_step) > 0
     data = {
@@ -143,7 +146,8 @@ def paths_dataset(
                 "units": "degC",
                 "standard_name": str(measured.attrs.get("standard_name", "sea_water_temperature")),  # the kind sampled from
                 "long_name": "sampled temperature",
-                "obs_error_degC": obs_error,
+                **sensor.attrs(),
+                **_assumed_error(field),
                 "coordinates": "time lat lon depth",
             },
         ),
@@ -167,6 +171,11 @@ def paths_dataset(
     attrs = {"featureType": "trajectory", "Conventions": CONVENTIONS, "title": "AUV sampling paths (auvplan plan)", "auvplan_format": PATHS_FORMAT,
              "step_hours": env.dt_h}
     return files.with_encoding(xr.Dataset(data, coords=coords, attrs=attrs), {"time": {"units": "hours since 2000-01-01 00:00:00"}})
+
+
+def _assumed_error(field: xr.Dataset) -> dict[str, float]:
+    """The observation error the field's information tables assumed (what info planners valued a sample by), if any."""
+    return {"assumed_obs_error_degC": float(field["info_gain"].attrs["obs_error"])} if "info_gain" in field else {}
 
 
 def _flag(long_name: str, meanings: str) -> dict:

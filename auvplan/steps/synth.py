@@ -5,6 +5,10 @@
 * ``currents.nc`` — CORAv2-like: 1/10°, daily, ``u``/``v`` with CF standard names on
   ``latitude``/``longitude``, land as ``_FillValue``;
 * ``truth.nc`` and ``ensemble.nc`` — auvplan's own layouts (docs/formats.md), land NaN.
+
+Every file records the forecast's RMSE against the truth; truth.nc also says how knowable the
+truth is to the ensemble (:mod:`auvplan.da.calibration`: ``knowability_span_share``,
+``knowability_rmse_over_spread`` and both per layer).
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ import xarray as xr
 
 from auvplan import files
 from auvplan.contracts import CF_COORDINATES, CONVENTIONS, SYNTH_FILES
+from auvplan.da.calibration import knowability
 from auvplan.ocean.synth import SynthConfig, SyntheticOcean, bathymetry_path, forecast_rmse, simulate
 from auvplan.schema import validated
 
@@ -63,7 +68,7 @@ def layouts(ocean: SyntheticOcean) -> dict[str, tuple[xr.Dataset, dict]]:
 
 def run(
     out_dir: Path, config: SynthConfig, *, overwrite: bool = False, on_stage: Callable[[str], None] | None = None
-) -> tuple[dict[Path, tuple[list[str], str]], float]:
+) -> tuple[dict[Path, tuple[list[str], str]], dict[str, float]]:
     """Simulate and write the four files into ``out_dir``.
 
     ``on_stage(name)`` is called after each simulation stage and each file written.
@@ -72,8 +77,9 @@ def run(
     -------
     written
         Path → (variables, shape description) of each file.
-    rmse
-        The forecast's layer-mean RMSE against the truth, °C (also in the files' attributes).
+    summary
+        ``forecast_rmse`` (the forecast's layer-mean RMSE against the truth, °C), ``span_share`` and
+        ``rmse_over_spread`` (:func:`auvplan.da.calibration.knowability`); also in the files' attributes.
     """
     validated(config, "synth config")
     out_dir = Path(out_dir)
@@ -82,8 +88,8 @@ def run(
         return _write(targets, config, on_stage)
 
 
-def _write(targets: list[Path], config: SynthConfig, on_stage) -> tuple[dict[Path, tuple[list[str], str]], float]:
-    datasets, rmse = simulated(config, on_stage)
+def _write(targets: list[Path], config: SynthConfig, on_stage) -> tuple[dict[Path, tuple[list[str], str]], dict[str, float]]:
+    datasets, summary = simulated(config, on_stage)
     written = {}
     for target in targets:
         ds = datasets[target.name]
@@ -92,16 +98,18 @@ def _write(targets: list[Path], config: SynthConfig, on_stage) -> tuple[dict[Pat
             on_stage(f"wrote {target.name}")
         variables = [str(v) for v in ds.data_vars]
         written[target] = (variables, " × ".join(f"{d} {n}" for d, n in ds[variables[0]].sizes.items()))
-    return written, rmse
+    return written, summary
 
 
-def simulated(config: SynthConfig, on_stage=None) -> tuple[dict[str, xr.Dataset], float]:
+def simulated(config: SynthConfig, on_stage=None) -> tuple[dict[str, xr.Dataset], dict[str, float]]:
     """The synthetic ocean in its file layouts with provenance, each variable in the encoding of its file
-    (:func:`layouts`; the work of :func:`run`, without files), and the forecast's layer-mean RMSE against the truth, °C."""
+    (:func:`layouts`; the work of :func:`run`, without files), and :func:`run`'s summary."""
     ocean = simulate(config, on_stage)
     rmse = forecast_rmse(ocean)
-    attrs = files.provenance("synth", asdict(config), {"bathymetry": bathymetry_path()}) | {"forecast_rmse_degC": rmse}
+    known = knowability(ocean.ensemble.temp.values, ocean.truth.temp.values)
+    attrs = files.provenance("synth", asdict(config), {"bathymetry": bathymetry_path()}) | {"forecast_rmse_degC": rmse, "nature": config.nature}
     datasets = {name: files.with_encoding(ds, encoding) for name, (ds, encoding) in layouts(ocean).items()}
     for ds in datasets.values():
         ds.attrs.update(attrs)
-    return datasets, rmse
+    datasets["truth.nc"].attrs.update(known.attrs())
+    return datasets, {"forecast_rmse": rmse, "span_share": known.span_share, "rmse_over_spread": known.rmse_over_spread}

@@ -1,5 +1,6 @@
 """The filter table: names, parameters and their problems, unknown names refused, a new filter registered."""
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -10,6 +11,7 @@ from typer.testing import CliRunner
 
 from auvplan.cli import app
 from auvplan.da.methods import FILTERS, Filter, Letkf, LocalParticleFilter, ParticleFilter, make_filter, name_of
+from auvplan.da.observe import Sensor
 from auvplan.da.window import Observations, Settings, run_window
 from auvplan.errors import ConfigError
 
@@ -34,13 +36,14 @@ def test_make_filter_takes_the_options_each_filter_has_and_refuses_the_others():
     assert make_filter("lpf", **local, jitter=0.2) == LocalParticleFilter(0.3, 20.0, 50.0, 0.2)
     assert make_filter("letkf", **local, inflation=1.1) == Letkf(0.3, 20.0, 50.0, 1.1)
     assert make_filter("pf", obs_error=0.3, jitter=0.2, resampling="residual") == ParticleFilter(0.3, 0.2, "residual")
-    with pytest.raises(ConfigError, match=r"^method: inflation: not a parameter of filter 'lpf' \(its parameters: obs_error, localiz"):
+    with pytest.raises(ConfigError, match=r"^method: inflation: not a parameter of filter 'lpf' \(its parameters: obs_error, rtps, "):
         make_filter("lpf", inflation=2.0)
     with pytest.raises(ConfigError, match=r"^--method pf: localization_km: not a parameter of filter 'pf'"):
         make_filter("pf", "--method pf", localization_km=20.0)
     assert [name_of(make_filter(name)) for name in FILTERS] == list(FILTERS)
     assert Settings(make_filter("letkf")).options() == {"method": "letkf", "obs_error": 0.1, "localization_km": 50.0,
-                                                        "localization_m": 100.0, "inflation": 1.0, "propagation": True}
+                                                        "localization_m": 100.0, "inflation": 1.0, "rtps": 0.0, "adaptive_inflation": False,
+                                                        "propagation": True, "sensor": dataclasses.asdict(Sensor())}
 
 
 def test_problems_name_their_key():

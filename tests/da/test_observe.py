@@ -1,9 +1,10 @@
 import numpy as np
 import pandas as pd
+import pytest
 import xarray as xr
 
 from auvplan.da.methods import FILTERS, make_filter
-from auvplan.da.observe import ObsModel, sample
+from auvplan.da.observe import ObsModel, Sensor, sample
 
 
 def linear_field(nan_corner=False):
@@ -39,14 +40,38 @@ def test_leading_member_dimension():
     np.testing.assert_allclose(out[1] - out[0], 1.0)
 
 
-def test_the_observation_model_is_the_operator_plus_its_noise_and_the_filters_r():
-    field = linear_field()
-    points = (np.array([field.time.values[0], field.time.values[1]]), np.array([5.0, 12.0]), np.array([15.2, 15.4]), np.array([112.1, 112.3]))
+def test_the_filters_r_is_its_observation_model():
     model = ObsModel(0.3)
-    simulated = model.simulate(field, *points, np.random.default_rng(7))
-    noise = np.random.default_rng(7).normal(0.0, 0.3, 2)
-    np.testing.assert_allclose(simulated, sample(field, *points) + noise, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(model.variances(3), [0.09, 0.09, 0.09])
     for name in FILTERS:
-        assert make_filter(name, obs_error=0.3).obs_model == model  # the filter's R is the model a twin experiment simulates with
-    assert ObsModel(0.0).simulate(field, *points, np.random.default_rng(7)).tolist() == sample(field, *points).tolist()
+        assert make_filter(name, obs_error=0.3).obs_model == model
+
+
+def test_a_sensor_without_position_error_is_the_operator_plus_bias_and_noise():
+    field = linear_field()
+    points = (np.array([field.time.values[0], field.time.values[1]]), np.array([5.0, 12.0]), np.array([15.2, 15.4]), np.array([112.1, 112.3]))
+    sensor = Sensor(noise=0.3, bias=0.2, position_error_m=0.0, depth_error_m=0.0)
+    measured = sensor.measure(field, *points, np.random.default_rng(7))
+    noise = np.random.default_rng(7).normal(0.0, 0.3, 2)
+    np.testing.assert_allclose(measured, sample(field, *points) + 0.2 + noise, rtol=0, atol=1e-12)
+    exact = Sensor(noise=0.0, position_error_m=0.0, depth_error_m=0.0)
+    assert exact.measure(field, *points, np.random.default_rng(7)).tolist() == sample(field, *points).tolist()
+
+
+def test_the_sensors_position_error_moves_where_it_samples():
+    field = linear_field()
+    n = 4000
+    points = (np.full(n, field.time.values[0]), np.full(n, 10.0), np.full(n, 15.5), np.full(n, 112.5))
+    here = sample(field, *points)
+    lost = Sensor(noise=0.0, position_error_m=5000.0, depth_error_m=0.0).measure(field, *points, np.random.default_rng(3))
+    # a linear field: the values spread by the field's gradient times the position error, centred where the AUV believes it is
+    assert lost.std() > 0 and abs(lost.mean() - here.mean()) < 3 * lost.std() / np.sqrt(n)
+    moved = Sensor(noise=0.0, position_error_m=0.0, depth_error_m=2.0).measure(field, *points, np.random.default_rng(3))
+    assert moved.std() > 0
+
+
+@pytest.mark.parametrize("values, key", [({"noise": -0.1}, "noise"), ({"noise": float("nan")}, "noise"), ({"bias": 50.0}, "bias"),
+                                         ({"position_error_m": -1.0}, "position_error_m"), ({"depth_error_m": float("inf")}, "depth_error_m")])
+def test_a_wrong_sensor_value_is_named(values, key):
+    problems = Sensor(**values).problems()
+    assert problems and problems[0].startswith(key)

@@ -140,3 +140,58 @@ def test_the_command_line_names_the_flag(tmp_path):
     assert result.exit_code == 2
     assert "command line: --hours: must be between" in result.output
     assert not (tmp_path / "o").exists()
+
+
+# the identical world's sums at the commit before the fraternal nature existed (5dd1aa3): its files keep their values
+IDENTICAL_PIN = {
+    ("truth", "temp"): (412979.4301693796, 10563418.383225149),
+    ("truth", "u"): (-1519.8268291163, 786.8882533015682),
+    ("forecast", "temp"): (249049.38110105402, 6400132.180421376),
+    ("ensemble", "temp"): (1647187.2480126661, 42070090.0570487),
+    ("ensemble", "v"): (5602.763332718376, 2676.005852079755),
+    ("currents", "u"): (-20096.126808672365, 8970.201190041887),
+}
+
+
+def test_the_identical_world_is_unchanged_by_the_fraternal_one():
+    ocean = simulate(SynthConfig(seed=3, resolution=0.5, layers=32, members=4, hours=24.0))
+    for (part, name), (total, squares) in IDENTICAL_PIN.items():
+        values = getattr(ocean, part)[name].values
+        np.testing.assert_allclose([np.nansum(values), np.nansum(values**2)], [total, squares], rtol=1e-9)
+
+
+def test_the_fraternal_truth_is_outside_the_members_span_and_shares_their_forecast():
+    from auvplan.da.calibration import knowability
+
+    config = SynthConfig(seed=3, resolution=0.5, layers=8, members=8, nature="fraternal")
+    fraternal = simulate(config)
+    identical = simulate(SynthConfig(**{**config.__dict__, "nature": "identical"}))
+    for part in ("forecast", "ensemble", "currents"):  # the forecast system's files are the same in both worlds
+        assert getattr(fraternal, part).identical(getattr(identical, part))
+    xr_identical = synth.identical_truth(config)
+    np.testing.assert_array_equal(xr_identical.temp.values, identical.truth.temp.values)
+    members = fraternal.ensemble.temp.values
+    twin, nature = knowability(members, identical.truth.temp.values), knowability(members, fraternal.truth.temp.values)
+    assert nature.span_share < 0.5 and nature.span_share < 0.75 * twin.span_share
+    assert nature.rmse_over_spread > twin.rmse_over_spread
+    land = np.isnan(identical.truth.temp.values)
+    np.testing.assert_array_equal(np.isnan(fraternal.truth.temp.values), land)  # the same coast and seabed
+    assert np.nanmax(np.abs(fraternal.truth.temp.values - identical.truth.temp.values)) > 0.1
+
+
+def test_the_nature_runs_grid_is_averaged_back_block_by_block():
+    values = np.arange(36.0).reshape(6, 6)
+    values[0, 0] = np.nan
+    np.testing.assert_allclose(synth.block_mean(values, 3), [[np.nanmean(values[:3, :3]), values[:3, 3:].mean()],
+                                                             [values[3:, :3].mean(), values[3:, 3:].mean()]])
+    grid = synth.make_grid(*synth.grid_axes((112.0, 113.0), (15.0, 16.0), 0.5), np.array([0.0, 50.0]))
+    fine = synth.refined(grid, 3)
+    assert fine.mask.shape == (2, 9, 9) and np.allclose(synth.block_mean(np.tile(fine.lon, (9, 1)), 3)[0], grid.lon)
+
+
+def test_a_wrong_nature_is_one_line(tmp_path):
+    result = CliRunner().invoke(app, ["synth", str(tmp_path / "o"), "--nature", "cousin"])
+    assert result.exit_code == 2 and "cousin" in result.output
+    assert not (tmp_path / "o").exists()
+    with pytest.raises(ConfigError, match="fraternal.refinement"):
+        validated(SynthConfig(nature="fraternal", fraternal=synth.NatureConfig(refinement=0)), "synth")

@@ -8,7 +8,7 @@ import yaml
 from typer.testing import CliRunner
 
 from auvplan.cli import app
-from auvplan.da.observe import ObsModel
+from auvplan.da.observe import Sensor
 from auvplan.da.window import Observations, Settings, no_observations, run_window
 from auvplan.errors import ConfigError, InputError
 from auvplan.loaders import load_prior, truth_on
@@ -103,7 +103,7 @@ def test_water_sampled_in_one_window_is_worth_less_in_the_next(two_windows):
     lon, lat = np.full(6, 114.5), np.linspace(16.0, 18.5, 6)  # a north-south line of samples in the last frame of window 0
     when = np.full(6, first.time.values[-1])
     depth = np.full(6, float(prior.depth.values[1]))
-    values = ObsModel(0.1).simulate(cycle._window(truth, 0), when, depth, lat, lon, np.random.default_rng(1))
+    values = Sensor(noise=0.1).measure(cycle._window(truth, 0), when, depth, lat, lon, np.random.default_rng(1))
     analysis = run_window(first, Observations(when, depth, lat, lon, values), settings, np.random.default_rng(2))
     carried = run_window(second, no_observations(), settings, np.random.default_rng(3), initial_increment=analysis.final_increment,
                          keep_members=True)

@@ -58,7 +58,8 @@ def test_every_planner_from_the_cli(tmp_path, inputs, how):
 
 
 def test_paths_round_trip_and_follow_cf(tmp_path, inputs):
-    result = plan.run(inputs["field"], inputs["scenario"], tmp_path / "p.nc", planner="greedy", truth=inputs["truth"], obs_error=0.0)
+    result = plan.run(inputs["field"], inputs["scenario"], tmp_path / "p.nc", planner="greedy", truth=inputs["truth"],
+                      sensor={"noise": 0.0, "position_error_m": 0.0, "depth_error_m": 0.0})
     back = xr.open_dataset(tmp_path / "p.nc")
     xr.testing.assert_allclose(back.drop_vars("auv"), result.paths.drop_vars("auv"))
     assert list(back.trajectory.values) == [0, 1] and list(back.auv.values) == ["auv_0", "auv_1"]
@@ -69,6 +70,7 @@ def test_paths_round_trip_and_follow_cf(tmp_path, inputs):
     assert back.bearing.attrs["standard_name"] == "platform_orientation" and back.bearing.attrs["units"] == "degree"
     assert back.depth.attrs["positive"] == "down" and back.lon.attrs["units"] == "degrees_east"
     assert back.attrs["input_field_sha256"] and back.attrs["input_truth_sha256"] and back.attrs["obs_source"] == "truth"
+    assert back.temp_obs.attrs["sensor_noise_degC"] == 0.0 and back.temp_obs.attrs["sensor_position_error_m"] == 0.0
     # without noise, temp_obs is the truth at the samples: the synthetic truth is the field's temp + 1
     truth = xr.open_dataset(inputs["truth"]).temp
     expected = sample(truth, back.time.values, back.depth.values, back.lat.values, back.lon.values)
@@ -86,7 +88,7 @@ def test_compass_bearings_turn_clockwise_from_north():
 
 
 def test_observation_noise_and_the_forecast_fallback(tmp_path, inputs):
-    noisy = plan.run(inputs["field"], inputs["scenario"], tmp_path / "a.nc", planner="greedy", obs_error=0.5, seed=1).paths
+    noisy = plan.run(inputs["field"], inputs["scenario"], tmp_path / "a.nc", planner="greedy", sensor={"noise": 0.5}, seed=1).paths
     assert noisy.attrs["obs_source"] == "forecast field"
     residual = noisy.temp_obs.values - 25.0  # the hand-made field's temperature is 25 everywhere
     assert 0.3 < residual.std() < 0.7
@@ -145,5 +147,5 @@ def test_outputs_and_truth_are_checked(tmp_path, inputs):
     shifted = tmp_path / "late.nc"
     xr.open_dataset(inputs["truth"]).assign_coords(time=lambda d: d.time + np.timedelta64(365, "D")).to_netcdf(shifted)
     assert_refused(invoke(inputs, tmp_path / "out.nc", "--planner", "random", "--truth", shifted), "does not cover the field's frames", tmp_path)
-    assert_refused(invoke(inputs, tmp_path / "out.nc", "--planner", "random", "--obs-error", "nan"), "--obs-error", tmp_path)
+    assert_refused(invoke(inputs, tmp_path / "out.nc", "--planner", "random", "--sensor-noise", "nan"), "--sensor-noise", tmp_path)
     assert_refused(invoke(inputs, tmp_path / "out.nc", "--checkpoint", inputs["checkpoint"], "--device", "tpu"), "--device", tmp_path)
