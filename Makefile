@@ -21,7 +21,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 lint: $(STAMP)
-	$(BIN)/ruff check auvplan tests benchmarks
+	$(BIN)/ruff check auvplan tests benchmarks experiments
 
 test: lint
 	$(BIN)/python -m pytest -q
@@ -45,7 +45,7 @@ LEARNING_JOBS ?= 2
 LEARNING_SCENARIO ?= examples/scenarios/table4.yaml
 LEARNING_WORK ?= learning
 learning: $(STAMP)
-	$(BIN)/python -m benchmarks.learning --work $(LEARNING_WORK) --minutes $(LEARNING_MINUTES) --jobs $(LEARNING_JOBS) \
+	$(BIN)/python -m experiments.learning --work $(LEARNING_WORK) --minutes $(LEARNING_MINUTES) --jobs $(LEARNING_JOBS) \
 	    --train-scenario $(LEARNING_SCENARIO)
 
 # --- suite: every planner's analysis gain over random on unseen synthetic oceans (issue #22) ---
@@ -55,7 +55,7 @@ SUITE_OCEANS ?= 8
 SUITE_WORK ?= results-suite
 SUITE_ARGS ?=
 suite: $(STAMP)
-	OMP_NUM_THREADS=1 PYTHONPATH=. $(BIN)/python -m benchmarks.suite --work $(SUITE_WORK) --oceans $(SUITE_OCEANS) $(SUITE_ARGS)
+	OMP_NUM_THREADS=1 PYTHONPATH=. $(BIN)/python -m experiments.suite --work $(SUITE_WORK) --oceans $(SUITE_OCEANS) $(SUITE_ARGS)
 
 # --- demo: the whole pipeline on the built-in synthetic ocean (minutes on 2 cores) ----------
 # The learned planner is trained on the value of information (DEMO_SCENARIO: r_info, the sampling term paid on its own)

@@ -1,4 +1,4 @@
-"""Benchmark of issues #6 and #14: assimilation at paper size, today's code against the reference, and Lorenz-96.
+"""Assimilation at paper size, today's code against a reference commit, and Lorenz-96.
 
 Paper size: 64 members on 32 × 51 × 51 (0.1°), 21 frames, 5 AUVs on random paths sampling the
 truth, with propagation: ``auvplan synth --resolution 0.1 --members 64``, ``prep``, ``plan

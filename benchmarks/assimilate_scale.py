@@ -1,4 +1,4 @@
-"""Benchmark of issue #14: one analysis step at 20× the paper's cells with 1,000 observations, time and peak memory.
+"""One analysis step at 20× the paper's cells with 1,000 observations, time and peak memory.
 
 The grid: 32 layers (the synthetic ocean's depths) × 228 × 228 cells of 0.1° (20 × the paper's
 32 × 51 × 51), a shelf of land in one corner; ``--members`` random members. The observations: a

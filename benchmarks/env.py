@@ -1,4 +1,4 @@
-"""Benchmark of issue #3: environment agent-steps per second, vectorised against a per-agent loop.
+"""Environment agent-steps per second, vectorised against a per-agent loop.
 
 A paper-size field (32 layers × 51 × 51 at 0.1°, 21 frames, currents, the ensemble tables of
 ``r_info`` from 16 members) from the synthetic ocean, the scenario-3 obstacles with five AUVs,

@@ -1,4 +1,4 @@
-"""Benchmark of issue #5: time to plan 5 AUVs × 21 steps with the paper-size GE-D3QN network.
+"""Time to plan 5 AUVs × 21 steps with the paper-size GE-D3QN network.
 
 A paper-size field (3 × 32 × 51 × 51 global input, 0.1°) from the synthetic ocean, the
 Table-4 fleet, an (untrained) paper-size GE-D3QN checkpoint written and loaded as

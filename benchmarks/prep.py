@@ -1,4 +1,4 @@
-"""Benchmark of issue #2: prep of a paper-size input and synth of the default ocean.
+"""Prep of a paper-size input and synth of the default ocean: wall time and peak memory.
 
 Prints wall time and peak resident memory of each, measured in a fresh child process so the
 figure includes everything the command really holds (interpreter, libraries, HDF5 buffers).

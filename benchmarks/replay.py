@@ -1,4 +1,4 @@
-"""Benchmark of issue #4: replay memory per transition and for 1e6 transitions at paper size.
+"""Replay memory per transition and for 1e6 transitions at paper size.
 
     .venv/bin/python benchmarks/replay.py
 

@@ -1,4 +1,4 @@
-"""Benchmark of issue #8: prep of a field larger than the workers' memory, assimilation on 1 and 2 workers.
+"""Prep of a field larger than the workers' memory, assimilation on 1 and 2 workers.
 
 1. A forecast with ``--scale`` × the paper's cells (default 20: 32 layers × 228 × 228 instead of
    32 × 51 × 51; 11 frames, currents on the same grid), stored as CMEMS stores it (netCDF chunks

@@ -1,4 +1,4 @@
-"""Benchmark of issue #24: the command line's start-up, ``auvplan --help`` against a bare ``import typer, rich``.
+"""The command line's start-up, ``auvplan --help`` against a bare ``import typer, rich``.
 
 Both run as fresh processes, alternately (A B A B …), after a warm-up; the figure is the median
 wall time of each and the median of the pairwise ratios. Target: ≤ 2×.

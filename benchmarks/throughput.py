@@ -1,4 +1,4 @@
-"""Benchmark of issue #25: episodes and gradient steps per minute of a ``cpu.yaml`` training run, and
+"""Episodes and gradient steps per minute of a ``cpu.yaml`` training run, and
 where its time goes, for this checkout and a baseline commit in the same invocation.
 
 Each run is an ordinary ``auvplan train`` run (:func:`auvplan.agents.runs.run`, the code's own

@@ -1,4 +1,4 @@
-"""Benchmark of issue #12: one GE-D3QN update (and each other core's) at demo and paper size,
+"""One GE-D3QN update (and each other core's) at demo and paper size,
 today's float32 form against the fast forms, in the same run.
 
 - ``fp32 (old)``: float32, contiguous NCDHW tensors, the target network re-encoding the 21

@@ -1,4 +1,4 @@
-"""Benchmark of issue #26 (item 3): the vectorised adapters against one environment per fleet.
+"""The vectorised adapters against one environment per fleet: env-steps per second.
 
 Table 4's fleet (five AUVs, currents) on the demo field (the synthetic ocean of seed 0 at 1/6°:
 32 layers × 31 × 31, 21 frames), random actions, one thread. In one process, env-steps per second

@@ -1,6 +1,7 @@
 """The import rules of docs/architecture.md, checked on the source: cli → steps → library → contracts/schema/errors."""
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -91,3 +92,23 @@ def test_no_circle_of_imports():
         if name not in state:
             walk(name)
     assert not circles, circles
+
+
+ROOT = PACKAGE.parent
+SCRIPTS = sorted((ROOT / "benchmarks").glob("*.py")) + sorted((ROOT / "experiments").glob("*.py"))
+
+
+@pytest.mark.parametrize("path", SCRIPTS, ids=lambda p: str(p.relative_to(ROOT)))
+def test_benchmarks_and_experiments_say_what_they_measure_first(path):
+    """A script's first line (its ``--help`` description) says what it measures, not which issue asked for it."""
+    summary = (ast.get_docstring(ast.parse(path.read_text())) or "").split("\n")[0]
+    assert summary, f"{path.name} has no module docstring"
+    assert not re.search(r"\bissues? #?\d|#\d", summary, re.IGNORECASE), f"{path.name}: {summary!r}"
+
+
+@pytest.mark.parametrize("path", SCRIPTS, ids=lambda p: str(p.relative_to(ROOT)))
+def test_experiments_share_only_their_common_modules_and_benchmarks_import_none(path):
+    """An experiment imports another only through experiments.common and experiments.oracle; a speed benchmark imports none."""
+    shared = ("experiments.common", "experiments.oracle") if path.parent.name == "experiments" else ()
+    used = {name for name in imports(path, "experiments") if not name.startswith(shared)}
+    assert not used, f"{path.relative_to(ROOT)} imports {sorted(used)}"

@@ -1,6 +1,6 @@
 """The serial ensemble square-root update (Whitaker & Hamill 2002), one sample at a time: the
 exact drop of the ensemble's error variance that a sample brings given the samples before it,
-localised as the filters localise. ``info-greedy`` scores moves with it; the benchmarks' oracle and
+localised as the filters localise. ``info-greedy`` scores moves with it; the experiments' oracle and
 serial greedy run it on the full ensemble (and the truth).
 
 A sample at cell ``c`` and frame ``k`` informs the water cells within ``radius_km`` horizontally and

@@ -7,7 +7,7 @@ learner's reward.
 The default ``info_score: tables`` (:mod:`auvplan.env.info`) is a fast approximation of the same drop: it keeps only
 each earlier sample's anomaly at its own point, so where two samples' supports overlap in part it errs (it overpays
 samples 1–1.5 radii from their nearest earlier one by ~1.44×), and it ranks path sets by the lpf's variance drop with
-Spearman ρ 0.77 against the serial score's 0.98 (``benchmarks/info_fidelity.py``). ``serial`` keeps the whole
+Spearman ρ 0.77 against the serial score's 0.98 (``experiments/info_fidelity.py``). ``serial`` keeps the whole
 anomaly field of every environment (``(n_envs, T, L, H, W, K)`` float32: 39 MiB an environment for the demo's
 field) and updates the sample's support in one compiled pass per sample (~0.2 ms on the demo's grid): an ``info`` step of
 8 environments is ~9× slower than with the tables (``benchmarks/env.py``). As the learner's reward it trained learners

@@ -125,7 +125,7 @@ def twin_scores(prior: xr.Dataset, path_sets: list[tuple[str, xr.Dataset]], sett
     """Each path set's analysis RMSE (°C) against ``twins`` twin truths: member ``j`` of the prior in turn is the
     truth and the other members its prior, and each set's samples are taken again from member ``j`` at the same
     places and times (with the observation error) — a perfect-model twin experiment of each plan, which needs no
-    truth. Planners that read the prior's ensemble tables saw member ``j`` among the others (benchmarks/twins.py
+    truth. Planners that read the prior's ensemble tables saw member ``j`` among the others (experiments/twins.py
     ``--own-fields`` measures what that is worth). ``on_frame`` as in :func:`analyse`, over all the twins."""
     resampled = [(source, paths.drop_vars("temp_obs", errors="ignore")) for source, paths in path_sets]
     scores = np.empty((len(path_sets), twins))

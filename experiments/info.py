@@ -1,15 +1,15 @@
-"""Benchmark of issue #13: analysis RMSE of planners that target the gradient, the value of
+"""Analysis RMSE of planners that target the gradient, the value of
 information (``r_info``) and the truth, on several synthetic oceans.
 
 For each seed: ``auvplan synth DIR/oceanS --seed S``; ``auvplan prep … --ensemble`` → field.nc;
 Table 4's fleet planned by random (3 seeds), lawnmower, greedy (gradient), info-greedy and
-the oracle (benchmark only, :mod:`benchmarks.oracle`: truth-aware sequential greedy on the serial update with the true
+the oracle (experiment only, :mod:`experiments.oracle`: truth-aware sequential greedy on the serial update with the true
 innovations; until issue #22's rework of ``r_info`` it was info-greedy on the prior mean's squared error), plus learned checkpoints given as
 ``--checkpoint LABEL=PATTERN`` (``{seed}`` in the pattern is the ocean's seed); every path set
 assimilated with the lpf (32 members) and scored. Prints mean ± 95 % CI over the oceans, the
 improvement over random and each planner's share of the oracle's improvement.
 
-    PYTHONPATH=. .venv/bin/python -m benchmarks.info --work bench-info --seeds 0 1 2 \\
+    PYTHONPATH=. .venv/bin/python -m experiments.info --work bench-info --seeds 0 1 2 \\
         --checkpoint "GE-D3QN info=runs/info-{seed}/checkpoint.pt"
 
 Targets: info-greedy ≥ 12 % better than random and better than greedy; GE-D3QN trained with
@@ -26,24 +26,13 @@ import numpy as np
 import xarray as xr
 
 from auvplan import planners
-from auvplan.ocean.synth import SynthConfig
 from auvplan.stats import mean_ci
-from auvplan.steps import assimilate, plan, prep, synth
-from benchmarks.oracle import oracle_factory
+from auvplan.steps import assimilate, plan
+from experiments.common import MEMBERS, SCENARIO, ocean
+from experiments.oracle import oracle_factory
 
-SCENARIO = Path(__file__).parents[1] / "examples" / "scenarios" / "table4.yaml"
 RANDOM_SEEDS = (0, 1, 2)
 BASELINES = ("lawnmower", "greedy", "info-greedy")
-
-
-def ocean(work: Path, seed: int) -> Path:
-    """The synthetic ocean of ``seed`` and its field.nc (with ensemble tables), made once."""
-    folder = work / f"ocean{seed}"
-    if not (folder / "ensemble.nc").exists():
-        synth.run(folder, SynthConfig(seed=seed), overwrite=True)
-    if not (folder / "field.nc").exists():
-        prep.run(folder / "forecast.nc", folder / "field.nc", currents=folder / "currents.nc", ensemble=folder / "ensemble.nc", overwrite=True)
-    return folder
 
 
 def path_sets(folder: Path, seed: int, checkpoints: dict[str, str], done: set[str]) -> dict[str, list[Path]]:
@@ -53,9 +42,9 @@ def path_sets(folder: Path, seed: int, checkpoints: dict[str, str], done: set[st
     field, truth = folder / "field.nc", folder / "truth.nc"
     jobs = [(f"random-{s}", "random", None, s) for s in RANDOM_SEEDS] + [(name, name, None, 0) for name in (*BASELINES, "oracle")]
     jobs += [(label, None, Path(pattern.format(seed=seed)), 0) for label, pattern in checkpoints.items()]
-    if "oracle" not in done:  # benchmark only, registered for this process (it loads the ensemble and the truth)
+    if "oracle" not in done:  # experiment only, registered for this process (it loads the ensemble and the truth)
         with xr.open_dataset(field) as ds:
-            planners.BASELINES["oracle"] = oracle_factory(folder, ds.load(), 32)
+            planners.BASELINES["oracle"] = oracle_factory(folder, ds.load(), MEMBERS)
     sets: dict[str, list[Path]] = {}
     for label, planner, checkpoint, s in jobs:
         if label.split("-")[0] in done or label in done:
@@ -74,7 +63,7 @@ def scores(folder: Path, sets: dict[str, list[Path]]) -> dict[str, float]:
     paths = [p for group in sets.values() for p in group]
     if not paths:
         return {}
-    scored = assimilate.run(folder / "ensemble.nc", paths[0], folder / "analysis.nc", truth_path=folder / "truth.nc", members=32,
+    scored = assimilate.run(folder / "ensemble.nc", paths[0], folder / "analysis.nc", truth_path=folder / "truth.nc", members=MEMBERS,
                             compare=paths[1:], overwrite=True)
     by_path = {item.paths: item.score_analysis for item in scored}
     return {label: float(np.mean([by_path[p] for p in group])) for label, group in sets.items()}

@@ -1,4 +1,4 @@
-"""Tuning figure of issue #22: how the information reward is composed, for info-greedy (and greedy on the same reward).
+"""How the information reward is composed, for info-greedy (and greedy on the same reward): a tuning figure.
 
 On oceans the evaluation suite does not use (synth seeds 201–203 by default), Table 4's fleet, lpf
 with 32 members: the analysis-RMSE gain over the mean of 3 random path sets of info-greedy when
@@ -7,7 +7,7 @@ without the current factor, without the distance term of ``r_collab``, or withou
 planner is told to use the scenario's composition here (``information_only`` is bypassed), so the
 rows compare the compositions themselves.
 
-    python -m benchmarks.composition [--seeds 201 202 203]
+    python -m experiments.composition [--seeds 201 202 203]
 """
 
 from __future__ import annotations
@@ -16,16 +16,15 @@ import argparse
 import json
 import time
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 
 import auvplan
 from auvplan.env import Scenario
 from auvplan.planners import info_greedy
+from experiments.common import INFO_SCENARIO, MEMBERS
 
-ROOT = Path(__file__).resolve().parents[1]
-BASE = Scenario.from_yaml(ROOT / "examples" / "scenarios" / "table4-info.yaml")
+BASE = Scenario.from_yaml(INFO_SCENARIO)
 EQ9 = replace(BASE.rewards, current_factor=True, k_collab=0.01)
 VARIANTS = {
     "Eq. 9 (current factor, k_collab 0.01)": EQ9,
@@ -47,7 +46,7 @@ def gains(seed: int) -> dict[str, float]:
             sets.append(auvplan.plan(field, replace(BASE, rewards=rewards), planner="info-greedy", truth=ocean["truth"]))
         finally:
             info_greedy.information_only = original
-    analysis = auvplan.assimilate(ocean["ensemble"], sets[0], truth=ocean["truth"], members=32, compare=sets[1:])
+    analysis = auvplan.assimilate(ocean["ensemble"], sets[0], truth=ocean["truth"], members=MEMBERS, compare=sets[1:])
     scores = [item["score"] for item in json.loads(analysis.attrs["compare"])]
     random = float(np.mean(scores[:3]))
     return {name: 100 * (random - score) / random for name, score in zip(VARIANTS, scores[3:])}

@@ -1,4 +1,4 @@
-"""Benchmark-only planning with the full ensemble (and the truth): a serial square-root ensemble
+"""Experiment-only planning with the full ensemble (and the truth): a serial square-root ensemble
 update, and the oracle planner built on it (issue #22). Not in the package's planner table.
 
 :class:`auvplan.da.serial.SerialEnsemble` (the serial ensemble square-root update, localised with the
@@ -148,7 +148,7 @@ BENCHMARK_PLANNERS = {"oracle": {}, "serial-greedy": {"truth": False}, "oracle-r
 
 def oracle_factory(folder: Path, field: xr.Dataset, members: int = 32, truth: bool = True, rollout: bool = False,
                    ensemble: str = "ensemble.nc", **options):
-    """A constructor ``(seed=) → OraclePlanner`` for ``auvplan.planners.BASELINES`` (registered at run time by the benchmarks):
+    """A constructor ``(seed=) → OraclePlanner`` for ``auvplan.planners.BASELINES`` (registered at run time by the experiments):
     the oracle, or with ``truth=False`` the prior-only serial greedy; with ``rollout`` their :class:`OracleRolloutPlanner`.
     The prior is ``folder/ensemble``'s first ``members`` members, the truth ``folder/truth.nc``."""
     return _constructor(*ensemble_and_truth(folder, field, members, ensemble), field, truth, rollout, **options)

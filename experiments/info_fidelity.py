@@ -1,17 +1,17 @@
-"""Fidelity of the information score (issue #22, item 1's measurement): does the score of a path set
+"""Fidelity of the information score: does the score of a path set
 rank path sets the way the filter's analysis does?
 
 For each ocean (``auvplan synth DIR/oceanS --seed S``, prepped with ``--ensemble``; seeds 0, 1, 2 by
-default, the oceans the earlier benchmarks used, never the suite's 100 and up) and Table 4's fleet:
+default, the oceans the earlier experiments used, never the suite's 100 and up) and Table 4's fleet:
 ``--random`` random path sets and the planned ones (lawnmower, greedy, info-greedy, info-rollout, and
-serial-greedy and the oracle of :mod:`benchmarks.oracle`). Each path set gets three scores, all from its samples in the
+serial-greedy and the oracle of :mod:`experiments.oracle`). Each path set gets three scores, all from its samples in the
 order the fleet takes them (the starts, then each step AUV by AUV):
 
 * ``r_info``: the sum of the environment's ``r_info`` (°C², before ``info_scale``), replayed through
   ``FleetEnv.sample_info`` — what info-greedy, info-rollout and the learner on ``sampling: info``
   optimise (the starts condition the later samples but are not scored, as in an episode);
 * ``serial``: the exact expected variance reduction of the serial square-root update on the full
-  ensemble (:class:`benchmarks.oracle.SerialEnsemble`, Gaussian taper of the filter's radii,
+  ensemble (:class:`experiments.oracle.SerialEnsemble`, Gaussian taper of the filter's radii,
   R-localised), prior-only;
 * ``truth serial``: the drop of the mean's squared error against the truth in the same serial update
   with the true values (what the oracle optimises; it needs the truth, so it is a reference only).
@@ -22,15 +22,15 @@ the analysis-RMSE gain over the prior (the paper's score, %). The table gives, p
 Spearman's rank correlation over the path sets of each ocean, as the mean over the oceans and per
 ocean.
 
-    PYTHONPATH=. .venv/bin/python -m benchmarks.info_fidelity --work results-fidelity --seeds 0 1 2 --random 12
+    PYTHONPATH=. .venv/bin/python -m experiments.info_fidelity --work results-fidelity --seeds 0 1 2 --random 12
 
-``--twins WORK`` scores instead the path sets that :mod:`benchmarks.twins` scored in expectation on a suite
+``--twins WORK`` scores instead the path sets that :mod:`experiments.twins` scored in expectation on a suite
 work folder (``WORK/oceanS/twins``: their tracks and their gains over random, averaged over the twin truths): per
 ocean, Spearman's ρ over the sets of ``r_info`` and of the serial update's drop with the expected gain, and over all
 oceans Pearson's r of each planner's score relative to info-greedy's with its gain minus info-greedy's — does a
 higher score than info-greedy's mean a higher expected gain?
 
-    PYTHONPATH=. .venv/bin/python -m benchmarks.info_fidelity --twins results-suite --seeds 100 101 102
+    PYTHONPATH=. .venv/bin/python -m experiments.info_fidelity --twins results-suite --seeds 100 101 102
 """
 
 from __future__ import annotations
@@ -48,8 +48,8 @@ from auvplan.da.serial import SerialEnsemble
 from auvplan.da.window import Settings
 from auvplan.env import FleetEnv, Scenario
 from auvplan.steps import assimilate
-from benchmarks.oracle import ensemble_and_truth, registered
-from benchmarks.suite import MEMBERS, SCENARIO, file_name, ocean, planned
+from experiments.common import MEMBERS, SCENARIO, file_name, ocean, planned
+from experiments.oracle import ensemble_and_truth, registered
 
 PLANNED = ("lawnmower", "greedy", "info-greedy", "info-rollout", "serial-greedy", "oracle")
 SCORES = ("r_info", "serial", "truth serial")
@@ -132,7 +132,7 @@ def table(per_ocean: dict[int, list[dict]]) -> str:
 
 
 def twin_rows(folder: Path) -> dict[str, dict[str, float]]:
-    """``{label: {"gain", "r_info", "serial"}}`` of the path sets :mod:`benchmarks.twins` scored on one suite ocean."""
+    """``{label: {"gain", "r_info", "serial"}}`` of the path sets :mod:`experiments.twins` scored on one suite ocean."""
     gains = json.loads((folder / "twins" / "gains.json").read_text())
     field = xr.open_dataset(folder / "field.nc").load()
     env = FleetEnv(field, Scenario.from_yaml(SCENARIO))
@@ -164,7 +164,7 @@ def main(argv=None) -> None:
     parser.add_argument("--work", type=Path, default=Path("results-fidelity"))
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--random", type=int, default=12, help="random path sets per ocean")
-    parser.add_argument("--twins", type=Path, help="a suite work folder scored by benchmarks.twins: score its path sets instead")
+    parser.add_argument("--twins", type=Path, help="a suite work folder scored by experiments.twins: score its path sets instead")
     args = parser.parse_args(argv)
     if args.twins:
         print(twin_table({seed: twin_rows(args.twins / f"ocean{seed}") for seed in args.seeds}))

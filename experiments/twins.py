@@ -1,4 +1,4 @@
-"""Planners scored in expectation over twin truths (issue #22): the same path sets against several truths per ocean.
+"""Planners scored in expectation over twin truths: the same path sets against several truths per ocean.
 
 One truth per ocean puts 2–4 points of noise on a path set's RMSE gain (where that truth's own errors happen to lie),
 more than the planners differ by. Here each of ``--truths`` members of an ocean's ensemble is the truth in turn
@@ -10,16 +10,16 @@ suite's, built from all members (member j is one of 32 there): every planner rea
 read them at plan time (info-greedy, info-rollout) see the truth's member in their prior covariance. With
 ``--own-fields`` each twin's field is prepped from its own prior instead (``prep --ensemble prior.nc``, ~1 min a twin)
 and every planner plans on it, so no planner sees the truth; results then go to ``twins-own-fields/``. The
-benchmark-only ``oracle`` and ``serial-greedy`` (``--planners``, :mod:`benchmarks.oracle`) are built per twin instead: their
+experiment-only ``oracle`` and ``serial-greedy`` (``--planners``, :mod:`experiments.oracle`) are built per twin instead: their
 ensemble is the twin's prior (the other members), the oracle's truth member j, so the oracle's tracks change with the truth.
 
 Per ocean and planner: the gain over the mean of the random sets, its mean and standard deviation over the
 truths, and the mean difference from info-greedy with a 95 % CI over the truths (paired by truth); over the
 oceans, the mean of the per-ocean expected differences with a 95 % CI, and with the oracle each planner's share of
-the oracle's mean expected gain. Oceans are a ``benchmarks.suite`` work folder's (``WORK/oceanS`` with field.nc and
+the oracle's mean expected gain. Oceans are a ``experiments.suite`` work folder's (``WORK/oceanS`` with field.nc and
 ensemble.nc, made there with ``auvplan synth --seed S`` and ``prep --ensemble`` where missing); results are kept in ``WORK/oceanS/twins/gains.json``.
 
-    PYTHONPATH=. .venv/bin/python -m benchmarks.twins --work results-suite --oceans 100 101 --truths 8 \\
+    PYTHONPATH=. .venv/bin/python -m experiments.twins --work results-suite --oceans 100 101 --truths 8 \\
         --checkpoint "GE-D3QN (info)=RUNS/ocean{seed}" --rollout "GE-D3QN + rollout=RUNS/ocean{seed}"
 """
 
@@ -36,11 +36,10 @@ import xarray as xr
 
 from auvplan.stats import mean_ci
 from auvplan.steps import assimilate, plan, prep
-from benchmarks.info import ocean  # the synthetic ocean of a seed with its field.nc, made once
-from benchmarks.oracle import registered
-from benchmarks.suite import SCENARIO, VARIANTS, figure, file_name
+from experiments.common import SCENARIO, VARIANTS, figure, file_name, ocean
+from experiments.oracle import registered
 
-TWIN_ORACLES = ("oracle", "serial-greedy")  # benchmarks.oracle's planners, built per twin from its prior and truth
+TWIN_ORACLES = ("oracle", "serial-greedy")  # experiments.oracle's planners, built per twin from its prior and truth
 
 
 def planner_runs(seed: int, args) -> dict[str, dict]:
@@ -106,7 +105,7 @@ def ocean_lock(folder: Path):
     try:
         os.close(os.open(lock, os.O_CREAT | os.O_EXCL))
     except FileExistsError:
-        raise SystemExit(f"{lock}: another benchmarks.twins run is working on this ocean (delete the file if none is)") from None
+        raise SystemExit(f"{lock}: another experiments.twins run is working on this ocean (delete the file if none is)") from None
     try:
         yield
     finally:
@@ -166,13 +165,13 @@ def share_of_oracle(results: dict[int, dict], labels: list[str]) -> None:
 
 def arguments(argv=None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--work", type=Path, required=True, help="a benchmarks.suite work folder (WORK/oceanS)")
+    parser.add_argument("--work", type=Path, required=True, help="a experiments.suite work folder (WORK/oceanS)")
     parser.add_argument("--oceans", type=int, nargs="+", default=[100, 101, 102])
     parser.add_argument("--truths", type=int, default=8, help="members 0 … N−1 of each ocean's ensemble, each the truth in turn")
     parser.add_argument("--random-seeds", type=int, default=3)
     parser.add_argument("--planners", nargs="+", default=["info-greedy"],
                         help="baseline planners (info-greedy is always scored), the suite's variants (info-greedy-serial, info-rollout-serial); "
-                             "also oracle and serial-greedy (benchmarks.oracle, per twin)")
+                             "also oracle and serial-greedy (experiments.oracle, per twin)")
     parser.add_argument("--checkpoint", action="append", default=[], type=lambda s: tuple(s.split("=", 1)),
                         help="LABEL=PATTERN of a learned planner, {seed} replaced by the ocean's seed")
     parser.add_argument("--rollout", action="append", default=[], type=lambda s: tuple(s.split("=", 1)),

@@ -1,6 +1,6 @@
-"""TorchRL's MAPPO and IQL on Table 4's fleet, through the PettingZoo adapter's small observation (issue #26, item 2).
+"""TorchRL's MAPPO and IQL on Table 4's fleet, through the PettingZoo adapter's small observation.
 
-A documented example as much as a benchmark: TorchRL's ``PettingZooWrapper`` over
+A documented example as much as an experiment: TorchRL's ``PettingZooWrapper`` over
 ``auvplan.env.pettingzoo.parallel_env(..., observation="local")`` (each AUV observes the frame index,
 its 5 × 5 × 5 patch and its self state: 383 numbers, against 92,639 with the field per agent), the
 field held once in :class:`~auvplan.agents.encoders.FleetEncoder` (GE-D3QN's global and local CNNs,
@@ -17,23 +17,23 @@ the frames trained, the env-steps/s of collection and the peak memory (max RSS) 
 With ``--rmse`` the greedy paths are also assimilated (lpf, 32 members) beside random and greedy paths.
 
 Needs torchrl (a venv of its own: ``pip install "torch==2.13.0" torchrl`` then ``pip install -e '.[marl]'``;
-run it from the repository root, as below: torchrl 0.11 also installs a top-level package named ``benchmarks``)::
+run it from the repository root, as below)::
 
-    python -m benchmarks.marl --algorithm mappo --minutes 4
-    python -m benchmarks.marl --algorithm iql --minutes 4 --buffer 20000
+    python -m experiments.marl --algorithm mappo --minutes 4
+    python -m experiments.marl --algorithm iql --minutes 4 --buffer 20000
 """
 
 from __future__ import annotations
 
 import argparse
 import resource
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-SCENARIO = Path(__file__).parents[1] / "examples" / "scenarios" / "table4.yaml"
+from experiments.common import SCENARIO, demo_field
+
 GROUP = "auv"  # TorchRL groups the agents auv_0 … auv_4 by their name's prefix
 NETWORK = {"global_channels": [4, 8, 16], "global_pool": [[1, 2, 2], [2, 2, 2], [2, 2, 2]], "global_features": 64,
            "local_channels": [8, 16], "local_features": 32}  # examples/train/cpu.yaml's widths
@@ -198,17 +198,6 @@ def collection_rate(env, policy, seconds: float = 10.0) -> float:
         while time.perf_counter() - start < seconds:
             steps += env.rollout(20, policy).numel()
     return steps / (time.perf_counter() - start)
-
-
-def demo_field():
-    """The demo field (synth seed 0, prep with currents) and the ocean folder's files, in a temporary folder kept for the run."""
-    from auvplan.ocean.synth import SynthConfig
-    from auvplan.steps import prep, synth
-
-    folder = Path(tempfile.mkdtemp(prefix="auvplan-marl-"))
-    synth.run(folder / "ocean", SynthConfig(seed=0))
-    field = prep.run([folder / "ocean" / "forecast.nc"], folder / "field.nc", currents=[folder / "ocean" / "currents.nc"]).load()
-    return field, folder / "ocean"
 
 
 def rmse(field, scenario, ocean: Path, name: str, actions: list[np.ndarray]) -> dict[str, float]:

@@ -1,4 +1,4 @@
-"""A BenchMARL task of the fleet (issue #26, item 2): MAPPO and IQL with BenchMARL's own configs, small observations.
+"""A BenchMARL task of the fleet: MAPPO and IQL with BenchMARL's own configs, small observations.
 
 ``FleetTask.TABLE4.get_task(config={"field": "field.nc", "scenario": "examples/scenarios/table4.yaml"})``
 is a BenchMARL task over TorchRL's ``PettingZooWrapper`` of ``parallel_env(..., observation="local")``:
@@ -10,10 +10,10 @@ yaml defaults with the sizes a 2-core machine can take; the one that matters is
 small observation (19 KiB a transition), so IQL gets 20,000.
 
 Needs benchmarl (a venv of its own with torch==2.13.0; ``pip install benchmarl`` then ``pip install -e '.[marl]'``;
-run it from the repository root, as below: torchrl 0.11 also installs a top-level package named ``benchmarks``)::
+run it from the repository root, as below)::
 
-    python -m benchmarks.benchmarl_task --algorithm mappo --frames 1200
-    python -m benchmarks.benchmarl_task --algorithm iql --frames 1200
+    python -m experiments.benchmarl_task --algorithm mappo --frames 1200
+    python -m experiments.benchmarl_task --algorithm iql --frames 1200
 
 Prints the frames trained, the wall time and the process's peak memory (max RSS).
 """
@@ -31,7 +31,7 @@ from benchmarl.environments.pettingzoo.common import PettingZooClass
 from torchrl.envs import FlattenObservation
 from torchrl.envs.libs.pettingzoo import PettingZooWrapper
 
-SCENARIO = Path(__file__).parents[1] / "examples" / "scenarios" / "table4.yaml"
+from experiments.common import SCENARIO, demo_field
 
 
 class FleetClass(PettingZooClass):
@@ -113,8 +113,6 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="auvplan-benchmarl-") as tmp:
         field = args.field
         if field is None:
-            from benchmarks.marl import demo_field
-
             made, _ = demo_field()
             field = Path(tmp) / "field.nc"
             made.to_netcdf(field)

@@ -1,4 +1,4 @@
-"""benchmarks/twins.py: planners scored against twin truths, on the suite's field or on each twin's own."""
+"""experiments/twins.py: planners scored against twin truths, on the suite's field or on each twin's own."""
 
 import hashlib
 from pathlib import Path
@@ -8,7 +8,7 @@ import xarray as xr
 
 from auvplan.ocean.synth import SynthConfig
 from auvplan.steps import prep, synth
-from benchmarks.twins import arguments, planner_runs, twin_gains
+from experiments.twins import arguments, planner_runs, twin_gains
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +32,7 @@ def field_hash(paths_file) -> str:
 def test_an_own_field_twin_plans_on_a_field_of_the_other_members(small_ocean, monkeypatch, tmp_path):
     fleet = tmp_path / "fleet.yaml"
     fleet.write_text("currents: false\nsteps: 6\nfleet:\n  starts: [[114.0, 18.0, 3], [114.5, 18.5, 3]]\n")
-    monkeypatch.setattr("benchmarks.twins.SCENARIO", fleet)  # Table 4's starts lie below this ocean's 8 layers
+    monkeypatch.setattr("experiments.twins.SCENARIO", fleet)  # Table 4's starts lie below this ocean's 8 layers
     shared = twin_gains(small_ocean, 0, RUNS, 2)
     own = twin_gains(small_ocean, 0, RUNS, 2, own_field=True)
     assert set(own) == set(shared) == set(RUNS)

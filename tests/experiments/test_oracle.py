@@ -1,4 +1,4 @@
-"""The benchmark-only planners of benchmarks/oracle.py: the truth-aware oracle and the prior-only serial greedy."""
+"""The experiment-only planners of experiments/oracle.py: the truth-aware oracle and the prior-only serial greedy."""
 
 import numpy as np
 import xarray as xr
@@ -7,8 +7,8 @@ from auvplan import planners
 from auvplan.da.serial import SerialEnsemble
 from auvplan.env import FleetEnv
 from auvplan.planners import rollout
-from benchmarks.oracle import OraclePlanner, OracleRolloutPlanner
-from benchmarks.twins import twin_oracles
+from experiments.oracle import OraclePlanner, OracleRolloutPlanner
+from experiments.twins import twin_oracles
 from tests.env.conftest import make_field, scenario
 
 STARTS = [[112.6, 17.4, 4], [112.6, 18.2, 5]]

@@ -1,11 +1,11 @@
-"""The evaluation suite of issue #22: every planner's analysis-RMSE gain over random paths on
+"""The evaluation suite: every planner's analysis-RMSE gain over random paths on
 synthetic oceans that nothing in the repository tunes or trains on.
 
-Oceans: ``auvplan synth DIR/oceanS --seed S`` for S = 100, 101, … (``--oceans``; no other benchmark,
+Oceans: ``auvplan synth DIR/oceanS --seed S`` for S = 100, 101, … (``--oceans``; no other experiment, benchmark,
 test or example uses a seed from 100 up), prepped with ``--ensemble``. Fleet: Table 4's
 (examples/scenarios/table4.yaml, currents). Per ocean: random paths with ``--random-seeds``
 seeds (their mean RMSE is the reference), then each planner of ``--planners`` (random, lawnmower,
-greedy, info-greedy, info-rollout, and the benchmark-only planners of :mod:`benchmarks.oracle`:
+greedy, info-greedy, info-rollout, and the experiment-only planners of :mod:`experiments.oracle`:
 serial-greedy, the prior-only sequential greedy on the exact serial update of the full ensemble, and
 the oracle, its truth-aware version; ``--planners … info-greedy-reward info-rollout-reward oracle-rollout`` adds info-greedy
 and info-rollout on the environment's ``r_info`` (``score="reward"``; both default to ``"serial"``) and the oracle's rollout,
@@ -26,8 +26,8 @@ Prints the table (markdown) and writes ``WORK/suite.csv`` (one row per ocean and
 is missing. ``--oceans 3`` is the reduced form (a few minutes per ocean on 2 cores). ``--seeds S …`` scores other synth
 seeds instead, e.g. ``--seeds 0``: the demo's own ocean against its own truth (not a suite ocean: the defaults were chosen on it).
 
-    PYTHONPATH=. .venv/bin/python -m benchmarks.suite --work results-suite              # or: make suite
-    PYTHONPATH=. .venv/bin/python -m benchmarks.suite --work results-suite --oceans 3   # make suite SUITE_OCEANS=3
+    PYTHONPATH=. .venv/bin/python -m experiments.suite --work results-suite              # or: make suite
+    PYTHONPATH=. .venv/bin/python -m experiments.suite --work results-suite --oceans 3   # make suite SUITE_OCEANS=3
 """
 
 from __future__ import annotations
@@ -45,37 +45,14 @@ import numpy as np
 import xarray as xr
 
 from auvplan.stats import mean_ci
-from auvplan.steps import assimilate, plan
-from benchmarks.info import ocean  # the synthetic ocean of a seed with its field.nc, made once
-from benchmarks.oracle import registered
+from auvplan.steps import assimilate
+from experiments.common import INFO_SCENARIO, MEMBERS, ROOT, SCENARIO, VARIANTS, figure, ocean, planned
+from experiments.oracle import registered
 
-ROOT = Path(__file__).parents[1]
-SCENARIO = ROOT / "examples" / "scenarios" / "table4.yaml"
 INFO_LEARNER = "GE-D3QN (info)"
-TRAINING = {INFO_LEARNER: ROOT / "examples" / "scenarios" / "table4-info.yaml", "GE-D3QN (gradient)": SCENARIO}
+TRAINING = {INFO_LEARNER: INFO_SCENARIO, "GE-D3QN (gradient)": SCENARIO}
 FIRST_SEED = 100
 PLANNERS = ("random", "lawnmower", "greedy", "info-greedy", "info-rollout", "serial-greedy", "oracle")
-VARIANTS = {"info-greedy-serial": ("info-greedy", {"score": "serial"}), "info-greedy-reward": ("info-greedy", {"score": "reward"}),
-            "info-rollout-serial": ("info-rollout", {"score": "serial"}), "info-rollout-reward": ("info-rollout", {"score": "reward"}),
-            "oracle-rollout": ("oracle-rollout", {})}  # not run by default
-MEMBERS = 32
-
-
-def file_name(label: str) -> str:
-    """The paths file of a planner's label: ``GE-D3QN (info)`` → ``GE-D3QN_info.nc``."""
-    return f"{label.replace(' ', '_').replace('(', '').replace(')', '')}.nc"
-
-
-def planned(folder: Path, label: str, planner: str | None = None, checkpoint: Path | None = None, seed: int = 0,
-            options: dict | None = None) -> tuple[Path, float]:
-    """``folder/paths/<label>.nc`` planned on Table 4's fleet (made once) and the planner's time in seconds."""
-    out = folder / "paths" / file_name(label)
-    if not out.exists():
-        out.parent.mkdir(exist_ok=True)
-        plan.run(folder / "field.nc", SCENARIO, out, planner=planner, checkpoint=checkpoint, truth=folder / "truth.nc", seed=seed,
-                 overwrite=True, planner_options=options)
-    metrics = json.loads(out.with_suffix(".metrics.json").read_text())["metrics"]
-    return out, float(metrics["fleet"]["computation_time_s"])
 
 
 def trained(folder: Path, label: str, minutes: float) -> Path:
@@ -93,7 +70,7 @@ def trained(folder: Path, label: str, minutes: float) -> Path:
 def path_sets(folder: Path, seed: int, args) -> dict[str, list[tuple[Path, float]]]:
     """Every path set of one ocean: ``{label: [(paths.nc, plan seconds), …]}`` (random: one per seed)."""
     field = xr.open_dataset(folder / "field.nc").load()
-    with registered(folder, field, [VARIANTS.get(label, (label,))[0] for label in args.planners], MEMBERS):  # benchmark only
+    with registered(folder, field, [VARIANTS.get(label, (label,))[0] for label in args.planners], MEMBERS):  # experiment only
         sets = {"random": [planned(folder, f"random-{s}", "random", seed=s) for s in range(args.random_seeds)]}
         rollout = {k: v for k, v in {"horizon": args.horizon, "candidates": args.candidates}.items() if v is not None}
         for label in args.planners:
@@ -166,27 +143,6 @@ def write_csv(results: dict[int, dict[str, dict[str, float]]], path: Path) -> No
             for label, row in r.items():
                 gain = 100 * (1 - row["rmse"] / r["random"]["rmse"])
                 writer.writerow([seed, label, f"{row['rmse']:.5f}", f"{r['random']['rmse']:.5f}", f"{gain:.3f}", f"{row['seconds']:.3f}"])
-
-
-def figure(by_label: dict[str, np.ndarray], path: Path, title: str) -> None:
-    """Each planner's per-ocean gains ``by_label`` (dots, one colour per ocean) and their mean with its 95 % CI."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(1.3 * len(by_label) + 2, 4))
-    for x, g in enumerate(by_label.values()):
-        ax.scatter(x + np.linspace(-0.2, 0.2, g.size), g, c=plt.cm.tab10(np.arange(g.size) % 10), s=18, zorder=3)
-        mean, half = mean_ci(g[np.isfinite(g)])
-        ax.errorbar(x, mean, yerr=0 if np.isnan(half) else half, fmt="_", color="k", markersize=22, capsize=6, zorder=4)
-    ax.axhline(0, color="grey", lw=0.8)
-    ax.set_xticks(range(len(by_label)), list(by_label), rotation=20, ha="right")
-    ax.set_ylabel("analysis RMSE gain over random, %")
-    ax.set_title(title + "\ndots: oceans; bars: mean ± 95 % CI", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 def arguments(argv=None) -> argparse.Namespace:

@@ -1,7 +1,7 @@
-"""Issue #12's question behind its RMSE target: does more of Eq. 10's reward give a better analysis?
+"""Does more of Eq. 10's reward give a better analysis? Fleet reward against analysis RMSE.
 
 Reads analysis files written by ``auvplan assimilate --compare`` (the experiment pipelines',
-the learning benchmark's) and, for each path set they scored, the fleet reward in the paths'
+the learning experiment's) and, for each path set they scored, the fleet reward in the paths'
 ``.metrics.json``. Prints per analysis file the Spearman rank correlation of fleet reward and
 analysis RMSE over all its path sets and over the learned ones alone (a negative ρ: more reward,
 lower RMSE), then the mean over the files, and draws the fleet reward against the RMSE gain over
@@ -9,7 +9,7 @@ the file's random paths, one colour per planner. With ``--parts``, each path set
 into Eq. 9's terms (from the paths file): the gradient reward Σ r_grad, the current bonus
 Σ r_cur · r_grad, the cooperation Σ r_collab and the penalties Σ r_obst + r_range.
 
-    .venv/bin/python -m benchmarks.reward_rmse results-cpu/*/analysis.nc [--figure docs/reward_vs_rmse.png] [--parts]
+    .venv/bin/python -m experiments.reward_rmse results-cpu/*/analysis.nc [--figure docs/reward_vs_rmse.png] [--parts]
 """
 
 from __future__ import annotations

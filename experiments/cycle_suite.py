@@ -1,4 +1,4 @@
-"""Benchmark of issue #23: the observe–assimilate loop on several fresh oceans.
+"""The observe–assimilate loop on several fresh oceans: each planner's gain over random paths per window.
 
 For each ocean (``auvplan synth --seed S --hours 120·W``, seeds 110 and up: used nowhere else), the
 loop of ``auvplan cycle`` with random paths and each planner, once per seed, lpf with 32 members;
@@ -8,7 +8,7 @@ paired differences over oceans × seeds), and the gain of planning on the window
 planning on the free ensemble (same planner, same seeds). Targets: the best planner ≥ 8 % below
 random in every window after the first with a CI above zero; forecast better than free.
 
-    python -m benchmarks.cycle_suite [--oceans 3] [--windows 4] [--seeds 0,1,2] [--planners info-greedy]
+    python -m experiments.cycle_suite [--oceans 3] [--windows 4] [--seeds 0,1,2] [--planners info-greedy]
 """
 
 from __future__ import annotations
@@ -22,9 +22,8 @@ import numpy as np
 from auvplan.ocean.synth import SynthConfig
 from auvplan.stats import mean_ci
 from auvplan.steps import cycle, synth
+from experiments.common import INFO_SCENARIO, MEMBERS
 
-ROOT = Path(__file__).resolve().parents[1]
-SCENARIO = ROOT / "examples" / "scenarios" / "table4-info.yaml"
 FIRST_SEED = 110
 
 
@@ -32,7 +31,7 @@ def loops(work: Path, ocean: int, windows: int, planners: list[str], seeds: list
     folder = work / f"ocean{ocean}"
     if not (folder / "truth.nc").exists():
         synth.run(folder, SynthConfig(seed=ocean, hours=120.0 * windows), overwrite=True)
-    return cycle.run(folder, SCENARIO, work / f"ocean{ocean}-{plan_on}", cycles=windows, planners=planners, members=32, seeds=seeds,
+    return cycle.run(folder, INFO_SCENARIO, work / f"ocean{ocean}-{plan_on}", cycles=windows, planners=planners, members=MEMBERS, seeds=seeds,
                      overwrite=True, plan_on=plan_on)
 
 

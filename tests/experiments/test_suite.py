@@ -1,8 +1,8 @@
-"""benchmarks/suite.py: which oceans a run scores."""
+"""experiments/suite.py: which oceans a run scores."""
 
 import pytest
 
-from benchmarks.suite import FIRST_SEED, arguments
+from experiments.suite import FIRST_SEED, arguments
 
 
 def test_the_suite_scores_its_own_oceans_or_the_seeds_given():

@@ -1,4 +1,4 @@
-"""Benchmark of issue #12: does the learned planner beat greedy on reward and random paths on the analysis?
+"""Does the learned planner beat greedy on reward and random paths on the analysis?
 
 On the synthetic oceans of ``--oceans`` (``auvplan synth DIR --seed S``, then ``auvplan prep``),
 Table 4's fleet with currents: trains GE-D3QN with ``--config`` (examples/train/cpu.yaml) for
@@ -14,9 +14,9 @@ scenario, so fleet rewards stay Eq. 10's and comparable with greedy's. Draws ``W
 training time (training episodes smoothed, ε = 0 evaluations as dots), greedy's reward as a line.
 
 Runs train ``--jobs`` at a time, one torch thread each. Finished steps are kept, so an
-interrupted benchmark continues where it stopped.
+interrupted experiment continues where it stopped.
 
-    .venv/bin/python -m benchmarks.learning [--work learning] [--minutes 18] [--seeds 0 1 2] [--oceans 0 1] [--jobs 2]
+    .venv/bin/python -m experiments.learning [--work learning] [--minutes 18] [--seeds 0 1 2] [--oceans 0 1] [--jobs 2]
         [--train-scenario examples/scenarios/table4-info.yaml]
 """
 
@@ -37,25 +37,14 @@ from auvplan.da.methods import make_filter
 from auvplan.da.window import Settings
 from auvplan.stats import mean_ci
 from auvplan.steps import assimilate
+from experiments.common import MEMBERS, ROOT, SCENARIO, ocean
 
-ROOT = Path(__file__).parents[1]
-SCENARIO = ROOT / "examples" / "scenarios" / "table4.yaml"
 AUVPLAN = [str(Path(sys.executable).parent / "auvplan")]  # the console script beside this interpreter
 DONE = "benchmark-done"  # marks a run folder whose training finished, naming its scenario (checkpoint.pt appears first)
 
 
 def sh(*args, env: dict | None = None) -> None:
     subprocess.run([*AUVPLAN, *map(str, args)], check=True, stdout=subprocess.DEVNULL, env=env)
-
-
-def ocean(work: Path, seed: int) -> Path:
-    """``work/ocean<seed>/`` with its synthetic ocean and field.nc (made once)."""
-    folder = work / f"ocean{seed}"
-    if not (folder / "field.nc").exists():
-        sh("synth", folder, "--seed", seed, "--overwrite")
-        sh("prep", folder / "forecast.nc", "--currents", folder / "currents.nc", "--ensemble", folder / "ensemble.nc",
-           "-o", folder / "field.nc", "--overwrite")
-    return folder
 
 
 def plan(folder: Path, name: str, *how) -> Path:
@@ -68,7 +57,7 @@ def plan(folder: Path, name: str, *how) -> Path:
 
 def train_all(jobs: list[tuple[Path, int]], config: Path, scenario: Path, parallel: int) -> None:
     """Train every (ocean folder, seed) not trained yet, ``parallel`` at a time, one torch thread each; a run
-    finished on another scenario stops the benchmark (an empty marker, from before the scenario was recorded, is
+    finished on another scenario stops the experiment (an empty marker, from before the scenario was recorded, is
     Table 4's)."""
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     for folder, seed in jobs:
@@ -103,7 +92,7 @@ def score_all(folder: Path, paths: dict[str, list[Path]]) -> dict[str, list[floa
     flat = [p for group in paths.values() for p in group]
     if not cache.exists():
         scored = assimilate.run(folder / "ensemble.nc", flat[0], folder / "analysis.nc", truth_path=folder / "truth.nc",
-                                settings=Settings(make_filter("lpf")), members=32, compare=flat[1:], overwrite=True)
+                                settings=Settings(make_filter("lpf")), members=MEMBERS, compare=flat[1:], overwrite=True)
         cache.write_text(json.dumps({str(s.paths): s.score_analysis for s in scored}))
     rmse = json.loads(cache.read_text())
     return {name: [rmse[str(p)] for p in group] for name, group in paths.items()}
