@@ -12,8 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
-from auvplan.geo import KM_PER_DEG
-from auvplan.ocean.ingest import wrap_longitude
+from auvplan.geo import KM_PER_DEG, wrap_longitude
 
 
 @dataclass(frozen=True)

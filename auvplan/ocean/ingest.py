@@ -20,6 +20,7 @@ import xarray as xr
 
 from auvplan.contracts import TEMP_RANGE, check_temperature_range
 from auvplan.errors import InputError, brief, first_line
+from auvplan.geo import wrap_longitude
 from auvplan.parallel import compute
 
 log = logging.getLogger(__name__)
@@ -446,16 +447,6 @@ def _longitudes(values: np.ndarray, dim: str, path: Path) -> np.ndarray:
     if values.size > 1 and np.max(np.diff(np.sort(wrapped))) > 1.5 * np.max(np.abs(np.diff(values))):
         return values  # wrapping would open a gap inside the region
     return wrapped
-
-
-def wrap_longitude(lon, reference) -> np.ndarray:
-    """Longitudes ``lon`` (degrees) shifted by whole turns into the 360° centred on the ``reference``
-    longitudes (a grid), so that positions and grids given in −180…180 and 0–360 compare
-    consistently; NaN stays NaN."""
-    ref, lon = np.asarray(reference, float), np.asarray(lon, float)
-    start = 0.5 * (np.nanmin(ref) + np.nanmax(ref)) - 180.0
-    inside = (lon >= start) & (lon < start + 360.0)  # left exactly as they are: no rounding from the shift
-    return np.where(inside | np.isnan(lon), lon, start + np.mod(lon - start, 360.0))
 
 
 def align_longitudes(da: xr.DataArray, reference) -> xr.DataArray:

@@ -13,6 +13,7 @@ from auvplan import files
 from auvplan.contracts import CF_COORDINATES, CONVENTIONS, TEMP_RANGE, check_range_option
 from auvplan.da.window import CycleResult, Observations, Settings, layer_rmse, run_window, score
 from auvplan.errors import ConfigError
+from auvplan.geo import wrap_longitude
 from auvplan.loaders import load_prior, observations_from, truth_on
 from auvplan.ocean import ingest
 from auvplan.schema import validated
@@ -94,7 +95,7 @@ def analyse(prior: xr.Dataset, truth: xr.DataArray | None, path_sets: list[tuple
     for n, (source, paths) in enumerate(path_sets):
         window_rng = np.random.default_rng(seed)  # every path set meets the same random numbers
         obs, meta = observations_from(paths, source, truth, settings.filter.obs_model, window_rng, temp_range)
-        obs = replace(obs, lon=ingest.wrap_longitude(obs.lon, prior.lon.values))  # the prior's convention (−180…180 or 0–360)
+        obs = replace(obs, lon=wrap_longitude(obs.lon, prior.lon.values))  # the prior's convention (−180…180 or 0–360)
         progress = None if on_frame is None else lambda k, n=n: on_frame(n * frames + k + 1, len(path_sets) * frames)
         result = run_window(prior, obs, settings, window_rng, progress, client=client)
         scores = (score(result.prior_mean, truth.values), score(result.mean, truth.values)) if truth is not None else (None, None)
