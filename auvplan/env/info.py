@@ -37,6 +37,7 @@ import numba
 import numpy as np
 import xarray as xr
 
+from auvplan.env.taper import taper
 from auvplan.errors import InputError
 from auvplan.geo import KM_PER_DEG
 
@@ -203,19 +204,6 @@ class SampleMemory:
 
 
 @numba.njit(nogil=True, cache=True)
-def _taper(distance, radius):  # pragma: no cover - compiled
-    """Gaspari–Cohn at ``distance`` for a taper reaching 0 at ``radius`` (:func:`auvplan.da.localize.gaspari_cohn`)."""
-    r = abs(distance) / (0.5 * radius)
-    if r >= 2.0:
-        return 0.0
-    if r <= 1.0:
-        value = (((-0.25 * r + 0.5) * r + 0.625) * r - 5.0 / 3.0) * r * r + 1.0
-    else:
-        value = ((((r / 12.0 - 0.5) * r + 0.625) * r + 5.0 / 3.0) * r - 5.0) * r + 4.0 - 2.0 / (3.0 * r)
-    return min(max(value, 0.0), 1.0)
-
-
-@numba.njit(nogil=True, cache=True)
 def _most_tapered(p, past, seen, chosen, weight):  # pragma: no cover - compiled
     """How many (up to ``chosen.size``) of the first ``seen`` places ``past`` ``(M, 4)`` the taper at place ``p`` reaches;
     their rows in ``chosen`` and tapers in ``weight``, sorted by taper (ties: the earlier sample first)."""
@@ -225,7 +213,7 @@ def _most_tapered(p, past, seen, chosen, weight):  # pragma: no cover - compiled
         east, north, down = (p[0] - q[0]) * p[3], p[1] - q[1], p[2] - q[2]
         if abs(down) >= 1.0 or abs(north) >= 1.0 or abs(east) >= 1.0:  # outside the support: no taper to compute
             continue
-        rho = _taper(np.hypot(east, north), 1.0) * _taper(down, 1.0)
+        rho = taper(np.hypot(east, north), 1.0) * taper(down, 1.0)
         if rho <= 0.0 or (n == size and rho <= weight[n - 1]):
             continue
         i = min(n, size - 1)  # insert, keeping the list sorted by taper (a full list drops its weakest)
@@ -289,7 +277,7 @@ def _fill_cell(z, yc, xc, anomaly, out, lon, lat, depth, radius_km, radius_m, R,
     support, weights = np.empty((L * H * W, 3), np.int64), np.empty(L * H * W)
     n = 0
     for gz in range(L):
-        vertical = _taper(depth[gz] - depth[z], radius_m)
+        vertical = taper(depth[gz] - depth[z], radius_m)
         if vertical <= 0.0:
             continue
         for gy in range(H):
@@ -298,7 +286,7 @@ def _fill_cell(z, yc, xc, anomaly, out, lon, lat, depth, radius_km, radius_m, R,
                 continue
             coslat = np.cos(np.deg2rad(0.5 * (lat[gy] + lat[yc])))
             for gx in range(W):
-                rho = vertical * _taper(np.hypot((lon[gx] - lon[xc]) * KM_PER_DEG * coslat, north), radius_km)
+                rho = vertical * taper(np.hypot((lon[gx] - lon[xc]) * KM_PER_DEG * coslat, north), radius_km)
                 if rho > 0.0 and mean_variance[gz, gy, gx] > 0.0:
                     support[n, 0], support[n, 1], support[n, 2], weights[n] = gz, gy, gx, rho / (rho * sbar + R)
                     n += 1

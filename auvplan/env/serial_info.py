@@ -21,7 +21,8 @@ import numba
 import numpy as np
 
 from auvplan.da.serial import half_box
-from auvplan.env.info import InfoTables, _taper
+from auvplan.env.info import InfoTables
+from auvplan.env.taper import taper
 from auvplan.geo import KM_PER_DEG
 
 
@@ -84,7 +85,7 @@ def _assimilate(state, cells, frame, water, lon, lat, depth, radius_km, radius_m
                 var += p[k] * p[k]
             drop = 0.0
             for layer in range(L):
-                vertical = _taper(depth[layer] - depth[z], radius_m)
+                vertical = taper(depth[layer] - depth[z], radius_m)
                 if vertical == 0.0:
                     continue
                 for row in range(max(y - hy, 0), min(y + hy + 1, H)):
@@ -94,7 +95,7 @@ def _assimilate(state, cells, frame, water, lon, lat, depth, radius_km, radius_m
                         if not water[layer, row, col]:
                             continue
                         east = (lon[col] - lon[x]) * KM_PER_DEG * coslat
-                        rho = _taper(np.sqrt(east * east + north * north), radius_km) * vertical
+                        rho = taper(np.sqrt(east * east + north * north), radius_km) * vertical
                         if rho == 0.0:
                             continue
                         r_local = R / rho
