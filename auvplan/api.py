@@ -210,7 +210,8 @@ def assimilate(
         ``temp_mean``, ``temp_spread``, ``temp_prior_mean`` ``(time, depth, lat, lon)``, ``ess``, the
         observation diagnostics and, with a truth, ``rmse_prior``/``rmse_analysis`` ``(time, depth)``
         with the scores in ``attrs`` (``score_prior_degC``, ``score_analysis_degC``,
-        ``improvement_percent``); ``attrs["compare"]``: JSON of every path set's scores.
+        ``improvement_percent``); ``attrs["compare"]``: JSON of every path set's record
+        (:class:`~auvplan.contracts.ScoredPaths`; :func:`auvplan.contracts.scored_paths` reads it back).
     """
     settings = validated(Settings(make_filter(method, "assimilate", **filter_options), propagation), "assimilate")
     check_range_option(temp_range, "temp_range")
@@ -222,10 +223,9 @@ def assimilate(
     truth = None if truth is None else truth_from(prior, *_opened(truth, "truth"), temp_range).compute()
     named = [("paths", paths), *((f"compare[{i}]", ds) for i, ds in enumerate(compare))]
     path_sets = [(source, ds) for ds, source in (_opened(ds, role) for role, ds in named)]
-    analysis, scored = assimilate_step.analyse(prior, truth, path_sets, settings, seed, client=client, temp_range=temp_range)
-    assimilate_step.add_twins(analysis, scored, prior, path_sets, settings, seed, twins, client=client, temp_range=temp_range)
-    options = settings.options() | {"members": prior.sizes["member"], "seed": seed, "chunks": {} if _is_dask(prior) else None, "twins": twins}
-    analysis.attrs.update(files.provenance("assimilate", options, {}))
+    options = assimilate_step.Options(settings, members, seed, twins, temp_range)
+    analysis, _ = assimilate_step.assimilated(prior, truth, path_sets, options, client=client)
+    analysis.attrs.update(files.provenance("assimilate", options.provenance(prior.sizes["member"], {} if _is_dask(prior) else None), {}))
     return analysis
 
 

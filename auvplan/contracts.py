@@ -6,6 +6,9 @@ file with one clear message instead of failing deep inside.
 
 from __future__ import annotations
 
+import dataclasses
+import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -55,6 +58,65 @@ PATHS_DIMS = ("trajectory", "obs")
 PATHS_COORDINATES = {"lon": "degrees_east", "lat": "degrees_north", "depth": "m"}
 # a paths file's attribute obs_source when its temp_obs were sampled from the forecast field (plan without --truth)
 FORECAST_SOURCE = "forecast field"
+
+ANALYSIS_FORMAT = "analysis/1"  # analysis.nc of assimilate (docs/formats.md); its attribute compare: a JSON list of ScoredPaths
+
+
+@dataclass(frozen=True)
+class ScoredPaths:
+    """One scored path set: an entry of analysis.nc's ``compare`` attribute (the first is the analysis's own path set).
+
+    What the paths file says of itself (:func:`auvplan.loaders.paths_meta`) and the scores; RMSEs are of the
+    ensemble mean against the truth over the water of every frame (per layer, averaged over layers), °C.
+    """
+
+    paths: str  # the paths file's name
+    score_prior: float | None  # the prior mean's RMSE; None without a truth
+    score: float | None  # the analysis mean's RMSE; None without a truth
+    planner: str
+    scenario: str
+    n_auv: int
+    seed: int = 0  # the plan's seed (paths attribute run_seed)
+    currents: bool = False
+    obstacles: int = 0  # obstacle shapes in the scenario
+    reward: str = "gradient"  # the sampling reward the planner was trained or run on
+    n_obs: int | None = None  # the samples assimilated (None in analyses written before it was recorded)
+    twin_scores: tuple[float, ...] | None = None  # the analysis RMSE against each twin truth (assimilate --twins)
+
+    def to_json(self) -> dict:
+        """The record as ``compare`` stores it (``twin_scores`` only where there are some)."""
+        record = dataclasses.asdict(self)
+        if self.twin_scores is None:
+            del record["twin_scores"]
+        else:
+            record["twin_scores"] = list(self.twin_scores)
+        return record
+
+
+def compare_json(records: list[ScoredPaths]) -> str:
+    """analysis.nc's ``compare`` attribute of ``records``."""
+    return json.dumps([record.to_json() for record in records])
+
+
+SCORED_FIELDS = {"paths": str, "planner": str, "scenario": str, "n_auv": int}  # what every compare entry has
+
+
+def scored_paths(entries: object, path: str | Path) -> list[ScoredPaths]:
+    """The records of a decoded ``compare`` attribute of ``path``; anything else is one :class:`InputError`.
+
+    Keys that the record does not know (from a later auvplan) are ignored; missing optional ones take their defaults.
+    """
+    known = {f.name for f in dataclasses.fields(ScoredPaths)}
+
+    def valid(entry) -> bool:
+        scores = [entry.get(k) for k in ("score_prior", "score")] + list(entry.get("twin_scores") or [])
+        return (all(isinstance(entry.get(k), t) for k, t in SCORED_FIELDS.items())
+                and all(x is None or (isinstance(x, int | float) and not isinstance(x, bool)) for x in scores))
+
+    if not isinstance(entries, list) or not all(isinstance(e, dict) and valid(e) for e in entries):
+        raise InputError(f"{path}: its compare attribute is not a list of scored path sets (each with paths, scenario, n_auv, planner, score)")
+    return [ScoredPaths(**{k: v for k, v in e.items() if k in known} | ({"twin_scores": tuple(e["twin_scores"])} if e.get("twin_scores") else {}))
+            for e in entries]
 
 
 def field_problems(ds: xr.Dataset) -> list[str]:

@@ -22,12 +22,13 @@ def metrics_table(metrics: dict[str, dict[str, float]], title: str) -> Table:
     return table
 
 
-def assimilation_table(scored, method: str) -> Table:
-    """Prior against analysis RMSE per path set, with the improvement over the first set (Table 3 layout); with twin
-    scores (``assimilate --twins``), each set's mean RMSE over the twin truths and its gain over the first set's ± 95 % CI."""
+def assimilation_table(records, method: str) -> Table:
+    """Prior against analysis RMSE per path set (:class:`~auvplan.contracts.ScoredPaths` records), with the improvement over
+    the first set (Table 3 layout); with twin scores (``assimilate --twins``), each set's mean RMSE over the twin truths and
+    its gain over the first set's ± 95 % CI."""
     from auvplan.stats import paired_gains  # scipy: imported when a table is drawn
 
-    first_twins = scored[0].twin_scores
+    first_twins = records[0].twin_scores
     title = f"RMSE against the truth ({method}; per layer over all analysis steps, averaged over layers)"
     if first_twins is not None:
         title += f"; twins: mean over {len(first_twins)} twin truths, gain ± 95 % CI paired by twin"
@@ -37,18 +38,17 @@ def assimilation_table(scored, method: str) -> Table:
         columns += ["twins (°C)", "twins vs first"]
     for column in columns:
         table.add_column(column, justify="right" if column != "observations" else "left")
-    first = scored[0].score_analysis
-    for item in scored:
-        if item.score_analysis is None:
+    first = records[0].score
+    for item in records:
+        if item.score is None:
             cells = ["—"] * 4
         else:
-            versus_first = "—" if item is scored[0] else f"{100 * (1 - item.score_analysis / first):+.1f} %"
-            cells = [f"{item.score_prior:.4f}", f"{item.score_analysis:.4f}", f"{100 * (1 - item.score_analysis / item.score_prior):+.1f} %",
-                     versus_first]
+            versus_first = "—" if item is records[0] else f"{100 * (1 - item.score / first):+.1f} %"
+            cells = [f"{item.score_prior:.4f}", f"{item.score:.4f}", f"{100 * (1 - item.score / item.score_prior):+.1f} %", versus_first]
         if item.twin_scores is not None:
             gain, half = paired_gains(item.twin_scores, first_twins)
-            cells += [f"{sum(item.twin_scores) / len(item.twin_scores):.4f}", "—" if item is scored[0] else f"{gain:+.1f} ± {half:.1f} %"]
-        table.add_row(item.paths.name, str(item.observations.value.size), *cells)
+            cells += [f"{sum(item.twin_scores) / len(item.twin_scores):.4f}", "—" if item is records[0] else f"{gain:+.1f} ± {half:.1f} %"]
+        table.add_row(item.paths, str(item.n_obs), *cells)
     return table
 
 

@@ -65,7 +65,7 @@ def scores(folder: Path, sets: dict[str, list[Path]]) -> dict[str, float]:
         return {}
     scored = assimilate.run(folder / "ensemble.nc", paths[0], folder / "analysis.nc", truth_path=folder / "truth.nc", members=MEMBERS,
                             compare=paths[1:], overwrite=True)
-    by_path = {item.paths: item.score_analysis for item in scored}
+    by_path = {item.paths: item.record.score for item in scored}
     return {label: float(np.mean([by_path[p] for p in group])) for label, group in sets.items()}
 
 

@@ -91,7 +91,7 @@ def realised(folder: Path, paths: list[Path], method: str) -> dict[Path, tuple[f
     scored = assimilate.run(folder / "ensemble.nc", paths[0], out, truth_path=folder / "truth.nc", members=MEMBERS, compare=paths[1:],
                             settings=Settings(make_filter(method)), overwrite=True)
     return {item.paths: (prior_variance - float(np.nansum(item.result.spread.astype(np.float64) ** 2)),
-                         100 * (1 - item.score_analysis / item.score_prior)) for item in scored}
+                         100 * (1 - item.record.score / item.record.score_prior)) for item in scored}
 
 
 def ocean_rows(folder: Path, n_random: int) -> list[dict]:

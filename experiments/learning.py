@@ -93,7 +93,7 @@ def score_all(folder: Path, paths: dict[str, list[Path]]) -> dict[str, list[floa
     if not cache.exists():
         scored = assimilate.run(folder / "ensemble.nc", flat[0], folder / "analysis.nc", truth_path=folder / "truth.nc",
                                 settings=Settings(make_filter("lpf")), members=MEMBERS, compare=flat[1:], overwrite=True)
-        cache.write_text(json.dumps({str(s.paths): s.score_analysis for s in scored}))
+        cache.write_text(json.dumps({str(s.paths): s.record.score for s in scored}))
     rmse = json.loads(cache.read_text())
     return {name: [rmse[str(p)] for p in group] for name, group in paths.items()}
 

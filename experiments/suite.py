@@ -96,7 +96,7 @@ def scores(folder: Path, sets: dict[str, list[tuple[Path, float]]]) -> dict[str,
     if paths:
         scored = assimilate.run(folder / "ensemble.nc", paths[0], folder / "analysis.nc", truth_path=folder / "truth.nc", members=MEMBERS,
                                 compare=paths[1:], overwrite=True)
-        known["_paths"] = known.get("_paths", {}) | {str(item.paths): item.score_analysis for item in scored}
+        known["_paths"] = known.get("_paths", {}) | {str(item.paths): item.record.score for item in scored}
         stored.write_text(json.dumps(known, indent=1))
     rmse = known["_paths"]
     return {label: {"rmse": float(np.mean([rmse[str(p)] for p, _ in group])), "seconds": float(np.mean([s for _, s in group]))}

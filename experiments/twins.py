@@ -79,7 +79,7 @@ def twin_gains(folder: Path, member: int, runs: dict[str, dict], random_seeds: i
                             compare=[paths[k] for k in labels[1:]], overwrite=True)
     for name in ("prior.nc", "analysis.nc", "field.nc"):  # 0.2 GB each on the suite's grid
         (work / name).unlink(missing_ok=True)
-    rmse = dict(zip(labels, (s.score_analysis for s in scored)))
+    rmse = dict(zip(labels, (s.record.score for s in scored)))
     reference = np.mean([rmse[f"random-{s}"] for s in range(random_seeds)])
     return {label: 100 * (1 - value / reference) for label, value in rmse.items()}
 

@@ -5,18 +5,24 @@ tag are both reported; tests/steps/test_plan.py checks a written paths.nc passes
 featureType. Here: each other check alone, with its exact message, on datasets built in code.
 """
 
+import json
+
 import numpy as np
 import pandas as pd
 import pytest
 import xarray as xr
 
 from auvplan.contracts import (
+    ANALYSIS_FORMAT,
     FIELD_CURRENTS,
     FIELD_VARIABLES,
+    ScoredPaths,
+    compare_json,
     field_problems,
     has_info,
     paths_problems,
     paths_upgraded,
+    scored_paths,
     validate_field,
     validate_paths,
 )
@@ -185,3 +191,30 @@ def test_paths_of_the_old_layout_are_renamed_to_the_cf_names():
     np.testing.assert_array_equal(upgraded.lat, make_paths().lat)
     foreign = old.drop_vars("trajectory").assign(id=("auv", [7, 8], {"cf_role": "trajectory_id"}))  # another id variable
     assert paths_problems(paths_upgraded(foreign)) == [] and paths_upgraded(new := make_paths()) is new
+
+
+def test_a_scored_path_set_round_trips_through_its_json_and_old_entries_take_the_defaults():
+    record = ScoredPaths("a.nc", 0.5, 0.4, "greedy", "table4", 5, seed=1, currents=True, n_obs=105, twin_scores=(0.41, 0.39))
+    assert scored_paths(json.loads(compare_json([record])), "x.nc") == [record]
+    old = {"paths": "b.nc", "score_prior": 0.5, "score": None, "planner": "random", "scenario": "s", "n_auv": 3, "later_key": 1}
+    (read,) = scored_paths([old], "x.nc")
+    assert (read.score, read.reward, read.n_obs, read.twin_scores) == (None, "gradient", None, None)  # unknown keys dropped
+    assert "twin_scores" not in read.to_json()
+
+
+@pytest.mark.parametrize("entries", [{"paths": "a.nc"}, [1], [{"paths": "a.nc", "planner": "p", "scenario": "s", "n_auv": "5"}],
+                                     [{"paths": "a.nc", "planner": "p", "scenario": "s", "n_auv": 5, "score": "0.4"}],
+                                     [{"paths": "a.nc", "planner": "p", "scenario": "s", "n_auv": 5, "twin_scores": [True]}]])
+def test_a_compare_attribute_that_is_not_records_is_one_input_error_naming_the_file(entries):
+    with pytest.raises(InputError, match=r"^x\.nc: its compare attribute is not a list of scored path sets"):
+        scored_paths(entries, "x.nc")
+
+
+def test_formats_md_describes_every_key_of_the_scored_record():
+    from dataclasses import fields
+    from pathlib import Path
+
+    text = (Path(__file__).parents[1] / "docs" / "formats.md").read_text()
+    section = text[text.index("## analysis.nc"):].split("\n## ")[0]
+    assert ANALYSIS_FORMAT in section
+    assert not [f.name for f in fields(ScoredPaths) if f"`{f.name}`" not in section]

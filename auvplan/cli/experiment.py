@@ -111,7 +111,7 @@ def assimilate(
                           client=client, temp_range=temp_range_option(temp_range), twins=twins)
     from auvplan.summaries import assimilation_table
 
-    console.print(assimilation_table(scored, method))
+    console.print(assimilation_table([item.record for item in scored], method))
     console.print(f"wrote {output}", highlight=False)
 
 

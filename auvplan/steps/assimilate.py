@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-import json
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
 from auvplan import files
-from auvplan.contracts import CF_COORDINATES, CONVENTIONS, TEMP_RANGE, check_range_option
+from auvplan.contracts import ANALYSIS_FORMAT, CF_COORDINATES, CONVENTIONS, TEMP_RANGE, ScoredPaths, check_range_option, compare_json
 from auvplan.da.window import CycleResult, Observations, Settings, layer_rmse, run_window, score
 from auvplan.errors import ConfigError
 from auvplan.geo import wrap_longitude
@@ -21,19 +20,32 @@ from auvplan.schema import validated
 
 @dataclass
 class Scored:
-    """One assimilated path set, with what its paths file says of itself (planner, scenario, …)."""
+    """One assimilated path set: its window's result, the samples assimilated and its record in analysis.nc's ``compare``."""
 
     paths: Path
     result: CycleResult
     observations: Observations
-    score_prior: float | None
-    score_analysis: float | None
-    meta: dict
-    twin_scores: list[float] | None = None  # analysis RMSE against each twin truth (:func:`twin_scores`), °C
+    record: ScoredPaths
 
-    def summary(self) -> dict:
-        twins = {} if self.twin_scores is None else {"twin_scores": self.twin_scores}
-        return {"paths": self.paths.name, "score_prior": self.score_prior, "score": self.score_analysis, **self.meta, **twins}
+
+@dataclass(frozen=True)
+class Options:
+    """What an assimilation of path sets is, apart from its data (as DAPPER's ``HiddenMarkovModel`` holds a twin experiment).
+
+    ``settings`` (the filter and the window), ``members`` of the prior to use (None: all), ``seed`` of every
+    random draw (each path set meets the same numbers), ``twins`` (> 0: also score every path set against that
+    many twin truths, :func:`twin_scores`) and the plausible range of the samples, °C.
+    """
+
+    settings: Settings = field(default_factory=Settings)
+    members: int | None = None
+    seed: int = 0
+    twins: int = 0
+    temp_range: tuple[float, float] = TEMP_RANGE
+
+    def provenance(self, members: int, chunks: dict | None) -> dict:
+        """The options recorded in analysis.nc's provenance, with the ``members`` used and the prior's ``chunks``."""
+        return self.settings.options() | {"members": members, "seed": self.seed, "chunks": chunks, "twins": self.twins}
 
 
 def run(
@@ -49,59 +61,65 @@ def run(
     Observations outside ``temp_range`` (°C) are refused. ``output`` may be none of the inputs. ``twins`` > 0 also
     scores every path set against that many twin truths (:func:`twin_scores`; no truth needed), kept in ``compare``.
     """
-    settings = settings or Settings()
-    validated(settings, "assimilate options")
+    options = Options(settings or Settings(), members, seed, twins, temp_range)
+    validated(options.settings, "assimilate options")
     check_range_option(temp_range)
     output = Path(output)
-    inputs = {"prior": Path(prior_path), "obs": Path(obs_path), "truth": truth_path} | {f"compare[{i}]": Path(p) for i, p in enumerate(compare)}
-    with files.claim([output], inputs, overwrite):
-        return _assimilate(prior_path, obs_path, output, truth_path, settings, members, seed, compare, on_frame, chunks, client, temp_range,
-                           twins)
-
-
-def _assimilate(prior_path, obs_path, output: Path, truth_path, settings: Settings, members, seed, compare, on_frame, chunks, client,
-                temp_range, twins: int) -> list[Scored]:
-    prior = load_prior(prior_path, members, np.random.default_rng(seed), chunks, temp_range)
-    check_twins(twins, prior.sizes["member"], prior_path)
-    truth = truth_on(prior, truth_path, temp_range) if truth_path is not None else None
-    path_sets = [(str(path), ingest.open_dataset(path)) for path in [obs_path, *compare]]
-    runs = 1 + twins  # the analyses made: one per path set against the truth, and one per set and twin
-    dataset, scored = analyse(prior, truth, path_sets, settings, seed, _share(on_frame, 0, runs), client, temp_range)
-    add_twins(dataset, scored, prior, path_sets, settings, seed, twins, on_frame, client, temp_range)
     inputs = {"prior": Path(prior_path), "obs": Path(obs_path)} | ({"truth": Path(truth_path)} if truth_path else {})
-    options = settings.options() | {"members": prior.sizes["member"], "seed": seed, "chunks": chunks, "twins": twins}
-    dataset.attrs.update(files.provenance("assimilate", options, inputs))
-    files.write_netcdf(dataset, output)  # (in the encoding analysis_dataset gave it)
-    return scored
+    sources = [Path(obs_path), *map(Path, compare)]
+    with files.claim([output], inputs | {f"compare[{i}]": p for i, p in enumerate(sources[1:])}, overwrite):
+        prior = load_prior(prior_path, members, np.random.default_rng(seed), chunks, temp_range)
+        check_twins(twins, prior.sizes["member"], prior_path)
+        truth = truth_on(prior, truth_path, temp_range) if truth_path is not None else None
+        dataset, scored = assimilated(prior, truth, [(str(path), ingest.open_dataset(path)) for path in sources], options, on_frame, client)
+        dataset.attrs.update(files.provenance("assimilate", options.provenance(prior.sizes["member"], chunks), inputs))
+        files.write_netcdf(dataset, output)  # (in the encoding analysis_dataset gave it)
+        return scored
 
 
-def analyse(prior: xr.Dataset, truth: xr.DataArray | None, path_sets: list[tuple[str, xr.Dataset]], settings: Settings, seed: int,
-            on_frame=None, client=None, temp_range: tuple[float, float] = TEMP_RANGE) -> tuple[xr.Dataset, list[Scored]]:
-    """Assimilate each path set into the prior and score it (the work of :func:`run`, without files).
+def assimilated(prior: xr.Dataset, truth: xr.DataArray | None, path_sets: list[tuple[str, xr.Dataset]], options: Options,
+                on_frame=None, client=None) -> tuple[xr.Dataset, list[Scored]]:
+    """analysis.nc (without provenance) and the scored path sets: each path set assimilated and scored against the
+    truth, then with ``options.twins`` against each twin truth (the one function behind the step and ``auvplan.assimilate``).
 
     Parameters
     ----------
     prior
         ``temp(member, time, depth, lat, lon)`` (and ``u``, ``v``), as :func:`~auvplan.loaders.prior_from` gives it.
     truth
-        The truth at the prior's frames (:func:`~auvplan.loaders.truth_from`), or None: no scores.
+        The truth at the prior's frames (:func:`~auvplan.loaders.truth_from`), or None: no scores against it.
     path_sets
         (name in messages, opened paths dataset) of each path set; the analysis is the first's,
-        ``attrs["compare"]`` the scores of all.
+        ``attrs["compare"]`` the records (:class:`~auvplan.contracts.ScoredPaths`) of all.
     on_frame
-        ``on_frame(done, total)`` after each frame analysed: ``done`` of the ``total`` frames of all the path sets.
+        ``on_frame(done, total)`` after each frame analysed: ``done`` of the ``total`` frames of every analysis.
+    client
+        A ``dask.distributed`` client for the local analyses and the propagation.
     """
+    runs = 1 + options.twins  # the analyses made: one per path set against the truth, and one per set and twin
+    dataset, scored = analyse(prior, truth, path_sets, options, _share(on_frame, 0, runs), client)
+    if options.twins:
+        for item, rmse in zip(scored, twin_scores(prior, path_sets, options, on_frame, client)):
+            item.record = replace(item.record, twin_scores=tuple(rmse))
+        dataset.attrs["compare"] = compare_json([item.record for item in scored])
+    return dataset, scored
+
+
+def analyse(prior: xr.Dataset, truth: xr.DataArray | None, path_sets: list[tuple[str, xr.Dataset]], options: Options,
+            on_frame=None, client=None) -> tuple[xr.Dataset, list[Scored]]:
+    """Assimilate each path set into the prior and score it against ``truth`` (:func:`assimilated` without the twins)."""
     scored, frames = [], prior.sizes["time"]
     for n, (source, paths) in enumerate(path_sets):
-        window_rng = np.random.default_rng(seed)  # every path set meets the same random numbers
-        obs, meta = observations_from(paths, source, truth, settings.filter.obs_model, window_rng, temp_range)
+        window_rng = np.random.default_rng(options.seed)  # every path set meets the same random numbers
+        obs, meta = observations_from(paths, source, truth, options.settings.filter.obs_model, window_rng, options.temp_range)
         obs = replace(obs, lon=wrap_longitude(obs.lon, prior.lon.values))  # the prior's convention (−180…180 or 0–360)
         progress = None if on_frame is None else lambda k, n=n: on_frame(n * frames + k + 1, len(path_sets) * frames)
-        result = run_window(prior, obs, settings, window_rng, progress, client=client)
+        result = run_window(prior, obs, options.settings, window_rng, progress, client=client)
         scores = (score(result.prior_mean, truth.values), score(result.mean, truth.values)) if truth is not None else (None, None)
-        scored.append(Scored(Path(source), result, obs, *scores, meta))
-    dataset = analysis_dataset(prior, scored[0], truth, settings)
-    dataset.attrs["compare"] = json.dumps([s.summary() for s in scored])
+        record = ScoredPaths(Path(source).name, *scores, **meta, n_obs=int(obs.value.size))
+        scored.append(Scored(Path(source), result, obs, record))
+    dataset = analysis_dataset(prior, scored[0], truth, options.settings)
+    dataset.attrs["compare"] = compare_json([item.record for item in scored])
     return dataset, scored
 
 
@@ -112,29 +130,18 @@ def check_twins(twins: int, members: int, prior_path) -> None:
                           f"(each twin's prior is the other members), got {twins}")
 
 
-def add_twins(dataset: xr.Dataset, scored: list[Scored], prior: xr.Dataset, path_sets, settings: Settings, seed: int, twins: int,
-              on_frame=None, client=None, temp_range: tuple[float, float] = TEMP_RANGE) -> None:
-    """With ``twins`` > 0: each of ``scored``'s path sets gets its :func:`twin_scores`, and ``dataset``'s ``compare`` them."""
-    if twins:
-        for item, rmse in zip(scored, twin_scores(prior, path_sets, settings, seed, twins, on_frame, client, temp_range)):
-            item.twin_scores = rmse
-        dataset.attrs["compare"] = json.dumps([item.summary() for item in scored])
-
-
-def twin_scores(prior: xr.Dataset, path_sets: list[tuple[str, xr.Dataset]], settings: Settings, seed: int, twins: int,
-                on_frame=None, client=None, temp_range: tuple[float, float] = TEMP_RANGE) -> list[list[float]]:
+def twin_scores(prior: xr.Dataset, path_sets: list[tuple[str, xr.Dataset]], options: Options, on_frame=None, client=None) -> list[list[float]]:
     """Each path set's analysis RMSE (°C) against ``twins`` twin truths: member ``j`` of the prior in turn is the
     truth and the other members its prior, and each set's samples are taken again from member ``j`` at the same
     places and times (with the observation error) — a perfect-model twin experiment of each plan, which needs no
     truth. Planners that read the prior's ensemble tables saw member ``j`` among the others (experiments/twins.py
-    ``--own-fields`` measures what that is worth). ``on_frame`` as in :func:`analyse`, over all the twins."""
+    ``--own-fields`` measures what that is worth). ``on_frame`` as in :func:`assimilated`, over all the twins."""
     resampled = [(source, paths.drop_vars("temp_obs", errors="ignore")) for source, paths in path_sets]
-    scores = np.empty((len(path_sets), twins))
-    for j in range(twins):
+    scores = np.empty((len(path_sets), options.twins))
+    for j in range(options.twins):
         truth = prior["temp"].isel(member=j, drop=True)
-        _, scored = analyse(prior.drop_isel(member=j), truth, resampled, settings, seed, _share(on_frame, j + 1, twins + 1), client,
-                            temp_range)
-        scores[:, j] = [item.score_analysis for item in scored]
+        _, scored = analyse(prior.drop_isel(member=j), truth, resampled, options, _share(on_frame, j + 1, options.twins + 1), client)
+        scores[:, j] = [item.record.score for item in scored]
     return scores.tolist()
 
 
@@ -166,14 +173,15 @@ def analysis_dataset(prior: xr.Dataset, scored: Scored, truth: xr.DataArray | No
         "obs_prior_mean": (("obs",), result.obs_background, {"units": "degC", "long_name": "background mean at the observation"}),
         "obs_analysis_mean": (("obs",), result.obs_analysis, {"units": "degC", "long_name": "analysis mean at the observation"}),
     }
-    attrs = {"Conventions": CONVENTIONS, "title": "ensemble analysis (auvplan assimilate)", "auvplan_format": "analysis/1",
+    attrs = {"Conventions": CONVENTIONS, "title": "ensemble analysis (auvplan assimilate)", "auvplan_format": ANALYSIS_FORMAT,
              "method": settings.options()["method"], "members": prior.sizes["member"], "n_obs": int(obs.value.size)}
     if truth is not None:
         for name, mean in (("prior", result.prior_mean), ("analysis", result.mean)):
             data[f"rmse_{name}"] = (("time", "depth"), layer_rmse(mean, truth.values),
                                     {"units": "degC", "long_name": f"RMSE of the {name} mean against the truth, over the water of a frame and layer"})
-        attrs |= {"score_prior_degC": scored.score_prior, "score_analysis_degC": scored.score_analysis,
-                  "improvement_percent": 100 * (1 - scored.score_analysis / scored.score_prior)}
+        record = scored.record
+        attrs |= {"score_prior_degC": record.score_prior, "score_analysis_degC": record.score,
+                  "improvement_percent": 100 * (1 - record.score / record.score_prior)}
     # float32, one chunk per frame, uncompressed: written at memory speed, read a frame at a time
     frame = {"dtype": "float32", "chunksizes": (1, *result.mean.shape[1:])}
     return files.with_encoding(xr.Dataset(data, coords=coords, attrs=attrs), dict.fromkeys(("temp_mean", "temp_spread", "temp_prior_mean"), frame))

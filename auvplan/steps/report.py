@@ -23,7 +23,7 @@ import xarray as xr
 
 from auvplan import files
 from auvplan.agents.cores import paper_names
-from auvplan.contracts import PATHS_FORMATS, paths_upgraded
+from auvplan.contracts import ANALYSIS_FORMAT, FIELD_FORMAT, PATHS_FORMATS, paths_upgraded, scored_paths
 from auvplan.errors import InputError, OutputError, brief
 from auvplan.loaders import load_field, open_paths, paths_meta
 from auvplan.planners import BASELINES as PLANNERS
@@ -106,9 +106,9 @@ def collect(folders: list[Path]) -> Collection:
                 metrics_file = nc.with_suffix(".metrics.json")
                 fleet = _fleet_metrics(metrics_file) if metrics_file.exists() else {}
                 found.paths.append((nc, meta | {"planner": labelled(meta)}, fleet))
-            elif kind == "analysis/1" and "compare" in attrs:
+            elif kind == ANALYSIS_FORMAT and "compare" in attrs:
                 found.scores += [entry | {"analysis": nc.name, "planner": labelled(entry)} for entry in _compare_of(nc, attrs["compare"])]
-            elif kind == "field/1" and found.field is None:
+            elif kind == FIELD_FORMAT and found.field is None:
                 found.field = nc
     if not (found.runs or found.paths or found.scores or found.cycles):
         raise InputError(f"{', '.join(map(str, folders))}: no training runs, paths, analyses or cycles found")
@@ -184,13 +184,8 @@ def _fleet_metrics(path: Path) -> dict:
 
 
 def _compare_of(path: Path, text: str) -> list[dict]:
-    """The scored path sets of an analysis's ``compare`` attribute (a JSON list of records), those with a score."""
-    entries = _json(path, str(text), "its compare attribute")
-    fields = {"scenario": str, "n_auv": int, "planner": str}
-    if not isinstance(entries, list) or not all(isinstance(e, dict) and all(isinstance(e.get(k), t) for k, t in fields.items())
-                                                and isinstance(e.get("score"), int | float | None) for e in entries):
-        raise InputError(f"{path}: its compare attribute is not a list of scored path sets (each with scenario, n_auv, planner, score)")
-    return [entry for entry in entries if entry.get("score") is not None]
+    """The scored path sets of an analysis's ``compare`` attribute (:func:`~auvplan.contracts.scored_paths`), those with a score."""
+    return [record.to_json() for record in scored_paths(_json(path, str(text), "its compare attribute"), path) if record.score is not None]
 
 
 def labelled(meta: dict) -> str:

@@ -2,6 +2,7 @@
 
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -10,6 +11,7 @@ from typer.testing import CliRunner
 
 from auvplan import loaders
 from auvplan.cli import app
+from auvplan.contracts import scored_paths
 from auvplan.da.methods import LocalParticleFilter, ParticleFilter, make_filter
 from auvplan.da.observe import ObsModel
 from auvplan.da.window import Settings
@@ -36,7 +38,7 @@ def test_the_analysis_beats_the_prior(tmp_path, scs_files, fleets, method):
     settings = Settings(make_filter(method))
     scored = assimilate.run(scs_files["ensemble"], fleets[5], tmp_path / "a.nc", truth_path=scs_files["truth"], settings=settings)
     result = scored[0]
-    assert result.score_analysis < result.score_prior
+    assert result.record.score < result.record.score_prior
     analysis = xr.open_dataset(tmp_path / "a.nc")
     assert {
         "temp_mean",
@@ -49,7 +51,7 @@ def test_the_analysis_beats_the_prior(tmp_path, scs_files, fleets, method):
         "obs_prior_mean",
         "obs_analysis_mean",
     } <= set(analysis.variables)
-    assert analysis.attrs["score_analysis_degC"] == pytest.approx(result.score_analysis)
+    assert analysis.attrs["score_analysis_degC"] == pytest.approx(result.record.score)
     assert analysis.ess.dims == ("time",) and analysis.obs_value.size == 5 * 21
     # the analysis moves towards the observations
     misfit = lambda name: np.nanmean(np.abs(analysis[name] - analysis.obs_value))  # noqa: E731
@@ -60,9 +62,9 @@ def test_more_auvs_do_better(tmp_path, scs_files, fleets):
     letkf = Settings(make_filter("letkf"))
     scored = assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", truth_path=scs_files["truth"], settings=letkf,
                             compare=[fleets[5], fleets[7]])
-    scores = [s.score_analysis for s in scored]
+    scores = [s.record.score for s in scored]
     assert scores[0] > scores[1] > scores[2]
-    assert len({s.score_prior for s in scored}) == 1  # the same prior and truth for all
+    assert len({s.record.score_prior for s in scored}) == 1  # the same prior and truth for all
 
 
 def test_same_seed_same_file_and_propagation_matters(tmp_path, scs_files, fleets):
@@ -74,7 +76,7 @@ def test_same_seed_same_file_and_propagation_matters(tmp_path, scs_files, fleets
     )
     moved = xr.open_dataset(tmp_path / "a.nc")
     assert not np.allclose(xr.open_dataset(tmp_path / "c.nc").temp_mean, moved.temp_mean, equal_nan=True)
-    assert still[0].score_analysis < still[0].score_prior
+    assert still[0].record.score < still[0].record.score_prior
 
 
 def test_a_single_forecast_is_perturbed_into_members(tmp_path, scs_files, fleets):
@@ -82,7 +84,7 @@ def test_a_single_forecast_is_perturbed_into_members(tmp_path, scs_files, fleets
         scs_files["forecast"], fleets[5], tmp_path / "a.nc", truth_path=scs_files["truth"], settings=Settings(make_filter("letkf")), members=12
     )
     analysis = xr.open_dataset(tmp_path / "a.nc")
-    assert analysis.attrs["members"] == 12 and scored[0].score_analysis < scored[0].score_prior
+    assert analysis.attrs["members"] == 12 and scored[0].record.score < scored[0].record.score_prior
 
 
 def test_the_cli_prints_the_comparison(tmp_path, scs_files, fleets):
@@ -137,7 +139,7 @@ def test_bad_inputs(tmp_path, scs_files, fleets):
     scored = assimilate.run(scs_files["ensemble"], bare, tmp_path / "b.nc", truth_path=scs_files["truth"], settings=Settings(make_filter("letkf")))
     assert scored[0].observations.value.size == 3 * 21
     expected = {"planner": "random", "scenario": "fleet7", "n_auv": 3, "seed": 2, "currents": True, "obstacles": 0, "reward": "gradient"}
-    assert scored[0].meta == expected
+    assert {key: getattr(scored[0].record, key) for key in expected} == expected and scored[0].record.n_obs == 3 * 21
 
 
 def test_a_paths_file_of_the_old_layout_assimilates_as_the_new(tmp_path, scs_files, fleets):
@@ -148,9 +150,9 @@ def test_a_paths_file_of_the_old_layout_assimilates_as_the_new(tmp_path, scs_fil
     letkf = Settings(make_filter("letkf"))
     new_scored, old_scored = (assimilate.run(scs_files["ensemble"], p, tmp_path / f"{p.stem}-a.nc", truth_path=scs_files["truth"], settings=letkf)[0]
                               for p in (fleets[3], old))
-    assert old_scored.meta == new_scored.meta and old_scored.meta["n_auv"] == 3
+    assert replace(old_scored.record, paths="") == replace(new_scored.record, paths="") and old_scored.record.n_auv == 3
     np.testing.assert_array_equal(old_scored.observations.value, new_scored.observations.value)
-    assert old_scored.score_analysis == new_scored.score_analysis
+    assert old_scored.record.score == new_scored.record.score
 
 
 def test_no_propagation_analyses_frames_independently(tmp_path, scs_files, fleets):
@@ -235,7 +237,7 @@ def test_a_single_frame_ensemble_assimilates_every_sample_at_its_time(tmp_path, 
 def test_twins_score_each_plan_against_each_member_with_the_others_as_its_prior(tmp_path, scs_files, fleets):
     letkf = Settings(make_filter("letkf"))
     scored = assimilate.run(scs_files["ensemble"], fleets[3], tmp_path / "a.nc", compare=[fleets[7]], twins=3, settings=letkf)
-    assert [len(s.twin_scores) for s in scored] == [3, 3] and scored[0].score_analysis is None  # no truth needed
+    assert [len(s.record.twin_scores) for s in scored] == [3, 3] and scored[0].record.score is None  # no truth needed
     # twin 1 by hand: member 1 is the truth, the other 7 members the prior, the 3 AUVs' samples taken from member 1
     with xr.open_dataset(scs_files["ensemble"]) as ensemble:
         ensemble.isel(member=1, drop=True).to_netcdf(tmp_path / "truth1.nc")
@@ -243,10 +245,11 @@ def test_twins_score_each_plan_against_each_member_with_the_others_as_its_prior(
     with xr.open_dataset(fleets[3]) as paths:
         paths.drop_vars("temp_obs").to_netcdf(tmp_path / "bare.nc")
     by_hand = assimilate.run(tmp_path / "prior1.nc", tmp_path / "bare.nc", tmp_path / "b.nc", truth_path=tmp_path / "truth1.nc", settings=letkf)
-    assert scored[0].twin_scores[1] == pytest.approx(by_hand[0].score_analysis, rel=1e-12)
-    assert np.mean(scored[1].twin_scores) < np.mean(scored[0].twin_scores)  # 7 AUVs do better than 3 against every twin's truth
+    assert scored[0].record.twin_scores[1] == pytest.approx(by_hand[0].record.score, rel=1e-12)
+    assert np.mean(scored[1].record.twin_scores) < np.mean(scored[0].record.twin_scores)  # 7 AUVs do better than 3 against every twin's truth
     with xr.open_dataset(tmp_path / "a.nc") as analysis:
-        assert [entry["twin_scores"] for entry in json.loads(analysis.attrs["compare"])] == [s.twin_scores for s in scored]
+        assert [tuple(entry["twin_scores"]) for entry in json.loads(analysis.attrs["compare"])] == [s.record.twin_scores for s in scored]
+        assert scored_paths(json.loads(analysis.attrs["compare"]), "a.nc") == [s.record for s in scored]  # the record, written and read back
 
 
 def test_twins_are_members_of_the_prior(tmp_path, scs_files, fleets):
