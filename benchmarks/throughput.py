@@ -107,7 +107,8 @@ def worker(args) -> None:
     import yaml
 
     torch.set_num_threads(args.threads)
-    from auvplan.agents import runs, trainer
+    from auvplan.agents import trainer
+    from auvplan.steps import train  # run(field_path, scenario_path, run_dir, ...) in this checkout and the baselines alike
 
     def synchronised() -> float:
         torch.cuda.synchronize()
@@ -133,7 +134,7 @@ def worker(args) -> None:
                 clock.reset()
                 marks.update(start=time.perf_counter(), cpu=time.process_time(), updates=t.updates, precision=t.precision)
 
-        result = runs.run(Path(args.field), code / "examples" / "scenarios" / SCENARIOS[args.scenario], Path(tmp) / "run",
+        result = train.run(Path(args.field), code / "examples" / "scenarios" / SCENARIOS[args.scenario], Path(tmp) / "run",
                           config_path=config_path, seed=0, device=args.device, on_round=on_round)
         window, cpu = time.perf_counter() - marks["start"], time.process_time() - marks["cpu"]
     phases = {name: clock.seconds.get(name, 0.0) for name in PHASES[:-1]}

@@ -21,6 +21,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
+import xarray as xr
 import yaml
 
 from auvplan import files
@@ -32,7 +33,6 @@ from auvplan.env import FleetEnv, Scenario
 from auvplan.env.kinematics import N_ACTIONS
 from auvplan.env.observation import SELF_FEATURES
 from auvplan.errors import ConfigError, InputError, OutputError, brief, first_line
-from auvplan.loaders import load_field
 from auvplan.schema import plain
 
 CHECKPOINT, BEST, LOG, CONFIG, RUN = "checkpoint.pt", "best.pt", "train_log.csv", "config.yaml", "run.json"
@@ -52,59 +52,67 @@ class TrainResult:
     best_eval: float = -math.inf  # its evaluation's mean fleet reward (−inf without evaluations)
 
 
-def run(
-    field_path: Path,
-    scenario_path: Path,
-    run_dir: Path,
-    *,
-    config_path: Path | None = None,
-    agent: str | None = None,
-    episodes: int | None = None,
-    seed: int | None = None,
-    device: str = "auto",
-    resume: bool = False,
-    on_round: Callable[[Trainer, list[EpisodeLog]], None] | None = None,
-    max_minutes: float | None = None,
-    restart: bool = False,
-    tensorboard: Path | None = None,
-) -> TrainResult:
-    """Train (or continue training) one agent; see the module docstring.
+@dataclass(frozen=True)
+class Inputs:
+    """What a run trains on: the opened ``field`` (:func:`auvplan.loaders.load_field`) and the file it came from
+    (hashed into the run record), the scenario YAML and the training config (None: the defaults)."""
 
-    ``seed`` defaults to 0 for a new run and to the run's own seed on ``resume`` (another one is
-    refused). The run folder is locked while the run goes on: a second run in it is refused. A new
-    run refuses a folder that already holds any of the run's files, unless ``restart`` (what
-    ``auvplan sweep`` passes for a run stopped before its first checkpoint) lets it replace them.
-    A new run that fails before its first checkpoint removes the files it wrote. With ``tensorboard``, each round's
-    scalars also go to that folder (:mod:`auvplan.agents.board`; refused before anything is written when the
-    tensorboard package is missing).
+    field: xr.Dataset
+    field_path: Path
+    scenario_path: Path
+    config_path: Path | None = None
+
+
+@dataclass(frozen=True)
+class Options:
+    """How a run trains: overrides of the config (``agent``, ``episodes``, ``max_minutes``), the ``seed`` (None: 0 for a
+    new run, the run's own on a resume), the torch ``device`` and a ``tensorboard`` folder for each round's scalars."""
+
+    agent: str | None = None
+    episodes: int | None = None
+    seed: int | None = None
+    device: str = "auto"
+    max_minutes: float | None = None
+    tensorboard: Path | None = None
+
+
+def run(inputs: Inputs, run_dir: Path, options: Options = Options(), *, resume: bool = False, restart: bool = False,
+        on_round: Callable[[Trainer, list[EpisodeLog]], None] | None = None) -> TrainResult:
+    """Train (or continue training) one agent into ``run_dir``; see the module docstring.
+
+    A seed other than the run's own is refused on ``resume``. The run folder is locked while the run goes on: a
+    second run in it is refused. A new run refuses a folder that already holds any of the run's files, unless
+    ``restart`` (what ``auvplan sweep`` passes for a run stopped before its first checkpoint) lets it replace them.
+    A new run that fails before its first checkpoint removes the files it wrote. With ``options.tensorboard``, each
+    round's scalars also go to that folder (:mod:`auvplan.agents.board`; refused before anything is written when the
+    tensorboard package is missing). ``on_round(trainer, rows)`` after each round of episodes.
     """
-    if tensorboard is not None:
+    if options.tensorboard is not None:
         board.writer_class()
     run_dir = Path(run_dir)
     outputs = [run_dir / name for name in (CHECKPOINT, BEST, LOG, CONFIG, RUN)]
-    files.refuse_inputs(outputs, {"field": Path(field_path), "scenario": Path(scenario_path), "config": config_path and Path(config_path)})
+    config_path = inputs.config_path and Path(inputs.config_path)
+    files.refuse_inputs(outputs, {"field": Path(inputs.field_path), "scenario": Path(inputs.scenario_path), "config": config_path})
     with files.output_folder(run_dir, "run folder"):  # locked: one run at a time in a folder
         if not resume:
             _refuse_existing(run_dir, restart)
-        return _run(field_path, scenario_path, run_dir, config_path, agent, episodes, seed, device, resume, on_round, max_minutes,
-                    tensorboard)
+        return _run(inputs, run_dir, options, resume, on_round)
 
 
-def _run(field_path, scenario_path, run_dir: Path, config_path, agent, episodes, seed, device, resume, on_round, max_minutes,
-         tensorboard) -> TrainResult:
-    field = load_field(field_path)
-    scenario = Scenario.from_yaml(scenario_path)
-    field_hash = files.sha256(field_path)
+def _run(inputs: Inputs, run_dir: Path, options: Options, resume: bool, on_round) -> TrainResult:
+    scenario = Scenario.from_yaml(inputs.scenario_path)
+    field_hash = files.sha256(inputs.field_path)
+    agent, seed, config_path = options.agent, options.seed, inputs.config_path
     loaded = _resumable(run_dir, resume, field_hash, scenario, agent, seed)
     if loaded is not None:
-        config, seed = loaded.record.config.with_overrides(episodes=episodes, max_minutes=max_minutes), loaded.record.seed
+        config, seed = loaded.record.config.with_overrides(episodes=options.episodes, max_minutes=options.max_minutes), loaded.record.seed
     else:
-        config, seed = load_train_config(config_path).with_overrides(agent, episodes, max_minutes), seed or 0
-    env = FleetEnv(field, scenario, n_envs=config.n_envs)
+        config, seed = load_train_config(config_path).with_overrides(agent, options.episodes, options.max_minutes), seed or 0
+    env = FleetEnv(inputs.field, scenario, n_envs=config.n_envs)
     shape = checkpoint.ModelShape(env.global_frames.shape[1:], len(SELF_FEATURES), N_ACTIONS, config.network)
     checkpoint.check_trainable(shape, str(config_path or "the training config"))
     log = _TrainLog(run_dir / LOG, keep=(loaded.record.episodes or 0) if loaded is not None else 0)
-    trainer = Trainer(env, config, seed, resolve_device(device))
+    trainer = Trainer(env, config, seed, resolve_device(options.device))
     if loaded is not None:
         loaded.check_compatible(trainer.env.global_frames.shape[1:], scenario.n_auv)
         loaded.restore(trainer)
@@ -114,7 +122,7 @@ def _run(field_path, scenario_path, run_dir: Path, config_path, agent, episodes,
     meta = {"config": plain(asdict(config)), "scenario": plain(asdict(scenario)), "seed": seed, "field_sha256": field_hash,
             "field_shape": list(trainer.env.global_frames.shape[1:]), "n_auv": scenario.n_auv,
             "agent": paper_name(config.network.core), "versions": files.package_versions()}
-    scalars = board.Board(tensorboard, trainer.episodes) if tensorboard is not None else None
+    scalars = board.Board(options.tensorboard, trainer.episodes) if options.tensorboard is not None else None
 
     def report(trainer: Trainer, rows: list[EpisodeLog]) -> None:
         if scalars is not None:

@@ -8,7 +8,8 @@ single-agent learners (Stable-Baselines3's PPO or A2C with ``MultiInputPolicy``,
 
 Importing this module registers ``auvplan/Fleet-v0`` with Gymnasium: ``gymnasium.make("auvplan/Fleet-v0",
 field=..., scenario=...)`` makes a :class:`JointFleetEnv` and ``gymnasium.make_vec("auvplan/Fleet-v0",
-num_envs=64, ...)`` a :class:`~auvplan.env.vector.FleetVectorEnv` (field and scenario: datasets or paths).
+num_envs=64, ...)`` a :class:`~auvplan.env.vector.FleetVectorEnv` (field: a dataset, e.g. ``auvplan.loaders.load_field(path)``;
+scenario: a :class:`Scenario` or a YAML path).
 Without the import, ``gymnasium.make("auvplan.env.gymnasium:auvplan/Fleet-v0", ...)`` imports it.
 """
 
@@ -27,12 +28,11 @@ from auvplan.env.views import SummaryView, checked_view
 ENV_ID = "auvplan/Fleet-v0"
 
 
-def opened(field: xr.Dataset | str | Path, scenario: Scenario | str | Path) -> tuple[xr.Dataset, Scenario]:
-    """``field`` and ``scenario`` as a dataset and a :class:`Scenario`: a path is opened (a field.nc checked and loaded)."""
-    if isinstance(field, str | Path):
-        from auvplan.loaders import load_field
-
-        field = load_field(field)
+def opened(field: xr.Dataset, scenario: Scenario | str | Path) -> tuple[xr.Dataset, Scenario]:
+    """``field`` (an opened field: the environment reads no data files) and ``scenario`` as a :class:`Scenario` (a YAML path is read)."""
+    if not isinstance(field, xr.Dataset):
+        raise TypeError(f"field: expected an opened field (an xarray.Dataset; auvplan.loaders.load_field opens and checks a field.nc), "
+                        f"got {type(field).__name__}")
     if isinstance(scenario, str | Path):
         scenario = Scenario.from_yaml(scenario)
     return field, scenario
@@ -44,7 +44,7 @@ class JointFleetEnv(gymnasium.Env):
     Parameters
     ----------
     field, scenario
-        As for :class:`~auvplan.env.fleet.FleetEnv`, or the paths of a field.nc and a scenario YAML.
+        As for :class:`~auvplan.env.fleet.FleetEnv` (the scenario may also be the path of a scenario YAML).
     observation
         ``"local"`` (``{frame, local, self}``) or ``"summary"`` (with ``summary`` ``(3, 4, 4, 4)``, the coarse
         global frame: :mod:`auvplan.env.views`).
@@ -61,7 +61,7 @@ class JointFleetEnv(gymnasium.Env):
 
     metadata = {"render_modes": []}
 
-    def __init__(self, field: xr.Dataset | str | Path, scenario: Scenario | str | Path, render_mode: str | None = None,
+    def __init__(self, field: xr.Dataset, scenario: Scenario | str | Path, render_mode: str | None = None,
                  observation: str = "local"):
         if render_mode is not None:
             raise ValueError(f"render_mode: the fleet environment renders nothing, got {render_mode!r}")

@@ -38,7 +38,7 @@ class FleetVecEnv(VecEnv):
     environment asked for; ``env_method("action_masks")`` gives each environment's ``(n_auv · 81,)`` mask.
     """
 
-    def __init__(self, field: xr.Dataset | str | Path, scenario: Scenario | str | Path, num_envs: int = 8, seed: int | None = None,
+    def __init__(self, field: xr.Dataset, scenario: Scenario | str | Path, num_envs: int = 8, seed: int | None = None,
                  observation: str = "local"):
         self.vector = FleetVectorEnv(field, scenario, num_envs, seed=seed, autoreset_mode=AutoresetMode.SAME_STEP, observation=observation)
         super().__init__(self.vector.num_envs, self.vector.single_observation_space, self.vector.single_action_space)

@@ -29,7 +29,7 @@ class FleetVectorEnv(VectorEnv):
     Parameters
     ----------
     field, scenario
-        As for :class:`~auvplan.env.fleet.FleetEnv`, or the paths of a field.nc and a scenario YAML.
+        As for :class:`~auvplan.env.fleet.FleetEnv` (the scenario may also be the path of a scenario YAML).
     num_envs
         Number of environments.
     seed
@@ -54,7 +54,7 @@ class FleetVectorEnv(VectorEnv):
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, field: xr.Dataset | str | Path, scenario: Scenario | str | Path, num_envs: int = 8, seed: int | None = None,
+    def __init__(self, field: xr.Dataset, scenario: Scenario | str | Path, num_envs: int = 8, seed: int | None = None,
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, observation: str = "local", render_mode: str | None = None):
         if render_mode is not None:
             raise ValueError(f"render_mode: the fleet environment renders nothing, got {render_mode!r}")

@@ -212,8 +212,9 @@ def train_job(job: Job) -> Outcome:
     start = time.perf_counter()
     try:
         with torch_threads(job.threads):
-            result = train.run(job.field, job.scenario, job.run_dir, config_path=job.config, agent=job.agent, episodes=job.episodes,
-                               seed=job.seed, device=job.device, resume=job.resume, restart=not job.resume)
+            inputs = train.Inputs(load_field(job.field), job.field, job.scenario, job.config)
+            options = train.Options(agent=job.agent, episodes=job.episodes, seed=job.seed, device=job.device)
+            result = train.run(inputs, job.run_dir, options, resume=job.resume, restart=not job.resume)
     except Exception as err:  # a failed run must not take the sweep down: keep its one line
         outcome = Outcome("failed", error=_one_line(err))
     else:

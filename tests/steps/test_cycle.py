@@ -131,8 +131,8 @@ def test_the_loop_on_dask_blocks_and_workers_equals_the_loop_in_memory(two_windo
 
 
 def test_a_learned_policy_is_fine_tuned_on_every_window(two_windows, tmp_path):
-    from auvplan.agents import runs
     from auvplan.files import write_netcdf
+    from auvplan.steps import train
 
     folder, scenario = two_windows
     prior = load_prior(folder / "ocean" / "ensemble.nc", None, np.random.default_rng(0))
@@ -142,7 +142,7 @@ def test_a_learned_policy_is_fine_tuned_on_every_window(two_windows, tmp_path):
     config.write_text(yaml.safe_dump({"episodes": 4, "n_envs": 2, "batch_size": 4, "learning_starts": 4, "eval_every": 2, "network": {
         "global_channels": [2, 4], "global_pool": [[1, 2, 2], [2, 2, 2]], "global_features": 8, "local_channels": [4], "local_features": 8,
         "hidden": 8, "fc": 8}}))
-    runs.run(tmp_path / "field.nc", scenario, tmp_path / "run", config_path=config, device="cpu")
+    train.run(tmp_path / "field.nc", scenario, tmp_path / "run", config_path=config, device="cpu")
     with pytest.raises(ConfigError, match="--train-minutes fine-tunes a --checkpoint's policy"):
         cycle.run(folder / "ocean", scenario, tmp_path / "refused", cycles=1, planners=["greedy"], train_minutes=1.0)
     rows = cycle.run(folder / "ocean", scenario, tmp_path / "out", cycles=2, checkpoints=[tmp_path / "run"], train_minutes=1e-4)
