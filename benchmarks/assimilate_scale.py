@@ -87,7 +87,7 @@ def main() -> None:
         wet = np.isfinite(HX).all(axis=0)  # samples below the shelf's seabed have no water around them
         depth, lat, lon, HX = depth[wet], lat[wet], lon[wet], HX[:, wet]
         y = HX.mean(axis=0) + rng.normal(0, 0.3, HX.shape[1])
-        taper, seconds, peak = measure(ocean_taper, axes[2], axes[1], axes[0], water, lon, lat, depth, 50.0, 100.0)
+        taper, seconds, peak = measure(ocean_taper, OceanGrid(axes[2], axes[1], axes[0], water), lon, lat, depth, 50.0, 100.0)
         sparse_mib = (taper.weights.data.nbytes + taper.weights.indices.nbytes + taper.weights.indptr.nbytes + taper.points.nbytes) / MiB
         print(f"{HX.shape[1]} observations (20 gliders): neighbour search {seconds:.2f} s, peak {peak:.0f} MiB · "
               f"{taper.points.size:,} points reached "

@@ -66,7 +66,7 @@ def old_update(trainer: Trainer, batch: dict):
     cfg = trainer.config
 
     def update():
-        loss = dqn.td_loss(online, target, batch, frames, cfg.gamma, cfg.loss)
+        loss = dqn.td_loss(online, target, batch, frames, dqn.Objective(cfg.gamma, cfg.loss))
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(online.parameters(), cfg.grad_clip)

@@ -9,6 +9,7 @@ same sequences step by step. So one update of every agent has the same ``B · T`
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import torch
 import torch.nn.functional as F
@@ -74,12 +75,22 @@ def target_q(target: QNetwork, batch: dict, global_frames: torch.Tensor, dedup: 
         return sequence_q(target, global_frames, batch["frames"], batch["local"], batch["self"], dedup, target_features).float()
 
 
-def td_loss(online: QNetwork, target: QNetwork, batch: dict, global_frames: torch.Tensor, gamma: float, kind: str = "huber",
-            dedup: bool = True, n_step: int = 1, reward_scale: float = 1.0, target_features: torch.Tensor | None = None,
-            q_target: torch.Tensor | None = None) -> torch.Tensor:
+@dataclass(frozen=True)
+class Objective:
+    """What the TD loss fits: the discount ``gamma``, the loss ``kind`` (``"huber"`` or ``"mse"``), ``n_step`` returns
+    and the ``reward_scale`` the rewards are multiplied by (a training config's ``gamma``, ``loss``, ``n_step``, ``reward_scale``)."""
+
+    gamma: float
+    kind: str = "huber"
+    n_step: int = 1
+    reward_scale: float = 1.0
+
+
+def td_loss(online: QNetwork, target: QNetwork, batch: dict, global_frames: torch.Tensor, objective: Objective, dedup: bool = True,
+            target_features: torch.Tensor | None = None, q_target: torch.Tensor | None = None) -> torch.Tensor:
     """Mean TD loss of a tensor batch (``frames``, ``local``, ``self``, ``actions``, ``rewards``, ``dones``, optional
-    ``masks`` ``[B, T+1, A]``); float32 whatever precision the Q-values were computed in. ``target_features``: the
-    target network's encodings of all frames, if known; ``q_target``: its Q-values of the batch (:func:`target_q`), if known.
+    ``masks`` ``[B, T+1, A]``) for ``objective``; float32 whatever precision the Q-values were computed in. ``target_features``:
+    the target network's encodings of all frames, if known; ``q_target``: its Q-values of the batch (:func:`target_q`), if known.
 
     The observations may leave out the last one (``[B, T, ...]``) when every sequence ends there with ``done``:
     its value is never bootstrapped from (its target term is multiplied by zero).
@@ -92,10 +103,10 @@ def td_loss(online: QNetwork, target: QNetwork, batch: dict, global_frames: torc
         if q.shape[1] == batch["rewards"].shape[1]:  # the terminal last observation left out: any finite value, times zero
             next_online, next_target = F.pad(next_online, (0, 0, 0, 1)), F.pad(next_target, (0, 0, 0, 1))
         masks = batch.get("masks")
-        y = double_dqn_targets(next_online, next_target, batch["rewards"] * reward_scale, batch["dones"], gamma, n_step,
-                               None if masks is None else masks[:, 1:])  # [B, T]
+        y = double_dqn_targets(next_online, next_target, batch["rewards"] * objective.reward_scale, batch["dones"], objective.gamma,
+                               objective.n_step, None if masks is None else masks[:, 1:])  # [B, T]
     taken = q[:, : batch["rewards"].shape[1]].gather(-1, batch["actions"].unsqueeze(-1)).squeeze(-1)  # [B, T]
-    return F.smooth_l1_loss(taken, y) if kind == "huber" else F.mse_loss(taken, y)
+    return F.smooth_l1_loss(taken, y) if objective.kind == "huber" else F.mse_loss(taken, y)
 
 
 @torch.no_grad()

@@ -267,8 +267,8 @@ class Trainer:
                     self._target_features = self.target.encode_global(self.global_frames)
             if self._target_q is None or self._target_q[0] is not batch:  # a reused batch keeps them until the target changes
                 self._target_q = (batch, dqn.target_q(self.target, batch, self.global_frames, target_features=self._target_features))
-            loss = dqn.td_loss(self.online, self.target, batch, self.global_frames, cfg.gamma, cfg.loss, n_step=cfg.n_step,
-                               reward_scale=cfg.reward_scale, q_target=self._target_q[1])
+            objective = dqn.Objective(cfg.gamma, cfg.loss, cfg.n_step, cfg.reward_scale)
+            loss = dqn.td_loss(self.online, self.target, batch, self.global_frames, objective, q_target=self._target_q[1])
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         if cfg.grad_clip is not None:

@@ -15,6 +15,7 @@ import numpy as np
 from scipy import sparse
 
 from auvplan.geo import KM_PER_DEG
+from auvplan.ocean.model import OceanGrid
 
 
 def gaspari_cohn(distance: np.ndarray, radius: float) -> np.ndarray:
@@ -77,17 +78,15 @@ class Taper:
         return [order[s : s + size] for s in range(0, order.size, size)]
 
 
-def ocean_taper(lon, lat, depth, water: np.ndarray, obs_lon, obs_lat, obs_depth, radius_km: float, radius_m: float,
-                block: int = 256) -> Taper:
+def ocean_taper(grid: OceanGrid, obs_lon, obs_lat, obs_depth, radius_km: float, radius_m: float, block: int = 256) -> Taper:
     """Gaspari–Cohn in horizontal distance times Gaspari–Cohn in depth, between the water cells of a grid and ``p``
     observations.
 
     Parameters
     ----------
-    lon, lat, depth
-        Ascending grid axes (degrees, degrees, m).
-    water
-        ``(depth, lat, lon)`` bool; state variable ``i`` is the ``i``-th True cell in C order.
+    grid
+        Ascending axes ``lon``, ``lat`` (degrees), ``depth`` (m) and the water ``mask`` ``(depth, lat, lon)`` (bool):
+        state variable ``i`` is the ``i``-th water cell in C order.
     obs_lon, obs_lat, obs_depth
         ``(p,)`` observation positions.
     radius_km, radius_m
@@ -95,6 +94,7 @@ def ocean_taper(lon, lat, depth, water: np.ndarray, obs_lon, obs_lat, obs_depth,
     block
         Observations whose windows are searched together (memory: ``block`` × the largest window).
     """
+    lon, lat, depth, water = grid.lon, grid.lat, grid.depth, grid.mask
     number = np.full(water.shape, -1, np.intp)
     number[water] = np.arange(int(water.sum()))
     obs_lon, obs_lat, obs_depth = (np.asarray(a, float).ravel() for a in (obs_lon, obs_lat, obs_depth))

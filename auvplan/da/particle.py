@@ -27,6 +27,8 @@ from auvplan.da.kernels import shared_draw
 from auvplan.da.localize import Taper
 from auvplan.parallel import map_items
 
+POINTS_PER_BLOCK = 4096  # points of the lpf analysed together (one task of a client's)
+
 
 def normalise_log_weights(log_w: np.ndarray, axis: int = -1) -> np.ndarray:
     """Weights from log-weights: subtract the max before ``exp`` so nothing underflows to 0/0."""
@@ -103,12 +105,12 @@ def pf_analysis(X, HX, y, R, rng, resampling: str = "systematic", jitter_factor:
     return regularised(X, chosen, jitter_factor, rng), float(ess(weights))
 
 
-def lpf_analysis(X, HX, y, R, taper: Taper, rng, jitter_factor: float = 0.0, client=None, block: int = 4096):
+def lpf_analysis(X, HX, y, R, taper: Taper, rng, jitter_factor: float = 0.0, client=None):
     """Localised PF (Penny & Miyoshi 2016); returns ``(Xa, ess)`` with ``ess`` ``(n,)`` per point.
 
     Only the points of ``taper`` are touched; each draws its particles by systematic resampling
     of its own weights with one uniform shared by all points. The points are analysed in blocks
-    of ``block``, on the workers of a ``distributed`` ``client`` if given; the random numbers are
+    of :data:`POINTS_PER_BLOCK`, on the workers of a ``distributed`` ``client`` if given; the random numbers are
     drawn here first, so the result does not depend on where blocks run.
     """
     N, n = X.shape
@@ -118,6 +120,7 @@ def lpf_analysis(X, HX, y, R, taper: Taper, rng, jitter_factor: float = 0.0, cli
         return Xa, local_ess
     positions = (rng.random() + np.arange(N)) / N
     noise = rng.normal(size=(N, reached.size)) if jitter_factor > 0 else np.zeros((N, reached.size))
+    block = POINTS_PER_BLOCK
     starts = range(0, reached.size, block)
     points = [reached[s : s + block] for s in starts]
     items = [(X[:, p], taper.weights[s : s + block], noise[:, s : s + block]) for s, p in zip(starts, points)]

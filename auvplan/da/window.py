@@ -117,7 +117,7 @@ def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np
         if chosen.size:
             observe = WaterSampler(axes, water, obs.depth[chosen], obs.lat[chosen], obs.lon[chosen])
             hx = observe(background)
-            analysis, out.ess[k] = _analyse(settings.filter, background, hx, axes, water, obs, chosen, rng, client)
+            analysis, out.ess[k] = _analyse(settings.filter, background, hx, grid, obs, chosen, rng, client)
             out.obs_background[chosen] = hx.mean(axis=0)
             out.obs_analysis[chosen] = observe(analysis).mean(axis=0)
             active = True
@@ -165,12 +165,11 @@ def _check_inside(obs: Observations, temp: xr.DataArray) -> None:
         raise InputError(f"{late.sum()} samples lie outside the prior's window {times[0]} … {times[-1]}")
 
 
-def _analyse(method: Filter, background, hx, axes, water, obs: Observations, chosen, rng, client=None) -> tuple[np.ndarray, float]:
-    """One analysis step: the analysis ``(N, n)`` and its ESS; localised filters get the taper of their radii."""
+def _analyse(method: Filter, background, hx, grid: OceanGrid, obs: Observations, chosen, rng, client=None) -> tuple[np.ndarray, float]:
+    """One analysis step: the analysis ``(N, n)`` and its ESS; localised filters get the taper of their radii on ``grid``."""
     taper = None
     if method.localised:
-        depth, lat, lon = axes
-        taper = ocean_taper(lon, lat, depth, water, obs.lon[chosen], obs.lat[chosen], obs.depth[chosen], *method.radii())
+        taper = ocean_taper(grid, obs.lon[chosen], obs.lat[chosen], obs.depth[chosen], *method.radii())
     return method.analyse(background, hx, obs.value[chosen], taper, rng, client)
 
 

@@ -110,9 +110,7 @@ def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, pla
             for name, strategy in strategies:
                 if on_loop is not None:
                     on_loop(f"{name}, seed {seed}")
-                tune = train_minutes if strategy.checkpoint is not None else None
-                rows += _loop(prior, truth, scenario, name + " (fine-tuned)" * (tune is not None), strategy, settings, seed, cycles, plan_on,
-                              client, tune)
+                rows += _loop(prior, truth, scenario, (name, strategy), Loop(settings, cycles, plan_on, train_minutes), seed, client)
         rows += _free(prior, truth, cycles)
         files.write_text(outputs[0], _csv(rows))
         files.write_text(outputs[1], _summary_csv(cycle_summary(rows)))
@@ -152,13 +150,28 @@ def _window(ds: xr.Dataset | xr.DataArray, k: int):
     return ds.isel(time=slice((FRAMES - 1) * k, (FRAMES - 1) * k + FRAMES))
 
 
-def _loop(prior, truth, scenario: Scenario, name: str, strategy: Choice, settings: Settings, seed: int, cycles: int,
-          plan_on: str = "forecast", client=None, train_minutes: float | None = None) -> list[CycleRow]:
+@dataclass(frozen=True)
+class Loop:
+    """What every strategy's loop shares: the filter ``settings``, the number of windows (``cycles``), the ensemble the
+    information tables come from (``plan_on``) and the minutes a learned policy is fine-tuned on each window (None: not)."""
+
+    settings: Settings
+    cycles: int
+    plan_on: str = "forecast"
+    train_minutes: float | None = None
+
+
+def _loop(prior, truth, scenario: Scenario, named: tuple[str, Choice], loop: Loop, seed: int, client=None) -> list[CycleRow]:
+    """The rows of one strategy's loop (``named``: its name and choice) for one seed, window after window."""
+    name, strategy = named
+    settings, plan_on = loop.settings, loop.plan_on
+    train_minutes = loop.train_minutes if strategy.checkpoint is not None else None
+    name += " (fine-tuned)" * (train_minutes is not None)
     rng = np.random.default_rng(seed)
     increment, rows = None, []
     needs_info = strategy.needs_ensemble(scenario)
     policy = _Policy(strategy.checkpoint) if train_minutes is not None else None
-    for k in range(cycles):
+    for k in range(loop.cycles):
         members, window_truth = _window(prior, k), _window(truth, k)
         forecast = run_window(members, no_observations(), settings, rng, initial_increment=increment,
                               keep_members=needs_info and plan_on == "forecast", client=client)

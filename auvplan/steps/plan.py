@@ -55,25 +55,20 @@ def run(
         raise ConfigError(f"{output}: the paths file must end in .nc (waypoint files are written beside it)")
     targets = _targets(output, formats)
     inputs = {"field": Path(field_path), "scenario": Path(scenario_path), "checkpoint": checkpoint, "truth": truth}
+    planner_options = planner_options or {}
     with files.claim(targets, inputs, overwrite):
-        return _plan(field_path, scenario_path, targets, checkpoint, planner, truth, obs_error, seed, formats, device, planner_options or {})
-
-
-def _plan(field_path, scenario_path, targets: list[Path], checkpoint, planner, truth, obs_error, seed, formats, device,
-          planner_options: dict) -> PlanResult:
-    output = targets[0]
-    check_obs_error(obs_error)
-    choice = choose(planner, checkpoint, **planner_options)
-    field = load_field(field_path)
-    scenario = Scenario.from_yaml(scenario_path)
-    truth_ds = open_dataset(truth) if truth is not None else None
-    paths, metrics = roll_out(field, scenario, choice, truth_ds, obs_error, seed, device, str(truth))
-    inputs = {"field": Path(field_path), "scenario": Path(scenario_path)} | ({"checkpoint": choice.checkpoint} if checkpoint else {}) | (
-        {"truth": Path(truth)} if truth else {})
-    options = {"planner": choice.name, "obs_error": obs_error, "seed": seed, "formats": list(formats)} | planner_options
-    paths.attrs = files.provenance("plan", options, inputs) | paths.attrs
-    validate_paths(paths, output)
-    return PlanResult(paths, metrics, _write(paths, metrics, targets))
+        check_obs_error(obs_error)
+        choice = choose(planner, checkpoint, **planner_options)
+        field = load_field(field_path)
+        scenario = Scenario.from_yaml(scenario_path)
+        truth_ds = open_dataset(truth) if truth is not None else None
+        paths, metrics = roll_out(field, scenario, choice, truth_ds, obs_error, seed, device, str(truth))
+        hashed = {"field": Path(field_path), "scenario": Path(scenario_path)} | ({"checkpoint": choice.checkpoint} if checkpoint else {}) | (
+            {"truth": Path(truth)} if truth else {})
+        options = {"planner": choice.name, "obs_error": obs_error, "seed": seed, "formats": list(formats)} | planner_options
+        paths.attrs = files.provenance("plan", options, hashed) | paths.attrs
+        validate_paths(paths, output)
+        return PlanResult(paths, metrics, _write(paths, metrics, targets))
 
 
 def check_obs_error(obs_error: float) -> None:

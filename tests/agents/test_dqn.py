@@ -67,7 +67,7 @@ def test_bf16_loss_and_gradients_match_fp32():
     for bf16 in (False, True):
         trainer.online.zero_grad()
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
-            loss = dqn.td_loss(trainer.online, trainer.target, batch, trainer.global_frames, 0.9)
+            loss = dqn.td_loss(trainer.online, trainer.target, batch, trainer.global_frames, dqn.Objective(0.9))
         loss.backward()
         results.append((loss.item(), torch.cat([p.grad.flatten() for p in trainer.online.parameters()])))
     (loss32, grad32), (loss16, grad16) = results
@@ -91,7 +91,8 @@ def test_terminal_last_observation_left_out_changes_nothing():
     full = {**trainer.batch_tensors(open_ended), "dones": short["dones"]}
     assert short["local"].shape[1] == 20 and full["local"].shape[1] == 21
     args = (trainer.online, trainer.target)
-    losses = [dqn.td_loss(*args, b, trainer.global_frames, 0.9, n_step=3, reward_scale=0.1) for b in (short, full)]
+    objective = dqn.Objective(0.9, n_step=3, reward_scale=0.1)
+    losses = [dqn.td_loss(*args, b, trainer.global_frames, objective) for b in (short, full)]
     torch.testing.assert_close(losses[0], losses[1])
     q_target = dqn.target_q(trainer.target, short, trainer.global_frames)
-    torch.testing.assert_close(dqn.td_loss(*args, short, trainer.global_frames, 0.9, n_step=3, reward_scale=0.1, q_target=q_target), losses[0])
+    torch.testing.assert_close(dqn.td_loss(*args, short, trainer.global_frames, objective, q_target=q_target), losses[0])

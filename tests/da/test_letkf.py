@@ -4,6 +4,7 @@ import pytest
 from auvplan.da.letkf import letkf_analysis
 from auvplan.da.localize import Taper, gaspari_cohn, ocean_taper
 from auvplan.da.lorenz96 import twin
+from auvplan.ocean.model import OceanGrid
 from tests.da.conftest import CORRELATED, MEAN, H, R, Y, kalman
 
 
@@ -33,7 +34,7 @@ def test_gaspari_cohn():
     np.testing.assert_allclose(gaspari_cohn(np.array([0.0, 50.0, 100.0, 150.0]), 100.0), [1.0, 0.2083333, 0.0, 0.0], atol=1e-6)
     water = np.ones((2, 1, 1), bool)  # one column, at 0 and 500 m
     one = np.array([112.0]), np.array([15.0])
-    taper = ocean_taper(*one, np.array([0.0, 500.0]), water, *one, np.array([0.0]), 50.0, 100.0)
+    taper = ocean_taper(OceanGrid(*one, np.array([0.0, 500.0]), water), *one, np.array([0.0]), 50.0, 100.0)
     np.testing.assert_array_equal(taper.points, [0])
     np.testing.assert_allclose(taper.weights.toarray(), [[1.0]])
 

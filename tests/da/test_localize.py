@@ -3,6 +3,7 @@
 import numpy as np
 
 from auvplan.da.localize import KM_PER_DEG, Taper, gaspari_cohn, ocean_taper
+from auvplan.ocean.model import OceanGrid
 
 
 def dense_taper(lon, lat, depth, obs_lon, obs_lat, obs_depth, radius_km, radius_m):
@@ -20,7 +21,7 @@ def test_the_neighbour_search_finds_every_pair_the_dense_taper_has():
     obs = rng.uniform(109.8, 115.2, 40), rng.uniform(14.8, 20.2, 40), rng.uniform(0, 300, 40)  # some just outside the grid
     z, y, x = np.meshgrid(depth, lat, lon, indexing="ij")
     dense = dense_taper(x[water], y[water], z[water], *obs, 80.0, 60.0)
-    taper = ocean_taper(lon, lat, depth, water, *obs, 80.0, 60.0, block=7)
+    taper = ocean_taper(OceanGrid(lon, lat, depth, water), *obs, 80.0, 60.0, block=7)
     assert taper.weights.nnz == np.count_nonzero(dense) > 1000
     np.testing.assert_array_equal(taper.points, np.flatnonzero(dense.max(axis=1) > 0))
     np.testing.assert_array_equal(taper.weights.toarray(), dense[taper.points])
