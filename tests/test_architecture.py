@@ -46,6 +46,45 @@ def test_ocean_and_da_never_import_torch_env_or_agents(path):
     assert not upward, f"{path.relative_to(PACKAGE)} imports {sorted(upward)}"
 
 
+@pytest.mark.parametrize("path", modules("env") + modules("agents"), ids=lambda p: str(p.relative_to(PACKAGE)))
+def test_env_and_agents_never_import_loaders_and_env_never_ocean(path):
+    """The environment and the agents receive opened datasets: the steps (and the API) open and check the files."""
+    below = {n for n in imports(path) if n.startswith("auvplan.loaders") or (path.parent.name == "env" and n.startswith("auvplan.ocean"))}
+    assert not below, f"{path.relative_to(PACKAGE)} imports {sorted(below)}"
+
+
+MAX_PARAMETERS = 8
+# entry points whose keywords mirror a command's options, as the public API's do: each step's run()
+ENTRY_POINTS = {f"steps/{p.name}:run" for p in modules("steps")}
+# compiled numba kernels take their arrays and scalars one by one (nopython code takes no dataclass)
+COMPILED = "numba"
+
+
+def wide_functions() -> set[str]:
+    """``module:function`` of every function outside cli/ and api.py with more than :data:`MAX_PARAMETERS` parameters
+    (self and cls not counted), compiled kernels and the steps' entry points left out."""
+    found = set()
+    for path in PACKAGE.rglob("*.py"):
+        where = str(path.relative_to(PACKAGE))
+        if where.startswith("cli/") or where == "api.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                continue
+            arguments = node.args.posonlyargs + node.args.args + node.args.kwonlyargs
+            count = len([a for a in arguments if a.arg not in ("self", "cls")])
+            compiled = any(COMPILED in ast.unparse(d) for d in node.decorator_list)
+            if count > MAX_PARAMETERS and not compiled and f"{where}:{node.name}" not in ENTRY_POINTS:
+                found.add(f"{where}:{node.name}")
+    return found
+
+
+def test_no_internal_function_takes_more_than_eight_parameters():
+    """Group parameters that travel together in a small frozen dataclass (as steps.assimilate.Options, agents.runs.Inputs)."""
+    wide = wide_functions()
+    assert not wide, f"more than {MAX_PARAMETERS} parameters: {sorted(wide)}"
+
+
 def module_name(path: Path) -> str:
     parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
@@ -112,3 +151,11 @@ def test_experiments_share_only_their_common_modules_and_benchmarks_import_none(
     shared = ("experiments.common", "experiments.oracle") if path.parent.name == "experiments" else ()
     used = {name for name in imports(path, "experiments") if not name.startswith(shared)}
     assert not used, f"{path.relative_to(ROOT)} imports {sorted(used)}"
+
+
+def test_the_layer_diagram_names_every_module_and_package_of_the_top_level():
+    text = (ROOT / "docs" / "architecture.md").read_text()
+    diagram = text[text.index("## Layers"):].split("```")[1]
+    top = [p.name + ("/" if p.is_dir() else "") for p in PACKAGE.iterdir() if (p.suffix == ".py" or (p / "__init__.py").exists())]
+    missing = [name for name in top if name not in diagram and name not in ("__init__.py", "__main__.py")]
+    assert not missing, f"docs/architecture.md's layers leave out {missing}"

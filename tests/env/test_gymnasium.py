@@ -36,6 +36,11 @@ def test_the_wrapper_is_one_fleet_env_with_the_fleet_reward():
     assert terminated and not truncated and info["lon"].shape == (2,)
 
 
+def test_the_environment_takes_an_opened_field_and_reads_no_file(tmp_path):
+    with pytest.raises(TypeError, match=r"field: expected an opened field .*auvplan.loaders.load_field.*got PosixPath"):
+        JointFleetEnv(tmp_path / "field.nc", scenario(STARTS))
+
+
 def test_render_mode_is_refused():
     with pytest.raises(ValueError, match="render_mode"):
         JointFleetEnv(make_field(), scenario(STARTS), render_mode="human")
