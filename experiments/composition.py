@@ -20,6 +20,7 @@ from dataclasses import replace
 import numpy as np
 
 import auvplan
+from auvplan.contracts import scored_paths
 from auvplan.env import Scenario
 from auvplan.planners import info_greedy
 from experiments.common import INFO_SCENARIO, MEMBERS
@@ -47,7 +48,7 @@ def gains(seed: int) -> dict[str, float]:
         finally:
             info_greedy.information_only = original
     analysis = auvplan.assimilate(ocean["ensemble"], sets[0], truth=ocean["truth"], members=MEMBERS, compare=sets[1:])
-    scores = [item["score"] for item in json.loads(analysis.attrs["compare"])]
+    scores = [record.score for record in scored_paths(json.loads(analysis.attrs["compare"]), "analysis")]
     random = float(np.mean(scores[:3]))
     return {name: 100 * (random - score) / random for name, score in zip(VARIANTS, scores[3:])}
 

@@ -227,7 +227,9 @@ def rmse(field, scenario, ocean: Path, name: str, actions: list[np.ndarray]) -> 
     analysis = auvplan.assimilate(prior, paths[0], truth, compare=paths[1:])
     import json
 
-    return {planner: entry["score"] for planner, entry in zip(planners, json.loads(analysis.attrs["compare"]))}
+    from auvplan.contracts import scored_paths
+
+    return {planner: record.score for planner, record in zip(planners, scored_paths(json.loads(analysis.attrs["compare"]), "analysis"))}
 
 
 def main() -> None:

@@ -22,22 +22,24 @@ import numpy as np
 import xarray as xr
 from scipy.stats import spearmanr
 
+from auvplan.contracts import scored_paths
+
 LEARNED = ("GE-D3QN", "LE-D3QN", "RE-D3QN", "D3QN")
 
 
 def path_sets(analysis: Path) -> list[dict]:
     """``[{"name", "path", "planner", "reward", "rmse"}, …]`` of the path sets ``analysis`` compares (those with metrics)."""
     with xr.open_dataset(analysis) as ds:
-        entries = json.loads(ds.attrs["compare"])
+        records = scored_paths(json.loads(ds.attrs["compare"]), analysis)
     rows = []
-    for entry in entries:
-        name = Path(entry["paths"]).name
+    for record in records:
+        name = Path(record.paths).name
         candidates = [analysis.parent / "paths" / name, analysis.parent / name]
         metrics = next((p.with_suffix(".metrics.json") for p in candidates if p.with_suffix(".metrics.json").exists()), None)
         if metrics is not None:
             reward = json.loads(metrics.read_text())["metrics"]["fleet"]["reward"]
-            rows.append({"name": name, "path": metrics.with_name(name), "planner": entry["planner"], "reward": float(reward),
-                         "rmse": float(entry["score"])})
+            rows.append({"name": name, "path": metrics.with_name(name), "planner": record.planner, "reward": float(reward),
+                         "rmse": float(record.score)})
     return rows
 
 
