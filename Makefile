@@ -6,6 +6,10 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 AUVPLAN := $(BIN)/auvplan
 
+# NATURE: the synthetic truth of make suite and make cycle: identical (one more run of the forecast system) or fraternal
+# (a nature run the forecast system lacks; docs/synthetic-ocean.md), e.g. make suite NATURE=fraternal
+NATURE ?= identical
+
 .PHONY: install lint test demo cycle bench learning suite clean scenario1 scenario2 scenario3 fleet-size
 .DELETE_ON_ERROR:
 .SECONDARY:  # keep checkpoints and paths between pipeline steps
@@ -21,7 +25,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 lint: $(STAMP)
-	$(BIN)/ruff check auvplan tests benchmarks
+	$(BIN)/ruff check auvplan tests benchmarks experiments
 
 test: lint
 	$(BIN)/python -m pytest -q
@@ -45,7 +49,7 @@ LEARNING_JOBS ?= 2
 LEARNING_SCENARIO ?= examples/scenarios/table4.yaml
 LEARNING_WORK ?= learning
 learning: $(STAMP)
-	$(BIN)/python -m benchmarks.learning --work $(LEARNING_WORK) --minutes $(LEARNING_MINUTES) --jobs $(LEARNING_JOBS) \
+	$(BIN)/python -m experiments.learning --work $(LEARNING_WORK) --minutes $(LEARNING_MINUTES) --jobs $(LEARNING_JOBS) \
 	    --train-scenario $(LEARNING_SCENARIO)
 
 # --- suite: every planner's analysis gain over random on unseen synthetic oceans (issue #22) ---
@@ -55,7 +59,7 @@ SUITE_OCEANS ?= 8
 SUITE_WORK ?= results-suite
 SUITE_ARGS ?=
 suite: $(STAMP)
-	OMP_NUM_THREADS=1 PYTHONPATH=. $(BIN)/python -m benchmarks.suite --work $(SUITE_WORK) --oceans $(SUITE_OCEANS) $(SUITE_ARGS)
+	OMP_NUM_THREADS=1 PYTHONPATH=. $(BIN)/python -m experiments.suite --work $(SUITE_WORK) --oceans $(SUITE_OCEANS) --nature $(NATURE) $(SUITE_ARGS)
 
 # --- demo: the whole pipeline on the built-in synthetic ocean (minutes on 2 cores) ----------
 # The learned planner is trained on the value of information (DEMO_SCENARIO: r_info, the sampling term paid on its own)
@@ -121,7 +125,7 @@ demo: $(STAMP)
 
 # --- cycle: the observe–assimilate loop over CYCLE_WINDOWS windows of a fresh ocean (docs/cycle.md) -------------
 # every planner of CYCLE_PLANNERS and random paths, once per seed of CYCLE_SEEDS, on the same truth; lpf with 32 members
-CYCLE          := cycle
+CYCLE          := cycle$(if $(filter fraternal,$(NATURE)),-fraternal)
 CYCLE_WINDOWS  ?= 4
 CYCLE_SEEDS    ?= 0,1,2
 CYCLE_OCEAN    ?= 7
@@ -129,7 +133,7 @@ CYCLE_PLANNERS ?= lawnmower info-greedy
 CYCLE_SCENARIO ?= examples/scenarios/table4-info.yaml
 
 $(CYCLE)/ocean/ensemble.nc: $(STAMP)
-	$(AUVPLAN) synth $(CYCLE)/ocean --seed $(CYCLE_OCEAN) --hours $$((120 * $(CYCLE_WINDOWS))) --overwrite
+	$(AUVPLAN) synth $(CYCLE)/ocean --seed $(CYCLE_OCEAN) --hours $$((120 * $(CYCLE_WINDOWS))) --nature $(NATURE) --overwrite
 
 $(CYCLE)/cycles.csv: $(CYCLE)/ocean/ensemble.nc $(CYCLE_SCENARIO)
 	$(AUVPLAN) cycle --ocean $(CYCLE)/ocean --scenario $(CYCLE_SCENARIO) --cycles $(CYCLE_WINDOWS) $(CYCLE_PLANNERS:%=--planner %) \

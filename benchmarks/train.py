@@ -1,4 +1,4 @@
-"""Benchmark of issue #12: one GE-D3QN update (and each other core's) at demo and paper size,
+"""One GE-D3QN update (and each other core's) at demo and paper size,
 today's float32 form against the fast forms, in the same run.
 
 - ``fp32 (old)``: float32, contiguous NCDHW tensors, the target network re-encoding the 21
@@ -66,7 +66,7 @@ def old_update(trainer: Trainer, batch: dict):
     cfg = trainer.config
 
     def update():
-        loss = dqn.td_loss(online, target, batch, frames, cfg.gamma, cfg.loss)
+        loss = dqn.td_loss(online, target, batch, frames, dqn.Objective(cfg.gamma, cfg.loss))
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(online.parameters(), cfg.grad_clip)

@@ -125,7 +125,7 @@ def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np
             if innovations is not None:
                 innovations.add(hx, obs.value[chosen], settings.filter.variances(chosen.size))
                 background, hx = inflated(background, innovations.factor()), inflated(hx, innovations.factor())
-            analysis, out.ess[k] = _analyse(settings.filter, background, hx, axes, water, obs, chosen, rng, client)
+            analysis, out.ess[k] = _analyse(settings.filter, background, hx, grid, obs, chosen, rng, client)
             out.obs_background[chosen] = hx.mean(axis=0)
             out.obs_analysis[chosen] = observe(analysis).mean(axis=0)
             active = True
@@ -173,13 +173,12 @@ def _check_inside(obs: Observations, temp: xr.DataArray) -> None:
         raise InputError(f"{late.sum()} samples lie outside the prior's window {times[0]} … {times[-1]}")
 
 
-def _analyse(method: Filter, background, hx, axes, water, obs: Observations, chosen, rng, client=None) -> tuple[np.ndarray, float]:
+def _analyse(method: Filter, background, hx, grid: OceanGrid, obs: Observations, chosen, rng, client=None) -> tuple[np.ndarray, float]:
     """One analysis step: the analysis ``(N, n)`` (relaxed to the prior spread by the filter's ``rtps``) and its ESS;
-    localised filters get the taper of their radii."""
+    localised filters get the taper of their radii on ``grid``."""
     taper = None
     if method.localised:
-        depth, lat, lon = axes
-        taper = ocean_taper(lon, lat, depth, water, obs.lon[chosen], obs.lat[chosen], obs.depth[chosen], *method.radii())
+        taper = ocean_taper(grid, obs.lon[chosen], obs.lat[chosen], obs.depth[chosen], *method.radii())
     analysis, ess = method.analyse(background, hx, obs.value[chosen], taper, rng, client)
     return relax_to_prior_spread(background, analysis, method.rtps), ess
 

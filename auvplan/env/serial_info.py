@@ -7,7 +7,7 @@ learner's reward.
 The default ``info_score: tables`` (:mod:`auvplan.env.info`) is a fast approximation of the same drop: it keeps only
 each earlier sample's anomaly at its own point, so where two samples' supports overlap in part it errs (it overpays
 samples 1–1.5 radii from their nearest earlier one by ~1.44×), and it ranks path sets by the lpf's variance drop with
-Spearman ρ 0.77 against the serial score's 0.98 (``benchmarks/info_fidelity.py``). ``serial`` keeps the whole
+Spearman ρ 0.77 against the serial score's 0.98 (``experiments/info_fidelity.py``). ``serial`` keeps the whole
 anomaly field of every environment (``(n_envs, T, L, H, W, K)`` float32: 39 MiB an environment for the demo's
 field) and updates the sample's support in one compiled pass per sample (~0.2 ms on the demo's grid): an ``info`` step of
 8 environments is ~9× slower than with the tables (``benchmarks/env.py``). As the learner's reward it trained learners
@@ -21,7 +21,8 @@ import numba
 import numpy as np
 
 from auvplan.da.serial import half_box
-from auvplan.env.info import InfoTables, _taper
+from auvplan.env.info import InfoTables
+from auvplan.env.taper import taper
 from auvplan.geo import KM_PER_DEG
 
 
@@ -84,7 +85,7 @@ def _assimilate(state, cells, frame, water, lon, lat, depth, radius_km, radius_m
                 var += p[k] * p[k]
             drop = 0.0
             for layer in range(L):
-                vertical = _taper(depth[layer] - depth[z], radius_m)
+                vertical = taper(depth[layer] - depth[z], radius_m)
                 if vertical == 0.0:
                     continue
                 for row in range(max(y - hy, 0), min(y + hy + 1, H)):
@@ -94,7 +95,7 @@ def _assimilate(state, cells, frame, water, lon, lat, depth, radius_km, radius_m
                         if not water[layer, row, col]:
                             continue
                         east = (lon[col] - lon[x]) * KM_PER_DEG * coslat
-                        rho = _taper(np.sqrt(east * east + north * north), radius_km) * vertical
+                        rho = taper(np.sqrt(east * east + north * north), radius_km) * vertical
                         if rho == 0.0:
                             continue
                         r_local = R / rho

@@ -59,24 +59,19 @@ def run(
         raise ConfigError(f"{output}: the paths file must end in .nc (waypoint files are written beside it)")
     targets = _targets(output, formats)
     inputs = {"field": Path(field_path), "scenario": Path(scenario_path), "checkpoint": checkpoint, "truth": truth}
+    planner_options = planner_options or {}
     with files.claim(targets, inputs, overwrite):
-        return _plan(field_path, scenario_path, targets, checkpoint, planner, truth, sensor or {}, seed, formats, device, planner_options or {})
-
-
-def _plan(field_path, scenario_path, targets: list[Path], checkpoint, planner, truth, sensor: dict, seed, formats, device,
-          planner_options: dict) -> PlanResult:
-    output = targets[0]
-    scenario = with_sensor(Scenario.from_yaml(scenario_path), sensor)
-    choice = choose(planner, checkpoint, **planner_options)
-    field = load_field(field_path)
-    truth_ds = open_dataset(truth) if truth is not None else None
-    paths, metrics = roll_out(field, scenario, choice, truth_ds, seed, device, str(truth))
-    inputs = {"field": Path(field_path), "scenario": Path(scenario_path)} | ({"checkpoint": choice.checkpoint} if checkpoint else {}) | (
-        {"truth": Path(truth)} if truth else {})
-    options = {"planner": choice.name, "sensor": asdict(scenario.sensor), "seed": seed, "formats": list(formats)} | planner_options
-    paths.attrs = files.provenance("plan", options, inputs) | paths.attrs
-    validate_paths(paths, output)
-    return PlanResult(paths, metrics, _write(paths, metrics, targets))
+        scenario = with_sensor(Scenario.from_yaml(scenario_path), sensor or {})
+        choice = choose(planner, checkpoint, **planner_options)
+        field = load_field(field_path)
+        truth_ds = open_dataset(truth) if truth is not None else None
+        paths, metrics = roll_out(field, scenario, choice, truth_ds, seed, device, str(truth))
+        hashed = {"field": Path(field_path), "scenario": Path(scenario_path)} | ({"checkpoint": choice.checkpoint} if checkpoint else {}) | (
+            {"truth": Path(truth)} if truth else {})
+        options = {"planner": choice.name, "sensor": asdict(scenario.sensor), "seed": seed, "formats": list(formats)} | planner_options
+        paths.attrs = files.provenance("plan", options, hashed) | paths.attrs
+        validate_paths(paths, output)
+        return PlanResult(paths, metrics, _write(paths, metrics, targets))
 
 
 def with_sensor(scenario: Scenario, given: dict) -> Scenario:

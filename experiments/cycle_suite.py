@@ -1,4 +1,4 @@
-"""Benchmark of issue #23: the observe–assimilate loop on several fresh oceans.
+"""The observe–assimilate loop on several fresh oceans: each planner's gain over random paths per window.
 
 For each ocean (``auvplan synth --seed S --hours 120·W``, seeds 110 and up: used nowhere else), the
 loop of ``auvplan cycle`` with random paths and each planner, once per seed, lpf with 32 members;
@@ -8,7 +8,7 @@ paired differences over oceans × seeds), and the gain of planning on the window
 planning on the free ensemble (same planner, same seeds). Targets: the best planner ≥ 8 % below
 random in every window after the first with a CI above zero; forecast better than free.
 
-    python -m benchmarks.cycle_suite [--oceans 3] [--windows 4] [--seeds 0,1,2] [--planners info-greedy]
+    python -m experiments.cycle_suite [--oceans 3] [--windows 4] [--seeds 0,1,2] [--planners info-greedy]
 """
 
 from __future__ import annotations
@@ -22,17 +22,16 @@ import numpy as np
 from auvplan.ocean.synth import SynthConfig
 from auvplan.stats import mean_ci
 from auvplan.steps import cycle, synth
+from experiments.common import INFO_SCENARIO, MEMBERS
 
-ROOT = Path(__file__).resolve().parents[1]
-SCENARIO = ROOT / "examples" / "scenarios" / "table4-info.yaml"
 FIRST_SEED = 110
 
 
-def loops(work: Path, ocean: int, windows: int, planners: list[str], seeds: list[int], plan_on: str) -> list:
-    folder = work / f"ocean{ocean}"
+def loops(work: Path, ocean: int, windows: int, planners: list[str], seeds: list[int], plan_on: str, nature: str = "identical") -> list:
+    folder = work / (f"ocean{ocean}" if nature == "identical" else f"ocean{ocean}-{nature}")
     if not (folder / "truth.nc").exists():
-        synth.run(folder, SynthConfig(seed=ocean, hours=120.0 * windows), overwrite=True)
-    return cycle.run(folder, SCENARIO, work / f"ocean{ocean}-{plan_on}", cycles=windows, planners=planners, members=32, seeds=seeds,
+        synth.run(folder, SynthConfig(seed=ocean, hours=120.0 * windows, nature=nature), overwrite=True)
+    return cycle.run(folder, INFO_SCENARIO, work / f"ocean{ocean}-{plan_on}", cycles=windows, planners=planners, members=MEMBERS, seeds=seeds,
                      overwrite=True, plan_on=plan_on)
 
 
@@ -50,13 +49,14 @@ def main() -> None:
     parser.add_argument("--windows", type=int, default=4)
     parser.add_argument("--seeds", default="0,1,2")
     parser.add_argument("--planners", nargs="+", default=["info-greedy"])
+    parser.add_argument("--nature", choices=("identical", "fraternal"), default="identical", help="the truth (synth --nature)")
     args = parser.parse_args()
     seeds = [int(s) for s in args.seeds.split(",")]
     found = {"forecast": [], "free": []}
     tic = time.perf_counter()
     for ocean in range(FIRST_SEED, FIRST_SEED + args.oceans):
         for plan_on in found:
-            for row in loops(args.work, ocean, args.windows, args.planners, seeds, plan_on):
+            for row in loops(args.work, ocean, args.windows, args.planners, seeds, plan_on, args.nature):
                 row.ocean = ocean
                 found[plan_on].append(row)
         print(f"ocean {ocean} done ({time.perf_counter() - tic:.0f} s)", flush=True)

@@ -1,7 +1,7 @@
-"""Issue #12's question behind its RMSE target: does more of Eq. 10's reward give a better analysis?
+"""Does more of Eq. 10's reward give a better analysis? Fleet reward against analysis RMSE.
 
 Reads analysis files written by ``auvplan assimilate --compare`` (the experiment pipelines',
-the learning benchmark's) and, for each path set they scored, the fleet reward in the paths'
+the learning experiment's) and, for each path set they scored, the fleet reward in the paths'
 ``.metrics.json``. Prints per analysis file the Spearman rank correlation of fleet reward and
 analysis RMSE over all its path sets and over the learned ones alone (a negative ρ: more reward,
 lower RMSE), then the mean over the files, and draws the fleet reward against the RMSE gain over
@@ -9,7 +9,7 @@ the file's random paths, one colour per planner. With ``--parts``, each path set
 into Eq. 9's terms (from the paths file): the gradient reward Σ r_grad, the current bonus
 Σ r_cur · r_grad, the cooperation Σ r_collab and the penalties Σ r_obst + r_range.
 
-    .venv/bin/python -m benchmarks.reward_rmse results-cpu/*/analysis.nc [--figure docs/reward_vs_rmse.png] [--parts]
+    .venv/bin/python -m experiments.reward_rmse results-cpu/*/analysis.nc [--figure docs/reward_vs_rmse.png] [--parts]
 """
 
 from __future__ import annotations
@@ -22,22 +22,24 @@ import numpy as np
 import xarray as xr
 from scipy.stats import spearmanr
 
+from auvplan.contracts import scored_paths
+
 LEARNED = ("GE-D3QN", "LE-D3QN", "RE-D3QN", "D3QN")
 
 
 def path_sets(analysis: Path) -> list[dict]:
     """``[{"name", "path", "planner", "reward", "rmse"}, …]`` of the path sets ``analysis`` compares (those with metrics)."""
     with xr.open_dataset(analysis) as ds:
-        entries = json.loads(ds.attrs["compare"])
+        records = scored_paths(json.loads(ds.attrs["compare"]), analysis)
     rows = []
-    for entry in entries:
-        name = Path(entry["paths"]).name
+    for record in records:
+        name = Path(record.paths).name
         candidates = [analysis.parent / "paths" / name, analysis.parent / name]
         metrics = next((p.with_suffix(".metrics.json") for p in candidates if p.with_suffix(".metrics.json").exists()), None)
         if metrics is not None:
             reward = json.loads(metrics.read_text())["metrics"]["fleet"]["reward"]
-            rows.append({"name": name, "path": metrics.with_name(name), "planner": entry["planner"], "reward": float(reward),
-                         "rmse": float(entry["score"])})
+            rows.append({"name": name, "path": metrics.with_name(name), "planner": record.planner, "reward": float(reward),
+                         "rmse": float(record.score)})
     return rows
 
 

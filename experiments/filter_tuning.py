@@ -1,0 +1,90 @@
+"""Choose the filters' inflation defaults in the fraternal world, on tuning oceans only (docs/evaluation.md).
+
+Per ocean (``auvplan synth --nature fraternal --seed S``, prepped with ``--ensemble``): random
+paths (2 seeds), the gradient greedy and info-greedy on table4-info.yaml, sampled from the
+fraternal truth by the default sensor; each filter setting assimilates all four path sets. Prints,
+per setting, the analysis RMSE's gain over the prior (%), the worst ocean's gain, and the analysis
+RMSE / spread (calibration), averaged over the oceans; writes every figure to ``--out``.
+
+    OMP_NUM_THREADS=1 python -m experiments.filter_tuning --seeds 1000-1003 --work results-tuning --out docs/data/filter_tuning.json
+
+Refuses seeds outside the tuning block 1000–1099.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from auvplan.da.methods import make_filter
+from auvplan.da.window import Settings
+from auvplan.ocean.synth import SynthConfig
+from auvplan.steps import assimilate, plan, prep, synth
+from experiments.knowability import seed_list
+
+ROOT = Path(__file__).parents[1]
+SCENARIO = ROOT / "examples" / "scenarios" / "table4-info.yaml"
+TUNING = range(1000, 1100)
+PATH_SETS = {"random-0": ("random", 0), "random-1": ("random", 1), "greedy": ("greedy", 0), "info-greedy": ("info-greedy", 0)}
+SETTINGS = {
+    "lpf": {}, "lpf rtps 0.5": {"rtps": 0.5}, "lpf rtps 0.9": {"rtps": 0.9}, "lpf adaptive": {"adaptive_inflation": True},
+    "lpf adaptive rtps 0.5": {"adaptive_inflation": True, "rtps": 0.5}, "lpf adaptive rtps 0.9": {"adaptive_inflation": True, "rtps": 0.9},
+    "letkf": {}, "letkf rtps 0.5": {"rtps": 0.5}, "letkf adaptive": {"adaptive_inflation": True},
+    "letkf adaptive rtps 0.5": {"adaptive_inflation": True, "rtps": 0.5},
+}
+
+
+def ocean(work: Path, seed: int) -> Path:
+    """The fraternal ocean of ``seed`` with its field.nc and the four path sets, made once."""
+    folder = work / f"ocean{seed}"
+    if not (folder / "ocean" / "truth.nc").exists():
+        synth.run(folder / "ocean", SynthConfig(seed=seed, nature="fraternal"), overwrite=True)
+    field = folder / "field.nc"
+    if not field.exists():
+        prep.run(folder / "ocean" / "forecast.nc", field, currents=folder / "ocean" / "currents.nc", ensemble=folder / "ocean" / "ensemble.nc")
+    for name, (planner, planner_seed) in PATH_SETS.items():
+        if not (folder / f"{name}.nc").exists():
+            plan.run(field, SCENARIO, folder / f"{name}.nc", planner=planner, truth=folder / "ocean" / "truth.nc", seed=planner_seed)
+    return folder
+
+
+def scores(folder: Path, label: str, options: dict) -> dict:
+    """Per path set: prior and analysis RMSE (°C) and the analysis RMSE / spread of ``label``'s filter."""
+    method = label.split()[0]
+    sets = [folder / f"{name}.nc" for name in PATH_SETS]
+    out = folder / f"analysis-{label.replace(' ', '_')}.nc"
+    scored = assimilate.run(folder / "ocean" / "ensemble.nc", sets[0], out, truth_path=folder / "ocean" / "truth.nc",
+                            settings=Settings(make_filter(method, **options)), compare=sets[1:], overwrite=True)
+    ratio = float(xr.open_dataset(out).attrs["rmse_over_spread_analysis"])
+    return {name: {"prior": s.score_prior, "analysis": s.score_analysis} for name, s in zip(PATH_SETS, scored)} | {"ratio_first": ratio}
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", required=True)
+    parser.add_argument("--work", type=Path, default=Path("results-tuning"))
+    parser.add_argument("--out", type=Path)
+    args = parser.parse_args(argv)
+    seeds = seed_list(args.seeds)
+    if any(s not in TUNING for s in seeds):
+        parser.error("tuning seeds are 1000-1099 (docs/evaluation.md)")
+    results = {}
+    for seed in seeds:
+        folder = ocean(args.work, seed)
+        results[seed] = {label: scores(folder, label, options) for label, options in SETTINGS.items()}
+        print(f"ocean {seed} done", flush=True)
+        if args.out:
+            args.out.write_text(json.dumps(results, indent=1))
+    print("| setting | gain over prior, mean (%) | worst set's gain (%) | RMSE/spread (random-0) |\n|---|---|---|---|")
+    for label in SETTINGS:
+        gains = np.array([[100 * (1 - r[label][n]["analysis"] / r[label][n]["prior"]) for n in PATH_SETS] for r in results.values()])
+        ratio = np.mean([r[label]["ratio_first"] for r in results.values()])
+        print(f"| {label} | {gains.mean():+.2f} | {gains.min():+.2f} | {ratio:.2f} |")
+
+
+if __name__ == "__main__":
+    main()
