@@ -6,7 +6,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 AUVPLAN := $(BIN)/auvplan
 
-.PHONY: install lint test demo cycle bench learning suite clean scenario1 scenario2 scenario3 fleet-size
+.PHONY: install lint test quickstart demo cycle bench learning suite clean scenario1 scenario2 scenario3 fleet-size
 .DELETE_ON_ERROR:
 .SECONDARY:  # keep checkpoints and paths between pipeline steps
 
@@ -25,6 +25,10 @@ lint: $(STAMP)
 
 test: lint
 	$(BIN)/python -m pytest -q
+
+# --- quickstart: a tiny synthetic ocean through prep, three planners, assimilate and report (about a minute) ---
+quickstart: $(STAMP)
+	AUVPLAN=$(AUVPLAN) examples/quickstart.sh quickstart
 
 bench: $(STAMP)
 	$(BIN)/python -m benchmarks.prep
@@ -191,4 +195,4 @@ scenario1 scenario2 scenario3 fleet-size: %: $(RESULTS)/%/report/report.md
 	@echo "report: $<"
 
 clean:
-	rm -rf $(DEMO) $(CYCLE)
+	rm -rf $(DEMO) $(CYCLE) quickstart
