@@ -18,7 +18,7 @@ Gaspari–Cohn taper (horizontal distance × depth).
   ``Π Πᵀ`` applied to ``a_c``), with the support's *prior* anomalies ``a_g`` — exact where every earlier
   update that reached ``c`` reached ``g`` alike. Where supports overlap only in part it errs: an earlier
   sample that reaches ``g`` but not ``c`` is ignored (the reward overpays: 1.44× for samples 1–1.5 radii from
-  their nearest earlier one along info-greedy's tracks, docs/results.md), one that reaches ``c`` but not ``g``
+  their nearest earlier one along info-greedy's tracks, docs/history/faithful-information-reward.md), one that reaches ``c`` but not ``g``
   is applied to ``g`` too. The reward is ``Σ_{t ≥ k} Σ_g w_g (a_g · y)² · (σ̄² + R) / (x·x + R)`` with
   ``w = ρ / (ρ σ̄² + R)`` and ``σ̄²`` the cell's frame-mean prior variance: the serial update's own drop
   ``Σ ρ cov² / (ρ σ² + R)`` for a first sample (up to ``σ̄²`` for ``σ²``) and, without localisation, the

@@ -11,7 +11,7 @@ Two scores of a move's sample (``score``):
   Kalman filter's reduction without localisation and ranks path sets as the lpf's variance drop does
   (Spearman ρ 0.98 against 0.77 for the sum of ``r_info``, ``benchmarks/info_fidelity.py``). In expectation
   over twin truths (``benchmarks/twins.py``) it plans for the lpf better than ``r_info`` and at least as
-  well as the benchmarks' serial greedy on the full ensemble (docs/results.md, "info-greedy on the exact serial score").
+  well as the benchmarks' serial greedy on the full ensemble (docs/history/serial-score-default.md).
 * ``"reward"``: the environment's ``r_info`` (the learner's reward; its support overlap is approximate), as fast
   as a step on any number of environments — info-rollout's base policy.
 

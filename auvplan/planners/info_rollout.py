@@ -138,7 +138,7 @@ class InfoRolloutPlanner:
         samples in turn by the serial square-root update (:class:`SerialEnsemble`) on the field's EOF tables, given
         the episode's samples so far (one environment only); ``"reward"``, the sum of the environment's ``r_info``.
         The candidates and the continuations are the base policy's either way. In expectation over twin truths on 12
-        unseen oceans ``"serial"`` took 94 % of the oracle's gain over random, ``"reward"`` 83 % (docs/results.md).
+        unseen oceans ``"serial"`` took 94 % of the oracle's gain over random, ``"reward"`` 83 % (docs/history/serial-score-default.md).
     base
         The base policy: :class:`InfoGreedyBase` (the default) or a :class:`LearnedBase`.
     """

@@ -5,7 +5,7 @@
 # since r_info already pays less for water another AUV sampled. On three tuning oceans (synth seeds
 # 201-203, lpf 32 members) info-greedy's analysis-RMSE gain over random paths was +3.9 % with
 # Eq. 9's composition, +2.8 % without the current factor, +9.0 % without the distance term and
-# +10.1 % without both (docs/results.md).
+# +10.1 % without both (docs/history/information-reward-composition.md).
 name: table4-info
 description: Five AUVs from the eastern edge, with currents, sampling reward r_info
 currents: true
