@@ -138,9 +138,14 @@ def test_every_python_module_a_doc_runs_exists():
 
 
 def test_results_stay_curated():
-    results = ROOT / "docs" / "results.md"
-    assert len(results.read_text().splitlines()) <= 250
-    assert not re.search(r"^#+ .*(issue #|\d{4}-\d\d-\d\d)", results.read_text(), flags=re.M), "a heading by issue or date"
+    assert len((ROOT / "docs" / "results.md").read_text().splitlines()) <= 250
+
+
+@pytest.mark.parametrize("doc", [README, *sorted((ROOT / "docs").glob("*.md"))], ids=lambda p: str(p.relative_to(ROOT)))
+def test_headings_name_topics_not_issues_or_dates(doc):
+    """Dated entries belong in docs/history/, whose files keep their provenance in their first line."""
+    dated = re.findall(r"^#+ .*(?:issue #?\d|\d{4}-\d\d-\d\d).*$", doc.read_text(), flags=re.M | re.I)
+    assert not dated, dated
 
 
 HEADLINE = {  # the planner's row in results.md, in the README, and its key in the stored gains
