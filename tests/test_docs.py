@@ -21,6 +21,7 @@ from auvplan.cli import app
 ROOT = Path(__file__).parents[1]
 README = ROOT / "README.md"
 DOCS = [README, *sorted((ROOT / "docs").rglob("*.md"))]
+CURRENT = [doc for doc in DOCS if "history" not in doc.parts]  # docs/history/ records what was run then, as it was run
 GROUP = typer.main.get_command(app)
 
 
@@ -52,7 +53,7 @@ def options(command: str) -> set[str]:
     return {name for param in params for name in (*param.opts, *param.secondary_opts)}
 
 
-@pytest.mark.parametrize("doc", DOCS, ids=lambda p: str(p.relative_to(ROOT)))
+@pytest.mark.parametrize("doc", CURRENT, ids=lambda p: str(p.relative_to(ROOT)))
 def test_every_command_a_doc_shows_parses_with_todays_options(doc):
     for command in fenced_commands(doc.read_text()):
         try:
@@ -61,7 +62,7 @@ def test_every_command_a_doc_shows_parses_with_todays_options(doc):
             pytest.fail(f"{doc.name}: {command!r}: {err}")
 
 
-@pytest.mark.parametrize("doc", DOCS, ids=lambda p: str(p.relative_to(ROOT)))
+@pytest.mark.parametrize("doc", CURRENT, ids=lambda p: str(p.relative_to(ROOT)))
 def test_every_option_named_beside_a_command_in_the_text_exists(doc):
     for span in re.findall(r"`(auvplan [^`]+)`", doc.read_text()):
         name = span.split()[1]
@@ -130,11 +131,29 @@ def test_every_python_module_a_doc_runs_exists():
 
     sys.path.insert(0, str(ROOT))
     try:
-        for doc in DOCS:
+        for doc in CURRENT:
             for module in re.findall(r"python -m ([\w.]+)", doc.read_text()):
                 assert importlib.util.find_spec(module) is not None, f"{doc.relative_to(ROOT)}: python -m {module}"
     finally:
         sys.path.remove(str(ROOT))
+
+
+def test_every_make_command_a_doc_shows_names_a_target_and_variables_of_the_makefile():
+    makefile = (ROOT / "Makefile").read_text()
+    targets = set(re.findall(r"^([\w.-]+(?: [\w.-]+)*):(?!=)", makefile, flags=re.M))
+    targets = {name for group in targets for name in group.split()}
+    variables = set(re.findall(r"^(\w+)\s*[?:+]?=", makefile, flags=re.M))
+    for doc in CURRENT:
+        for block in re.findall(r"^```[a-z]*\n(.*?)^```", doc.read_text(), flags=re.S | re.M):
+            for line in block.replace("\\\n", " ").splitlines():
+                if not line.strip().startswith("make "):
+                    continue
+                words = shlex.split(re.sub(r"\s+#.*$", "", line.strip()))
+                for word in words[1:]:
+                    if "=" in word:
+                        assert word.split("=")[0] in variables, f"{doc.name}: {line.strip()}: no variable {word.split('=')[0]}"
+                    elif not word.startswith("-"):
+                        assert word in targets, f"{doc.name}: {line.strip()}: no target {word}"
 
 
 def test_results_stay_curated():
