@@ -107,14 +107,24 @@ def test_the_guides_python_example_runs_and_prints_the_numbers_in_its_comments(t
 OUTSIDE = re.compile(r"(?<![\w.])(/work/|/tmp/|/home/|/root/|/Users/|/scratch/|~/)")  # a machine's folders, not the repository's
 
 
+def anchors(doc: Path) -> set[str]:
+    """The anchors GitHub gives the headings of ``doc``: lower case, punctuation but ``-`` dropped, spaces as ``-``."""
+    headings = re.findall(r"^#+ (.*)$", doc.read_text(), flags=re.M)
+    return {re.sub(r"[^\w\- ]", "", heading.lower()).replace(" ", "-") for heading in headings}
+
+
 @pytest.mark.parametrize("doc", DOCS, ids=lambda p: str(p.relative_to(ROOT)))
-def test_no_doc_names_a_path_outside_the_repository(doc):
+def test_no_doc_names_a_path_outside_the_repository_or_links_to_nothing(doc):
     for number, line in enumerate(doc.read_text().splitlines(), 1):
-        assert not OUTSIDE.search(line), f"{doc.relative_to(ROOT)}:{number}: {line.strip()[:120]}"
-        for target in re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", line):
-            if not re.match(r"[a-z]+:", target):  # a relative link: it must lie in the repository and exist
-                path = (doc.parent / target).resolve()
-                assert path.is_relative_to(ROOT) and path.exists(), f"{doc.relative_to(ROOT)}:{number}: link {target}"
+        where = f"{doc.relative_to(ROOT)}:{number}"
+        assert not OUTSIDE.search(line), f"{where}: {line.strip()[:120]}"
+        for target, anchor in re.findall(r"\]\(([^)#\s]*)(?:#([^)\s]*))?\)", line):
+            if re.match(r"[a-z]+:", target):  # a web address
+                continue
+            path = (doc.parent / target).resolve() if target else doc  # a relative link: in the repository, and there
+            assert path.is_relative_to(ROOT) and path.exists(), f"{where}: link {target}"
+            if anchor and path.suffix == ".md":
+                assert anchor in anchors(path), f"{where}: no heading #{anchor} in {path.relative_to(ROOT)}"
 
 
 def test_the_readme_is_a_front_door():

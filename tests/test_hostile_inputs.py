@@ -1,4 +1,4 @@
-"""The README's promise under hostile input (issue 17): exit 2, one line naming what is wrong,
+"""The promise of docs/guide.md, "How every command behaves", under hostile input: exit 2, one line naming what is wrong,
 nothing written, nothing the user had is lost — for every command.
 
 Each test reproduces one case of the hostile-input campaign through the command line.
