@@ -10,7 +10,7 @@ AUVPLAN := $(BIN)/auvplan
 # (a nature run the forecast system lacks; docs/synthetic-ocean.md), e.g. make suite NATURE=fraternal
 NATURE ?= identical
 
-.PHONY: install lint test demo cycle bench learning suite clean scenario1 scenario2 scenario3 fleet-size
+.PHONY: install lint test quickstart demo cycle bench learning suite clean scenario1 scenario2 scenario3 fleet-size
 .DELETE_ON_ERROR:
 .SECONDARY:  # keep checkpoints and paths between pipeline steps
 
@@ -29,6 +29,10 @@ lint: $(STAMP)
 
 test: lint
 	$(BIN)/python -m pytest -q
+
+# --- quickstart: a tiny synthetic ocean through prep, three planners, assimilate and report (about a minute) ---
+quickstart: $(STAMP)
+	AUVPLAN=$(AUVPLAN) examples/quickstart.sh quickstart
 
 bench: $(STAMP)
 	$(BIN)/python -m benchmarks.prep
@@ -195,4 +199,4 @@ scenario1 scenario2 scenario3 fleet-size: %: $(RESULTS)/%/report/report.md
 	@echo "report: $<"
 
 clean:
-	rm -rf $(DEMO) $(CYCLE)
+	rm -rf $(DEMO) $(CYCLE) quickstart
