@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from auvplan.contracts import scored_paths
 from auvplan.da.methods import make_filter
 from auvplan.da.window import Settings
 from auvplan.ocean.synth import SynthConfig
@@ -53,14 +54,17 @@ def ocean(work: Path, seed: int) -> Path:
 
 
 def scores(folder: Path, label: str, options: dict) -> dict:
-    """Per path set: prior and analysis RMSE (°C) and the analysis RMSE / spread of ``label``'s filter."""
+    """Per path set: prior and analysis RMSE (°C) and the analysis RMSE / spread of ``label``'s filter (an analysis
+    already in ``folder`` is read back: delete it after a change of the filters)."""
     method = label.split()[0]
     sets = [folder / f"{name}.nc" for name in PATH_SETS]
     out = folder / f"analysis-{label.replace(' ', '_')}.nc"
-    scored = assimilate.run(folder / "ocean" / "ensemble.nc", sets[0], out, truth_path=folder / "ocean" / "truth.nc",
-                            settings=Settings(make_filter(method, **options)), compare=sets[1:], overwrite=True)
-    ratio = float(xr.open_dataset(out).attrs["rmse_over_spread_analysis"])
-    return {name: {"prior": s.score_prior, "analysis": s.score_analysis} for name, s in zip(PATH_SETS, scored)} | {"ratio_first": ratio}
+    if not out.exists():
+        assimilate.run(folder / "ocean" / "ensemble.nc", sets[0], out, truth_path=folder / "ocean" / "truth.nc",
+                       settings=Settings(make_filter(method, **options)), compare=sets[1:])
+    with xr.open_dataset(out) as analysis:
+        records, ratio = scored_paths(json.loads(analysis.attrs["compare"]), out), float(analysis.attrs["rmse_over_spread_analysis"])
+    return {name: {"prior": r.score_prior, "analysis": r.score} for name, r in zip(PATH_SETS, records)} | {"ratio_first": ratio}
 
 
 def main(argv=None) -> None:

@@ -11,7 +11,10 @@ filter (:class:`auvplan.da.methods.Filter`), applied by the window (:func:`auvpl
 * **adaptive prior inflation** (innovation statistics; Desroziers et al. 2005, Li et al. 2009):
   ``E[d²] = σ_HX² + R`` for the innovations ``d = y − mean(HX)``, so the factor
   ``λ² = (Σ d² − Σ R) / Σ σ_HX²`` over the window's samples so far (at least 1, at most
-  :data:`LIMIT`²) scales the background's anomalies before each analysis.
+  :data:`LIMIT`²) is the prior's under-dispersion. The window carries each analysis into the
+  next frame's background, inflation included, so the spreads are summed on the uninflated
+  scale (divided by the factor already applied) and each frame applies only the change of the
+  factor (:meth:`InnovationStats.step`): the inflation never compounds from frame to frame.
 """
 
 from __future__ import annotations
@@ -50,16 +53,24 @@ class InnovationStats:
 
     squared: float = 0.0  # Σ d², °C²
     noise: float = 0.0  # Σ R, °C²
-    spread: float = 0.0  # Σ var(HX) (ddof 1), °C²
+    spread: float = 0.0  # Σ var(HX) (ddof 1) on the uninflated scale, °C²
+    applied: float = 1.0  # the factor the background carries already
 
     def add(self, hx: np.ndarray, y: np.ndarray, variances: np.ndarray) -> None:
-        """Add the samples ``y`` ``(p,)`` with the members there ``hx`` ``(N, p)`` and their error variances ``(p,)``."""
+        """Add the samples ``y`` ``(p,)`` with the members there ``hx`` ``(N, p)`` (of a background that carries the factor
+        applied so far) and their error variances ``(p,)``."""
         self.squared += float(np.sum((y - hx.mean(axis=0)) ** 2))
         self.noise += float(np.sum(variances))
-        self.spread += float(np.sum(hx.var(axis=0, ddof=1)))
+        self.spread += float(np.sum(hx.var(axis=0, ddof=1))) / self.applied**2
 
     def factor(self) -> float:
-        """λ: the multiplicative inflation that makes the background spread agree with the innovations so far (1 … :data:`LIMIT`)."""
+        """λ: the multiplicative inflation of the prior that makes its spread agree with the innovations so far (1 … :data:`LIMIT`)."""
         if self.spread <= 0:
             return 1.0
         return float(np.sqrt(np.clip((self.squared - self.noise) / self.spread, 1.0, LIMIT**2)))
+
+    def step(self) -> float:
+        """The factor to scale this frame's background by: :meth:`factor` over the one it carries already (may be < 1)."""
+        total = self.factor()
+        change, self.applied = total / self.applied, total
+        return change

@@ -124,7 +124,8 @@ def run_window(prior: xr.Dataset, obs: Observations, settings: Settings, rng: np
             hx = observe(background)
             if innovations is not None:
                 innovations.add(hx, obs.value[chosen], settings.filter.variances(chosen.size))
-                background, hx = inflated(background, innovations.factor()), inflated(hx, innovations.factor())
+                change = innovations.step()
+                background, hx = inflated(background, change), inflated(hx, change)
             analysis, out.ess[k] = _analyse(settings.filter, background, hx, grid, obs, chosen, rng, client)
             out.obs_background[chosen] = hx.mean(axis=0)
             out.obs_analysis[chosen] = observe(analysis).mean(axis=0)

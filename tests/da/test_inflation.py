@@ -38,6 +38,19 @@ def test_adaptive_inflation_recovers_an_under_dispersed_priors_factor():
     np.testing.assert_allclose(inflated(members, 2.0).std(axis=0), 2.0 * members.std(axis=0))
 
 
+def test_the_adaptive_inflation_does_not_compound_over_frames():
+    """Each frame's background carries the factor applied before it: the frames apply only its change, so a prior
+    under-dispersed by 2 ends inflated by about 2, not 2 to the power of the frames."""
+    rng = np.random.default_rng(4)
+    stats, carried = InnovationStats(), 1.0
+    for _ in range(30):
+        hx = carried * rng.normal(0.0, 1.0, (40, 20))  # the background as the window carries it
+        y = hx.mean(axis=0) + rng.normal(0.0, 2.0, 20)
+        stats.add(hx, y, np.full(20, 1e-4))
+        carried *= stats.step()
+    assert 1.7 < carried < 2.3 and carried == stats.applied
+
+
 @pytest.mark.parametrize("value", [-0.1, 1.5, float("nan")])
 def test_rtps_out_of_0_to_1_is_refused_for_every_filter(value):
     for name in ("lpf", "pf", "letkf"):
