@@ -6,6 +6,7 @@ its field.nc prepped with ``--ensemble``), made once and reused by every experim
 
 from __future__ import annotations
 
+import argparse
 import json
 import tempfile
 from pathlib import Path
@@ -24,6 +25,30 @@ MEMBERS = 32  # the lpf's members in every scored assimilation
 VARIANTS = {"info-greedy-serial": ("info-greedy", {"score": "serial"}), "info-greedy-reward": ("info-greedy", {"score": "reward"}),
             "info-rollout-serial": ("info-rollout", {"score": "serial"}), "info-rollout-reward": ("info-rollout", {"score": "reward"}),
             "oracle-rollout": ("oracle-rollout", {})}  # label → (planner, planner options): a planner with non-default options
+
+
+TEST_SET = range(300, 348)  # drawn once: verdicts only (docs/evaluation.md)
+VERDICTS = ROOT / "docs" / "verdicts"  # where a --test-set run writes its tables, and nothing else does
+
+
+def add_test_set_option(parser: argparse.ArgumentParser) -> None:
+    """``--test-set``: the only way to run the test oceans 300–347 (docs/evaluation.md)."""
+    parser.add_argument("--test-set", action="store_true",
+                        help="a verdict run on the pre-registered test oceans 300-347: the defaults only, tables to docs/verdicts/")
+
+
+def check_test_set(parser: argparse.ArgumentParser, args: argparse.Namespace, seeds, tuning: dict[str, bool]) -> None:
+    """Refuse test oceans without ``--test-set``, and with it any ocean outside the test set or any option of ``tuning``
+    (option → whether it was given): a verdict is never tuned (docs/evaluation.md). One line, exit 2 (argparse's error)."""
+    test = [s for s in seeds if s in TEST_SET]
+    if test and not args.test_set:
+        parser.error(f"oceans {test[0]}… are the test set (300-347): only a --test-set run may use them (docs/evaluation.md)")
+    if args.test_set:
+        if len(test) < len(list(seeds)):
+            parser.error("--test-set runs the test oceans 300-347 only")
+        given = [option for option, on in tuning.items() if on]
+        if given:
+            parser.error(f"--test-set runs the defaults only: {given[0]} is a tuning option (docs/evaluation.md)")
 
 
 def ocean(work: Path, seed: int, nature: str = "identical") -> Path:

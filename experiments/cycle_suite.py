@@ -22,9 +22,10 @@ import numpy as np
 from auvplan.ocean.synth import SynthConfig
 from auvplan.stats import mean_ci
 from auvplan.steps import cycle, synth
-from experiments.common import INFO_SCENARIO, MEMBERS
+from experiments.common import INFO_SCENARIO, MEMBERS, add_test_set_option, check_test_set
 
 FIRST_SEED = 110
+LOOP_TEST_OCEANS = range(316, 322)  # the test set's loop oceans (docs/evaluation.md)
 
 
 def loops(work: Path, ocean: int, windows: int, planners: list[str], seeds: list[int], plan_on: str, nature: str = "identical") -> list:
@@ -50,17 +51,20 @@ def main() -> None:
     parser.add_argument("--seeds", default="0,1,2")
     parser.add_argument("--planners", nargs="+", default=["info-greedy"])
     parser.add_argument("--nature", choices=("identical", "fraternal"), default="identical", help="the truth (synth --nature)")
+    add_test_set_option(parser)
     args = parser.parse_args()
+    oceans = LOOP_TEST_OCEANS if args.test_set else range(FIRST_SEED, FIRST_SEED + args.oceans)
+    check_test_set(parser, args, oceans, {"--oceans": args.oceans != 3})
     seeds = [int(s) for s in args.seeds.split(",")]
     found = {"forecast": [], "free": []}
     tic = time.perf_counter()
-    for ocean in range(FIRST_SEED, FIRST_SEED + args.oceans):
+    for ocean in oceans:
         for plan_on in found:
             for row in loops(args.work, ocean, args.windows, args.planners, seeds, plan_on, args.nature):
                 row.ocean = ocean
                 found[plan_on].append(row)
         print(f"ocean {ocean} done ({time.perf_counter() - tic:.0f} s)", flush=True)
-    print(f"\n{args.oceans} oceans × {len(seeds)} seeds, lpf 32 members, Table 4's fleet (table4-info.yaml)")
+    print(f"\n{len(oceans)} oceans × {len(seeds)} seeds, lpf 32 members, Table 4's fleet (table4-info.yaml)")
     print("window  planner                          gain over random, %: mean ± 95 % CI     forecast − free, points")
     for window in range(args.windows):
         for strategy in args.planners:

@@ -46,12 +46,25 @@ import xarray as xr
 
 from auvplan.stats import mean_ci
 from auvplan.steps import assimilate
-from experiments.common import INFO_SCENARIO, MEMBERS, ROOT, SCENARIO, VARIANTS, figure, ocean, planned
+from experiments.common import (
+    INFO_SCENARIO,
+    MEMBERS,
+    ROOT,
+    SCENARIO,
+    VARIANTS,
+    VERDICTS,
+    add_test_set_option,
+    check_test_set,
+    figure,
+    ocean,
+    planned,
+)
 from experiments.oracle import registered
 
 INFO_LEARNER = "GE-D3QN (info)"
 TRAINING = {INFO_LEARNER: INFO_SCENARIO, "GE-D3QN (gradient)": SCENARIO}
 FIRST_SEED = 100
+PLANNER_TEST_OCEANS = range(300, 316)  # the test set's planner oceans (docs/evaluation.md)
 PLANNERS = ("random", "lawnmower", "greedy", "info-greedy", "info-rollout", "serial-greedy", "oracle")
 
 
@@ -163,9 +176,15 @@ def arguments(argv=None) -> argparse.Namespace:
     parser.add_argument("--rollout", action="append", default=[], type=lambda s: tuple(s.split("=", 1)),
                         help="LABEL=PATTERN: info-rollout with the checkpoint's policy as its base (plan --planner info-rollout --checkpoint)")
     parser.add_argument("--train-minutes", type=float, default=0.0, help="train GE-D3QN per ocean and reward for M minutes (off: 0)")
+    add_test_set_option(parser)
     args = parser.parse_args(argv)
     if args.oceans < 1 or args.random_seeds < 1 or "random" not in args.planners or any(s < 0 for s in args.seeds or []):
         parser.error("need at least one ocean, one random seed, and random among the planners (seeds ≥ 0)")
+    if args.test_set and not args.seeds:
+        args.seeds = list(PLANNER_TEST_OCEANS)
+    check_test_set(parser, args, args.seeds or range(FIRST_SEED, FIRST_SEED + args.oceans),
+                   {"--horizon": args.horizon is not None, "--candidates": args.candidates is not None,
+                    "--planners with a variant": any(p in VARIANTS for p in args.planners), "--random-seeds": args.random_seeds != 3})
     return args
 
 
@@ -179,6 +198,9 @@ def main(argv=None) -> None:
         print(f"ocean {seed} ({time.perf_counter() - tic:.0f} s): " + ", ".join(f"{k} {v['rmse']:.4f}" for k, v in results[seed].items()),
               flush=True)
     print(table(results))
+    if args.test_set:  # a verdict: its table goes to docs/verdicts/ and nowhere else
+        VERDICTS.mkdir(parents=True, exist_ok=True)
+        (VERDICTS / f"suite-{args.nature}.md").write_text(f"`python -m experiments.suite --test-set --nature {args.nature}`\n\n{table(results)}\n")
     write_csv(results, args.work / "suite.csv")
     labels = [label for label in dict.fromkeys(label for r in results.values() for label in r) if label != "random"]
     figure({label: gains(results, label) for label in labels}, args.work / "suite.png",

@@ -36,7 +36,7 @@ import xarray as xr
 
 from auvplan.stats import mean_ci
 from auvplan.steps import assimilate, plan, prep
-from experiments.common import SCENARIO, VARIANTS, figure, file_name, ocean
+from experiments.common import SCENARIO, VARIANTS, add_test_set_option, check_test_set, figure, file_name, ocean
 from experiments.oracle import registered
 
 TWIN_ORACLES = ("oracle", "serial-greedy")  # experiments.oracle's planners, built per twin from its prior and truth
@@ -181,7 +181,10 @@ def arguments(argv=None) -> argparse.Namespace:
     parser.add_argument("--own-fields", action="store_true",
                         help="plan each twin on a field prepped from its own prior (no planner sees the truth's member; ~1 min a twin)")
     parser.add_argument("--figure", type=Path, help="a PNG of each planner's expected gain per ocean and their mean with its 95 %% CI")
+    add_test_set_option(parser)
     args = parser.parse_args(argv)
+    check_test_set(parser, args, args.oceans, {"--own-fields": args.own_fields,
+                                               "--planners with a variant": any(p in VARIANTS for p in args.planners)})
     if "info-greedy" not in args.planners:
         args.planners = ["info-greedy", *args.planners]
     if args.truths < 2 or args.random_seeds < 1:
