@@ -36,6 +36,7 @@ FIELD_INFO = {"info_anomaly": ("time", "depth", "lat", "lon", "mode"), "info_gai
 INFO_ATTRIBUTES = ("localization_km", "localization_m", "obs_error", "members")  # and "taper" (tables of the tapered r_info)
 
 SYNTH_FILES = ("forecast.nc", "currents.nc", "truth.nc", "ensemble.nc")
+TWINS_FILE = "twins.nc"  # synth --twins: members held out of ensemble.nc, in its layout
 
 # Plausible sea water temperatures, °C: sea ice forms near −1.9 °C, the warmest open seas stay
 # below about 35 °C. Values outside are almost always a decoding problem (packed integers

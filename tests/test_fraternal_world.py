@@ -39,10 +39,10 @@ def world(tmp_path_factory):
 
 def test_the_truth_says_it_is_fraternal_and_how_knowable(world):
     root, _ = world
-    truth = xr.open_dataset(root / "ocean" / "truth.nc")
-    assert truth.attrs["nature"] == "fraternal"
-    assert 0 < truth.attrs["knowability_span_share"] < 1 and truth.attrs["knowability_rmse_over_spread"] > 0
-    assert truth.attrs["knowability_span_share_by_layer"].shape == (truth.sizes["depth"],)
+    with xr.open_dataset(root / "ocean" / "truth.nc") as truth:
+        assert truth.attrs["nature"] == "fraternal"
+        assert 0 < truth.attrs["knowability_span_share"] < 1 and truth.attrs["knowability_rmse_over_spread"] > 0
+        assert truth.attrs["knowability_span_share_by_layer"].shape == (truth.sizes["depth"],)
 
 
 def test_every_planner_and_a_learned_one_plan_and_assimilate_in_it(world, tmp_path):
@@ -59,16 +59,16 @@ def test_every_planner_and_a_learned_one_plan_and_assimilate_in_it(world, tmp_pa
     paths.append(tmp_path / "learned.nc")
     cli("plan", "--field", root / "field.nc", "--scenario", scenario, "--checkpoint", tmp_path / "run", "--truth", root / "ocean" / "truth.nc",
         "-o", paths[-1])
-    sampled = xr.open_dataset(paths[0]).temp_obs
-    assert sampled.attrs["sensor_noise_degC"] == 0.01 and sampled.attrs["sensor_position_error_m"] == 100.0
+    with xr.open_dataset(paths[0]) as sampled:
+        assert sampled.temp_obs.attrs["sensor_noise_degC"] == 0.01 and sampled.temp_obs.attrs["sensor_position_error_m"] == 100.0
     common = ("--prior", root / "ocean" / "ensemble.nc", "--truth", root / "ocean" / "truth.nc", "--obs", paths[0],
               *[arg for p in paths[1:] for arg in ("--compare", p)])
     refused = cli("assimilate", *common, "--twins", "2", "-o", tmp_path / "twins.nc", code=2)
     assert "fraternal nature run" in refused and not (tmp_path / "twins.nc").exists()
     cli("assimilate", *common, "--adaptive-inflation", "--rtps", "0.5", "-o", tmp_path / "analysis.nc")
-    analysis = xr.open_dataset(tmp_path / "analysis.nc")
-    assert analysis.spread_prior.dims == ("time", "depth") and np.isfinite(analysis.attrs["rmse_over_spread_analysis"])
-    assert analysis.attrs["score_analysis_degC"] < analysis.attrs["score_prior_degC"]
+    with xr.open_dataset(tmp_path / "analysis.nc") as analysis:
+        assert analysis.spread_prior.dims == ("time", "depth") and np.isfinite(analysis.attrs["rmse_over_spread_analysis"])
+        assert analysis.attrs["score_analysis_degC"] < analysis.attrs["score_prior_degC"]
     cli("report", tmp_path, root, "-o", tmp_path / "report")
     assert (tmp_path / "report" / "report.md").exists()
 

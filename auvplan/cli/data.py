@@ -31,6 +31,8 @@ def synth(
     hours: Annotated[float, typer.Option(help="Length of the window, h (120 per cycle of auvplan cycle).")] = 120.0,
     layers: Annotated[int, typer.Option(help="Number of depth layers.")] = 32,
     members: Annotated[int, typer.Option(help="Ensemble members in ensemble.nc.")] = 32,
+    twins: Annotated[int, typer.Option(help="Also write twins.nc: this many members held out of the ensemble, the twin truths of "
+                                            "assimilate --twin-truths (no planner sees them).")] = 0,
     nature: Annotated[Nature, typer.Option(help="The truth: identical (one more run of the forecast system, a twin of the members) or "
                                                 "fraternal (a nature run the forecast system lacks; same forecast and ensemble).")] = "identical",
     overwrite: Annotated[bool, typer.Option(help="Replace existing files in OUT_DIR.")] = False,
@@ -40,7 +42,7 @@ def synth(
     from auvplan.ocean.synth import STAGES, SynthConfig
     from auvplan.steps import synth as step
 
-    config = options_checked(SynthConfig(seed=seed, resolution=resolution, layers=layers, members=members, hours=hours, nature=nature))
+    config = options_checked(SynthConfig(seed=seed, resolution=resolution, layers=layers, members=members, hours=hours, nature=nature, twins=twins))
     with stage_progress(len(STAGES) + len(SYNTH_FILES), "synthetic ocean", unit="stages") as on_stage:
         written, summary = step.run(out_dir, config, overwrite=overwrite, on_stage=on_stage)
     from rich.table import Table

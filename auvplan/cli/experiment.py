@@ -103,6 +103,8 @@ def assimilate(
     compare: Annotated[list[Path] | None, typer.Option(help="More path sets to score on the same prior and truth.")] = None,
     twins: Annotated[int, typer.Option(help="Also score every path set against this many twin truths: member j of the prior in turn "
                                             "the truth, the others its prior, the samples taken again from it (no truth needed).")] = 0,
+    twin_truths: Annotated[Path | None, typer.Option(help="twins.nc of auvplan synth --twins: the twin truths are its members, held out "
+                                                          "of the prior and of every planner's tables (leak-free), not the prior's.")] = None,
     temp_range: TempRangeOption = "-5,45",
     chunks: ChunksOption = None,
     scheduler: SchedulerOption = None,
@@ -126,7 +128,8 @@ def assimilate(
             progress(f"assimilating {sets} path set{'s' * (sets > 1)} ({method})", unit="frames") as bar:
         scored = step.run(prior, obs, output, truth_path=truth, settings=settings, members=members, seed=seed, compare=compare or [],
                           overwrite=overwrite, on_frame=lambda done, total: bar.update(completed=done, total=total), chunks=blocks,
-                          client=client, temp_range=temp_range_option(temp_range), twins=twins)
+                          client=client, temp_range=temp_range_option(temp_range), twins=twins,
+                          twin_truths=twin_truths)
     from auvplan.summaries import assimilation_table
 
     console.print(assimilation_table([item.record for item in scored], method))

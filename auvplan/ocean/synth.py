@@ -156,6 +156,10 @@ class SynthConfig:
         relative radius, relative drift, and the thermocline depth bias (m).
     kappa_h : float
         Horizontal diffusivity of the tracer model, m² s-1.
+    twins : int
+        Members held out of the ensemble (twins.nc): drawn by the same error law from a generator of their own
+        (:data:`TWIN_STREAM`, so the ensemble is the same with or without them), the twin truths of a leak-free twin
+        experiment (``assimilate --twin-truths``).
     nature : str
         ``"identical"`` (the truth is one more run of the forecast system) or ``"fraternal"``
         (a nature run the forecast system does not have; :class:`NatureConfig`).
@@ -190,6 +194,7 @@ class SynthConfig:
     drift_error: float = 0.3
     thermocline_bias_m: float = 5.0
     kappa_h: float = 50.0
+    twins: int = 0
     nature: str = "identical"
     fraternal: NatureConfig = field(default_factory=lambda: NatureConfig())
 
@@ -201,6 +206,7 @@ class SynthConfig:
             ("members", 1 <= self.members <= 1000, f"must be between 1 and 1000, got {self.members}"),
             ("hours", self.forecast_step_h <= self.hours <= 24 * 366,
              f"must be between {self.forecast_step_h:g} h (two forecast frames) and a year, got {self.hours}"),
+            ("twins", 0 <= self.twins <= 1000, f"must be between 0 and 1000, got {self.twins}"),
             ("nature", self.nature in NATURES, f"must be one of {', '.join(NATURES)}, got '{self.nature}'"),
         ]
         return [f"{key}: {message}" for key, ok, message in checks if not ok] + [f"fraternal.{p}" for p in self.fraternal.problems()]
@@ -456,6 +462,7 @@ class SyntheticOcean:
     currents: xr.Dataset
     truth: xr.Dataset
     ensemble: xr.Dataset
+    twins: xr.Dataset | None = None  # members held out of the ensemble (SynthConfig.twins), like it ``(member, time, depth, lat, lon)``
 
 
 STAGES = ("truth", "forecast", "ensemble", "currents")
@@ -484,9 +491,13 @@ def simulate(config: SynthConfig, on_stage: Callable[[str], None] | None = None)
     notify("forecast")
     ensemble = _gridded(member_eddies, grid, config, six_hourly, start).rename(set="member")
     notify("ensemble")
+    twins = None
+    if config.twins:
+        twin_eddies = perturb(forecast_eddies, config.twins, config, np.random.default_rng([config.seed, TWIN_STREAM]))
+        twins = _gridded(twin_eddies, grid, config, six_hourly, start).rename(set="member")
     flow = _currents_product(forecast_eddies, grid.depth, config, start)
     notify("currents")
-    return SyntheticOcean(forecast=forecast, currents=flow, truth=truth, ensemble=ensemble)
+    return SyntheticOcean(forecast=forecast, currents=flow, truth=truth, ensemble=ensemble, twins=twins)
 
 
 def _setting(config: SynthConfig) -> tuple[np.random.Generator, pd.Timestamp, OceanGrid, Eddies]:
@@ -533,6 +544,7 @@ def _currents_product(eddies: Eddies, depth: np.ndarray, config: SynthConfig, st
     )
 
 
+TWIN_STREAM = 2  # the held-out twins' generator: default_rng([seed, TWIN_STREAM])
 NATURE_STREAM = 1  # the fraternal nature's generator: default_rng([seed, NATURE_STREAM]), apart from the forecast system's draws
 
 

@@ -13,7 +13,7 @@ from auvplan.contracts import ANALYSIS_FORMAT, CF_COORDINATES, CONVENTIONS, TEMP
 from auvplan.da.window import CycleResult, Observations, Settings, layer_rmse, layer_spread, rmse_over_spread, run_window, score
 from auvplan.errors import ConfigError
 from auvplan.geo import wrap_longitude
-from auvplan.loaders import load_prior, observations_from, truth_on
+from auvplan.loaders import load_prior, observations_from, truth_from, truth_on
 from auvplan.ocean import ingest
 from auvplan.schema import validated
 
@@ -51,7 +51,7 @@ class Options:
 def run(
     prior_path: Path, obs_path: Path, output: Path, *, truth_path: Path | None = None, settings: Settings | None = None,
     members: int | None = None, seed: int = 0, compare: list[Path] | tuple = (), overwrite: bool = False, on_frame=None,
-    chunks: dict | None = None, client=None, temp_range: tuple[float, float] = TEMP_RANGE, twins: int = 0,
+    chunks: dict | None = None, client=None, temp_range: tuple[float, float] = TEMP_RANGE, twins: int = 0, twin_truths: Path | None = None,
 ) -> list[Scored]:
     """Assimilate ``obs_path`` (and each ``compare`` path set) into the prior; write ``output``.
 
@@ -59,27 +59,32 @@ def run(
     ``client`` runs the local analyses and the propagation on its workers. Neither changes the result.
     ``on_frame(done, total)`` is called after each frame analysed: ``done`` of the ``total`` frames of every path set.
     Observations outside ``temp_range`` (°C) are refused. ``output`` may be none of the inputs. ``twins`` > 0 also
-    scores every path set against that many twin truths (:func:`twin_scores`; no truth needed), kept in ``compare``.
+    scores every path set against that many twin truths (:func:`twin_scores`; no truth needed), kept in ``compare``:
+    members of ``twin_truths`` (a twins.nc of ``auvplan synth --twins``, held out of the prior) or, without it, of the prior.
     """
     options = Options(settings or Settings(), members, seed, twins, temp_range)
     validated(options.settings, "assimilate options")
     check_range_option(temp_range)
     output = Path(output)
-    inputs = {"prior": Path(prior_path), "obs": Path(obs_path)} | ({"truth": Path(truth_path)} if truth_path else {})
+    inputs = {"prior": Path(prior_path), "obs": Path(obs_path)} | ({"truth": Path(truth_path)} if truth_path else {}) | (
+        {"twin_truths": Path(twin_truths)} if twin_truths else {})
     sources = [Path(obs_path), *map(Path, compare)]
     with files.claim([output], inputs | {f"compare[{i}]": p for i, p in enumerate(sources[1:])}, overwrite):
         prior = load_prior(prior_path, members, np.random.default_rng(seed), chunks, temp_range)
-        check_twins(twins, prior.sizes["member"], prior_path)
+        held_out = held_out_truths(prior, twin_truths, twins, temp_range) if twin_truths is not None else None
+        if held_out is None:
+            check_twins(twins, prior.sizes["member"], prior_path)
         check_twins_world(twins, truth_path)
         truth = truth_on(prior, truth_path, temp_range) if truth_path is not None else None
-        dataset, scored = assimilated(prior, truth, [(str(path), ingest.open_dataset(path)) for path in sources], options, on_frame, client)
+        dataset, scored = assimilated(prior, truth, [(str(path), ingest.open_dataset(path)) for path in sources], options, on_frame, client,
+                                      held_out)
         dataset.attrs.update(files.provenance("assimilate", options.provenance(prior.sizes["member"], chunks), inputs))
         files.write_netcdf(dataset, output)  # (in the encoding analysis_dataset gave it)
         return scored
 
 
 def assimilated(prior: xr.Dataset, truth: xr.DataArray | None, path_sets: list[tuple[str, xr.Dataset]], options: Options,
-                on_frame=None, client=None) -> tuple[xr.Dataset, list[Scored]]:
+                on_frame=None, client=None, twin_truths: list[xr.DataArray] | None = None) -> tuple[xr.Dataset, list[Scored]]:
     """analysis.nc (without provenance) and the scored path sets: each path set assimilated and scored against the
     truth, then with ``options.twins`` against each twin truth (the one function behind the step and ``auvplan.assimilate``).
 
@@ -96,11 +101,13 @@ def assimilated(prior: xr.Dataset, truth: xr.DataArray | None, path_sets: list[t
         ``on_frame(done, total)`` after each frame analysed: ``done`` of the ``total`` frames of every analysis.
     client
         A ``dask.distributed`` client for the local analyses and the propagation.
+    twin_truths
+        Held-out twin truths at the prior's frames (:func:`held_out_truths`); None: the prior's own members.
     """
     runs = 1 + options.twins  # the analyses made: one per path set against the truth, and one per set and twin
     dataset, scored = analyse(prior, truth, path_sets, options, _share(on_frame, 0, runs), client)
     if options.twins:
-        for item, rmse in zip(scored, twin_scores(prior, path_sets, options, on_frame, client)):
+        for item, rmse in zip(scored, twin_scores(prior, path_sets, options, on_frame, client, twin_truths)):
             item.record = replace(item.record, twin_scores=tuple(rmse))
         dataset.attrs["compare"] = compare_json([item.record for item in scored])
     return dataset, scored
@@ -131,6 +138,15 @@ def check_twins(twins: int, members: int, prior_path) -> None:
                           f"(each twin's prior is the other members), got {twins}")
 
 
+def held_out_truths(prior: xr.Dataset, path: Path, twins: int, temp_range: tuple[float, float] = TEMP_RANGE) -> list[xr.DataArray]:
+    """The first ``twins`` members of ``path`` (twins.nc: members held out of the prior), each a truth at the prior's frames
+    (:func:`~auvplan.loaders.truth_from`'s checks); fewer members than asked is one line naming ``--twins``."""
+    ds = ingest.open_dataset(path)
+    if "member" not in ds.dims or not 1 <= twins <= ds.sizes["member"]:
+        raise ConfigError(f"--twins: must be 1 … {ds.sizes.get('member', 0)} with the held-out members of {path} (--twin-truths), got {twins}")
+    return [truth_from(prior, ds.isel(member=j, drop=True), path, temp_range) for j in range(twins)]
+
+
 def check_twins_world(twins: int, truth_path) -> None:
     """Twins are members taken as truths (an identical twin); refuse them beside a truth that says it is not one
     (``nature = "fraternal"``, auvplan synth --nature fraternal): their scores would judge another world."""
@@ -140,17 +156,22 @@ def check_twins_world(twins: int, truth_path) -> None:
                           "of auvplan synth --nature identical")
 
 
-def twin_scores(prior: xr.Dataset, path_sets: list[tuple[str, xr.Dataset]], options: Options, on_frame=None, client=None) -> list[list[float]]:
-    """Each path set's analysis RMSE (°C) against ``twins`` twin truths: member ``j`` of the prior in turn is the
-    truth and the other members its prior, and each set's samples are taken again from member ``j`` at the same
-    places and times (by the settings' sensor) — a perfect-model twin experiment of each plan, which needs no
-    truth. Planners that read the prior's ensemble tables saw member ``j`` among the others (experiments/twins.py
-    ``--own-fields`` measures what that is worth). ``on_frame`` as in :func:`assimilated`, over all the twins."""
+def twin_scores(prior: xr.Dataset, path_sets: list[tuple[str, xr.Dataset]], options: Options, on_frame=None, client=None,
+                twin_truths: list[xr.DataArray] | None = None) -> list[list[float]]:
+    """Each path set's analysis RMSE (°C) against ``twins`` twin truths, each set's samples taken again from the twin at
+    the same places and times (by the settings' sensor) — a perfect-model twin experiment of each plan, which needs no
+    truth. With ``twin_truths`` (held out of the prior, :func:`held_out_truths`) twin ``j`` is the truth and the whole
+    prior its prior: no planner saw it. Without, member ``j`` of the prior is the truth and the other members its prior;
+    planners that read the prior's ensemble tables saw member ``j`` among the others (experiments/twins.py ``--own-fields``
+    measures what that is worth). ``on_frame`` as in :func:`assimilated`, over all the twins."""
     resampled = [(source, paths.drop_vars("temp_obs", errors="ignore")) for source, paths in path_sets]
     scores = np.empty((len(path_sets), options.twins))
     for j in range(options.twins):
-        truth = prior["temp"].isel(member=j, drop=True)
-        _, scored = analyse(prior.drop_isel(member=j), truth, resampled, options, _share(on_frame, j + 1, options.twins + 1), client)
+        if twin_truths is not None:
+            truth, twin_prior = twin_truths[j], prior
+        else:
+            truth, twin_prior = prior["temp"].isel(member=j, drop=True), prior.drop_isel(member=j)
+        _, scored = analyse(twin_prior, truth, resampled, options, _share(on_frame, j + 1, options.twins + 1), client)
         scores[:, j] = [item.record.score for item in scored]
     return scores.tolist()
 

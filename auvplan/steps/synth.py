@@ -21,7 +21,7 @@ import numpy as np
 import xarray as xr
 
 from auvplan import files
-from auvplan.contracts import CF_COORDINATES, CONVENTIONS, SYNTH_FILES
+from auvplan.contracts import CF_COORDINATES, CONVENTIONS, SYNTH_FILES, TWINS_FILE
 from auvplan.da.calibration import knowability
 from auvplan.ocean.synth import SynthConfig, SyntheticOcean, bathymetry_path, forecast_rmse, simulate
 from auvplan.schema import validated
@@ -57,6 +57,8 @@ def layouts(ocean: SyntheticOcean) -> dict[str, tuple[xr.Dataset, dict]]:
         "truth.nc": (ocean.truth, {name: _PACKED for name in ocean.truth.data_vars}),
         "ensemble.nc": (ocean.ensemble, {name: _PACKED for name in ocean.ensemble.data_vars}),
     }
+    if ocean.twins is not None:
+        out[TWINS_FILE] = (ocean.twins, {name: _PACKED for name in ocean.twins.data_vars})
     for name, (ds, _) in out.items():
         for var in ds.data_vars:
             if var in _ATTRS:
@@ -83,7 +85,7 @@ def run(
     """
     validated(config, "synth config")
     out_dir = Path(out_dir)
-    targets = [out_dir / name for name in SYNTH_FILES]
+    targets = [out_dir / name for name in SYNTH_FILES + ((TWINS_FILE,) if config.twins else ())]
     with files.output_folder(out_dir, lock=False), files.claim(targets, overwrite=overwrite):
         return _write(targets, config, on_stage)
 

@@ -195,3 +195,11 @@ def test_a_wrong_nature_is_one_line(tmp_path):
     assert not (tmp_path / "o").exists()
     with pytest.raises(ConfigError, match="fraternal.refinement"):
         validated(SynthConfig(nature="fraternal", fraternal=synth.NatureConfig(refinement=0)), "synth")
+
+
+def test_held_out_twins_leave_the_ensemble_as_it_is():
+    config = SynthConfig(seed=3, resolution=0.5, layers=8, members=4, hours=24.0)
+    with_twins = simulate(SynthConfig(**{**config.__dict__, "twins": 2}))
+    assert with_twins.ensemble.identical(simulate(config).ensemble)
+    assert with_twins.twins.sizes["member"] == 2
+    assert not np.allclose(with_twins.twins.temp.values[0], with_twins.ensemble.temp.values[0], equal_nan=True)

@@ -257,3 +257,19 @@ def test_twins_are_members_of_the_prior(tmp_path, scs_files, fleets):
     result = CliRunner().invoke(app, ["assimilate", "--prior", str(scs_files["ensemble"]), "--obs", str(fleets[3]), "--twins", "9", "-o", str(out)])
     assert result.exit_code == 2 and "--twins: must be 0 … 8 with the 8 members of" in result.output and not out.exists()
     assert len(result.output.strip().splitlines()) == 1
+
+
+def test_held_out_twins_score_each_plan_against_a_member_no_planner_saw(tmp_path, scs_files, fleets):
+    letkf = Settings(make_filter("letkf"))
+    with xr.open_dataset(scs_files["ensemble"]) as ensemble:  # members 0, 1 held out; the prior is the other 6
+        ensemble.isel(member=[0, 1]).to_netcdf(tmp_path / "twins.nc")
+        ensemble.isel(member=slice(2, None)).to_netcdf(tmp_path / "prior.nc")
+        ensemble.isel(member=1, drop=True).to_netcdf(tmp_path / "truth1.nc")
+    scored = assimilate.run(tmp_path / "prior.nc", fleets[3], tmp_path / "a.nc", twins=2, twin_truths=tmp_path / "twins.nc", settings=letkf)
+    with xr.open_dataset(fleets[3]) as paths:
+        paths.drop_vars("temp_obs").to_netcdf(tmp_path / "bare.nc")
+    by_hand = assimilate.run(tmp_path / "prior.nc", tmp_path / "bare.nc", tmp_path / "b.nc", truth_path=tmp_path / "truth1.nc", settings=letkf)
+    assert scored[0].record.twin_scores[1] == pytest.approx(by_hand[0].record.score, rel=1e-12)  # the whole prior against twin 1
+    result = CliRunner().invoke(app, ["assimilate", "--prior", str(tmp_path / "prior.nc"), "--obs", str(fleets[3]), "--twins", "3",
+                                      "--twin-truths", str(tmp_path / "twins.nc"), "-o", str(tmp_path / "c.nc")])
+    assert result.exit_code == 2 and "held-out members" in result.output and not (tmp_path / "c.nc").exists()
