@@ -38,6 +38,7 @@ import xarray as xr
 from auvplan import files
 from auvplan.contracts import TEMP_RANGE, check_range_option
 from auvplan.da.methods import make_filter
+from auvplan.da.observe import Sensor
 from auvplan.da.window import Settings
 from auvplan.env import Scenario
 from auvplan.errors import ConfigError, InputError, brief
@@ -168,7 +169,7 @@ def plan(
 def assimilate(
     prior: xr.Dataset, paths: xr.Dataset, truth: xr.Dataset | None = None, method: str = "lpf", members: int | None = None, seed: int = 0,
     propagation: bool = True, compare: Sequence[xr.Dataset] = (), temp_range: tuple[float, float] = TEMP_RANGE, client=None,
-    twins: int = 0, **filter_options,
+    twins: int = 0, twin_truths: xr.Dataset | None = None, sensor: dict | None = None, **filter_options,
 ) -> xr.Dataset:
     """The analysis of ``auvplan assimilate`` (what analysis.nc holds), scored in its attributes.
 
@@ -200,10 +201,17 @@ def assimilate(
     twins
         Also score every path set against this many twin truths (``--twins``: member j the truth, the other members
         its prior, the samples taken again from member j); each ``compare`` entry then has ``twin_scores``, °C.
+        Refused beside a truth whose ``nature`` attribute is ``fraternal`` (its members are not that world's twins).
+    twin_truths
+        Members held out of the prior (twins.nc of ``synth --twins``): the twin truths are its first ``twins`` members and
+        the whole prior their prior (``--twin-truths``).
+    sensor
+        The simulated sensor of samples taken from a truth or a twin (:class:`~auvplan.da.observe.Sensor`: ``noise``,
+        ``bias``, ``position_error_m``, ``depth_error_m``; the rest its defaults).
     **filter_options
         Parameters of the filter (:data:`auvplan.da.methods.FILTERS`): ``obs_error`` (°C),
-        ``localization_km``, ``localization_m``, ``jitter``, ``resampling``, ``inflation``, as
-        that filter has them; others are a ConfigError.
+        ``localization_km``, ``localization_m``, ``jitter``, ``resampling``, ``inflation``, ``rtps``,
+        ``adaptive_inflation``, as that filter has them; others are a ConfigError.
 
     Returns
     -------
@@ -214,18 +222,27 @@ def assimilate(
         ``improvement_percent``); ``attrs["compare"]``: JSON of every path set's record
         (:class:`~auvplan.contracts.ScoredPaths`; :func:`auvplan.contracts.scored_paths` reads it back).
     """
-    settings = validated(Settings(make_filter(method, "assimilate", **filter_options), propagation), "assimilate")
+    settings = validated(Settings(make_filter(method, "assimilate", **filter_options), propagation, Sensor(**(sensor or {}))), "assimilate")
     check_range_option(temp_range, "temp_range")
     _count("assimilate", "seed", seed, 0)
     if members is not None:
         _count("assimilate", "members", members)  # (its range is checked where the prior is read, as for --members)
     prior = prior_from(*_opened(prior, "prior"), members, np.random.default_rng(seed), temp_range=temp_range)
-    assimilate_step.check_twins(twins, prior.sizes["member"], "the prior")
-    truth = None if truth is None else truth_from(prior, *_opened(truth, "truth"), temp_range).compute()
+    held_out = None
+    if twin_truths is not None:
+        held_out = [truth_from(prior, member, "twin_truths", temp_range).compute()
+                    for member in (twin_truths.isel(member=j, drop=True) for j in range(twins))]
+    else:
+        assimilate_step.check_twins(twins, prior.sizes["member"], "the prior")
+    if truth is not None:
+        nature_run, source = _opened(truth, "truth")
+        if twins and nature_run.attrs.get("nature") == "fraternal":
+            raise ConfigError("assimilate: twins: the truth is a fraternal nature run, not a member of the ensemble; score against truth alone")
+        truth = truth_from(prior, nature_run, source, temp_range).compute()
     named = [("paths", paths), *((f"compare[{i}]", ds) for i, ds in enumerate(compare))]
     path_sets = [(source, ds) for ds, source in (_opened(ds, role) for role, ds in named)]
     options = assimilate_step.Options(settings, members, seed, twins, temp_range)
-    analysis, _ = assimilate_step.assimilated(prior, truth, path_sets, options, client=client)
+    analysis, _ = assimilate_step.assimilated(prior, truth, path_sets, options, client=client, twin_truths=held_out)
     analysis.attrs.update(files.provenance("assimilate", options.provenance(prior.sizes["member"], {} if _is_dask(prior) else None), {}))
     return analysis
 

@@ -158,6 +158,18 @@ def test_twins_from_a_lazy_prior_in_python_are_the_command_line_s(chain, tmp_pat
     np.testing.assert_allclose(ours, [entry["twin_scores"] for entry in json.loads(xr.load_dataset(out).attrs["compare"])], rtol=1e-12)
 
 
+def test_held_out_twins_in_python_are_the_command_line_s(chain, tmp_path):
+    ensemble = xr.load_dataset(chain["ensemble"])
+    ensemble.isel(member=slice(1, None)).to_netcdf(tmp_path / "prior.nc")
+    ensemble.isel(member=[0]).to_netcdf(tmp_path / "twins.nc")
+    api = auvplan.assimilate(opened(tmp_path / "prior.nc"), opened(chain["random"]), method="letkf", twins=1,
+                             twin_truths=opened(tmp_path / "twins.nc"), sensor={"noise": 0.05})
+    cli("assimilate", "--prior", tmp_path / "prior.nc", "--obs", chain["random"], "--method", "letkf", "--twins", 1,
+        "--twin-truths", tmp_path / "twins.nc", "--sensor-noise", 0.05, "-o", tmp_path / "a.nc")
+    ours, theirs = (json.loads(ds.attrs["compare"])[0]["twin_scores"] for ds in (api, xr.load_dataset(tmp_path / "a.nc")))
+    assert len(ours) == 1 and ours == pytest.approx(theirs, rel=1e-12)
+
+
 def test_a_lazy_prior_and_truth_give_the_same_analysis(chain):
     eager = auvplan.assimilate(opened(chain["ensemble"]), opened(chain["random"]), truth=opened(chain["truth"]), method="letkf")
     lazy = auvplan.assimilate(opened(chain["ensemble"], time=1), opened(chain["random"]), truth=opened(chain["truth"], time=2),

@@ -273,3 +273,12 @@ def test_held_out_twins_score_each_plan_against_a_member_no_planner_saw(tmp_path
     result = CliRunner().invoke(app, ["assimilate", "--prior", str(tmp_path / "prior.nc"), "--obs", str(fleets[3]), "--twins", "3",
                                       "--twin-truths", str(tmp_path / "twins.nc"), "-o", str(tmp_path / "c.nc")])
     assert result.exit_code == 2 and "held-out members" in result.output and not (tmp_path / "c.nc").exists()
+
+
+@pytest.mark.parametrize("option, value", [("--sensor-bias", "50"), ("--position-error-m", "-1"), ("--sensor-noise", "nan"),
+                                           ("--depth-error-m", "inf"), ("--rtps", "1.5")])
+def test_a_wrong_sensor_or_inflation_is_one_line_and_nothing_is_written(tmp_path, scs_files, fleets, option, value):
+    out = tmp_path / "a.nc"
+    result = CliRunner().invoke(app, ["assimilate", "--prior", str(scs_files["ensemble"]), "--obs", str(fleets[3]), option, value, "-o", str(out)])
+    assert result.exit_code == 2 and option in result.output and not out.exists()
+    assert len(result.output.strip().splitlines()) == 1
