@@ -27,6 +27,14 @@ VARIANTS = {"info-greedy-serial": ("info-greedy", {"score": "serial"}), "info-gr
             "oracle-rollout": ("oracle-rollout", {})}  # label → (planner, planner options): a planner with non-default options
 
 
+def seed_list(text: str) -> list[int]:
+    """``"2000-2007"`` or ``"1,2,5"`` → seeds."""
+    if "-" in text:
+        lo, hi = (int(x) for x in text.split("-"))
+        return list(range(lo, hi + 1))
+    return [int(x) for x in text.split(",")]
+
+
 TEST_SET = range(300, 348)  # drawn once: verdicts only (docs/evaluation.md)
 VERDICTS = ROOT / "docs" / "verdicts"  # where a --test-set run writes its tables, and nothing else does
 

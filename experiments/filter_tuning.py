@@ -28,7 +28,7 @@ from auvplan.da.methods import make_filter
 from auvplan.da.window import Settings
 from auvplan.ocean.synth import SynthConfig
 from auvplan.steps import assimilate, plan, prep, synth
-from experiments.knowability import seed_list
+from experiments.common import seed_list
 
 ROOT = Path(__file__).parents[1]
 SCENARIO = ROOT / "examples" / "scenarios" / "table4-info.yaml"

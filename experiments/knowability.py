@@ -22,14 +22,7 @@ import numpy as np
 
 from auvplan.da.calibration import knowability
 from auvplan.ocean.synth import SynthConfig, identical_truth, simulate
-
-
-def seed_list(text: str) -> list[int]:
-    """``"2000-2007"`` or ``"1,2,5"`` → seeds."""
-    if "-" in text:
-        lo, hi = (int(x) for x in text.split("-"))
-        return list(range(lo, hi + 1))
-    return [int(x) for x in text.split(",")]
+from experiments.common import seed_list
 
 
 def one_seed(seed: int) -> dict:

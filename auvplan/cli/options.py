@@ -44,7 +44,7 @@ RtpsOption = Annotated[float | None, typer.Option(help="Relax the analysis sprea
                                                        "[default: 0].")]
 AdaptiveInflationOption = Annotated[bool | None, typer.Option("--adaptive-inflation/--no-adaptive-inflation",
                                                              help="Inflate the prior by the factor its innovations ask for (model error) "
-                                                                  "[default: off].")]
+                                                                  "[default: on].")]
 SENSOR_FLAGS = {"noise": "--sensor-noise", "bias": "--sensor-bias", "position_error_m": "--position-error-m", "depth_error_m": "--depth-error-m"}
 
 

@@ -32,7 +32,7 @@ class Filter:
 
     obs_error: float = 0.1
     rtps: float = dataclasses.field(default=0.0, kw_only=True)
-    adaptive_inflation: bool = dataclasses.field(default=False, kw_only=True)
+    adaptive_inflation: bool = dataclasses.field(default=True, kw_only=True)  # chosen on tuning oceans 1000–1001 (docs/assimilation.md)
     #: localised filters set this: ``analyse`` then receives the taper of :meth:`radii`
     localised: ClassVar[bool] = False
 

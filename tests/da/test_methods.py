@@ -42,7 +42,7 @@ def test_make_filter_takes_the_options_each_filter_has_and_refuses_the_others():
         make_filter("pf", "--method pf", localization_km=20.0)
     assert [name_of(make_filter(name)) for name in FILTERS] == list(FILTERS)
     assert Settings(make_filter("letkf")).options() == {"method": "letkf", "obs_error": 0.1, "localization_km": 50.0,
-                                                        "localization_m": 100.0, "inflation": 1.0, "rtps": 0.0, "adaptive_inflation": False,
+                                                        "localization_m": 100.0, "inflation": 1.0, "rtps": 0.0, "adaptive_inflation": True,
                                                         "propagation": True, "sensor": dataclasses.asdict(Sensor())}
 
 
