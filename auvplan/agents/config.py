@@ -10,7 +10,7 @@ from auvplan.choices import DOWNSAMPLES
 from auvplan.schema import from_dict, load_yaml, validated
 
 PRECISIONS = ("float32", "bfloat16", "auto")
-FLAGS = {"network.core": "--agent", "episodes": "--episodes", "max_minutes": "--max-minutes"}  # keys the command line sets
+FLAGS = {"network.core": "--agent", "episodes": "--episodes", "max_minutes": "--max-minutes", "threads": "--threads"}  # keys the command line sets
 
 
 @dataclass(frozen=True)
@@ -111,6 +111,10 @@ class TrainConfig:
         (bfloat16 where the device runs it fast, else float32).
     max_minutes
         Stop after the round in which the run's training time passes this (null: no limit).
+    threads
+        Intra-op torch threads of the run; null (default): chosen at the start from the cores the load leaves free
+        (:func:`auvplan.agents.trainer.auto_threads`: 1 on 2 cores), and written to the run's config.yaml as chosen.
+        A run's weights depend on it (torch splits reductions by threads).
     """
 
     network: NetworkConfig = field(default_factory=NetworkConfig)
@@ -141,6 +145,7 @@ class TrainConfig:
     eval_episodes: int = 1
     precision: str = "float32"
     max_minutes: float | None = None
+    threads: int | None = None
 
     def problems(self) -> list[str]:
         """One message per bad key, each starting with the key."""
@@ -176,6 +181,7 @@ class TrainConfig:
             ("eval_episodes", self.eval_episodes >= 1, "must be at least 1"),
             ("precision", self.precision in PRECISIONS, f"must be one of {', '.join(PRECISIONS)}"),
             ("max_minutes", self.max_minutes is None or self.max_minutes > 0, "must be positive, or null"),
+            ("threads", self.threads is None or self.threads >= 1, "must be at least 1, or null (chosen from the free cores)"),
         ]
         return [f"{key}: {message}" for key, ok, message in checks if not ok]
 
@@ -186,9 +192,10 @@ class TrainConfig:
             return self.minibatches_per_round
         return env_steps_after // self.update_every - env_steps_before // self.update_every
 
-    def with_overrides(self, agent: str | None = None, episodes: int | None = None, max_minutes: float | None = None) -> TrainConfig:
-        """The config with the command line's ``--agent``, ``--episodes`` and ``--max-minutes`` applied."""
-        out = self
+    def with_overrides(self, agent: str | None = None, episodes: int | None = None, max_minutes: float | None = None,
+                       threads: int | None = None) -> TrainConfig:
+        """The config with the command line's ``--agent``, ``--episodes``, ``--max-minutes`` and ``--threads`` applied."""
+        out = self if threads is None else replace(self, threads=threads)
         if agent is not None:
             out = replace(out, network=replace(out.network, core=agent))
         if episodes is not None:

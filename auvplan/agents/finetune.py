@@ -16,7 +16,7 @@ import torch
 
 from auvplan.agents.checkpoint import RunRecord
 from auvplan.agents.networks import QNetwork
-from auvplan.agents.trainer import Trainer
+from auvplan.agents.trainer import Trainer, auto_threads, free_cores, torch_threads
 from auvplan.env import FleetEnv, Scenario
 from auvplan.errors import InputError
 
@@ -32,7 +32,7 @@ class FineTune:
 
 
 def fine_tune(network: QNetwork, record: RunRecord, field, scenario: Scenario, minutes: float, seed: int = 0,
-              device: torch.device | str = "cpu") -> FineTune:
+              device: torch.device | str = "cpu", threads: int | None = None) -> FineTune:
     """Train ``network`` (a policy with ``record``'s config) on ``field`` and ``scenario`` for ``minutes`` of training time.
 
     Parameters
@@ -48,6 +48,8 @@ def fine_tune(network: QNetwork, record: RunRecord, field, scenario: Scenario, m
         Training time, minutes (> 0); at least one round is played.
     seed
         Seed of the fine-tune's generators.
+    threads
+        Intra-op torch threads; None: chosen from the free cores (:func:`auvplan.agents.trainer.auto_threads`).
     """
     if record.config is None:
         raise InputError("the checkpoint has no training config; a fine-tune needs it")
@@ -56,10 +58,11 @@ def fine_tune(network: QNetwork, record: RunRecord, field, scenario: Scenario, m
     config = replace(record.config, epsilon_initial=record.config.epsilon_final, max_minutes=minutes)
     trainer = Trainer(FleetEnv(field, scenario, n_envs=config.n_envs, seed=seed), config, seed, device)
     trainer.start_from(network)
-    best = before = trainer.evaluate()
-    kept = copy.deepcopy(trainer.online)
-    while trainer.episodes == 0 or trainer.wall_time < 60.0 * minutes:
-        score = trainer.train_round(evaluate=True)[-1].eval_reward
-        if score > best:
-            best, kept = score, copy.deepcopy(trainer.online)
+    with torch_threads(threads or auto_threads(*free_cores())):
+        best = before = trainer.evaluate()
+        kept = copy.deepcopy(trainer.online)
+        while trainer.episodes == 0 or trainer.wall_time < 60.0 * minutes:
+            score = trainer.train_round(evaluate=True)[-1].eval_reward
+            if score > best:
+                best, kept = score, copy.deepcopy(trainer.online)
     return FineTune(kept.eval(), trainer.episodes, before, best)

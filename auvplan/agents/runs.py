@@ -18,7 +18,7 @@ import itertools
 import math
 import signal
 from collections.abc import Callable, Iterator
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 
 import xarray as xr
@@ -28,7 +28,7 @@ from auvplan import files
 from auvplan.agents import board, checkpoint
 from auvplan.agents.config import TrainConfig, load_train_config
 from auvplan.agents.cores import paper_name
-from auvplan.agents.trainer import EpisodeLog, Trainer, resolve_device
+from auvplan.agents.trainer import EpisodeLog, Trainer, auto_threads, free_cores, resolve_device, torch_threads
 from auvplan.env import FleetEnv, Scenario
 from auvplan.env.kinematics import N_ACTIONS
 from auvplan.env.observation import SELF_FEATURES
@@ -65,8 +65,11 @@ class Inputs:
 
 @dataclass(frozen=True)
 class Options:
-    """How a run trains: overrides of the config (``agent``, ``episodes``, ``max_minutes``), the ``seed`` (None: 0 for a
-    new run, the run's own on a resume), the torch ``device`` and a ``tensorboard`` folder for each round's scalars."""
+    """How a run trains: overrides of the config (``agent``, ``episodes``, ``max_minutes``, ``threads``), the ``seed``
+    (None: 0 for a new run, the run's own on a resume), the torch ``device`` and a ``tensorboard`` folder for each
+    round's scalars. The intra-op torch ``threads`` are the config's when neither gives them, and a resumed run's own;
+    with none anywhere they are chosen from the free cores (:func:`auvplan.agents.trainer.auto_threads`), and
+    config.yaml and run.json record them."""
 
     agent: str | None = None
     episodes: int | None = None
@@ -74,6 +77,7 @@ class Options:
     device: str = "auto"
     max_minutes: float | None = None
     tensorboard: Path | None = None
+    threads: int | None = None
 
 
 def run(inputs: Inputs, run_dir: Path, options: Options = Options(), *, resume: bool = False, restart: bool = False,
@@ -105,9 +109,12 @@ def _run(inputs: Inputs, run_dir: Path, options: Options, resume: bool, on_round
     agent, seed, config_path = options.agent, options.seed, inputs.config_path
     loaded = _resumable(run_dir, resume, field_hash, scenario, agent, seed)
     if loaded is not None:
-        config, seed = loaded.record.config.with_overrides(episodes=options.episodes, max_minutes=options.max_minutes), loaded.record.seed
+        config = loaded.record.config.with_overrides(episodes=options.episodes, max_minutes=options.max_minutes, threads=options.threads)
+        seed = loaded.record.seed
     else:
-        config, seed = load_train_config(config_path).with_overrides(agent, options.episodes, options.max_minutes), seed or 0
+        config, seed = load_train_config(config_path).with_overrides(agent, options.episodes, options.max_minutes, options.threads), seed or 0
+    if config.threads is None:
+        config = replace(config, threads=auto_threads(*free_cores()))
     env = FleetEnv(inputs.field, scenario, n_envs=config.n_envs)
     shape = checkpoint.ModelShape(env.global_frames.shape[1:], len(SELF_FEATURES), N_ACTIONS, config.network)
     checkpoint.check_trainable(shape, str(config_path or "the training config"))
@@ -118,7 +125,8 @@ def _run(inputs: Inputs, run_dir: Path, options: Options, resume: bool, on_round
         loaded.restore(trainer)
         log.start()
     else:
-        _start(run_dir, config, {"seed": seed, "scenario": scenario.name, "field_sha256": field_hash}, log)
+        _start(run_dir, config, {"seed": seed, "scenario": scenario.name, "field_sha256": field_hash, "threads": config.threads,
+                                 "precision": trainer.precision}, log)
     meta = {"config": plain(asdict(config)), "scenario": plain(asdict(scenario)), "seed": seed, "field_sha256": field_hash,
             "field_shape": list(trainer.env.global_frames.shape[1:]), "n_auv": scenario.n_auv,
             "agent": paper_name(config.network.core), "versions": files.package_versions()}
@@ -130,7 +138,8 @@ def _run(inputs: Inputs, run_dir: Path, options: Options, resume: bool, on_round
         if on_round is not None:
             on_round(trainer, rows)
 
-    with _removed_on_failure(run_dir, fresh=loaded is None), contextlib.closing(scalars) if scalars else contextlib.nullcontext():
+    with (_removed_on_failure(run_dir, fresh=loaded is None), contextlib.closing(scalars) if scalars else contextlib.nullcontext(),
+          torch_threads(config.threads)):
         stopped = _loop(trainer, config, log, lambda: _save(run_dir / CHECKPOINT, trainer, meta),
                         lambda: _save(run_dir / BEST, trainer, meta, weights_only=True), report)
     best = run_dir / BEST if (run_dir / BEST).exists() else None

@@ -26,6 +26,7 @@ from __future__ import annotations
 import contextlib
 import copy
 import math
+import os
 import time
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass
@@ -87,6 +88,30 @@ def resolve_device(name: str) -> torch.device:
     if name not in ("cpu", "cuda"):
         raise ConfigError(f"--device must be auto, cpu or cuda, got '{name}'")
     return torch.device(name)
+
+
+def free_cores() -> tuple[int, float]:
+    """The cores this process may run on (``os.sched_getaffinity``, else ``os.cpu_count``) and the 1-minute load average
+    (runnable processes; ``os.getloadavg``, 0 where the system has none)."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    try:
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):
+        load = 0.0
+    return cores, load
+
+
+def auto_threads(cores: int, load: float) -> int:
+    """Intra-op torch threads for a training on ``cores`` cores at 1-minute load ``load``: 1 on 2 cores or fewer, else the
+    cores the load leaves free (at least 1).
+
+    Torch's intra-op threads wait for each other at every operation, so a thread that waits for a core stalls the
+    others: beside other busy processes two threads on 2 cores trained several times slower than one
+    (docs/training.md, "Threads").
+    """
+    if cores <= 2:
+        return 1
+    return max(1, min(cores, math.floor(cores - load + 0.5)))
 
 
 @contextlib.contextmanager

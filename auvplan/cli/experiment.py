@@ -27,6 +27,7 @@ from auvplan.cli.options import (
     SensorBiasOption,
     SensorNoiseOption,
     TempRangeOption,
+    ThreadsOption,
     chunks_option,
     seeds_option,
     sensor_option,
@@ -174,6 +175,7 @@ def cycle(
                                               "ensemble (an ablation): forecast or free.")] = "forecast",
     train_minutes: Annotated[float | None, typer.Option(help="Fine-tune each --checkpoint's policy for this many minutes on every "
                                                               "window's forecast before it plans (on the reward it was trained on).")] = None,
+    threads: ThreadsOption = None,
     chunks: ChunksOption = None,
     scheduler: SchedulerOption = None,
     workers: Annotated[
@@ -199,7 +201,7 @@ def cycle(
         rows = step.run(ocean, scenario, output, cycles=cycles, checkpoints=checkpoint or [], planners=[p.value for p in planner or []],
                         settings=settings, members=members, seeds=seeds_option(seeds) if seeds is not None else [seed], overwrite=overwrite,
                         on_loop=lambda label: bar.update(detail=f"loop {next(loops)}: {label}"), plan_on=plan_on, chunks=blocks,
-                        client=client, train_minutes=train_minutes)
+                        client=client, train_minutes=train_minutes, threads=threads)
     table = Table(title="analysis RMSE against the truth per window (°C, mean ± 95 % CI over seeds; gain over random paths, paired)",
                   title_justify="left")
     for column in ("window", "strategy", "seeds", "analysis RMSE", "gain over random"):

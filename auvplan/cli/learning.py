@@ -9,7 +9,7 @@ import typer
 from rich.markup import escape
 
 from auvplan.cli.app import app, console, err_console, handle_errors, progress
-from auvplan.cli.options import Core, Device, FieldOption, ScenarioOption
+from auvplan.cli.options import Core, Device, FieldOption, ScenarioOption, ThreadsOption
 
 
 @app.command()
@@ -26,6 +26,7 @@ def train(
     resume: Annotated[bool, typer.Option(help="Continue the run in OUTPUT from its last checkpoint.")] = False,
     max_minutes: Annotated[float | None, typer.Option(help="Stop after this many minutes of training (the config's max_minutes).")] = None,
     tensorboard: Annotated[Path | None, typer.Option(help="Also write TensorBoard scalars to this folder (needs the tensorboard package).")] = None,
+    threads: ThreadsOption = None,
 ) -> None:
     """Train GE-D3QN or a baseline on a field and scenario; Ctrl-C saves a checkpoint."""
     import math
@@ -42,7 +43,8 @@ def train(
                 f"loss {'—' if math.isnan(loss) else f'{loss:.3f}'} · {rate:,.0f} env-steps/s"))
 
         result = step.run(field, scenario, output, config_path=config, agent=agent, episodes=episodes, seed=seed, device=device,
-                          resume=resume, on_round=on_round, max_minutes=max_minutes, tensorboard=tensorboard)
+                          resume=resume, on_round=on_round, max_minutes=max_minutes, tensorboard=tensorboard,
+                          threads=threads)
     best = f"; best policy {result.best} (ε = 0 fleet reward {result.best_eval:.1f})" if result.best else ""
     console.print(f"{result.episodes} episodes, {result.gradient_steps} gradient steps; checkpoint {result.checkpoint}{best}, "
                   f"log {result.run_dir / step.LOG}", highlight=False, soft_wrap=True)

@@ -29,6 +29,8 @@ ChunksOption = Annotated[str | None, typer.Option(help="Work on dask blocks of t
 SchedulerOption = Annotated[str | None, typer.Option(help="Address of a dask.distributed scheduler to run the blocks on.")]
 WorkersOption = Annotated[int | None, typer.Option(help="Run the blocks on a local dask cluster of this many worker processes.")]
 TempRangeOption = Annotated[str, typer.Option(help="Plausible temperatures LO,HI (°C); values outside are refused as a decoding error.")]
+ThreadsOption = Annotated[int | None, typer.Option(min=1, help="Torch threads of the training (default: chosen from the free cores, 1 on "
+                                                            "2 cores; docs/training.md, \"Threads\").")]
 WorkerMemoryOption = Annotated[str | None, typer.Option(help="Memory cap of each local worker, e.g. 2GB (default: share of the RAM).")]
 # the simulated instrument (auvplan.da.observe.Sensor), apart from the error a filter assumes (--obs-error)
 SENSOR_HELP = "Simulated samples"

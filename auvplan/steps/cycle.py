@@ -60,7 +60,8 @@ PLAN_ON = ("forecast", "free")  # the ensemble a window's information tables com
 
 def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, planners: Sequence[str] = (), checkpoints: Sequence[Path] = (),
         settings: Settings | None = None, members: int | None = None, seeds: Sequence[int] = (0,), overwrite: bool = False,
-        on_loop=None, plan_on: str = "forecast", chunks: dict | None = None, client=None, train_minutes: float | None = None) -> list[CycleRow]:
+        on_loop=None, plan_on: str = "forecast", chunks: dict | None = None, client=None, train_minutes: float | None = None,
+        threads: int | None = None) -> list[CycleRow]:
     """Run the loop for each planner (baselines by name, learned policies by checkpoint) and for random paths, once per
     seed, on the same truth; write cycles.csv (a row per window, strategy and seed), cycles_summary.csv (mean and 95 %
     CI over the seeds, and the paired gain over random paths) and cycles.png.
@@ -72,7 +73,8 @@ def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, pla
     blocks (:func:`~auvplan.loaders.load_prior`) and a ``distributed`` ``client`` runs each window's analyses and
     propagation on its workers (:func:`~auvplan.da.window.run_window`); neither changes the result. With
     ``train_minutes`` each learned policy is fine-tuned for that long on every window's field before it plans
-    (:func:`auvplan.agents.finetune.fine_tune`, on the reward it was trained on), carrying its weights to the next window.
+    (:func:`auvplan.agents.finetune.fine_tune`, on the reward it was trained on, with ``threads`` torch threads: default
+    chosen from the free cores), carrying its weights to the next window.
     """
     settings = settings or Settings()
     validated(settings, "cycle options")
@@ -81,6 +83,8 @@ def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, pla
         raise ConfigError(f"--plan-on must be one of {', '.join(PLAN_ON)}, got '{plan_on}'")
     if cycles < 1:
         raise ConfigError(f"--cycles must be at least 1, got {cycles}")
+    if threads is not None and threads < 1:
+        raise ConfigError(f"--threads must be at least 1, got {threads}")
     if train_minutes is not None and not (train_minutes > 0 and checkpoints):
         raise ConfigError(f"--train-minutes fine-tunes a --checkpoint's policy and must be positive, got {train_minutes}"
                           + ("" if checkpoints else " without a --checkpoint"))
@@ -110,7 +114,7 @@ def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, pla
             for name, strategy in strategies:
                 if on_loop is not None:
                     on_loop(f"{name}, seed {seed}")
-                rows += _loop(prior, truth, scenario, (name, strategy), Loop(settings, cycles, plan_on, train_minutes), seed, client)
+                rows += _loop(prior, truth, scenario, (name, strategy), Loop(settings, cycles, plan_on, train_minutes, threads), seed, client)
         rows += _free(prior, truth, cycles)
         files.write_text(outputs[0], _csv(rows))
         files.write_text(outputs[1], _summary_csv(cycle_summary(rows)))
@@ -153,12 +157,14 @@ def _window(ds: xr.Dataset | xr.DataArray, k: int):
 @dataclass(frozen=True)
 class Loop:
     """What every strategy's loop shares: the filter ``settings``, the number of windows (``cycles``), the ensemble the
-    information tables come from (``plan_on``) and the minutes a learned policy is fine-tuned on each window (None: not)."""
+    information tables come from (``plan_on``), the minutes a learned policy is fine-tuned on each window (None: not) and the
+    fine-tune's torch threads (None: chosen from the free cores)."""
 
     settings: Settings
     cycles: int
     plan_on: str = "forecast"
     train_minutes: float | None = None
+    threads: int | None = None
 
 
 def _loop(prior, truth, scenario: Scenario, named: tuple[str, Choice], loop: Loop, seed: int, client=None) -> list[CycleRow]:
@@ -170,7 +176,7 @@ def _loop(prior, truth, scenario: Scenario, named: tuple[str, Choice], loop: Loo
     rng = np.random.default_rng(seed)
     increment, rows = None, []
     needs_info = strategy.needs_ensemble(scenario)
-    policy = _Policy(strategy.checkpoint) if train_minutes is not None else None
+    policy = _Policy(strategy.checkpoint, loop.threads) if train_minutes is not None else None
     for k in range(loop.cycles):
         members, window_truth = _window(prior, k), _window(truth, k)
         forecast = run_window(members, no_observations(), settings, rng, initial_increment=increment,
@@ -194,13 +200,13 @@ def _loop(prior, truth, scenario: Scenario, named: tuple[str, Choice], loop: Loo
 class _Policy:
     """A learned policy fine-tuned window after window (``cycle --train-minutes``): its record and current weights."""
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, threads: int | None = None):
         from auvplan.agents import checkpoint  # imports torch only for a learned policy
         from auvplan.planners.learned import resolve_checkpoint
 
         loaded = checkpoint.load(resolve_checkpoint(path))
         self.record = loaded.record.required(loaded.path, "--train-minutes", "config", "scenario")
-        self.network = loaded.network()
+        self.network, self.threads = loaded.network(), threads
 
     def tuned(self, field: xr.Dataset, scenario: Scenario, minutes: float, seed: int):
         """The planner of the policy fine-tuned on ``field`` from the fleet's starts of ``scenario``, on the reward it was trained on."""
@@ -208,7 +214,7 @@ class _Policy:
         from auvplan.planners.learned import LearnedPlanner
 
         own = replace(scenario, rewards=self.record.scenario.rewards)
-        self.network = fine_tune(self.network, self.record, field, own, minutes, seed).network
+        self.network = fine_tune(self.network, self.record, field, own, minutes, seed, threads=self.threads).network
         return LearnedPlanner.of(self.network, self.record)
 
 

@@ -28,7 +28,6 @@ from auvplan.agents import checkpoint
 from auvplan.agents import runs as train
 from auvplan.agents.config import load_train_config
 from auvplan.agents.sweeps import Job, Outcome, RunStatus, SweepConfig, SweepResult
-from auvplan.agents.trainer import torch_threads
 from auvplan.env import FleetEnv, Scenario
 from auvplan.errors import AuvplanError, ConfigError, InputError, OutputError
 from auvplan.loaders import load_field
@@ -211,10 +210,9 @@ def train_job(job: Job) -> Outcome:
     """Run one job (in a Ray task or in-process) with ``job.threads`` torch threads; never raises for a failed run."""
     start = time.perf_counter()
     try:
-        with torch_threads(job.threads):
-            inputs = train.Inputs(load_field(job.field), job.field, job.scenario, job.config)
-            options = train.Options(agent=job.agent, episodes=job.episodes, seed=job.seed, device=job.device)
-            result = train.run(inputs, job.run_dir, options, resume=job.resume, restart=not job.resume)
+        inputs = train.Inputs(load_field(job.field), job.field, job.scenario, job.config)
+        options = train.Options(agent=job.agent, episodes=job.episodes, seed=job.seed, device=job.device, threads=job.threads)
+        result = train.run(inputs, job.run_dir, options, resume=job.resume, restart=not job.resume)
     except Exception as err:  # a failed run must not take the sweep down: keep its one line
         outcome = Outcome("failed", error=_one_line(err))
     else:

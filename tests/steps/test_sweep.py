@@ -128,7 +128,7 @@ def test_interrupted_runs_are_completed_locally_like_on_ray(ray_sweep, inputs, t
 
 
 def test_failed_runs_do_not_stop_the_others_and_exit_2(inputs, tmp_path, monkeypatch):
-    def fake_train(field, scenario, run_dir, *, config_path, agent, episodes, seed, device, resume, restart):
+    def fake_train(field, scenario, run_dir, *, config_path, agent, episodes, seed, device, resume, restart, threads):
         if seed == 1:
             raise InputError(f"{run_dir}: something the user can fix")
         if seed == 2:

@@ -1,8 +1,11 @@
 """auvplan train end to end: files, exact resume, signals, checkpoints and their errors."""
 
 import csv
+import json
 import os
 import signal
+import subprocess
+import sys
 from dataclasses import asdict
 
 import numpy as np
@@ -83,6 +86,58 @@ def test_sigint_saves_a_checkpoint_and_resume_finishes_the_same(tmp_path, inputs
     train.run(field, scenario, tmp_path / "run", resume=True, device="cpu")
     straight = train.run(field, scenario, tmp_path / "straight", config_path=config, seed=3, device="cpu")
     assert read_log(tmp_path / "run") == read_log(straight.run_dir)
+
+
+def checkpoint_tensors(result) -> dict[str, torch.Tensor]:
+    """Every tensor of a run's checkpoint.pt (weights, optimiser state, replay), by its path in the file."""
+    out = {}
+
+    def walk(value, key):
+        if isinstance(value, torch.Tensor):
+            out[key] = value
+        elif isinstance(value, dict):
+            for k, v in value.items():
+                walk(v, f"{key}.{k}")
+        elif isinstance(value, list | tuple):
+            for i, v in enumerate(value):
+                walk(v, f"{key}[{i}]")
+
+    walk(torch.load(result.checkpoint, weights_only=True)["trainer"], "trainer")
+    return out
+
+
+def test_a_run_beside_busy_processes_writes_the_same_checkpoint(tmp_path, inputs):
+    """The same seed and threads give the same run whatever else the cores do (two threads: split reductions)."""
+    field, _, config = inputs
+    scenario = tmp_path / "short.yaml"  # 5 moves an episode: two threads wait for the busy cores at every operation
+    scenario.write_text(yaml.safe_dump({"steps": 5, "fleet": {"starts": TINY_SCENARIO["starts"], **TINY_SCENARIO["fleet"]}}))
+    kwargs = dict(config_path=config, episodes=8, seed=5, device="cpu", threads=2)
+    quiet = train.run(field, scenario, tmp_path / "quiet", **kwargs)
+    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"])]  # one per core would make the test slow, not stricter
+    try:
+        loaded = train.run(field, scenario, tmp_path / "busy", **kwargs)
+    finally:
+        for process in busy:
+            process.kill()
+            process.wait()
+    a, b = checkpoint_tensors(quiet), checkpoint_tensors(loaded)
+    assert a.keys() == b.keys() and any(".online." in key for key in a)
+    assert [key for key in a if not torch.equal(a[key], b[key])] == []
+    assert read_log(quiet.run_dir) == read_log(loaded.run_dir) and quiet.gradient_steps == loaded.gradient_steps > 0
+    assert json.loads((loaded.run_dir / train.RUN).read_text())["threads"] == 2
+
+
+def test_threads_are_chosen_recorded_and_kept_on_resume(tmp_path, inputs, monkeypatch):
+    field, scenario, config = inputs
+    monkeypatch.setattr("auvplan.agents.runs.free_cores", lambda: (8, 5.2))  # 8 cores at load 5.2: 3 left
+    train.run(field, scenario, tmp_path / "run", config_path=config, episodes=4, device="cpu")
+    assert json.loads((tmp_path / "run" / train.RUN).read_text())["threads"] == 3
+    assert yaml.safe_load((tmp_path / "run" / train.CONFIG).read_text())["threads"] == 3
+    monkeypatch.setattr("auvplan.agents.runs.free_cores", lambda: (8, 0.0))
+    before = torch.get_num_threads()
+    resumed = train.run(field, scenario, tmp_path / "run", episodes=8, resume=True, device="cpu")
+    assert checkpoint.load(resumed.checkpoint).record.config.threads == 3  # the run's own threads, not a new choice
+    assert torch.get_num_threads() == before  # the process's setting is restored after the run
 
 
 def test_resume_checks_the_inputs(tmp_path, inputs):
