@@ -83,12 +83,14 @@ $(DEMO)/ocean/forecast.nc: $(STAMP)
 $(DEMO)/field.nc: $(DEMO)/ocean/forecast.nc
 	$(AUVPLAN) prep $(DEMO)/ocean/forecast.nc --currents $(DEMO)/ocean/currents.nc --ensemble $(DEMO)/ocean/ensemble.nc -o $@ --overwrite
 
-# examples/train/cpu.yaml for DEMO_EPISODES episodes (cpu.yaml's own 3000, what the suite's learners train: a count, not a time: the same seed gives the same run on any
-# machine, so cpu.yaml's 18-minute cap is lifted); plan uses the run's best policy (best.pt)
+# examples/train/cpu.yaml for DEMO_EPISODES episodes (cpu.yaml's own 3000, what the suite's learners train: a count, not a time, so cpu.yaml's
+# 18-minute cap is lifted) on one torch thread: the same seed gives the same run at any load and on any machine with the same CPU
+# instruction set and libraries (precision: auto is bfloat16 only where the CPU has it; docs/training.md, "What is reproducible");
+# plan uses the run's best policy (best.pt)
 $(DEMO)/runs/gru/checkpoint.pt: $(DEMO)/field.nc $(DEMO_SCENARIO) examples/train/cpu.yaml
 	rm -rf $(DEMO)/runs/gru
 	$(AUVPLAN) train --field $< --scenario $(DEMO_SCENARIO) --config examples/train/cpu.yaml \
-	    --agent gru --episodes $(DEMO_EPISODES) --max-minutes 600 --seed 0 --device cpu -o $(DEMO)/runs/gru
+	    --agent gru --episodes $(DEMO_EPISODES) --max-minutes 600 --seed 0 --device cpu --threads 1 -o $(DEMO)/runs/gru
 
 $(DEMO)/paths/learned.nc: $(DEMO)/runs/gru/checkpoint.pt
 	mkdir -p $(DEMO)/paths
@@ -120,8 +122,8 @@ $(DEMO)/analysis.nc: $(DEMO_PATHS)
 $(DEMO)/report/report.md: $(DEMO)/analysis.nc
 	$(AUVPLAN) report $(DEMO) -o $(DEMO)/report --overwrite
 
-# two jobs at a time: the baselines' and the information planners' plans run beside the training (which has the
-# two torch threads to itself when alone); `make demo DEMO_JOBS=1` runs the steps one after another
+# two jobs at a time: the baselines' and the information planners' plans run beside the training (one torch
+# thread); `make demo DEMO_JOBS=1` runs the steps one after another
 DEMO_JOBS ?= 2
 demo: $(STAMP)
 	$(MAKE) -j$(DEMO_JOBS) $(DEMO)/report/report.md

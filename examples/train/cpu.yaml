@@ -23,6 +23,7 @@ reward_scale: 0.1        # Q-values ~10× smaller: TD errors in the Huber loss's
 eval_every: 8
 precision: auto           # bfloat16 where the CPU has AVX-512-BF16 / AMX (issue #12's machine did), else float32 (issue #25's AMD EPYC: AVX2 only)
 max_minutes: 18
+threads: null             # torch threads: null chooses them from the free cores (1 on 2 cores); a number fixes them, and with them the run (docs/training.md, "Threads")
 network:
   core: gru
   global_downsample: stride
