@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import torch
 
-from auvplan.agents.trainer import Trainer
+from auvplan.agents.trainer import Trainer, auto_threads
 from auvplan.env.kinematics import N_ACTIONS
 from tests.agents.conftest import tiny_config, tiny_env
 
@@ -188,3 +188,8 @@ def test_guided_exploration_outside_zero_to_one_is_refused(share):
 
     with pytest.raises(ConfigError, match=r"guided_exploration: must be in \[0, 1\]"):
         tiny_config(guided_exploration=share)
+
+
+@pytest.mark.parametrize(("cores", "load", "threads"), [(1, 0.0, 1), (2, 0.0, 1), (2, 5.0, 1), (8, 0.3, 8), (8, 5.2, 3), (8, 20.0, 1), (16, 3.6, 12)])
+def test_auto_threads_are_one_on_two_cores_else_the_free_ones(cores, load, threads):
+    assert auto_threads(cores, load) == threads

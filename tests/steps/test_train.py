@@ -206,6 +206,16 @@ def test_cli_trains_each_agent(tmp_path, inputs):
         assert checkpoint.load(tmp_path / agent / train.CHECKPOINT).record.core == agent
 
 
+def test_cli_threads_option(tmp_path, inputs):
+    field, scenario, config = inputs
+    base = ["train", "--field", str(field), "--scenario", str(scenario), "--config", str(config), "--episodes", "4", "--device", "cpu"]
+    outcome = CliRunner().invoke(app, [*base, "--threads", "2", "-o", str(tmp_path / "run")])
+    assert outcome.exit_code == 0, outcome.output
+    assert json.loads((tmp_path / "run" / train.RUN).read_text())["threads"] == 2
+    outcome = CliRunner().invoke(app, [*base, "--threads", "0", "-o", str(tmp_path / "zero")])
+    assert outcome.exit_code == 2 and "--threads" in outcome.output and not (tmp_path / "zero").exists()
+
+
 def test_no_run_folder_is_left_by_bad_input(tmp_path, inputs):
     field, scenario, _ = inputs
     bad = tmp_path / "bad.yaml"
