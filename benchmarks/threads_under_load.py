@@ -1,4 +1,4 @@
-"""Training beside busy processes (issue #41, item 8): episodes per minute of ``auvplan train`` with torch's default
+"""Training beside busy processes: episodes per minute of ``auvplan train`` with torch's default
 threads (one per core: what ``train`` ran with before ``--threads``) and with the threads it now chooses itself, with
 ``--busy`` other busy processes (``python -c 'while True: pass'``, started and ended by this script) on the machine.
 

@@ -1,4 +1,4 @@
-"""Training speed as ``auvplan train`` shows it (issue #41, item 10): whole ``auvplan train`` runs of ``cpu.yaml``,
+"""Training speed as ``auvplan train`` shows it: whole ``auvplan train`` runs of ``cpu.yaml``,
 timed from their train_log.csv as a user would, for this checkout and a baseline commit.
 
 Each run is ``python -m auvplan train`` in a fresh process (``PYTHONPATH`` = the code's folder, the code's own

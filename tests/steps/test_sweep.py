@@ -128,12 +128,12 @@ def test_interrupted_runs_are_completed_locally_like_on_ray(ray_sweep, inputs, t
 
 
 def test_failed_runs_do_not_stop_the_others_and_exit_2(inputs, tmp_path, monkeypatch):
-    def fake_train(field, scenario, run_dir, *, config_path, agent, episodes, seed, device, resume, restart, threads):
-        if seed == 1:
+    def fake_train(inputs, run_dir, options, *, resume, restart):
+        if options.seed == 1:
             raise InputError(f"{run_dir}: something the user can fix")
-        if seed == 2:
+        if options.seed == 2:
             raise ZeroDivisionError("a bug")
-        return train.TrainResult(run_dir, episodes, run_dir / train.CHECKPOINT, None)
+        return train.TrainResult(run_dir, options.episodes, run_dir / train.CHECKPOINT, None)
 
     monkeypatch.setattr(runs, "run", fake_train)  # what every sweep run calls
     (tmp_path / "tiny/runs/gru-s3").mkdir(parents=True)
