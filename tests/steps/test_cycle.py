@@ -78,7 +78,9 @@ def test_several_planners_and_seeds_share_the_truth_and_the_references(two_windo
     assert np.isfinite(table[("greedy", 0)]["rmse_ci"]) and np.isnan(table[("random", 0)]["gain_over_random_percent"])
     assert (folder / "out-many" / "cycles_summary.csv").read_text().startswith("cycle,strategy,seeds,rmse_analysis")
     page = report_step.run([folder / "out-many"], folder / "report").read_text()  # auvplan report puts the loop on its page
-    gain = table[("lawnmower", 1)]
+    # the report reads cycles.csv back (RMSEs to 5 decimals): its figures are the summary of what the file holds
+    gain = {(row["strategy"], row["cycle"]): row for row in cycle_summary(report_step._cycle_rows(folder / "out-many" / "cycles.csv"))}[
+        ("lawnmower", 1)]
     assert "## The observe–assimilate cycle (out-many/cycles.csv)" in page and "![cycles](cycles.png)" in page
     assert f"| 2 | lawnmower | 2 | {gain['rmse_analysis']:.4f} ± {gain['rmse_ci']:.4f} | {gain['gain_over_random_percent']:.1f} ± " in page
 
