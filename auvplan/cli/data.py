@@ -10,6 +10,7 @@ import typer
 from auvplan.cli.app import app, console, handle_errors, options_checked, progress, stage_progress
 from auvplan.cli.options import (
     ChunksOption,
+    EnsembleMethod,
     Nature,
     SchedulerOption,
     TempRangeOption,
@@ -103,3 +104,62 @@ def prep(
 
     console.print(field_summary(field, output), highlight=False, soft_wrap=True)
 
+
+
+def _amplitude_option(text: str) -> tuple[float, ...] | None:
+    """``--amplitude auto`` (None) or °C, one value or one per layer: ``0.5`` or ``0.8,0.6,0.3``."""
+    from auvplan.errors import ConfigError
+
+    if text.strip().lower() == "auto":
+        return None
+    try:
+        return tuple(float(part) for part in text.split(","))
+    except ValueError:
+        raise ConfigError(f"--amplitude must be 'auto' or °C values separated by commas (e.g. 0.5 or 0.8,0.6,0.3), got '{text}'") from None
+
+
+@app.command()
+@handle_errors
+def ensemble(
+    forecast: Annotated[list[Path], typer.Argument(help="The forecast (files that split its time axis); --method lagged: one file per forecast issue.")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="ensemble.nc to write (for prep --ensemble, assimilate --prior, cycle).")],
+    method: Annotated[EnsembleMethod, typer.Option(help="series: EnOI anomalies of a longer --series; lagged: the forecast issues as members; "
+                                                        "perturb: smooth random perturbations of the forecast.")] = "perturb",
+    members: Annotated[int | None, typer.Option(help="Members to make (default 32; lagged: every issue given).")] = None,
+    seed: Annotated[int, typer.Option(min=0, help="Seed of the random perturbations; same seed, same members.")] = 0,
+    series: Annotated[list[Path] | None, typer.Option(help="--method series: a longer series of the same product on the forecast's grid "
+                                                           "(weeks to months of snapshots; files that split its time axis).")] = None,
+    running_days: Annotated[float, typer.Option(help="series: span of the running mean the anomalies are taken about, days.")] = 30.0,
+    scale: Annotated[float, typer.Option(help="series: factor on the anomalies.")] = 1.0,
+    length_km: Annotated[float, typer.Option(help="perturb: horizontal correlation length, km.")] = 50.0,
+    depth_m: Annotated[float, typer.Option(help="perturb: vertical correlation length, m.")] = 100.0,
+    amplitude: Annotated[str, typer.Option(help="perturb: standard deviation, °C, one value or one per layer (comma-separated), or auto: "
+                                                "the forecast's own variability on the --length-km scale, by layer.")] = "auto",
+    displacement_km: Annotated[float, typer.Option(help="perturb: standard deviation of a smooth random displacement of the forecast's "
+                                                        "features, km (0: none).")] = 0.0,
+    frames: Annotated[int, typer.Option(help="Frames of the window (as prep's).")] = 21,
+    interval: Annotated[str, typer.Option(help="Time between frames (as prep's), e.g. 6h.")] = "6h",
+    time_method: Annotated[TimeMethod, typer.Option(help="Time interpolation between the forecast's frames.")] = "linear",
+    land_value: Annotated[str, typer.Option(help="Land/seabed sentinel in the temperature, or 'none'.")] = "-10",
+    temp_range: TempRangeOption = "-5,45",
+    overwrite: Annotated[bool, typer.Option(help="Replace OUTPUT if it exists.")] = False,
+) -> None:
+    """Make a prior ensemble from a deterministic forecast: from a longer series (EnOI), forecast issues, or perturbations."""
+    from auvplan.steps import ensemble as step
+
+    options = options_checked(step.EnsembleOptions(
+        method=method, members=members, seed=seed, frames=frames, interval=interval, time_method=time_method,
+        land_value=land_value_option(land_value), temp_range=temp_range_option(temp_range), length_km=length_km, depth_m=depth_m,
+        amplitude=_amplitude_option(amplitude), displacement_km=displacement_km, running_days=running_days, scale=scale))
+    with progress(f"ensemble ({method}) of {forecast[0].name}"):
+        made = step.run(forecast, output, series=series, options=options, overwrite=overwrite)
+    from rich.table import Table
+
+    table = Table(title=f"wrote {output}: {made.sizes['member']} members ({method}) × {made.sizes['time']} frames",
+                  title_justify="left", caption="spread: the members' standard deviation, RMS over the water and frames of the layer",
+                  caption_justify="left")
+    table.add_column("depth (m)", justify="right")
+    table.add_column("spread (°C)", justify="right")
+    for depth, spread in step.spread_table(made):
+        table.add_row(f"{depth:g}", "—" if spread != spread else f"{spread:.3f}")
+    console.print(table)

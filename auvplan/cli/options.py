@@ -22,6 +22,7 @@ PathFormat = Literal[choices.PATH_FORMATS]
 InfoScore = Literal[choices.INFO_SCORES]
 Edge = Literal[choices.EDGES]
 Nature = Literal[choices.NATURES]
+EnsembleMethod = Literal[choices.ENSEMBLE_METHODS]
 
 FieldOption = Annotated[Path, typer.Option(help="field.nc from auvplan prep.")]
 ScenarioOption = Annotated[Path, typer.Option(help="Scenario YAML.")]
