@@ -155,10 +155,18 @@ def load_observations(path: Path, truth: xr.DataArray | None, sensor: Sensor, rn
     return observations_from(ingest.open_dataset(path), path, truth, sensor, rng, temp_range)
 
 
-def observations_from(paths: xr.Dataset, path: str | Path, truth: xr.DataArray | None, sensor: Sensor, rng: np.random.Generator,
-                      temp_range: tuple[float, float] = TEMP_RANGE) -> tuple[Observations, dict]:
+def observations_from(paths, path: str | Path, truth: xr.DataArray | None, sensor: Sensor, rng: np.random.Generator,
+                      temp_range: tuple[float, float] = TEMP_RANGE, prior: xr.Dataset | None = None) -> tuple[Observations, dict]:
     """:func:`load_observations` of an opened paths dataset (``path``: its source, named in messages); one of
-    paths/1 is read in the paths/2 layout (:func:`auvplan.contracts.paths_upgraded`)."""
+    paths/1 is read in the paths/2 layout (:func:`auvplan.contracts.paths_upgraded`). Observations from the sea (a glider,
+    Argo or CSV file, :mod:`auvplan.obs_readers`) are the samples usable in the ``prior``'s window, region and water."""
+    from auvplan import obs_readers
+
+    if isinstance(paths, obs_readers.Samples) or obs_readers.kind_of(paths) is not None:
+        samples = paths if isinstance(paths, obs_readers.Samples) else obs_readers.read_netcdf(paths, path)
+        if prior is None:
+            raise InputError(f"{path}: observations from the sea need the prior's grid to be placed on")
+        return obs_readers.sea_observations(path, samples, prior, temp_range), obs_readers.meta(samples)
     paths = validate_paths(paths_upgraded(paths), path)
     valid = paths["valid"].values.astype(bool) if "valid" in paths else np.ones(paths.lon.shape, bool)
     if not valid.any():

@@ -121,7 +121,8 @@ def _amplitude_option(text: str) -> tuple[float, ...] | None:
 @app.command()
 @handle_errors
 def ensemble(
-    forecast: Annotated[list[Path], typer.Argument(help="The forecast (files that split its time axis); --method lagged: one file per forecast issue.")],
+    forecast: Annotated[list[Path], typer.Argument(help="The forecast (files that split its time axis); --method lagged: one file "
+                                                        "per forecast issue.")],
     output: Annotated[Path, typer.Option("--output", "-o", help="ensemble.nc to write (for prep --ensemble, assimilate --prior, cycle).")],
     method: Annotated[EnsembleMethod, typer.Option(help="series: EnOI anomalies of a longer --series; lagged: the forecast issues as members; "
                                                         "perturb: smooth random perturbations of the forecast.")] = "perturb",

@@ -14,6 +14,7 @@ from auvplan.da.window import CycleResult, Observations, Settings, layer_rmse, l
 from auvplan.errors import ConfigError
 from auvplan.geo import wrap_longitude
 from auvplan.loaders import load_prior, observations_from, truth_from, truth_on
+from auvplan.obs_readers import Samples, kind_of, open_observations
 from auvplan.ocean import ingest
 from auvplan.schema import validated
 
@@ -76,7 +77,7 @@ def run(
             check_twins(twins, prior.sizes["member"], prior_path)
         check_twins_world(twins, truth_path)
         truth = truth_on(prior, truth_path, temp_range) if truth_path is not None else None
-        dataset, scored = assimilated(prior, truth, [(str(path), ingest.open_dataset(path)) for path in sources], options, on_frame, client,
+        dataset, scored = assimilated(prior, truth, [(str(path), open_observations(path)) for path in sources], options, on_frame, client,
                                       held_out)
         dataset.attrs.update(files.provenance("assimilate", options.provenance(prior.sizes["member"], chunks), inputs))
         files.write_netcdf(dataset, output)  # (in the encoding analysis_dataset gave it)
@@ -119,7 +120,7 @@ def analyse(prior: xr.Dataset, truth: xr.DataArray | None, path_sets: list[tuple
     scored, frames = [], prior.sizes["time"]
     for n, (source, paths) in enumerate(path_sets):
         window_rng = np.random.default_rng(options.seed)  # every path set meets the same random numbers
-        obs, meta = observations_from(paths, source, truth, options.settings.sensor, window_rng, options.temp_range)
+        obs, meta = observations_from(paths, source, truth, options.settings.sensor, window_rng, options.temp_range, prior)
         obs = replace(obs, lon=wrap_longitude(obs.lon, prior.lon.values))  # the prior's convention (−180…180 or 0–360)
         progress = None if on_frame is None else lambda k, n=n: on_frame(n * frames + k + 1, len(path_sets) * frames)
         result = run_window(prior, obs, options.settings, window_rng, progress, client=client)
@@ -164,6 +165,8 @@ def twin_scores(prior: xr.Dataset, path_sets: list[tuple[str, xr.Dataset]], opti
     prior its prior: no planner saw it. Without, member ``j`` of the prior is the truth and the other members its prior;
     planners that read the prior's ensemble tables saw member ``j`` among the others (experiments/twins.py ``--own-fields``
     measures what that is worth). ``on_frame`` as in :func:`assimilated`, over all the twins."""
+    if any(isinstance(paths, Samples) or kind_of(paths) is not None for _, paths in path_sets):
+        raise ConfigError("--twins: takes auvplan's own paths files (a twin resamples their positions); a file from the sea has its own values")
     resampled = [(source, paths.drop_vars("temp_obs", errors="ignore")) for source, paths in path_sets]
     scores = np.empty((len(path_sets), options.twins))
     for j in range(options.twins):
