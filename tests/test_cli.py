@@ -97,7 +97,6 @@ BAD_FORECASTS = [
     (lambda p: all_nan(p / "f.nc"), "missing everywhere"),
     (lambda p: not_monotonic(p / "f.nc"), "not strictly monotonic"),
     (lambda p: DATA / "glorys_coarse_one_frame.nc", "single time frame"),
-    (lambda p: DATA / "arctic20_subset.nc", "curvilinear grid"),
 ]
 
 

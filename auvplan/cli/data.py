@@ -164,3 +164,20 @@ def ensemble(
     for depth, spread in step.spread_table(made):
         table.add_row(f"{depth:g}", "—" if spread != spread else f"{spread:.3f}")
     console.print(table)
+
+
+@app.command()
+@handle_errors
+def regrid(
+    source: Annotated[Path, typer.Argument(help="NetCDF on a curvilinear grid (2-D latitude/longitude: ROMS, NEMO native).")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="The same variables on a regular lon/lat grid.")],
+    resolution: Annotated[float | None, typer.Option(help="Latitude step of the regular grid, degrees (default: the source's cell size).")] = None,
+    overwrite: Annotated[bool, typer.Option(help="Replace OUTPUT if it exists.")] = False,
+) -> None:
+    """Regrid a curvilinear file to a regular lon/lat grid (pyresample); prep and the other commands also do it on reading."""
+    from auvplan.steps import regrid as step
+
+    with progress(f"regridding {source.name}"):
+        ds = step.run(source, output, resolution=resolution, overwrite=overwrite)
+    console.print(f"wrote {output}: {', '.join(map(str, ds.data_vars))} on {ds.sizes['lat']} lat × {ds.sizes['lon']} lon "
+                  f"({float(ds.lat[1] - ds.lat[0]):.4g}° × {float(ds.lon[1] - ds.lon[0]):.4g}°)", highlight=False, soft_wrap=True)

@@ -21,6 +21,7 @@ import xarray as xr
 from auvplan.contracts import TEMP_RANGE, check_temperature_range
 from auvplan.errors import InputError, brief, first_line
 from auvplan.geo import wrap_longitude
+from auvplan.ocean import curvilinear
 from auvplan.parallel import compute
 
 log = logging.getLogger(__name__)
@@ -344,17 +345,24 @@ def _axis_role(ds: xr.Dataset, dim: str) -> str | None:
 def canonical(ds: xr.Dataset, name: str, path: Path, min_frames: int = 2) -> xr.DataArray:
     """Return variable ``name`` as float64 ``(time, depth, lat, lon)`` on ascending coordinates
     (dask-backed, unloaded, when the dataset is); ``min_frames``: the fewest time frames accepted.
+    A variable on a curvilinear grid (2-D latitude/longitude) is first regridded to a regular one
+    (:func:`auvplan.ocean.curvilinear.regular`).
 
     Raises
     ------
     InputError
-        Curvilinear grid, missing or single time frame, missing depth, unexpected dimensions,
+        No longitude/latitude, missing or single time frame, missing depth, unexpected dimensions,
         non-monotonic or duplicate coordinates, undecodable time.
     """
     da = ds[name]
     if da.dtype.kind not in "iuf":
         raise InputError(f"{path}: '{name}' holds {da.dtype} values, expected numbers")
     roles = {dim: _axis_role(ds, str(dim)) for dim in da.dims}
+    if not {"lon", "lat"} <= set(roles.values()) and curvilinear.horizontal_coordinates(ds) is not None:
+        log.info("%s: '%s' is on a curvilinear grid: regridded to a regular lon/lat grid (auvplan.ocean.curvilinear)", path, name)
+        ds = curvilinear.regular(ds, str(path))
+        da = ds[name]
+        roles = {dim: _axis_role(ds, str(dim)) for dim in da.dims}
     _check_rectilinear(ds, da, roles, name, path)
     if "time" not in roles.values():
         if any(_axis_role(ds, str(c)) == "time" and ds[c].ndim == 0 for c in ds.coords) or "time" in ds.variables:

@@ -132,9 +132,9 @@ def test_real_glorys_single_frame_is_refused():
         load(DATA / "glorys_coarse_one_frame.nc")
 
 
-def test_real_curvilinear_grid_is_refused_with_advice():
-    with pytest.raises(InputError, match="curvilinear grid.*regrid it to a regular lon/lat grid"):
-        load(DATA / "arctic20_subset.nc")
+def test_real_curvilinear_grid_is_regridded_on_reading():
+    temp = load(DATA / "arctic20_subset.nc")  # (tests/ocean/test_curvilinear.py checks the values)
+    assert temp.dims == ("time", "depth", "lat", "lon") and temp.lat.ndim == 1
 
 
 @pytest.mark.parametrize(
