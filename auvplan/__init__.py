@@ -1,7 +1,7 @@
 """auvplan: adaptive observation planning for AUV fleets in the observe–assimilate cycle.
 
-The Python API (:mod:`auvplan.api`: :func:`synth`, :func:`prepare`, :func:`plan`, :func:`assimilate`,
-:func:`save`) is imported on first use, so that ``import auvplan`` and the command line start without xarray or torch.
+The Python API (:mod:`auvplan.api`: :func:`synth`, :func:`ensemble`, :func:`prepare`, :func:`plan`,
+:func:`assimilate`, :func:`save`) is imported on first use, so that ``import auvplan`` and the command line start without xarray or torch.
 """
 
 from __future__ import annotations
@@ -9,9 +9,9 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs; at run time see __getattr__
-    from auvplan.api import assimilate, plan, prepare, save, synth
+    from auvplan.api import assimilate, ensemble, plan, prepare, save, synth
 
-__all__ = ["__version__", "assimilate", "plan", "prepare", "save", "synth"]
+__all__ = ["__version__", "assimilate", "ensemble", "plan", "prepare", "save", "synth"]
 _API = frozenset(__all__) - {"__version__"}
 
 

@@ -48,11 +48,12 @@ from auvplan.ocean.synth import SynthConfig
 from auvplan.planners import choose
 from auvplan.schema import from_dict, validated
 from auvplan.steps import assimilate as assimilate_step
+from auvplan.steps import ensemble as ensemble_step
 from auvplan.steps import plan as plan_step
 from auvplan.steps import prep as prep_step
 from auvplan.steps import synth as synth_step
 
-__all__ = ["assimilate", "plan", "prepare", "save", "synth"]
+__all__ = ["assimilate", "ensemble", "plan", "prepare", "save", "synth"]
 
 
 def synth(**options) -> dict[str, xr.Dataset]:
@@ -116,6 +117,37 @@ def prepare(forecast: xr.Dataset, currents: xr.Dataset | None = None, ensemble: 
                             (forecast_source, currents_source if currents is not None else forecast_source, ensemble_source))
     field.attrs.update(files.provenance("prep", dataclasses.asdict(settings) | {"chunks": {} if lazy else None}, {}))
     return field
+
+
+def ensemble(forecast: xr.Dataset | Sequence[xr.Dataset], method: str = "perturb", series: xr.Dataset | None = None,
+             **options) -> xr.Dataset:
+    """The prior ensemble of ``auvplan ensemble`` (what ensemble.nc holds), for ``prepare(ensemble=)`` and ``assimilate``.
+
+    Parameters
+    ----------
+    forecast
+        The deterministic forecast (any layout ``prep`` reads); ``method="lagged"``: a sequence of forecast issues.
+    method
+        ``"series"`` (EnOI anomalies of ``series``), ``"lagged"`` or ``"perturb"`` (docs/ensemble.md).
+    series
+        ``method="series"``: a longer series of the same product on the forecast's grid.
+    **options
+        Fields of :class:`~auvplan.steps.ensemble.EnsembleOptions`: ``members``, ``seed``, ``frames``, ``interval``,
+        ``time_method``, ``land_value``, ``temp_range``, ``length_km``, ``depth_m``, ``amplitude``, ``displacement_km``,
+        ``running_days``, ``scale``.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``temp(member, time, depth, lat, lon)`` °C (land NaN) at the window's frames, CF-1.8, with provenance.
+    """
+    settings = from_dict(ensemble_step.EnsembleOptions, {k: _plain(v) for k, v in (options | {"method": method}).items()}, "ensemble")
+    issues = list(forecast) if isinstance(forecast, Sequence) else [forecast]
+    opened = [_opened(ds, f"forecast[{i}]" if len(issues) > 1 else "forecast") for i, ds in enumerate(issues)]
+    series_ds, series_source = _opened(series, "series", optional=True)
+    made = ensemble_step.build([ds for ds, _ in opened], settings, series_ds, [source for _, source in opened], series_source)
+    made.attrs.update(files.provenance("ensemble", dataclasses.asdict(settings), {}))
+    return made
 
 
 def plan(

@@ -240,6 +240,6 @@ def test_bad_options_and_objects_are_one_line_errors(chain):
 
 
 def test_dir_of_auvplan_is_its_public_api():
-    assert dir(auvplan) == sorted(auvplan.__all__) == ["__version__", "assimilate", "plan", "prepare", "save", "synth"]
+    assert dir(auvplan) == sorted(auvplan.__all__) == ["__version__", "assimilate", "ensemble", "plan", "prepare", "save", "synth"]
     assert all(callable(getattr(auvplan, name)) for name in auvplan.__all__ if name != "__version__")
     assert "TYPE_CHECKING" not in dir(auvplan) and "annotations" not in dir(auvplan)

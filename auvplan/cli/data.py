@@ -156,13 +156,12 @@ def ensemble(
         made = step.run(forecast, output, series=series, options=options, overwrite=overwrite)
     from rich.table import Table
 
-    table = Table(title=f"wrote {output}: {made.sizes['member']} members ({method}) × {made.sizes['time']} frames",
-                  title_justify="left", caption="spread: the members' standard deviation, RMS over the water and frames of the layer",
-                  caption_justify="left")
+    console.print(f"wrote {output}: {made.sizes['member']} members ({method}) × {made.sizes['time']} frames", highlight=False, soft_wrap=True)
+    table = Table(title="spread by depth", title_justify="left", caption="members' std, RMS over water and frames", caption_justify="left")
     table.add_column("depth (m)", justify="right")
     table.add_column("spread (°C)", justify="right")
     for depth, spread in step.spread_table(made):
-        table.add_row(f"{depth:g}", "—" if spread != spread else f"{spread:.3f}")
+        table.add_row(f"{depth:.1f}", "—" if spread != spread else f"{spread:.3f}")
     console.print(table)
 
 

@@ -90,13 +90,15 @@ def check_scales(settings: PerturbSettings, forecast: xr.DataArray, source: str)
 
 def smooth_noise(rng: np.random.Generator, shape: tuple[int, ...], sigma_cells: tuple[float, float]) -> np.ndarray:
     """White noise of ``shape`` (…, lat, lon) filtered by a Gaussian of ``sigma_cells`` (lat, lon) over its last two axes,
-    scaled back to unit variance (by the kernel's own gain, so the variance is 1 away from the edges)."""
+    with unit variance at every cell: outside the grid the noise is 0, and each cell is divided by the standard deviation
+    its filter gives there (Σ w², the same Gaussian's square: one of σ/√2, times the kernel's own gain)."""
     sigma = (0.0,) * (len(shape) - 2) + tuple(sigma_cells)
-    noise = ndimage.gaussian_filter(rng.normal(size=shape), sigma, mode="reflect")
+    noise = ndimage.gaussian_filter(rng.normal(size=shape), sigma, mode="constant")
     impulse = np.zeros([int(8 * s) + 1 for s in sigma_cells])
     impulse[tuple(n // 2 for n in impulse.shape)] = 1.0
-    gain = np.sqrt(np.sum(ndimage.gaussian_filter(impulse, sigma_cells, mode="constant") ** 2))
-    return noise / gain
+    gain = np.sum(ndimage.gaussian_filter(impulse, sigma_cells, mode="constant") ** 2)
+    coverage = ndimage.gaussian_filter(np.ones(shape[-2:]), [s / np.sqrt(2) for s in sigma_cells], mode="constant")
+    return noise / np.sqrt(gain * coverage)
 
 
 def vertical_root(depth: np.ndarray, depth_m: float) -> np.ndarray:
