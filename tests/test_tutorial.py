@@ -1,6 +1,6 @@
 """The real-data tutorial (docs/tutorial-real-data.md) as a user runs it: examples/real_data.sh on the GLORYS
-subset in tests/data, through the command line in subprocesses, and what it leaves: GeoJSON waypoints in the
-box and in water, and the map."""
+subset in tests/data, through the command line in subprocesses, and what it leaves: an ensemble, GeoJSON waypoints
+in the box and in water (info-rollout's among them), an analysis of the samples and the maps."""
 
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ ROOT = Path(__file__).parents[1]
 SCRIPT = ROOT / "examples" / "real_data.sh"
 TUTORIAL = ROOT / "docs" / "tutorial-real-data.md"
 BOX = {"lon": (-8.0, -1.0), "lat": (55.0, 60.0)}  # the script's --lon, --lat
-PLANNERS = ("greedy", "lawnmower")
+PLANNERS = ("greedy", "lawnmower", "info-rollout")
 
 
 def cli_env() -> dict[str, str]:
@@ -33,9 +33,9 @@ def cli_env() -> dict[str, str]:
 
 @pytest.fixture(scope="module")
 def tutorial(tmp_path_factory) -> Path:
-    """The folder examples/real_data.sh wrote (about 20 s)."""
+    """The folder examples/real_data.sh wrote (about 40 s of CPU)."""
     out = tmp_path_factory.mktemp("tutorial") / "real-data"
-    done = subprocess.run(["bash", str(SCRIPT), str(out)], env=cli_env(), capture_output=True, text=True, timeout=300)
+    done = subprocess.run(["bash", str(SCRIPT), str(out)], env=cli_env(), capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     return out
 
@@ -66,6 +66,22 @@ def test_the_tutorial_gives_waypoints_of_every_auv_inside_the_box_and_in_water(t
         assert min(moved) > 0.5  # every AUV went somewhere (degrees)
 
 
+def test_the_tutorial_makes_an_ensemble_and_assimilates_the_samples_of_info_rollout(tutorial):
+    ensemble = xr.open_dataset(tutorial / "ensemble.nc")
+    field = xr.open_dataset(tutorial / "field.nc")
+    assert ensemble.sizes["member"] == 16 and ensemble.sizes["time"] == field.sizes["time"] and "info_gain" in field
+    assert ensemble.attrs["ensemble_method"] == "perturb"
+    analysis = xr.open_dataset(tutorial / "analysis" / "analysis.nc")
+    paths = xr.open_dataset(tutorial / "paths" / "info-rollout.nc")
+    assert analysis.sizes["obs"] == int(paths["valid"].sum())
+    increment = (analysis.temp_mean - analysis.temp_prior_mean).values
+    misfit_before = np.abs(analysis.obs_value - analysis.obs_prior_mean).mean()
+    misfit_after = np.abs(analysis.obs_value - analysis.obs_analysis_mean).mean()
+    assert np.nanmax(np.abs(increment)) > 0.01 and misfit_after < misfit_before  # the analysis moved toward the samples
+    png = tutorial / "map" / "increment_analysis.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
 def test_the_tutorial_draws_the_map_of_the_paths(tutorial):
     png = tutorial / "map" / "paths_north-of-scotland.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -91,5 +107,6 @@ def test_a_box_of_the_real_field_that_holds_no_start_is_refused_in_one_line(tuto
 def test_the_tutorial_shows_the_commands_the_script_runs():
     text = TUTORIAL.read_text()
     assert "examples/real_data.sh" in text
-    for flags in ("--new", "--lon -8,-1 --lat 55,60", "--format geojson", "--planner greedy", "--planner lawnmower", "auvplan report"):
+    for flags in ("--new", "--lon -8,-1 --lat 55,60", "--format geojson", "--planner greedy", "--planner lawnmower", "auvplan report",
+                  "auvplan ensemble", "--ensemble", "--planner info-rollout", "auvplan assimilate"):
         assert flags in text, flags

@@ -89,7 +89,8 @@ def regular(ds: xr.Dataset, path: str, resolution: float | None = None) -> xr.Da
                                         fill_value=1.0)
         field = np.where(land > 0.5, np.nan, np.ma.filled(smooth.astype(float), np.nan))
         field = np.moveaxis(field.reshape(lat.size, lon.size, *values.shape[2:]), (0, 1), (-2, -1))
-        out[name] = xr.DataArray(field, dims=(*others, "lat", "lon"), coords={d: ds[d] for d in others if d in ds.coords}, attrs=var.attrs)
+        attrs = {k: v for k, v in var.attrs.items() if k not in ("grid_mapping", "coordinates")}  # (the source grid's, gone)
+        out[name] = xr.DataArray(field, dims=(*others, "lat", "lon"), coords={d: ds[d] for d in others if d in ds.coords}, attrs=attrs)
     coords = {"lat": ("lat", lat, CF_COORDINATES["lat"]), "lon": ("lon", lon, CF_COORDINATES["lon"])}
     regridded = xr.Dataset(out, attrs=ds.attrs).assign_coords(coords)
     regridded.attrs["auvplan_regridded"] = (f"from the curvilinear '{names[0]}'/'{names[1]}' ({ydim}, {xdim}) to a regular "

@@ -181,6 +181,30 @@ def field_panels(field: xr.Dataset, path: Path, frame: int = 10, layer: int = 0)
     return _save(fig, path)
 
 
+def increment_map(analysis: xr.Dataset, path: Path) -> Path:
+    """The analysis increment (analysis mean − prior mean, °C) at the layer and frame with the most observations, with
+    those observations; beside it the analysis spread at the same layer and frame."""
+    frames = np.abs(analysis.time.values[:, None] - analysis.obs_time.values[None, :]).argmin(axis=0)
+    layers = np.abs(analysis.depth.values[:, None] - analysis.obs_depth.values[None, :]).argmin(axis=0)
+    frame, layer = int(np.bincount(frames).argmax()), int(np.bincount(layers).argmax())
+    increment = (analysis.temp_mean - analysis.temp_prior_mean).isel(time=frame, depth=layer)
+    limit = float(np.nanmax(np.abs(increment))) or 1e-3
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), sharey=True)
+    panels = ((increment, "analysis − prior mean (°C)", "RdBu_r", -limit, limit),
+              (analysis.temp_spread.isel(time=frame, depth=layer), "analysis spread (°C)", "viridis", None, None))
+    for ax, (values, label, cmap, low, high) in zip(axes, panels):
+        mesh = ax.pcolormesh(analysis.lon, analysis.lat, values, cmap=cmap, shading="auto", vmin=low, vmax=high)
+        ax.scatter(analysis.obs_lon, analysis.obs_lat, s=8, c="k", marker=".", label="observations (all frames, depths)")
+        ax.set(title=label, xlabel="longitude (°E)")
+        ax.set_aspect("equal")
+        fig.colorbar(mesh, ax=ax, shrink=0.75)
+    axes[0].set_ylabel("latitude (°N)")
+    axes[0].legend(loc="lower left", fontsize=7)
+    when = str(analysis.time.values[frame])[:16].replace("T", " ")
+    fig.suptitle(f"analysis increment at {when}, {float(analysis.depth[layer]):.0f} m ({analysis.sizes['obs']} observations)")
+    return _save(fig, path)
+
+
 def cycle_rmse(rows, path: Path) -> Path:
     """Analysis RMSE per window and strategy: the mean over seeds with its 95 % CI as a band (rows of several
     seeds), the forecast's mean dashed; the ensemble without observations in grey."""

@@ -70,6 +70,7 @@ class Collection:
     paths: list[tuple[Path, dict, dict]] = field(default_factory=list)  # path, meta, fleet metrics
     scores: list[dict] = field(default_factory=list)  # one per path set per analysis: planner, scenario, n_auv, seed, score, …
     cycles: list[tuple[Path, list[CycleWindow]]] = field(default_factory=list)  # each cycles.csv of auvplan cycle, its rows
+    analyses: list[Path] = field(default_factory=list)  # each analysis.nc: its increment map
     field: Path | None = None
 
 
@@ -107,6 +108,7 @@ def collect(folders: list[Path]) -> Collection:
                 fleet = _fleet_metrics(metrics_file) if metrics_file.exists() else {}
                 found.paths.append((nc, meta | {"planner": labelled(meta)}, fleet))
             elif kind == ANALYSIS_FORMAT and "compare" in attrs:
+                found.analyses.append(nc)
                 found.scores += [entry | {"analysis": nc.name, "planner": labelled(entry)} for entry in _compare_of(nc, attrs["compare"])]
             elif kind == FIELD_FORMAT and found.field is None:
                 found.field = nc
@@ -328,6 +330,9 @@ def make_figures(found: Collection, out: Path) -> list[Path]:
                                       {k: float(np.mean(v)) for k, v in PAPER_TABLE3.items()}))
     if len(by_fleet) > 1:
         made.append(figures.rmse_bars(dict(sorted(by_fleet.items())), out / "rmse_by_fleet.png", "Analysis RMSE by fleet size"))
+    for nc in found.analyses:
+        with xr.open_dataset(nc) as analysis:
+            made.append(figures.increment_map(analysis.load(), out / f"increment_{_slug(nc.stem)}.png"))
     for i, (_, rows) in enumerate(found.cycles):
         made.append(figures.cycle_rmse(rows, out / f"cycles{'' if len(found.cycles) == 1 else f'_{i + 1}'}.png"))
     return made

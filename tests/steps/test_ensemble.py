@@ -126,3 +126,11 @@ def test_the_real_glorys_subset_gets_a_perturbed_ensemble(tmp_path):
     made = auvplan.ensemble(xr.open_dataset(DATA / "glorys_na_2012.nc"), members=4, frames=3)
     assert made["temp"].attrs["standard_name"] == "sea_water_potential_temperature"
     assert made.sizes == {"member": 4, "time": 3, "depth": 5, "lat": 12, "lon": 18}
+
+
+def test_the_ensemble_file_has_no_cf_errors(tmp_path, forecast_file):
+    from tests.test_cf import ERROR, cf_findings
+
+    out = tmp_path / "ensemble.nc"
+    assert invoke("ensemble", forecast_file, "-o", out, "--members", 3, "--frames", 5).exit_code == 0
+    assert cf_findings(out, ERROR) == []

@@ -35,3 +35,11 @@ def test_regrid_refuses_a_regular_file_and_a_bad_resolution_writing_nothing(tmp_
         lines = message_lines(done.output)
         assert done.exit_code == 2 and len(lines) == 1 and message in lines[0], done.output
         assert not out.exists()
+
+
+def test_the_regridded_file_has_no_cf_errors(tmp_path):
+    from tests.test_cf import ERROR, cf_findings
+
+    out = tmp_path / "regular.nc"
+    assert runner.invoke(app, ["regrid", str(DATA / "arctic20_subset.nc"), "-o", str(out)]).exit_code == 0
+    assert cf_findings(out, ERROR) == []
