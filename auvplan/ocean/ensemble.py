@@ -159,7 +159,7 @@ def perturbed_members(forecast: xr.DataArray, n: int, rng: np.random.Generator, 
 
 def series_members(forecast: xr.DataArray, series: xr.DataArray, n: int, running_days: float, scale: float, source: str) -> xr.DataArray:
     """EnOI's stationary ensemble around ``forecast`` ``(time, depth, lat, lon)`` from the longer ``series`` of the same
-    product on the same grid (numpy- or dask-backed; only the snapshots the members need are read).
+    product on the same grid (numpy- or dask-backed; only the snapshots the members need are computed).
 
     The anomaly is the series minus its centred running mean over ``running_days``; member j at frame k is
     ``forecast[k] + scale · (a(s_j + t_k − t_0) − mean_j a)``, a(t) interpolated linearly between snapshots, the

@@ -182,7 +182,8 @@ def spread_table(ensemble: xr.Dataset) -> list[tuple[float, float]]:
 
 
 def _open_series(paths: list[Path]) -> xr.Dataset:
-    """The series, lazily in frames of one where dask is installed (only the snapshots the members need are read)."""
+    """The series, lazily in frames of one where dask is installed: the plausibility check and the running mean stream
+    through it frame by frame, and only the snapshots the members need are kept in memory."""
     try:
         import dask  # noqa: F401
     except ImportError:

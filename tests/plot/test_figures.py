@@ -178,3 +178,21 @@ def test_cycle_rmse_bands_the_seeds(tmp_path, drawn):
 
 def test_figures_run_headless():
     assert matplotlib.get_backend().lower() == "agg"
+
+
+def test_increment_map_draws_the_frame_and_layer_with_most_observations(tmp_path, drawn):
+    times = np.datetime64("2024-01-01T00") + np.arange(3) * np.timedelta64(6, "h")
+    depth, lat, lon = np.array([0.0, 50.0]), np.arange(5.0), np.arange(6.0)
+    prior = np.zeros((3, 2, 5, 6))
+    mean = prior.copy()
+    mean[1, 1, 2, 3] = 0.4  # the increment at frame 1, 50 m
+    cube = ("time", "depth", "lat", "lon")
+    analysis = xr.Dataset({"temp_mean": (cube, mean), "temp_prior_mean": (cube, prior), "temp_spread": (cube, np.ones_like(prior)),
+                           "obs_time": ("obs", times[[1, 1, 1, 2]]), "obs_depth": ("obs", [50.0, 48.0, 60.0, 0.0]),
+                           "obs_lon": ("obs", [3.0, 3.1, 2.9, 1.0]), "obs_lat": ("obs", [2.0, 2.0, 2.1, 1.0])},
+                          coords={"time": times, "depth": depth, "lat": lat, "lon": lon})
+    assert_png(tmp_path / "increment.png", figures.increment_map(analysis, tmp_path / "increment.png"))
+    fig = drawn[-1]
+    assert "06:00, 50 m (4 observations)" in fig._suptitle.get_text()
+    increment = fig.axes[0].collections[0].get_array()
+    assert float(np.max(increment)) == pytest.approx(0.4)
