@@ -82,7 +82,8 @@ def plan(
 @handle_errors
 def assimilate(
     prior: Annotated[Path, typer.Option(help="Prior ensemble (member dim) or a single forecast (perturbed into members).")],
-    obs: Annotated[Path, typer.Option(help="paths.nc from auvplan plan (or any file of that format).")],
+    obs: Annotated[Path, typer.Option(help="paths.nc from auvplan plan, or samples from the sea: an OceanGliders OG1.0 or IOOS glider DAC "
+                                           "file, an Argo profile, a CSV of time,lon,lat,depth,temperature[,error].")],
     output: Annotated[Path, typer.Option("--output", "-o", help="analysis.nc to write.")],
     truth: Annotated[Path | None, typer.Option(help="Nature run: samples without temp_obs are taken from it, and the analysis is scored.")] = None,
     method: Annotated[Filter, typer.Option(help="Filter: lpf (localised PF), pf (bootstrap SIR) or letkf (auvplan.da.methods.FILTERS).")] = "lpf",
