@@ -11,7 +11,7 @@ with the free forecast's. ``lagged`` is not measured: synth makes one forecast i
 Targets (issue 39): the best method keeps ≥ 80 % of the gain over random that the same planner reaches with the true
 ensemble, and as a prior its analysis RMSE is ≤ 1.1 × the true prior's and below the free forecast's.
 
-    OMP_NUM_THREADS=1 PYTHONPATH=. .venv/bin/python -m experiments.ensemble_methods --oceans 300 --resolution 0.333 \\
+    OMP_NUM_THREADS=1 PYTHONPATH=. .venv/bin/python -m experiments.ensemble_methods --oceans 1000 --resolution 0.333 \\
         --layers 12 --members 16 -o results-ensemble
 
 Prints a table per ocean and writes ``OUT/ensemble_methods.json``. ``--nature`` is passed to synth (the fraternal
@@ -146,7 +146,7 @@ def report(result: dict, rollout: bool) -> None:
 
 def arguments(argv=None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--oceans", type=int, nargs="+", default=[300], help="synth seeds of the fresh oceans")
+    parser.add_argument("--oceans", type=int, nargs="+", default=[1000], help="synth seeds of the oceans (tuning block 1000–1099; never the test set 300–347, docs/evaluation.md)")
     parser.add_argument("--resolution", type=float, default=1 / 3)
     parser.add_argument("--layers", type=int, default=12)
     parser.add_argument("--members", type=int, default=16)
