@@ -146,7 +146,8 @@ def report(result: dict, rollout: bool) -> None:
 
 def arguments(argv=None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--oceans", type=int, nargs="+", default=[1000], help="synth seeds of the oceans (tuning block 1000–1099; never the test set 300–347, docs/evaluation.md)")
+    parser.add_argument("--oceans", type=int, nargs="+", default=[1000],
+                        help="synth seeds of the oceans (the tuning block 1000–1099; not the test set 300–347, docs/evaluation.md)")
     parser.add_argument("--resolution", type=float, default=1 / 3)
     parser.add_argument("--layers", type=int, default=12)
     parser.add_argument("--members", type=int, default=16)
