@@ -73,9 +73,10 @@ def plans(fields: dict[str, xr.Dataset], ocean: dict, fleet: dict, random_seeds:
 def gains(prior: xr.Dataset, truth: xr.DataArray, paths: dict[str, xr.Dataset], settings: Settings, twins: int) -> dict[str, dict]:
     """Per plan: analysis RMSE with the true prior against the truth and each twin, and the gain over the random mean."""
     path_sets = list(paths.items())
-    _, scored = assimilate_step.analyse(prior, truth, path_sets, settings, seed=0)
-    rmse = np.array([s.score_analysis for s in scored])
-    twin = np.array(assimilate_step.twin_scores(prior, path_sets, settings, 0, twins)) if twins else np.zeros((len(paths), 0))
+    options = assimilate_step.Options(settings, twins=twins)
+    _, scored = assimilate_step.analyse(prior, truth, path_sets, options)
+    rmse = np.array([s.record.score for s in scored])
+    twin = np.array(assimilate_step.twin_scores(prior, path_sets, options)) if twins else np.zeros((len(paths), 0))
     random = np.array([label.startswith("random") for label in paths])
     out = {}
     for i, label in enumerate(paths):
@@ -93,9 +94,9 @@ def prior_rmse(ensembles: dict[str, xr.Dataset], paths: xr.Dataset, truth_ds: xr
     for label, ens in ensembles.items():
         prior = prior_from(ens[["temp"]], label, None, np.random.default_rng(0))
         truth = truth_from(prior, truth_ds, "truth").compute()
-        _, (scored,) = assimilate_step.analyse(prior, truth, [("samples", paths)], settings, seed=0)
-        out[label] = scored.score_analysis
-        out.setdefault("_prior_mean_" + label, scored.score_prior)
+        _, (scored,) = assimilate_step.analyse(prior, truth, [("samples", paths)], assimilate_step.Options(settings))
+        out[label] = scored.record.score
+        out.setdefault("_prior_mean_" + label, scored.record.score_prior)
     return out
 
 
