@@ -22,6 +22,7 @@ import os
 import platform
 import shlex
 import signal
+import stat
 import tempfile
 import threading
 from collections.abc import Callable, Iterable, Iterator, Mapping
@@ -30,7 +31,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from auvplan import invocation
-from auvplan.errors import OutputError, first_line
+from auvplan.errors import ConfigError, InputError, OutputError, brief, first_line
 from auvplan.version import package_version
 
 if TYPE_CHECKING:  # the CLI imports this module at start: no numpy or xarray until a file is written
@@ -102,7 +103,47 @@ def provenance(command: str, options: Mapping[str, Any], inputs: Mapping[str, Pa
     for role, path in inputs.items():
         attrs[f"input_{role}"] = Path(path).name
         attrs[f"input_{role}_sha256"] = sha256(path)
+        check_unchanged(path)  # (after hashing: the hash is of the bytes the run read, or the run is refused)
     return attrs
+
+
+_CLAIMED_INPUTS: contextvars.ContextVar[dict[str, tuple[int, ...]] | None] = contextvars.ContextVar("auvplan_claimed_inputs", default=None)
+
+
+def _signature(path: str | os.PathLike) -> tuple[int, ...] | None:
+    """What changes when a file is written in place or replaced: inode, size, modification and change times."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns
+
+
+def check_unchanged(path: str | os.PathLike) -> None:
+    """Refuse an input of the running step (:func:`claim`) that was written or replaced since the step started:
+    its outputs would be made from the old bytes and record the new ones' hash."""
+    key = str(Path(path).resolve())
+    started = (_CLAIMED_INPUTS.get() or {}).get(key)
+    if started is not None and _signature(path) != started:
+        raise InputError(f"{path}: changed while this run read it; nothing was written; run again once nothing else writes it")
+
+
+def special_kind(path: str | os.PathLike) -> str | None:
+    """What ``path`` is when it is neither a regular file nor a folder (after symlinks): ``"a FIFO"``, ``"a device"``,
+    ``"a socket"``; None for a regular file, a folder, or nothing there. Reading a FIFO blocks for ever, and replacing
+    a device by a file (``-o /dev/null --overwrite`` as root) breaks the system: inputs and outputs must be regular files."""
+    try:
+        mode = os.stat(path).st_mode
+    except (OSError, ValueError):
+        return None
+    if stat.S_ISREG(mode) or stat.S_ISDIR(mode):
+        return None
+    return "a FIFO" if stat.S_ISFIFO(mode) else "a socket" if stat.S_ISSOCK(mode) else "a device"
+
+
+def exists(path: str | os.PathLike) -> bool:
+    """Whether anything is at ``path``, a dangling symlink included (an output there would replace the link)."""
+    return os.path.lexists(path)
 
 
 def check_writable(path: Path, overwrite: bool) -> None:
@@ -111,13 +152,16 @@ def check_writable(path: Path, overwrite: bool) -> None:
     Raises
     ------
     OutputError
-        If the file exists and ``overwrite`` is false, the parent folder is missing, or it is
+        If something is at ``path`` (a dangling symlink too) and ``overwrite`` is false, it is a
+        FIFO, device or socket (:func:`special_kind`), the parent folder is missing, or it is
         not writable.
     """
     check_name(path)
     if path.is_dir():
         raise OutputError(f"{path}: is a folder, expected a file name")
-    if path.exists() and not overwrite:
+    if (kind := special_kind(path)) is not None:
+        raise OutputError(f"{path}: is {kind}, not a regular file; auvplan writes regular files only (choose a file name)")
+    if exists(path) and not overwrite:
         raise OutputError(f"{path}: already exists; pass --overwrite to replace it")
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
@@ -150,7 +194,7 @@ def check_name(path: Path) -> None:
 def refuse_existing(paths: Iterable[Path]) -> None:
     """Raise an :class:`OutputError` for the first of ``paths`` that exists (an output that would replace it needs --overwrite)."""
     for path in paths:
-        if Path(path).exists():
+        if exists(path):
             raise OutputError(f"{path}: already exists; pass --overwrite to replace it")
 
 
@@ -269,13 +313,19 @@ def claim(outputs: Iterable[Path], inputs: Mapping[str, Path | None] | None = No
 
     Each output must be writable (:func:`check_writable`), must not be an input
     (:func:`refuse_inputs`) and must not be written by another run at the same time
-    (:func:`locked`).
+    (:func:`locked`); an input written or replaced while the step runs is refused when its hash is
+    recorded (:func:`check_unchanged`). ``overwrite`` must be a bool (the Python API's ``overwrite="no"`` is refused, not read as true).
     """
+    if not isinstance(overwrite, bool):
+        raise ConfigError(f"overwrite: expected True or False, got {brief(overwrite)}")
     outputs = [Path(p) for p in outputs]
     for output in outputs:
         check_writable(output, overwrite)
     refuse_inputs(outputs, inputs or {})
+    started = {str(Path(p).resolve()): sig for p in (inputs or {}).values() if p is not None and (sig := _signature(p)) is not None}
+    token = _CLAIMED_INPUTS.set((_CLAIMED_INPUTS.get() or {}) | started)  # for check_unchanged
     with contextlib.ExitStack() as stack:
+        stack.callback(_CLAIMED_INPUTS.reset, token)
         for output in outputs:
             stack.enter_context(locked(output))
         for output in outputs:  # again under the lock: a run that finished meanwhile may have written it
@@ -319,8 +369,9 @@ def output_folder(path: str | os.PathLike, what: str = "output folder", lock: bo
 def atomic_path(path: Path) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it onto ``path`` only on success.
 
-    Nothing is left behind on failure, so a crash never leaves a half-written output. Inside a
-    :func:`transaction` the rename waits for the transaction's commit, with every other output of it.
+    Nothing is left behind on failure, so a crash never leaves a half-written output; an OSError
+    while writing (a full disk) is an :class:`OutputError` naming ``path``. Inside a :func:`transaction`
+    the rename waits for the transaction's commit, with every other output of it.
     """
     path = Path(path)
     handle, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
@@ -334,6 +385,9 @@ def atomic_path(path: Path) -> Iterator[Path]:
         else:
             os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file the user's usual mode
             os.replace(tmp, path)
+    except OSError as err:
+        tmp.unlink(missing_ok=True)
+        raise OutputError(f"{path}: cannot write ({reason(err)})") from err
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
@@ -369,7 +423,7 @@ class Transaction:
                 for tmp, target in self.staged:  # (the target in hand names a failure)
                     os.chmod(tmp, 0o666 & ~_umask())
                     aside = None
-                    if target.exists():
+                    if exists(target):
                         aside = target.with_name(f".{target.name}.{os.getpid()}.old")
                         os.replace(target, aside)
                     done.append((target, aside))
@@ -485,7 +539,7 @@ def write_netcdf(ds: xr.Dataset, path: Path, encoding: Mapping[str, Mapping] | N
     try:
         with atomic_path(path) as tmp:
             ds.to_netcdf(tmp, engine="netcdf4", encoding=cf_encoding(ds, encoding))
-    except (OSError, RuntimeError) as err:  # netCDF4 reports a full disk or an HDF failure as RuntimeError
+    except RuntimeError as err:  # netCDF4 reports a full disk or an HDF failure as RuntimeError (an OSError: atomic_path's OutputError)
         raise OutputError(f"{path}: cannot write ({reason(err)})") from err
     return path
 
@@ -496,13 +550,10 @@ def reason(err: BaseException) -> str:
 
 
 def write_text(path: Path, text: str) -> Path:
-    """Write ``text`` to ``path`` atomically."""
+    """Write ``text`` to ``path`` atomically (a failure: :func:`atomic_path`'s :class:`OutputError`)."""
     path = Path(path)
-    try:
-        with atomic_path(path) as tmp:
-            tmp.write_text(text)
-    except OSError as err:
-        raise OutputError(f"{path}: cannot write ({reason(err)})") from err
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
     return path
 
 

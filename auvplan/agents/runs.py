@@ -202,6 +202,15 @@ def _loop(trainer: Trainer, config: TrainConfig, log: _TrainLog, save: Callable[
         return stop.signum
 
 
+def check_trained_on(record, path: Path, field_hash: str, scenario: Scenario) -> None:
+    """Refuse a checkpoint ``record`` (at ``path``) trained on another field (by SHA-256) or another scenario (by content:
+    every key but the file name) than the ones given: a resumed run, or a sweep's finished one, must be of these inputs."""
+    if record.field_sha256 != field_hash:
+        raise InputError(f"{path}: was trained on another field (SHA-256 {record.field_sha256[:12]}…); resume needs the same field.nc")
+    if record.scenario != scenario:
+        raise InputError(f"{path}: was trained on another scenario ({record.scenario.source}); resume needs the same one")
+
+
 def _resumable(run_dir: Path, resume: bool, field_hash: str, scenario: Scenario, agent: str | None,
                seed: int | None) -> checkpoint.Checkpoint | None:
     """The checkpoint to continue from (with ``resume``), after checking it fits the inputs."""
@@ -210,10 +219,7 @@ def _resumable(run_dir: Path, resume: bool, field_hash: str, scenario: Scenario,
     path = run_dir / CHECKPOINT
     loaded = checkpoint.load(path)
     record = loaded.record.required(path, "a resumed run", "config", "scenario", "seed", "field_sha256", "episodes")
-    if record.field_sha256 != field_hash:
-        raise InputError(f"{path}: was trained on another field (SHA-256 {record.field_sha256[:12]}…); resume needs the same field.nc")
-    if record.scenario != scenario:  # compares every key but the file name
-        raise InputError(f"{path}: was trained on another scenario ({record.scenario.source}); resume needs the same one")
+    check_trained_on(record, path, field_hash, scenario)
     if agent is not None and agent != record.core:
         raise ConfigError(f"--agent {agent}: the run in {run_dir} trains '{record.core}'")
     if seed is not None and seed != record.seed:
@@ -231,11 +237,8 @@ def _save(path: Path, trainer: Trainer, meta: dict, weights_only: bool = False) 
 
 
 def _write_config(path: Path, config: TrainConfig) -> None:
-    try:
-        with files.atomic_path(path) as tmp:
-            tmp.write_text(yaml.safe_dump(plain(asdict(config)), sort_keys=False))
-    except OSError as err:
-        raise OutputError(f"{path}: cannot write ({err.strerror})") from err
+    with files.atomic_path(path) as tmp:  # (a failure: its OutputError)
+        tmp.write_text(yaml.safe_dump(plain(asdict(config)), sort_keys=False))
 
 
 class _TrainLog:
@@ -247,13 +250,10 @@ class _TrainLog:
 
     def start(self) -> None:
         """Write the header and the rows kept (atomically; inside a transaction, at its commit)."""
-        try:
-            with files.atomic_path(self.path) as tmp, tmp.open("w", newline="") as handle:
-                writer = csv.DictWriter(handle, LOG_COLUMNS)
-                writer.writeheader()
-                writer.writerows(self.rows)
-        except OSError as err:
-            raise OutputError(f"{self.path}: cannot write ({files.reason(err)})") from err
+        with files.atomic_path(self.path) as tmp, tmp.open("w", newline="") as handle:  # (a failure: its OutputError)
+            writer = csv.DictWriter(handle, LOG_COLUMNS)
+            writer.writeheader()
+            writer.writerows(self.rows)
 
     def append(self, rows: list[EpisodeLog]) -> None:
         try:

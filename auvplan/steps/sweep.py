@@ -189,12 +189,11 @@ def _progress(job: Job, field_hash: str) -> int | None:
         if extra or (job.run_dir.exists() and not job.run_dir.is_dir()):
             raise OutputError(f"{job.run_dir}: holds {', '.join(extra) or 'a file'}, not a training run; move it away to train here")
         return None
-    record = checkpoint.load(path).record.required(path, "a sweep's resume", "seed", "field_sha256", "episodes")
+    record = checkpoint.load(path).record.required(path, "a sweep's resume", "seed", "field_sha256", "scenario", "episodes")
     if (record.core, record.seed) != (job.agent, job.seed):
         raise InputError(f"{path}: holds a run of {record.core} with seed {record.seed}, not {job.agent} with seed {job.seed}; "
                          "it is left as it is")
-    if record.field_sha256 != field_hash:
-        raise InputError(f"{path}: was trained on another field; it is left as it is")
+    train.check_trained_on(record, path, field_hash, Scenario.from_yaml(job.scenario))  # (a scenario changed under its name too)
     return record.episodes
 
 

@@ -93,13 +93,14 @@ def run(
 def _write(targets: list[Path], config: SynthConfig, on_stage) -> tuple[dict[Path, tuple[list[str], str]], dict[str, float]]:
     datasets, summary = simulated(config, on_stage)
     written = {}
-    for target in targets:
-        ds = datasets[target.name]
-        files.write_netcdf(ds, target)  # (in the encoding simulated gave it)
-        if on_stage is not None:
-            on_stage(f"wrote {target.name}")
-        variables = [str(v) for v in ds.data_vars]
-        written[target] = (variables, " × ".join(f"{d} {n}" for d, n in ds[variables[0]].sizes.items()))
+    with files.transaction():  # the four files replaced together, or none (a full disk midway keeps the old set whole)
+        for target in targets:
+            ds = datasets[target.name]
+            files.write_netcdf(ds, target)  # (in the encoding simulated gave it)
+            if on_stage is not None:
+                on_stage(f"wrote {target.name}")
+            variables = [str(v) for v in ds.data_vars]
+            written[target] = (variables, " × ".join(f"{d} {n}" for d, n in ds[variables[0]].sizes.items()))
     return written, summary
 
 
