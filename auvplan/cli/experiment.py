@@ -173,8 +173,8 @@ def cycle(
     seeds: Annotated[str | None, typer.Option(help="Run every strategy once per seed, e.g. 0,1,2 (CIs over them); default: --seed.")] = None,
     plan_on: Annotated[str, typer.Option(help="Information tables from the window's forecast (what the fleet learned) or the free "
                                               "ensemble (an ablation): forecast or free.")] = "forecast",
-    train_minutes: Annotated[float | None, typer.Option(help="Fine-tune each --checkpoint's policy for this many minutes on every "
-                                                              "window's forecast before it plans (on the reward it was trained on).")] = None,
+    train_minutes: Annotated[float | None, typer.Option(help="Fine-tune each --checkpoint's policy for this many minutes (at most 1440) "
+                                                              "on every window's forecast before it plans (on its training reward).")] = None,
     threads: ThreadsOption = None,
     chunks: ChunksOption = None,
     scheduler: SchedulerOption = None,

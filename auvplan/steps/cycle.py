@@ -35,10 +35,11 @@ from auvplan.loaders import load_prior, truth_on
 from auvplan.ocean.field import build_field
 from auvplan.planners import Choice, choose, rollout
 from auvplan.plot.figures import cycle_rmse
-from auvplan.schema import validated
+from auvplan.schema import check_number, validated
 from auvplan.stats import cycle_summary
 
 FRAMES = 21
+MAX_TRAIN_MINUTES = 1440.0  # fine-tuning per window: a day at most (inf or 1e308 would never end)
 
 
 @dataclass
@@ -88,6 +89,8 @@ def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, pla
     if train_minutes is not None and not (train_minutes > 0 and checkpoints):
         raise ConfigError(f"--train-minutes fine-tunes a --checkpoint's policy and must be positive, got {train_minutes}"
                           + ("" if checkpoints else " without a --checkpoint"))
+    if train_minutes is not None:
+        check_number(train_minutes, "--train-minutes", 0.0, MAX_TRAIN_MINUTES)
     seeds = [int(seed) for seed in seeds]
     if not seeds or min(seeds) < 0 or len(set(seeds)) < len(seeds):
         raise ConfigError(f"--seeds must be distinct non-negative integers, got {seeds}")
@@ -116,10 +119,11 @@ def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, pla
                     on_loop(f"{name}, seed {seed}")
                 rows += _loop(prior, truth, scenario, (name, strategy), Loop(settings, cycles, plan_on, train_minutes, threads), seed, client)
         rows += _free(prior, truth, cycles)
-        files.write_text(outputs[0], _csv(rows))
-        files.write_text(outputs[1], _summary_csv(cycle_summary(rows)))
-        with files.atomic_path(outputs[2]) as tmp:
-            cycle_rmse(rows, tmp)
+        with files.transaction():  # the two tables and the figure replaced together, or none
+            files.write_text(outputs[0], _csv(rows))
+            files.write_text(outputs[1], _summary_csv(cycle_summary(rows)))
+            with files.atomic_path(outputs[2]) as tmp:
+                cycle_rmse(rows, tmp)
     return rows
 
 
