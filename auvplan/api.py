@@ -29,7 +29,7 @@ from __future__ import annotations
 import dataclasses
 import numbers
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -46,7 +46,7 @@ from auvplan.loaders import field_from, prior_from, truth_from
 from auvplan.ocean import ingest
 from auvplan.ocean.synth import SynthConfig
 from auvplan.planners import choose
-from auvplan.schema import from_dict, validated
+from auvplan.schema import check_number, from_dict, validated
 from auvplan.steps import assimilate as assimilate_step
 from auvplan.steps import plan as plan_step
 from auvplan.steps import prep as prep_step
@@ -112,8 +112,9 @@ def prepare(forecast: xr.Dataset, currents: xr.Dataset | None = None, ensemble: 
     if ensemble is not None and lazy:
         raise ConfigError("prepare: ensemble= builds its tables in memory: give it with an in-memory forecast and currents (.load() them)")
     members = None if ensemble is None else prep_step.ensemble_temperature(ensemble, ensemble_source)
-    field = prep_step.build(forecast, currents, members, settings, {} if lazy else None,
-                            (forecast_source, currents_source if currents is not None else forecast_source, ensemble_source))
+    with ingest.read_errors(forecast_source if currents is None else f"{forecast_source} or {currents_source}"):
+        field = prep_step.build(forecast, currents, members, settings, {} if lazy else None,
+                                (forecast_source, currents_source if currents is not None else forecast_source, ensemble_source))
     field.attrs.update(files.provenance("prep", dataclasses.asdict(settings) | {"chunks": {} if lazy else None}, {}))
     return field
 
@@ -156,6 +157,8 @@ def plan(
         itself leaves them out, since ``computation_time_s`` differs from run to run).
     """
     _count("plan", "seed", seed, 0)
+    _typed("plan", "checkpoint", checkpoint, str | os.PathLike | None, "a path")
+    _typed("plan", "planner_options", planner_options, Mapping | None, "a mapping of option names to values")
     chosen = plan_step.with_sensor(_scenario(scenario), dict(sensor or {}))
     choice = choose(planner, checkpoint, **(planner_options or {}))
     field = field_from(*_opened(field, "field"))
@@ -222,12 +225,20 @@ def assimilate(
         ``improvement_percent``); ``attrs["compare"]``: JSON of every path set's record
         (:class:`~auvplan.contracts.ScoredPaths`; :func:`auvplan.contracts.scored_paths` reads it back).
     """
+    for key, value in filter_options.items():
+        if key != "resampling":
+            _number("assimilate", key, value)
     settings = validated(Settings(make_filter(method, "assimilate", **filter_options), propagation, Sensor(**(sensor or {}))), "assimilate")
-    check_range_option(temp_range, "temp_range")
+    _typed("assimilate", "temp_range", temp_range, tuple | list, "(lowest, highest) in °C")
+    check_range_option(tuple(_number("assimilate", "temp_range", value) for value in temp_range), "temp_range")
     _count("assimilate", "seed", seed, 0)
+    _count("assimilate", "twins", twins, 0)
+    if client is not None and not callable(getattr(client, "submit", None)):
+        raise ConfigError(f"assimilate: client must be a dask.distributed Client (or None), got {brief(client)}")
     if members is not None:
         _count("assimilate", "members", members)  # (its range is checked where the prior is read, as for --members)
-    prior = prior_from(*_opened(prior, "prior"), members, np.random.default_rng(seed), temp_range=temp_range)
+    prior, prior_source = _opened(prior, "prior")
+    prior = prior_from(prior, prior_source, members, np.random.default_rng(seed), temp_range=temp_range)
     held_out = None
     if twin_truths is not None:
         held_out = [truth_from(prior, member, "twin_truths", temp_range).compute()
@@ -242,7 +253,8 @@ def assimilate(
     named = [("paths", paths), *((f"compare[{i}]", ds) for i, ds in enumerate(compare))]
     path_sets = [(source, ds) for ds, source in (_opened(ds, role) for role, ds in named)]
     options = assimilate_step.Options(settings, members, seed, twins, temp_range)
-    analysis, _ = assimilate_step.assimilated(prior, truth, path_sets, options, client=client, twin_truths=held_out)
+    with ingest.read_errors(prior_source):  # (a lazy prior is read as the filter reaches its frames)
+        analysis, _ = assimilate_step.assimilated(prior, truth, path_sets, options, client=client, twin_truths=held_out)
     analysis.attrs.update(files.provenance("assimilate", options.provenance(prior.sizes["member"], {} if _is_dask(prior) else None), {}))
     return analysis
 
@@ -274,6 +286,7 @@ def save(ds: xr.Dataset, path: str | os.PathLike, overwrite: bool = False) -> Pa
     """
     if not isinstance(ds, xr.Dataset):
         raise InputError(f"save: expected an xarray.Dataset, got {type(ds).__name__}")
+    _typed("save", "path", path, str | os.PathLike, "a path")
     path = Path(path)
     with files.claim([path], overwrite=overwrite):
         return files.write_netcdf(ds, path)
@@ -308,14 +321,20 @@ def _count(function: str, name: str, value, minimum: int | None = None) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or (minimum is not None and value < minimum):
         least = "" if minimum is None else f" of at least {minimum}"
         raise ConfigError(f"{function}: {name} must be an integer{least}, got {brief(value)}")
-    return int(value)
+    return check_number(int(value), f"{function}: {name}")
+
+
+def _typed(function: str, name: str, value, kind, what: str) -> None:
+    """A :class:`ConfigError` unless ``value`` is an instance of ``kind``; ``what`` says what it should be."""
+    if not isinstance(value, kind):
+        raise ConfigError(f"{function}: {name} must be {what}, got {brief(value)}")
 
 
 def _number(function: str, name: str, value) -> float:
     """``value`` if it is a real number (not a bool or text), else a :class:`ConfigError`."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ConfigError(f"{function}: {name} must be a number, got {brief(value)}")
-    return float(value)
+    return check_number(float(value), f"{function}: {name}")
 
 
 def _plain(value):

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import types
 import typing
 from collections.abc import Mapping
@@ -25,6 +26,7 @@ from typing import Any, TypeVar
 
 import yaml
 
+from auvplan import files
 from auvplan.errors import ConfigError, brief
 
 T = TypeVar("T")
@@ -42,7 +44,47 @@ class _DuplicateKey(Exception):
     pass
 
 
-class _BoundedLoader(yaml.SafeLoader):
+# The one bound on every number auvplan reads (a YAML value, a command-line option, a Python API argument): finite and
+# at most MAGNITUDE in size, far beyond any mission or training setting, far below where sums and products overflow; a
+# seed in 0 … SEED_MAX (what numpy's and torch's generators take). A value with a narrower meaningful range is checked
+# by its config's problems() through the same function.
+MAGNITUDE = 1e9
+SEED_MAX = 2**32 - 1
+SEED_KEYS = ("seed", "seeds", "run_seed")
+
+
+def number_problems(value: Any, key: str, low: float = -MAGNITUDE, high: float = MAGNITUDE) -> list[str]:
+    """``[]`` when ``value`` is a finite number in ``[low, high]``, else one message starting with ``key``
+    (see :func:`validated`); a seed key (:data:`SEED_KEYS`, last dotted part or flag) is also bounded to ``0 … SEED_MAX``."""
+    last = re.sub(r"\[\d+\]$", "", key.replace("-", "_").split(".")[-1].split()[-1].lstrip("_"))  # "--seed", "plan: seed", "seeds[0]"
+    if last in SEED_KEYS:
+        low, high = (0, SEED_MAX) if (low, high) == (-MAGNITUDE, MAGNITUDE) else (max(low, 0), min(high, SEED_MAX))
+    try:
+        ok = math.isfinite(value) and low <= value <= high
+    except (OverflowError, TypeError):  # an int too large for a float; not a number
+        ok = False
+    if ok:
+        return []
+    bounds = f" from {low:g} to {high:g}" if math.isfinite(low) or math.isfinite(high) else ""
+    return [f"{key}: must be a finite number{bounds}, got {brief(value)}"]
+
+
+def check_number(value: Any, key: str, low: float = -MAGNITUDE, high: float = MAGNITUDE) -> Any:
+    """``value``, or the :class:`ConfigError` of :func:`number_problems`."""
+    for problem in number_problems(value, key, low, high):
+        raise ConfigError(problem)
+    return value
+
+
+class _BadNumber(Exception):
+    pass
+
+
+_DECIMAL_INT = re.compile(r"[-+]?(0|[1-9][0-9_]*)")
+MAX_DIGITS = 30  # an integer longer than this is beyond MAGNITUDE whatever it is; int() of 4,300 digits fails
+
+
+class _BoundedLoader(yaml.SafeLoader):  # (its number constructors are registered below the class)
     """``yaml.SafeLoader`` that refuses a document whose aliases expand beyond :data:`MAX_YAML_VALUES` values,
     and a mapping that gives one key twice (YAML would keep the last one silently)."""
 
@@ -51,6 +93,24 @@ class _BoundedLoader(yaml.SafeLoader):
         if node is not None:
             _expanded_size(node, {})
         return node
+
+    def construct_yaml_int(self, node):
+        """Integers in decimal only: YAML 1.1's hex, octal, binary and sexagesimal (``1:30`` is 90) are refused."""
+        text = str(self.construct_scalar(node))
+        digits = text.replace("_", "").lstrip("+-")
+        if not _DECIMAL_INT.fullmatch(text):
+            raise _BadNumber(f"line {node.start_mark.line + 1}: {brief(text)} is not a decimal number (YAML 1.1's hex, octal, binary "
+                             "and sexagesimal forms are refused; write it in decimal, or quote it for a text)")
+        if len(digits) > MAX_DIGITS:
+            raise _BadNumber(f"line {node.start_mark.line + 1}: an integer of {len(digits):,} digits; at most {MAGNITUDE:g} is accepted")
+        return int(text.replace("_", ""))
+
+    def construct_yaml_float(self, node):
+        """Floats without YAML 1.1's sexagesimal form (``1:30.5``)."""
+        if ":" in str(self.construct_scalar(node)):
+            raise _BadNumber(f"line {node.start_mark.line + 1}: {brief(node.value)} is a sexagesimal number; write it in decimal, "
+                             "or quote it for a text")
+        return super().construct_yaml_float(node)
 
     def construct_mapping(self, node, deep=False):
         if isinstance(node, yaml.MappingNode):
@@ -65,6 +125,10 @@ class _BoundedLoader(yaml.SafeLoader):
                 if _hashable(key):
                     seen[key] = line
         return super().construct_mapping(node, deep)
+
+
+_BoundedLoader.add_constructor("tag:yaml.org,2002:int", _BoundedLoader.construct_yaml_int)
+_BoundedLoader.add_constructor("tag:yaml.org,2002:float", _BoundedLoader.construct_yaml_float)
 
 
 def _hashable(value: Any) -> bool:
@@ -97,12 +161,16 @@ def _expanded_size(node: yaml.Node, sizes: dict[int, int]) -> int:
 def load_yaml(path: str | Path) -> dict:
     """The mapping at the top of a YAML file, or a :class:`ConfigError` naming the file."""
     path = Path(path)
+    if (kind := files.special_kind(path)) is not None:
+        raise ConfigError(f"{path}: is {kind}, not a regular file; give a YAML file")
     if not path.is_file():
         raise ConfigError(f"{path}: no such file")
     try:
         data = yaml.load(path.read_text(), Loader=_BoundedLoader)  # a SafeLoader
-    except _DuplicateKey as err:
+    except (_DuplicateKey, _BadNumber) as err:
         raise ConfigError(f"{path}: {err}") from None
+    except OSError as err:  # no permission, an I/O error
+        raise ConfigError(f"{path}: cannot be read ({files.reason(err)})") from None
     except _AliasBomb:
         raise ConfigError(f"{path}: its aliases expand to more than {MAX_YAML_VALUES:,} values; refusing it (a YAML alias bomb?)") from None
     except RecursionError:
@@ -134,7 +202,25 @@ def from_dict(cls: type[T], data: Any, source: str, key: str = "") -> T:
             values[name] = _convert(hints[name], data[name], source, dotted)
         elif field.default is dataclasses.MISSING and field.default_factory is dataclasses.MISSING:
             raise ConfigError(f"{source}: {dotted}: required key is missing")
-    return validated(cls(**values), source, prefix=f"{key}." if key else "")
+    built = validated(cls(**values), source, prefix=f"{key}." if key else "")
+    if not key:  # the whole config: every number within the one bound, after each key's own (narrower) check
+        for dotted, value in _numbers(built):
+            for problem in number_problems(value, dotted):
+                raise ConfigError(f"{source}: {problem}")
+    return built
+
+
+def _numbers(value: Any, key: str = ""):
+    """(dotted key, number) of every int or float in a built config: its fields, nested configs and lists."""
+    if dataclasses.is_dataclass(value):
+        for f in dataclasses.fields(value):
+            if not f.metadata.get("internal"):
+                yield from _numbers(getattr(value, f.name), f"{key}.{f.name}" if key else f.name)
+    elif isinstance(value, list | tuple):
+        for i, item in enumerate(value):
+            yield from _numbers(item, f"{key}[{i}]")
+    elif isinstance(value, int | float) and not isinstance(value, bool):
+        yield key, value
 
 
 def validated(obj: T, source: str, flags: Mapping[str, str] | None = None, prefix: str = "") -> T:
@@ -192,11 +278,13 @@ def _scalar(hint: Any, value: Any, source: str, key: str) -> Any:
             return value
     elif hint is float:
         if isinstance(value, int | float) and not isinstance(value, bool):
-            if not math.isfinite(value):
-                raise ConfigError(f"{source}: {key}: expected a finite number, got {value}")
+            for problem in number_problems(value, key, -math.inf, math.inf):  # not finite, or an int beyond a float (the bound: from_dict)
+                raise ConfigError(f"{source}: {problem}")
             return float(value)
     elif hint is int:
         if isinstance(value, int) and not isinstance(value, bool):
+            for problem in number_problems(value, key, -(2**63), 2**63 - 1):  # what numpy's and the checks' arithmetic takes (the bound: from_dict)
+                raise ConfigError(f"{source}: {problem}")
             return value
     elif hint is str:
         if isinstance(value, str):

@@ -462,7 +462,7 @@ def test_17_finite_but_extreme_scenario_numbers_are_one_line(work, text, words):
 
 def test_17_an_extreme_letkf_inflation_is_one_line(work):
     before = snapshot(work)
-    refused(invoke("assimilate", "--prior", work / "ensemble.nc", "--obs", work / "paths.nc", "--method", "letkf", "--inflation", "1e308",
+    refused(invoke("assimilate", "--prior", work / "ensemble.nc", "--obs", work / "paths.nc", "--method", "letkf", "--inflation", "1e5",
                    "-o", work / "a.nc"), work, before, "--inflation", "at most 100")
 
 

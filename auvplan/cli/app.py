@@ -26,8 +26,10 @@ from auvplan.errors import AuvplanError
 
 try:  # typer ≥ 0.20 parses with its own copy of click
     from typer._click import exceptions as click_errors
+    from typer._click.globals import get_current_context
 except ImportError:  # pragma: no cover - older typer on click itself
     from click import exceptions as click_errors
+    from click.globals import get_current_context
 
 
 
@@ -181,6 +183,7 @@ def handle_errors(command: Callable) -> Callable:
     def wrapper(*args, **kwargs):
         try:
             with _sigterm_as_interrupt(), _quiet_library_warnings():
+                _check_numbers(kwargs)
                 return command(*args, **kwargs)
         except (typer.Exit, typer.Abort):
             raise
@@ -188,6 +191,13 @@ def handle_errors(command: Callable) -> Callable:
             if _debug():
                 raise
             err_console.print(f"[bold red]error:[/] {escape(str(err))}", highlight=False, soft_wrap=True)
+            raise typer.Exit(2) from None
+        except MemoryError:  # the machine's (or ulimit's) memory is a resource like a disk: one line, exit 2
+            if _debug():
+                raise
+            err_console.print("[bold red]error:[/] out of memory: the command needs more memory than this machine (or its limit) "
+                              "allows; ask for less (fewer --frames or --members, a smaller region) or read in blocks (--chunks)",
+                              highlight=False, soft_wrap=True)
             raise typer.Exit(2) from None
         except KeyboardInterrupt as err:
             signum = getattr(err, "signum", signal.SIGINT)
@@ -203,6 +213,20 @@ def handle_errors(command: Callable) -> Callable:
             raise typer.Exit(1) from None
 
     return wrapper
+
+
+def _check_numbers(options: dict) -> None:
+    """Every numeric option of the command finite and within :data:`auvplan.schema.MAGNITUDE` (a seed within
+    0 … 2**32-1): the one bound of :func:`auvplan.schema.number_problems`, naming the option's flag."""
+    numbers = {name: value for name, value in options.items() if isinstance(value, int | float) and not isinstance(value, bool)}
+    if not numbers:
+        return
+    from auvplan.schema import check_number
+
+    context = get_current_context(silent=True)
+    flags = {param.name: param.opts[0] for param in context.command.params} if context is not None else {}
+    for name, value in numbers.items():
+        check_number(value, flags.get(name, "--" + name.replace("_", "-")))
 
 
 def options_checked(config: T) -> T:
@@ -391,16 +415,25 @@ def main_callback(
 
     from rich.logging import RichHandler  # not at the top (nor logging): it pulls rich.traceback, which a help screen does not need
 
+    handler = RichHandler(console=err_console, show_time=False, show_path=False, markup=False)
+    if not verbose:  # a library's own log warnings (matplotlib's "Could not save font_manager cache", …) only with -v
+        handler.addFilter(lambda record: record.name.split(".")[0] == "auvplan" or record.levelno >= logging.ERROR)
     logging.basicConfig(
         level=logging.ERROR if quiet else logging.INFO if verbose else logging.WARNING,
         format="%(message)s",
-        handlers=[RichHandler(console=err_console, show_time=False, show_path=False, markup=False)],
+        handlers=[handler],
         force=True,
     )
 
 
 
 def main() -> None:
-    """Entry point of the ``auvplan`` script and of ``python -m auvplan``."""
+    """Entry point of the ``auvplan`` script and of ``python -m auvplan``.
+
+    A terminal or log whose encoding cannot show a character of a message or table ('·', '°', '×', 'Δ' in a latin-1 or
+    ASCII locale) gets a '?' for it: printing never fails, so a command that wrote its outputs never exits 1 over its summary."""
+    for stream in (sys.stdout, sys.stderr):
+        if hasattr(stream, "reconfigure"):
+            stream.reconfigure(errors="replace")
     app(prog_name="auvplan")
 

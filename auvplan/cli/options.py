@@ -96,10 +96,12 @@ def land_value_option(text: str) -> float | None:
 
 
 def seeds_option(text: str) -> list[int]:
-    """``--seeds 0,1,2`` as a list of ints."""
-    from auvplan.errors import ConfigError
+    """``--seeds 0,1,2`` as a list of ints, each in 0 … 2**32-1."""
+    from auvplan.errors import ConfigError, brief
+    from auvplan.schema import check_number
 
     try:
-        return [int(part) for part in text.split(",")]
+        seeds = [int(part) for part in text.split(",")]
     except ValueError:
-        raise ConfigError(f"--seeds must be comma-separated integers (e.g. 0,1,2), got '{text}'") from None
+        raise ConfigError(f"--seeds must be comma-separated integers (e.g. 0,1,2), got '{brief(text)}'") from None
+    return [check_number(seed, "--seeds") for seed in seeds]

@@ -16,11 +16,13 @@ from typing import ClassVar
 import numpy as np
 
 from auvplan import choices
+from auvplan.contracts import JITTER_MAX, OBS_ERROR_RANGE
 from auvplan.da.letkf import letkf_analysis
 from auvplan.da.localize import Taper
 from auvplan.da.observe import ObsModel
 from auvplan.da.particle import RESAMPLERS, lpf_analysis, pf_analysis
 from auvplan.errors import ConfigError
+from auvplan.schema import number_problems
 
 
 @dataclass(frozen=True)
@@ -39,7 +41,7 @@ class Filter:
     def problems(self) -> list[str]:
         """One message per invalid parameter, each starting with its key."""
         wrong = [] if np.isfinite(self.rtps) and 0 <= self.rtps <= 1 else [f"rtps: must be between 0 and 1, got {self.rtps}"]
-        return _positive(self, "obs_error") + wrong
+        return number_problems(self.obs_error, "obs_error", *OBS_ERROR_RANGE) + wrong
 
     def radii(self) -> tuple[float, float] | None:
         """Horizontal (km) and vertical (m) localisation radii, or None for a global filter."""
@@ -70,7 +72,7 @@ class ParticleFilter(Filter):
 
     def problems(self) -> list[str]:
         wrong = [] if self.resampling in RESAMPLERS else [f"resampling: must be one of {', '.join(RESAMPLERS)}, got '{self.resampling}'"]
-        return super().problems() + _non_negative(self, "jitter") + wrong
+        return super().problems() + number_problems(self.jitter, "jitter", 0.0, JITTER_MAX) + wrong
 
     def analyse(self, X, HX, y, taper, rng, client=None):
         return pf_analysis(X, HX, y, self.variances(y.size), rng, self.resampling, self.jitter)
@@ -98,7 +100,7 @@ class LocalParticleFilter(LocalFilter):
     jitter: float = 0.1
 
     def problems(self) -> list[str]:
-        return super().problems() + _non_negative(self, "jitter")
+        return super().problems() + number_problems(self.jitter, "jitter", 0.0, JITTER_MAX)
 
     def analyse(self, X, HX, y, taper, rng, client=None):
         analysis, local = lpf_analysis(X, HX, y, self.variances(y.size), taper, rng, self.jitter, client)
@@ -143,8 +145,3 @@ def make_filter(name: str, where: str = "method", **options) -> Filter:
 def _positive(config, key: str) -> list[str]:
     value = getattr(config, key)
     return [] if np.isfinite(value) and value > 0 else [f"{key}: must be a positive number, got {value}"]
-
-
-def _non_negative(config, key: str) -> list[str]:
-    value = getattr(config, key)
-    return [] if np.isfinite(value) and value >= 0 else [f"{key}: must be a non-negative number, got {value}"]

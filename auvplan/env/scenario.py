@@ -17,7 +17,7 @@ from auvplan.choices import EDGES, INFO_REWARDS
 from auvplan.da.observe import Sensor
 from auvplan.env.grid import FieldGrid
 from auvplan.errors import ConfigError
-from auvplan.schema import from_dict, load_yaml
+from auvplan.schema import MAGNITUDE, from_dict, load_yaml, number_problems
 
 Point = tuple[float, float, float]
 Bounds = tuple[float, float]
@@ -89,6 +89,7 @@ class Rewards:
             self.sampling_weights()
         except ValueError as err:
             found.append(f"sampling: '{self.sampling}': {err}")
+        found += number_problems(self.k_collab, "k_collab") + number_problems(self.penalty, "penalty")
         if self.info_scale is not None and not self.info_scale > 0:
             found.append(f"info_scale: must be positive, got {self.info_scale}")
         if self.info_score not in INFO_REWARDS:
@@ -105,7 +106,10 @@ class Rewards:
             if len(words) == 1 and words[0] in weights:
                 weights[words[0]] += 1.0
             elif len(words) == 2 and words[1] in weights:
-                weights[words[1]] += float(words[0])
+                weight = float(words[0])
+                if number_problems(weight, "weight", 0.0):
+                    raise ValueError(f"the weight {words[0]} of {words[1]} must be a finite number from 0 to {MAGNITUDE:g}")
+                weights[words[1]] += weight
             else:
                 names = "|".join(weights)
                 raise ValueError(f"'{term.strip()}' is not one of {names} or 'WEIGHT {names}'")

@@ -32,11 +32,17 @@ def frame_times(start: np.datetime64, n_frames: int, interval: pd.Timedelta) -> 
 
 
 def parse_interval(text: str) -> pd.Timedelta:
-    """``"6h"``, ``"30min"``, ``"1D"`` → Timedelta; a :class:`ConfigError` otherwise."""
+    """``"6h"``, ``"30min"``, ``"1D"`` → Timedelta; a :class:`ConfigError` otherwise, also for a number without a unit
+    (pandas would read ``"6"`` as 6 nanoseconds)."""
     try:
-        return pd.Timedelta(text)
-    except (ValueError, TypeError) as err:
+        interval = pd.Timedelta(text)
+    except (ValueError, TypeError, OverflowError) as err:
         raise ConfigError(f"interval: cannot read '{text}' as a duration (e.g. 6h, 90min, 1D)") from err
+    if pd.isna(interval):
+        raise ConfigError(f"interval: '{text}' is not a duration (e.g. 6h, 90min, 1D)")
+    if not any(c.isalpha() for c in str(text)):
+        raise ConfigError(f"interval: '{text}' has no unit; give one, e.g. {text}h, {text}min or {text}D")
+    return interval
 
 
 def _seconds(times: np.ndarray) -> np.ndarray:

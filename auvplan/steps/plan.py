@@ -16,6 +16,7 @@ differ from its course over ground).
 
 from __future__ import annotations
 
+import contextlib
 import json
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -31,7 +32,7 @@ from auvplan.da.observe import Sensor
 from auvplan.env import FleetEnv, Scenario, rewards
 from auvplan.errors import ConfigError, InputError
 from auvplan.loaders import load_field
-from auvplan.ocean.ingest import align_longitudes, load_temperature, open_dataset
+from auvplan.ocean.ingest import align_longitudes, load_temperature, open_dataset, read_errors
 from auvplan.planners import Choice, Rollout, choose, rollout
 from auvplan.planners.metrics import path_metrics
 from auvplan.schema import plain, validated
@@ -88,9 +89,11 @@ def roll_out(field: xr.Dataset, scenario: Scenario, choice: Choice, truth: xr.Da
     dataset, or None for the forecast field) gives ``temp_obs``, as the scenario's sensor measures it.
     """
     env = FleetEnv(field, scenario, n_envs=1, seed=seed)
-    truth_temp = _truth_covering(field, truth, truth_source) if truth is not None else None
-    result = rollout(env, choice.build(env, seed, device))
-    paths = paths_dataset(result, env, field, truth_temp if truth_temp is not None else field.temp, scenario.sensor, np.random.default_rng(seed + 1))
+    with read_errors(truth_source) if truth is not None else contextlib.nullcontext():  # (the truth is read lazily, as it is sampled)
+        truth_temp = _truth_covering(field, truth, truth_source) if truth is not None else None
+        result = rollout(env, choice.build(env, seed, device))
+        paths = paths_dataset(result, env, field, truth_temp if truth_temp is not None else field.temp, scenario.sensor,
+                              np.random.default_rng(seed + 1))
     paths.attrs.update(
         planner=choice.label, scenario=scenario.name, obs_source=FORECAST_SOURCE if truth is None else "truth",
         scenario_json=json.dumps(plain(asdict(scenario))), run_seed=seed if choice.run_seed is None else choice.run_seed,

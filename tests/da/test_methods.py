@@ -49,7 +49,7 @@ def test_make_filter_takes_the_options_each_filter_has_and_refuses_the_others():
 def test_problems_name_their_key():
     assert Letkf(inflation=0.5).problems() == ["inflation: must be >= 1, got 0.5"]
     assert LocalParticleFilter(localization_km=0.0, jitter=-1.0).problems() == ["localization_km: must be a positive number, got 0.0",
-                                                                                 "jitter: must be a non-negative number, got -1.0"]
+                                                                                 "jitter: must be a finite number from 0 to 10, got -1.0"]
     assert ParticleFilter(obs_error=float("nan"), resampling="lottery").problems()[0].startswith("obs_error: ")
     assert ParticleFilter(resampling="lottery").problems()[0].startswith("resampling: must be one of systematic")
     assert all(not cls().problems() for cls in FILTERS.values())
