@@ -34,6 +34,7 @@ def load_field(path: str | Path) -> xr.Dataset:
     return field_from(ingest.open_dataset(path), path)
 
 
+@ingest.reads
 def field_from(ds: xr.Dataset, path: str | Path) -> xr.Dataset:
     """A validated field (its layout, then the values of its water cells) in memory; ``ds`` itself is not loaded."""
     loaded = validate_field(ds, path).compute()
@@ -53,6 +54,7 @@ def load_prior(path: Path, members: int | None, rng: np.random.Generator, chunks
     return prior if chunks is None else prior.chunk({d: chunks.get(d, -1) for d in CHUNK_DIMS})
 
 
+@ingest.reads
 def prior_from(ds: xr.Dataset, path: str | Path, members: int | None, rng: np.random.Generator, file: Path | None = None,
                temp_range: tuple[float, float] = TEMP_RANGE) -> xr.Dataset:
     """:func:`load_prior` of an opened dataset: dask-backed (in its own blocks) when its temperature is, else in memory.
@@ -65,8 +67,25 @@ def prior_from(ds: xr.Dataset, path: str | Path, members: int | None, rng: np.ra
     name = ingest.find_variable(ds, "temp", path)
     if any(d in ds.dims for d in MEMBER_DIMS):  # (a single forecast was checked as it was decoded)
         ingest.check_plausible(prior["temp"].data, path, name, temp_range)
+        check_same_water(prior["temp"].data, path, name)
     prior["temp"].attrs.update(units="degC", standard_name=ingest.temperature_standard_name(ds[name].attrs, name))
     return prior
+
+
+def check_same_water(temp, path: str | Path, name: str) -> None:
+    """Refuse members ``(member, time, depth, lat, lon)`` (numpy or dask) whose NaN cells differ: a cell is land when
+    it is NaN in every member and frame, and a NaN in some of them only (a failed member run) would silently make it
+    land for the whole window, or give NaN gains and analyses."""
+    missing = ~np.isfinite(temp)
+    per_cell = np.asarray(missing.sum(axis=(0, 1)))
+    total = temp.shape[0] * temp.shape[1]
+    mixed = int(((per_cell > 0) & (per_cell < total)).sum())
+    if mixed:
+        per_member = np.asarray(missing.sum(axis=(1, 2, 3, 4)))
+        worst = np.flatnonzero(per_member > per_member.min())[:5].tolist()
+        where = f" (most in member{'s' if len(worst) > 1 else ''} {', '.join(map(str, worst))}: a failed member run?)" if worst else ""
+        raise InputError(f"{path}: '{name}' is NaN in some members or frames but not in others at {mixed:,} water cells{where}; "
+                         "remove or fill those members")
 
 
 def _prior(ds: xr.Dataset, path: str | Path, members: int | None, rng: np.random.Generator, file: Path | None,
@@ -155,6 +174,7 @@ def load_observations(path: Path, truth: xr.DataArray | None, sensor: Sensor, rn
     return observations_from(ingest.open_dataset(path), path, truth, sensor, rng, temp_range)
 
 
+@ingest.reads
 def observations_from(paths: xr.Dataset, path: str | Path, truth: xr.DataArray | None, sensor: Sensor, rng: np.random.Generator,
                       temp_range: tuple[float, float] = TEMP_RANGE) -> tuple[Observations, dict]:
     """:func:`load_observations` of an opened paths dataset (``path``: its source, named in messages); one of
@@ -191,6 +211,7 @@ def truth_on(prior: xr.Dataset, path: Path, temp_range: tuple[float, float] = TE
     return truth_from(prior, ingest.open_dataset(path), path, temp_range)
 
 
+@ingest.reads
 def truth_from(prior: xr.Dataset, ds: xr.Dataset, path: str | Path, temp_range: tuple[float, float] = TEMP_RANGE) -> xr.DataArray:
     """:func:`truth_on` of an opened truth dataset (``path``: its source, named in messages; plausible within ``temp_range``)."""
     truth = ingest.align_longitudes(ingest.load_temperature(ds, path, land_value=None, temp_range=temp_range), prior.lon.values)

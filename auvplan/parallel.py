@@ -81,6 +81,7 @@ def cluster(scheduler: str | None = None, workers: int | None = None, memory_lim
         raise ConfigError(f"--{'scheduler' if scheduler else 'workers'} needs dask.distributed: {INSTALL_HINT}") from None
     import dask
 
+    _check_memory_limit(memory_limit)
     with contextlib.ExitStack() as stack:
         stack.enter_context(_quiet("distributed"))
         # task-based rechunking: the field's rechunks are small and many, and the peer-to-peer
@@ -93,8 +94,9 @@ def cluster(scheduler: str | None = None, workers: int | None = None, memory_lim
         else:
             try:
                 client = stack.enter_context(Client(scheduler, timeout="10s"))
-            except OSError as err:
-                raise ConfigError(f"--scheduler {scheduler}: cannot connect ({first_line(err)})") from None
+            except (OSError, ValueError, TypeError) as err:  # (ValueError, TypeError: an address dask cannot parse)
+                raise ConfigError(f"--scheduler {scheduler}: cannot connect ({first_line(err)}); give an address such as "
+                                  "tcp://host:8786") from None
         try:
             yield client
         except KilledWorker as err:
@@ -102,6 +104,20 @@ def cluster(scheduler: str | None = None, workers: int | None = None, memory_lim
                 f"dask workers died {err.allowed_failures + 1} times running one task (out of memory?); give them more "
                 "memory (--worker-memory) or use smaller --chunks"
             ) from None
+
+
+def _check_memory_limit(text: str | None) -> None:
+    """Refuse a ``--worker-memory`` that is not a positive size (``2GB``, ``512MiB``) before any worker starts."""
+    if text is None or text == "auto":
+        return
+    from dask.utils import parse_bytes
+
+    try:
+        size = parse_bytes(text)
+    except (ValueError, TypeError, OverflowError):
+        size = None
+    if size is None or size <= 0:
+        raise ConfigError(f"--worker-memory must be a positive size such as 2GB or 512MiB (or auto), got '{text}'")
 
 
 @contextlib.contextmanager

@@ -17,6 +17,12 @@ def mean_ci(values) -> tuple[float, float]:
     return float(values.mean()), float(half)
 
 
+def gain_percent(score: float, reference: float) -> float:
+    """The RMSE gain of ``score`` over ``reference``, % (``100 · (1 − score / reference)``); NaN when the reference is 0
+    (a prior that is already the truth: there is nothing to improve)."""
+    return 100 * (1 - score / reference) if reference > 0 else float("nan")
+
+
 def paired_gains(scores, reference) -> tuple[float, float]:
     """The RMSE gain of ``scores`` over ``reference`` against the same truths, % (``100 · (1 − score / reference)`` per
     truth): its mean and 95 % CI half-width (:func:`mean_ci`), paired by truth."""

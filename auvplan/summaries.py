@@ -26,7 +26,7 @@ def assimilation_table(records, method: str) -> Table:
     """Prior against analysis RMSE per path set (:class:`~auvplan.contracts.ScoredPaths` records), with the improvement over
     the first set (Table 3 layout); with twin scores (``assimilate --twins``), each set's mean RMSE over the twin truths and
     its gain over the first set's ± 95 % CI."""
-    from auvplan.stats import paired_gains  # scipy: imported when a table is drawn
+    from auvplan.stats import gain_percent, paired_gains  # scipy: imported when a table is drawn
 
     first_twins = records[0].twin_scores
     title = f"RMSE against the truth ({method}; per layer over all analysis steps, averaged over layers)"
@@ -43,8 +43,8 @@ def assimilation_table(records, method: str) -> Table:
         if item.score is None:
             cells = ["—"] * 4
         else:
-            versus_first = "—" if item is records[0] else f"{100 * (1 - item.score / first):+.1f} %"
-            cells = [f"{item.score_prior:.4f}", f"{item.score:.4f}", f"{100 * (1 - item.score / item.score_prior):+.1f} %", versus_first]
+            versus_first = "—" if item is records[0] else f"{gain_percent(item.score, first):+.1f} %"
+            cells = [f"{item.score_prior:.4f}", f"{item.score:.4f}", f"{gain_percent(item.score, item.score_prior):+.1f} %", versus_first]
         if item.twin_scores is not None:
             gain, half = paired_gains(item.twin_scores, first_twins)
             cells += [f"{sum(item.twin_scores) / len(item.twin_scores):.4f}", "—" if item is records[0] else f"{gain:+.1f} ± {half:.1f} %"]
@@ -82,7 +82,10 @@ def _summary(var) -> tuple[str, list[str], int, int]:
 
     kind = var.dtype.kind
     if kind in "fiu":
-        low, mean, high, finite, size = _stats(var)
+        try:
+            low, mean, high, finite, size = _stats(var)
+        except _Ragged:  # a NetCDF-4 variable-length (VLEN) variable: xarray gives its base type, each value is an array
+            return str(var.attrs.get("units", "")), ["(variable-length)", "", ""], 0, max(int(var.size), 1)
         return str(var.attrs.get("units", "")), [f"{v:.3g}" for v in (low, mean, high)], finite, size
     if kind == "M":  # NaT → NaN; ns since the epoch, summarised as numbers, shown as stamps
         low, mean, high, finite, size = _stats(var.astype("datetime64[ns]").astype(np.int64).where(var.notnull()))
@@ -92,6 +95,10 @@ def _summary(var) -> tuple[str, list[str], int, int]:
         low, mean, high, finite, size = _stats(var.astype("timedelta64[ns]").astype(np.int64).where(var.notnull()) / 3.6e12)
         return "h", [f"{v:.3g}" for v in (low, mean, high)], finite, size
     return str(var.attrs.get("units", "")), ["", "", ""], 0, max(int(var.size), 1)
+
+
+class _Ragged(Exception):
+    """A variable whose values are arrays of their own (NetCDF-4 VLEN), not numbers."""
 
 
 BLOCK_VALUES = 1 << 20  # values read at a time by :func:`_stats`: a variable of any size is summarised in bounded memory
@@ -108,7 +115,10 @@ def _stats(var) -> tuple[float, float, float, int, int]:
     lead = next((k for k in range(var.ndim) if int(np.prod(var.shape[k:])) <= BLOCK_VALUES), max(var.ndim - 1, 0))
     low, high, total, finite = np.inf, -np.inf, 0.0, 0
     for index in np.ndindex(*var.shape[:lead]):
-        block = np.asarray(var[index].values, dtype=float)
+        block = np.asarray(var[index].values)
+        if block.dtype.kind == "O":
+            raise _Ragged
+        block = block.astype(float)
         good = block[np.isfinite(block)]
         if good.size:
             low, high, total, finite = min(low, good.min()), max(high, good.max()), total + good.sum(), finite + good.size

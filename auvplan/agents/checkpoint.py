@@ -176,7 +176,7 @@ def save(path: Path, payload: dict) -> Path:
     try:
         with files.atomic_path(path) as tmp:
             torch.save({"format": FORMAT, **payload}, tmp)
-    except (OSError, RuntimeError) as err:  # torch reports a full disk as RuntimeError
+    except RuntimeError as err:  # torch reports a full disk as RuntimeError (an OSError: atomic_path's OutputError)
         raise OutputError(f"{path}: cannot write the checkpoint ({files.reason(err)})") from err
     return path
 
@@ -189,6 +189,7 @@ def load(path: str | Path, device: torch.device | str = "cpu") -> Checkpoint:
     trainer = payload.get("trainer")
     if not isinstance(trainer, dict) or not isinstance(trainer.get("online"), dict):
         raise InputError(f"{path}: damaged checkpoint: trainer: expected a mapping holding the 'online' weights")
+    _check_finite(trainer["online"], path)
     record = _record(payload, path)
     _check_size(record, path)
     return Checkpoint(path, record, trainer)
@@ -216,6 +217,14 @@ def _payload(path: Path, device) -> dict:
     if missing:
         raise InputError(f"{path}: damaged checkpoint: {', '.join(missing)} missing")
     return payload
+
+
+def _check_finite(weights: dict, path: Path) -> None:
+    """Refuse weights holding NaN or ±inf (a diverged run): the policy would score every action NaN and always take action 0."""
+    for name, tensor in weights.items():
+        if isinstance(tensor, torch.Tensor) and tensor.is_floating_point() and not bool(torch.isfinite(tensor).all()):
+            raise InputError(f"{path}: damaged checkpoint: the weights trainer.online.{name} hold NaN or infinite values "
+                             "(a diverged training run?); use an earlier checkpoint")
 
 
 def _check_archive(path: Path, size: int) -> None:

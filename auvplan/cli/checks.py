@@ -65,10 +65,11 @@ def scenario(
 @handle_errors
 def info(path: Annotated[Path, typer.Argument(help="A NetCDF file written by auvplan (or any NetCDF).")]) -> None:
     """Summarise a NetCDF file: dimensions and the range of every variable."""
-    from auvplan.ocean.ingest import open_dataset
+    from auvplan.ocean.ingest import open_dataset, read_errors
     from auvplan.summaries import field_table
 
-    table = field_table(open_dataset(path, check_size=False), path)  # read block by block, however much a file declares
+    with read_errors(path):
+        table = field_table(open_dataset(path, check_size=False), path)  # read block by block, however much a file declares
     # outside a terminal (a pipe, a log) as wide as the table needs: nothing cut at the 80 columns rich assumes there
     if console.is_terminal:
         console.print(table)  # the terminal's width; a cell too wide wraps (field_table folds, never cuts)

@@ -11,6 +11,8 @@ naming the file and the variable.
 from __future__ import annotations
 
 import contextlib
+import functools
+import inspect
 import logging
 import warnings
 from pathlib import Path
@@ -18,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from auvplan import files
 from auvplan.contracts import TEMP_RANGE, check_temperature_range
 from auvplan.errors import InputError, brief, first_line
 from auvplan.geo import wrap_longitude
@@ -213,6 +216,40 @@ def _file_chunks(ds: xr.Dataset, chunks: dict) -> dict:
     return {dim: chunks[role] for dim in ds.dims if (role := _axis_role(ds, str(dim))) in chunks}
 
 
+@contextlib.contextmanager
+def read_errors(path: str | Path):
+    """The one reader wrapper: a read of ``path`` that fails in the block (an I/O error, a damaged HDF chunk, a file
+    another program is writing in place; OSError, or netCDF4's RuntimeError "NetCDF: …") is the input's one-line
+    :class:`InputError`. Files open lazily, so the failure comes where the values are first used."""
+    try:
+        yield
+    except OSError as err:
+        raise InputError(f"{path}: cannot be read ({err.strerror or first_line(err)}); the file is damaged, or another "
+                         "program is writing it") from err
+    except RuntimeError as err:
+        if not _is_read_error(err):
+            raise
+        raise InputError(f"{path}: cannot be read ({first_line(err)}); the file is damaged, or another program is writing it") from err
+
+
+def _is_read_error(err: RuntimeError) -> bool:
+    """Whether a RuntimeError is the NetCDF/HDF library's failure to read (not a bug of auvplan's)."""
+    text = str(err)
+    return text.startswith("NetCDF:") or "HDF" in text
+
+
+def reads(function):
+    """Decorator: a failed read inside ``function`` is :func:`read_errors` of its ``path`` argument (a file, or a role)."""
+    signature = inspect.signature(function)
+
+    @functools.wraps(function)
+    def wrapper(*args, **kwargs):
+        with read_errors(signature.bind_partial(*args, **kwargs).arguments.get("path", "input")):
+            return function(*args, **kwargs)
+
+    return wrapper
+
+
 def _existing(path: str | Path) -> Path:
     path = Path(path)
     try:
@@ -223,6 +260,8 @@ def _existing(path: str | Path) -> Path:
         raise InputError(f"{str(path)[:120]}: cannot be read ({err.strerror or first_line(err)})") from None
     if path.is_dir() and not is_zarr(path):
         raise InputError(f"{path}: is a folder, expected a NetCDF file (or a Zarr store)")
+    if (kind := files.special_kind(path)) is not None:  # reading a FIFO would wait for ever
+        raise InputError(f"{path}: is {kind}, not a regular file; give a NetCDF file")
     return path
 
 
@@ -397,6 +436,10 @@ def _coordinate(ds: xr.Dataset, dim: str, role: str, name: str, path: Path) -> n
     values = ds[dim].values
     if role == "time":
         if not np.issubdtype(values.dtype, np.datetime64):
+            calendar = ds[dim].encoding.get("calendar", ds[dim].attrs.get("calendar"))
+            if values.dtype == object and calendar is not None:  # decoded to cftime dates: a model calendar
+                raise InputError(f"{path}: time coordinate '{dim}' is in the '{calendar}' calendar, whose dates are not real ones; "
+                                 "convert it to the standard calendar first (e.g. cdo setcalendar,standard)")
             raise InputError(f"{path}: time coordinate '{dim}' has no CF units ('... since ...')")
     elif not np.all(np.isfinite(values)):
         raise InputError(f"{path}: coordinate '{dim}' has missing values")

@@ -16,6 +16,7 @@ from auvplan.geo import wrap_longitude
 from auvplan.loaders import load_prior, observations_from, truth_from, truth_on
 from auvplan.ocean import ingest
 from auvplan.schema import validated
+from auvplan.stats import gain_percent
 
 
 @dataclass
@@ -76,8 +77,9 @@ def run(
             check_twins(twins, prior.sizes["member"], prior_path)
         check_twins_world(twins, truth_path)
         truth = truth_on(prior, truth_path, temp_range) if truth_path is not None else None
-        dataset, scored = assimilated(prior, truth, [(str(path), ingest.open_dataset(path)) for path in sources], options, on_frame, client,
-                                      held_out)
+        with ingest.read_errors(prior_path):  # (a prior read in --chunks is read as the filter reaches its frames)
+            dataset, scored = assimilated(prior, truth, [(str(path), ingest.open_dataset(path)) for path in sources], options, on_frame,
+                                          client, held_out)
         dataset.attrs.update(files.provenance("assimilate", options.provenance(prior.sizes["member"], chunks), inputs))
         files.write_netcdf(dataset, output)  # (in the encoding analysis_dataset gave it)
         return scored
@@ -115,12 +117,14 @@ def assimilated(prior: xr.Dataset, truth: xr.DataArray | None, path_sets: list[t
 
 def analyse(prior: xr.Dataset, truth: xr.DataArray | None, path_sets: list[tuple[str, xr.Dataset]], options: Options,
             on_frame=None, client=None) -> tuple[xr.Dataset, list[Scored]]:
-    """Assimilate each path set into the prior and score it against ``truth`` (:func:`assimilated` without the twins)."""
-    scored, frames = [], prior.sizes["time"]
-    for n, (source, paths) in enumerate(path_sets):
+    """Assimilate each path set into the prior and score it against ``truth`` (:func:`assimilated` without the twins); every
+    path set is read and checked before any is assimilated."""
+    scored, frames, sampled = [], prior.sizes["time"], []
+    for source, paths in path_sets:
         window_rng = np.random.default_rng(options.seed)  # every path set meets the same random numbers
         obs, meta = observations_from(paths, source, truth, options.settings.sensor, window_rng, options.temp_range)
-        obs = replace(obs, lon=wrap_longitude(obs.lon, prior.lon.values))  # the prior's convention (−180…180 or 0–360)
+        sampled.append((source, replace(obs, lon=wrap_longitude(obs.lon, prior.lon.values)), meta, window_rng))  # (the prior's lon)
+    for n, (source, obs, meta, window_rng) in enumerate(sampled):
         progress = None if on_frame is None else lambda k, n=n: on_frame(n * frames + k + 1, len(path_sets) * frames)
         result = run_window(prior, obs, options.settings, window_rng, progress, client=client)
         scores = (score(result.prior_mean, truth.values), score(result.mean, truth.values)) if truth is not None else (None, None)
@@ -217,7 +221,7 @@ def analysis_dataset(prior: xr.Dataset, scored: Scored, truth: xr.DataArray | No
             attrs[f"rmse_over_spread_{name}"] = rmse_over_spread(mean, spreads[name], truth.values)
         record = scored.record
         attrs |= {"score_prior_degC": record.score_prior, "score_analysis_degC": record.score,
-                  "improvement_percent": 100 * (1 - record.score / record.score_prior)}
+                  "improvement_percent": gain_percent(record.score, record.score_prior)}
     # float32, one chunk per frame, uncompressed: written at memory speed, read a frame at a time
     frame = {"dtype": "float32", "chunksizes": (1, *result.mean.shape[1:])}
     return files.with_encoding(xr.Dataset(data, coords=coords, attrs=attrs), dict.fromkeys(("temp_mean", "temp_spread", "temp_prior_mean"), frame))

@@ -120,7 +120,8 @@ def _prep(forecasts: list[Path], flows: list[Path], output: Path, options: PrepO
     flow_ds = ingest.open_many(flows, None if chunks is None else {"time": 1}) if flows else None
     members = None if ensemble is None else ensemble_temperature(ingest.open_dataset(ensemble), str(ensemble), Path(ensemble))
     sources = (str(forecasts[0]), str((flows or forecasts)[0]), str(ensemble))
-    field = build(forecast_ds, flow_ds, members, options, chunks, sources)
+    with ingest.read_errors(" or ".join(dict.fromkeys(map(str, forecasts + flows)))):  # (the forecast's or the currents' values)
+        field = build(forecast_ds, flow_ds, members, options, chunks, sources)
     inputs = _roles("forecast", forecasts) | _roles("currents", flows) | ({"ensemble": Path(ensemble)} if ensemble is not None else {})
     field.attrs.update(files.provenance("prep", asdict(options) | {"chunks": chunks}, inputs))
     files.write_netcdf(field, output)  # (in the encoding build gave it)

@@ -11,6 +11,7 @@ reading computed from ours, and the paper's values.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import re
 import tempfile
@@ -96,6 +97,8 @@ def collect(folders: list[Path]) -> Collection:
         found.runs += [_run_of(log) for log in logs]
         found.cycles += [(path, _cycle_rows(path)) for path in ([] if folder.is_file() else sorted(folder.rglob("cycles.csv")))]
         for nc in netcdf:
+            if (kind := files.special_kind(nc)) is not None:  # opening a FIFO would wait for ever
+                raise InputError(f"{nc}: is {kind}, not a regular file; move it out of the folder")
             try:
                 with xr.open_dataset(nc) as ds:
                     attrs, kind = dict(ds.attrs), ds.attrs.get("auvplan_format", ds.attrs.get("featureType"))
@@ -118,9 +121,9 @@ def collect(folders: list[Path]) -> Collection:
 def _cycle_rows(path: Path) -> list[CycleWindow]:
     """The rows of a cycles.csv; one that is not auvplan cycle's is refused in one line."""
     try:
-        with open(path, newline="") as handle:
-            return [CycleWindow(int(row["cycle"]), row["strategy"], int(row["seed"]) if row.get("seed") else None,
-                                float(row["rmse_forecast"]), float(row["rmse_analysis"])) for row in csv.DictReader(handle)]
+        return [CycleWindow(int(row["cycle"]), row["strategy"], int(row["seed"]) if row.get("seed") else None,
+                            float(row["rmse_forecast"]), float(row["rmse_analysis"]))
+                for row in csv.DictReader(io.StringIO(_side_text(path, "a cycles.csv", "strict"), newline=""))]
     except (KeyError, TypeError, ValueError, UnicodeDecodeError) as err:
         raise InputError(f"{path}: not a cycles.csv of auvplan cycle ({brief(err)})") from None
 
@@ -132,6 +135,18 @@ def cycle_table(rows: list[CycleWindow]) -> str:
         gain = "—" if np.isnan(row["gain_over_random_percent"]) else _fmt(row["gain_over_random_percent"], row["gain_ci"], digits=1) + " %"
         lines.append(f"| {row['cycle'] + 1} | {row['strategy']} | {row['seeds']} | {_fmt(row['rmse_analysis'], row['rmse_ci'])} | {gain} |")
     return "\n".join(lines)
+
+
+def _side_text(path: Path, what: str, errors: str = "replace") -> str:
+    """The text of a side file the report reads (a run's log or run.json, a metrics file, a cycles.csv); one that is a
+    folder, a FIFO or a device, or that cannot be read, is an :class:`InputError` (``errors``: of the UTF-8 decoding)."""
+    kind = "a folder" if path.is_dir() else files.special_kind(path)
+    if kind is not None:
+        raise InputError(f"{path}: is {kind}, expected {what}; move it out of the folder")
+    try:
+        return path.read_bytes().decode("utf-8", errors)
+    except OSError as err:
+        raise InputError(f"{path}: cannot be read ({files.reason(err)})") from None
 
 
 def _json(path: Path, text: str, what: str) -> object:
@@ -147,7 +162,7 @@ def _run_of(log: Path) -> dict:
     meta_path = log.parent / "run.json"
     meta = {"agent": log.parent.name, "scenario": "?", "seed": 0}
     if meta_path.exists():
-        stored = _json(meta_path, meta_path.read_text(errors="replace"), "run.json")
+        stored = _json(meta_path, _side_text(meta_path, "a run record"), "run.json")
         if not isinstance(stored, dict) or not all(isinstance(stored.get(k, ""), str) for k in ("agent", "scenario")) \
                 or not isinstance(stored.get("seed", 0), int):
             raise InputError(f"{meta_path}: not a run record (expected an object with text agent and scenario and an integer seed)")
@@ -158,11 +173,10 @@ def _run_of(log: Path) -> dict:
 def _rewards(log: Path) -> np.ndarray:
     """The ``fleet_reward`` column of a train_log.csv, as numbers (refused, naming the file and row, when it is not)."""
     try:
-        with log.open(newline="", encoding="utf-8") as handle:
-            reader = csv.DictReader(handle)
-            if "fleet_reward" not in (reader.fieldnames or []):
-                raise InputError(f"{log}: has no fleet_reward column; not a training log of auvplan")
-            return np.array([_number(row["fleet_reward"], log, i) for i, row in enumerate(reader)], dtype=float)
+        reader = csv.DictReader(io.StringIO(_side_text(log, "a training log", "strict"), newline=""))
+        if "fleet_reward" not in (reader.fieldnames or []):
+            raise InputError(f"{log}: has no fleet_reward column; not a training log of auvplan")
+        return np.array([_number(row["fleet_reward"], log, i) for i, row in enumerate(reader)], dtype=float)
     except (UnicodeDecodeError, csv.Error) as err:
         raise InputError(f"{log}: not a training log (not CSV text: {type(err).__name__})") from None
 
@@ -176,7 +190,7 @@ def _number(text, log: Path, row: int) -> float:
 
 def _fleet_metrics(path: Path) -> dict:
     """The fleet's metrics of a PATHS.metrics.json (numbers or null by metric name)."""
-    data = _json(path, path.read_text(errors="replace"), "the metrics file")
+    data = _json(path, _side_text(path, "a metrics file"), "the metrics file")
     fleet = data.get("metrics", {}).get("fleet") if isinstance(data, dict) and isinstance(data.get("metrics"), dict) else None
     if not isinstance(fleet, dict) or not all(isinstance(fleet.get(key), int | float | None) for key in METRICS):
         raise InputError(f"{path}: not a metrics file of auvplan plan (expected metrics.fleet with {', '.join(METRICS)})")

@@ -71,7 +71,7 @@ def test_save_is_atomic_and_replaces_an_old_checkpoint(tmp_path, saved):
 
 
 def test_save_into_a_missing_folder_is_an_output_error(tmp_path):
-    with pytest.raises(OutputError, match="cannot write the checkpoint"):
+    with pytest.raises(OutputError, match=r"checkpoint.pt: cannot write \(No such file or directory\)"):
         checkpoint.save(tmp_path / "missing" / "checkpoint.pt", payload())
 
 
