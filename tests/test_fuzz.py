@@ -2,7 +2,8 @@
 exit 2 with one 'error:' line — never a traceback, never an internal error (exit 1).
 
 Hypothesis draws the inputs: scenarios from a valid one with keys replaced by values of every type (extreme
-numbers, text, lists, mappings), keys repeated, unknown keys; NetCDF files with every dtype, packing
+numbers, text, lists, mappings), keys repeated, unknown keys; numbers typed into the YAML in every form YAML 1.1
+reads (hex, sexagesimal, 5,000 digits, .nan) and numeric options of every magnitude (issue 42); NetCDF files with every dtype, packing
 attribute, unit, coordinate order and value a reader may meet. Only the promise is asserted, not messages.
 """
 
@@ -88,6 +89,45 @@ def test_any_scenario_keeps_the_promise(small_field, text):
         path.write_text(text)
         kept_promise("scenario", path)
         kept_promise("scenario", path, "--field", small_field)
+
+
+# ---------------------------------------------------------------- YAML numbers and option magnitudes (issue 42)
+
+# numbers as a user types them into YAML: YAML 1.1's hex, octal, binary and sexagesimal forms, huge and tiny ones,
+# non-finite ones, integers beyond a float or beyond Python's 4,300-digit int()
+NUMBER_TEXTS = st.one_of(
+    st.sampled_from(["0x1F", "0o17", "017", "0b101", "1:30", "1:30.5", "-1:00", "1e400", "-1e400", "1.0e+308", "1.0e-300", ".inf",
+                     "-.inf", ".nan", "1_000", "+12", "-0", "9" * 400, "9" * 5000, "0.0", "1.5e+09"]),
+    st.integers(-10**40, 10**40).map(str), st.floats().map(repr))
+NUMBER_KEYS = ["step_hours", "steps", "vertical_cell_km", "start_jitter_km", "rewards: {k_collab", "rewards: {penalty", "rewards: {d_min_km",
+               "fleet: {speed_kmh", "fleet: {heading_deg"]
+
+
+@FUZZ
+@given(key=st.sampled_from(NUMBER_KEYS), number=NUMBER_TEXTS)
+def test_any_yaml_number_keeps_the_promise(small_field, key, number):
+    valid = {k: v for k, v in VALID.items() if not (key.startswith("fleet") and k == "fleet")}
+    line = f"{key}: {number}}}" if "{" in key else f"{key}: {number}"
+    if key.startswith("fleet"):
+        line = line[:-1] + f", starts: {VALID['fleet']['starts']}}}"
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "s.yaml"
+        path.write_text(yaml.safe_dump(valid) + line + "\n")
+        kept_promise("scenario", path, "--field", small_field)
+
+
+OPTION_VALUES = st.one_of(st.sampled_from(["inf", "-inf", "nan", "1e308", "-1e308", "1e-300", "0", "-1", str(2**32), str(2**64), str(2**70),
+                                           "1e9", "4294967295"]),
+                          st.floats(allow_nan=True, allow_infinity=True).map(repr), st.integers(-10**25, 10**25).map(str))
+
+
+@settings(deadline=None, max_examples=40, suppress_health_check=list(HealthCheck), derandomize=True)
+@given(option=st.sampled_from(["--obs-error", "--seed"]), value=OPTION_VALUES)
+def test_any_option_magnitude_keeps_the_promise(small_field, option, value):
+    with tempfile.TemporaryDirectory() as folder:
+        scenario = Path(folder) / "s.yaml"
+        scenario.write_text(yaml.safe_dump(VALID))
+        kept_promise("plan", "--field", small_field, "--scenario", scenario, "--planner", "random", "-o", Path(folder) / "p.nc", f"{option}={value}")
 
 
 # ---------------------------------------------------------------- NetCDF readers
