@@ -374,7 +374,10 @@ def atomic_path(path: Path) -> Iterator[Path]:
     the rename waits for the transaction's commit, with every other output of it.
     """
     path = Path(path)
-    handle, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
+    try:
+        handle, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
+    except OSError as err:
+        raise OutputError(f"{path}: cannot write ({reason(err)})") from err
     os.close(handle)
     tmp = Path(tmp_name)
     try:
