@@ -44,7 +44,7 @@ TWINS_FILE = "twins.nc"  # synth --twins: members held out of ensemble.nc, in it
 # knows better widens the range with --temp-range.
 TEMP_RANGE = (-5.0, 45.0)
 # an observation error (standard deviation, °C) a filter may assume: below, the analysis' inverse of R overflows
-# (letkf's SVD fails at 1e-300); above, no sample tells anything (plan's noise may also be 0: samples without noise)
+# (letkf's SVD fails at 1e-300); above, no sample tells anything
 OBS_ERROR_RANGE = (1e-3, 100.0)
 JITTER_MAX = 10.0  # pf/lpf regularisation noise, in prior spreads: beyond, the analysis is the noise
 

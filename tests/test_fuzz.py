@@ -122,7 +122,7 @@ OPTION_VALUES = st.one_of(st.sampled_from(["inf", "-inf", "nan", "1e308", "-1e30
 
 
 @settings(deadline=None, max_examples=40, suppress_health_check=list(HealthCheck), derandomize=True)
-@given(option=st.sampled_from(["--obs-error", "--seed"]), value=OPTION_VALUES)
+@given(option=st.sampled_from(["--sensor-noise", "--position-error-m", "--seed"]), value=OPTION_VALUES)
 def test_any_option_magnitude_keeps_the_promise(small_field, option, value):
     with tempfile.TemporaryDirectory() as folder:
         scenario = Path(folder) / "s.yaml"

@@ -258,10 +258,11 @@ def test_11_letkf_at_the_smallest_obs_error_runs(work):
     assert np.isfinite(xr.open_dataset(work / "a.nc").temp_mean).any()
 
 
-@pytest.mark.parametrize("value, words", [("1e308", "finite"), ("500", "to 100"), ("-1", "from 0")])
-def test_11_plan_obs_error_is_bounded(work, value, words):
+@pytest.mark.parametrize("value, words", [("1e308", ("--sensor-noise", "finite")), ("500", ("noise", "at most 5")),
+                                          ("-1", ("noise", "non-negative"))])
+def test_11_plan_sensor_noise_is_bounded(work, value, words):
     before = snapshot(work)
-    refused(invoke(*plan_args(work, work / "p.nc", "--obs-error", value)), work, before, "--obs-error", words)
+    refused(invoke(*plan_args(work, work / "p.nc", "--sensor-noise", value)), work, before, *words)
 
 
 @pytest.mark.parametrize("interval, words", [("6", "no unit"), ("nan", "not a duration")])

@@ -223,9 +223,10 @@ def layer_spread(spread: np.ndarray) -> np.ndarray:
 
 def rmse_over_spread(mean: np.ndarray, spread: np.ndarray, truth: np.ndarray) -> float:
     """Calibration over every water value: RMSE of ``mean`` against ``truth`` over the root mean variance ``spread``
-    (≈ 1 calibrated, > 1 over-confident); each ``(T, L, H, W)``."""
+    (≈ 1 calibrated, > 1 over-confident); each ``(T, L, H, W)``. NaN for an ensemble without spread (its members all alike)."""
     water = np.isfinite(mean) & np.isfinite(truth) & np.isfinite(spread)
-    return float(np.sqrt(np.mean((mean[water] - truth[water]) ** 2) / np.mean(spread[water] ** 2)))
+    variance = np.mean(spread[water] ** 2)
+    return float(np.sqrt(np.mean((mean[water] - truth[water]) ** 2) / variance)) if variance > 0 else float("nan")
 
 
 def score(mean: np.ndarray, truth: np.ndarray) -> float:
