@@ -10,6 +10,7 @@ in one piece, so the in-memory and the dask runs give the same numbers.
 from __future__ import annotations
 
 import contextlib
+import copy
 import logging
 from collections.abc import Callable, Iterator, Sequence
 
@@ -92,9 +93,12 @@ def cluster(scheduler: str | None = None, workers: int | None = None, memory_lim
                                  memory_limit=memory_limit or "auto")
             client = stack.enter_context(Client(stack.enter_context(local)))
         else:
+            saved = copy.deepcopy(dask.config.config)
             try:
                 client = stack.enter_context(Client(scheduler, timeout="10s"))
             except (OSError, ValueError, TypeError) as err:  # (ValueError, TypeError: an address dask cannot parse)
+                dask.config.config.clear()  # a Client that failed to start leaves itself as dask's default scheduler
+                dask.config.config.update(saved)
                 raise ConfigError(f"--scheduler {scheduler}: cannot connect ({first_line(err)}); give an address such as "
                                   "tcp://host:8786") from None
         try:

@@ -542,3 +542,11 @@ def test_29_a_compare_file_that_is_not_a_paths_file_is_refused_before_any_assimi
     before = snapshot(work)
     refused(invoke(*assimilate_args(work, work / "a.nc", "--compare", work / "field.nc")), work, before, "field.nc")
     assert windows == []
+
+
+def test_21_a_scheduler_that_fails_to_connect_leaves_dask_as_it_was(work):
+    import dask
+
+    before = dask.config.get("scheduler", None)
+    assert invoke(*assimilate_args(work, work / "a.nc", "--scheduler", "tcp://")).exit_code == 2
+    assert dask.config.get("scheduler", None) == before
