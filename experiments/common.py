@@ -35,7 +35,7 @@ def seed_list(text: str) -> list[int]:
     return [int(x) for x in text.split(",")]
 
 
-TEST_SET = range(300, 348)  # drawn once: verdicts only (docs/evaluation.md)
+TEST_SET = range(300, 348)  # drawn once: verdicts only (docs/evaluation.md; 300 retired, never a verdict ocean)
 VERDICTS = ROOT / "docs" / "verdicts"  # where a --test-set run writes its tables, and nothing else does
 
 

@@ -25,7 +25,7 @@ from auvplan.steps import cycle, synth
 from experiments.common import INFO_SCENARIO, MEMBERS, add_test_set_option, check_test_set
 
 FIRST_SEED = 110
-LOOP_TEST_OCEANS = range(316, 322)  # the test set's loop oceans (docs/evaluation.md)
+LOOP_TEST_OCEANS = range(317, 323)  # the test set's loop oceans (docs/evaluation.md)
 
 
 def loops(work: Path, ocean: int, windows: int, planners: list[str], seeds: list[int], plan_on: str, nature: str = "identical") -> list:

@@ -64,7 +64,7 @@ from experiments.oracle import registered
 INFO_LEARNER = "GE-D3QN (info)"
 TRAINING = {INFO_LEARNER: INFO_SCENARIO, "GE-D3QN (gradient)": SCENARIO}
 FIRST_SEED = 100
-PLANNER_TEST_OCEANS = range(300, 316)  # the test set's planner oceans (docs/evaluation.md)
+PLANNER_TEST_OCEANS = range(301, 317)  # the test set's planner oceans (docs/evaluation.md; 300 retired)
 PLANNERS = ("random", "lawnmower", "greedy", "info-greedy", "info-rollout", "serial-greedy", "oracle")
 
 

@@ -38,4 +38,4 @@ def test_the_suite_refuses_a_tuning_run_on_the_test_set(capsys):
     assert "test set" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         arguments(["--test-set", "--horizon", "6"])
-    assert arguments(["--test-set"]).seeds == list(range(300, 316))
+    assert arguments(["--test-set"]).seeds == list(range(301, 317))  # 300 retired (docs/evaluation.md)
