@@ -119,7 +119,7 @@ class FleetEnv:
         for i, (point, given) in enumerate(zip(starts, self.scenario.fleet.starts)):
             label = f"{where}[{i}] {list(given)}"
             if not self.obstacles.inside_region(point):
-                raise ConfigError(f"{label}: outside the region or the field")
+                raise ConfigError(f"{label}: {self._outside(point, given)}")
             z, y, x = self.grid.nearest_cell(point)
             if not self.obstacles.water[z, y, x]:
                 depth_m = self.grid.depth[z]
@@ -127,6 +127,19 @@ class FleetEnv:
             if self.obstacles.occupied(point, 0.0) or self.obstacles.in_static(point):
                 raise ConfigError(f"{label}: inside an obstacle")
         return starts
+
+    def _outside(self, point: np.ndarray, given) -> str:
+        """Why the index position ``point`` of start ``given`` (lon, lat, 1-based layer) is outside the region: which coordinate,
+        and the region's range of it (e.g. ``layer 28 of 8: …``)."""
+        lo, hi = self.obstacles.region_lo, self.obstacles.region_hi
+        if not lo[2] <= point[2] <= hi[2]:
+            return (f"layer {given[2]:g} of {self.grid.depth.size}: outside the region's layers {lo[2] + 1:g} … {hi[2] + 1:g}"
+                    + (" (a field of fewer layers than the scenario was written for?)" if given[2] > self.grid.depth.size else ""))
+        low, high = self.grid.to_geo(lo), self.grid.to_geo(hi)
+        for axis, name, key in ((0, "longitude", "lon"), (1, "latitude", "lat")):
+            if not lo[axis] <= point[axis] <= hi[axis]:
+                return f"{name} {given[axis]:g} outside the region's {low[key]:g} … {high[key]:g}"
+        return "outside the region or the field"
 
     def _new_memory(self) -> SampleMemory | None:
         """The samples of the episode (every sample, the starts included), when the field has ensemble tables."""

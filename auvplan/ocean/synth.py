@@ -248,12 +248,17 @@ class Eddies:
 
 
 def layer_depths(layers: int) -> np.ndarray:
-    """POM-like layer depths, m: 25/32 of the layers evenly over 0–120 m, the rest geometric to 4000 m.
+    """POM-like layer depths, m: 25/32 of the layers evenly over 0–120 m, the rest geometric from 160 to 4000 m.
 
     The surface-heavy spacing mirrors POM's sigma layers, which crowd towards the surface, and
-    keeps the paper's start layers (up to layer 25 on the 140 m shelf edge) in the water.
+    keeps the paper's start layers (up to layer 25 on the 140 m shelf edge) in the water. A column that
+    reaches 4000 m steps down to it over at least ``min(layers // 2, 7)`` layers (as many as 32 layers
+    have), so that a coarse one does not leap from 160 m to 4000 m: 8 layers are 0, 40, 80, 120, 160,
+    468, 1368 and 4000 m.
     """
     n_upper = min(layers, max(2, round(layers * 25 / 32)))
+    if layers - n_upper >= 2:
+        n_upper = min(n_upper, layers - min(layers // 2, 7))
     upper = np.linspace(0.0, 120.0, n_upper)
     return np.concatenate([upper, np.geomspace(160.0, 4000.0, layers - n_upper)])
 

@@ -168,7 +168,9 @@ def test_same_seed_same_starts(field):
 
 @pytest.mark.parametrize(
     "start, message",
-    [([111.0, 18.0, 5], "outside the region"), ([113.0, 18.0, 12], "outside the region"), ([113.0, 18.0, 9], "below the seabed")],
+    [([111.0, 18.0, 5], r"\[111.0, 18.0, 5.0\]: longitude 111 outside the region's 112 … "),
+     ([113.0, 18.0, 12], rf"layer 12 of {N_LAYER}: outside the region's layers 1 … {N_LAYER} \(a field of fewer layers"),
+     ([113.0, 18.0, 9], "below the seabed")],
 )
 def test_bad_starts(start, message):
     mask = np.ones((N_LAYER, 20, 30), bool)

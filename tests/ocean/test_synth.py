@@ -125,6 +125,17 @@ def test_layers_keep_the_paper_start_points_in_water():
         assert grid.mask[layer - 1, np.abs(lat - lat0).argmin(), np.abs(lon - lon0).argmin()]
 
 
+def test_the_default_32_layers_are_those_of_before_and_fewer_step_down_gradually():
+    before = np.concatenate([np.linspace(0.0, 120.0, 25), np.geomspace(160.0, 4000.0, 7)])  # the formula of every earlier release
+    assert synth.layer_depths(32).tobytes() == before.tobytes()  # bit for bit: default synth files are unchanged
+    np.testing.assert_allclose(synth.layer_depths(8), [0, 40, 80, 120, 160, 467.8, 1368.0, 4000], rtol=1e-3)
+    for layers in range(1, 65):
+        depths = synth.layer_depths(layers)
+        assert depths.size == layers and depths[0] == 0 and (np.diff(depths) > 0).all()
+        if depths[-1] == 4000:  # a column that reaches the basin floor: no step over 5× the depth above it (before: 160 → 4000 m)
+            assert (depths[2:] / depths[1:-1]).max() < 5.1, (layers, depths)
+
+
 def test_invalid_configuration():
     with pytest.raises(ConfigError, match="synth config: layers: must be between 2 and 200"):
         validated(SynthConfig(layers=1), "synth config")
