@@ -27,6 +27,7 @@ xarray cannot decode its ``tau`` ("hours since analysis"), auvplan decodes only 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import numbers
 import os
 from collections.abc import Sequence
@@ -41,7 +42,7 @@ from auvplan.da.methods import make_filter
 from auvplan.da.observe import Sensor
 from auvplan.da.window import Settings
 from auvplan.env import Scenario
-from auvplan.errors import ConfigError, InputError, brief
+from auvplan.errors import AuvplanError, ConfigError, InputError, brief
 from auvplan.loaders import field_from, prior_from, truth_from
 from auvplan.ocean import ingest
 from auvplan.ocean.synth import SynthConfig
@@ -55,6 +56,24 @@ from auvplan.steps import synth as synth_step
 __all__ = ["assimilate", "plan", "prepare", "save", "synth"]
 
 
+def _python_errors(function):
+    """``function`` raising its errors as the API spells them: naming its arguments (``overwrite=True``), not the command
+    line's flags (:meth:`~auvplan.errors.AuvplanError.in_python`)."""
+
+    @functools.wraps(function)
+    def wrapper(*args, **kwargs):
+        try:
+            return function(*args, **kwargs)
+        except AuvplanError as err:
+            python = err.in_python()
+            if python is err:
+                raise
+            raise python from None
+
+    return wrapper
+
+
+@_python_errors
 def synth(**options) -> dict[str, xr.Dataset]:
     """The synthetic South China Sea of ``auvplan synth``, in memory.
 
@@ -75,6 +94,7 @@ def synth(**options) -> dict[str, xr.Dataset]:
     return {name.removesuffix(".nc"): ds for name, ds in layouts.items()}
 
 
+@_python_errors
 def prepare(forecast: xr.Dataset, currents: xr.Dataset | None = None, ensemble: xr.Dataset | None = None, **options) -> xr.Dataset:
     """The planning field of ``auvplan prep`` (what field.nc holds).
 
@@ -118,6 +138,7 @@ def prepare(forecast: xr.Dataset, currents: xr.Dataset | None = None, ensemble: 
     return field
 
 
+@_python_errors
 def plan(
     field: xr.Dataset, scenario: Scenario | dict | str | os.PathLike, planner: str | None = None, checkpoint: str | os.PathLike | None = None,
     truth: xr.Dataset | None = None, seed: int = 0, sensor: dict | None = None, device: str = "cpu", planner_options: dict | None = None,
@@ -151,9 +172,10 @@ def plan(
     Returns
     -------
     xarray.Dataset
-        CF trajectories (see :mod:`auvplan.steps.plan`); ``attrs["metrics_json"]`` is the JSON of
-        the Table-5 metrics per AUV and for the fleet (PATHS.metrics.json's ``"metrics"``; paths.nc
-        itself leaves them out, since ``computation_time_s`` differs from run to run).
+        CF trajectories (see :mod:`auvplan.steps.plan`) with the Table-5 metrics of PATHS.metrics.json as variables:
+        ``metric_reward``, ``metric_travel_length_km``, … per AUV (``trajectory``) and ``fleet_reward``, … for the
+        fleet; ``attrs["metrics_json"]`` is the same as JSON (provenance). paths.nc itself leaves them out, since
+        ``computation_time_s`` differs from run to run.
     """
     _count("plan", "seed", seed, 0)
     chosen = plan_step.with_sensor(_scenario(scenario), dict(sensor or {}))
@@ -163,9 +185,22 @@ def plan(
     paths, metrics = plan_step.roll_out(field, chosen, choice, truth, seed, device, truth_source)
     options = {"planner": choice.name, "sensor": dataclasses.asdict(chosen.sensor), "seed": seed} | (planner_options or {})
     paths.attrs = files.provenance("plan", options, {}) | paths.attrs | {"metrics_json": files.strict_json(metrics, indent=None)}
-    return paths
+    return paths.assign(_metric_variables(metrics))
 
 
+def _metric_variables(metrics: dict[str, dict[str, float]]) -> dict:
+    """The Table-5 metrics as variables: ``metric_<name>`` per AUV (``trajectory``) and ``fleet_<name>`` for the fleet."""
+    from auvplan.planners.metrics import METRIC_UNITS
+
+    auvs = [row for name, row in metrics.items() if name != "fleet"]
+    per_auv = {f"metric_{key}": ("trajectory", np.array([row[key] for row in auvs], np.float64), {"units": units, "long_name": f"{key} of the AUV"})
+               for key, units in METRIC_UNITS.items()}
+    fleet = {f"fleet_{key}": ((), float(metrics["fleet"][key]), {"units": units, "long_name": f"{key} of the fleet"})
+             for key, units in METRIC_UNITS.items()}
+    return per_auv | fleet
+
+
+@_python_errors
 def assimilate(
     prior: xr.Dataset, paths: xr.Dataset, truth: xr.Dataset | None = None, method: str = "lpf", members: int | None = None, seed: int = 0,
     propagation: bool = True, compare: Sequence[xr.Dataset] = (), temp_range: tuple[float, float] = TEMP_RANGE, client=None,
@@ -219,8 +254,10 @@ def assimilate(
         ``temp_mean``, ``temp_spread``, ``temp_prior_mean`` ``(time, depth, lat, lon)``, ``ess``, the
         observation diagnostics and, with a truth, ``rmse_prior``/``rmse_analysis`` ``(time, depth)``
         with the scores in ``attrs`` (``score_prior_degC``, ``score_analysis_degC``,
-        ``improvement_percent``); ``attrs["compare"]``: JSON of every path set's record
-        (:class:`~auvplan.contracts.ScoredPaths`; :func:`auvplan.contracts.scored_paths` reads it back).
+        ``improvement_percent``); every path set's scores as variables on a ``planner`` dimension (``score_prior``,
+        ``score_analysis``, ``paths_file``, ``n_auv``, ``run_seed``, with twins ``twin_score (planner, twin)``), and
+        in ``attrs["compare"]`` the JSON of every path set's record (:class:`~auvplan.contracts.ScoredPaths`;
+        :func:`auvplan.contracts.scored_paths` reads it back).
     """
     settings = validated(Settings(make_filter(method, "assimilate", **filter_options), propagation, Sensor(**(sensor or {}))), "assimilate")
     check_range_option(temp_range, "temp_range")
@@ -247,6 +284,7 @@ def assimilate(
     return analysis
 
 
+@_python_errors
 def save(ds: xr.Dataset, path: str | os.PathLike, overwrite: bool = False) -> Path:
     """Write a dataset (a result of :func:`synth`, :func:`prepare`, :func:`plan` or :func:`assimilate`) to ``path`` as
     the command line writes its file.

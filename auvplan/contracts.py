@@ -57,6 +57,9 @@ PATHS_FORMAT = "paths/2"
 PATHS_FORMATS = ("paths/1", PATHS_FORMAT)  # what readers accept
 PATHS_DIMS = ("trajectory", "obs")
 PATHS_COORDINATES = {"lon": "degrees_east", "lat": "degrees_north", "depth": "m"}
+# what a file's auvplan_format says it is, by the part before the version (for messages: "a paths file (paths/2)")
+FORMAT_KINDS = {"field": "a planning field from auvplan prep", "paths": "a paths file from auvplan plan",
+                "analysis": "an analysis from auvplan assimilate"}
 # a paths file's attribute obs_source when its temp_obs were sampled from the forecast field (plan without --truth)
 FORECAST_SOURCE = "forecast field"
 
@@ -82,6 +85,8 @@ class ScoredPaths:
     obstacles: int = 0  # obstacle shapes in the scenario
     reward: str = "gradient"  # the sampling reward the planner was trained or run on
     n_obs: int | None = None  # the samples assimilated (None in analyses written before it was recorded)
+    obs_source: str = "truth"  # what the paths file's temp_obs sampled: the truth, or FORECAST_SOURCE (plan without --truth)
+    samples_sha256: str | None = None  # Observations.digest() of the samples: the same path set, however its files are named
     twin_scores: tuple[float, ...] | None = None  # the analysis RMSE against each twin truth (assimilate --twins)
 
     def to_json(self) -> dict:
@@ -118,6 +123,11 @@ def scored_paths(entries: object, path: str | Path) -> list[ScoredPaths]:
         raise InputError(f"{path}: its compare attribute is not a list of scored path sets (each with paths, scenario, n_auv, planner, score)")
     return [ScoredPaths(**{k: v for k, v in e.items() if k in known} | ({"twin_scores": tuple(e["twin_scores"])} if e.get("twin_scores") else {}))
             for e in entries]
+
+
+def format_kind(tag: object) -> str | None:
+    """What an ``auvplan_format`` attribute (e.g. ``"paths/2"``) says a file is (:data:`FORMAT_KINDS`), or None."""
+    return FORMAT_KINDS.get(str(tag).split("/")[0]) if tag is not None else None
 
 
 def field_problems(ds: xr.Dataset) -> list[str]:

@@ -118,7 +118,7 @@ def check_writable(path: Path, overwrite: bool) -> None:
     if path.is_dir():
         raise OutputError(f"{path}: is a folder, expected a file name")
     if path.exists() and not overwrite:
-        raise OutputError(f"{path}: already exists; pass --overwrite to replace it")
+        raise OutputError.naming(f"{path}: already exists; pass {{overwrite}} to replace it")
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
         raise OutputError(f"{path}: folder {parent} does not exist")
@@ -151,7 +151,7 @@ def refuse_existing(paths: Iterable[Path]) -> None:
     """Raise an :class:`OutputError` for the first of ``paths`` that exists (an output that would replace it needs --overwrite)."""
     for path in paths:
         if Path(path).exists():
-            raise OutputError(f"{path}: already exists; pass --overwrite to replace it")
+            raise OutputError.naming(f"{path}: already exists; pass {{overwrite}} to replace it")
 
 
 def same_file(a: str | os.PathLike, b: str | os.PathLike) -> bool:

@@ -13,9 +13,9 @@ def metrics_table(metrics: dict[str, dict[str, float]], title: str) -> Table:
 
     headers = ("reward", "length (km)", "speed (km/h)", "time (h)", "reward / h", "compute (s)")
     table = Table(title=title, title_justify="left")
-    table.add_column("")
+    table.add_column("", overflow="fold")
     for header in headers:
-        table.add_column(header, justify="right")
+        table.add_column(header, justify="right", overflow="fold")
     for name, row in metrics.items():
         style = "bold" if name == "fleet" else None
         table.add_row(name, *(f"{row[key]:.2f}" if key != "computation_time_s" else f"{row[key]:.3f}" for key in METRICS), style=style)
@@ -27,6 +27,7 @@ def assimilation_table(records, method: str) -> Table:
     the first set (Table 3 layout); with twin scores (``assimilate --twins``), each set's mean RMSE over the twin truths and
     its gain over the first set's ± 95 % CI."""
     from auvplan.stats import paired_gains  # scipy: imported when a table is drawn
+    from auvplan.steps.assimilate import set_names
 
     first_twins = records[0].twin_scores
     title = f"RMSE against the truth ({method}; per layer over all analysis steps, averaged over layers)"
@@ -37,9 +38,9 @@ def assimilation_table(records, method: str) -> Table:
     if first_twins is not None:
         columns += ["twins (°C)", "twins vs first"]
     for column in columns:
-        table.add_column(column, justify="right" if column != "observations" else "left")
+        table.add_column(column, justify="right" if column != "observations" else "left", overflow="fold")
     first = records[0].score
-    for item in records:
+    for name, item in zip(set_names(records), records):
         if item.score is None:
             cells = ["—"] * 4
         else:
@@ -48,7 +49,7 @@ def assimilation_table(records, method: str) -> Table:
         if item.twin_scores is not None:
             gain, half = paired_gains(item.twin_scores, first_twins)
             cells += [f"{sum(item.twin_scores) / len(item.twin_scores):.4f}", "—" if item is records[0] else f"{gain:+.1f} ± {half:.1f} %"]
-        table.add_row(item.paths, str(item.n_obs), *cells)
+        table.add_row(name, str(item.n_obs), *cells)
     return table
 
 
@@ -120,7 +121,9 @@ def field_summary(field, path: Path) -> str:
     sizes = field.sizes
     water = float(field["mask"].mean()) * 100
     flow = "with currents" if "u" in field else "no currents"
+    tables = (f", information tables of {field['info_gain'].attrs.get('members', '?')} members on {sizes['mode']} EOF modes (info reward, "
+              "info-greedy, info-rollout)" if "info_gain" in field else ", no information tables (prep with --ensemble for the info reward)")
     return (
         f"wrote {path}: {sizes['time']} frames × {sizes['depth']} layers × {sizes['lat']} lat × {sizes['lon']} lon, "
-        f"{water:.0f}% water, {flow}  (details: auvplan info {path})"
+        f"{water:.0f}% water, {flow}{tables}  (details: auvplan info {path})"
     )

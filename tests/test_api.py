@@ -14,7 +14,7 @@ from typer.testing import CliRunner
 import auvplan
 from auvplan.cli import app
 from auvplan.env import Scenario
-from auvplan.errors import ConfigError, InputError
+from auvplan.errors import ConfigError, InputError, OutputError
 from auvplan.schema import plain
 from auvplan.steps import assimilate, plan, prep, train
 from tests.agents.conftest import tiny_config
@@ -124,9 +124,13 @@ def test_plan_gives_paths_nc(chain, planner, given):
     written = xr.load_dataset(chain[planner])
     if given == "mapping":  # the scenario's source (here "scenario") is part of its JSON
         paths.attrs["scenario_json"] = written.attrs["scenario_json"]
-    assert_same(paths, written, api_only=("metrics_json",))
+    metric_variables = [name for name in paths.data_vars if name.startswith(("metric_", "fleet_"))]
+    assert_same(paths.drop_vars(metric_variables), written, api_only=("metrics_json",))
     metrics = json.loads(paths.attrs["metrics_json"])
     expected = json.loads(chain[planner].with_suffix(".metrics.json").read_text())["metrics"]
+    assert paths.metric_reward.dims == ("trajectory",) and paths.metric_travel_length_km.attrs["units"] == "km"
+    np.testing.assert_array_equal(paths.metric_reward.values, [expected[f"auv_{i}"]["reward"] for i in range(paths.sizes["trajectory"])])
+    assert float(paths.fleet_travel_length_km) == expected["fleet"]["travel_length_km"]
     for table in (metrics, expected):
         for row in table.values():
             row.pop("computation_time_s")
@@ -145,6 +149,11 @@ def test_assimilate_gives_analysis_nc(chain):
     written = xr.load_dataset(chain["analysis"])
     assert_same(analysis, written)
     assert [s["paths"] for s in json.loads(analysis.attrs["compare"])] == ["random.nc", "learned.nc"]
+    learned = json.loads(analysis.attrs["compare"])[1]["planner"]
+    assert list(analysis.planner.values) == ["random", learned] and list(analysis.paths_file.values) == ["random.nc", "learned.nc"]
+    np.testing.assert_array_equal(analysis.score_analysis.values, [s["score"] for s in json.loads(analysis.attrs["compare"])])
+    assert analysis.score_analysis.sel(planner="random") == analysis.attrs["score_analysis_degC"]
+    np.testing.assert_array_equal(analysis.obs.values, np.arange(analysis.sizes["obs"]))
 
 
 def test_twins_from_a_lazy_prior_in_python_are_the_command_line_s(chain, tmp_path):
@@ -155,6 +164,7 @@ def test_twins_from_a_lazy_prior_in_python_are_the_command_line_s(chain, tmp_pat
         "--twins", 2, "-o", out)
     ours = [entry["twin_scores"] for entry in json.loads(api.attrs["compare"])]
     assert len(ours) == 2 and all(len(scores) == 2 for scores in ours)
+    np.testing.assert_array_equal(api.twin_score.transpose("planner", "twin").values, ours)
     np.testing.assert_allclose(ours, [entry["twin_scores"] for entry in json.loads(xr.load_dataset(out).attrs["compare"])], rtol=1e-12)
 
 
@@ -216,7 +226,26 @@ def test_bad_input_fails_as_in_the_cli(chain, tmp_path, case):
         step()
     with pytest.raises(type(expected.value)) as got:
         api()
-    assert str(got.value) == str(expected.value)  # the same line: a dataset opened from a file is named by it
+    # the same line (a dataset opened from a file is named by it), naming the API's arguments where it names options
+    assert str(got.value) == (expected.value.python or str(expected.value))
+
+
+def test_errors_name_the_api_s_arguments_not_the_command_line_s_flags(chain, tmp_path):
+    field = opened(chain["field"])
+    with pytest.raises(ConfigError, match=r"^give planner= or checkpoint= \(both for planner='info-rollout': the rollout"):
+        auvplan.plan(field, SCENARIO)
+    with pytest.raises(ConfigError, match=r"^planner='info-greedy' needs a field prepped with prepare\(\.\.\., ensemble=\.\.\.\)$"):
+        auvplan.plan(field, SCENARIO, planner="info-greedy")
+    with pytest.raises(ConfigError, match=r"^planner_options\['horizon'\]: not an option of planner='greedy'$"):
+        auvplan.plan(field, SCENARIO, planner="greedy", planner_options={"horizon": 2})
+    (tmp_path / "taken.nc").write_text("")
+    with pytest.raises(OutputError, match=r"taken.nc: already exists; pass overwrite=True to replace it$"):
+        auvplan.save(field, tmp_path / "taken.nc")
+    with pytest.raises(ConfigError, match=r"^twins: must be 0 … 3"):
+        auvplan.assimilate(opened(chain["ensemble"]), opened(chain["random"]), twins=5)
+    cli_spelled = CliRunner().invoke(app, ["plan", "--field", str(chain["field"]), "--scenario", str(chain["scenario"]), "-o",
+                                           str(tmp_path / "p.nc")])
+    assert cli_spelled.exit_code == 2 and "give --planner or --checkpoint" in cli_spelled.output  # the command line keeps its flags
 
 
 def test_bad_options_and_objects_are_one_line_errors(chain):

@@ -45,12 +45,12 @@ def test_a_batch_job_log_gets_progress_lines_with_counts_and_an_eta(tmp_path):
     assert "synthetic ocean in" in done.stdout  # the summary stays on stdout
 
 
-def test_prep_without_stages_prints_a_line_every_interval_and_assimilate_counts_frames(tiny_ocean_dir, tmp_path):
+def test_prep_prints_a_line_every_interval_and_assimilate_counts_frames(tiny_ocean_dir, tmp_path):
     field = tmp_path / "field.nc"
     result = invoke("prep", tiny_ocean_dir / "forecast.nc", "-o", field, env={"AUVPLAN_PROGRESS_SECONDS": "0.001"})
     assert result.exit_code == 0, result.output
     lines = lines_of(result.stderr, "preparing forecast.nc")
-    assert len(lines) >= 2 and re.fullmatch(r"preparing forecast.nc: \d+:\d\d:\d\d elapsed", lines[0]), lines
+    assert len(lines) >= 2 and re.fullmatch(r"preparing forecast.nc: 0/6 stages \(0 %\), \d+:\d\d:\d\d elapsed · reading", lines[0]), lines
     assert lines[-1].startswith("preparing forecast.nc: done, ")
     scenario = tmp_path / "scenario.yaml"
     scenario.write_text(yaml.safe_dump({"fleet": {"heading_deg": 180.0, "starts": STARTS}}))
@@ -124,3 +124,51 @@ def test_a_command_cut_short_closes_without_an_eta_and_quiet_prints_nothing(caps
     with cli.progress("work", 10) as bar:
         bar.update(completed=10)
     assert capsys.readouterr().err == ""
+
+
+def test_prep_with_an_ensemble_names_each_stage_and_its_summary_the_tables(tiny_ocean_dir, tmp_path):
+    field = tmp_path / "field.nc"
+    result = invoke("prep", tiny_ocean_dir / "forecast.nc", "-o", field, "--ensemble", tiny_ocean_dir / "ensemble.nc", "--frames", "5",
+                    env=TENTHS_ONLY)
+    assert result.exit_code == 0, result.output
+    lines = lines_of(result.stderr, "preparing forecast.nc")
+    stages = [line.rsplit(" · ", 1)[1] for line in lines[:-1]]
+    assert stages == ["interpolate", "gradients", "rank-gauss", "currents", "information tables", "writing"], lines
+    assert re.fullmatch(r"preparing forecast.nc: 1/7 stages \(14 %\), \d:\d\d:\d\d elapsed, ETA \d:\d\d:\d\d · interpolate", lines[0])
+    assert lines[-1].startswith("preparing forecast.nc: done, 7/7 stages (100 %)")
+    assert "information tables of 3 members" in result.stdout
+    plain_run = invoke("prep", tiny_ocean_dir / "forecast.nc", "-o", tmp_path / "plain.nc", "--frames", "5", env=TENTHS_ONLY)
+    assert "no information tables (prep with --ensemble" in plain_run.stdout
+    assert "information tables" not in " ".join(lines_of(plain_run.stderr, "preparing forecast.nc"))
+
+
+def test_verbose_prep_and_plan_say_more(tiny_ocean_dir, tmp_path):
+    field = tmp_path / "field.nc"
+    result = invoke("-v", "prep", tiny_ocean_dir / "forecast.nc", "-o", field, "--frames", "5", env=TENTHS_ONLY)
+    assert result.exit_code == 0 and re.search(r"rank-gauss took \d+\.\d s", result.stderr), result.stderr
+    scenario = tmp_path / "scenario.yaml"
+    scenario.write_text(yaml.safe_dump({"steps": 4, "fleet": {"heading_deg": 180.0, "starts": STARTS}}))
+    quiet = invoke("plan", "--field", field, "--scenario", scenario, "--planner", "greedy", "-o", tmp_path / "p.nc", env=TENTHS_ONLY)
+    assert quiet.exit_code == 0 and quiet.stderr == "", quiet.stderr  # a quick plan prints no progress lines
+    loud = invoke("-v", "plan", "--field", field, "--scenario", scenario, "--planner", "greedy", "-o", tmp_path / "p.nc", "--overwrite",
+                  env=TENTHS_ONLY)
+    assert loud.exit_code == 0 and re.search(r"greedy: 3 AUVs × 4 steps on \S+, \d+\.\d\d s of planning", loud.stderr), loud.stderr
+
+
+def test_info_rollout_reports_each_auv_of_each_step_in_a_log(tmp_path):
+    from tests.env.conftest import make_field, with_ensemble
+    from tests.planners.test_info_rollout import STARTS as ROLLOUT_STARTS
+
+    field = tmp_path / "field.nc"
+    with_ensemble(make_field(u=0.15, v=-0.05), n_members=8).to_netcdf(field)
+    scenario = tmp_path / "fleet.yaml"
+    scenario.write_text(yaml.safe_dump({"currents": True, "steps": 4, "fleet": {"starts": ROLLOUT_STARTS}}))
+    result = invoke("plan", "--field", field, "--scenario", scenario, "--planner", "info-rollout", "--horizon", "1", "--candidates", "2",
+                    "--score", "reward", "-o", tmp_path / "paths.nc", env={"AUVPLAN_PROGRESS_SECONDS": "0.0001"})
+    assert result.exit_code == 0, result.output
+    lines = lines_of(result.stderr, "planning (info-rollout)")
+    counted = [line for line in lines if re.match(r"planning \(info-rollout\): \d+/12 moves", line)]
+    counts = [int(re.match(r"planning \(info-rollout\): (\d+)/", line).group(1)) for line in counted]
+    assert any(count % 3 for count in counts), lines  # lines between steps, after each AUV's move is chosen
+    assert counts == sorted(counts) and any(line.endswith("· step 2/4, AUV 3/3") for line in counted), lines
+    assert lines[-1].startswith("planning (info-rollout): done, 12/12 moves (100 %)") and "ETA" in counted[0]

@@ -58,3 +58,67 @@ def test_field_table_wraps_a_long_value_instead_of_cutting_it():
     assert "…" not in text
     cells = [line.split("│") for line in text.splitlines() if line.startswith("│")]
     assert "".join(cell[1].strip() for cell in cells) == name and " ".join(cell[3].strip() for cell in cells).split() == units.split()
+
+
+def through_a_terminal(args: list[str], columns: int = 80) -> str:
+    """stdout of ``python -m auvplan ARGS`` on a pseudo-terminal ``columns`` wide, without its colour codes."""
+    import fcntl
+    import os
+    import pty
+    import re
+    import struct
+    import subprocess
+    import sys
+    import termios
+
+    main, child = pty.openpty()
+    fcntl.ioctl(child, termios.TIOCSWINSZ, struct.pack("HHHH", 24, columns, 0, 0))
+    env = {k: v for k, v in os.environ.items() if k not in ("COLUMNS", "LINES", "NO_COLOR", "TERM")} | {"TERM": "xterm-256color"}
+    process = subprocess.Popen([sys.executable, "-m", "auvplan", *args], stdout=child, stderr=subprocess.PIPE, env=env)
+    os.close(child)
+    chunks = []
+    while True:
+        try:
+            chunk = os.read(main, 4096)
+        except OSError:  # the child closed the terminal
+            break
+        if not chunk:
+            break
+        chunks.append(chunk)
+    os.close(main)
+    assert process.wait() == 0, process.stderr.read().decode()
+    return re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", b"".join(chunks).decode()).replace("\r", "")
+
+
+def first_column(text: str) -> str:
+    """The first column's cells of every row of a rich table, joined without spaces (a folded cell spans several lines)."""
+    return "".join(line.split("│")[1].replace(" ", "") for line in text.splitlines() if line.startswith("│"))
+
+
+def test_assimilate_names_rows_by_planner_and_wraps_at_80_columns_and_prints_whole_rows_in_a_log(tiny_ocean_dir, tmp_path):
+    import subprocess
+    import sys
+
+    import yaml
+
+    from auvplan.steps import plan as plan_step
+    from auvplan.steps import prep as prep_step
+
+    field = tmp_path / "field.nc"
+    prep_step.run(tiny_ocean_dir / "forecast.nc", field)
+    scenario = tmp_path / "scenario.yaml"
+    scenario.write_text(yaml.safe_dump({"steps": 4, "fleet": {"heading_deg": 180.0, "starts": [[116.5, 16.0, 3], [116.5, 17.0, 4]]}}))
+    sets = {"p-random-with-a-long-name.nc": ("random", 0), "p-greedy-seed-0.nc": ("greedy", 0), "p-greedy-seed-1.nc": ("greedy", 1)}
+    for name, (planner, seed) in sets.items():
+        plan_step.run(field, scenario, tmp_path / name, planner=planner, seed=seed, truth=tiny_ocean_dir / "truth.nc")
+    first, *others = (str(tmp_path / name) for name in sets)
+    args = ["assimilate", "--prior", str(tiny_ocean_dir / "ensemble.nc"), "--obs", first, *[a for o in others for a in ("--compare", o)],
+            "--truth", str(tiny_ocean_dir / "truth.nc"), "--twins", "2", "-o", str(tmp_path / "analysis.nc")]
+    shown = through_a_terminal(args)
+    expected = ["random", "greedy (p-greedy-seed-0.nc)", "greedy (p-greedy-seed-1.nc)"]
+    assert max(len(line) for line in shown.splitlines()) <= 80 and "…" not in shown, shown
+    assert first_column(shown).endswith("".join(expected).replace(" ", "")), shown  # after the header's "observations"
+    logged = subprocess.run([sys.executable, "-m", "auvplan", *args, "--overwrite"], capture_output=True, text=True, check=True).stdout
+    assert "\x1b" not in logged and "…" not in logged
+    rows = [line.split("│")[1].strip() for line in logged.splitlines() if line.startswith("│")]
+    assert rows[-3:] == expected, logged  # one line a row: nothing folded, nothing cut

@@ -288,7 +288,7 @@ class _Bar(Progress):
 
 
 class _Lines(Progress):
-    def __init__(self, what, total, unit, interval: float):
+    def __init__(self, what, total, unit, interval: float, after: float = 0.0):
         import threading
         import time
 
@@ -296,6 +296,7 @@ class _Lines(Progress):
         self.clock, self.interval = time.monotonic, interval
         self.start = self.last = self.clock()
         self.tenths = 0  # tenths of the total already reported
+        self.after, self.printed = after, False  # no line before `after` seconds (a quick run prints none)
         self.lock, self.stop = threading.Lock(), threading.Event()
         self.ticker = threading.Thread(target=self._tick, name="auvplan-progress", daemon=True)
         self.ticker.start()
@@ -320,6 +321,9 @@ class _Lines(Progress):
             return str(datetime.timedelta(seconds=round(seconds)))
 
         elapsed = self.clock() - self.start
+        if elapsed < self.after and not (state and self.printed):
+            return
+        self.printed = True
         unit = f" {self.unit}" if self.unit else ""
         if self.total:
             count = f"{self.completed:g}/{self.total:g}{unit} ({100 * self.completed / self.total:.0f} %)"
@@ -341,17 +345,19 @@ class _Lines(Progress):
 
 
 @contextlib.contextmanager
-def progress(what: str, total: float | None = None, unit: str = ""):
+def progress(what: str, total: float | None = None, unit: str = "", after: float = 0.0):
     """The progress of a long command (every command's bar is made here): yields a :class:`Progress`.
 
-    ``total`` may be None (a count without a total, or none at all) and given later with ``update(total=)``.
+    ``total`` may be None (a count without a total, or none at all) and given later with ``update(total=)``. Outside a
+    terminal no line is printed before ``after`` seconds (nor before the interval, if shorter): a quick run prints none.
     """
     if console.quiet:
         reporter = Progress(what, total, unit)
     elif err_console.is_terminal:
         reporter = _Bar(what, total, unit)
     else:
-        reporter = _Lines(what, total, unit, float(os.environ.get("AUVPLAN_PROGRESS_SECONDS") or PROGRESS_SECONDS))
+        interval = float(os.environ.get("AUVPLAN_PROGRESS_SECONDS") or PROGRESS_SECONDS)
+        reporter = _Lines(what, total, unit, interval, min(after, interval))
     finished = False
     try:
         yield reporter
@@ -365,6 +371,16 @@ def stage_progress(total: int | None, what: str, unit: str = ""):
     """:func:`progress` over ``total`` named stages; yields the callback ``on_stage(name)`` that advances it by one."""
     with progress(what, total, unit) as reporter:
         yield lambda stage: reporter.update(advance=1, detail=stage)
+
+
+def print_table(table) -> None:
+    """A result table on stdout: in a terminal at its width (a cell too wide wraps: the tables fold, never cut); outside one
+    (a pipe, a log) plain, without colours, and as wide as the table needs, nothing cut at the 80 columns rich assumes there."""
+    if console.is_terminal:
+        console.print(table)
+        return
+    natural = console.measure(table, options=console.options.update(max_width=10_000)).maximum
+    Console(width=max(console.width, natural), quiet=console.quiet, no_color=True, highlight=False).print(table)
 
 
 def _version(value: bool) -> None:

@@ -97,8 +97,12 @@ def prep(
     options = options_checked(step.PrepOptions(frames=frames, interval=interval, time_method=time_method, land_value=land_value_option(land_value),
                                                temp_range=temp_range_option(temp_range)))
     blocks = chunks_option(chunks, step.CHUNK_DIMS, scheduler, workers)
-    with cluster(scheduler, workers, worker_memory), progress(f"preparing {forecast[0].name}{' …' * (len(forecast) > 1)}"):
-        field = step.run(forecast, output, currents=currents, options=options, overwrite=overwrite, chunks=blocks, ensemble=ensemble)
+    names = step.stages(ensemble is not None)
+    with cluster(scheduler, workers, worker_memory), \
+            progress(f"preparing {forecast[0].name}{' …' * (len(forecast) > 1)}", len(names), "stages") as bar:
+        field = step.run(forecast, output, currents=currents, options=options, overwrite=overwrite, chunks=blocks, ensemble=ensemble,
+                         on_stage=lambda stage: bar.update(completed=names.index(stage), detail=stage))
+        bar.update(completed=len(names), detail="written")
     from auvplan.summaries import field_summary
 
     console.print(field_summary(field, output), highlight=False, soft_wrap=True)

@@ -87,8 +87,8 @@ class FleetEnv:
         self.term_weights = rewards.weights(scenario.rewards)  # of every summed term of Eq. 9
         self._info_tables = InfoTables.from_field(field) if has_info(field) else None
         if self.term_weights["r_info"] > 0 and self._info_tables is None:
-            raise ConfigError(f"{scenario.source}: rewards.sampling: '{scenario.rewards.sampling}' needs the ensemble tables in the field "
-                              f"({field.encoding.get('source', 'field')} has no info_gain): prep it with --ensemble ENSEMBLE.nc")
+            raise ConfigError.naming(f"{scenario.source}: rewards.sampling: '{scenario.rewards.sampling}' needs the ensemble tables in the field "
+                              f"({field.encoding.get('source', 'field')} has no info_gain): prep it with {{ensemble}}")
         self.info_scale = scenario.rewards.info_scale or (10.0 / max(self._info_tables.reference(water), 1e-12) if self._info_tables else 0.0)
         self.memory = self._new_memory()
         self.score_info = self.term_weights["r_info"] > 0  # r_info in step's info (and samples recorded); a planner may ask for it
@@ -291,7 +291,7 @@ class FleetEnv:
         if weights["r_info"] == 0:
             return rewards.combine(rewards.parts(arrival, cfg), weights, current_factor)
         if self.memory is None:
-            raise ConfigError(f"{self.scenario.source}: the info reward needs a field prepped with --ensemble ENSEMBLE.nc")
+            raise ConfigError.naming(f"{self.scenario.source}: the info reward needs a field prepped with {{ensemble}}")
         where, anomaly, index = self.memory.locate(new.reshape(self.n_envs, -1, 3), self.t + 1)
         if not sequential:
             arrival.r_info = (self.memory.reward(where, anomaly, index) * self.info_scale).reshape(new.shape[:-1])

@@ -358,21 +358,28 @@ def _first_gains(anomaly, lon, lat, depth, radius_km, radius_m, R, mean_variance
     return out
 
 
-def info_variables(members: xr.DataArray, field: xr.Dataset, settings=None, path: str = "ensemble") -> dict:
-    """``info_anomaly`` and ``info_gain`` for ``r_info`` (auvplan.env.info) from an ensemble
-    ``(member, time, depth, lat, lon)`` in °C on the field's grid and frames (checked here)."""
-    settings = settings or InfoSettings()
+def check_members(members: xr.DataArray, grid: xr.Dataset, path: str = "ensemble") -> xr.DataArray:
+    """``members`` ``(member, time, depth, lat, lon)``, refused (an :class:`InputError` naming ``path``) unless it has at least 2
+    members on ``grid``'s ``depth``, ``lat``, ``lon`` and a frame at each of its ``time`` (a field, or the coordinates of one)."""
     members = members.transpose("member", "time", "depth", "lat", "lon")
     if members.sizes["member"] < 2:
         raise InputError(f"{path}: has {members.sizes['member']} member; the info reward needs an ensemble of at least 2")
     for d in ("depth", "lat", "lon"):
-        if members[d].size != field[d].size or not np.allclose(members[d].values, field[d].values, atol=1e-6):
-            raise InputError(f"{path}: the ensemble's {d} grid ({members[d].size} values) differs from the forecast's ({field[d].size}); "
+        if members[d].size != grid[d].size or not np.allclose(members[d].values, grid[d].values, atol=1e-6):
+            raise InputError(f"{path}: the ensemble's {d} grid ({members[d].size} values) differs from the forecast's ({grid[d].size}); "
                              "give an ensemble on the forecast's grid")
-    missing = np.setdiff1d(field.time.values, members.time.values)
+    missing = np.setdiff1d(grid.time.values, members.time.values)
     if missing.size:
         raise InputError(f"{path}: the ensemble ({members.time.values[0]} … {members.time.values[-1]}) has no frame at {missing.size} of the "
-                         f"field's {field.sizes['time']} frames (first: {missing[0]}); give an ensemble over the field's window and interval")
+                         f"field's {grid.sizes['time']} frames (first: {missing[0]}); give an ensemble over the field's window and interval")
+    return members
+
+
+def info_variables(members: xr.DataArray, field: xr.Dataset, settings=None, path: str = "ensemble") -> dict:
+    """``info_anomaly`` and ``info_gain`` for ``r_info`` (auvplan.env.info) from an ensemble
+    ``(member, time, depth, lat, lon)`` in °C on the field's grid and frames (checked here: :func:`check_members`)."""
+    settings = settings or InfoSettings()
+    members = check_members(members, field, path)
     values = np.asarray(members.sel(time=field.time.values).values, np.float64)
     values = np.where(field["mask"].values.astype(bool), values, np.nan)
     anomaly = reduced_anomalies(values, settings.modes)

@@ -7,6 +7,8 @@ and RankGauss its magnitude, and regrid the currents onto the same grid and fram
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import xarray as xr
 
@@ -20,6 +22,9 @@ from auvplan.parallel import compute, elementwise, is_lazy
 # RankGauss is fitted on at most this many values (32 MiB, gathered on one worker): beyond it on
 # every k-th water cell. A paper-size field has 1.5 M, so it is fitted on all of them.
 SAMPLE_CAP = 2**22
+
+
+STAGES = ("interpolate", "gradients", "rank-gauss", "currents")  # the stages of build_field, in order
 
 
 def water_mask(temp: xr.DataArray) -> np.ndarray:
@@ -69,6 +74,7 @@ def build_field(
     time_method: str = "linear",
     n_quantiles: int = 1000,
     paths: tuple[str, str] = ("forecast", "currents"),
+    on_stage: Callable[[str], None] | None = None,
 ) -> xr.Dataset:
     """The field.nc dataset.
 
@@ -84,12 +90,17 @@ def build_field(
         Canonical ``(u, v)`` in m s-1 on any regular grid covering the domain, or None.
     paths
         File names used in error messages (forecast, currents).
+    on_stage
+        Called with the name of each of :data:`STAGES` as it begins (for progress bars).
     """
+    stage = on_stage or (lambda name: None)
     mask = water_mask(temp)
     if not mask.any():
         raise InputError(f"{paths[0]}: no cell is water at every frame")
+    stage("interpolate")
     frames = interpolate_time(temp, times, time_method, paths[0])
     frames = frames.where(xr.DataArray(mask, dims=frames.dims[1:]))
+    stage("gradients")
     dtemp = time_gradient(frames)
     data = {
         "temp": (frames.dims, frames.data, {"units": "degC", **_temperature_kind(temp)}),
@@ -98,8 +109,10 @@ def build_field(
                  {"long_name": "water mask", "flag_values": np.array([0, 1], np.int8), "flag_meanings": "land_or_seabed water"}),
     }
     n_quantiles = min(n_quantiles, int(mask.sum()) * dtemp.sizes["gtime"])  # one `quantile` dim for both tables
+    stage("rank-gauss")
     data.update(_rankgauss_variables("temp", frames, mask, n_quantiles, "temperature"))
     data.update(_rankgauss_variables("dtemp", abs(dtemp), mask, n_quantiles, "|dtemp|"))
+    stage("currents")
     if currents is not None:
         data.update(_current_variables(currents, temp, mask, times, time_method, paths[1]))
     grid = {"depth": temp.depth.values, "lat": temp.lat.values, "lon": temp.lon.values}

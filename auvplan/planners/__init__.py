@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from auvplan import choices
-from auvplan.errors import ConfigError
+from auvplan.errors import ConfigError, planner_spelled
 from auvplan.planners.base import Planner, Rollout, rollout
 
 BASELINES: dict[str, type] = {name: choices.imported(path) for name, path in choices.PLANNERS.items()}
@@ -76,19 +76,22 @@ def choose(planner: str | None, checkpoint: str | Path | None, **options) -> Cho
     (``improves_policy``: info-rollout rolls out the checkpoint's policy instead of info-greedy), checked now: an
     unknown name or a missing or damaged checkpoint is refused before anything runs. ``options`` go to the baseline."""
     if checkpoint is None and planner is None:
-        raise ConfigError("give --planner or --checkpoint (both for --planner info-rollout: the rollout of a learned policy)")
+        raise ConfigError.naming("give {planner} or {checkpoint} (both for {rollout}: the rollout of a learned policy)",
+                                 rollout=planner_spelled("info-rollout"))
     cls = baseline(planner) if planner is not None else None
     if cls is not None:
         unknown = sorted(set(options) - set(inspect.signature(cls).parameters) - {"base"})
         if unknown or "base" in options:
-            raise ConfigError(f"--{_flag((unknown or ['base'])[0])}: not an option of --planner {planner}")
+            raise ConfigError.naming("{option}: not an option of {planner}", option=_option((unknown or ["base"])[0]),
+                                     planner=planner_spelled(planner))
     if checkpoint is None:
         return Choice(planner, planner, sampling=getattr(cls, "sampling", None), options=options)
     if cls is not None and not getattr(cls, "improves_policy", False):
-        raise ConfigError(f"--checkpoint: --planner {planner} does not take a policy; give one of the two "
-                          f"(only {', '.join(n for n, c in BASELINES.items() if getattr(c, 'improves_policy', False))} takes both)")
+        raise ConfigError.naming(f"{{checkpoint}}: {{planner}} does not take a policy; give one of the two "
+                                 f"(only {', '.join(n for n, c in BASELINES.items() if getattr(c, 'improves_policy', False))} takes both)",
+                                 planner=planner_spelled(planner))
     if cls is None and options:
-        raise ConfigError(f"--{_flag(sorted(options)[0])}: not an option of --checkpoint")
+        raise ConfigError.naming("{option}: not an option of {checkpoint}", option=_option(sorted(options)[0]))
     from auvplan.planners.learned import describe  # imports torch only when needed
 
     path, agent, sampling, seed = describe(checkpoint)
@@ -98,9 +101,9 @@ def choose(planner: str | None, checkpoint: str | Path | None, **options) -> Cho
     return Choice(planner, label, path, cls.sampling, seed, options)  # named by what it learned
 
 
-def _flag(option: str) -> str:
-    """The command line's name of a planner option: ``with_info_greedy`` → ``with-info-greedy``."""
-    return option.replace("_", "-")
+def _option(option: str) -> tuple[str, str]:
+    """How the command line and the Python API name a planner option: ``--with-info-greedy``, ``planner_options['with_info_greedy']``."""
+    return "--" + option.replace("_", "-"), f"planner_options[{option!r}]"
 
 
 def baseline(name: str | None) -> type:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -41,8 +42,18 @@ class Rollout:
     compute_seconds: float
 
 
-def rollout(env: FleetEnv, planner: Planner) -> Rollout:
-    """Run one episode of the first environment of ``env`` with ``planner``."""
+def rollout(env: FleetEnv, planner: Planner, on_progress: Callable[[int, int, str], None] | None = None) -> Rollout:
+    """Run one episode of the first environment of ``env`` with ``planner``.
+
+    ``on_progress(done, total, what)`` (for progress bars) counts the AUVs' moves chosen, of ``steps × n_auv``: it is called
+    after each step and, for a planner that chooses AUV by AUV (one with an ``on_auv`` attribute, e.g. info-rollout), after
+    each AUV's move; ``what`` says which step (and AUV) comes next.
+    """
+    report = on_progress or (lambda done, total, what: None)
+    total = env.steps * env.n_auv
+    if hasattr(planner, "on_auv"):
+        planner.on_auv = lambda i: report(env.t * env.n_auv + i + 1, total, f"step {env.t + 1}/{env.steps}, AUV {i + 2}/{env.n_auv}"
+                                          if i + 1 < env.n_auv else f"step {env.t + 1}/{env.steps} chosen")
     obs, _ = env.reset()
     first = {key: np.zeros(env.n_auv) for key in TRACKED}  # the start sample: no move, no reward parts
     geo = env.grid.to_geo(env.pos[0])
@@ -62,6 +73,7 @@ def rollout(env: FleetEnv, planner: Planner) -> Rollout:
         rows.append({key: np.asarray(info[key])[0] for key in TRACKED})
         rewards.append(reward[0])
         actions.append(chosen[0])
+        report(env.t * env.n_auv, total, f"step {env.t + 1}/{env.steps}" if not done else "sampling")
     track = {key: np.stack([row[key] for row in rows], axis=1) for key in TRACKED}
     track["reward"] = np.stack(rewards, axis=1)
     track["action"] = np.stack(actions, axis=1)

@@ -31,7 +31,7 @@ from auvplan.da.serial import SerialEnsemble
 from auvplan.env import FleetEnv
 from auvplan.env.kinematics import N_ACTIONS
 from auvplan.env.scenario import Rewards
-from auvplan.errors import ConfigError
+from auvplan.errors import ConfigError, planner_spelled
 
 INFO_ONLY = {"gradient": 0.0, "info": 1.0}
 NO_SAMPLING = {"gradient": 0.0, "info": 0.0}
@@ -89,7 +89,7 @@ class InfoGreedyPlanner:
 
     def reset(self, env: FleetEnv) -> None:
         if env.memory is None:
-            raise ConfigError(f"--planner {self.name} needs a field prepped with --ensemble ENSEMBLE.nc")
+            raise ConfigError.naming("{planner} needs a field prepped with {ensemble}", planner=planner_spelled(self.name))
         env.score_info = True  # report r_info in the paths even when the scenario samples the gradient
         self._states = serial_ensembles(env) if self.score == "serial" else []
 

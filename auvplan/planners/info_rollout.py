@@ -25,12 +25,14 @@ Cost: per step, ``n_auv`` rollouts of ``horizon + 1`` moves on ``K`` environment
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from auvplan.da.serial import SerialEnsemble
 from auvplan.env import FleetEnv
 from auvplan.env.kinematics import N_ACTIONS
-from auvplan.errors import ConfigError
+from auvplan.errors import ConfigError, planner_spelled
 from auvplan.planners.info_greedy import INFO_ONLY, NO_SAMPLING, cells_of, checked_score, information_only, serial_ensembles
 
 DEFAULT_HORIZON = 4  # moves looked ahead after the current one
@@ -159,10 +161,11 @@ class InfoRolloutPlanner:
         self.name = self.base.label or type(self).name
         self._copies: FleetEnv | None = None
         self._serial: SerialEnsemble | None = None
+        self.on_auv: Callable[[int], None] | None = None  # called with i once AUV i's move is chosen (progress; see rollout)
 
     def reset(self, env: FleetEnv) -> None:
         if env.memory is None:
-            raise ConfigError("--planner info-rollout needs a field prepped with --ensemble ENSEMBLE.nc")
+            raise ConfigError.naming("{planner} needs a field prepped with {ensemble}", planner=planner_spelled("info-rollout"))
         if self.horizon > env.steps - 1:
             raise ConfigError(f"--horizon: {self.horizon} moves after the first go past the window's {env.steps} moves "
                               f"(at most {env.steps - 1})")
@@ -187,6 +190,8 @@ class InfoRolloutPlanner:
             values, tried = zip(*(self._candidates(env, chosen, i, moves, base) for base in self.bases))
             value, tried = np.concatenate(values, axis=1), np.concatenate(tried, axis=1)  # [E, B·K]; column 0 the first base's move
             chosen[:, i] = tried[np.arange(E), _best(value)]
+            if self.on_auv is not None:
+                self.on_auv(i)
         for base in self.bases:
             base.advance()
         if self._serial is not None:

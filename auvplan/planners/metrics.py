@@ -16,6 +16,8 @@ import numpy as np
 from auvplan.planners.base import Rollout
 
 METRICS = ("reward", "travel_length_km", "avg_speed_kmh", "travel_time_h", "reward_per_hour", "computation_time_s")
+METRIC_UNITS = {"reward": "1", "travel_length_km": "km", "avg_speed_kmh": "km h-1", "travel_time_h": "h", "reward_per_hour": "h-1",
+                "computation_time_s": "s"}
 
 
 def _ratio(a: np.ndarray | float, b: np.ndarray | float) -> np.ndarray:

@@ -9,7 +9,7 @@ import numpy as np
 import xarray as xr
 
 from auvplan import files
-from auvplan.contracts import ANALYSIS_FORMAT, CF_COORDINATES, CONVENTIONS, TEMP_RANGE, ScoredPaths, check_range_option, compare_json
+from auvplan.contracts import ANALYSIS_FORMAT, CF_COORDINATES, CONVENTIONS, TEMP_RANGE, ScoredPaths, check_range_option, compare_json, format_kind
 from auvplan.da.window import CycleResult, Observations, Settings, layer_rmse, layer_spread, rmse_over_spread, run_window, score
 from auvplan.errors import ConfigError
 from auvplan.geo import wrap_longitude
@@ -69,6 +69,7 @@ def run(
     inputs = {"prior": Path(prior_path), "obs": Path(obs_path)} | ({"truth": Path(truth_path)} if truth_path else {}) | (
         {"twin_truths": Path(twin_truths)} if twin_truths else {})
     sources = [Path(obs_path), *map(Path, compare)]
+    check_roles(Path(prior_path), sources)
     with files.claim([output], inputs | {f"compare[{i}]": p for i, p in enumerate(sources[1:])}, overwrite):
         prior = load_prior(prior_path, members, np.random.default_rng(seed), chunks, temp_range)
         held_out = held_out_truths(prior, twin_truths, twins, temp_range) if twin_truths is not None else None
@@ -109,7 +110,7 @@ def assimilated(prior: xr.Dataset, truth: xr.DataArray | None, path_sets: list[t
     if options.twins:
         for item, rmse in zip(scored, twin_scores(prior, path_sets, options, on_frame, client, twin_truths)):
             item.record = replace(item.record, twin_scores=tuple(rmse))
-        dataset.attrs["compare"] = compare_json([item.record for item in scored])
+        dataset = with_comparison(dataset, scored)
     return dataset, scored
 
 
@@ -124,18 +125,77 @@ def analyse(prior: xr.Dataset, truth: xr.DataArray | None, path_sets: list[tuple
         progress = None if on_frame is None else lambda k, n=n: on_frame(n * frames + k + 1, len(path_sets) * frames)
         result = run_window(prior, obs, options.settings, window_rng, progress, client=client)
         scores = (score(result.prior_mean, truth.values), score(result.mean, truth.values)) if truth is not None else (None, None)
-        record = ScoredPaths(Path(source).name, *scores, **meta, n_obs=int(obs.value.size))
+        record = ScoredPaths(Path(source).name, *scores, **meta, n_obs=int(obs.value.size), samples_sha256=obs.digest())
         scored.append(Scored(Path(source), result, obs, record))
     dataset = analysis_dataset(prior, scored[0], truth, options.settings)
-    dataset.attrs["compare"] = compare_json([item.record for item in scored])
-    return dataset, scored
+    return with_comparison(dataset, scored), scored
+
+
+def check_roles(prior: Path, path_sets: list[Path]) -> None:
+    """Refuse, by the files' ``auvplan_format`` tags, a paths file given as the prior and a file of another format given as a
+    path set (the first as ``--obs``, the others as ``--compare``), asking whether ``--prior`` and ``--obs`` were swapped."""
+    kinds = {path: format_kind(_format_tag(path)) for path in (prior, *path_sets)}
+    paths_kind = format_kind("paths")
+    if kinds[prior] == paths_kind:
+        swapped = kinds[path_sets[0]] != paths_kind
+        raise ConfigError(f"--prior {prior}: is {kinds[prior]} ({_format_tag(prior)}), not an ensemble or forecast"
+                          + (f"; did you swap --prior and --obs? (--obs {path_sets[0]} is not a paths file)" if swapped else ""))
+    for flag, path in zip(("--obs", *["--compare"] * (len(path_sets) - 1)), path_sets):
+        if kinds[path] is not None and kinds[path] != paths_kind:
+            raise ConfigError(f"{flag} {path}: is {kinds[path]} ({_format_tag(path)}), not a paths file from auvplan plan")
+
+
+def _format_tag(path: Path) -> str | None:
+    """The ``auvplan_format`` attribute of a NetCDF file, or None (none, or a file the loaders will refuse with their own message)."""
+    try:
+        with xr.open_dataset(path, decode_cf=False) as ds:
+            tag = ds.attrs.get("auvplan_format")
+    except Exception:  # noqa: BLE001 - missing, not NetCDF, damaged: the loader that reads it says so
+        return None
+    return None if tag is None else str(tag)
+
+
+def set_names(records: list[ScoredPaths]) -> list[str]:
+    """What tables and the ``planner`` coordinate call each path set (:class:`ScoredPaths` records): its planner, with the
+    file's name where two sets share a planner (and its place in the list where they share that too)."""
+    from collections import Counter
+
+    planners = Counter(record.planner for record in records)
+    names = [f"{r.planner} ({r.paths})" if planners[r.planner] > 1 else r.planner for r in records]
+    counts = Counter(names)
+    return [f"{name} #{i + 1}" if counts[name] > 1 else name for i, name in enumerate(names)]
+
+
+def with_comparison(dataset: xr.Dataset, scored: list[Scored]) -> xr.Dataset:
+    """``dataset`` with every path set's scores as variables on a ``planner`` dimension (:func:`set_names` its coordinate):
+    ``paths_file``, ``n_auv``, ``run_seed``, ``score_prior``, ``score_analysis`` (°C, NaN without a truth) and, with twins,
+    ``twin_score (planner, twin)``; and the records as JSON in ``attrs["compare"]`` (provenance)."""
+    records = [item.record for item in scored]
+
+    def scores(key: str) -> np.ndarray:
+        return np.array([np.nan if getattr(r, key) is None else getattr(r, key) for r in records], np.float64)
+
+    data = {
+        "paths_file": ("planner", np.array([r.paths for r in records], dtype=object), {"long_name": "paths file of the set"}),
+        "n_auv": ("planner", np.array([r.n_auv for r in records], np.int32), {"long_name": "fleet size", "units": "1"}),
+        "run_seed": ("planner", np.array([r.seed for r in records], np.int32), {"long_name": "seed the paths were planned with"}),
+        "score_prior": ("planner", scores("score_prior"), {"units": "degC", "long_name": "RMSE of the prior mean against the truth"}),
+        "score_analysis": ("planner", scores("score"), {"units": "degC", "long_name": "RMSE of the analysis mean against the truth"}),
+    }
+    if records[0].twin_scores is not None:
+        data["twin_score"] = (("planner", "twin"), np.array([r.twin_scores for r in records], np.float64),
+                              {"units": "degC", "long_name": "RMSE of the analysis mean against twin truth j"})
+    planner = ("planner", np.array(set_names(records), dtype=object), {"long_name": "path set (its planner; its file where two share one)"})
+    out = dataset.drop_vars([name for name in data if name in dataset]).assign_coords(planner=planner).assign(data)
+    out.attrs["compare"] = compare_json(records)
+    return out
 
 
 def check_twins(twins: int, members: int, prior_path) -> None:
     """``twins`` must name members of the prior, each leaving a prior of at least 2: one line naming ``--twins`` otherwise."""
     if twins < 0 or twins > members or (twins and members < 3):
-        raise ConfigError(f"--twins: must be 0 … {members if members >= 3 else 0} with the {members} members of {prior_path} "
-                          f"(each twin's prior is the other members), got {twins}")
+        raise ConfigError.naming(f"{{twins}}: must be 0 … {members if members >= 3 else 0} with the {members} members of {prior_path} "
+                                 f"(each twin's prior is the other members), got {twins}", twins=("--twins", "twins"))
 
 
 def held_out_truths(prior: xr.Dataset, path: Path, twins: int, temp_range: tuple[float, float] = TEMP_RANGE) -> list[xr.DataArray]:
@@ -220,4 +280,5 @@ def analysis_dataset(prior: xr.Dataset, scored: Scored, truth: xr.DataArray | No
                   "improvement_percent": 100 * (1 - record.score / record.score_prior)}
     # float32, one chunk per frame, uncompressed: written at memory speed, read a frame at a time
     frame = {"dtype": "float32", "chunksizes": (1, *result.mean.shape[1:])}
+    coords["obs"] = ("obs", np.arange(obs.value.size, dtype=np.int32), {"long_name": "observation number (the path set's valid samples in order)"})
     return files.with_encoding(xr.Dataset(data, coords=coords, attrs=attrs), dict.fromkeys(("temp_mean", "temp_spread", "temp_prior_mean"), frame))

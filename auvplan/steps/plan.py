@@ -17,6 +17,8 @@ differ from its course over ground).
 from __future__ import annotations
 
 import json
+import logging
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
@@ -36,6 +38,8 @@ from auvplan.planners import Choice, Rollout, choose, rollout
 from auvplan.planners.metrics import path_metrics
 from auvplan.schema import plain, validated
 
+log = logging.getLogger(__name__)
+
 
 @dataclass
 class PlanResult:
@@ -50,10 +54,12 @@ def run(
     field_path: Path, scenario_path: Path, output: Path, *, checkpoint: Path | None = None, planner: str | None = None,
     truth: Path | None = None, sensor: dict | None = None, seed: int = 0, formats: tuple[str, ...] = ("nc",),
     overwrite: bool = False, device: str = "cpu", planner_options: dict | None = None,
+    on_progress: Callable[[int, int, str], None] | None = None,
 ) -> PlanResult:
     """Plan, sample and write; everything is checked before anything is written, and no output may be an input.
 
-    ``sensor``: values that replace the scenario's ``sensor:`` (:class:`~auvplan.da.observe.Sensor`'s fields)."""
+    ``sensor``: values that replace the scenario's ``sensor:`` (:class:`~auvplan.da.observe.Sensor`'s fields); ``on_progress(done,
+    total, what)``: as in :func:`auvplan.planners.rollout`."""
     output = Path(output)
     if output.suffix != ".nc":
         raise ConfigError(f"{output}: the paths file must end in .nc (waypoint files are written beside it)")
@@ -65,7 +71,7 @@ def run(
         choice = choose(planner, checkpoint, **planner_options)
         field = load_field(field_path)
         truth_ds = open_dataset(truth) if truth is not None else None
-        paths, metrics = roll_out(field, scenario, choice, truth_ds, seed, device, str(truth))
+        paths, metrics = roll_out(field, scenario, choice, truth_ds, seed, device, str(truth), on_progress)
         hashed = {"field": Path(field_path), "scenario": Path(scenario_path)} | ({"checkpoint": choice.checkpoint} if checkpoint else {}) | (
             {"truth": Path(truth)} if truth else {})
         options = {"planner": choice.name, "sensor": asdict(scenario.sensor), "seed": seed, "formats": list(formats)} | planner_options
@@ -81,15 +87,18 @@ def with_sensor(scenario: Scenario, given: dict) -> Scenario:
 
 
 def roll_out(field: xr.Dataset, scenario: Scenario, choice: Choice, truth: xr.Dataset | None, seed: int,
-             device: str = "cpu", truth_source: str = "truth") -> tuple[xr.Dataset, dict[str, dict[str, float]]]:
+             device: str = "cpu", truth_source: str = "truth", on_progress: Callable[[int, int, str], None] | None = None,
+             ) -> tuple[xr.Dataset, dict[str, dict[str, float]]]:
     """The paths of a chosen planner on a loaded, validated field (the work of :func:`run`, without files).
 
     Returns the paths dataset (without provenance) and the Table-5 metrics; ``truth`` (an opened
-    dataset, or None for the forecast field) gives ``temp_obs``, as the scenario's sensor measures it.
+    dataset, or None for the forecast field) gives ``temp_obs``, as the scenario's sensor measures it; ``on_progress`` as in
+    :func:`auvplan.planners.rollout`.
     """
     env = FleetEnv(field, scenario, n_envs=1, seed=seed)
     truth_temp = _truth_covering(field, truth, truth_source) if truth is not None else None
-    result = rollout(env, choice.build(env, seed, device))
+    result = rollout(env, choice.build(env, seed, device), on_progress)
+    log.info("%s: %d AUVs × %d steps on %s, %.2f s of planning", choice.label, env.n_auv, env.steps, scenario.name, result.compute_seconds)
     paths = paths_dataset(result, env, field, truth_temp if truth_temp is not None else field.temp, scenario.sensor, np.random.default_rng(seed + 1))
     paths.attrs.update(
         planner=choice.label, scenario=scenario.name, obs_source=FORECAST_SOURCE if truth is None else "truth",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -12,9 +13,10 @@ import xarray as xr
 
 from auvplan import files
 from auvplan.contracts import TEMP_RANGE, range_problem
-from auvplan.env.info import InfoSettings, info_variables
+from auvplan.env.info import InfoSettings, check_members, info_variables
 from auvplan.errors import ConfigError, InputError
 from auvplan.ocean import ingest
+from auvplan.ocean.field import STAGES as FIELD_STAGES
 from auvplan.ocean.field import build_field
 from auvplan.ocean.frames import TIME_METHODS, frame_times, parse_interval
 from auvplan.schema import validated
@@ -86,9 +88,14 @@ AUTO_BLOCK_VALUES = 4_000_000
 AUTO_BLOCKS = {"lat": 64, "lon": 64}
 
 
+def stages(ensemble: bool) -> tuple[str, ...]:
+    """The stages of a prep, in order (``on_stage`` of :func:`run` is called as each begins); ``ensemble``: with its tables."""
+    return ("reading", *FIELD_STAGES, *(("information tables",) if ensemble else ()), "writing")
+
+
 def run(
     forecast: Path | list[Path], output: Path, *, currents: Path | list[Path] | None = None, options: PrepOptions | None = None,
-    overwrite: bool = False, chunks: dict | None = None, ensemble: Path | None = None,
+    overwrite: bool = False, chunks: dict | None = None, ensemble: Path | None = None, on_stage: Callable[[str], None] | None = None,
 ) -> xr.Dataset:
     """Read the forecast (and currents), build the field, write ``output`` atomically; return it.
 
@@ -97,7 +104,8 @@ def run(
     ``chunks`` (e.g. ``{"lat": 64, "lon": 64}``) every array is dask-backed and computed block by
     block while the file is written, on the active dask scheduler; the numbers are those of the
     in-memory run. With ``ensemble`` (members on the forecast's grid, over the field's frames)
-    the tables of the info reward are added (built in memory; not with ``chunks``).
+    the tables of the info reward are added (built in memory; not with ``chunks``). ``on_stage(name)`` is called as each
+    of :func:`stages` begins (with ``chunks``, the work is done while writing).
     """
     options = validated(options or PrepOptions(), "prep options")
     forecasts, flows = _paths(forecast), _paths(currents)
@@ -106,11 +114,28 @@ def run(
         raise ConfigError("--ensemble builds its tables in memory: give it without --chunks, --scheduler or --workers")
     inputs = _roles("forecast", forecasts) | _roles("currents", flows) | {"ensemble": None if ensemble is None else Path(ensemble)}
     with files.claim([output], inputs, overwrite):
-        return _prep(forecasts, flows, output, options, chunks, ensemble)
+        return _prep(forecasts, flows, output, options, chunks, ensemble, _logged(on_stage or (lambda name: None), output))
+
+
+def _logged(on_stage: Callable[[str], None], output: Path) -> Callable[[str], None]:
+    """``on_stage`` that also logs how long each stage took (shown with ``-v``)."""
+    import time
+
+    begun: list[tuple[str, float]] = []
+
+    def stage(name: str) -> None:
+        now = time.perf_counter()
+        if begun:
+            log.info("%s: %s took %.1f s", output, begun[-1][0], now - begun[-1][1])
+        begun.append((name, now))
+        on_stage(name)
+
+    return stage
 
 
 def _prep(forecasts: list[Path], flows: list[Path], output: Path, options: PrepOptions, chunks: dict | None,
-          ensemble: Path | None) -> xr.Dataset:
+          ensemble: Path | None, on_stage: Callable[[str], None]) -> xr.Dataset:
+    on_stage("reading")
     if chunks is None and ensemble is None:
         chunks = _blocks_for_size(forecasts)
     lazy = chunks is not None
@@ -120,9 +145,10 @@ def _prep(forecasts: list[Path], flows: list[Path], output: Path, options: PrepO
     flow_ds = ingest.open_many(flows, None if chunks is None else {"time": 1}) if flows else None
     members = None if ensemble is None else ensemble_temperature(ingest.open_dataset(ensemble), str(ensemble), Path(ensemble))
     sources = (str(forecasts[0]), str((flows or forecasts)[0]), str(ensemble))
-    field = build(forecast_ds, flow_ds, members, options, chunks, sources)
+    field = build(forecast_ds, flow_ds, members, options, chunks, sources, on_stage)
     inputs = _roles("forecast", forecasts) | _roles("currents", flows) | ({"ensemble": Path(ensemble)} if ensemble is not None else {})
     field.attrs.update(files.provenance("prep", asdict(options) | {"chunks": chunks}, inputs))
+    on_stage("writing")
     files.write_netcdf(field, output)  # (in the encoding build gave it)
     return xr.open_dataset(output) if lazy else field
 
@@ -143,7 +169,8 @@ def _blocks_for_size(forecasts: list[Path]) -> dict | None:
 
 
 def build(forecast: xr.Dataset, currents: xr.Dataset | None, members: xr.DataArray | None, options: PrepOptions,
-          chunks: dict | None = None, sources: tuple[str, str, str] = ("forecast", "currents", "ensemble")) -> xr.Dataset:
+          chunks: dict | None = None, sources: tuple[str, str, str] = ("forecast", "currents", "ensemble"),
+          on_stage: Callable[[str], None] | None = None) -> xr.Dataset:
     """The field of opened datasets (the work of :func:`run`, without files).
 
     Parameters
@@ -161,6 +188,9 @@ def build(forecast: xr.Dataset, currents: xr.Dataset | None, members: xr.DataArr
         already have; every variable is then a dask array, computed when written.
     sources
         Names of the forecast, the currents and the ensemble in messages (file names, or roles).
+    on_stage
+        Called with the name of each stage of the field (:data:`auvplan.ocean.field.STAGES`, then ``"information tables"``)
+        as it begins.
     """
     interval = parse_interval(options.interval)
     temp = ingest.load_temperature(forecast, sources[0], options.land_value, options.temp_range)
@@ -177,8 +207,11 @@ def build(forecast: xr.Dataset, currents: xr.Dataset | None, members: xr.DataArr
         temp = temp.chunk({"time": -1, **({d: chunks.get(d, -1) for d in CHUNK_DIMS} if chunks else {})})
         flow = None if flow is None else tuple(c.chunk({"time": 1}) for c in flow)
     times = frame_times(temp.time.values[0], options.frames, interval)
-    field = build_field(temp, times, flow, options.time_method, options.n_quantiles, sources[:2])
+    if members is not None:  # before the work: a mismatched ensemble is refused at once
+        check_members(members, xr.Dataset(coords={"time": times, **{d: temp[d].values for d in ("depth", "lat", "lon")}}), sources[2])
+    field = build_field(temp, times, flow, options.time_method, options.n_quantiles, sources[:2], on_stage)
     if members is not None:
+        (on_stage or (lambda name: None))("information tables")
         field = field.assign(info_variables(members, field, options.info, sources[2]))
     field.attrs["frame_interval"] = str(interval)
     return files.with_encoding(field, {name: ENCODING for name, var in field.data_vars.items() if var.dtype.kind == "f"})

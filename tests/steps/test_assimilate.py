@@ -282,3 +282,28 @@ def test_a_wrong_sensor_or_inflation_is_one_line_and_nothing_is_written(tmp_path
     result = CliRunner().invoke(app, ["assimilate", "--prior", str(scs_files["ensemble"]), "--obs", str(fleets[3]), option, value, "-o", str(out)])
     assert result.exit_code == 2 and option in result.output and not out.exists()
     assert len(result.output.strip().splitlines()) == 1
+
+
+def test_swapped_prior_and_obs_are_named_by_the_files_format_tags(tiny_ocean_dir, tmp_path):
+    from tests.conftest import message_lines
+    from tests.test_contracts import make_paths
+
+    paths = tmp_path / "p-random.nc"
+    make_paths().assign_attrs(auvplan_format="paths/2", planner="random").to_netcdf(paths)
+    field = tmp_path / "field.nc"
+    xr.Dataset(attrs={"auvplan_format": "field/1"}).to_netcdf(field)
+    out = tmp_path / "analysis.nc"
+    cases = {
+        ("--prior", paths, "--obs", tiny_ocean_dir / "ensemble.nc"):
+            f"error: --prior {paths}: is a paths file from auvplan plan (paths/2), not an ensemble or forecast; did you swap --prior and "
+            f"--obs? (--obs {tiny_ocean_dir / 'ensemble.nc'} is not a paths file)",
+        ("--prior", paths, "--obs", paths): f"error: --prior {paths}: is a paths file from auvplan plan (paths/2), not an ensemble or forecast",
+        ("--prior", tiny_ocean_dir / "ensemble.nc", "--obs", field):
+            f"error: --obs {field}: is a planning field from auvplan prep (field/1), not a paths file from auvplan plan",
+        ("--prior", tiny_ocean_dir / "ensemble.nc", "--obs", paths, "--compare", field):
+            f"error: --compare {field}: is a planning field from auvplan prep (field/1), not a paths file from auvplan plan",
+    }
+    for args, message in cases.items():
+        result = CliRunner().invoke(app, ["assimilate", *map(str, args), "-o", str(out)])
+        assert result.exit_code == 2 and message_lines(result.output) == [message], result.output
+        assert not out.exists()
