@@ -141,6 +141,7 @@ def paths_meta(paths: xr.Dataset, path: str | Path = "paths") -> dict:
         "planner": paths.attrs.get("planner", "unknown"), "scenario": paths.attrs.get("scenario", "unknown"),
         "n_auv": int(paths.sizes["trajectory"]), "seed": int(paths.attrs.get("run_seed", 0)), "currents": bool(scenario.get("currents", False)),
         "obstacles": sum(len(v) for v in obstacles.values()), "reward": paths.attrs.get("reward", "gradient"),
+        "obs_source": str(paths.attrs.get("obs_source", "truth")),
     }
 
 

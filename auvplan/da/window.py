@@ -47,6 +47,14 @@ class Observations:
         own = self.time.astype("datetime64[s]").astype(np.int64)
         return np.abs(own[:, None] - stamps[None, :]).argmin(axis=1)
 
+    def digest(self) -> str:
+        """SHA-256 of the samples (times, positions and values): the same path set, however its files are named."""
+        import hashlib
+
+        parts = (self.time.astype("datetime64[s]").astype(np.int64), *(np.asarray(a, np.float64) for a in (self.depth, self.lat, self.lon,
+                                                                                                             self.value)))
+        return hashlib.sha256(b"".join(np.ascontiguousarray(a).tobytes() for a in parts)).hexdigest()
+
 
 @dataclass(frozen=True)
 class Settings:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import json
+import logging
 import re
 import tempfile
 from collections import defaultdict
@@ -23,7 +24,7 @@ import xarray as xr
 
 from auvplan import files
 from auvplan.agents.cores import paper_names
-from auvplan.contracts import ANALYSIS_FORMAT, FIELD_FORMAT, PATHS_FORMATS, paths_upgraded, scored_paths
+from auvplan.contracts import ANALYSIS_FORMAT, FIELD_FORMAT, FORECAST_SOURCE, PATHS_FORMATS, paths_upgraded, scored_paths
 from auvplan.errors import InputError, OutputError, brief
 from auvplan.loaders import load_field, open_paths, paths_meta
 from auvplan.planners import BASELINES as PLANNERS
@@ -32,7 +33,12 @@ from auvplan.plot import figures
 from auvplan.stats import cycle_summary, mean_ci, paired_gains
 from auvplan.version import package_version
 
+log = logging.getLogger(__name__)
+
 BASELINE_ORDER = ("info-greedy", "greedy", "lawnmower", "random")
+# the paper's experiments are in the South China Sea (112–117° E, 15–20° N); its rows are compared only with runs there
+PAPER_REGION = {"lon": (99.0, 125.0), "lat": (0.0, 26.0)}
+FORECAST_LABEL = " [obs of the forecast]"  # a path set planned without --truth: its temp_obs sampled the forecast field
 
 
 def planner_order() -> tuple[str, ...]:
@@ -70,7 +76,14 @@ class Collection:
     paths: list[tuple[Path, dict, dict]] = field(default_factory=list)  # path, meta, fleet metrics
     scores: list[dict] = field(default_factory=list)  # one per path set per analysis: planner, scenario, n_auv, seed, score, …
     cycles: list[tuple[Path, list[CycleWindow]]] = field(default_factory=list)  # each cycles.csv of auvplan cycle, its rows
+    notes: list[str] = field(default_factory=list)  # what the report left out or chose, and why (logged, and in report.md)
+    in_paper_region: list[bool] = field(default_factory=list)  # per paths file and analysis: inside PAPER_REGION
     field: Path | None = None
+
+    @property
+    def paper_comparable(self) -> bool:
+        """Whether the paper's rows belong beside ours: some of our files lie in its region (or none says where it lies)."""
+        return not self.in_paper_region or any(self.in_paper_region)
 
 
 @dataclass
@@ -87,7 +100,7 @@ class CycleWindow:
 def collect(folders: list[Path]) -> Collection:
     """Scan ``folders`` (or single files, e.g. a field.nc) for runs, paths, analyses and a field."""
 
-    found = Collection()
+    found, fields, planned_on = Collection(), [], []
     for folder in map(Path, folders):
         if not folder.exists():
             raise InputError(f"{folder}: no such folder or file")
@@ -100,19 +113,79 @@ def collect(folders: list[Path]) -> Collection:
                 with xr.open_dataset(nc) as ds:
                     attrs, kind = dict(ds.attrs), ds.attrs.get("auvplan_format", ds.attrs.get("featureType"))
                     meta = paths_meta(paths_upgraded(ds), nc) if kind in PATHS_FORMATS else None
+                    region = _region_of(ds)
             except (OSError, ValueError):
                 continue
             if kind in PATHS_FORMATS:
                 metrics_file = nc.with_suffix(".metrics.json")
                 fleet = _fleet_metrics(metrics_file) if metrics_file.exists() else {}
                 found.paths.append((nc, meta | {"planner": labelled(meta)}, fleet))
+                planned_on.append(attrs.get("input_field_sha256"))
             elif kind == ANALYSIS_FORMAT and "compare" in attrs:
-                found.scores += [entry | {"analysis": nc.name, "planner": labelled(entry)} for entry in _compare_of(nc, attrs["compare"])]
-            elif kind == FIELD_FORMAT and found.field is None:
-                found.field = nc
+                found.scores += [entry | {"analysis": nc.name, "planner": scored_label(entry)} for entry in _compare_of(nc, attrs["compare"])]
+            elif kind == FIELD_FORMAT:
+                fields.append(nc)
+            if kind in (*PATHS_FORMATS, ANALYSIS_FORMAT) and region is not None:
+                found.in_paper_region.append(region)
     if not (found.runs or found.paths or found.scores or found.cycles):
         raise InputError(f"{', '.join(map(str, folders))}: no training runs, paths, analyses or cycles found")
+    found.scores = _counted_once(found.scores, found.notes)
+    found.field = _chosen_field(fields, planned_on, found)
+    if any(s["planner"].endswith(FORECAST_LABEL) for s in found.scores):
+        found.notes.append(f"path sets planned without --truth (their temp_obs sample the forecast, not the truth) are rows of their own, "
+                           f"labelled '{FORECAST_LABEL.strip()}'")
+    if not found.paper_comparable:
+        found.notes.append(f"the paper's values (South China Sea, {_box(PAPER_REGION)}) are left out: these runs lie outside its region")
+    for note in found.notes:
+        log.warning("report: %s", note)
     return found
+
+
+def _box(region: dict) -> str:
+    return f"{region['lon'][0]:g}–{region['lon'][1]:g}° E, {region['lat'][0]:g}–{region['lat'][1]:g}° N"
+
+
+def _region_of(ds: xr.Dataset) -> bool | None:
+    """Whether a paths file's or an analysis's mean position lies in :data:`PAPER_REGION` (None: it has no positions)."""
+    try:
+        lon, lat = float(np.nanmean(ds["lon"].values)) % 360.0, float(np.nanmean(ds["lat"].values))
+    except (KeyError, TypeError, ValueError):
+        return None
+    if not (np.isfinite(lon) and np.isfinite(lat)):
+        return None
+    return PAPER_REGION["lon"][0] <= lon <= PAPER_REGION["lon"][1] and PAPER_REGION["lat"][0] <= lat <= PAPER_REGION["lat"][1]
+
+
+def _counted_once(scores: list[dict], notes: list[str]) -> list[dict]:
+    """``scores`` with each path set counted once: the same samples (``samples_sha256``; in analyses from before it, the same
+    paths file name, planner, scenario, fleet and seed) with the same score, found in several analyses, is one entry."""
+    kept, seen = [], {}
+    for entry in scores:
+        identity = entry.get("samples_sha256") or (entry.get("paths"), entry["planner"], entry["scenario"], entry["n_auv"], entry.get("seed"))
+        key = (identity, entry["score"])
+        if key in seen:
+            notes.append(f"{entry.get('paths')} ({entry['planner']}) is in {seen[key]} and {entry['analysis']}: counted once")
+            continue
+        seen[key] = entry["analysis"]
+        kept.append(entry)
+    return kept
+
+
+def _chosen_field(fields: list[Path], planned_on: list[str | None], found: Collection) -> Path | None:
+    """The field of the path maps and the field figure: the one most paths files were planned on (their
+    ``input_field_sha256``), else the first found; a note says which (of several) or that there was none."""
+    if not fields:
+        if found.paths:
+            found.notes.append("no field.nc found under the folders: the field figure (field.png) and the path maps (paths_*.png, "
+                               "paths3d_*.png) are left out; give the field the paths were planned on (its folder, or the file)")
+        return None
+    if len(fields) == 1:
+        return fields[0]
+    hashes = {path: files.sha256(path) for path in fields}
+    chosen = max(fields, key=lambda path: sum(h == hashes[path] for h in planned_on))  # (ties: the first found)
+    why = "the one most paths files were planned on" if any(h == hashes[chosen] for h in planned_on) else "the first found"
+    found.notes.append(f"{len(fields)} fields found ({', '.join(str(f) for f in fields)}): the figures use {chosen}, {why}")
+    return chosen
 
 
 def _cycle_rows(path: Path) -> list[CycleWindow]:
@@ -130,7 +203,7 @@ def cycle_table(rows: list[CycleWindow]) -> str:
     lines = ["| window | strategy | seeds | analysis RMSE (°C) | gain over random paths |", "|---|---|---|---|---|"]
     for row in cycle_summary(rows):
         gain = "—" if np.isnan(row["gain_over_random_percent"]) else _fmt(row["gain_over_random_percent"], row["gain_ci"], digits=1) + " %"
-        lines.append(f"| {row['cycle'] + 1} | {row['strategy']} | {row['seeds']} | {_fmt(row['rmse_analysis'], row['rmse_ci'])} | {gain} |")
+        lines.append(f"| {row['cycle']} | {row['strategy']} | {row['seeds']} | {_fmt(row['rmse_analysis'], row['rmse_ci'])} | {gain} |")
     return "\n".join(lines)
 
 
@@ -188,6 +261,11 @@ def _compare_of(path: Path, text: str) -> list[dict]:
     return [record.to_json() for record in scored_paths(_json(path, str(text), "its compare attribute"), path) if record.score is not None]
 
 
+def scored_label(entry: dict) -> str:
+    """:func:`labelled`, marked :data:`FORECAST_LABEL` for a path set whose samples were taken from the forecast (no --truth)."""
+    return labelled(entry) + (FORECAST_LABEL if entry.get("obs_source") == FORECAST_SOURCE else "")
+
+
 def labelled(meta: dict) -> str:
     """A learned planner's name with the sampling reward it was trained on, e.g. ``GE-D3QN (info)``."""
     planner = meta.get("planner", "unknown")
@@ -199,9 +277,10 @@ def base_name(planner: str) -> str:
     return planner.split(" (")[0]
 
 
-def table3(scores: list[dict]) -> str:
+def table3(scores: list[dict], paper: bool = True) -> str:
     """Per scenario and fleet size: RMSE by planner, mean ± CI over seeds, best 3 of N, vs random, the
-    paper's Table 3 (which is for 5 AUVs without currents)."""
+    paper's Table 3 (which is for 5 AUVs without currents; "—" without ``paper``: runs outside its region)."""
+    paper_table = PAPER_TABLE3 if paper else {}
     blocks = []
     for scenario, n_auv in sorted({(s["scenario"], s["n_auv"]) for s in scores}):
         block = [s for s in scores if s["scenario"] == scenario and s["n_auv"] == n_auv]
@@ -218,9 +297,9 @@ def table3(scores: list[dict]) -> str:
             mean, half = mean_ci(values)
             best = ", ".join(f"{v:.4f}" for v in values[:3])
             versus = "—" if planner == "random" or np.isnan(random_mean) else f"{100 * (1 - mean / random_mean):+.1f} %"
-            paper = PAPER_TABLE3.get(planner if planner == "random" else planner.removesuffix(" (gradient)"))
-            paper_text = ", ".join(f"{v:.4f}" for v in paper) if paper else "—"
-            paper_versus = "—" if not paper or planner == "random" else f"{100 * (1 - np.mean(paper) / paper_random):+.1f} %"
+            theirs = paper_table.get(planner if planner == "random" else planner.removesuffix(" (gradient)"))
+            paper_text = ", ".join(f"{v:.4f}" for v in theirs) if theirs else "—"
+            paper_versus = "—" if not theirs or planner == "random" else f"{100 * (1 - np.mean(theirs) / paper_random):+.1f} %"
             lines.append(f"| {planner} | {_fmt(mean, half)} ({values.size}) | {best} | {versus} | {paper_text} | {paper_versus} |")
         blocks.append("\n".join(lines))
     return "\n\n".join(blocks) or "_No scored analysis found._"
@@ -259,8 +338,8 @@ def _random_reference(scores: list[dict], block: list[dict]) -> tuple[float, str
     return float(np.mean([s["score"] for s in others])), f"; vs the random paths of {', '.join(sorted({s['scenario'] for s in others}))}"
 
 
-def table5(paths: list[tuple[Path, dict, dict]]) -> str:
-    """Fleet path metrics by planner (mean ± CI over seeds) beside the paper's Table 5."""
+def table5(paths: list[tuple[Path, dict, dict]], paper: bool = True) -> str:
+    """Fleet path metrics by planner (mean ± CI over seeds) beside the paper's Table 5 (without ``paper``: alone)."""
     by_planner = defaultdict(list)
     for _, meta, fleet in paths:
         if fleet:
@@ -272,15 +351,26 @@ def table5(paths: list[tuple[Path, dict, dict]]) -> str:
     for (scenario, planner), fleets in sorted(by_planner.items(), key=lambda item: (item[0][0], _rank(item[0][1]))):
         cells = [_fmt(*mean_ci(f[key] for f in fleets), digits=2 if key != "computation_time_s" else 3) for key in METRICS]
         rows.append(f"| {scenario} | {planner} (n={len(fleets)}) | " + " | ".join(cells) + " |")
-    paper = [f"| paper, currents | {agent} | " + " | ".join(str(v) for v in values) + " |" for agent, values in PAPER_TABLE5.items()]
-    return "\n".join([header, *rows, *paper])
+    theirs = [f"| paper, currents | {agent} | " + " | ".join(str(v) for v in values) + " |" for agent, values in PAPER_TABLE5.items()]
+    return "\n".join([header, *rows, *(theirs if paper else [])])
 
 
-def table7(scores: list[dict]) -> str:
-    """RMSE by environment × fleet size (learned planners) and random, mean ± CI, beside the paper's Table 7."""
+def fleet_column(score: dict) -> int | str | None:
+    """Table 7's column of a scored path set (and the bar of the fleet-size figure): its fleet size for a learned planner,
+    ``"random"`` for random paths, None for the other planners (they are in neither)."""
+    if score["planner"].endswith(FORECAST_LABEL):
+        return None
+    if score["planner"] == "random":
+        return "random"
+    return score["n_auv"] if base_name(score["planner"]) in paper_names() else None
+
+
+def table7(scores: list[dict], paper: bool = True) -> str:
+    """RMSE by environment × fleet size (learned planners, :func:`fleet_column`) and random, mean ± CI, beside the paper's
+    Table 7 ("—" without ``paper``)."""
     cells = defaultdict(list)
     for s in scores:
-        column = "random" if s["planner"] == "random" else (s["n_auv"] if base_name(s["planner"]) in paper_names() else None)
+        column = fleet_column(s)
         if column is not None:
             cells[(environment(s), column)].append(s["score"])
     if not cells:
@@ -288,7 +378,7 @@ def table7(scores: list[dict]) -> str:
     lines = ["| environment | 3 AUVs | 5 AUVs | 7 AUVs | random | paper (3 / 5 / 7 / random) |", "|---|---|---|---|---|---|"]
     for env in PAPER_TABLE7:
         ours = [_fmt(*mean_ci(cells.get((env, column), []))) for column in (3, 5, 7, "random")]
-        lines.append(f"| {env} | " + " | ".join(ours) + f" | {' / '.join(f'{v:.4f}' for v in PAPER_TABLE7[env])} |")
+        lines.append(f"| {env} | " + " | ".join(ours) + f" | {' / '.join(f'{v:.4f}' for v in PAPER_TABLE7[env]) if paper else '—'} |")
     return "\n".join(lines)
 
 
@@ -321,13 +411,15 @@ def make_figures(found: Collection, out: Path) -> list[Path]:
     for s in found.scores:
         if s["n_auv"] == common:
             by_planner[s["planner"]].append(s["score"])
-        by_fleet[f"{s['n_auv']} AUVs" if s["planner"] != "random" else f"random {s['n_auv']}"].append(s["score"])
+        if (column := fleet_column(s)) is not None:  # the planners of Table 7: learned ones by fleet size, and random
+            by_fleet[f"{column} AUVs" if column != "random" else f"random {s['n_auv']}"].append(s["score"])
     if by_planner:
         ordered = {p: by_planner[p] for p in sorted(by_planner, key=_rank)}
         made.append(figures.rmse_bars(ordered, out / "rmse_by_planner.png", f"Analysis RMSE by planner ({common} AUVs)",
-                                      {k: float(np.mean(v)) for k, v in PAPER_TABLE3.items()}))
+                                      {k: float(np.mean(v)) for k, v in PAPER_TABLE3.items()} if found.paper_comparable else None))
     if len(by_fleet) > 1:
-        made.append(figures.rmse_bars(dict(sorted(by_fleet.items())), out / "rmse_by_fleet.png", "Analysis RMSE by fleet size"))
+        made.append(figures.rmse_bars(dict(sorted(by_fleet.items())), out / "rmse_by_fleet.png",
+                                      "Analysis RMSE by fleet size (learned planners, as Table 7)"))
     for i, (_, rows) in enumerate(found.cycles):
         made.append(figures.cycle_rmse(rows, out / f"cycles{'' if len(found.cycles) == 1 else f'_{i + 1}'}.png"))
     return made
@@ -396,9 +488,14 @@ def _markdown(found: Collection, made: list[Path]) -> str:
         f"auvplan {package_version()}; {len(found.runs)} training runs (seeds {seeds or '—'}), {len(found.paths)} path sets, "
         f"{len(found.scores)} scored analyses. Means carry a 95 % confidence interval over seeds (Student t; none for n = 1). "
         "'best 3 of N' is the paper's reading: the three lowest RMSEs of all our runs.", "",
-        "## Table 3 — analysis RMSE by planner", "", table3(found.scores), "",
-        "## Table 5 — path metrics (fleet)", "", table5(found.paths), "",
-        "## Table 7 — analysis RMSE by environment and fleet size (learned planners)", "", table7(found.scores), "",
+    ]
+    if found.notes:
+        sections += ["## Notes", "", *(f"- {note}" for note in found.notes), ""]
+    paper = found.paper_comparable
+    sections += [
+        "## Table 3 — analysis RMSE by planner", "", table3(found.scores, paper), "",
+        "## Table 5 — path metrics (fleet)", "", table5(found.paths, paper), "",
+        "## Table 7 — analysis RMSE by environment and fleet size (learned planners)", "", table7(found.scores, paper), "",
     ]
     if twins := twins_table(found.scores):
         sections += ["## Analysis RMSE in expectation over twin truths", "", twins, ""]

@@ -1,4 +1,23 @@
-from auvplan.steps.report import _rank, base_name, collect, labelled, table3, twins_table
+import json
+
+import numpy as np
+import xarray as xr
+
+from auvplan.files import sha256
+from auvplan.planners.metrics import METRICS
+from auvplan.steps.report import (
+    Collection,
+    _rank,
+    base_name,
+    collect,
+    fleet_column,
+    labelled,
+    make_figures,
+    table3,
+    table5,
+    table7,
+    twins_table,
+)
 from tests.conftest import paths_v1
 from tests.test_contracts import make_paths
 
@@ -49,3 +68,78 @@ def test_twin_scores_are_compared_with_the_random_paths_of_their_analysis_paired
     assert "mean over 2 twin truths" in text and "greedy" not in rows
     assert rows["info-greedy"].split(" | ")[2:5] == ["0.4250", "+5.0 ± 63.5 %", "0.4500 |"]  # gains 10 % and 0 %, paired
     assert twins_table([entry | {"planner": "random", "score": 0.5}]) == ""  # no twins: no section
+
+
+def analysis_file(path, entries, lon=(112.0, 113.0), lat=(17.0, 18.0)):
+    """A minimal analysis.nc as report reads it: its format, region and compare entries."""
+    base = {"scenario": "s", "n_auv": 5, "seed": 0, "currents": False, "obstacles": False, "obs_source": "truth"}
+    xr.Dataset(coords={"lon": list(lon), "lat": list(lat)},
+               attrs={"auvplan_format": "analysis/1", "compare": json.dumps([base | e for e in entries])}).to_netcdf(path)
+    return path
+
+
+def test_report_says_it_left_out_the_maps_without_a_field_and_which_field_it_used_of_several(tmp_path, caplog):
+    make_paths().assign_attrs(auvplan_format="paths/2", planner="greedy", scenario="s").to_netcdf(tmp_path / "p.nc")
+    with caplog.at_level("WARNING"):
+        found = collect([tmp_path])
+    assert found.field is None and any("no field.nc found under the folders: the field figure (field.png) and the path maps" in n
+                                       for n in found.notes)
+    assert "no field.nc found" in caplog.text  # shown without -v
+    fields = tmp_path / "fields"
+    fields.mkdir()
+    for name, frames in (("a.nc", 2), ("b.nc", 3)):
+        xr.Dataset({"t": ("time", np.arange(frames))}, attrs={"auvplan_format": "field/1"}).to_netcdf(fields / name)
+    make_paths().assign_attrs(auvplan_format="paths/2", planner="greedy", scenario="s",
+                              input_field_sha256=sha256(fields / "b.nc")).to_netcdf(tmp_path / "p.nc")
+    found = collect([tmp_path])
+    assert found.field == fields / "b.nc"
+    assert [n for n in found.notes if "fields found" in n] == [
+        f"2 fields found ({fields / 'a.nc'}, {fields / 'b.nc'}): the figures use {fields / 'b.nc'}, the one most paths files were planned on"]
+
+
+def test_report_counts_a_path_set_once_and_labels_one_observing_the_forecast(tmp_path):
+    same = {"paths": "p-rollout.nc", "planner": "info-rollout", "score": 0.4539, "samples_sha256": "ab"}
+    analysis_file(tmp_path / "a1.nc", [same, {"paths": "p-random.nc", "planner": "random", "score": 0.5, "samples_sha256": "cd"}])
+    analysis_file(tmp_path / "a2.nc", [same | {"paths": "renamed.nc"},
+                                       {"paths": "p-r2.nc", "planner": "random", "score": 0.6, "obs_source": "forecast field"}])
+    found = collect([tmp_path])
+    assert sorted(s["planner"] for s in found.scores) == ["info-rollout", "random", "random [obs of the forecast]"]
+    assert "renamed.nc (info-rollout) is in a1.nc and a2.nc: counted once" in found.notes
+    rows = {line.split(" | ")[0].strip("| "): line for line in table3(found.scores).splitlines() if line.startswith("| ")}
+    assert "(1)" in rows["info-rollout"] and "0.5000 (1)" in rows["random"] and "0.6000 (1)" in rows["random [obs of the forecast]"]
+
+
+def test_the_paper_s_rows_are_left_out_for_runs_outside_its_region(tmp_path):
+    north_atlantic = make_paths().assign(lon=lambda d: d.lon * 0 - 20.0, lat=lambda d: d.lat * 0 + 55.0)
+    north_atlantic.assign_attrs(auvplan_format="paths/2", planner="greedy", scenario="na").to_netcdf(tmp_path / "p.nc")
+    (tmp_path / "p.metrics.json").write_text(json.dumps({"planner": "greedy", "metrics": {"fleet": dict.fromkeys(METRICS, 1.0)}}))
+    analysis_file(tmp_path / "a.nc", [{"paths": "p.nc", "planner": "GE-D3QN", "score": 0.45}], lon=(-21.0, -19.0), lat=(54.0, 56.0))
+    found = collect([tmp_path])
+    assert not found.paper_comparable and any("the paper's values (South China Sea" in n for n in found.notes)
+    assert "paper, currents" not in table5(found.paths, found.paper_comparable)
+    assert "paper, currents" in table5(found.paths)  # (in the SCS they stay)
+    assert "0.4718" not in table3(found.scores, found.paper_comparable) and "0.4718" in table3(found.scores)
+
+
+def test_the_fleet_size_figure_covers_table_7_s_planners(tmp_path):
+    scores = [{"scenario": "s", "n_auv": 5, "seed": 0, "planner": p, "score": v, "analysis": "a.nc"}
+              for p, v in (("greedy", 0.44), ("info-greedy", 0.43), ("random", 0.5))]
+    made = make_figures(Collection(scores=scores), tmp_path)
+    assert "rmse_by_fleet.png" not in {p.name for p in made}  # no learned planner: no bar, as Table 7 has none
+    assert [fleet_column(s) for s in scores] == [None, None, "random"]
+    assert "| no currents | — | — | — | 0.5000 |" in table7(scores)
+
+
+def test_the_command_prints_its_notes_and_report_md_lists_them(tmp_path):
+    from typer.testing import CliRunner
+
+    from auvplan.cli import app
+
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    make_paths().assign_attrs(auvplan_format="paths/2", planner="greedy", scenario="s").to_netcdf(runs / "p.nc")
+    result = CliRunner().invoke(app, ["report", str(runs), "-o", str(tmp_path / "report")])
+    assert result.exit_code == 0, result.output
+    assert "report: no field.nc found under the folders" in " ".join(result.stderr.split())
+    text = (tmp_path / "report" / "report.md").read_text()
+    assert "## Notes\n\n- no field.nc found under the folders" in text
