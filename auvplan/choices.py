@@ -34,6 +34,7 @@ PATH_FORMATS = ("nc", "csv", "geojson")  # auvplan.steps.plan: paths.nc and the 
 INFO_SCORES = ("reward", "serial")  # what info-greedy and info-rollout score a sample by (auvplan.planners.info_greedy)
 INFO_REWARDS = ("tables", "serial")  # how the environment computes r_info (auvplan.env.info, auvplan.env.serial_info)
 DOWNSAMPLES = ("pool", "stride")  # how the global encoder's layers shrink the grid (auvplan.agents.networks.GlobalEncoder)
+PLAN_ON = ("forecast", "free")  # auvplan.steps.cycle: the ensemble a window's information tables come from
 EDGES = ("auto", "east", "west", "north", "south")  # auvplan.env.scenario.scenario_for_box: where a new scenario's fleet enters
 NATURES = ("identical", "fraternal")  # auvplan.ocean.synth: the truth is one more run of the forecast system, or a nature run it lacks
 

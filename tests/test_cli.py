@@ -29,6 +29,33 @@ def test_help_lists_the_commands_that_exist():
         assert f"\n  {command} " in result.output
 
 
+def test_help_names_values_as_click_does_rounds_defaults_groups_options_and_gives_examples():
+    synth = invoke("synth", "--help", env={"COLUMNS": "120"}).output
+    assert "Usage: auvplan synth [OPTIONS] OUT_DIR\n" in synth and "\n  OUT_DIR  Folder for" in synth
+    assert "--resolution FLOAT" in synth and "[default: 0.1667]" in synth and "0.16666" not in synth
+    assert "Examples:\n    auvplan synth ocean/ --seed 0\n" in synth
+    prep = invoke("prep", "--help", env={"COLUMNS": "120"}).output
+    assert "[OPTIONS] FORECAST...\n" in prep and "--currents PATH " in prep and "<" not in prep and "{" not in prep
+    assimilate = invoke("assimilate", "--help", env={"COLUMNS": "120"}).output
+    sections = [line for line in assimilate.splitlines() if line and not line.startswith(" ") and line.endswith(":")]
+    assert sections == ["Options:", "Filter:", "Simulated samples:", "Comparison:", "Parallel (dask):"]
+    filter_part = assimilate.split("\nFilter:\n")[1].split("\nComparison:\n")[0]
+    assert "--method [lpf|pf|letkf]" in filter_part and "--jitter FLOAT" in filter_part and "--compare" not in filter_part
+    for command in ("synth", "prep", "train", "sweep", "plan", "assimilate", "report", "cycle", "scenario", "info"):
+        assert f"Examples:\n    auvplan {command} " in invoke(command, "--help", env={"COLUMNS": "200"}).output, command
+
+
+def test_a_mistyped_choice_gets_a_suggestion():
+    result = invoke("plan", "--field", "f.nc", "--scenario", "s.yaml", "-o", "p.nc", "--planner", "grredy")
+    assert result.exit_code == 2 and message_lines(result.output) == [
+        "error: Invalid value for '--planner': 'grredy' is not one of 'random', 'lawnmower', 'greedy', 'info-greedy', 'info-rollout'; "
+        "did you mean 'greedy'? (see auvplan plan --help)"]
+    far = invoke("assimilate", "--prior", "a.nc", "--obs", "b.nc", "-o", "c.nc", "--method", "zzz")
+    assert far.exit_code == 2 and "did you mean" not in far.output and "Value error" not in far.output
+    cycled = invoke("cycle", "--ocean", "o", "--scenario", "s.yaml", "-o", "c", "--plan-on", "forcast")
+    assert cycled.exit_code == 2 and "did you mean 'forecast'?" in cycled.output
+
+
 def test_version():
     result = invoke("--version")
     assert result.exit_code == 0 and __version__ in result.output
@@ -185,13 +212,14 @@ def test_bad_options(tmp_path, option, message):
 CHOICES = [("assimilate", "--method", choices.FILTERS), ("assimilate", "--resampling", choices.RESAMPLERS), ("plan", "--planner", choices.PLANNERS),
            ("plan", "--format", choices.PATH_FORMATS), ("plan", "--device", choices.DEVICES), ("train", "--agent", choices.CORES),
            ("train", "--device", choices.DEVICES), ("cycle", "--planner", choices.PLANNERS), ("cycle", "--method", choices.FILTERS),
-           ("prep", "--time-method", choices.TIME_METHODS), ("scenario", "--edge", choices.EDGES), ("plan", "--score", choices.INFO_SCORES)]
+           ("prep", "--time-method", choices.TIME_METHODS), ("scenario", "--edge", choices.EDGES), ("plan", "--score", choices.INFO_SCORES),
+           ("cycle", "--plan-on", choices.PLAN_ON)]
 
 
 @pytest.mark.parametrize("command, option, names", CHOICES)
 def test_choices_are_listed_completed_and_refused_in_one_line(tmp_path, command, option, names):
     helped = invoke(command, "--help", env={"COLUMNS": "300"})
-    assert f"<{'|'.join(names)}>" in helped.output or f"<list[{'|'.join(names)}]>" in helped.output  # a repeatable option: a list
+    assert f"{option} [{'|'.join(names)}]" in helped.output  # click's metavar, a repeatable option's too
     completed = runner.invoke(app, [], prog_name="auvplan", env={"_AUVPLAN_COMPLETE": "complete_bash", "COMP_WORDS": f"auvplan {command} {option} ",
                                                                    "COMP_CWORD": "3"})
     assert completed.output.split() == list(names)

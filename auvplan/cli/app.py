@@ -22,6 +22,7 @@ from rich.markup import escape
 from typer.core import TyperGroup
 
 from auvplan import invocation
+from auvplan.cli.help import HelpCommand, suggestion
 from auvplan.errors import AuvplanError
 
 try:  # typer ≥ 0.20 parses with its own copy of click
@@ -53,6 +54,8 @@ class _OneLineErrors(TyperGroup):
             err.show()
             sys.exit(err.exit_code)
         except click_errors.ClickException as err:
+            if isinstance(err, click_errors.BadParameter):
+                err.message = suggestion(err.message, err.param)
             if not standalone_mode:
                 raise
             command = err.ctx.command_path if isinstance(err, click_errors.UsageError) and err.ctx is not None else "auvplan"
@@ -113,7 +116,14 @@ class _OneLineErrors(TyperGroup):
 T = TypeVar("T")
 
 
-app = typer.Typer(
+class _App(typer.Typer):
+    """A typer app whose commands write their help as :class:`~auvplan.cli.help.HelpCommand` does."""
+
+    def command(self, *args, cls=None, **kwargs):
+        return super().command(*args, cls=cls or HelpCommand, **kwargs)
+
+
+app = _App(
     cls=_OneLineErrors,
     name="auvplan",
     help="Adaptive observation planning for AUV fleets in the ocean observe–assimilate cycle.",

@@ -7,12 +7,16 @@ from typing import Annotated
 
 import typer
 
-from auvplan.cli.app import app, console, handle_errors
+from auvplan.cli.app import app, console, handle_errors, print_table
+from auvplan.cli.help import examples
 from auvplan.cli.options import Edge, pair_option
 from auvplan.errors import ConfigError
 
 
-@app.command()
+@app.command(epilog=examples(
+    'auvplan scenario examples/scenarios/table4.yaml --field field.nc',
+    'auvplan scenario mine.yaml --new --field field.nc --lon -8,-1 --lat 55,60 --auvs 5',
+))
 @handle_errors
 def scenario(
     path: Annotated[Path, typer.Argument(help="Scenario YAML (see examples/scenarios/); with --new, the one to write.")],
@@ -61,20 +65,15 @@ def scenario(
     console.print(table)
 
 
-@app.command()
+@app.command(epilog=examples(
+    'auvplan info field.nc',
+    'auvplan info analysis.nc > analysis.txt   # whole rows outside a terminal',
+))
 @handle_errors
 def info(path: Annotated[Path, typer.Argument(help="A NetCDF file written by auvplan (or any NetCDF).")]) -> None:
     """Summarise a NetCDF file: dimensions and the range of every variable."""
     from auvplan.ocean.ingest import open_dataset
     from auvplan.summaries import field_table
 
-    table = field_table(open_dataset(path, check_size=False), path)  # read block by block, however much a file declares
-    # outside a terminal (a pipe, a log) as wide as the table needs: nothing cut at the 80 columns rich assumes there
-    if console.is_terminal:
-        console.print(table)  # the terminal's width; a cell too wide wraps (field_table folds, never cuts)
-        return
-    from rich.console import Console
-
-    natural = console.measure(table, options=console.options.update(max_width=10_000)).maximum
-    Console(width=max(console.width, natural), quiet=console.quiet).print(table)
+    print_table(field_table(open_dataset(path, check_size=False), path))  # read block by block, however much a file declares
 

@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 
 from auvplan.cli.app import app, console, handle_errors, options_checked, progress, stage_progress
+from auvplan.cli.help import examples
 from auvplan.cli.options import (
     ChunksOption,
     Nature,
@@ -22,7 +23,11 @@ from auvplan.cli.options import (
 )
 
 
-@app.command()
+@app.command(epilog=examples(
+    'auvplan synth ocean/ --seed 0',
+    'auvplan synth small/ --resolution 0.5 --layers 8 --members 8   # a quick ocean',
+    'auvplan synth ocean/ --hours 240   # two 120 h windows for auvplan cycle',
+))
 @handle_errors
 def synth(
     out_dir: Annotated[Path, typer.Argument(help="Folder for forecast.nc, currents.nc, truth.nc, ensemble.nc.")],
@@ -63,7 +68,11 @@ def synth(
 
 
 
-@app.command()
+@app.command(epilog=examples(
+    'auvplan prep ocean/forecast.nc --currents ocean/currents.nc -o field.nc',
+    'auvplan prep ocean/forecast.nc --currents ocean/currents.nc --ensemble ocean/ensemble.nc -o field.nc   # + info tables',
+    'auvplan prep glorys_*.nc -o field.nc --chunks lat=64,lon=64',
+))
 @handle_errors
 def prep(
     forecast: Annotated[

@@ -7,8 +7,10 @@ from typing import Annotated
 
 import typer
 
-from auvplan.cli.app import app, console, filter_settings, handle_errors, progress
+from auvplan.cli.app import app, console, filter_settings, handle_errors, print_table, progress
+from auvplan.cli.help import examples
 from auvplan.cli.options import (
+    PARALLEL,
     AdaptiveInflationOption,
     ChunksOption,
     DepthErrorOption,
@@ -19,6 +21,7 @@ from auvplan.cli.options import (
     PathFormat,
     Planner,
     PlannerName,
+    PlanOn,
     PositionErrorOption,
     Resampler,
     RtpsOption,
@@ -34,8 +37,19 @@ from auvplan.cli.options import (
     temp_range_option,
 )
 
+PLAN_QUIET_SECONDS = 5.0  # plan prints progress lines (outside a terminal) only once it has run this long: most planners take less
 
-@app.command()
+
+def _plan_progress(bar):
+    """``on_progress`` of the plan step on ``bar``: the AUVs' moves chosen, of all, and what comes next."""
+    return lambda done, total, what: bar.update(completed=done, total=total, detail=what)
+
+
+@app.command(epilog=examples(
+    'auvplan plan --field field.nc --scenario examples/scenarios/table4.yaml --planner greedy --truth ocean/truth.nc -o p-greedy.nc',
+    'auvplan plan --field field.nc --scenario examples/scenarios/table4.yaml --checkpoint run/ -o p-learned.nc',
+    'auvplan -v plan --field field.nc --scenario S.yaml --planner info-rollout --horizon 2 -o p-rollout.nc',
+))
 @handle_errors
 def plan(
     field: FieldOption,
@@ -68,41 +82,54 @@ def plan(
 
     formats = ("nc",) if format == "nc" else ("nc", format)
     sensor = sensor_option(sensor_noise, sensor_bias, position_error_m, depth_error_m)
-    result = step.run(field, scenario, output, checkpoint=checkpoint, planner=planner, truth=truth, sensor=sensor, seed=seed,
-                      formats=formats, overwrite=overwrite, device=device,
-                      planner_options={k: v for k, v in {"horizon": horizon, "candidates": candidates, "score": score,
-                                                         "with_info_greedy": with_info_greedy or None}.items() if v is not None})
+    with progress(f"planning ({planner or 'learned'}{' + checkpoint' * (planner is not None and checkpoint is not None)})", unit="moves",
+                  after=PLAN_QUIET_SECONDS) as bar:
+        result = step.run(field, scenario, output, checkpoint=checkpoint, planner=planner, truth=truth, sensor=sensor, seed=seed,
+                          formats=formats, overwrite=overwrite, device=device, on_progress=_plan_progress(bar),
+                          planner_options={k: v for k, v in {"horizon": horizon, "candidates": candidates, "score": score,
+                                                             "with_info_greedy": with_info_greedy or None}.items() if v is not None})
     from auvplan.summaries import metrics_table
 
-    console.print(metrics_table(result.metrics, f"{result.paths.attrs['planner']} on {result.paths.attrs['scenario']}"))
+    print_table(metrics_table(result.metrics, f"{result.paths.attrs['planner']} on {result.paths.attrs['scenario']}"))
     console.print("wrote " + ", ".join(str(p) for p in result.written), highlight=False, soft_wrap=True)
 
 
-@app.command()
+@app.command(epilog=examples(
+    'auvplan assimilate --prior ocean/ensemble.nc --obs p-random.nc --truth ocean/truth.nc -o analysis.nc',
+    'auvplan assimilate --prior ocean/ensemble.nc --obs p-random.nc --compare p-greedy.nc p-learned.nc --twins 4 -o analysis.nc',
+    'auvplan assimilate --prior ocean/ensemble.nc --obs p.nc --method letkf --localization-km 80 -o analysis.nc',
+))
 @handle_errors
 def assimilate(
     prior: Annotated[Path, typer.Option(help="Prior ensemble (member dim) or a single forecast (perturbed into members).")],
     obs: Annotated[Path, typer.Option(help="paths.nc from auvplan plan (or any file of that format).")],
     output: Annotated[Path, typer.Option("--output", "-o", help="analysis.nc to write.")],
     truth: Annotated[Path | None, typer.Option(help="Nature run: samples without temp_obs are taken from it, and the analysis is scored.")] = None,
-    method: Annotated[Filter, typer.Option(help="Filter: lpf (localised PF), pf (bootstrap SIR) or letkf (auvplan.da.methods.FILTERS).")] = "lpf",
+    method: Annotated[Filter, typer.Option(rich_help_panel="Filter",
+                                           help="Filter: lpf (localised PF), pf (bootstrap SIR) or letkf (auvplan.da.methods.FILTERS).")] = "lpf",
     members: Annotated[int | None, typer.Option(help="Members to use (default: all; 32 when perturbing a forecast).")] = None,
-    obs_error: Annotated[float, typer.Option(help="Observation error standard deviation, °C.")] = 0.1,
-    localization_km: Annotated[float | None, typer.Option(help="lpf/letkf: horizontal localisation radius (taper 0), km [default: 50].")] = None,
-    localization_m: Annotated[float | None, typer.Option(help="lpf/letkf: vertical localisation radius, m [default: 100].")] = None,
-    propagation: Annotated[bool, typer.Option(help="Carry each analysis to the next frame with the tracer model.")] = True,
-    resampling: Annotated[Resampler | None, typer.Option(help="pf: how particles are resampled [default: systematic].")] = None,
-    jitter: Annotated[float | None, typer.Option(help="pf/lpf: regularisation noise, in prior spreads [default: 0.1].")] = None,
-    inflation: Annotated[float | None, typer.Option(help="letkf: multiplicative inflation [default: 1].")] = None,
+    obs_error: Annotated[float, typer.Option(rich_help_panel="Filter", help="Observation error standard deviation, °C.")] = 0.1,
+    localization_km: Annotated[float | None, typer.Option(rich_help_panel="Filter",
+                                                          help="lpf/letkf: horizontal localisation radius (taper 0), km [default: 50].")] = None,
+    localization_m: Annotated[float | None, typer.Option(rich_help_panel="Filter",
+                                                         help="lpf/letkf: vertical localisation radius, m [default: 100].")] = None,
+    propagation: Annotated[bool, typer.Option(rich_help_panel="Filter", help="Carry each analysis to the next frame with the tracer model.")] = True,
+    resampling: Annotated[Resampler | None, typer.Option(rich_help_panel="Filter",
+                                                         help="pf: how particles are resampled [default: systematic].")] = None,
+    jitter: Annotated[float | None, typer.Option(rich_help_panel="Filter",
+                                                 help="pf/lpf: regularisation noise, in prior spreads [default: 0.1].")] = None,
+    inflation: Annotated[float | None, typer.Option(rich_help_panel="Filter", help="letkf: multiplicative inflation [default: 1].")] = None,
     rtps: RtpsOption = None,
     adaptive_inflation: AdaptiveInflationOption = None,
     sensor_noise: SensorNoiseOption = None,
     sensor_bias: SensorBiasOption = None,
     position_error_m: PositionErrorOption = None,
     depth_error_m: DepthErrorOption = None,
-    seed: Annotated[int, typer.Option(min=0, help="Seed of resampling, jitter and the sensor's errors.")] = 0,
-    compare: Annotated[list[Path] | None, typer.Option(help="More path sets to score on the same prior and truth.")] = None,
-    twins: Annotated[int, typer.Option(help="Also score every path set against this many twin truths: member j of the prior in turn "
+    seed: Annotated[int, typer.Option(rich_help_panel="Filter", min=0, help="Seed of resampling, jitter and the sensor's errors.")] = 0,
+    compare: Annotated[list[Path] | None, typer.Option(rich_help_panel="Comparison",
+                                                       help="More path sets to score on the same prior and truth.")] = None,
+    twins: Annotated[int, typer.Option(rich_help_panel="Comparison",
+                                       help="Also score every path set against this many twin truths: member j of the prior in turn "
                                             "the truth, the others its prior, the samples taken again from it (no truth needed).")] = 0,
     twin_truths: Annotated[Path | None, typer.Option(help="twins.nc of auvplan synth --twins: the twin truths are its members, held out "
                                                           "of the prior and of every planner's tables (leak-free), not the prior's.")] = None,
@@ -110,7 +137,8 @@ def assimilate(
     chunks: ChunksOption = None,
     scheduler: SchedulerOption = None,
     workers: Annotated[
-        int | None, typer.Option(help="Run the local analyses and the propagation on a local dask cluster of this many worker threads.")
+        int | None, typer.Option(help="Run the local analyses and the propagation on a local dask cluster of this many worker threads.",
+                                    rich_help_panel=PARALLEL)
     ] = None,
     overwrite: Annotated[bool, typer.Option(help="Replace OUTPUT if it exists.")] = False,
 ) -> None:
@@ -133,11 +161,13 @@ def assimilate(
                           twin_truths=twin_truths)
     from auvplan.summaries import assimilation_table
 
-    console.print(assimilation_table([item.record for item in scored], method))
+    print_table(assimilation_table([item.record for item in scored], method))
     console.print(f"wrote {output}", highlight=False)
 
 
-@app.command()
+@app.command(epilog=examples(
+    'auvplan report runs/ paths/ analyses/ field.nc -o report/',
+))
 @handle_errors
 def report(
     folders: Annotated[list[Path], typer.Argument(help="Folders with training runs, paths files and analyses (searched recursively).")],
@@ -152,7 +182,10 @@ def report(
     console.print(f"wrote {path} and its figures", highlight=False)
 
 
-@app.command()
+@app.command(epilog=examples(
+    'auvplan cycle --ocean ocean240h/ --scenario examples/scenarios/table4.yaml --planner greedy --planner info-greedy -o cycle/',
+    'auvplan cycle --ocean ocean240h/ --scenario S.yaml --checkpoint run/ --seeds 0,1,2 --plan-on free -o cycle/',
+))
 @handle_errors
 def cycle(
     ocean: Annotated[Path, typer.Option(help="Folder from auvplan synth --hours 120·K: ensemble.nc (the forecast) and truth.nc.")],
@@ -171,7 +204,7 @@ def cycle(
     members: Annotated[int | None, typer.Option(help="Ensemble members to use.")] = None,
     seed: Annotated[int, typer.Option(min=0, help="Seed of planners, noise and filters (one run).")] = 0,
     seeds: Annotated[str | None, typer.Option(help="Run every strategy once per seed, e.g. 0,1,2 (CIs over them); default: --seed.")] = None,
-    plan_on: Annotated[str, typer.Option(help="Information tables from the window's forecast (what the fleet learned) or the free "
+    plan_on: Annotated[PlanOn, typer.Option(help="Information tables from the window's forecast (what the fleet learned) or the free "
                                               "ensemble (an ablation): forecast or free.")] = "forecast",
     train_minutes: Annotated[float | None, typer.Option(help="Fine-tune each --checkpoint's policy for this many minutes on every "
                                                               "window's forecast before it plans (on the reward it was trained on).")] = None,
@@ -179,7 +212,8 @@ def cycle(
     chunks: ChunksOption = None,
     scheduler: SchedulerOption = None,
     workers: Annotated[
-        int | None, typer.Option(help="Run each window's analyses and propagation on a local dask cluster of this many worker threads.")
+        int | None, typer.Option(help="Run each window's analyses and propagation on a local dask cluster of this many worker threads.",
+                                    rich_help_panel=PARALLEL)
     ] = None,
     overwrite: Annotated[bool, typer.Option(help="Replace existing cycles files.")] = False,
 ) -> None:
@@ -205,12 +239,12 @@ def cycle(
     table = Table(title="analysis RMSE against the truth per window (°C, mean ± 95 % CI over seeds; gain over random paths, paired)",
                   title_justify="left")
     for column in ("window", "strategy", "seeds", "analysis RMSE", "gain over random"):
-        table.add_column(column, justify="right" if column != "strategy" else "left")
+        table.add_column(column, justify="right" if column != "strategy" else "left", overflow="fold")
     for row in cycle_summary(rows):
         ci = "" if row["rmse_ci"] != row["rmse_ci"] else f" ± {row['rmse_ci']:.4f}"
         gain = "—" if row["gain_over_random_percent"] != row["gain_over_random_percent"] else (
             f"{row['gain_over_random_percent']:+.1f} %" + ("" if row["gain_ci"] != row["gain_ci"] else f" ± {row['gain_ci']:.1f}"))
-        table.add_row(str(row["cycle"] + 1), row["strategy"], str(row["seeds"]), f"{row['rmse_analysis']:.4f}{ci}", gain)
-    console.print(table)
+        table.add_row(str(row["cycle"]), row["strategy"], str(row["seeds"]), f"{row['rmse_analysis']:.4f}{ci}", gain)
+    print_table(table)
     console.print(f"wrote {', '.join(str(output / name) for name in step.OUTPUTS)}", highlight=False)
 

@@ -9,10 +9,14 @@ import typer
 from rich.markup import escape
 
 from auvplan.cli.app import app, console, err_console, handle_errors, progress
+from auvplan.cli.help import examples
 from auvplan.cli.options import Core, Device, FieldOption, ScenarioOption, ThreadsOption
 
 
-@app.command()
+@app.command(epilog=examples(
+    'auvplan train --field field.nc --scenario examples/scenarios/table4.yaml -o run/',
+    'auvplan train --field field.nc --scenario S.yaml --config examples/train/cpu.yaml --max-minutes 30 -o run/ --resume',
+))
 @handle_errors
 def train(
     field: FieldOption,
@@ -53,7 +57,9 @@ def train(
         raise typer.Exit(128 + result.stopped_by)
 
 
-@app.command()
+@app.command(epilog=examples(
+    'auvplan sweep examples/sweeps/scenario1.yaml -o sweep/ --local',
+))
 @handle_errors
 def sweep(
     config: Annotated[Path, typer.Argument(help="Sweep YAML: field, scenarios, agents, seeds (examples/sweeps/).")],

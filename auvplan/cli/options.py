@@ -22,16 +22,21 @@ PathFormat = Literal[choices.PATH_FORMATS]
 InfoScore = Literal[choices.INFO_SCORES]
 Edge = Literal[choices.EDGES]
 Nature = Literal[choices.NATURES]
+PlanOn = Literal[choices.PLAN_ON]
 
 FieldOption = Annotated[Path, typer.Option(help="field.nc from auvplan prep.")]
 ScenarioOption = Annotated[Path, typer.Option(help="Scenario YAML.")]
-ChunksOption = Annotated[str | None, typer.Option(help="Work on dask blocks of this size, e.g. lat=64,lon=64 (or auto); needs auvplan[dask].")]
-SchedulerOption = Annotated[str | None, typer.Option(help="Address of a dask.distributed scheduler to run the blocks on.")]
-WorkersOption = Annotated[int | None, typer.Option(help="Run the blocks on a local dask cluster of this many worker processes.")]
+PARALLEL = "Parallel (dask)"  # the help section of the options that run a step in blocks or on a cluster
+ChunksOption = Annotated[str | None, typer.Option(help="Work on dask blocks of this size, e.g. lat=64,lon=64 (or auto); needs auvplan[dask].",
+                                                  rich_help_panel=PARALLEL)]
+SchedulerOption = Annotated[str | None, typer.Option(help="Address of a dask.distributed scheduler to run the blocks on.", rich_help_panel=PARALLEL)]
+WorkersOption = Annotated[int | None, typer.Option(help="Run the blocks on a local dask cluster of this many worker processes.",
+                                                   rich_help_panel=PARALLEL)]
 TempRangeOption = Annotated[str, typer.Option(help="Plausible temperatures LO,HI (°C); values outside are refused as a decoding error.")]
 ThreadsOption = Annotated[int | None, typer.Option(min=1, help="Torch threads of the training (default: chosen from the free cores, 1 on "
                                                             "2 cores; docs/training.md, \"Threads\").")]
-WorkerMemoryOption = Annotated[str | None, typer.Option(help="Memory cap of each local worker, e.g. 2GB (default: share of the RAM).")]
+WorkerMemoryOption = Annotated[str | None, typer.Option(help="Memory cap of each local worker, e.g. 2GB (default: share of the RAM).",
+                                                        rich_help_panel=PARALLEL)]
 # the simulated instrument (auvplan.da.observe.Sensor), apart from the error a filter assumes (--obs-error)
 SENSOR_HELP = "Simulated samples"
 SensorNoiseOption = Annotated[float | None, typer.Option("--sensor-noise", rich_help_panel=SENSOR_HELP,

@@ -190,7 +190,7 @@ def cycle_rmse(rows, path: Path) -> Path:
         windows = sorted({r.cycle for r in mine})
         colour = planner_colour(strategy, "#333333" if strategy == "no observations" else "#d62728")
         analysis = np.array([mean_ci([r.rmse_analysis for r in mine if r.cycle == k]) for k in windows])
-        x = np.array(windows) + 1
+        x = np.array(windows)  # numbered as in cycles.csv and the tables: window 0 first
         ax.plot(x, analysis[:, 0], "-o", color=colour, label=strategy if strategy == "no observations" else f"{strategy}: analysis")
         if np.isfinite(analysis[:, 1]).any():
             ax.fill_between(x, analysis[:, 0] - analysis[:, 1], analysis[:, 0] + analysis[:, 1], color=colour, alpha=0.15, linewidth=0)
@@ -200,7 +200,7 @@ def cycle_rmse(rows, path: Path) -> Path:
     ax.set(xlabel="window (120 h)", ylabel="RMSE against the truth (°C)",
            title="Observe–assimilate cycle (dashed: each window's forecast; bands: 95 % CI over seeds)")
     ax.title.set_fontsize(9)
-    ax.set_xticks(sorted({r.cycle + 1 for r in rows}))
+    ax.set_xticks(sorted({r.cycle for r in rows}))
     ax.grid(alpha=0.3)
     ax.legend(frameon=False, fontsize=7)
     return _save(fig, path)

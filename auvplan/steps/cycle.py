@@ -25,6 +25,7 @@ import numpy as np
 import xarray as xr
 
 from auvplan import files
+from auvplan.choices import PLAN_ON  # the ensemble a window's information tables come from
 from auvplan.da.observe import Sensor
 from auvplan.da.window import Observations, Settings, no_observations, run_window, score
 from auvplan.env import FleetEnv, Scenario
@@ -55,7 +56,6 @@ class CycleRow:
 
 
 OUTPUTS = ("cycles.csv", "cycles_summary.csv", "cycles.png")
-PLAN_ON = ("forecast", "free")  # the ensemble a window's information tables come from
 
 
 def run(ocean_dir: Path, scenario_path: Path, out_dir: Path, *, cycles: int, planners: Sequence[str] = (), checkpoints: Sequence[Path] = (),

@@ -41,6 +41,9 @@ def test_two_cycles_from_the_cli(two_windows):
                                                                        ("1", "greedy", "0"), ("0", "no observations", ""),
                                                                        ("1", "no observations", "")]
     assert all(float(r["spread_forecast"]) > 0 for r in rows)
+    printed = [line.split("│")[1:3] for line in result.stdout.splitlines() if line.startswith("│") and "window" not in line]
+    assert [(w.strip(), s.strip()) for w, s in printed] == [("0", "random"), ("1", "random"), ("0", "greedy"), ("1", "greedy"),
+                                                            ("0", "no observations"), ("1", "no observations")]  # as cycles.csv numbers them
     by = {(r["strategy"], r["cycle"]): (float(r["rmse_forecast"]), float(r["rmse_analysis"])) for r in rows}
     for strategy in ("greedy", "random"):
         assert by[(strategy, "0")][1] < by[(strategy, "0")][0]  # assimilating helps in the window
