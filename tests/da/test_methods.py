@@ -65,7 +65,7 @@ def test_an_unknown_method_is_refused_naming_the_known_ones():
 def test_the_cli_refuses_an_unknown_method(tmp_path, command):
     result = CliRunner().invoke(app, [*command, "--method", "bogus"])
     assert result.exit_code == 2
-    assert result.output.strip().splitlines() == [f"error: Invalid value for '--method': Value error, 'bogus' is not one of 'lpf', 'pf', 'letkf'. "
+    assert result.output.strip().splitlines() == [f"error: Invalid value for '--method': 'bogus' is not one of 'lpf', 'pf', 'letkf'. "
                                                   f"(see auvplan {command[0]} --help)"]
 
 
