@@ -138,7 +138,8 @@ def test_bad_inputs(tmp_path, scs_files, fleets):
     # samples are taken from the truth with noise when the paths carry no temp_obs
     scored = assimilate.run(scs_files["ensemble"], bare, tmp_path / "b.nc", truth_path=scs_files["truth"], settings=Settings(make_filter("letkf")))
     assert scored[0].observations.value.size == 3 * 21
-    expected = {"planner": "random", "scenario": "fleet7", "n_auv": 3, "seed": 2, "currents": True, "obstacles": 0, "reward": "gradient"}
+    expected = {"planner": "random", "scenario": "fleet7", "n_auv": 3, "seed": 2, "currents": True, "obstacles": 0, "reward": "gradient",
+                "obs_source": "truth"}
     assert {key: getattr(scored[0].record, key) for key in expected} == expected and scored[0].record.n_obs == 3 * 21
 
 
@@ -215,7 +216,7 @@ def test_the_cli_runs_on_a_local_cluster(tmp_path, scs_files, fleets):
     result = CliRunner().invoke(app, ["assimilate", "--prior", str(scs_files["ensemble"]), "--obs", str(fleets[3]), "-o", str(out),
                                       "--truth", str(scs_files["truth"]), "--workers", "2", "--chunks", "member=4"])
     assert result.exit_code == 0, result.output
-    assert "random3.nc" in result.output and out.exists()
+    assert any(line.startswith("│ random ") for line in result.stdout.splitlines()) and out.exists()  # the row of its planner
     bad = CliRunner().invoke(app, ["assimilate", "--prior", str(scs_files["ensemble"]), "--obs", str(fleets[3]), "-o", str(tmp_path / "c.nc"),
                                    "--chunks", "time=1"])
     assert bad.exit_code == 2 and "'time' cannot be chunked" in bad.output and len(bad.output.strip().splitlines()) == 1
