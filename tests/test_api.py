@@ -140,7 +140,8 @@ def test_plan_gives_paths_nc(chain, planner, given):
 def test_a_lazy_field_and_truth_give_the_same_paths(chain):
     eager = auvplan.plan(opened(chain["field"]), SCENARIO, planner="greedy", truth=opened(chain["truth"]))
     lazy = auvplan.plan(opened(chain["field"], time=1), SCENARIO, planner="greedy", truth=opened(chain["truth"], time=1, lat=4))
-    xr.testing.assert_identical(lazy.drop_attrs(), eager.drop_attrs())
+    timed = ["metric_computation_time_s", "fleet_computation_time_s"]  # the planner's time differs from run to run
+    xr.testing.assert_identical(lazy.drop_attrs().drop_vars(timed), eager.drop_attrs().drop_vars(timed))
 
 
 def test_assimilate_gives_analysis_nc(chain):
