@@ -120,10 +120,11 @@ def storage(path) -> dict:
         return {"variables": variables, "attributes": {key: nc.getncattr(key) for key in kept}}
 
 
-def assert_stored_alike(path, expected_path) -> None:
-    """``path`` stores what ``expected_path`` stores in the same way (:func:`storage`)."""
+def assert_stored_alike(path, expected_path, api_only: tuple[str, ...] = ()) -> None:
+    """``path`` stores what ``expected_path`` stores in the same way (:func:`storage`), and the variables whose names start
+    with one of ``api_only`` besides."""
     written, expected = storage(path), storage(expected_path)
-    assert written["variables"].keys() == expected["variables"].keys()
+    assert {name for name in written["variables"] if not name.startswith(api_only) or not api_only} == expected["variables"].keys()
     for variable, (dtype, dims, attrs, filters, chunking) in expected["variables"].items():
         got = written["variables"][variable]
         assert (got[0], got[1], got[3], got[4]) == (dtype, dims, filters, chunking), variable
@@ -137,7 +138,8 @@ def assert_stored_alike(path, expected_path) -> None:
 def test_an_api_result_saved_with_to_netcdf_is_stored_as_the_cli_stores_it(outputs, api_outputs, tiny_ocean_dir, name):
     """float32 where the command stores float32, CF-1.8's types (float64 times, no _FillValue on coordinates), the same
     chunks and compression: compliance-checker finds no error in what a notebook writes."""
-    assert_stored_alike(api_outputs[name], outputs.get(name, tiny_ocean_dir / f"{name}.nc"))
+    api_only = ("metric_", "fleet_") if name == "paths" else ()  # auvplan.plan's metrics as variables (paths.nc leaves them out)
+    assert_stored_alike(api_outputs[name], outputs.get(name, tiny_ocean_dir / f"{name}.nc"), api_only)
     assert cf_findings(api_outputs[name], ERROR) == []
 
 
@@ -149,7 +151,7 @@ def test_save_writes_the_cli_file_atomically_and_refuses_to_replace_one(outputs,
     target = auvplan.save(field, tmp_path / "field.nc")
     assert_stored_alike(target, outputs["field"])
     np.testing.assert_array_equal(xr.open_dataset(target).temp.values, xr.open_dataset(outputs["field"]).temp.values)
-    with pytest.raises(OutputError, match="already exists; pass --overwrite"):
+    with pytest.raises(OutputError, match=r"already exists; pass overwrite=True"):  # the API's spelling
         auvplan.save(field, target)
     assert auvplan.save(field, target, overwrite=True) == target and sorted(p.name for p in tmp_path.iterdir()) == ["field.nc"]
 

@@ -24,7 +24,7 @@ STARTS = [[116.5, 16.0, 3], [116.5, 17.0, 4], [116.5, 18.0, 3]]
 @pytest.fixture(scope="module")
 def two_windows(tmp_path_factory):
     folder = tmp_path_factory.mktemp("cycle")
-    synth_step.run(folder / "ocean", SynthConfig(seed=1, resolution=0.5, layers=8, members=6, hours=240.0))
+    synth_step.run(folder / "ocean", SynthConfig(seed=1, resolution=0.5, layers=6, members=6, hours=240.0))  # 0 … 160 m: every layer has spread
     scenario = folder / "fleet.yaml"
     scenario.write_text(yaml.safe_dump({"name": "tiny", "currents": True, "fleet": {"heading_deg": 180.0, "starts": STARTS}}))
     return folder, scenario
@@ -85,7 +85,7 @@ def test_several_planners_and_seeds_share_the_truth_and_the_references(two_windo
     gain = {(row["strategy"], row["cycle"]): row for row in cycle_summary(report_step._cycle_rows(folder / "out-many" / "cycles.csv"))}[
         ("lawnmower", 1)]
     assert "## The observe–assimilate cycle (out-many/cycles.csv)" in page and "![cycles](cycles.png)" in page
-    assert f"| 2 | lawnmower | 2 | {gain['rmse_analysis']:.4f} ± {gain['rmse_ci']:.4f} | {gain['gain_over_random_percent']:.1f} ± " in page
+    assert f"| 1 | lawnmower | 2 | {gain['rmse_analysis']:.4f} ± {gain['rmse_ci']:.4f} | {gain['gain_over_random_percent']:.1f} ± " in page
 
 
 @pytest.mark.parametrize("kwargs, message", [({"planners": []}, "at least one --planner"), ({"planners": ["greedy", "greedy"]}, "given twice"),
