@@ -136,8 +136,6 @@ def collect(folders: list[Path]) -> Collection:
                            f"labelled '{FORECAST_LABEL.strip()}'")
     if not found.paper_comparable:
         found.notes.append(f"the paper's values (South China Sea, {_box(PAPER_REGION)}) are left out: these runs lie outside its region")
-    for note in found.notes:
-        log.warning("report: %s", note)
     return found
 
 
@@ -462,6 +460,8 @@ def run(folders: list[Path], out: Path, *, overwrite: bool = False) -> Path:
                 files.write_text(report, _markdown(found, made))
         for stale in earlier - {figure.name for figure in made}:
             (out / stale).unlink(missing_ok=True)
+    for note in found.notes:  # once written (a refused report prints its one line only)
+        log.warning("report: %s", note)
     return report
 
 

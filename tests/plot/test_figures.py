@@ -162,8 +162,8 @@ def test_cycle_rmse_draws_forecast_and_analysis_except_without_observations(tmp_
     lines = {line.get_label(): line for line in ax.get_lines()}
     assert set(lines) == {"no observations", "GE-D3QN: analysis", "GE-D3QN: forecast"}
     np.testing.assert_allclose(lines["GE-D3QN: forecast"].get_ydata(), [0.9, 0.8, 0.7])
-    np.testing.assert_allclose(lines["GE-D3QN: analysis"].get_xdata(), [1, 2, 3])
-    assert list(ax.get_xticks()) == [1, 2, 3]
+    np.testing.assert_allclose(lines["GE-D3QN: analysis"].get_xdata(), [0, 1, 2])  # windows numbered as in cycles.csv
+    assert list(ax.get_xticks()) == [0, 1, 2]
     assert not ax.collections  # one seed: no confidence band
 
 

@@ -78,13 +78,11 @@ def analysis_file(path, entries, lon=(112.0, 113.0), lat=(17.0, 18.0)):
     return path
 
 
-def test_report_says_it_left_out_the_maps_without_a_field_and_which_field_it_used_of_several(tmp_path, caplog):
+def test_report_says_it_left_out_the_maps_without_a_field_and_which_field_it_used_of_several(tmp_path):
     make_paths().assign_attrs(auvplan_format="paths/2", planner="greedy", scenario="s").to_netcdf(tmp_path / "p.nc")
-    with caplog.at_level("WARNING"):
-        found = collect([tmp_path])
+    found = collect([tmp_path])
     assert found.field is None and any("no field.nc found under the folders: the field figure (field.png) and the path maps" in n
                                        for n in found.notes)
-    assert "no field.nc found" in caplog.text  # shown without -v
     fields = tmp_path / "fields"
     fields.mkdir()
     for name, frames in (("a.nc", 2), ("b.nc", 3)):
@@ -143,3 +141,5 @@ def test_the_command_prints_its_notes_and_report_md_lists_them(tmp_path):
     assert "report: no field.nc found under the folders" in " ".join(result.stderr.split())
     text = (tmp_path / "report" / "report.md").read_text()
     assert "## Notes\n\n- no field.nc found under the folders" in text
+    again = CliRunner().invoke(app, ["report", str(runs), "-o", str(tmp_path / "report")])
+    assert again.exit_code == 2 and len(again.output.strip().splitlines()) == 1  # refused: its one line, no notes
