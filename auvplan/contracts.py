@@ -99,6 +99,17 @@ class ScoredPaths:
         return record
 
 
+def set_names(records: list[ScoredPaths]) -> list[str]:
+    """What the table's rows and analysis.nc's ``planner`` coordinate call each path set (:class:`ScoredPaths` records): its
+    planner, with the file's name where two sets share a planner (and its place in the list where they share that too)."""
+    from collections import Counter
+
+    planners = Counter(record.planner for record in records)
+    names = [f"{r.planner} ({r.paths})" if planners[r.planner] > 1 else r.planner for r in records]
+    counts = Counter(names)
+    return [f"{name} #{i + 1}" if counts[name] > 1 else name for i, name in enumerate(names)]
+
+
 def compare_json(records: list[ScoredPaths]) -> str:
     """analysis.nc's ``compare`` attribute of ``records``."""
     return json.dumps([record.to_json() for record in records])

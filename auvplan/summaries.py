@@ -26,8 +26,8 @@ def assimilation_table(records, method: str) -> Table:
     """Prior against analysis RMSE per path set (:class:`~auvplan.contracts.ScoredPaths` records), with the improvement over
     the first set (Table 3 layout); with twin scores (``assimilate --twins``), each set's mean RMSE over the twin truths and
     its gain over the first set's ± 95 % CI."""
+    from auvplan.contracts import set_names
     from auvplan.stats import paired_gains  # scipy: imported when a table is drawn
-    from auvplan.steps.assimilate import set_names
 
     first_twins = records[0].twin_scores
     title = f"RMSE against the truth ({method}; per layer over all analysis steps, averaged over layers)"

@@ -9,7 +9,17 @@ import numpy as np
 import xarray as xr
 
 from auvplan import files
-from auvplan.contracts import ANALYSIS_FORMAT, CF_COORDINATES, CONVENTIONS, TEMP_RANGE, ScoredPaths, check_range_option, compare_json, format_kind
+from auvplan.contracts import (
+    ANALYSIS_FORMAT,
+    CF_COORDINATES,
+    CONVENTIONS,
+    TEMP_RANGE,
+    ScoredPaths,
+    check_range_option,
+    compare_json,
+    format_kind,
+    set_names,
+)
 from auvplan.da.window import CycleResult, Observations, Settings, layer_rmse, layer_spread, rmse_over_spread, run_window, score
 from auvplan.errors import ConfigError
 from auvplan.geo import wrap_longitude
@@ -153,17 +163,6 @@ def _format_tag(path: Path) -> str | None:
     except Exception:  # noqa: BLE001 - missing, not NetCDF, damaged: the loader that reads it says so
         return None
     return None if tag is None else str(tag)
-
-
-def set_names(records: list[ScoredPaths]) -> list[str]:
-    """What tables and the ``planner`` coordinate call each path set (:class:`ScoredPaths` records): its planner, with the
-    file's name where two sets share a planner (and its place in the list where they share that too)."""
-    from collections import Counter
-
-    planners = Counter(record.planner for record in records)
-    names = [f"{r.planner} ({r.paths})" if planners[r.planner] > 1 else r.planner for r in records]
-    counts = Counter(names)
-    return [f"{name} #{i + 1}" if counts[name] > 1 else name for i, name in enumerate(names)]
 
 
 def with_comparison(dataset: xr.Dataset, scored: list[Scored]) -> xr.Dataset:

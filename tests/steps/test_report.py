@@ -72,7 +72,7 @@ def test_twin_scores_are_compared_with_the_random_paths_of_their_analysis_paired
 
 def analysis_file(path, entries, lon=(112.0, 113.0), lat=(17.0, 18.0)):
     """A minimal analysis.nc as report reads it: its format, region and compare entries."""
-    base = {"scenario": "s", "n_auv": 5, "seed": 0, "currents": False, "obstacles": False, "obs_source": "truth"}
+    base = {"scenario": "s", "n_auv": 5, "seed": 0, "currents": False, "obstacles": 0, "obs_source": "truth", "score_prior": 0.6}
     xr.Dataset(coords={"lon": list(lon), "lat": list(lat)},
                attrs={"auvplan_format": "analysis/1", "compare": json.dumps([base | e for e in entries])}).to_netcdf(path)
     return path
