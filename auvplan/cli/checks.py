@@ -67,7 +67,7 @@ def scenario(
 
 @app.command(epilog=examples(
     'auvplan info field.nc',
-    'auvplan info analysis.nc > analysis.txt   # whole rows outside a terminal',
+    'auvplan info analysis.nc   # in a log or a pipe: whole rows, as wide as they need',
 ))
 @handle_errors
 def info(path: Annotated[Path, typer.Argument(help="A NetCDF file written by auvplan (or any NetCDF).")]) -> None:
