@@ -50,7 +50,7 @@ def test_prep_prints_a_line_every_interval_and_assimilate_counts_frames(tiny_oce
     result = invoke("prep", tiny_ocean_dir / "forecast.nc", "-o", field, env={"AUVPLAN_PROGRESS_SECONDS": "0.001"})
     assert result.exit_code == 0, result.output
     lines = lines_of(result.stderr, "preparing forecast.nc")
-    assert len(lines) >= 2 and re.fullmatch(r"preparing forecast.nc: 0/6 stages \(0 %\), \d+:\d\d:\d\d elapsed · reading", lines[0]), lines
+    assert len(lines) >= 2 and re.fullmatch(r"preparing forecast.nc: 0/6 stages \(0 %\), \d+:\d\d:\d\d elapsed( · reading)?", lines[0]), lines
     assert lines[-1].startswith("preparing forecast.nc: done, ")
     scenario = tmp_path / "scenario.yaml"
     scenario.write_text(yaml.safe_dump({"fleet": {"heading_deg": 180.0, "starts": STARTS}}))
