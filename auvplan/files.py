@@ -162,7 +162,7 @@ def check_writable(path: Path, overwrite: bool) -> None:
     if (kind := special_kind(path)) is not None:
         raise OutputError(f"{path}: is {kind}, not a regular file; auvplan writes regular files only (choose a file name)")
     if exists(path) and not overwrite:
-        raise OutputError(f"{path}: already exists; pass --overwrite to replace it")
+        raise OutputError.naming(f"{path}: already exists; pass {{overwrite}} to replace it")
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
         raise OutputError(f"{path}: folder {parent} does not exist")
@@ -195,7 +195,7 @@ def refuse_existing(paths: Iterable[Path]) -> None:
     """Raise an :class:`OutputError` for the first of ``paths`` that exists (an output that would replace it needs --overwrite)."""
     for path in paths:
         if exists(path):
-            raise OutputError(f"{path}: already exists; pass --overwrite to replace it")
+            raise OutputError.naming(f"{path}: already exists; pass {{overwrite}} to replace it")
 
 
 def same_file(a: str | os.PathLike, b: str | os.PathLike) -> bool:

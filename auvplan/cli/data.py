@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 
 from auvplan.cli.app import app, console, handle_errors, options_checked, progress, stage_progress
+from auvplan.cli.help import examples
 from auvplan.cli.options import (
     ChunksOption,
     EnsembleMethod,
@@ -23,7 +24,11 @@ from auvplan.cli.options import (
 )
 
 
-@app.command()
+@app.command(epilog=examples(
+    'auvplan synth ocean/ --seed 0',
+    'auvplan synth small/ --resolution 0.5 --layers 8 --members 8   # a quick ocean',
+    'auvplan synth ocean/ --hours 240   # two 120 h windows for auvplan cycle',
+))
 @handle_errors
 def synth(
     out_dir: Annotated[Path, typer.Argument(help="Folder for forecast.nc, currents.nc, truth.nc, ensemble.nc.")],
@@ -64,7 +69,11 @@ def synth(
 
 
 
-@app.command()
+@app.command(epilog=examples(
+    'auvplan prep ocean/forecast.nc --currents ocean/currents.nc -o field.nc',
+    'auvplan prep ocean/forecast.nc --currents ocean/currents.nc --ensemble ocean/ensemble.nc -o field.nc   # + info tables',
+    'auvplan prep glorys_*.nc -o field.nc --chunks lat=64,lon=64',
+))
 @handle_errors
 def prep(
     forecast: Annotated[
@@ -98,8 +107,12 @@ def prep(
     options = options_checked(step.PrepOptions(frames=frames, interval=interval, time_method=time_method, land_value=land_value_option(land_value),
                                                temp_range=temp_range_option(temp_range)))
     blocks = chunks_option(chunks, step.CHUNK_DIMS, scheduler, workers)
-    with cluster(scheduler, workers, worker_memory), progress(f"preparing {forecast[0].name}{' …' * (len(forecast) > 1)}"):
-        field = step.run(forecast, output, currents=currents, options=options, overwrite=overwrite, chunks=blocks, ensemble=ensemble)
+    names = step.stages(ensemble is not None)
+    with cluster(scheduler, workers, worker_memory), \
+            progress(f"preparing {forecast[0].name}{' …' * (len(forecast) > 1)}", len(names), "stages") as bar:
+        field = step.run(forecast, output, currents=currents, options=options, overwrite=overwrite, chunks=blocks, ensemble=ensemble,
+                         on_stage=lambda stage: bar.update(completed=names.index(stage), detail=stage))
+        bar.update(completed=len(names), detail="written")
     from auvplan.summaries import field_summary
 
     console.print(field_summary(field, output), highlight=False, soft_wrap=True)

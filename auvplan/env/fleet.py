@@ -87,8 +87,8 @@ class FleetEnv:
         self.term_weights = rewards.weights(scenario.rewards)  # of every summed term of Eq. 9
         self._info_tables = InfoTables.from_field(field) if has_info(field) else None
         if self.term_weights["r_info"] > 0 and self._info_tables is None:
-            raise ConfigError(f"{scenario.source}: rewards.sampling: '{scenario.rewards.sampling}' needs the ensemble tables in the field "
-                              f"({field.encoding.get('source', 'field')} has no info_gain): prep it with --ensemble ENSEMBLE.nc")
+            raise ConfigError.naming(f"{scenario.source}: rewards.sampling: '{scenario.rewards.sampling}' needs the ensemble tables in the field "
+                              f"({field.encoding.get('source', 'field')} has no info_gain): prep it with {{ensemble}}")
         self.info_scale = scenario.rewards.info_scale or (10.0 / max(self._info_tables.reference(water), 1e-12) if self._info_tables else 0.0)
         self.memory = self._new_memory()
         self.score_info = self.term_weights["r_info"] > 0  # r_info in step's info (and samples recorded); a planner may ask for it
@@ -119,7 +119,7 @@ class FleetEnv:
         for i, (point, given) in enumerate(zip(starts, self.scenario.fleet.starts)):
             label = f"{where}[{i}] {list(given)}"
             if not self.obstacles.inside_region(point):
-                raise ConfigError(f"{label}: outside the region or the field")
+                raise ConfigError(f"{label}: {self._outside(point, given)}")
             z, y, x = self.grid.nearest_cell(point)
             if not self.obstacles.water[z, y, x]:
                 depth_m = self.grid.depth[z]
@@ -127,6 +127,19 @@ class FleetEnv:
             if self.obstacles.occupied(point, 0.0) or self.obstacles.in_static(point):
                 raise ConfigError(f"{label}: inside an obstacle")
         return starts
+
+    def _outside(self, point: np.ndarray, given) -> str:
+        """Why the index position ``point`` of start ``given`` (lon, lat, 1-based layer) is outside the region: which coordinate,
+        and the region's range of it (e.g. ``layer 28 of 8: …``)."""
+        lo, hi = self.obstacles.region_lo, self.obstacles.region_hi
+        if not lo[2] <= point[2] <= hi[2]:
+            return (f"layer {given[2]:g} of {self.grid.depth.size}: outside the region's layers {lo[2] + 1:g} … {hi[2] + 1:g}"
+                    + (" (a field of fewer layers than the scenario was written for?)" if given[2] > self.grid.depth.size else ""))
+        low, high = self.grid.to_geo(lo), self.grid.to_geo(hi)
+        for axis, name, key in ((0, "longitude", "lon"), (1, "latitude", "lat")):
+            if not lo[axis] <= point[axis] <= hi[axis]:
+                return f"{name} {given[axis]:g} outside the region's {low[key]:g} … {high[key]:g}"
+        return "outside the region or the field"
 
     def _new_memory(self) -> SampleMemory | None:
         """The samples of the episode (every sample, the starts included), when the field has ensemble tables."""
@@ -278,7 +291,7 @@ class FleetEnv:
         if weights["r_info"] == 0:
             return rewards.combine(rewards.parts(arrival, cfg), weights, current_factor)
         if self.memory is None:
-            raise ConfigError(f"{self.scenario.source}: the info reward needs a field prepped with --ensemble ENSEMBLE.nc")
+            raise ConfigError.naming(f"{self.scenario.source}: the info reward needs a field prepped with {{ensemble}}")
         where, anomaly, index = self.memory.locate(new.reshape(self.n_envs, -1, 3), self.t + 1)
         if not sequential:
             arrival.r_info = (self.memory.reward(where, anomaly, index) * self.info_scale).reshape(new.shape[:-1])

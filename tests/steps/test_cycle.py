@@ -24,7 +24,7 @@ STARTS = [[116.5, 16.0, 3], [116.5, 17.0, 4], [116.5, 18.0, 3]]
 @pytest.fixture(scope="module")
 def two_windows(tmp_path_factory):
     folder = tmp_path_factory.mktemp("cycle")
-    synth_step.run(folder / "ocean", SynthConfig(seed=1, resolution=0.5, layers=8, members=6, hours=240.0))
+    synth_step.run(folder / "ocean", SynthConfig(seed=1, resolution=0.5, layers=6, members=6, hours=240.0))  # 0 … 160 m: every layer has spread
     scenario = folder / "fleet.yaml"
     scenario.write_text(yaml.safe_dump({"name": "tiny", "currents": True, "fleet": {"heading_deg": 180.0, "starts": STARTS}}))
     return folder, scenario
@@ -41,6 +41,9 @@ def test_two_cycles_from_the_cli(two_windows):
                                                                        ("1", "greedy", "0"), ("0", "no observations", ""),
                                                                        ("1", "no observations", "")]
     assert all(float(r["spread_forecast"]) > 0 for r in rows)
+    printed = [line.split("│")[1:3] for line in result.stdout.splitlines() if line.startswith("│") and "window" not in line]
+    assert [(w.strip(), s.strip()) for w, s in printed] == [("0", "random"), ("1", "random"), ("0", "greedy"), ("1", "greedy"),
+                                                            ("0", "no observations"), ("1", "no observations")]  # as cycles.csv numbers them
     by = {(r["strategy"], r["cycle"]): (float(r["rmse_forecast"]), float(r["rmse_analysis"])) for r in rows}
     for strategy in ("greedy", "random"):
         assert by[(strategy, "0")][1] < by[(strategy, "0")][0]  # assimilating helps in the window
@@ -82,7 +85,7 @@ def test_several_planners_and_seeds_share_the_truth_and_the_references(two_windo
     gain = {(row["strategy"], row["cycle"]): row for row in cycle_summary(report_step._cycle_rows(folder / "out-many" / "cycles.csv"))}[
         ("lawnmower", 1)]
     assert "## The observe–assimilate cycle (out-many/cycles.csv)" in page and "![cycles](cycles.png)" in page
-    assert f"| 2 | lawnmower | 2 | {gain['rmse_analysis']:.4f} ± {gain['rmse_ci']:.4f} | {gain['gain_over_random_percent']:.1f} ± " in page
+    assert f"| 1 | lawnmower | 2 | {gain['rmse_analysis']:.4f} ± {gain['rmse_ci']:.4f} | {gain['gain_over_random_percent']:.1f} ± " in page
 
 
 @pytest.mark.parametrize("kwargs, message", [({"planners": []}, "at least one --planner"), ({"planners": ["greedy", "greedy"]}, "given twice"),
