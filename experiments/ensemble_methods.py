@@ -1,4 +1,4 @@
-"""Ensembles made from the forecast alone, measured where the answer is known (issue 39, item 2).
+"""Ensembles made from the forecast alone, measured where the answer is known.
 
 On a fresh synthetic ocean each method of ``auvplan ensemble`` builds a prior from the forecast (``series``: from a
 longer ``synth --hours`` run of the same ocean's product) *without* the true ensemble; info-greedy (and, with

@@ -73,6 +73,15 @@ def test_synthetic_ocean_files_have_no_cf_errors(tiny_ocean_dir, name):
     assert cf_findings(tiny_ocean_dir / name, ERROR) == []
 
 
+def test_the_fraternal_truth_and_the_held_out_twins_have_no_cf_errors(tmp_path):
+    from auvplan.ocean.synth import SynthConfig
+    from auvplan.steps import synth
+
+    synth.run(tmp_path, SynthConfig(seed=3, resolution=0.5, layers=8, members=3, hours=24.0, nature="fraternal", twins=2))
+    for name in ("truth.nc", "twins.nc"):
+        assert cf_findings(tmp_path / name, ERROR) == []
+
+
 def test_the_checker_finds_what_the_old_layout_got_wrong(outputs, tmp_path):
     """The checks above can fail: a string flag_values (as paths.nc had) and an int64 time are errors."""
     broken = xr.open_dataset(outputs["paths"]).load()

@@ -287,7 +287,7 @@ def test_a_region_across_180_stays_contiguous_through_prep_plan_and_assimilate(t
     scenario = tmp_path / "s.yaml"
     scenario.write_text(yaml.safe_dump({"fleet": {"starts": [[start_lon, 11.5, 2], [start_lon + 0.5, 12.0, 2]], "heading_deg": 0.0}}))
     result = invoke("plan", "--field", tmp_path / "field.nc", "--scenario", scenario, "--planner", "greedy", "--truth", forecast,
-                    "--obs-error", "0", "-o", tmp_path / "paths.nc")
+                    "--sensor-noise", "0", "--position-error-m", "0", "--depth-error-m", "0", "-o", tmp_path / "paths.nc")
     assert result.exit_code == 0, result.output
     paths = xr.open_dataset(tmp_path / "paths.nc")
     assert paths.lon.values[:, 0] == pytest.approx([180.5, 181.0])

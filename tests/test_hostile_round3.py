@@ -481,6 +481,9 @@ def test_25_library_log_warnings_are_hidden_and_shown_with_verbose(work, tmp_pat
     from auvplan.steps import report as report_step
 
     drawn = report_step.make_figures
+    library = logging.getLogger("matplotlib.font_manager")  # as a fresh process has it (another test's library may have reconfigured it)
+    for name, value in (("disabled", False), ("propagate", True), ("level", logging.NOTSET)):
+        monkeypatch.setattr(library, name, value)
 
     def cold_cache(*args, **kwargs):
         logging.getLogger("matplotlib.font_manager").warning("Could not save font_manager cache [Errno 28] No space left on device")

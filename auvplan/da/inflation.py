@@ -58,7 +58,9 @@ class InnovationStats:
 
     def add(self, hx: np.ndarray, y: np.ndarray, variances: np.ndarray) -> None:
         """Add the samples ``y`` ``(p,)`` with the members there ``hx`` ``(N, p)`` (of a background that carries the factor
-        applied so far) and their error variances ``(p,)``."""
+        applied so far) and their error variances ``(p,)``; a sample with no water value (NaN in ``hx``) is left out."""
+        usable = np.isfinite(hx).all(axis=0) & np.isfinite(y)
+        hx, y, variances = hx[:, usable], y[usable], np.asarray(variances)[usable]
         self.squared += float(np.sum((y - hx.mean(axis=0)) ** 2))
         self.noise += float(np.sum(variances))
         self.spread += float(np.sum(hx.var(axis=0, ddof=1))) / self.applied**2

@@ -36,6 +36,11 @@ def test_adaptive_inflation_recovers_an_under_dispersed_priors_factor():
     assert huge.factor() == LIMIT
     members = rng.normal(size=(5, 7))
     np.testing.assert_allclose(inflated(members, 2.0).std(axis=0), 2.0 * members.std(axis=0))
+    dry = InnovationStats()
+    hx = rng.normal(0.0, 1.0, (40, 10))
+    hx[:, 3] = np.nan  # a sample with no water corner: left out, not a NaN factor
+    dry.add(hx, hx.mean(axis=0) + rng.normal(0.0, 3.0, 10), np.full(10, 0.01))
+    assert 1.5 < dry.factor() < 5.0 and np.isfinite(dry.spread)
 
 
 def test_the_adaptive_inflation_does_not_compound_over_frames():
