@@ -27,8 +27,11 @@ $(STAMP): pyproject.toml
 lint: $(STAMP)
 	$(BIN)/ruff check auvplan tests benchmarks experiments
 
+# the tests on PYTEST_WORKERS processes, a test file per worker (module fixtures are built once): 6 min on the 2-core
+# reference machine against 12 in one process; PYTEST_WORKERS=0 runs them in this process
+PYTEST_WORKERS ?= 2
 test: lint
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q $(if $(filter 0,$(PYTEST_WORKERS)),,-n $(PYTEST_WORKERS) --dist loadfile)
 
 # --- quickstart: a tiny synthetic ocean through prep, three planners, assimilate and report (about a minute) ---
 quickstart: $(STAMP)
