@@ -75,3 +75,14 @@ def test_the_sensors_position_error_moves_where_it_samples():
 def test_a_wrong_sensor_value_is_named(values, key):
     problems = Sensor(**values).problems()
     assert problems and problems[0].startswith(key)
+
+
+def test_the_sensors_error_reaches_the_samples_and_never_the_filters_r():
+    from auvplan.da.window import Settings
+
+    noisy = Settings(make_filter("lpf", obs_error=0.3), sensor=Sensor(noise=2.0, bias=1.0, position_error_m=5000.0))
+    np.testing.assert_array_equal(noisy.filter.variances(3), [0.09, 0.09, 0.09])  # R is what the filter assumes
+    field = linear_field()
+    points = (np.full(500, field.time.values[0]), np.full(500, 10.0), np.full(500, 15.5), np.full(500, 112.5))
+    measured = noisy.sensor.measure(field, *points, np.random.default_rng(0))
+    assert 1.7 < measured.std() < 2.3 and abs((measured - sample(field, *points)).mean() - 1.0) < 0.3  # the samples carry it
