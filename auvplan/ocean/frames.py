@@ -45,6 +45,20 @@ def parse_interval(text: str) -> pd.Timedelta:
     return interval
 
 
+def frame_problems(frames: int, interval: str, time_method: str) -> list[str]:
+    """What is wrong with a frame count, an interval text and a time interpolation, each message starting with its key
+    (the checks of every config that makes frames: prep's and ensemble's)."""
+    found = [] if frames >= 2 else [f"frames: must be at least 2, got {frames}"]
+    try:
+        if parse_interval(interval) <= pd.Timedelta(0):
+            found.append(f"interval: must be positive, got {interval}")
+    except ConfigError as err:
+        found.append(str(err))
+    if time_method not in TIME_METHODS:
+        found.append(f"time_method: must be one of {', '.join(TIME_METHODS)}, got '{time_method}'")
+    return found
+
+
 def _seconds(times: np.ndarray) -> np.ndarray:
     return times.astype("datetime64[ns]").astype(np.int64) / 1e9
 

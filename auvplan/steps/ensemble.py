@@ -7,7 +7,6 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import xarray as xr
 
 from auvplan import files
@@ -16,7 +15,7 @@ from auvplan.contracts import CF_COORDINATES, CONVENTIONS, TEMP_RANGE, range_pro
 from auvplan.errors import ConfigError, InputError
 from auvplan.ocean import ensemble as core
 from auvplan.ocean import ingest
-from auvplan.ocean.frames import TIME_METHODS, frame_times, interpolate_time, parse_interval
+from auvplan.ocean.frames import frame_problems, frame_times, interpolate_time, parse_interval
 from auvplan.schema import validated
 
 log = logging.getLogger(__name__)
@@ -70,15 +69,7 @@ class EnsembleOptions:
             found.append(f"method: must be one of {', '.join(ENSEMBLE_METHODS)}, got '{self.method}'")
         if self.members is not None and self.members < 2:
             found.append(f"members: must be at least 2, got {self.members}")
-        if self.frames < 2:
-            found.append(f"frames: must be at least 2, got {self.frames}")
-        try:
-            if parse_interval(self.interval) <= pd.Timedelta(0):
-                found.append(f"interval: must be positive, got {self.interval}")
-        except ConfigError as err:
-            found.append(str(err))
-        if self.time_method not in TIME_METHODS:
-            found.append(f"time_method: must be one of {', '.join(TIME_METHODS)}, got '{self.time_method}'")
+        found += frame_problems(self.frames, self.interval, self.time_method)
         if (problem := range_problem(self.temp_range)) is not None:
             found.append(f"temp_range: {problem}")
         if not (np.isfinite(self.running_days) and self.running_days > 0):

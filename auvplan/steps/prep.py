@@ -18,7 +18,7 @@ from auvplan.errors import ConfigError, InputError
 from auvplan.ocean import ingest
 from auvplan.ocean.field import STAGES as FIELD_STAGES
 from auvplan.ocean.field import build_field
-from auvplan.ocean.frames import TIME_METHODS, frame_times, parse_interval
+from auvplan.ocean.frames import frame_problems, frame_times, parse_interval
 from auvplan.schema import validated
 
 log = logging.getLogger(__name__)
@@ -57,15 +57,7 @@ class PrepOptions:
     def problems(self) -> list[str]:
         """Values out of range, each message starting with its key (see :mod:`auvplan.schema`)."""
         found = []
-        if self.frames < 2:
-            found.append(f"frames: must be at least 2, got {self.frames}")
-        try:
-            if parse_interval(self.interval) <= pd.Timedelta(0):
-                found.append(f"interval: must be positive, got {self.interval}")
-        except ConfigError as err:
-            found.append(str(err))
-        if self.time_method not in TIME_METHODS:
-            found.append(f"time_method: must be one of {', '.join(TIME_METHODS)}, got '{self.time_method}'")
+        found += frame_problems(self.frames, self.interval, self.time_method)
         if self.land_value is not None and not np.isfinite(self.land_value):
             found.append(f"land_value: must be a finite number or none, got {self.land_value}")
         if self.n_quantiles < 2:
