@@ -5,13 +5,12 @@ from __future__ import annotations
 
 import json
 import re
-import subprocess
 from pathlib import Path
 
 import pytest
 import xarray as xr
 
-from tests.test_tutorial import cli_env
+from tests.test_tutorial import ran
 
 ROOT = Path(__file__).parents[1]
 SCRIPT = ROOT / "examples" / "quickstart.sh"
@@ -41,10 +40,7 @@ def test_the_readme_shows_the_commands_that_the_quickstart_runs():
 @pytest.fixture(scope="module")
 def quickstart(tmp_path_factory) -> Path:
     """The folder examples/quickstart.sh wrote (about a minute on 2 cores)."""
-    out = tmp_path_factory.mktemp("quickstart") / "quickstart"
-    done = subprocess.run(["bash", str(SCRIPT), str(out)], env=cli_env(), capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    return out
+    return ran(SCRIPT, tmp_path_factory.mktemp("quickstart") / "quickstart", timeout=600)
 
 
 def test_the_quickstart_scores_three_planners_and_writes_the_report(quickstart):

@@ -31,13 +31,17 @@ def cli_env() -> dict[str, str]:
                          "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
 
 
+def ran(script: Path, out: Path, timeout: float) -> Path:
+    """``out``, written by the example ``script`` run as a user runs it (``bash SCRIPT OUT``); its output shown if it fails."""
+    done = subprocess.run(["bash", str(script), str(out)], env=cli_env(), capture_output=True, text=True, timeout=timeout)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    return out
+
+
 @pytest.fixture(scope="module")
 def tutorial(tmp_path_factory) -> Path:
     """The folder examples/real_data.sh wrote (about 40 s of CPU)."""
-    out = tmp_path_factory.mktemp("tutorial") / "real-data"
-    done = subprocess.run(["bash", str(SCRIPT), str(out)], env=cli_env(), capture_output=True, text=True, timeout=900)
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    return out
+    return ran(SCRIPT, tmp_path_factory.mktemp("tutorial") / "real-data", timeout=900)
 
 
 def test_the_tutorial_gives_waypoints_of_every_auv_inside_the_box_and_in_water(tutorial):
