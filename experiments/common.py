@@ -59,10 +59,14 @@ def check_test_set(parser: argparse.ArgumentParser, args: argparse.Namespace, se
             parser.error(f"--test-set runs the defaults only: {given[0]} is a tuning option (docs/evaluation.md)")
 
 
+def ocean_folder(work: Path, seed: int, nature: str = "identical") -> Path:
+    """``work/ocean<seed>``, ``-fraternal`` appended for that nature (an experiment's folder of the ocean of ``seed``)."""
+    return work / (f"ocean{seed}" if nature == "identical" else f"ocean{seed}-{nature}")
+
+
 def ocean(work: Path, seed: int, nature: str = "identical") -> Path:
-    """``work/ocean<seed>`` (``-fraternal`` for that nature): the synthetic ocean of ``seed`` and its field.nc (with ensemble
-    tables), made once."""
-    folder = work / (f"ocean{seed}" if nature == "identical" else f"ocean{seed}-{nature}")
+    """:func:`ocean_folder`: the synthetic ocean of ``seed`` and its field.nc (with ensemble tables), made once."""
+    folder = ocean_folder(work, seed, nature)
     if not (folder / "ensemble.nc").exists():
         synth.run(folder, SynthConfig(seed=seed, nature=nature), overwrite=True)
     if not (folder / "field.nc").exists():

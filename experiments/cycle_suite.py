@@ -22,14 +22,14 @@ import numpy as np
 from auvplan.ocean.synth import SynthConfig
 from auvplan.stats import mean_ci
 from auvplan.steps import cycle, synth
-from experiments.common import INFO_SCENARIO, MEMBERS, add_test_set_option, check_test_set
+from experiments.common import INFO_SCENARIO, MEMBERS, add_test_set_option, check_test_set, ocean_folder
 
 FIRST_SEED = 110
 LOOP_TEST_OCEANS = range(317, 323)  # the test set's loop oceans (docs/evaluation.md)
 
 
 def loops(work: Path, ocean: int, windows: int, planners: list[str], seeds: list[int], plan_on: str, nature: str = "identical") -> list:
-    folder = work / (f"ocean{ocean}" if nature == "identical" else f"ocean{ocean}-{nature}")
+    folder = ocean_folder(work, ocean, nature)
     if not (folder / "truth.nc").exists():
         synth.run(folder, SynthConfig(seed=ocean, hours=120.0 * windows, nature=nature), overwrite=True)
     return cycle.run(folder, INFO_SCENARIO, work / f"ocean{ocean}-{plan_on}", cycles=windows, planners=planners, members=MEMBERS, seeds=seeds,

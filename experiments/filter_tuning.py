@@ -26,12 +26,9 @@ import xarray as xr
 from auvplan.contracts import scored_paths
 from auvplan.da.methods import make_filter
 from auvplan.da.window import Settings
-from auvplan.ocean.synth import SynthConfig
-from auvplan.steps import assimilate, plan, prep, synth
-from experiments.common import seed_list
+from auvplan.steps import assimilate, plan
+from experiments.common import INFO_SCENARIO, ocean, seed_list
 
-ROOT = Path(__file__).parents[1]
-SCENARIO = ROOT / "examples" / "scenarios" / "table4-info.yaml"
 TUNING, FRESH = range(1000, 1100), range(2000, 2100)
 DEFAULTS = {"lpf (default)": {}, "letkf (default)": {}}
 PATH_SETS = {"random-0": ("random", 0), "random-1": ("random", 1), "greedy": ("greedy", 0), "info-greedy": ("info-greedy", 0)}
@@ -43,17 +40,12 @@ SETTINGS = {
 }
 
 
-def ocean(work: Path, seed: int) -> Path:
-    """The fraternal ocean of ``seed`` with its field.nc and the four path sets, made once."""
-    folder = work / f"ocean{seed}"
-    if not (folder / "ocean" / "truth.nc").exists():
-        synth.run(folder / "ocean", SynthConfig(seed=seed, nature="fraternal"), overwrite=True)
-    field = folder / "field.nc"
-    if not field.exists():
-        prep.run(folder / "ocean" / "forecast.nc", field, currents=folder / "ocean" / "currents.nc", ensemble=folder / "ocean" / "ensemble.nc")
+def planned_ocean(work: Path, seed: int) -> Path:
+    """The fraternal ocean of ``seed`` (:func:`experiments.common.ocean`) with the four path sets, made once."""
+    folder = ocean(work, seed, "fraternal")
     for name, (planner, planner_seed) in PATH_SETS.items():
         if not (folder / f"{name}.nc").exists():
-            plan.run(field, SCENARIO, folder / f"{name}.nc", planner=planner, truth=folder / "ocean" / "truth.nc", seed=planner_seed)
+            plan.run(folder / "field.nc", INFO_SCENARIO, folder / f"{name}.nc", planner=planner, truth=folder / "truth.nc", seed=planner_seed)
     return folder
 
 
@@ -64,7 +56,7 @@ def scores(folder: Path, label: str, options: dict) -> dict:
     sets = [folder / f"{name}.nc" for name in PATH_SETS]
     out = folder / f"analysis-{label.replace(' ', '_')}.nc"
     if not out.exists():
-        assimilate.run(folder / "ocean" / "ensemble.nc", sets[0], out, truth_path=folder / "ocean" / "truth.nc",
+        assimilate.run(folder / "ensemble.nc", sets[0], out, truth_path=folder / "truth.nc",
                        settings=Settings(make_filter(method, **options)), compare=sets[1:])
     with xr.open_dataset(out) as analysis:
         records, ratio = scored_paths(json.loads(analysis.attrs["compare"]), out), float(analysis.attrs["rmse_over_spread_analysis"])
@@ -84,7 +76,7 @@ def main(argv=None) -> None:
         parser.error(f"seeds must lie in {allowed.start}-{allowed.stop - 1} (docs/evaluation.md)")
     results = {}
     for seed in seeds:
-        folder = ocean(args.work, seed)
+        folder = planned_ocean(args.work, seed)
         results[seed] = {label: scores(folder, label, options) for label, options in settings.items()}
         print(f"ocean {seed} done", flush=True)
         if args.out:
