@@ -93,12 +93,19 @@ def cluster(scheduler: str | None = None, workers: int | None = None, memory_lim
                                  memory_limit=memory_limit or "auto")
             client = stack.enter_context(Client(stack.enter_context(local)))
         else:
-            saved = copy.deepcopy(dask.config.config)
+            from distributed import client as clients
+
+            saved, registered = copy.deepcopy(dask.config.config), set(clients._global_clients)
             try:
                 client = stack.enter_context(Client(scheduler, timeout="10s"))
             except (OSError, ValueError, TypeError) as err:  # (ValueError, TypeError: an address dask cannot parse)
-                dask.config.config.clear()  # a Client that failed to start leaves itself as dask's default scheduler
+                # a Client that failed to start leaves itself as dask's default scheduler, in dask's config and as
+                # distributed's default client (which dask.base.get_scheduler, and xarray's file locks, would use next):
+                # both as they were (distributed has no public way to drop a client that never started)
+                dask.config.config.clear()
                 dask.config.config.update(saved)
+                for key in set(clients._global_clients) - registered:
+                    del clients._global_clients[key]
                 raise ConfigError(f"--scheduler {scheduler}: cannot connect ({first_line(err)}); give an address such as "
                                   "tcp://host:8786") from None
         try:

@@ -550,6 +550,7 @@ def test_29_a_compare_file_that_is_not_a_paths_file_is_refused_before_any_assimi
 def test_21_a_scheduler_that_fails_to_connect_leaves_dask_as_it_was(work):
     import dask
 
-    before = dask.config.get("scheduler", None)
+    before, scheduler = dask.config.get("scheduler", None), dask.base.get_scheduler()
     assert invoke(*assimilate_args(work, work / "a.nc", "--scheduler", "tcp://")).exit_code == 2
     assert dask.config.get("scheduler", None) == before
+    assert dask.base.get_scheduler() == scheduler  # nor as distributed's default client (xarray's file locks would use it)
