@@ -317,7 +317,8 @@ def assimilate(
         assimilate_step.check_twins(twins, prior.sizes["member"], "the prior")
     if truth is not None:
         nature_run, source = _opened(truth, "truth")
-        assimilate_step.check_twins_world(twins, nature_run, source)
+        if twins and nature_run.attrs.get("nature") == "fraternal":
+            raise ConfigError("assimilate: twins: the truth is a fraternal nature run, not a member of the ensemble; score against truth alone")
         truth = truth_from(prior, nature_run, source, temp_range).compute()
     named = [("paths", paths), *((f"compare[{i}]", ds) for i, ds in enumerate(compare))]
     path_sets = [(source, ds) for ds, source in (_opened(ds, role) for role, ds in named)]

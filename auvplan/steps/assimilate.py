@@ -23,7 +23,7 @@ from auvplan.contracts import (
 from auvplan.da.window import CycleResult, Observations, Settings, layer_rmse, layer_spread, rmse_over_spread, run_window, score
 from auvplan.errors import ConfigError
 from auvplan.geo import wrap_longitude
-from auvplan.loaders import load_prior, observations_from, truth_from
+from auvplan.loaders import load_prior, observations_from, truth_from, truth_on
 from auvplan.obs_readers import Samples, kind_of, open_observations
 from auvplan.ocean import ingest
 from auvplan.schema import validated
@@ -87,9 +87,8 @@ def run(
         held_out = held_out_truths(prior, twin_truths, twins, temp_range) if twin_truths is not None else None
         if held_out is None:
             check_twins(twins, prior.sizes["member"], prior_path)
-        nature_run = ingest.open_dataset(truth_path) if truth_path is not None else None
-        check_twins_world(twins, nature_run, truth_path)
-        truth = truth_from(prior, nature_run, truth_path, temp_range) if nature_run is not None else None
+        check_twins_world(twins, truth_path)
+        truth = truth_on(prior, truth_path, temp_range) if truth_path is not None else None
         with ingest.read_errors(prior_path):  # (a prior read in --chunks is read as the filter reaches its frames)
             dataset, scored = assimilated(prior, truth, [(str(path), open_observations(path)) for path in sources], options, on_frame,
                                           client, held_out)
@@ -212,14 +211,13 @@ def held_out_truths(prior: xr.Dataset, path: Path, twins: int, temp_range: tuple
     return [truth_from(prior, ds.isel(member=j, drop=True), path, temp_range) for j in range(twins)]
 
 
-def check_twins_world(twins: int, truth: xr.Dataset | None, source) -> None:
-    """Twins are members taken as truths (an identical twin); refuse them beside a ``truth`` (an opened dataset, from
-    ``source``) that says it is not one (``nature = "fraternal"``, auvplan synth --nature fraternal): their scores would
-    judge another world. The step and the Python API alike."""
-    if twins and truth is not None and truth.attrs.get("nature") == "fraternal":
-        raise ConfigError.naming(f"{{twins}}: the truth {source} is a fraternal nature run, not a member of the ensemble, so twin truths "
-                                 "(members) would score the identical world instead; score against {truth} alone, or give the twins an "
-                                 "ocean of auvplan synth --nature identical", twins=("--twins", "twins"), truth=("--truth", "truth"))
+def check_twins_world(twins: int, truth_path) -> None:
+    """Twins are members taken as truths (an identical twin); refuse them beside a truth that says it is not one
+    (``nature = "fraternal"``, auvplan synth --nature fraternal): their scores would judge another world."""
+    if twins and truth_path is not None and ingest.open_dataset(truth_path).attrs.get("nature") == "fraternal":
+        raise ConfigError(f"--twins: the truth {truth_path} is a fraternal nature run, not a member of the ensemble, so twin truths "
+                          "(members) would score the identical world instead; score against --truth alone, or give the twins an ocean "
+                          "of auvplan synth --nature identical")
 
 
 def twin_scores(prior: xr.Dataset, path_sets: list[tuple[str, xr.Dataset]], options: Options, on_frame=None, client=None,
